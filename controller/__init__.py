@@ -1,0 +1,1 @@
+"""controller layer of the DECISION navigation stack (see DESIGN.md section 2)."""

@@ -1,0 +1,1 @@
+"""The shared top layer: message types, zenoh key expressions, nodes, launcher and CLI."""

@@ -1,0 +1,77 @@
+"""`decision-nav`: the one console script. Subcommands are registered explicitly.
+
+Each layer owns the parsers of its own subcommands in its `cli` module
+(`register(subparsers)`), of its benchmark (`register_bench(subparsers)`,
+optional) and the exception types a user can fix (`USER_ERRORS`, optional);
+this module only collects them, so lower layers never import this one. Heavy imports happen inside the handlers so
+that `--help` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+
+from stack.errors import UserError
+
+log = logging.getLogger("decision-nav")
+
+
+def _layers():
+    """The layer CLI modules, in the order their subcommands are listed."""
+    import controller.cli
+    import localization.cli
+    import planner.cli
+    import sim.cli
+    import stack.commands
+    import supervisor.cli
+
+    return (planner.cli, sim.cli, controller.cli, localization.cli, supervisor.cli, stack.commands)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full argument parser of `decision-nav`."""
+    parser = argparse.ArgumentParser(
+        prog="decision-nav",
+        description=(
+            "DECISION visual navigation stack for Boston Dynamics Spot: plan a route on a campus map, "
+            "drive it with the DECISION controller, in simulation or on a real robot."
+        ),
+    )
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging (-vv for debug)")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    bench = sub.add_parser("bench", help="speed benchmarks of each layer (see README, section Speed)")
+    bench_sub = bench.add_subparsers(dest="bench", metavar="LAYER")
+    bench_sub.required = True
+    for layer in _layers():
+        layer.register(sub)
+        register_bench = getattr(layer, "register_bench", None)
+        if register_bench is not None:
+            register_bench(bench_sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: parse, dispatch, and turn user errors into one clear line (exit code 2)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = logging.WARNING - 10 * min(args.verbose, 2)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    if getattr(args, "func", None) is None:
+        parser.print_help()
+        return 1
+    user_errors = (UserError, *(e for layer in _layers() for e in getattr(layer, "USER_ERRORS", ())))
+    try:
+        return int(args.func(args) or 0)
+    except user_errors as err:
+        print(f"decision-nav: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("decision-nav: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

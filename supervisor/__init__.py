@@ -1,0 +1,1 @@
+"""supervisor layer of the DECISION navigation stack (see DESIGN.md section 2)."""
