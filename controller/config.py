@@ -1,0 +1,136 @@
+"""Typed configs of the controller: the model, the command limits.
+
+Every config is a frozen dataclass validated in `__post_init__`; errors name the
+field and the value. Configs are saved as JSON (`to_dict` / `from_dict`), never pickled.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from controller.errors import ConfigError
+
+BACKBONES = ("decision", "resnet50")
+
+
+def _check(cond: bool, name: str, value: Any, what: str) -> None:
+    if not cond:
+        raise ConfigError(f"{name}={value!r}: {what}")
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Architecture of one controller network (all registered models share this config type).
+
+    image_size: square input side in pixels (frames are resized to it); width: channel
+    multiplier on the public code's channels (64, 128, 192, 256); views: camera views per
+    step (weights shared, features concatenated); memory_layers: which of the memory
+    layers #1-#3 exist; multimodal: one memory cell per mode (False: one shared cell);
+    head_branched: one MLP head per mode (the mode's only way in when no cell takes it);
+    frames: frames stacked by `mf-cnn`; lstm_layers/lstm_hidden: the LSTM of `cnn-lstm`.
+    """
+
+    backbone: str = "decision"
+    image_size: int = 64
+    width: float = 0.25
+    views: int = 1
+    memory_layers: tuple[int, ...] = (1, 2, 3)
+    multimodal: bool = True
+    num_modes: int = 4
+    dropout: float = 0.3
+    head_dropout: float = 0.4
+    head_hidden: int = 64
+    head_branched: bool = False
+    gn_groups: int = 32
+    kernel_size: int = 3
+    pool: int = 2
+    frames: int = 1
+    lstm_layers: int = 0
+    lstm_hidden: int = 256
+
+    def __post_init__(self) -> None:
+        _check(self.backbone in BACKBONES, "backbone", self.backbone, f"expected one of {BACKBONES}")
+        _check(isinstance(self.image_size, int) and self.image_size >= 16, "image_size", self.image_size,
+               "expected an int >= 16")
+        _check(0 < self.width <= 4, "width", self.width, "expected 0 < width <= 4")
+        _check(isinstance(self.views, int) and 1 <= self.views <= 8, "views", self.views, "expected 1..8")
+        object.__setattr__(self, "memory_layers", tuple(self.memory_layers))
+        _check(all(m in (1, 2, 3) for m in self.memory_layers) and len(set(self.memory_layers)) ==
+               len(self.memory_layers), "memory_layers", self.memory_layers, "expected distinct values of 1, 2, 3")
+        object.__setattr__(self, "memory_layers", tuple(sorted(self.memory_layers)))
+        _check(isinstance(self.num_modes, int) and 1 <= self.num_modes <= 16, "num_modes", self.num_modes,
+               "expected 1..16")
+        _check(0 <= self.dropout < 1, "dropout", self.dropout, "expected 0 <= p < 1")
+        _check(0 <= self.head_dropout < 1, "head_dropout", self.head_dropout, "expected 0 <= p < 1")
+        _check(self.head_hidden >= 1, "head_hidden", self.head_hidden, "expected >= 1")
+        _check(self.gn_groups >= 1, "gn_groups", self.gn_groups, "expected >= 1")
+        _check(self.kernel_size in (1, 3, 5, 7), "kernel_size", self.kernel_size, "expected 1, 3, 5 or 7")
+        _check(1 <= self.pool <= 8, "pool", self.pool, "expected 1..8")
+        _check(1 <= self.frames <= 16, "frames", self.frames, "expected 1..16")
+        _check(0 <= self.lstm_layers <= 8, "lstm_layers", self.lstm_layers, "expected 0..8")
+        _check(self.lstm_hidden >= 1, "lstm_hidden", self.lstm_hidden, "expected >= 1")
+        if self.backbone == "resnet50":
+            _check(not self.memory_layers, "memory_layers", self.memory_layers,
+                   "the resnet50 backbone has no memory layers")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        d = dataclasses.asdict(self)
+        d["memory_layers"] = list(self.memory_layers)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ModelConfig:
+        """Inverse of `to_dict`; unknown keys are an error naming them."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ConfigError(f"unknown model config field(s) {unknown}; valid fields: {sorted(names)}")
+        return cls(**d)
+
+    def replace(self, **overrides: Any) -> ModelConfig:
+        """A copy with fields replaced (validated); unknown field names are an error."""
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(overrides) - names)
+        if unknown:
+            raise ConfigError(f"unknown model config field(s) {unknown}; valid fields: {sorted(names)}")
+        return dataclasses.replace(self, **overrides)
+
+
+@dataclass(frozen=True)
+class CommandLimits:
+    """Physical limits of the commands (velocity m/s, yaw rate rad/s) and the scale of the outputs.
+
+    The network predicts (velocity / velocity_scale, yaw_rate / yaw_rate_scale); the policy
+    multiplies back and clamps to [velocity_min, velocity_max] and [yaw_rate_min, yaw_rate_max].
+    """
+
+    velocity_min: float = -0.5
+    velocity_max: float = 1.2
+    yaw_rate_min: float = -1.0
+    yaw_rate_max: float = 1.0
+    velocity_scale: float = 1.0
+    yaw_rate_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        _check(self.velocity_min < self.velocity_max, "velocity_min", self.velocity_min,
+               f"must be below velocity_max={self.velocity_max}")
+        _check(self.yaw_rate_min < self.yaw_rate_max, "yaw_rate_min", self.yaw_rate_min,
+               f"must be below yaw_rate_max={self.yaw_rate_max}")
+        _check(self.velocity_scale > 0, "velocity_scale", self.velocity_scale, "expected > 0")
+        _check(self.yaw_rate_scale > 0, "yaw_rate_scale", self.yaw_rate_scale, "expected > 0")
+
+    def to_dict(self) -> dict[str, float]:
+        """JSON-ready dict."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> CommandLimits:
+        """Inverse of `to_dict`."""
+        return cls(**d)
+
+
+IMAGENET_MEAN = (0.485, 0.456, 0.406)
+IMAGENET_STD = (0.229, 0.224, 0.225)
