@@ -18,7 +18,7 @@ State = list[Tensor]
 
 def channels(base: int, width: float) -> int:
     """`base` channels scaled by `width`, rounded to a multiple of 8 (at least 8)."""
-    return max(8, int(round(base * width / 8.0)) * 8)
+    return max(8, round(base * width / 8.0) * 8)
 
 
 class ControllerNet(nn.Module):

@@ -46,7 +46,7 @@ def test_sequence_forward_matches_steps_with_mixed_modes(name):
     frames = torch.randn(3, 5, 1, 3, 32, 32)
     modes = torch.tensor([[0, 0, 1, 1, 1], [2, 2, 2, 3, 3], [1, 0, 3, 2, 0]])
     with torch.no_grad():
-        out, final, mid = model(frames, modes, model.init_state(3), capture=2)
+        out, _final, mid = model(frames, modes, model.init_state(3), capture=2)
         state = model.init_state(3)
         for t in range(5):
             y, state = model.step(frames[:, t], modes[:, t], state)
