@@ -1,0 +1,121 @@
+"""The localization node: odometry and fixes in, `PoseEstimate` out (wraps `localization.Localizer`).
+
+Odometry arrives as poses in the robot's odom frame; the core turns two
+consecutive ones into the robot-frame delta the localizer expects. Fixes arrive
+in WGS84 and are projected with the map. Level changes follow the planner's
+intention: `take-elevator` begins one (target: the level of the intention's
+next node when it differs from the current level), leaving it ends it on the
+level of the node the robot is at.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from typing import Any
+
+from stack import messages as m
+from stack.bus import Bus, DropCounter
+from stack.modes import Mode
+from stack.nodes.common import NodeAdapter
+
+log = logging.getLogger(__name__)
+
+
+def odom_delta(prev: m.Odometry, cur: m.Odometry) -> tuple[float, float, float]:
+    """(dx, dy, dyaw) of `cur` in the body frame of `prev`."""
+    ex, ey = cur.x - prev.x, cur.y - prev.y
+    c, s = math.cos(prev.yaw), math.sin(prev.yaw)
+    dyaw = (cur.yaw - prev.yaw + math.pi) % (2 * math.pi) - math.pi
+    return c * ex + s * ey, -s * ex + c * ey, dyaw
+
+
+class LocalizationCore:
+    """A pure core around a Localizer-like object (`predict`, `update_fix`, `estimate`, level changes)."""
+
+    def __init__(self, localizer: Any, campus_map: Any = None, drops: DropCounter | None = None) -> None:
+        self.localizer, self.map = localizer, campus_map
+        self.drops = drops or DropCounter("localization")
+        self._prev: m.Odometry | None = None
+        self._mode: Mode | None = None
+        self._riding_from: float | None = None
+
+    def on_odom(self, msg: m.Odometry) -> bool:
+        prev, self._prev = self._prev, msg
+        if prev is None:
+            return False
+        dx, dy, dyaw = odom_delta(prev, msg)
+        ok = bool(self.localizer.predict(dx, dy, dyaw, msg.stamp))
+        if not ok:
+            self.drops.drop("odom", f"localizer rejected odometry seq {msg.seq}")
+        return ok
+
+    def on_fix(self, msg: m.Fix) -> bool:
+        if self.map is None:
+            return False
+        x, y = self.map.to_local(msg.latitude, msg.longitude)
+        ok = bool(self.localizer.update_fix(float(x), float(y), msg.sigma_m, msg.stamp))
+        if not ok:
+            self.drops.drop("fix", f"localizer rejected fix seq {msg.seq}")
+        return ok
+
+    def _node_level(self, node: int) -> float | None:
+        if self.map is None or node < 0 or node not in self.map.graph.nodes:
+            return None
+        return float(self.map.graph.nodes[node].get("level", math.nan))
+
+    def on_intention(self, msg: m.Intention) -> None:
+        mode, before = msg.mode, self._mode
+        self._mode = mode
+        if mode == Mode.TAKE_ELEVATOR and before != Mode.TAKE_ELEVATOR:
+            current = float(self.localizer.estimate().level)
+            target = self._node_level(msg.next_node)
+            if target is not None and math.isfinite(target) and target != current:
+                self.localizer.begin_level_change(target)
+                self._riding_from = current
+        elif before == Mode.TAKE_ELEVATOR and mode != Mode.TAKE_ELEVATOR and self._riding_from is not None:
+            level = self._node_level(msg.last_node)
+            self.localizer.end_level_change(level if level is not None and math.isfinite(level) else None)
+            self._riding_from = None
+
+    def estimate(self, stamp: float) -> m.PoseEstimate:
+        est = self.localizer.estimate()
+        cov = tuple(float(c) for c in (est.cov.reshape(-1) if hasattr(est.cov, "reshape") else est.cov))
+        edge = tuple(int(e) for e in est.edge[:3]) if est.edge is not None else (-1, -1, 0)
+        if len(edge) == 2:
+            edge = (*edge, 0)
+        conf = min(max(float(est.confidence), 0.0), 1.0) if math.isfinite(est.confidence) else 0.0
+        return m.PoseEstimate(stamp, 0, float(est.x), float(est.y), float(est.yaw), float(est.level),
+                              cov[:9] if len(cov) >= 9 else (0.0,) * 9, edge, float(est.along_m), conf,
+                              bool(est.lost))
+
+
+class LocalizationNode(NodeAdapter):
+    """Subscribes odom, fix and intention; publishes pose at `rate_hz`."""
+
+    name = "localization"
+
+    def __init__(self, bus: Bus, core: LocalizationCore, rate_hz: float = 10.0) -> None:
+        super().__init__(bus)
+        self.core, self.rate_hz = core, rate_hz
+        self.core.drops = self.drops
+
+    def start(self) -> LocalizationNode:
+        self.pub = self.bus.publisher(self.keys.pose)
+        self.bus.subscribe(self.keys.odom, m.Odometry, self._locked(self.core.on_odom), drops=self.drops)
+        self.bus.subscribe(self.keys.fix, m.Fix, self._locked(self.core.on_fix), drops=self.drops, max_age_s=5.0)
+        self.bus.subscribe(self.keys.intention, m.Intention, self._locked(self.core.on_intention), drops=self.drops)
+        self.every(1.0 / self.rate_hz, self._tick)
+        return self
+
+    def _locked(self, fn):
+        def call(msg):
+            with self.lock:
+                fn(msg)
+        return call
+
+    def _tick(self, _now: float) -> None:
+        with self.lock:
+            msg = self.core.estimate(time.time())
+        self.pub.put(msg)

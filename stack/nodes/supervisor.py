@@ -1,0 +1,168 @@
+"""The supervisor node: every command source in, `SafeCommand` out, to the robot and on the bus.
+
+Wraps `supervisor.Supervisor` (the gate) and a robot backend. It listens only
+to the keys of the command sources the gate is configured with
+(`cmd/controller`, `cmd/teleop`, never `cmd/*`), and drops a command whose
+`source` field differs from its key. At every tick (`rate_hz`, default 20) it
+sends the gated command to the robot with an end time `send_duration_s`
+ahead (the robot stops by itself if the supervisor dies), and publishes it on
+`cmd/safe` together with `supervisor/state`. A backend call that fails latches
+a `robot` fault (stop). Stamps are wall-clock on the wire; they are converted
+to this process's monotonic clock, age preserved, before the gate sees them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import time
+from typing import Any
+
+from stack import messages as m
+from stack.bus import Bus, DropCounter
+from stack.nodes.common import NodeAdapter, wall_to_monotonic
+
+log = logging.getLogger(__name__)
+
+
+class SupervisorCore:
+    """Gate + backend, without a bus. `backend` may be None (gate only: tests, replay)."""
+
+    def __init__(self, supervisor: Any, backend: Any = None, send_duration_s: float = 0.5,
+                 drops: DropCounter | None = None) -> None:
+        if not 0.0 < send_duration_s <= 0.6:
+            raise ValueError(f"send_duration_s must be in (0, 0.6] (Spot's end-time guard), got {send_duration_s!r}")
+        self.gate, self.backend, self.send_duration_s = supervisor, backend, send_duration_s
+        self.drops = drops or DropCounter("supervisor")
+        self.last_out = (0.0, 0.0)
+        self.moving_since: float | None = None
+        self.backend_errors = 0
+
+    @property
+    def sources(self) -> tuple[str, ...]:
+        cfg = self.gate.config
+        return (*cfg.controller_sources, *cfg.teleop_sources)
+
+    def on_command(self, key_source: str, msg: m.Command, now_mono: float, now_wall: float) -> bool:
+        if msg.source != key_source:
+            self.drops.drop("source_mismatch", f"command on cmd/{key_source} claims source {msg.source!r}")
+            return False
+        stamp = wall_to_monotonic(msg.stamp, now_mono, now_wall)
+        return bool(self.gate.on_command(msg.source, msg.velocity, msg.yaw_rate, stamp, now_mono,
+                                         msg.velocity_std, msg.yaw_rate_std))
+
+    def on_frame(self, msg: m.Frame, now_mono: float, now_wall: float) -> bool:
+        return bool(self.gate.on_frame(min(now_mono, wall_to_monotonic(msg.stamp, now_mono, now_wall))))
+
+    def on_pose(self, msg: m.PoseEstimate, now_mono: float, now_wall: float) -> bool:
+        conf = 0.0 if msg.lost else msg.confidence
+        return bool(self.gate.on_pose(conf, min(now_mono, wall_to_monotonic(msg.stamp, now_mono, now_wall))))
+
+    def control(self, action: str) -> None:
+        """Operator action: `estop`, `release`, `pause`, `resume`."""
+        actions = {"estop": self.gate.estop, "release": self.gate.release_estop, "pause": self.gate.pause,
+                   "resume": self.gate.resume}
+        if action not in actions:
+            raise ValueError(f"unknown supervisor action {action!r}; valid: {', '.join(actions)}")
+        actions[action]()
+
+    def tick(self, now_mono: float, now_wall: float) -> tuple[m.SafeCommand, m.SupervisorState]:
+        """Gate at `now_mono`, send to the robot, and the two messages to publish."""
+        out, state = self.gate.tick(now_mono)
+        v, w = float(out.velocity), float(out.yaw_rate)
+        if self.backend is not None:
+            try:
+                if v == 0.0 and w == 0.0:
+                    self.backend.stop()
+                else:
+                    self.backend.send_velocity(v, w, self.send_duration_s)
+            except Exception as err:  # any backend failure is a stop
+                self.backend_errors += 1
+                self.gate.fault("robot", f"{type(err).__name__}: {err}")
+                self.stop_robot()
+                v = w = 0.0
+        self.last_out = (v, w)
+        if v != 0.0 or w != 0.0:
+            self.moving_since = self.moving_since or now_mono
+        else:
+            self.moving_since = None
+        counters = {k: int(c) for k, c in state.counters.items()}
+        counters.update({f"dropped_{k}": int(c) for k, c in self.drops.snapshot().items()})
+        counters["backend_errors"] = self.backend_errors
+        status = getattr(state.state, "value", str(state.state))
+        return (m.SafeCommand(now_wall, 0, v, w),
+                m.SupervisorState(now_wall, 0, status, state.reason, state.active_source or "", v, w, counters))
+
+    def stop_robot(self) -> None:
+        """Stop the robot now (never raises)."""
+        self.last_out = (0.0, 0.0)
+        if self.backend is None:
+            return
+        try:
+            self.backend.stop()
+        except Exception:  # nothing more can be done from here; the end-time guard stops it
+            log.error("supervisor: robot stop failed", exc_info=True)
+
+
+class SupervisorNode(NodeAdapter):
+    """Subscribes cmd/<each configured source>, camera/rgb and pose; publishes cmd/safe and
+    supervisor/state at `rate_hz`; serves `supervisor/control` ({"action": "estop"|"release"|"pause"|"resume"})."""
+
+    name = "supervisor"
+
+    def __init__(self, bus: Bus, core: SupervisorCore, rate_hz: float = 20.0) -> None:
+        super().__init__(bus)
+        self.core, self.rate_hz = core, rate_hz
+        self.core.drops = self.drops
+        self.last_state: m.SupervisorState | None = None
+
+    def start(self) -> SupervisorNode:
+        self.pub_safe = self.bus.publisher(self.keys.cmd_safe)
+        self.pub_state = self.bus.publisher(self.keys.supervisor_state)
+        for source in self.core.sources:
+            self.bus.subscribe(self.keys.cmd(source), m.Command, self._on_command(source), drops=self.drops,
+                               max_age_s=None)  # the gate judges command age itself, and says why
+        self.bus.subscribe(self.keys.camera_rgb, m.Frame, self._on_frame, drops=self.drops, max_age_s=1.0)
+        self.bus.subscribe(self.keys.pose, m.PoseEstimate, self._on_pose, drops=self.drops, max_age_s=2.0)
+        self.bus.queryable(self.keys.supervisor_control, self._on_control)
+        self.every(1.0 / self.rate_hz, self._tick)
+        return self
+
+    def _on_command(self, source: str):
+        def handle(msg: m.Command) -> None:
+            with self.lock:
+                self.core.on_command(source, msg, time.monotonic(), time.time())
+        return handle
+
+    def _on_frame(self, msg: m.Frame) -> None:
+        with self.lock:
+            self.core.on_frame(msg, time.monotonic(), time.time())
+
+    def _on_pose(self, msg: m.PoseEstimate) -> None:
+        with self.lock:
+            self.core.on_pose(msg, time.monotonic(), time.time())
+
+    def _on_control(self, request: dict) -> dict:
+        with self.lock:
+            self.core.control(str(request.get("action")))
+            out, state = self.core.tick(time.monotonic(), time.time())
+        self.pub_safe.put(out)
+        self.pub_state.put(state)
+        return {"ok": True, "state": state.state, "reason": state.reason}
+
+    def _tick(self, now: float) -> None:
+        if self.closed:
+            return
+        with self.lock:
+            out, state = self.core.tick(now, time.time())
+        self.last_state = state
+        self.pub_safe.put(out)
+        self.pub_state.put(state)
+
+    def close(self) -> None:
+        """Stop the robot first, then the loop and the subscriptions."""
+        with self.lock:
+            self.core.stop_robot()
+        super().close()
+        with self.lock, contextlib.suppress(Exception):
+            self.core.stop_robot()
