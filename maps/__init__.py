@@ -1,1 +1,23 @@
-"""maps layer of the DECISION navigation stack (see DESIGN.md section 2)."""
+"""The map layer: OSM XML -> walkable multi-level graph in metres, places, elevators, corridors.
+
+Public API (other layers code against it): `load_map`, `bundled_map_path`, `CampusMap`, `Place`,
+`Elevator`, `NearestPoint`, `MapConfig`, `MapError`. This package imports nothing else of ours.
+"""
+
+from maps.errors import MapError
+from maps.levels import format_level, parse_levels
+from maps.loader import MapConfig, bundled_map_path, load_map
+from maps.model import CampusMap, Elevator, NearestPoint, Place
+
+__all__ = [
+    "CampusMap",
+    "Elevator",
+    "MapConfig",
+    "MapError",
+    "NearestPoint",
+    "Place",
+    "bundled_map_path",
+    "format_level",
+    "load_map",
+    "parse_levels",
+]

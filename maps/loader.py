@@ -1,0 +1,500 @@
+"""OSM XML -> `CampusMap`: walkable ways only, levels, elevators, stairs, metres, named places.
+
+Pipeline: read the XML (for tags and places) -> `osmnx.graph_from_xml` (unsimplified) -> keep
+walkable ways -> resolve node levels -> project to a local metric plane -> split elevator nodes
+into one node per level and link them -> simplify (keeping doors, places, level and kind changes).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+from collections import defaultdict
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+from pyproj import Transformer
+from scipy.spatial import cKDTree
+from shapely.geometry import Point, Polygon
+
+from maps.errors import MapError
+from maps.levels import parse_levels
+from maps.model import CampusMap, Elevator, Place
+from maps.osm import OsmData, OsmWay, check_map_path, read_osm
+
+log = logging.getLogger(__name__)
+
+WALKABLE_HIGHWAYS: tuple[str, ...] = (
+    "footway", "pedestrian", "path", "steps", "corridor", "elevator", "living_street", "residential",
+    "service", "track", "unclassified", "tertiary", "tertiary_link", "secondary", "secondary_link",
+    "primary", "primary_link", "road", "cycleway", "bridleway", "platform",
+)  # fmt: skip
+
+DEFAULT_WIDTHS: dict[str, float] = {
+    "corridor": 2.0, "footway": 2.0, "path": 1.5, "steps": 1.5, "elevator": 1.5, "pedestrian": 6.0,
+    "cycleway": 2.0, "living_street": 5.0, "service": 4.0, "residential": 7.0, "track": 3.0,
+    "unclassified": 7.0, "tertiary": 8.0, "secondary": 10.0, "primary": 12.0, "platform": 3.0,
+}  # fmt: skip
+
+WAY_TAGS = ("highway", "level", "indoor", "width", "name", "ref", "door", "access", "foot", "area", "conveying")
+NODE_TAGS = ("highway", "level", "indoor", "name", "ref", "door", "entrance")
+_OSMNX_LOCK = threading.Lock()
+
+
+@dataclass(frozen=True)
+class MapConfig:
+    """How a map file is turned into a walkable graph.
+
+    default_level: level of ways and nodes with no `level` tag.
+    walkable_highways: `highway` values a pedestrian robot may use.
+    elevator_link_m: an elevator node not on any way of a level it serves is linked to the nearest
+      walkable node of that level within this distance.
+    place_snap_m: a named node or area off the graph becomes a place at the nearest walkable node
+      within this distance (farther ones are dropped).
+    simplify: merge chains of degree-2 nodes into single edges (keeping doors, places, level changes).
+    """
+
+    default_level: float = 0.0
+    walkable_highways: tuple[str, ...] = WALKABLE_HIGHWAYS
+    elevator_link_m: float = 20.0
+    place_snap_m: float = 30.0
+    simplify: bool = True
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.default_level):
+            raise ValueError(f"MapConfig.default_level must be finite, got {self.default_level!r}")
+        if not self.walkable_highways:
+            raise ValueError("MapConfig.walkable_highways must not be empty")
+        for name in ("elevator_link_m", "place_snap_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"MapConfig.{name} must be >= 0, got {value!r}")
+
+
+def bundled_map_path() -> Path:
+    """The path of the bundled campus map (maps/data/campus.osm)."""
+    return Path(str(resources.files("maps") / "data" / "campus.osm"))
+
+
+def load_map(path: str | Path | None = None, config: MapConfig | None = None) -> CampusMap:
+    """Load an OSM XML map (`.osm` or `.osm.bz2`) into a walkable `CampusMap` in metres.
+
+    `path=None` loads the bundled campus map. Raises MapError for a missing file, broken XML,
+    or a map with no walkable ways.
+    """
+    cfg = config or MapConfig()
+    p = bundled_map_path() if path is None else check_map_path(path)
+    osm = read_osm(p)
+    raw = _osmnx_graph(p)
+    return _Builder(osm, raw, cfg, p).run()
+
+
+@contextmanager
+def _osmnx_tags():
+    import osmnx as ox
+
+    with _OSMNX_LOCK:
+        old_way, old_node = list(ox.settings.useful_tags_way), list(ox.settings.useful_tags_node)
+        ox.settings.useful_tags_way = sorted(set(old_way) | set(WAY_TAGS))
+        ox.settings.useful_tags_node = sorted(set(old_node) | set(NODE_TAGS))
+        try:
+            yield ox
+        finally:
+            ox.settings.useful_tags_way, ox.settings.useful_tags_node = old_way, old_node
+
+
+def _osmnx_graph(path: Path) -> nx.MultiDiGraph:
+    with _osmnx_tags() as ox:
+        try:
+            return ox.graph_from_xml(path, bidirectional=True, simplify=False, retain_all=True)
+        except (ValueError, KeyError, OSError, ox._errors.InsufficientResponseError) as err:
+            raise MapError(f"cannot build a graph from {path}: {err}") from None
+
+
+def _way_kind(tags: dict[str, str]) -> str:
+    hw = tags.get("highway", "")
+    if hw == "steps":
+        return "stairs"
+    if hw == "elevator":
+        return "elevator"
+    return "walk"
+
+
+def _parse_width(value: str | None, highway: str) -> float:
+    if value:
+        text = value.strip().lower().replace(",", ".").removesuffix("m").strip()
+        try:
+            w = float(text)
+            if 0.2 <= w <= 100:
+                return w
+        except ValueError:
+            pass
+    return DEFAULT_WIDTHS.get(highway, 2.0)
+
+
+@dataclass
+class _Builder:
+    osm: OsmData
+    raw: nx.MultiDiGraph
+    cfg: MapConfig
+    path: Path
+    ways: dict[int, OsmWay] = field(default_factory=dict)
+
+    def walkable(self, way: OsmWay) -> bool:
+        t = way.tags
+        if t.get("highway") not in self.cfg.walkable_highways:
+            return False
+        if t.get("foot") in ("no", "private"):
+            return False
+        return not (t.get("access") in ("no", "private") and t.get("foot") not in ("yes", "designated", "permissive"))
+
+    def run(self) -> CampusMap:
+        g = self.raw
+        self.ways = {wid: w for wid, w in self.osm.ways.items() if self.walkable(w)}
+        drop = [(u, v, k) for u, v, k, d in g.edges(keys=True, data=True) if _osmid(d) not in self.ways]
+        g.remove_edges_from(drop)
+        g.remove_nodes_from([n for n in list(g.nodes) if g.degree(n) == 0])
+        if g.number_of_edges() == 0:
+            found = sorted({w.tags["highway"] for w in self.osm.ways.values() if "highway" in w.tags})
+            raise MapError(
+                f"no walkable ways in {self.path}: {len(self.osm.ways)} ways, highway values found: "
+                f"{', '.join(found) if found else 'none'}"
+            )
+        self._edge_attrs()
+        self._node_levels()
+        center = self._project()
+        self._split_elevator_nodes()
+        self._lengths()
+        if self.cfg.simplify:
+            self._simplify()
+        self._finish_edges()
+        elevators = self._elevators()
+        places, areas = self._places()
+        name = self.path.name.split(".")[0]
+        return CampusMap(
+            self.graph, places=places, elevators=elevators, center=center, name=name, path=self.path, areas=areas
+        )
+
+    # -- edges and levels --------------------------------------------------------------------------
+    def _edge_attrs(self) -> None:
+        for _, _, d in self.raw.edges(data=True):
+            way = self.ways[_osmid(d)]
+            hw = way.tags.get("highway", "")
+            d["kind"] = _way_kind(way.tags)
+            d["width"] = _parse_width(way.tags.get("width"), hw)
+            d["highway"] = hw
+            d["way_levels"] = parse_levels(way.tags.get("level"))
+            if d["kind"] == "elevator":
+                d["elevator"] = f"way/{way.id}"
+
+    def _node_levels(self) -> None:
+        """Each node's level: its own tag, else its single-level ways, else untagged ways, else propagation."""
+        g, default = self.raw, float(self.cfg.default_level)
+        tagged: dict[int, set[float]] = defaultdict(set)
+        untagged: set[int] = set()
+        for u, v, d in g.edges(data=True):
+            lv = d["way_levels"]
+            for n in (u, v):
+                if d["kind"] == "walk" and len(lv) == 1:
+                    tagged[n].add(lv[0])
+                elif not lv:
+                    untagged.add(n)
+        level: dict[int, float] = {}
+        for n, data in g.nodes(data=True):
+            own = parse_levels(data.get("level"))
+            if len(own) == 1:
+                level[n] = own[0]
+            elif tagged.get(n):
+                level[n] = min(tagged[n])
+            elif n in untagged:
+                level[n] = default
+        # multi-level ways (stairs, elevators, ramps): endpoints take the way's extreme levels
+        for way in self.ways.values():
+            lv = parse_levels(way.tags.get("level"))
+            nodes = [n for n in way.nodes if n in g]
+            if len(lv) < 2 or len(nodes) < 2:
+                continue
+            lo, hi = lv[0], lv[-1]
+            a, b = nodes[0], nodes[-1]
+            if a in level and b not in level:
+                level[b] = hi if abs(level[a] - lo) <= abs(level[a] - hi) else lo
+            elif b in level and a not in level:
+                level[a] = hi if abs(level[b] - lo) <= abs(level[b] - hi) else lo
+            elif a not in level and b not in level:
+                level[a], level[b] = lo, hi
+            for i, n in enumerate(nodes[1:-1], start=1):
+                if n not in level:
+                    level[n] = level[a] if i < len(nodes) / 2 else level[b]
+        for n in g.nodes:
+            g.nodes[n]["level"] = float(level.get(n, default))
+
+    def _project(self) -> tuple[float, float]:
+        g = self.raw
+        lats = np.array([g.nodes[n]["y"] for n in g.nodes])
+        lons = np.array([g.nodes[n]["x"] for n in g.nodes])
+        center = (round(float((lats.min() + lats.max()) / 2), 7), round(float((lons.min() + lons.max()) / 2), 7))
+        self.center = center
+        crs = f"+proj=aeqd +lat_0={center[0]:.9f} +lon_0={center[1]:.9f} +datum=WGS84 +units=m +no_defs"
+        self.transformer = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+        xs, ys = self.transformer.transform(lons, lats)
+        for n, x, y, lat, lon in zip(g.nodes, xs, ys, lats, lons):
+            d = g.nodes[n]
+            d["lat"], d["lon"], d["x"], d["y"] = float(lat), float(lon), float(x), float(y)
+        g.graph["crs"] = crs
+        return center
+
+    def _local(self, node_id: int) -> tuple[float, float]:
+        n = self.osm.nodes[node_id]
+        x, y = self.transformer.transform(n.lon, n.lat)
+        return float(x), float(y)
+
+    def _split_elevator_nodes(self) -> None:
+        """An elevator node serving several levels becomes one node per level, joined by elevator edges."""
+        g = self.raw
+        next_id = max(max(self.osm.nodes, default=0), max(g.nodes, default=0)) + 1
+        for nid, node in self.osm.nodes.items():
+            if node.tags.get("highway") != "elevator":
+                continue
+            served = set(parse_levels(node.tags.get("level")))
+            incident = (
+                list(g.in_edges(nid, keys=True, data=True)) + list(g.out_edges(nid, keys=True, data=True))
+                if nid in g
+                else []
+            )
+            for u, v, _, d in incident:
+                other = v if u == nid else u
+                served.add(float(g.nodes[other]["level"]) if len(d["way_levels"]) != 1 else d["way_levels"][0])
+            if len(served) < 2:
+                if nid in g:
+                    g.nodes[nid]["elevator"] = f"node/{nid}"
+                    g.nodes[nid]["keep"] = True
+                continue
+            levels = sorted(served)
+            x, y = self._local(nid)
+            copies: dict[float, int] = {}
+            for i, lv in enumerate(levels):
+                cid = nid if (i == 0 and nid in g) else next_id
+                if cid == next_id:
+                    next_id += 1
+                copies[lv] = cid
+                g.add_node(cid)
+                g.nodes[cid].update(x=x, y=y, lat=node.lat, lon=node.lon, level=lv, highway="elevator",
+                                    elevator=f"node/{nid}", keep=True, osm_node=nid)  # fmt: skip
+                for tag in ("name", "ref"):
+                    if tag in node.tags:
+                        g.nodes[cid][tag] = node.tags[tag]
+            for u, v, k, d in incident:
+                other = v if u == nid else u
+                lv_edge = d["way_levels"][0] if len(d["way_levels"]) == 1 else float(g.nodes[other]["level"])
+                target = copies[min(levels, key=lambda lv, le=lv_edge: abs(lv - le))]
+                if target == nid:
+                    continue
+                g.remove_edge(u, v, k)
+                g.add_edge(target if u == nid else u, target if v == nid else v, **d)
+            for lv, cid in copies.items():
+                if g.degree(cid) == 0:
+                    self._link_to_level(cid, lv, x, y)
+            for ca in copies.values():
+                for cb in copies.values():
+                    if ca != cb:
+                        g.add_edge(ca, cb, kind="elevator", width=1.5, highway="elevator", way_levels=(),
+                                   elevator=f"node/{nid}", osmid=-nid, length=0.0)  # fmt: skip
+            self.raw.graph.setdefault("elevator_nodes", []).append(nid)
+
+    def _link_to_level(self, cid: int, level: float, x: float, y: float) -> None:
+        g = self.raw
+        best, best_d = None, self.cfg.elevator_link_m
+        for n, d in g.nodes(data=True):
+            if n == cid or d.get("elevator") or abs(d["level"] - level) > 1e-6:
+                continue
+            dist = math.hypot(d["x"] - x, d["y"] - y)
+            if dist <= best_d and g.degree(n) > 0:
+                best, best_d = n, dist
+        if best is None:
+            log.debug(
+                "elevator node %s: nothing walkable within %.0f m on level %s", cid, self.cfg.elevator_link_m, level
+            )
+            return
+        for a, b in ((cid, best), (best, cid)):
+            g.add_edge(a, b, kind="walk", width=1.5, highway="footway", way_levels=(level,), osmid=-cid, link=True)
+
+    def _lengths(self) -> None:
+        g = self.raw
+        for u, v, d in g.edges(data=True):
+            a, b = g.nodes[u], g.nodes[v]
+            d["length"] = float(math.hypot(a["x"] - b["x"], a["y"] - b["y"]))
+
+    def _simplify(self) -> None:
+        import osmnx as ox
+
+        g = self.raw
+        for _, d in g.nodes(data=True):
+            if any(t in d for t in ("door", "entrance", "name", "ref", "elevator")):
+                d["keep"] = True
+        for _, _, d in g.edges(data=True):
+            d["level_key"] = round(float(d["way_levels"][0]) if len(d["way_levels"]) == 1 else -999.0, 3)
+            d.pop("way_levels", None)
+        g.graph.pop("simplified", None)
+        self.raw = ox.simplify_graph(
+            g, node_attrs_include=["keep"], edge_attrs_differ=["kind", "level_key", "width", "highway", "name"],
+            remove_rings=False,
+        )  # fmt: skip
+
+    def _finish_edges(self) -> None:
+        g = self.raw
+        for u, v, d in g.edges(data=True):
+            for key in list(d):
+                if isinstance(d[key], list) and key not in ("osmid",):
+                    d[key] = d[key][0]
+            d.pop("way_levels", None)
+            d.pop("level_key", None)
+            d.pop("reversed", None)
+            d.pop("oneway", None)
+            lu, lv = float(g.nodes[u]["level"]), float(g.nodes[v]["level"])
+            d["level"] = min(lu, lv)
+            d["length"] = float(d.get("length", 0.0))
+            d["width"] = float(d.get("width", 2.0))
+        for _, d in g.nodes(data=True):
+            d.pop("street_count", None)
+        self.graph = g
+
+    # -- elevators and places ----------------------------------------------------------------------
+    def _elevators(self) -> tuple[Elevator, ...]:
+        g = self.graph
+        groups: dict[str, dict[float, int]] = defaultdict(dict)
+        for u, v, d in g.edges(data=True):
+            if d.get("kind") != "elevator":
+                continue
+            eid = str(d.get("elevator", f"edge/{u}-{v}"))
+            for n in (u, v):
+                groups[eid].setdefault(float(g.nodes[n]["level"]), n)
+        out = []
+        for eid, nodes in sorted(groups.items()):
+            if len(nodes) < 2:
+                continue
+            xs = [g.nodes[n]["x"] for n in nodes.values()]
+            ys = [g.nodes[n]["y"] for n in nodes.values()]
+            for n in nodes.values():
+                g.nodes[n]["elevator"] = eid
+            out.append(Elevator(eid, float(np.mean(xs)), float(np.mean(ys)), dict(sorted(nodes.items()))))
+        return tuple(out)
+
+    def _places(self) -> tuple[tuple[Place, ...], tuple]:
+        g = self.graph
+        ids = list(g.nodes)
+        by_level: dict[float, tuple[cKDTree, list[int]]] = {}
+        for lv in sorted({float(g.nodes[n]["level"]) for n in ids}):
+            members = [n for n in ids if float(g.nodes[n]["level"]) == lv]
+            by_level[lv] = (cKDTree([(g.nodes[n]["x"], g.nodes[n]["y"]) for n in members]), members)
+        default = float(self.cfg.default_level)
+        places: list[Place] = []
+        seen: set[tuple] = set()
+        copies_of = defaultdict(list)
+        for n, d in g.nodes(data=True):
+            copies_of[d.get("osm_node", n)].append(n)
+
+        def add(tags: dict[str, str], node: int, osm_id: str) -> None:
+            name, ref = tags.get("name") or None, tags.get("ref") or None
+            nd = g.nodes[node]
+            key = (name, ref, nd["level"], node)
+            if key in seen:
+                return
+            seen.add(key)
+            places.append(Place(name, ref, float(nd["level"]), int(node), _place_kind(tags), float(nd["x"]),
+                                float(nd["y"]), osm_id))  # fmt: skip
+
+        def snap(x: float, y: float, level: float | None, prefer=None) -> int | None:
+            levels = [level] if level in by_level else list(by_level)
+            best, best_d = None, self.cfg.place_snap_m
+            for lv in levels:
+                tree, members = by_level[lv]
+                k = min(8, len(members))
+                dists, idx = tree.query((x, y), k=k)
+                for dist, i in zip(np.atleast_1d(dists), np.atleast_1d(idx)):
+                    if i >= len(members):
+                        continue
+                    score = float(prefer(members[i]) if prefer else dist)
+                    if score <= best_d:
+                        best, best_d = members[i], score
+            return best
+
+        for nid, node in self.osm.nodes.items():
+            tags = node.tags
+            if not (tags.get("name") or tags.get("ref")):
+                continue
+            if tags.get("highway") == "elevator" and not tags.get("name"):
+                continue
+            if nid in copies_of:
+                for c in copies_of[nid]:
+                    add(tags, c, f"node/{nid}")
+                continue
+            lvls = parse_levels(tags.get("level"))
+            x, y = self._local(nid)
+            target = snap(x, y, lvls[0] if lvls else default)
+            if target is not None:
+                add(tags, target, f"node/{nid}")
+        areas = []
+        for way in self.osm.ways.values():
+            tags = way.tags
+            if not way.closed or "highway" in tags:
+                continue
+            lvls = parse_levels(tags.get("level"))
+            try:
+                poly = Polygon([self._local(n) for n in way.nodes])
+            except KeyError:
+                continue
+            if not poly.is_valid or poly.area <= 0:
+                continue
+            if tags.get("indoor") in ("room", "area", "corridor") or "building" in tags:
+                areas.append((lvls[0] if lvls else None, poly, tags.get("indoor") or "building"))
+            if not (tags.get("name") or tags.get("ref")):
+                continue
+            c = poly.centroid
+
+            def prefer(n, poly=poly, c=c):
+                nd = g.nodes[n]
+                pt = Point(nd["x"], nd["y"])
+                near_door = ("door" in nd or "entrance" in nd) and poly.exterior.distance(pt) <= 3.0
+                return (0.0 if near_door else poly.distance(pt) + 5.0) + 1e-3 * pt.distance(c)
+
+            target = snap(c.x, c.y, lvls[0] if lvls else default, prefer) or snap(c.x, c.y, None, prefer)
+            if target is not None:
+                add(tags, target, f"way/{way.id}")
+        places.sort(key=lambda p: (p.level, (p.name or p.ref or "").lower(), p.ref or ""))
+        return tuple(places), tuple(areas)
+
+
+def _osmid(d: dict) -> int:
+    oid = d.get("osmid")
+    if isinstance(oid, list):
+        oid = oid[0]
+    return int(oid)
+
+
+def _place_kind(tags: dict[str, str]) -> str:
+    name = (tags.get("name") or "").lower()
+    if tags.get("room"):
+        return tags["room"]
+    if "elevator hall" in name or "lift lobby" in name:
+        return "elevator_hall"
+    if "lobby" in name:
+        return "lobby"
+    if " lab" in f" {name}":
+        return "lab"
+    if tags.get("highway") == "elevator":
+        return "elevator"
+    if tags.get("indoor") == "room":
+        return "room"
+    if "building" in tags:
+        return "building"
+    for key in ("amenity", "shop", "entrance"):
+        if key in tags:
+            return tags[key] if key != "entrance" else "entrance"
+    if tags.get("highway"):
+        return tags["highway"]
+    return tags.get("indoor") or "place"

@@ -1,0 +1,236 @@
+"""The map model other layers code against: `CampusMap`, `Place`, `Elevator`, `NearestPoint`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import shapely
+from pyproj import Transformer
+from shapely.geometry import LineString, MultiPolygon, Point, Polygon
+from shapely.ops import unary_union
+
+from maps.errors import MapError
+from maps.levels import format_level
+
+LEVEL_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class Place:
+    """A named place (room, lab, lobby, elevator hall, building...) snapped to a graph node.
+
+    `name` or `ref` may be None (never both); `level` is the level of `node`.
+    """
+
+    name: str | None
+    ref: str | None
+    level: float
+    node: int
+    kind: str
+    x: float = 0.0
+    y: float = 0.0
+    osm_id: str = ""
+
+    @property
+    def label(self) -> str:
+        """`name (ref)`, or whichever of the two exists."""
+        if self.name and self.ref:
+            return f"{self.name} ({self.ref})"
+        return self.name or self.ref or f"node {self.node}"
+
+    def to_json(self) -> dict:
+        """`{"name", "ref", "level", "node", "kind"}`."""
+        return {"name": self.name, "ref": self.ref, "level": self.level, "node": self.node, "kind": self.kind}
+
+
+@dataclass(frozen=True)
+class Elevator:
+    """An elevator: its position and the graph node it serves on each level."""
+
+    id: str
+    x: float
+    y: float
+    nodes: dict[float, int] = field(default_factory=dict)
+
+    @property
+    def levels(self) -> tuple[float, ...]:
+        """The levels served, sorted."""
+        return tuple(sorted(self.nodes))
+
+
+@dataclass(frozen=True)
+class NearestPoint:
+    """The nearest point on a walkable edge: position, the edge `(u, v, key)`, distance along it from u."""
+
+    x: float
+    y: float
+    edge: tuple[int, int, int]
+    along_m: float
+    distance_m: float
+    level: float = 0.0
+
+
+class CampusMap:
+    """A walkable multi-level map in metres.
+
+    `graph`: networkx.MultiDiGraph; node attrs x, y (m), level, lat, lon; edge attrs length (m),
+    kind ("walk" | "stairs" | "elevator"), width (m), level, geometry (LineString, optional).
+    Build it with `maps.load_map`; `CampusMap(graph, ...)` wraps an already projected graph.
+    """
+
+    def __init__(
+        self,
+        graph: nx.MultiDiGraph,
+        *,
+        places: tuple[Place, ...] = (),
+        elevators: tuple[Elevator, ...] = (),
+        center: tuple[float, float] = (0.0, 0.0),
+        name: str = "map",
+        path: Path | None = None,
+        areas: tuple[tuple[float, Polygon, str], ...] = (),
+    ) -> None:
+        self.graph = graph
+        self.places = tuple(places)
+        self.elevators = tuple(elevators)
+        self.center = center
+        self.name = name
+        self.path = path
+        self.areas = tuple(areas)
+        self.crs = f"+proj=aeqd +lat_0={center[0]:.9f} +lon_0={center[1]:.9f} +datum=WGS84 +units=m +no_defs"
+        self._to_local = Transformer.from_crs("EPSG:4326", self.crs, always_xy=True)
+        self._to_geo = Transformer.from_crs(self.crs, "EPSG:4326", always_xy=True)
+        self.levels: tuple[float, ...] = tuple(sorted({float(d["level"]) for _, d in graph.nodes(data=True)}))
+        self._corridors: dict[float, Polygon | MultiPolygon] = {}
+
+    def __repr__(self) -> str:
+        return (
+            f"CampusMap({self.name!r}, nodes={self.graph.number_of_nodes()}, "
+            f"edges={self.graph.number_of_edges()}, levels={self.levels}, places={len(self.places)})"
+        )
+
+    # -- coordinates -------------------------------------------------------------------------------
+    def to_local(self, lat: float, lon: float) -> tuple[float, float]:
+        """WGS84 (lat, lon) -> local (x east, y north) in metres."""
+        x, y = self._to_local.transform(lon, lat)
+        return float(x), float(y)
+
+    def to_geo(self, x: float, y: float) -> tuple[float, float]:
+        """Local (x, y) in metres -> WGS84 (lat, lon)."""
+        lon, lat = self._to_geo.transform(x, y)
+        return float(lat), float(lon)
+
+    def check_level(self, level: float) -> float:
+        """The map's level equal to `level` (as float); MapError listing the levels if none is."""
+        try:
+            value = float(level)
+        except (TypeError, ValueError):
+            raise MapError(f"level {level!r} is not a number; levels: {self.levels_text()}") from None
+        for lv in self.levels:
+            if abs(lv - value) <= LEVEL_TOL:
+                return lv
+        raise MapError(f"level {format_level(value)} does not exist on {self.name}; levels: {self.levels_text()}")
+
+    def levels_text(self) -> str:
+        """The levels as `1, 2`."""
+        return ", ".join(format_level(lv) for lv in self.levels)
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of all nodes, metres."""
+        return self._bounds
+
+    @cached_property
+    def _bounds(self) -> tuple[float, float, float, float]:
+        xy = self.node_xy
+        return float(xy[:, 0].min()), float(xy[:, 1].min()), float(xy[:, 0].max()), float(xy[:, 1].max())
+
+    @cached_property
+    def node_ids(self) -> np.ndarray:
+        """(N,) int64 node ids in graph order."""
+        return np.fromiter(self.graph.nodes, dtype=np.int64, count=self.graph.number_of_nodes())
+
+    @cached_property
+    def node_xy(self) -> np.ndarray:
+        """(N, 2) float64 node positions in graph order."""
+        g = self.graph
+        return np.array([(g.nodes[n]["x"], g.nodes[n]["y"]) for n in g.nodes], dtype=np.float64).reshape(-1, 2)
+
+    # -- geometry ----------------------------------------------------------------------------------
+    def edge_geometry(self, u: int, v: int, key: int) -> LineString:
+        """The edge's LineString from u to v (the stored geometry, or the straight segment)."""
+        data = self.graph.edges[u, v, key]
+        geom = data.get("geometry")
+        a = self.graph.nodes[u]
+        b = self.graph.nodes[v]
+        if geom is None:
+            return LineString([(a["x"], a["y"]), (b["x"], b["y"])])
+        x0, y0 = geom.coords[0]
+        if (x0 - a["x"]) ** 2 + (y0 - a["y"]) ** 2 > (x0 - b["x"]) ** 2 + (y0 - b["y"]) ** 2 + 1e-9:
+            geom = LineString(list(geom.coords)[::-1])
+        return geom
+
+    def edge_levels(self, u: int, v: int) -> tuple[float, float]:
+        """(lowest, highest) level an edge touches."""
+        lu = float(self.graph.nodes[u]["level"])
+        lv = float(self.graph.nodes[v]["level"])
+        return (lu, lv) if lu <= lv else (lv, lu)
+
+    def corridors(self, level: float) -> Polygon | MultiPolygon:
+        """The walkable area of one level: its walk and stairs edges buffered by width/2 (shapely)."""
+        lv = self.check_level(level)
+        if lv not in self._corridors:
+            parts = []
+            for u, v, k, d in self._level_edges(lv):
+                parts.append(self.edge_geometry(u, v, k).buffer(max(float(d.get("width", 2.0)), 0.2) / 2.0))
+            self._corridors[lv] = unary_union(parts) if parts else Polygon()
+        return self._corridors[lv]
+
+    def _level_edges(self, level: float):
+        """Undirected walk/stairs edges touching `level` (one direction of each pair)."""
+        seen: set[tuple[int, int]] = set()
+        for u, v, k, d in self.graph.edges(keys=True, data=True):
+            if d.get("kind") == "elevator":
+                continue
+            lo, hi = self.edge_levels(u, v)
+            if not (lo - LEVEL_TOL <= level <= hi + LEVEL_TOL):
+                continue
+            pair = (min(u, v), max(u, v), k)
+            if pair in seen:
+                continue
+            seen.add(pair)
+            yield u, v, k, d
+
+    @cached_property
+    def _edge_index(self) -> dict[float, tuple[shapely.STRtree, list[tuple[int, int, int]], list[LineString]]]:
+        out = {}
+        for lv in self.levels:
+            keys, geoms = [], []
+            for u, v, k, _ in self._level_edges(lv):
+                keys.append((u, v, k))
+                geoms.append(self.edge_geometry(u, v, k))
+            out[lv] = (shapely.STRtree(geoms), keys, geoms)
+        return out
+
+    def nearest_walkable(self, x: float, y: float, level: float | None = None) -> NearestPoint:
+        """The nearest point on a walkable (walk or stairs) edge of `level` (None: any level)."""
+        levels = self.levels if level is None else (self.check_level(level),)
+        best: NearestPoint | None = None
+        pt = Point(float(x), float(y))
+        for lv in levels:
+            tree, keys, geoms = self._edge_index[lv]
+            if not keys:
+                continue
+            i = int(tree.nearest(pt))
+            geom = geoms[i]
+            along = float(geom.project(pt))
+            near = geom.interpolate(along)
+            dist = float(math.hypot(near.x - x, near.y - y))
+            if best is None or dist < best.distance_m - 1e-6:
+                best = NearestPoint(float(near.x), float(near.y), keys[i], along, dist, lv)
+        if best is None:
+            raise MapError(f"no walkable edge on {self.name}" + ("" if level is None else f" at level {level}"))
+        return best

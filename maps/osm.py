@@ -1,0 +1,93 @@
+"""Reading OSM XML (plain or .bz2) into plain node and way records, with clear errors."""
+
+from __future__ import annotations
+
+import bz2
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from maps.errors import MapError
+
+
+@dataclass(frozen=True)
+class OsmNode:
+    """One OSM node: WGS84 position and its tags."""
+
+    id: int
+    lat: float
+    lon: float
+    tags: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class OsmWay:
+    """One OSM way: its node ids in order and its tags."""
+
+    id: int
+    nodes: tuple[int, ...]
+    tags: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def closed(self) -> bool:
+        """True for a ring (first node == last node, at least 4 refs)."""
+        return len(self.nodes) >= 4 and self.nodes[0] == self.nodes[-1]
+
+
+@dataclass(frozen=True)
+class OsmData:
+    """All nodes and ways of one OSM XML file."""
+
+    nodes: dict[int, OsmNode]
+    ways: dict[int, OsmWay]
+
+
+def check_map_path(path: str | Path) -> Path:
+    """The path as a Path; MapError when it does not exist or is not a file."""
+    p = Path(path)
+    if not p.exists():
+        raise MapError(f"map file not found: {p}")
+    if not p.is_file():
+        raise MapError(f"map path is not a file: {p}")
+    return p
+
+
+def read_osm(path: str | Path) -> OsmData:
+    """Parse an OSM XML file (`.osm`, `.xml`, or bz2-compressed `.osm.bz2`).
+
+    Raises MapError for a missing file, broken XML, or a document that is not OSM XML.
+    """
+    p = check_map_path(path)
+    try:
+        if p.suffix == ".bz2":
+            with bz2.open(p, "rb") as fh:
+                root = ET.parse(fh).getroot()
+        else:
+            root = ET.parse(p).getroot()
+    except ET.ParseError as err:
+        raise MapError(f"broken OSM XML in {p}: {err}") from None
+    except OSError as err:
+        raise MapError(f"cannot read map file {p}: {err}") from None
+    if root.tag != "osm":
+        raise MapError(f"{p} is not OSM XML: root element is <{root.tag}>, expected <osm>")
+    nodes: dict[int, OsmNode] = {}
+    ways: dict[int, OsmWay] = {}
+    for el in root:
+        if el.tag == "node":
+            try:
+                nid = int(el.attrib["id"])
+                lat = float(el.attrib["lat"])
+                lon = float(el.attrib["lon"])
+            except (KeyError, ValueError) as err:
+                raise MapError(f"broken OSM XML in {p}: node without valid id/lat/lon ({err})") from None
+            tags = {t.attrib["k"]: t.attrib.get("v", "") for t in el if t.tag == "tag" and "k" in t.attrib}
+            nodes[nid] = OsmNode(nid, lat, lon, tags)
+        elif el.tag == "way":
+            try:
+                wid = int(el.attrib["id"])
+                refs = tuple(int(nd.attrib["ref"]) for nd in el if nd.tag == "nd")
+            except (KeyError, ValueError) as err:
+                raise MapError(f"broken OSM XML in {p}: way without valid id/refs ({err})") from None
+            tags = {t.attrib["k"]: t.attrib.get("v", "") for t in el if t.tag == "tag" and "k" in t.attrib}
+            ways[wid] = OsmWay(wid, refs, tags)
+    return OsmData(nodes, ways)
