@@ -1,0 +1,137 @@
+"""Run a synthetic trace through a Localizer and score it against the truth."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from localization.filter import Localizer
+from localization.synth import Trace
+
+
+@dataclass
+class TraceResult:
+    """Per-evaluation-step scores of one trace (arrays of equal length E) and call timings."""
+
+    k: np.ndarray
+    error_m: np.ndarray
+    edge_ok: np.ndarray
+    level_ok: np.ndarray
+    lost: np.ndarray
+    confidence: np.ndarray
+    level_after_rides: list = field(default_factory=list)
+    fix_results: list = field(default_factory=list)
+    predict_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    fix_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    final_error_m: float = math.nan
+
+    def p95(self) -> float:
+        """95th percentile of the position error (m)."""
+        return float(np.percentile(self.error_m, 95)) if self.error_m.size else math.nan
+
+    def edge_match(self) -> float:
+        """Fraction of evaluated steps whose map-matched edge is the truth's."""
+        return float(self.edge_ok.mean()) if self.edge_ok.size else math.nan
+
+
+def _undirected(edge) -> frozenset | None:
+    return frozenset(edge[:2]) if edge is not None else None
+
+
+def truth_edge(campus_map, x: float, y: float, level: float):
+    """The map-matched edge of the true position (nearest walkable edge of its level)."""
+    return campus_map.nearest_walkable(float(x), float(y), float(level)).edge
+
+
+def run_trace(
+    loc: Localizer,
+    trace: Trace,
+    campus_map,
+    *,
+    use_fixes: bool = True,
+    eval_stride: int = 10,
+    init_sigma_xy: float = 1.0,
+    init_sigma_yaw: float = 0.1,
+    score_edges: bool = True,
+    junction_tolerance_m: float = 0.0,
+) -> TraceResult:
+    """Reset at the (blurred) true start, replay odometry / fixes / level events, score every stride.
+
+    Edge scoring compares undirected edges; with junction_tolerance_m > 0 an estimate
+    edge that shares a node with the truth edge also counts when the truth lies within
+    that distance of the shared node (the edge is ambiguous on a junction).
+    """
+    loc.reset(
+        trace.x[0],
+        trace.y[0],
+        trace.yaw[0],
+        trace.level[0],
+        sigma_xy=init_sigma_xy,
+        sigma_yaw=init_sigma_yaw,
+        stamp=float(trace.t[0]),
+    )
+    fixes = {f[0]: f for f in trace.fixes} if use_fixes else {}
+    begins: dict[int, list] = {}
+    ends: dict[int, list] = {}
+    for k, kind, level in trace.events:
+        (begins if kind == "begin" else ends).setdefault(k, []).append(level)
+    transition = False
+    ks, errs, edges_ok, levels_ok, losts, confs, after_rides, fix_results = [], [], [], [], [], [], [], []
+    t_pred, t_fix = [], []
+    nodes = campus_map.graph.nodes
+    for k in range(1, trace.t.size):
+        for level in begins.get(k, ()):
+            loc.begin_level_change(level)
+            transition = True
+        t0 = time.perf_counter()
+        loc.predict(*trace.odom[k], float(trace.t[k]))
+        t_pred.append(time.perf_counter() - t0)
+        if k in fixes:
+            _, fx, fy, sig, outlier = fixes[k]
+            t0 = time.perf_counter()
+            ok = loc.update_fix(fx, fy, sig, float(trace.t[k]))
+            t_fix.append(time.perf_counter() - t0)
+            fix_results.append((k, ok, outlier))
+        ended = False
+        for level in ends.get(k, ()):
+            loc.end_level_change(level)
+            transition = False
+            ended = True
+        if ended:
+            after_rides.append(loc.estimate().level == trace.level[k])
+        if k % eval_stride and k != trace.t.size - 1:
+            continue
+        if transition:
+            continue
+        est = loc.estimate()
+        ks.append(k)
+        errs.append(math.hypot(est.x - trace.x[k], est.y - trace.y[k]))
+        levels_ok.append(est.level == trace.level[k])
+        losts.append(est.lost)
+        confs.append(est.confidence)
+        if score_edges:
+            te = truth_edge(campus_map, trace.x[k], trace.y[k], trace.level[k])
+            ok = _undirected(est.edge) == _undirected(te)
+            if not ok and junction_tolerance_m > 0 and est.edge is not None:
+                shared = _undirected(est.edge) & _undirected(te)
+                ok = any(
+                    math.hypot(nodes[n]["x"] - trace.x[k], nodes[n]["y"] - trace.y[k]) <= junction_tolerance_m
+                    for n in shared
+                )
+            edges_ok.append(ok)
+    return TraceResult(
+        np.array(ks),
+        np.array(errs),
+        np.array(edges_ok, dtype=bool),
+        np.array(levels_ok, dtype=bool),
+        np.array(losts, dtype=bool),
+        np.array(confs),
+        after_rides,
+        fix_results,
+        np.array(t_pred),
+        np.array(t_fix),
+        float(errs[-1]) if errs else math.nan,
+    )
