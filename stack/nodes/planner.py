@@ -62,7 +62,11 @@ class PlannerCore:
         self.destination, self.route, self.tracker, self.arrived = destination.strip(), None, None, False
         self._cancelled = False
         if self.pose is not None:
-            self._plan()
+            try:
+                self._plan()
+            except Exception:
+                self.destination = None
+                raise
         return self.goal_info()
 
     def cancel(self) -> dict:
