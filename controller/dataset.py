@@ -1,0 +1,272 @@
+"""The sequence dataset over recorded episodes (the simulator's format, docs/sim.md).
+
+Frames are read once, resized to the model input and held as uint8 in memory. Sequences
+take every `stride`-th frame (every phase of the stride gives its own sequences), are split
+at mode changes and cut into windows of `seq_len` frames (times `elevator_factor` for
+take-elevator); runs shorter than a window become one shorter, padded sequence when they
+hold at least `min_seq_len` frames. The sampler resamples sequences to the target mode mix
+of `mode_weights` and keeps all-straight go-forward sequences with weight `straight_keep_prob`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from controller.config import ModelConfig, _check
+from controller.errors import DatasetError
+from controller.preprocess import resize_uint8
+from stack.modes import Mode
+
+log = logging.getLogger(__name__)
+
+
+def _default_weights() -> dict[str, float]:
+    return {"go-forward": 0.4, "turn-left": 0.2, "turn-right": 0.2, "take-elevator": 0.2}
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    """How sequences are cut, resampled and augmented (every value from the paper unless noted).
+
+    stride 2 at the simulator's 15 Hz gives 7.5 Hz steps (the paper: every third frame of a
+    ~30 Hz camera, 10 Hz), the nearest of 15 / 7.5 / 5 Hz; the policy must be stepped at
+    fps / stride (`Policy.step_hz`).
+    """
+
+    stride: int = 2
+    seq_len: int = 35
+    k1: int = 5
+    k2: int = 10
+    elevator_factor: int = 3
+    min_seq_len: int = 5
+    mode_weights: dict[str, float] = field(default_factory=_default_weights)
+    straight_keep_prob: float = 0.1
+    straight_yaw_threshold: float = 0.15
+    val_fraction: float = 0.1
+    brightness: float = 0.4
+    contrast: float = 0.4
+    saturation: float = 0.4
+    hue: float = 0.1
+    grayscale_p: float = 0.1
+    flip_p: float = 0.5
+    group_by_mode: bool = True
+    sequences_per_epoch: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("stride", "seq_len", "k1", "k2", "elevator_factor", "min_seq_len"):
+            v = getattr(self, name)
+            _check(isinstance(v, int) and v >= 1, name, v, "expected an int >= 1")
+        _check(self.k2 >= self.k1, "k2", self.k2, f"must be >= k1={self.k1}")
+        _check(self.min_seq_len <= self.seq_len, "min_seq_len", self.min_seq_len,
+               f"must be <= seq_len={self.seq_len}")
+        labels = {m.label for m in Mode}
+        for k, v in self.mode_weights.items():
+            _check(k in labels, "mode_weights", k, f"unknown mode; valid: {sorted(labels)}")
+            _check(v >= 0, f"mode_weights[{k}]", v, "expected >= 0")
+        _check(sum(self.mode_weights.values()) > 0, "mode_weights", self.mode_weights, "all weights are 0")
+        for name in ("straight_keep_prob", "val_fraction", "grayscale_p", "flip_p"):
+            v = getattr(self, name)
+            _check(0 <= v <= 1, name, v, "expected 0..1")
+        for name in ("brightness", "contrast", "saturation"):
+            v = getattr(self, name)
+            _check(0 <= v < 1, name, v, "expected 0 <= a < 1")
+        _check(0 <= self.hue <= 0.5, "hue", self.hue, "expected 0..0.5")
+        _check(self.sequences_per_epoch is None or self.sequences_per_epoch >= 1, "sequences_per_epoch",
+               self.sequences_per_epoch, "expected None or >= 1")
+
+    def window(self, mode: int) -> tuple[int, int, int]:
+        """(L, k1, k2) for a mode: tripled (elevator_factor) for take-elevator."""
+        f = self.elevator_factor if mode == Mode.TAKE_ELEVATOR else 1
+        return self.seq_len * f, self.k1 * f, self.k2 * f
+
+    def required_modes(self) -> list[Mode]:
+        """The modes training needs frames of: those with a weight above 0."""
+        return [m for m in Mode if self.mode_weights.get(m.label, 0.0) > 0]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        return dataclasses.asdict(self)
+
+
+@dataclass
+class Sequences:
+    """Sequences as global frame indices: idx (N, Lmax) int64 padded with the last index, length (N,),
+    mode (N,), straight (N,) bool (all |yaw rate| below the threshold)."""
+
+    idx: np.ndarray
+    length: np.ndarray
+    mode: np.ndarray
+    straight: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.length)
+
+
+@dataclass
+class FrameStore:
+    """All frames of a split in memory: frames (N, S, S, 3) uint8, actions (N, 2) float32, modes (N,) int64."""
+
+    frames: np.ndarray
+    actions: np.ndarray
+    modes: np.ndarray
+    sequences: Sequences
+    episodes: list[str]
+
+
+def read_meta(root: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """dataset.json and the complete manifest entries (a trailing partial line is ignored)."""
+    if not root.is_dir():
+        raise DatasetError(f"dataset directory {root} does not exist")
+    meta_path = root / "dataset.json"
+    if not meta_path.is_file():
+        raise DatasetError(f"{root}: no dataset.json (not a recorded dataset; see docs/sim.md)")
+    try:
+        meta = json.loads(meta_path.read_text())
+    except json.JSONDecodeError as err:
+        raise DatasetError(f"{meta_path}: invalid JSON ({err})") from None
+    entries = []
+    man = root / "manifest.jsonl"
+    lines = man.read_text().splitlines() if man.is_file() else []
+    for i, line in enumerate(lines):
+        if not line.strip():
+            continue
+        try:
+            entries.append(json.loads(line))
+        except json.JSONDecodeError:
+            if i == len(lines) - 1:
+                continue  # a partial line being written
+            raise DatasetError(f"{man}: line {i + 1} is not JSON") from None
+    if not entries:
+        raise DatasetError(f"{root}: the dataset is empty (no complete episode in manifest.jsonl)")
+    return meta, entries
+
+
+def _cut(seg_idx: np.ndarray, mode: int, cfg: DatasetConfig) -> list[np.ndarray]:
+    """Windows of one constant-mode run (global indices, already strided)."""
+    L = cfg.window(mode)[0]
+    n = len(seg_idx)
+    if n < cfg.min_seq_len:
+        return []
+    if n <= L:
+        return [seg_idx]
+    starts = list(range(0, n - L + 1, L))
+    if starts[-1] + L < n:
+        starts.append(n - L)  # the last window is aligned to the end of the run
+    return [seg_idx[s : s + L] for s in starts]
+
+
+def build_sequences(modes: np.ndarray, actions: np.ndarray, offsets: list[tuple[int, int]],
+                    cfg: DatasetConfig) -> Sequences:
+    """Sequences over episodes given as (start, length) slices of the global frame arrays."""
+    windows: list[np.ndarray] = []
+    wmodes: list[int] = []
+    for start, n in offsets:
+        for phase in range(min(cfg.stride, n)):
+            idx = np.arange(start + phase, start + n, cfg.stride)
+            m = modes[idx]
+            cuts = np.flatnonzero(np.diff(m)) + 1
+            for seg in np.split(idx, cuts):
+                for w in _cut(seg, int(modes[seg[0]]), cfg):
+                    windows.append(w)
+                    wmodes.append(int(modes[seg[0]]))
+    lmax = max((len(w) for w in windows), default=1)
+    arr = np.zeros((len(windows), lmax), np.int64)
+    length = np.zeros(len(windows), np.int64)
+    straight = np.zeros(len(windows), bool)
+    for i, w in enumerate(windows):
+        arr[i, : len(w)] = w
+        arr[i, len(w) :] = w[-1]
+        length[i] = len(w)
+        straight[i] = bool(np.all(np.abs(actions[w, 1]) < cfg.straight_yaw_threshold))
+    return Sequences(arr, length, np.asarray(wmodes, np.int64), straight)
+
+
+def load_split(root: str | Path, model_cfg: ModelConfig, cfg: DatasetConfig
+               ) -> tuple[FrameStore, FrameStore | None, dict[str, Any]]:
+    """Read a dataset directory -> (train store, validation store or None, dataset.json).
+
+    Every `round(1 / val_fraction)`-th episode is held out for validation (none when fewer than
+    two episodes). Raises DatasetError for an empty dataset, missing modes, bad arrays or a
+    mismatch with the model's input.
+    """
+    root = Path(root)
+    meta, entries = read_meta(root)
+    if model_cfg.views != 1:
+        raise DatasetError(f"{root}: recorded datasets hold one camera view; the model has views="
+                           f"{model_cfg.views}")
+    size = meta.get("image_size")
+    if size and min(size) < model_cfg.image_size:
+        raise DatasetError(f"{root}: images are {size[0]}x{size[1]}, smaller than the model input "
+                           f"{model_cfg.image_size}x{model_cfg.image_size}; use a model with image_size <= "
+                           f"{min(size)} or record larger frames")
+    n_val = round(1 / cfg.val_fraction) if cfg.val_fraction > 0 and len(entries) >= 2 else 0
+    val_ids = {i for i in range(len(entries)) if n_val and i % n_val == n_val - 1}
+    parts: dict[str, list] = {"train": [], "val": []}
+    for i, e in enumerate(tqdm(entries, desc="reading episodes", unit="ep", leave=False)):
+        parts["val" if i in val_ids else "train"].append(_read_episode(root, e, size, model_cfg))
+    stores = {k: _store(v, cfg) if v else None for k, v in parts.items()}
+    train = stores["train"]
+    present = set(np.unique(train.modes).tolist())
+    if max(present) >= model_cfg.num_modes:
+        raise DatasetError(f"{root}: holds mode {Mode(max(present)).label} but the model has num_modes="
+                           f"{model_cfg.num_modes}")
+    for m in cfg.required_modes():
+        if m.value >= model_cfg.num_modes:
+            continue
+        if int(m) not in present:
+            raise DatasetError(f"{root}: no training frames of mode {m.label} ({int(m)}), which the training "
+                               f"needs (mode_weights[{m.label!r}]={cfg.mode_weights[m.label]}); record some, "
+                               "or set its weight to 0 in the training config")
+        if not np.any(train.sequences.mode == int(m)):
+            raise DatasetError(f"{root}: mode {m.label} has no run of >= min_seq_len={cfg.min_seq_len} "
+                               f"frames at stride {cfg.stride}")
+    return train, stores["val"], meta
+
+
+def _read_episode(root: Path, entry: dict[str, Any], size: list[int] | None,
+                  model_cfg: ModelConfig) -> tuple[str, np.ndarray, np.ndarray, np.ndarray]:
+    path = root / entry.get("file", "")
+    if not path.is_file():
+        raise DatasetError(f"{root}: manifest lists {entry.get('file')!r}, which does not exist")
+    with np.load(path) as z:
+        missing = [k for k in ("frames", "modes", "actions") if k not in z]
+        if missing:
+            raise DatasetError(f"{path}: missing arrays {missing}")
+        frames, modes, actions = z["frames"], z["modes"], z["actions"]
+    t = len(frames)
+    if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
+        raise DatasetError(f"{path}: frames must be (T, H, W, 3) uint8, got {frames.shape} {frames.dtype}")
+    if size and list(frames.shape[1:3]) != list(size):
+        raise DatasetError(f"{path}: frames are {frames.shape[1]}x{frames.shape[2]} but dataset.json says "
+                           f"image_size {size}")
+    if min(frames.shape[1:3]) < model_cfg.image_size:
+        raise DatasetError(f"{path}: frames {frames.shape[1]}x{frames.shape[2]} are smaller than the model "
+                           f"input {model_cfg.image_size}")
+    if modes.shape != (t,) or actions.shape != (t, 2):
+        raise DatasetError(f"{path}: modes {modes.shape} / actions {actions.shape} do not match {t} frames")
+    if not np.isfinite(actions).all():
+        raise DatasetError(f"{path}: actions hold NaN or inf")
+    if modes.min(initial=0) < 0 or modes.max(initial=0) >= len(Mode):
+        raise DatasetError(f"{path}: unknown mode values {sorted(set(modes.tolist()) - set(range(len(Mode))))}")
+    return str(path), resize_uint8(frames, model_cfg.image_size), modes.astype(np.int64), \
+        actions.astype(np.float32)
+
+
+def _store(eps: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]], cfg: DatasetConfig) -> FrameStore:
+    frames = np.concatenate([e[1] for e in eps])
+    modes = np.concatenate([e[2] for e in eps])
+    actions = np.concatenate([e[3] for e in eps])
+    offsets, s = [], 0
+    for e in eps:
+        offsets.append((s, len(e[1])))
+        s += len(e[1])
+    seqs = build_sequences(modes, actions, offsets, cfg)
+    return FrameStore(frames, actions, modes, seqs, [e[0] for e in eps])

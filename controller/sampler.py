@@ -1,0 +1,116 @@
+"""Resampling sequences to a target mode mix, grouping them into batches, assembling batch tensors.
+
+Batches never mix take-elevator with other modes (its TBPTT window is `elevator_factor`
+times longer); with `group_by_mode` (default, up to 30 % faster on small models) every
+batch holds one mode. Horizontal flips negate the yaw rate and swap turn-left/turn-right.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from controller.dataset import DatasetConfig, FrameStore, Sequences
+from controller.preprocess import color_augment, normalize, to_unit
+from stack.modes import Mode
+
+
+def sequence_weights(seqs: Sequences, cfg: DatasetConfig) -> np.ndarray:
+    """Sampling probability of every sequence: the mode's share of `mode_weights` (renormalized over the
+    modes present), spread over its sequences; all-straight go-forward ones count `straight_keep_prob`."""
+    w = np.zeros(len(seqs))
+    inner = np.where((seqs.mode == Mode.GO_FORWARD) & seqs.straight, cfg.straight_keep_prob, 1.0)
+    for m in Mode:
+        sel = seqs.mode == int(m)
+        tot = inner[sel].sum()
+        if tot > 0:
+            w[sel] = cfg.mode_weights.get(m.label, 0.0) * inner[sel] / tot
+    if w.sum() <= 0:
+        w = np.ones(len(seqs))
+    return w / w.sum()
+
+
+def mix_report(seqs: Sequences, probs: np.ndarray) -> dict[str, Any]:
+    """The mode mix before and after resampling (fractions of sequences and of frames)."""
+    out: dict[str, Any] = {"sequences": len(seqs), "modes": {}}
+    frames = seqs.length.astype(float)
+    for m in Mode:
+        sel = seqs.mode == int(m)
+        out["modes"][m.label] = {
+            "sequences": int(sel.sum()),
+            "recorded_frame_share": round(float(frames[sel].sum() / max(frames.sum(), 1)), 4),
+            "sampled_sequence_share": round(float(probs[sel].sum()), 4),
+            "sampled_frame_share": round(float((probs * frames)[sel].sum() / max((probs * frames).sum(), 1e-12)), 4),
+        }
+    fwd = seqs.mode == Mode.GO_FORWARD
+    out["straight_go_forward_share"] = {
+        "recorded": round(float(seqs.straight[fwd].mean()) if fwd.any() else 0.0, 4),
+        "sampled": round(float(probs[fwd & seqs.straight].sum() / max(probs[fwd].sum(), 1e-12)), 4),
+    }
+    return out
+
+
+def epoch_batches(seqs: Sequences, cfg: DatasetConfig, batch_size: int, seed: int, epoch: int,
+                  rank: int = 0, world: int = 1) -> list[np.ndarray]:
+    """The batches (arrays of sequence ids) of one epoch for one rank; the same on every resume.
+
+    Draws `sequences_per_epoch` sequences (default: as many as there are divided by the stride,
+    about one pass over the frames) with `sequence_weights`, groups them into global batches of
+    `batch_size`, shuffles the batches, and gives rank r the ids[r::world] of every batch
+    (batches smaller than `world` are dropped so that every rank steps together).
+    """
+    rng = np.random.default_rng([seed, epoch])
+    probs = sequence_weights(seqs, cfg)
+    n = cfg.sequences_per_epoch or max(1, len(seqs) // cfg.stride)
+    draw = rng.choice(len(seqs), size=max(n, world), p=probs)
+    key = seqs.mode[draw] if cfg.group_by_mode else (seqs.mode[draw] == Mode.TAKE_ELEVATOR).astype(np.int64)
+    batches = []
+    for k in np.unique(key):
+        ids = draw[key == k]
+        batches += [ids[i : i + batch_size] for i in range(0, len(ids), batch_size)]
+    order = rng.permutation(len(batches))
+    batches = [batches[i] for i in order if len(batches[i]) >= world]
+    return [b[rank::world] for b in batches]
+
+
+@dataclass
+class Batch:
+    """frames (B, T, 1, 3, S, S) normalized float; modes (B, T) int64; targets (B, T, 2) scaled;
+    weights (B, T) float (0 on padding); k1, k2 of this batch's TBPTT."""
+
+    frames: Tensor
+    modes: Tensor
+    targets: Tensor
+    weights: Tensor
+    k1: int
+    k2: int
+
+
+def assemble(store: FrameStore, ids: np.ndarray, cfg: DatasetConfig, scale: tuple[float, float],
+             gen: torch.Generator | None, augment: bool) -> Batch:
+    """Gather the frames of sequences `ids` into a training batch (augmented when `augment`)."""
+    seqs = store.sequences
+    lmax = int(seqs.length[ids].max())
+    idx = seqs.idx[ids, :lmax]
+    frames = torch.from_numpy(store.frames[idx])  # (B, T, S, S, 3) uint8
+    modes = torch.from_numpy(store.modes[idx])
+    act = torch.from_numpy(store.actions[idx]).clone()
+    weights = (torch.arange(lmax)[None, :] < torch.from_numpy(seqs.length[ids])[:, None]).float()
+    x = to_unit(frames)  # (B, T, 3, S, S)
+    if augment:
+        x = color_augment(x, gen, cfg.brightness, cfg.contrast, cfg.saturation, cfg.hue, cfg.grayscale_p)
+        flip = torch.rand(len(ids), generator=gen) < cfg.flip_p
+        if flip.any():
+            x[flip] = x[flip].flip(-1)
+            act[flip, :, 1] = -act[flip, :, 1]
+            m = modes[flip]
+            modes[flip] = torch.where(m == Mode.TURN_LEFT, int(Mode.TURN_RIGHT),
+                                      torch.where(m == Mode.TURN_RIGHT, int(Mode.TURN_LEFT), m))
+    act[..., 0] /= scale[0]
+    act[..., 1] /= scale[1]
+    k1, k2 = cfg.window(int(seqs.mode[ids[0]]))[1:]
+    return Batch(normalize(x).unsqueeze(2), modes, act, weights, k1, k2)

@@ -1,0 +1,70 @@
+"""Exact truncated backpropagation through time, TBPTT(k1, k2) (Williams & Peng; the paper's k1=5, k2=10).
+
+Every k1 steps the model has made k1 new predictions; their loss is backpropagated through
+the last k2 steps, so the loss at step t reaches the inputs of steps t-k2+1..t and nothing
+before (the public code detached its states in place and so trained TBPTT(k1, k1)).
+
+Implementation: iteration j ends at e_j = min((j+1)*k1, T); it re-runs the window
+[max(0, e_j - k2), e_j) from the detached state at its start and backpropagates the loss of
+steps [e_{j-1}, e_j) in one backward call (one forward and one backward per iteration, so
+DistributedDataParallel works unchanged). The forward also captures the state at the next
+window's start. Per-sequence dropout masks are kept across windows; the per-step mask of g_t
+is redrawn when a step is re-run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from torch import Tensor, nn
+
+from controller.base import ControllerNet
+
+
+def masked_mse(pred: Tensor, target: Tensor, weights: Tensor) -> tuple[Tensor, Tensor]:
+    """pred, target (B, T, 2), weights (B, T) -> (sum of weighted squared errors averaged over the
+    2 outputs, sum of weights)."""
+    err = (pred.float() - target).pow(2).mean(-1)
+    return (err * weights).sum(), weights.sum()
+
+
+def tbptt_batch(net: nn.Module, frames: Tensor, modes: Tensor, targets: Tensor, weights: Tensor,
+                k1: int, k2: int, step: Callable[[], None], bf16: bool = False) -> tuple[float, float]:
+    """Train on one batch of sequences with exact TBPTT(k1, k2).
+
+    net: the model or its DistributedDataParallel wrapper; frames (B, T, V, 3, H, W), modes (B, T),
+    targets (B, T, 2), weights (B, T). `step()` is called after every backward (clip + optimizer
+    step + zero_grad). Returns (sum of weighted squared errors, sum of weights) for logging.
+    """
+    model: ControllerNet = net.module if hasattr(net, "module") else net
+    b, t = modes.shape
+    model.begin_sequence()
+    state = model.init_state(b, device=frames.device)
+    ws = 0  # the start of the current window; `state` is the state there
+    prev_e = 0
+    total, count = 0.0, 0.0
+    while prev_e < t:
+        e = min(prev_e + k1, t)
+        next_ws = max(0, min(e + k1, t) - k2)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            out, _, captured = net(frames[:, ws:e], modes[:, ws:e], state, capture=next_ws - ws)
+        s, n = masked_mse(out[:, prev_e - ws :], targets[:, prev_e:e], weights[:, prev_e:e])
+        (s / n.clamp(min=1.0)).backward()
+        step()
+        total += float(s.detach())
+        count += float(n)
+        state = [x.detach() for x in captured]
+        ws, prev_e = next_ws, e
+    return total, count
+
+
+@torch.no_grad()
+def sequence_loss(model: ControllerNet, frames: Tensor, modes: Tensor, targets: Tensor, weights: Tensor,
+                  bf16: bool = False) -> tuple[float, float]:
+    """Validation: the whole sequence from the zero state, no gradient -> (weighted SSE, weight sum)."""
+    model.begin_sequence()
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+        out, _, _ = model(frames, modes, model.init_state(modes.shape[0], device=frames.device))
+    s, n = masked_mse(out, targets, weights)
+    return float(s), float(n)

@@ -1,0 +1,313 @@
+"""Training: AdamW, LR = base_lr x batch_size x k2, multi-step decay, clipping, exact resume, DDP.
+
+Output directory: `losses.csv` and `losses.png` (train/validation loss per epoch),
+`data_mix.json` (the mode mix before/after resampling), `last/` (model + `train_state.pt`, the
+exact resume point) and `best/` (the lowest validation loss; the checkpoint to ship).
+Under `torchrun --nproc-per-node N` the same code trains with DistributedDataParallel (gloo).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import logging
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from controller.checkpoint import save_checkpoint
+from controller.config import CommandLimits, ModelConfig, _check
+from controller.dataset import DatasetConfig, FrameStore, load_split
+from controller.errors import CheckpointError, ConfigError
+from controller.registry import get_spec, model_config
+from controller.sampler import assemble, epoch_batches, mix_report, sequence_weights
+from controller.tbptt import sequence_loss, tbptt_batch
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Optimization settings (the paper's values; `bf16` "auto" = bf16 autocast where the CPU has AMX).
+
+    batch_size is the global batch (split over DDP processes); the learning rate is
+    base_lr * batch_size * dataset.k2; it decays by lr_gamma at the lr_milestones fractions of
+    `epochs` (the paper's 70 and 140 of 200).
+    """
+
+    epochs: int = 200
+    batch_size: int = 36
+    base_lr: float = 1e-7
+    weight_decay: float = 5e-4
+    lr_milestones: tuple[float, ...] = (0.35, 0.7)
+    lr_gamma: float = 0.1
+    grad_clip: float = 10.0
+    bf16: str = "auto"
+    seed: int = 0
+    threads: int | None = None
+    dataset: DatasetConfig = field(default_factory=DatasetConfig)
+    limits: CommandLimits = field(default_factory=CommandLimits)
+
+    def __post_init__(self) -> None:
+        _check(self.epochs >= 1, "epochs", self.epochs, "expected >= 1")
+        _check(self.batch_size >= 1, "batch_size", self.batch_size, "expected >= 1")
+        _check(self.base_lr > 0, "base_lr", self.base_lr, "expected > 0")
+        _check(self.weight_decay >= 0, "weight_decay", self.weight_decay, "expected >= 0")
+        object.__setattr__(self, "lr_milestones", tuple(self.lr_milestones))
+        _check(all(0 < m < 1 for m in self.lr_milestones), "lr_milestones", self.lr_milestones,
+               "expected fractions of the epochs in (0, 1)")
+        _check(0 < self.lr_gamma <= 1, "lr_gamma", self.lr_gamma, "expected 0 < gamma <= 1")
+        _check(self.grad_clip > 0, "grad_clip", self.grad_clip, "expected > 0")
+        _check(self.bf16 in ("auto", "on", "off"), "bf16", self.bf16, "expected auto, on or off")
+        _check(self.threads is None or self.threads >= 1, "threads", self.threads, "expected None or >= 1")
+
+    @property
+    def lr(self) -> float:
+        """LR = BaseLR x BS x k2."""
+        return self.base_lr * self.batch_size * self.dataset.k2
+
+    def milestones(self) -> list[int]:
+        """Decay epochs (at least 1)."""
+        return sorted({max(1, round(m * self.epochs)) for m in self.lr_milestones})
+
+    def use_bf16(self) -> bool:
+        """Whether training runs under bf16 autocast."""
+        return self.bf16 == "on" or (self.bf16 == "auto" and cpu_has_amx())
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict."""
+        d = dataclasses.asdict(self)
+        d["lr_milestones"] = list(self.lr_milestones)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
+        """From a dict with optional `dataset` and `limits` sections; unknown keys are an error."""
+        d = dict(d)
+        ds = d.pop("dataset", {}) or {}
+        lim = d.pop("limits", {}) or {}
+        for c, sub in ((cls, d), (DatasetConfig, ds), (CommandLimits, lim)):
+            names = {f.name for f in dataclasses.fields(c)} - {"dataset", "limits"}
+            bad = sorted(set(sub) - names)
+            if bad:
+                raise ConfigError(f"unknown {c.__name__} field(s) {bad}; valid: {sorted(names)}")
+        return cls(dataset=DatasetConfig(**ds), limits=CommandLimits(**lim), **d)
+
+
+def cpu_has_amx() -> bool:
+    """True when /proc/cpuinfo lists amx_bf16 (bf16 matrix units)."""
+    try:
+        return "amx_bf16" in Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+
+
+def load_config_file(path: str | Path) -> tuple[TrainConfig, dict[str, Any]]:
+    """A YAML or JSON file with sections `train` (incl. `dataset`, `limits`) and `model` (overrides)."""
+    import yaml
+
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"config file {p} does not exist")
+    d = yaml.safe_load(p.read_text()) or {}
+    bad = sorted(set(d) - {"train", "model"})
+    if bad:
+        raise ConfigError(f"{p}: unknown section(s) {bad}; valid: ['model', 'train']")
+    return TrainConfig.from_dict(d.get("train", {}) or {}), dict(d.get("model", {}) or {})
+
+
+@dataclass
+class Dist:
+    """The process group facts (world 1 when not under torchrun)."""
+
+    rank: int = 0
+    world: int = 1
+
+    @classmethod
+    def from_env(cls) -> Dist:
+        """Initialize gloo when torchrun set WORLD_SIZE > 1."""
+        world = int(os.environ.get("WORLD_SIZE", "1"))
+        if world <= 1:
+            return cls()
+        import torch.distributed as dist
+
+        if not dist.is_initialized():
+            dist.init_process_group("gloo")
+        return cls(dist.get_rank(), dist.get_world_size())
+
+    def all_sum(self, values: list[float]) -> list[float]:
+        """Sum floats over processes."""
+        if self.world == 1:
+            return values
+        import torch.distributed as dist
+
+        t = torch.tensor(values, dtype=torch.float64)
+        dist.all_reduce(t)
+        return t.tolist()
+
+
+@dataclass
+class TrainResult:
+    """Where the run wrote its outputs and its last losses."""
+
+    out: Path
+    epochs_done: int
+    train_loss: float
+    val_loss: float | None
+    frames_per_s: float
+    mix: dict[str, Any]
+
+
+def _scale(cfg: TrainConfig) -> tuple[float, float]:
+    return cfg.limits.velocity_scale, cfg.limits.yaw_rate_scale
+
+
+def _validate(model: nn.Module, store: FrameStore | None, cfg: TrainConfig, dist: Dist, bf16: bool) -> float | None:
+    if store is None or len(store.sequences) == 0:
+        return None
+    model.eval()
+    ids = np.arange(len(store.sequences))
+    s = n = 0.0
+    seqs = store.sequences
+    for m in np.unique(seqs.mode):
+        sel = ids[seqs.mode == m][dist.rank :: dist.world]
+        for i in range(0, len(sel), cfg.batch_size):
+            b = assemble(store, sel[i : i + cfg.batch_size], cfg.dataset, _scale(cfg), None, augment=False)
+            ds, dn = sequence_loss(model, b.frames, b.modes, b.targets, b.weights, bf16)
+            s, n = s + ds, n + dn
+    s, n = dist.all_sum([s, n])
+    return s / max(n, 1.0)
+
+
+def _plot(csv_path: Path, png: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader(csv_path.open()))
+    ep = [int(r["epoch"]) for r in rows]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(ep, [float(r["train_loss"]) for r in rows], label="train")
+    val = [(int(r["epoch"]), float(r["val_loss"])) for r in rows if r["val_loss"]]
+    if val:
+        ax.plot(*zip(*val), label="validation")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("L2 loss (scaled actions)")
+    ax.set_yscale("log")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+
+
+def train(model_name: str, data: str | Path, out: str | Path, cfg: TrainConfig | None = None,
+          model_cfg: str | ModelConfig = "default", model_overrides: dict[str, Any] | None = None,
+          resume: bool = False, progress: bool = True) -> TrainResult:
+    """Train `model_name` on the recorded dataset `data`, writing to `out` (see the module doc).
+
+    Raises DatasetError for unusable data, CheckpointError when `out` holds a run and
+    `resume` is False (or holds none and `resume` is True).
+    """
+    cfg = cfg or TrainConfig()
+    out = Path(out)
+    dist = Dist.from_env()
+    threads = cfg.threads or max(1, (os.cpu_count() or 1) // dist.world)
+    torch.set_num_threads(threads)
+    mcfg = model_config(model_name, model_cfg, **(model_overrides or {}))
+    last = out / "last"
+    if resume and not (last / "train_state.pt").is_file():
+        raise CheckpointError(f"{out}: nothing to resume (no last/train_state.pt)")
+    if not resume and (last / "train_state.pt").is_file():
+        raise CheckpointError(f"{out} already holds a training run; pass --resume to continue it "
+                              "or choose another --out")
+    train_store, val_store, meta = load_split(data, mcfg, cfg.dataset)
+    probs = sequence_weights(train_store.sequences, cfg.dataset)
+    mix = mix_report(train_store.sequences, probs)
+    torch.manual_seed(cfg.seed)
+    model = get_spec(model_name).cls(mcfg)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    sched = torch.optim.lr_scheduler.MultiStepLR(opt, cfg.milestones(), cfg.lr_gamma)
+    start_epoch, best = 0, float("inf")
+    if resume:
+        st = torch.load(last / "train_state.pt", map_location="cpu", weights_only=True)
+        if st["model_name"] != model_name or st["model_config"] != json.dumps(mcfg.to_dict(), sort_keys=True):
+            raise CheckpointError(f"{last}: was trained as {st['model_name']} with another config; "
+                                  "resume with the same --model and --config")
+        model.load_state_dict(torch.load(last / "model.pt", map_location="cpu", weights_only=True))
+        opt.load_state_dict(st["optimizer"])
+        sched.load_state_dict(st["scheduler"])
+        torch.set_rng_state(st["torch_rng"])
+        start_epoch, best = int(st["epoch"]), float(st["best"])
+    net: nn.Module = model
+    if dist.world > 1:
+        net = nn.parallel.DistributedDataParallel(model, find_unused_parameters=True)
+    bf16 = cfg.use_bf16()
+    data_info = {"fps": float(meta.get("fps", 15.0)), "stride": cfg.dataset.stride,
+                 "step_hz": float(meta.get("fps", 15.0)) / cfg.dataset.stride, "dataset": str(data)}
+    main = dist.rank == 0
+    if main:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "data_mix.json").write_text(json.dumps(mix, indent=2))
+        (out / "train_config.json").write_text(json.dumps(
+            {"model": model_name, "model_config": mcfg.to_dict(), "train": cfg.to_dict()}, indent=2))
+    csv_path = out / "losses.csv"
+    epochs = range(start_epoch, cfg.epochs)
+    train_loss, val_loss, fps = float("nan"), None, 0.0
+    for epoch in epochs:
+        torch.manual_seed(cfg.seed * 100003 + epoch * 101 + dist.rank)
+        gen = torch.Generator().manual_seed(cfg.seed * 7919 + epoch * 13 + dist.rank)
+        batches = epoch_batches(train_store.sequences, cfg.dataset, cfg.batch_size, cfg.seed, epoch,
+                                dist.rank, dist.world)
+        model.train()
+        s = n = 0.0
+        t0 = time.monotonic()
+
+        def step() -> None:
+            nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            opt.step()
+            opt.zero_grad(set_to_none=True)
+
+        bar = tqdm(batches, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", disable=not (progress and main),
+                   leave=False)
+        for ids in bar:
+            b = assemble(train_store, ids, cfg.dataset, _scale(cfg), gen, augment=True)
+            ds, dn = tbptt_batch(net, b.frames, b.modes, b.targets, b.weights, b.k1, b.k2, step, bf16)
+            s, n = s + ds, n + dn
+            bar.set_postfix(loss=f"{ds / max(dn, 1):.4f}", fps=f"{n / max(time.monotonic() - t0, 1e-9):.0f}")
+        s, n = dist.all_sum([s, n])
+        secs = time.monotonic() - t0
+        fps = n / max(secs, 1e-9)
+        train_loss = s / max(n, 1.0)
+        val_loss = _validate(model, val_store, cfg, dist, bf16)
+        lr = opt.param_groups[0]["lr"]
+        sched.step()
+        if main:
+            new = not csv_path.is_file() or epoch == 0
+            with csv_path.open("w" if new else "a", newline="") as f:
+                w = csv.writer(f)
+                if new:
+                    w.writerow(["epoch", "train_loss", "val_loss", "lr", "frames", "frames_per_s", "seconds"])
+                w.writerow([epoch + 1, f"{train_loss:.6g}", "" if val_loss is None else f"{val_loss:.6g}",
+                            f"{lr:.3g}", int(n), f"{fps:.1f}", f"{secs:.1f}"])
+            _plot(csv_path, out / "losses.png")
+            score = val_loss if val_loss is not None else train_loss
+            if score < best:
+                best = score
+                save_checkpoint(out / "best", model, model_name, cfg.limits, {**data_info, "epoch": epoch + 1})
+            save_checkpoint(last, model, model_name, cfg.limits, {**data_info, "epoch": epoch + 1})
+            state = {"optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+                     "torch_rng": torch.get_rng_state(), "epoch": epoch + 1, "best": best,
+                     "model_name": model_name, "model_config": json.dumps(mcfg.to_dict(), sort_keys=True)}
+            torch.save(state, last / "train_state.pt.tmp")
+            os.replace(last / "train_state.pt.tmp", last / "train_state.pt")
+            log.info("epoch %d: train %.5f val %s, %.0f frames/s", epoch + 1, train_loss, val_loss, fps)
+    return TrainResult(out, cfg.epochs, train_loss, val_loss, fps, mix)

@@ -1,0 +1,150 @@
+"""TBPTT gradient reach, the sequence dataset and sampler, training outputs, exact resume, dataset errors."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+import torch
+
+from controller import build_model
+from controller.dataset import DatasetConfig, load_split
+from controller.errors import CheckpointError, DatasetError
+from controller.sampler import assemble, epoch_batches, sequence_weights
+from controller.tbptt import tbptt_batch
+from controller.train import TrainConfig, train
+from stack.modes import Mode
+
+TINY = {"image_size": 32, "width": 0.125}
+SMALL_DS = DatasetConfig(seq_len=10, k1=5, k2=10, min_seq_len=5, val_fraction=0.34)
+
+
+@pytest.mark.parametrize("name", ["decision", "cnn-lstm", "mf-cnn"])
+@pytest.mark.parametrize(("k1", "k2", "t"), [(5, 10, 14), (5, 10, 19), (3, 7, 11), (4, 4, 7)])
+def test_tbptt_loss_at_t_reaches_t_minus_k2_plus_1_and_not_t_minus_k2(name, k1, k2, t):
+    torch.manual_seed(0)
+    model = build_model(name, "default", **TINY).eval()
+    b, T = 2, t + 1
+    frames = torch.randn(b, T, 1, 3, 32, 32, requires_grad=True)
+    modes = torch.tensor([[0] * T, [1] * T])
+    targets = torch.randn(b, T, 2)
+    weights = torch.zeros(b, T)
+    weights[:, t] = 1.0  # only the loss at step t
+    steps = []
+    tbptt_batch(model, frames, modes, targets, weights, k1, k2, lambda: steps.append(1))
+    assert len(steps) == -(-T // k1)  # one backward + step per k1 predictions
+    reach = frames.grad.abs().sum(dim=(0, 2, 3, 4, 5))
+    depth = min(k2, model.config.frames) if name == "mf-cnn" else k2  # mf-cnn sees 5 frames only
+    assert torch.all(reach[t - depth + 1 : t + 1] > 0), "gradient must reach k2-1 steps back"
+    assert torch.all(reach[: t - depth + 1] == 0), "no gradient k2 or more steps back"
+
+
+def test_tbptt_matches_full_backprop_when_k2_covers_the_sequence():
+    torch.manual_seed(1)
+    model = build_model("decision", "default", **TINY).eval()
+    frames = torch.randn(2, 10, 1, 3, 32, 32)
+    modes = torch.zeros(2, 10, dtype=torch.long)
+    targets = torch.randn(2, 10, 2)
+    weights = torch.zeros(2, 10)
+    weights[:, 9] = 1
+    tbptt_batch(model, frames, modes, targets, weights, 5, 10, lambda: None)
+    g1 = [p.grad.clone() for p in model.parameters() if p.grad is not None]
+    model.zero_grad()
+    out, _, _ = model(frames, modes, model.init_state(2))
+    ((out[:, 9] - targets[:, 9]).pow(2).mean(-1).sum() / 2).backward()
+    g2 = [p.grad.clone() for p in model.parameters() if p.grad is not None]
+    for a, b in zip(g1, g2):
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-6)
+
+
+def test_sequences_split_at_mode_changes_and_elevator_is_tripled(make_dataset, tmp_path):
+    data = make_dataset(tmp_path / "d", episodes=2, frames=80)  # runs of 20 frames = 10 at stride 2
+    cfg = DatasetConfig(seq_len=6, k1=2, k2=4, min_seq_len=3, elevator_factor=2, val_fraction=0)
+    train_store, val, _ = load_split(data, build_model("decision", **TINY).config, cfg)
+    assert val is None
+    seqs = train_store.sequences
+    for i in range(len(seqs)):
+        idx = seqs.idx[i, : seqs.length[i]]
+        assert np.all(train_store.modes[idx] == seqs.mode[i])  # never across a mode change
+        assert np.all(np.diff(idx) == cfg.stride)
+        assert seqs.length[i] <= cfg.window(int(seqs.mode[i]))[0]
+    assert set(seqs.length[seqs.mode == Mode.TAKE_ELEVATOR].tolist()) == {10}  # one window (L=12)
+    fwd = seqs.idx[seqs.mode == Mode.GO_FORWARD]
+    assert set(seqs.length[seqs.mode == Mode.GO_FORWARD].tolist()) == {6}
+    assert len(fwd) == 2 * 2 * 2  # 2 episodes x 2 stride phases x 2 windows (the last aligned to the end)
+    assert cfg.window(Mode.TAKE_ELEVATOR) == (12, 4, 8)
+
+
+def test_resampling_reaches_the_target_mix_and_flip_swaps_turns(synthetic_dataset):
+    cfg = DatasetConfig(seq_len=6, min_seq_len=3, k1=2, k2=4, val_fraction=0, group_by_mode=False,
+                        mode_weights={"go-forward": 0.7, "turn-left": 0.1, "turn-right": 0.1, "take-elevator": 0.1})
+    store, _, _ = load_split(synthetic_dataset, build_model("decision", **TINY).config, cfg)
+    p = sequence_weights(store.sequences, cfg)
+    assert abs(p[store.sequences.mode == 0].sum() - 0.7) < 1e-9
+    batches = epoch_batches(store.sequences, cfg, 8, seed=0, epoch=0)
+    again = epoch_batches(store.sequences, cfg, 8, seed=0, epoch=0)
+    assert len(batches) == len(again) and all(np.array_equal(a, b) for a, b in zip(batches, again))
+    for ids in batches:  # elevator never mixed with other modes
+        el = store.sequences.mode[ids] == Mode.TAKE_ELEVATOR
+        assert el.all() or not el.any()
+    flip = DatasetConfig(**{**cfg.to_dict(), "flip_p": 1.0})
+    left = np.flatnonzero(store.sequences.mode == Mode.TURN_LEFT)[:2]
+    plain = assemble(store, left, cfg, (1.0, 1.0), torch.Generator().manual_seed(0), augment=False)
+    flipped = assemble(store, left, flip, (1.0, 1.0), torch.Generator().manual_seed(0), augment=True)
+    assert torch.all(flipped.modes[plain.weights > 0] == Mode.TURN_RIGHT)
+    torch.testing.assert_close(flipped.targets[..., 1], -plain.targets[..., 1])
+    assert plain.frames.shape[2:] == (1, 3, 32, 32)
+
+
+def test_train_writes_outputs_and_resumes_exactly(make_dataset, tmp_path):
+    data = make_dataset(tmp_path / "data", episodes=3, frames=40, size=32)
+    cfg = TrainConfig(epochs=2, batch_size=8, threads=1, dataset=SMALL_DS)
+    full = train("decision", data, tmp_path / "full", cfg, model_overrides=TINY, progress=False)
+    assert full.val_loss is not None and np.isfinite(full.train_loss)
+    rows = (tmp_path / "full" / "losses.csv").read_text().splitlines()
+    assert rows[0].startswith("epoch,train_loss,val_loss") and len(rows) == 3
+    assert (tmp_path / "full" / "losses.png").stat().st_size > 1000
+    mix = json.loads((tmp_path / "full" / "data_mix.json").read_text())
+    assert set(mix["modes"]) == {m.label for m in Mode}
+    assert (tmp_path / "full" / "best" / "model.pt").stat().st_size < 20e6
+    one = TrainConfig(**{**cfg.__dict__, "epochs": 1})
+    train("decision", data, tmp_path / "part", one, model_overrides=TINY, progress=False)
+    with pytest.raises(CheckpointError, match="--resume"):
+        train("decision", data, tmp_path / "part", cfg, model_overrides=TINY, progress=False)
+    train("decision", data, tmp_path / "part", cfg, model_overrides=TINY, resume=True, progress=False)
+    a = torch.load(tmp_path / "full" / "last" / "model.pt", weights_only=True)
+    b = torch.load(tmp_path / "part" / "last" / "model.pt", weights_only=True)
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
+    assert (tmp_path / "part" / "losses.csv").read_text() .splitlines()[2].split(",")[:3] == \
+        rows[2].split(",")[:3]
+
+
+def test_dataset_errors_are_clear(make_dataset, tmp_path):
+    cfg = SMALL_DS
+    mcfg = build_model("decision", **TINY).config
+    with pytest.raises(DatasetError, match="does not exist"):
+        load_split(tmp_path / "nope", mcfg, cfg)
+    empty = make_dataset(tmp_path / "empty", episodes=1)
+    (empty / "manifest.jsonl").write_text("")
+    with pytest.raises(DatasetError, match="empty"):
+        load_split(empty, mcfg, cfg)
+    no_el = make_dataset(tmp_path / "noel", episodes=2, modes=(0, 1, 2))
+    with pytest.raises(DatasetError, match="take-elevator"):
+        load_split(no_el, mcfg, cfg)
+    ok = DatasetConfig(**{**cfg.to_dict(), "mode_weights": {"go-forward": 1, "turn-left": 1, "turn-right": 1,
+                                                             "take-elevator": 0}})
+    load_split(no_el, mcfg, ok)  # fine once the mode is not needed
+    with pytest.raises(DatasetError, match="smaller than the model input"):
+        load_split(no_el, mcfg.replace(image_size=64), ok)
+    bad = make_dataset(tmp_path / "bad", episodes=1)
+    meta = json.loads((bad / "dataset.json").read_text())
+    meta["image_size"] = [48, 48]
+    (bad / "dataset.json").write_text(json.dumps(meta))
+    with pytest.raises(DatasetError, match="dataset.json says"):
+        load_split(bad, mcfg, cfg)
+    shutil.rmtree(bad / "episodes")
+    with pytest.raises(DatasetError, match="does not exist"):
+        load_split(bad, mcfg, cfg)
