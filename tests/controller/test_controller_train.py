@@ -143,7 +143,7 @@ def test_dataset_errors_are_clear(make_dataset, tmp_path):
     meta = json.loads((bad / "dataset.json").read_text())
     meta["image_size"] = [48, 48]
     (bad / "dataset.json").write_text(json.dumps(meta))
-    with pytest.raises(DatasetError, match="dataset.json says"):
+    with pytest.raises(DatasetError, match=r"dataset\.json says"):
         load_split(bad, mcfg, cfg)
     shutil.rmtree(bad / "episodes")
     with pytest.raises(DatasetError, match="does not exist"):
