@@ -1,0 +1,403 @@
+"""Turn a `World` into a MuJoCo model with `mujoco.MjSpec` (walls, floors, ceilings, objects, elevators).
+
+Walls are extruded from the boundary of each level's walkable area (so junctions and map
+corridors need no special cases); floors and ceilings are slabs over the level's bounding box with
+the elevator shafts cut out. Moving things (Spot, pedestrians, elevator cabins and doors) are mocap
+bodies. Geoms take no part in contacts: collisions are computed in 2D by `sim.geometry`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from shapely.geometry import Point, Polygon
+from shapely.geometry.polygon import orient
+
+from sim.config import CameraConfig, SpotConfig
+from sim.world import ElevatorDesc, MaterialDesc, Obstacle, World
+
+ROBOT_GROUP = 3  # geom group of the robot's own body: hidden from its camera
+CABIN_HEIGHT_M = 2.4
+DOOR_HEIGHT_M = 2.1
+
+
+@dataclass
+class BuiltWorld:
+    """A compiled world: model, data, and the mocap indices of its moving bodies."""
+
+    world: World
+    model: object  # mujoco.MjModel
+    data: object  # mujoco.MjData
+    mocap: dict[str, int] = field(default_factory=dict)  # body name -> mocap index
+    camera_id: int = 0
+    n_geoms: int = 0
+
+    def set_mocap(self, name: str, x: float, y: float, z: float, yaw: float) -> None:
+        """Place a moving body (its frame origin) at (x, y, z) with heading yaw."""
+        i = self.mocap[name]
+        self.data.mocap_pos[i] = (x, y, z)
+        self.data.mocap_quat[i] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+
+
+def _quat_yaw(yaw: float) -> list[float]:
+    return [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+
+
+def _camera_quat(pitch_deg: float) -> list[float]:
+    import mujoco
+
+    p = math.radians(pitch_deg)
+    x_cam = (0.0, -1.0, 0.0)
+    y_cam = (-math.sin(p), 0.0, math.cos(p))
+    z_cam = (-math.cos(p), 0.0, -math.sin(p))
+    mat = np.array([x_cam, y_cam, z_cam]).T.reshape(9)
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, mat)
+    return q.tolist()
+
+
+class _Builder:
+    def __init__(self, world: World) -> None:
+        import mujoco
+
+        self.mj = mujoco
+        self.world = world
+        self.spec = mujoco.MjSpec()
+        self.spec.modelname = "decision_nav_world"
+        self.wb = self.spec.worldbody
+        self.n_geoms = 0
+        self._materials: dict[str, str] = {}
+
+    # --- materials -------------------------------------------------------------------------
+    def material(self, role: str, desc: MaterialDesc) -> str:
+        mj = self.mj
+        if role in self._materials:
+            return self._materials[role]
+        builtin = {
+            "flat": mj.mjtBuiltin.mjBUILTIN_FLAT,
+            "checker": mj.mjtBuiltin.mjBUILTIN_CHECKER,
+            "gradient": mj.mjtBuiltin.mjBUILTIN_GRADIENT,
+        }[desc.builtin]
+        mark = {
+            "none": mj.mjtMark.mjMARK_NONE,
+            "edge": mj.mjtMark.mjMARK_EDGE,
+            "cross": mj.mjtMark.mjMARK_CROSS,
+            "random": mj.mjtMark.mjMARK_RANDOM,
+        }[desc.mark]
+        self.spec.add_texture(
+            name=f"tex_{role}",
+            type=mj.mjtTexture.mjTEXTURE_2D,
+            builtin=builtin,
+            rgb1=list(desc.rgb1),
+            rgb2=list(desc.rgb2),
+            mark=mark,
+            markrgb=list(desc.markrgb),
+            random=float(desc.random),
+            width=64,
+            height=64,
+        )
+        mat = self.spec.add_material(name=f"mat_{role}")
+        mat.textures[mj.mjtTextureRole.mjTEXROLE_RGB] = f"tex_{role}"
+        mat.texuniform = True
+        mat.texrepeat = [desc.repeat_per_m, desc.repeat_per_m]
+        mat.specular = 0.1
+        mat.shininess = 0.1
+        self._materials[role] = f"mat_{role}"
+        return f"mat_{role}"
+
+    def geom(self, body, kind: str, size, pos, *, quat=None, rgba=None, material=None, group=0, fromto=None):
+        mj = self.mj
+        types = {
+            "box": mj.mjtGeom.mjGEOM_BOX,
+            "cylinder": mj.mjtGeom.mjGEOM_CYLINDER,
+            "capsule": mj.mjtGeom.mjGEOM_CAPSULE,
+            "sphere": mj.mjtGeom.mjGEOM_SPHERE,
+        }
+        kw = {"type": types[kind], "size": list(size) + [0.0] * (3 - len(size)), "contype": 0, "conaffinity": 0}
+        kw["group"] = group
+        if fromto is not None:
+            kw["fromto"] = list(fromto)
+        else:
+            kw["pos"] = list(pos)
+        if quat is not None:
+            kw["quat"] = list(quat)
+        if material is not None:
+            kw["material"] = material
+        if rgba is not None:
+            kw["rgba"] = list(rgba)
+        self.n_geoms += 1
+        return body.add_geom(**kw)
+
+    # --- static structure -------------------------------------------------------------------
+    def walls(self, level: float) -> None:
+        w = self.world
+        z0 = w.level_z(level)
+        t = w.wall_thickness_m
+        wall_mat = self.material("wall", w.appearance.wall)
+        elev_mat = self.material("elevator", w.appearance.elevator)
+        cabins = [e.interior().boundary for e in w.elevators if level in e.levels]
+        area = orient(w.full_walkable(level).buffer(0), 1.0)
+        polys = list(area.geoms) if hasattr(area, "geoms") else [area]
+        for poly in polys:
+            poly = orient(poly.simplify(0.02), 1.0)
+            for ring in (poly.exterior, *poly.interiors):
+                pts = np.asarray(ring.coords)
+                for p, q in itertools.pairwise(pts):
+                    d = q - p
+
+                    length = float(np.hypot(*d))
+                    if length < 1e-3:
+                        continue
+                    out = np.array([d[1], -d[0]]) / length  # right of the direction: outside the area
+                    mid = (p + q) / 2 + out * t / 2
+                    yaw = math.atan2(d[1], d[0])
+                    on_cabin = any(c.distance(Point(*((p + q) / 2))) < 0.02 for c in cabins)
+                    self.geom(
+                        self.wb,
+                        "box",
+                        (length / 2, t / 2, w.level_height_m / 2),
+                        (mid[0], mid[1], z0 + w.level_height_m / 2),
+                        quat=_quat_yaw(yaw),
+                        material=elev_mat if on_cabin else wall_mat,
+                    )
+
+    def slabs(self, level: float) -> None:
+        """Floor and ceiling: boxes over the bounding box minus the shafts (a grid decomposition)."""
+        w = self.world
+        z0 = w.level_z(level)
+        area = w.full_walkable(level)
+        minx, miny, maxx, maxy = area.buffer(w.wall_thickness_m + 0.05).bounds
+        holes = [e.shaft().bounds for e in w.elevators if level in e.levels]
+        xs = sorted({minx, maxx, *(h[0] for h in holes), *(h[2] for h in holes)})
+        ys = sorted({miny, maxy, *(h[1] for h in holes), *(h[3] for h in holes)})
+        floor_mat = self.material("floor", w.appearance.floor)
+        ceil_mat = self.material("ceiling", w.appearance.ceiling)
+        for j in range(len(ys) - 1):
+            # merge consecutive cells of a row that are not holes
+            run_start = None
+            for i in range(len(xs)):
+                inside = False
+                if i < len(xs) - 1:
+                    cx, cy = (xs[i] + xs[i + 1]) / 2, (ys[j] + ys[j + 1]) / 2
+                    inside = any(h[0] <= cx <= h[2] and h[1] <= cy <= h[3] for h in holes)
+                    if not inside and run_start is None:
+                        run_start = i
+                if (inside or i == len(xs) - 1) and run_start is not None:
+                    x0, x1, y0, y1 = xs[run_start], xs[i], ys[j], ys[j + 1]
+                    hx, hy = (x1 - x0) / 2, (y1 - y0) / 2
+                    if hx > 1e-4 and hy > 1e-4:
+                        c = ((x0 + x1) / 2, (y0 + y1) / 2)
+                        self.geom(self.wb, "box", (hx, hy, 0.05), (c[0], c[1], z0 - 0.05), material=floor_mat)
+                        self.geom(
+                            self.wb, "box", (hx, hy, 0.05), (c[0], c[1], z0 + w.ceiling_m + 0.05), material=ceil_mat
+                        )
+                    run_start = None
+
+    def door(self, d) -> None:
+        w = self.world
+        z0 = w.level_z(d.level)
+        mat = self.material("door", w.appearance.door)
+        fx, fy = math.cos(d.yaw), math.sin(d.yaw)
+        yaw = d.yaw + math.pi / 2
+        self.geom(
+            self.wb,
+            "box",
+            (d.width_m / 2, 0.02, d.height_m / 2),
+            (d.x + fx * 0.01, d.y + fy * 0.01, z0 + d.height_m / 2),
+            quat=_quat_yaw(yaw),
+            material=mat,
+        )
+        hx, hy = d.x + fx * 0.04 - fy * d.width_m * 0.38, d.y + fy * 0.04 + fx * d.width_m * 0.38
+        self.geom(
+            self.wb, "box", (0.05, 0.02, 0.015), (hx, hy, z0 + 1.0), quat=_quat_yaw(yaw), rgba=(0.8, 0.8, 0.75, 1)
+        )
+
+    # --- objects ------------------------------------------------------------------------------
+    def obstacle(self, o: Obstacle) -> str | None:
+        w = self.world
+        z0 = w.level_z(o.level)
+        rgba = (*o.rgb, 1.0)
+        rgba2 = (*o.rgb2, 1.0)
+        if o.kind == "pedestrian":
+            body = self.wb.add_body(name=o.name, mocap=True, pos=[o.x, o.y, z0], quat=_quat_yaw(o.yaw))
+            self.person(body, o.height_m, rgba, rgba2)
+            return o.name
+        parent = self.wb
+        pos0 = (0.0, 0.0, 0.0)
+        if o.dynamic:
+            parent = self.wb.add_body(name=o.name, mocap=True, pos=[o.x, o.y, z0], quat=_quat_yaw(o.yaw))
+        else:
+            pos0 = (o.x, o.y, z0)
+        q = None if o.dynamic else _quat_yaw(o.yaw)
+        if o.kind == "basket":
+            self.geom(
+                parent,
+                "cylinder",
+                (o.radius_m, o.height_m / 2),
+                (pos0[0], pos0[1], pos0[2] + o.height_m / 2),
+                rgba=rgba,
+            )
+            self.geom(
+                parent, "cylinder", (o.radius_m * 0.85, 0.004), (pos0[0], pos0[1], pos0[2] + o.height_m), rgba=rgba2
+            )
+        elif o.kind == "box":
+            s = o.radius_m / math.sqrt(2)
+            self.geom(
+                parent, "box", (s, s, o.height_m / 2), (pos0[0], pos0[1], pos0[2] + o.height_m / 2), quat=q, rgba=rgba
+            )
+        elif o.kind == "poster":
+            self.geom(
+                parent,
+                "box",
+                (0.01, o.height_m / 2, o.height_m * 0.35),
+                (pos0[0], pos0[1], pos0[2] + 1.45),
+                quat=q,
+                rgba=rgba,
+            )
+        elif o.kind == "bin":
+            self.geom(
+                parent,
+                "cylinder",
+                (o.radius_m, o.height_m / 2),
+                (pos0[0], pos0[1], pos0[2] + o.height_m / 2),
+                rgba=rgba,
+            )
+        elif o.kind == "plant":
+            self.geom(parent, "cylinder", (o.radius_m * 0.7, 0.2), (pos0[0], pos0[1], pos0[2] + 0.2), rgba=rgba2)
+            self.geom(
+                parent,
+                "sphere",
+                (o.radius_m,),
+                (pos0[0], pos0[1], pos0[2] + 0.4 + o.radius_m * 0.8),
+                rgba=(0.15, 0.45, 0.15, 1),
+            )
+        else:
+            raise ValueError(f"unknown obstacle kind {o.kind!r}")
+        return o.name if o.dynamic else None
+
+    def person(self, body, height: float, shirt, pants) -> None:
+        """A person of `height` m made of capsules (legs, torso, arms) and a head, facing +x."""
+        s = height / 1.75
+        skin = (0.85, 0.68, 0.55, 1.0)
+        for side in (-1, 1):
+            y = 0.1 * side * s
+            self.geom(body, "capsule", (0.07 * s,), None, fromto=(0, y, 0.08 * s, 0, y, 0.85 * s), rgba=pants)
+            self.geom(
+                body,
+                "capsule",
+                (0.045 * s,),
+                None,
+                fromto=(0, 0.24 * side * s, 1.42 * s, 0.03, 0.27 * side * s, 0.85 * s),
+                rgba=shirt,
+            )
+        self.geom(body, "capsule", (0.17 * s,), None, fromto=(0, 0, 1.0 * s, 0, 0, 1.35 * s), rgba=shirt)
+        self.geom(body, "sphere", (0.11 * s,), (0, 0, 1.63 * s), rgba=skin)
+
+    def elevator(self, e: ElevatorDesc) -> list[str]:
+        w = self.world
+        mat = self.material("elevator", w.appearance.elevator)
+        z0 = w.level_z(e.levels[0])
+        cabin = self.wb.add_body(name=f"{e.name}_cabin", mocap=True, pos=[e.x, e.y, z0], quat=_quat_yaw(e.yaw))
+        h = e.inner_m / 2
+        self.geom(cabin, "box", (h, h, 0.03), (0, 0, -0.03), material=mat)
+        self.geom(cabin, "box", (h, h, 0.03), (0, 0, CABIN_HEIGHT_M + 0.03), rgba=(0.95, 0.95, 0.9, 1))
+        names = [f"{e.name}_cabin"]
+        door_mat = self.material("elevator", w.appearance.elevator)
+        for side in ("l", "r"):
+            name = f"{e.name}_door_{side}"
+            body = self.wb.add_body(name=name, mocap=True, pos=[e.x, e.y, z0], quat=_quat_yaw(e.yaw))
+            self.geom(
+                body,
+                "box",
+                (0.02, e.door_width_m / 4 + 0.01, DOOR_HEIGHT_M / 2),
+                (0, 0, DOOR_HEIGHT_M / 2),
+                material=door_mat,
+                rgba=(0.6, 0.62, 0.66, 1),
+            )
+            names.append(name)
+        # lintels above the doorway on every level served
+        for level in e.levels:
+            zl = w.level_z(level)
+            top = w.level_height_m - DOOR_HEIGHT_M
+            cx, cy = e.to_world(e.door_line_u(), 0.0)
+            self.geom(
+                self.wb,
+                "box",
+                (e.wall_m / 2 + 0.01, e.door_width_m / 2 + 0.02, top / 2),
+                (cx, cy, zl + DOOR_HEIGHT_M + top / 2),
+                quat=_quat_yaw(e.yaw),
+                material=mat,
+            )
+        return names
+
+    def spot(self, spot: SpotConfig, cam: CameraConfig) -> int:
+        body = self.wb.add_body(name="spot", mocap=True, pos=[0, 0, 0])
+        self.geom(
+            body,
+            "box",
+            (spot.length_m / 2, spot.width_m / 2, 0.12),
+            (0, 0, 0.5),
+            rgba=(0.95, 0.8, 0.1, 1),
+            group=ROBOT_GROUP,
+        )
+        body.add_camera(name="front", pos=[cam.x_m, 0.0, cam.z_m], quat=_camera_quat(cam.pitch_deg), fovy=cam.vfov_deg)
+        return 0
+
+    def lighting(self) -> None:
+        mj = self.mj
+        lit = self.world.lighting
+        tint = np.asarray(lit.tint)
+        hl = self.spec.visual.headlight
+        hl.ambient = (tint * lit.ambient).tolist()
+        hl.diffuse = (tint * lit.headlight).tolist()
+        hl.specular = [0.0, 0.0, 0.0]
+        for i, (direction, intensity) in enumerate(lit.directional):
+            self.wb.add_light(
+                name=f"sun{i}",
+                type=mj.mjtLightType.mjLIGHT_DIRECTIONAL,
+                dir=list(direction),
+                diffuse=(tint * intensity).tolist(),
+                specular=[0.0, 0.0, 0.0],
+                castshadow=False,
+            )
+
+
+def build_world(world: World, spot: SpotConfig | None = None, camera: CameraConfig | None = None) -> BuiltWorld:
+    """Compile a `World` (plus Spot and its front camera) into a MuJoCo model and data."""
+    import mujoco
+
+    spot = spot or SpotConfig()
+    camera = camera or CameraConfig()
+    b = _Builder(world)
+    b.spec.visual.quality.offsamples = 0
+    b.spec.visual.global_.offwidth = max(camera.width, 64)
+    b.spec.visual.global_.offheight = max(camera.height, 64)
+    b.lighting()
+    for level in world.levels:
+        b.walls(level)
+        b.slabs(level)
+    for d in world.doors:
+        b.door(d)
+    dynamic = []
+    for o in world.obstacles:
+        name = b.obstacle(o)
+        if name:
+            dynamic.append(name)
+    for e in world.elevators:
+        dynamic += b.elevator(e)
+    b.spot(spot, camera)
+    dynamic.append("spot")
+    model = b.spec.compile()
+    data = mujoco.MjData(model)
+    mocap = {name: int(model.body(name).mocapid[0]) for name in dynamic}
+    built = BuiltWorld(world, model, data, mocap, camera_id=model.camera("front").id, n_geoms=b.n_geoms)
+    mujoco.mj_kinematics(model, data)
+    return built
+
+
+def walkable_polygon(world: World, level: float) -> Polygon:
+    """The walkable area of a level including cabins (for collision checks and plots)."""
+    return world.full_walkable(level)

@@ -1,0 +1,148 @@
+"""Offscreen OpenGL for MuJoCo: EGL first, OSMesa as the fallback, a clear error when neither works.
+
+`MUJOCO_GL` (egl | osmesa) forces a backend. Rendering settings follow DESIGN.md section 7:
+no multisampling (offsamples 0 is set in the model), no shadows, reflections or skybox, and
+`LP_NUM_THREADS=0` (single-threaded llvmpipe) unless the caller set it.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+import os
+import sys
+
+import numpy as np
+
+from sim.errors import RenderBackendError
+
+log = logging.getLogger(__name__)
+
+INSTALL_HINT = (
+    "install the Mesa offscreen libraries: `sudo apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri "
+    "libgles2 libosmesa6` (or run `make system-deps`), then retry; MUJOCO_GL=egl or MUJOCO_GL=osmesa "
+    "forces one backend"
+)
+
+_backend: str | None = None
+_context_cls = None
+
+
+def _purge_opengl() -> None:
+    """Forget PyOpenGL modules so that another platform can be loaded (it is fixed at import)."""
+    for name in list(sys.modules):
+        if name == "OpenGL" or name.startswith("OpenGL.") or name.startswith(("mujoco.egl", "mujoco.osmesa")):
+            del sys.modules[name]
+
+
+def _try_backend(name: str):
+    os.environ["PYOPENGL_PLATFORM"] = name
+    module = importlib.import_module(f"mujoco.{name}")
+    ctx = module.GLContext(16, 16)  # probe: raises when the library or a device is missing
+    ctx.free()
+    return module.GLContext
+
+
+def gl_backend() -> str:
+    """The name of the working backend ("egl" or "osmesa"), probing once per process."""
+    global _backend, _context_cls
+    if _backend is not None:
+        return _backend
+    os.environ.setdefault("LP_NUM_THREADS", "0")
+    forced = os.environ.get("MUJOCO_GL", "").strip().lower()
+    candidates = [forced] if forced in ("egl", "osmesa") else ["egl", "osmesa"]
+    errors = []
+    for name in candidates:
+        try:
+            _context_cls = _try_backend(name)
+            _backend = name
+            os.environ.setdefault("MUJOCO_GL", name)
+            log.debug("offscreen OpenGL backend: %s", name)
+            return name
+        except Exception as err:
+            errors.append(f"{name}: {type(err).__name__}: {err}")
+            _purge_opengl()
+            os.environ.pop("PYOPENGL_PLATFORM", None)
+    raise RenderBackendError(f"no offscreen OpenGL backend works ({'; '.join(errors)}); {INSTALL_HINT}")
+
+
+class GLContext:
+    """One offscreen context of the selected backend (see `gl_backend`)."""
+
+    def __init__(self, width: int, height: int) -> None:
+        gl_backend()
+        self._ctx = _context_cls(width, height)
+        self._ctx.make_current()
+
+    def make_current(self) -> None:
+        self._ctx.make_current()
+
+    def free(self) -> None:
+        if self._ctx is not None:
+            self._ctx.free()
+            self._ctx = None
+
+
+class Renderer:
+    """Renders a model's camera into (H, W, 3) uint8 arrays; owns its MjrContext, shares a GLContext.
+
+    `set_model` swaps in a new model (a new episode's world) without making a new GL context.
+    """
+
+    def __init__(self, width: int, height: int, max_geoms: int = 400) -> None:
+        import mujoco
+
+        self._mj = mujoco
+        self.width, self.height = width, height
+        self._max_geoms = max_geoms
+        self._gl = GLContext(width, height)
+        self._model = None
+        self._mjr = None
+        self._scene = None
+        self._opt = mujoco.MjvOption()
+        self._opt.geomgroup[3] = 0  # the robot's own body (sim.builder.ROBOT_GROUP)
+        self._pert = mujoco.MjvPerturb()
+        self._cam = mujoco.MjvCamera()
+        self._rect = mujoco.MjrRect(0, 0, width, height)
+
+    def set_model(self, model) -> None:
+        """Use this compiled model from now on (frees the previous model's GPU resources)."""
+        mj = self._mj
+        self._gl.make_current()
+        if self._mjr is not None:
+            self._mjr.free()
+        model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
+        model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
+        self._model = model
+        self._mjr = mj.MjrContext(model, mj.mjtFontScale.mjFONTSCALE_50)
+        mj.mjr_setBuffer(mj.mjtFramebuffer.mjFB_OFFSCREEN, self._mjr)
+        self._scene = mj.MjvScene(model, maxgeom=self._max_geoms)
+        for flag in (mj.mjtRndFlag.mjRND_SHADOW, mj.mjtRndFlag.mjRND_REFLECTION, mj.mjtRndFlag.mjRND_SKYBOX):
+            self._scene.flags[flag] = 0
+
+    def render(self, data, camera: int | str = 0, out: np.ndarray | None = None) -> np.ndarray:
+        """The image of a fixed camera (id or name) for `data` (kinematics must be current): (H, W, 3) uint8."""
+        mj = self._mj
+        if self._model is None:
+            raise RuntimeError("Renderer.set_model must be called before render")
+        if isinstance(camera, str):
+            camera = mj.mj_name2id(self._model, mj.mjtObj.mjOBJ_CAMERA, camera)
+        self._cam.type = mj.mjtCamera.mjCAMERA_FIXED
+        self._cam.fixedcamid = camera
+        self._gl.make_current()
+        mj.mjv_updateScene(self._model, data, self._opt, self._pert, self._cam, mj.mjtCatBit.mjCAT_ALL, self._scene)
+        mj.mjr_render(self._rect, self._scene, self._mjr)
+        buf = out if out is not None else np.empty((self.height, self.width, 3), np.uint8)
+        mj.mjr_readPixels(buf, None, self._rect, self._mjr)
+        return np.flipud(buf).copy() if out is None else np.flipud(buf)
+
+    def close(self) -> None:
+        """Free the GPU resources (idempotent)."""
+        if self._mjr is not None:
+            self._gl.make_current()
+            self._mjr.free()
+            self._mjr = None
+        if self._gl is not None:
+            self._gl.free()
+            self._gl = None
+        self._model = None

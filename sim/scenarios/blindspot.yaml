@@ -1,0 +1,3 @@
+task: blindspot
+description: the paper's blindspot task with default conditions
+params: {}

@@ -1,0 +1,3 @@
+task: corridor
+description: the paper's corridor task with default conditions
+params: {}

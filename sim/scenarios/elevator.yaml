@@ -1,0 +1,3 @@
+task: elevator
+description: the paper's elevator task with default conditions
+params: {}

@@ -1,0 +1,3 @@
+task: loop
+description: the paper's loop task with default conditions
+params: {}

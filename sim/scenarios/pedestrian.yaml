@@ -1,0 +1,3 @@
+task: pedestrian
+description: the paper's pedestrian task with default conditions
+params: {}

@@ -1,0 +1,236 @@
+"""`SimSession`: one world + kinematic Spot + camera, the low-level handle for the stack and emulator.
+
+Not thread-safe (callers lock). `NavEnv` and the tasks are built on it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.prepared import prep
+
+from sim.builder import BuiltWorld, build_world
+from sim.config import SessionConfig
+from sim.elevator import ElevatorCar
+from sim.geometry import footprint, rect_point_distance
+from sim.spot import FixSource, KinematicSpot, Odometry, wrap_angle
+from sim.world import World
+
+
+@dataclass
+class Clearance:
+    """Distances from the footprint: nearest obstacle (name, m) and walls (m)."""
+
+    obstacle_name: str | None
+    obstacle_m: float
+    wall_m: float
+
+
+class SimSession:
+    """Owns one compiled world, the kinematic Spot, its camera, odometry and fixes.
+
+    start: (x, y, yaw, level). `render=False` skips all OpenGL (headless experts and tests).
+    """
+
+    def __init__(
+        self,
+        world: World,
+        config: SessionConfig | None = None,
+        *,
+        start: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0),
+        seed: int | None = None,
+        render: bool = True,
+        renderer=None,
+    ) -> None:
+        self.world = world
+        self.config = config or SessionConfig()
+        self.rng = np.random.default_rng(seed)
+        self.built: BuiltWorld = build_world(world, self.config.spot, self.config.camera)
+        self.spot = KinematicSpot(self.config.spot, start[0], start[1], start[2])
+        self.level = float(start[3])
+        self.time_s = 0.0
+        self.odom = Odometry(self.config.odometry, self.rng, start[0], start[1], start[2])
+        self.fixes = FixSource(self.config.fix, self.rng)
+        self.blocked = False
+        self.cars = {e.name: ElevatorCar(e, e.levels[0]) for e in world.elevators}
+        self._riding: str | None = None
+        # dynamic obstacle state: name -> [x, y, level, radius, collides]
+        self.objects = {o.name: [o.x, o.y, o.level, o.radius_m, o.collides] for o in world.obstacles}
+        self._areas = {}
+        for level in world.levels:
+            area = world.full_walkable(level)
+            self._areas[level] = (area, prep(area), area.boundary)
+        self._owns_renderer = False
+        self.renderer = None
+        if render:
+            if renderer is None:
+                from sim.gl import Renderer
+
+                renderer = Renderer(self.config.camera.width, self.config.camera.height)
+                self._owns_renderer = True
+            self.renderer = renderer
+            self.renderer.set_model(self.built.model)
+        self._sync()
+
+    # --- commands and time -----------------------------------------------------------------
+    def apply_command(self, v: float, yaw_rate: float) -> tuple[float, float]:
+        """Set the (velocity m/s, yaw rate rad/s) command; returns it clipped to the Spot limits."""
+        return self.spot.command(v, yaw_rate)
+
+    def advance(self, dt: float | None = None) -> None:
+        """Move the world forward by dt seconds (default: the control period)."""
+        dt = self.config.dt_s if dt is None else float(dt)
+        n = max(1, math.ceil(dt / self.config.spot.substep_s - 1e-9))
+        h = dt / n
+        self.blocked = False
+        for _ in range(n):
+            self.spot.velocity_step(h)
+            x, y, yaw = self.spot.pose_after(h)
+            if self._pose_free(x, y, yaw):
+                v, w = self.spot.v, self.spot.w
+                self.spot.x, self.spot.y, self.spot.yaw = x, y, yaw
+                self.odom.integrate(v, w, h, self.config.dt_s)
+            else:
+                self.spot.stop()
+                self.blocked = True
+            self._update_cars(h)
+            self.time_s += h
+        self._sync()
+
+    def _update_cars(self, h: float) -> None:
+        for name, car in self.cars.items():
+            inside = car.at_level and car.level == self.level and self.inside_cabin(name)
+            arrived = car.update(h, self.world.level_z)
+            if car.moving and (self._riding == name or inside):
+                self._riding = name
+            if arrived and self._riding == name:
+                self.level = car.level
+                self._riding = None
+
+    def _pose_free(self, x: float, y: float, yaw: float) -> bool:
+        c = self.config.spot
+        foot = footprint(x, y, yaw, c.length_m, c.width_m)
+        _, prepared, _ = self._areas[self.level]
+        if not prepared.contains(foot):
+            return False
+        return not any(b.intersects(foot) for b in self.barriers())
+
+    def barriers(self):
+        """Closed-door segments on the robot's level (they block like walls)."""
+        out = []
+        for car in self.cars.values():
+            if car.at_level and car.level == self.level:
+                out += car.barriers()
+            elif self.level in car.desc.levels and self._riding != car.desc.name:
+                out += _closed(car)
+        return out
+
+    # --- state ---------------------------------------------------------------------------------
+    def pose(self) -> tuple[float, float, float, float]:
+        """True pose (x m, y m, yaw rad, level)."""
+        return (self.spot.x, self.spot.y, self.spot.yaw, self.level)
+
+    def odometry(self) -> tuple[float, float, float]:
+        """Drifting odometry (x, y, yaw) in the world frame (equal to the truth at the start)."""
+        return (self.odom.x, self.odom.y, self.odom.yaw)
+
+    def velocity(self) -> tuple[float, float]:
+        """Actual body velocities (m/s, rad/s)."""
+        return (self.spot.v, self.spot.w)
+
+    def poll_fix(self) -> tuple[float, float] | None:
+        """A coarse position fix if one is due now."""
+        return self.fixes.poll(self.time_s, self.spot.x, self.spot.y)
+
+    def teleport(self, x: float, y: float, yaw: float, level: float | None = None) -> None:
+        """Put the robot somewhere else (a human intervention); odometry gets the same displacement."""
+        self.odom.shift(x - self.spot.x, y - self.spot.y, wrap_angle(yaw - self.spot.yaw))
+        self.spot.x, self.spot.y, self.spot.yaw = float(x), float(y), float(yaw)
+        self.spot.stop()
+        if level is not None:
+            self.level = float(level)
+        self._sync()
+
+    def move_object(self, name: str, x: float, y: float, yaw: float = 0.0) -> None:
+        """Move a dynamic object (a pedestrian) on its level."""
+        obj = self.objects[name]
+        obj[0], obj[1] = float(x), float(y)
+        if name in self.built.mocap:
+            self.built.set_mocap(name, x, y, self.world.level_z(obj[2]), yaw)
+
+    def inside_cabin(self, name: str) -> bool:
+        """Whether the whole footprint is on the cabin floor of elevator `name`."""
+        c = self.config.spot
+        foot = footprint(self.spot.x, self.spot.y, self.spot.yaw, c.length_m, c.width_m)
+        return self.cars[name].desc.interior().buffer(1e-6).contains(foot)
+
+    def clearance(self) -> Clearance:
+        """Distances from the footprint to the nearest colliding object and to the walls/doors."""
+        c = self.config.spot
+        x, y, yaw = self.spot.x, self.spot.y, self.spot.yaw
+        best, best_d = None, math.inf
+        names = [n for n, o in self.objects.items() if o[4] and o[2] == self.level]
+        if names:
+            arr = np.array([self.objects[n][:4] for n in names], dtype=float)
+            d = rect_point_distance(x, y, yaw, c.length_m, c.width_m, arr[:, 0], arr[:, 1]) - arr[:, 3]
+            i = int(np.argmin(d))
+            best, best_d = names[i], float(d[i])
+        foot = footprint(x, y, yaw, c.length_m, c.width_m)
+        _, _, boundary = self._areas[self.level]
+        wall = float(shapely.distance(boundary, foot))
+        for b in self.barriers():
+            wall = min(wall, float(shapely.distance(b, foot)))
+        return Clearance(best, best_d, wall)
+
+    def collision(self) -> bool:
+        """Closer than the collision distances to an object or a wall."""
+        cl = self.clearance()
+        return cl.obstacle_m < self.config.collision_distance_m or cl.wall_m < self.config.wall_collision_distance_m
+
+    # --- rendering -------------------------------------------------------------------------------
+    def _sync(self) -> None:
+        """Push robot, cabins and doors into the MuJoCo state and update kinematics."""
+        import mujoco
+
+        b = self.built
+        lz = self.world.level_z
+        z = lz(self.level)
+        if self._riding is not None:
+            z = self.cars[self._riding].z(lz)
+        b.set_mocap("spot", self.spot.x, self.spot.y, z, self.spot.yaw)
+        for name, car in self.cars.items():
+            e = car.desc
+            cz = car.z(lz)
+            b.set_mocap(f"{name}_cabin", e.x, e.y, cz, e.yaw)
+            (l0, l1), (r0, r1) = car.panel_spans()
+            u = e.door_line_u()
+            for side, (v0, v1) in (("l", (l0, l1)), ("r", (r0, r1))):
+                px, py = e.to_world(u, (v0 + v1) / 2)
+                b.set_mocap(f"{name}_door_{side}", px, py, cz, e.yaw)
+        mujoco.mj_kinematics(b.model, b.data)
+        mujoco.mj_camlight(b.model, b.data)
+
+    def render(self) -> np.ndarray:
+        """The front camera frame: (H, W, 3) uint8."""
+        if self.renderer is None:
+            raise RuntimeError("this session was made with render=False")
+        return self.renderer.render(self.built.data, self.built.camera_id)
+
+    def close(self) -> None:
+        """Free the renderer if this session made it."""
+        if self._owns_renderer and self.renderer is not None:
+            self.renderer.close()
+        self.renderer = None
+
+
+def _closed(car: ElevatorCar):
+    """The doorway of a level the cabin is not at: closed."""
+    from shapely.geometry import LineString
+
+    e = car.desc
+    w = e.door_width_m / 2 + 0.05
+    u = e.door_line_u()
+    return [LineString([e.to_world(u, -w), e.to_world(u, w)])]
