@@ -1,0 +1,441 @@
+"""The emulated Spot's state machine: clock, e-stop, lease, power, mobility, driven by a `SimWorld`.
+
+No gRPC here: `services.py` turns requests into calls on `EmulatedRobot` and its answers into
+replies. All methods are thread-safe (one lock); a physics thread calls `step(dt)`, which
+applies a velocity command only while it is valid: motors on, standing, e-stop released, lease
+held, and the robot clock before the command's end time. Otherwise the world gets (0, 0).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+import math
+import random
+import threading
+import time
+import uuid
+from dataclasses import dataclass, field
+
+from bosdyn.api import estop_pb2, lease_pb2
+from bosdyn.client.lease import Lease
+
+from supervisor.world import Pose2D, SimWorld, read_pose
+
+log = logging.getLogger(__name__)
+
+LEVEL_NONE = estop_pb2.ESTOP_LEVEL_NONE
+LEVEL_CUT = estop_pb2.ESTOP_LEVEL_CUT
+REQUIRED_ROLE = "PDB_rooted"
+BODY = "body"
+
+
+@dataclass(frozen=True)
+class EmulatorConfig:
+    """Settings of the emulated robot and its server."""
+
+    username: str = "user"
+    password: str = "password"
+    serial_number: str = "EMU-SPOT-0001"
+    nickname: str = "spot-emulator"
+    host: str = "127.0.0.1"
+    port: int = 0
+    """TCP port; 0 picks a free one."""
+    physics_rate_hz: float = 50.0
+    max_command_horizon_s: float = 3.0
+    """A velocity command ending further ahead of the robot clock than this is TOO_DISTANT."""
+    image_sources: tuple[str, ...] = ("frontleft_fisheye_image",)
+    """Names under which the world's camera is served (RGB, raw)."""
+
+    def __post_init__(self) -> None:
+        if not self.username or not self.password:
+            raise ValueError("EmulatorConfig.username and password must be non-empty")
+        if not 0 <= int(self.port) <= 65535:
+            raise ValueError(f"EmulatorConfig.port must be in [0, 65535], got {self.port}")
+        if not (math.isfinite(self.physics_rate_hz) and 1.0 <= self.physics_rate_hz <= 1000.0):
+            raise ValueError(f"EmulatorConfig.physics_rate_hz must be in [1, 1000], got {self.physics_rate_hz}")
+        if not (math.isfinite(self.max_command_horizon_s) and self.max_command_horizon_s > 0):
+            raise ValueError(f"EmulatorConfig.max_command_horizon_s must be > 0, got {self.max_command_horizon_s}")
+        if not self.image_sources or not all(isinstance(s, str) and s for s in self.image_sources):
+            raise ValueError(f"EmulatorConfig.image_sources must be non-empty names, got {self.image_sources!r}")
+
+
+@dataclass
+class _Endpoint:
+    proto: estop_pb2.EstopEndpoint
+    level: int = LEVEL_CUT
+    last_valid: float = field(default_factory=time.monotonic)
+    challenge: int = field(default_factory=lambda: random.getrandbits(63))
+
+    @property
+    def timeout(self) -> float:
+        return self.proto.timeout.seconds + self.proto.timeout.nanos * 1e-9
+
+
+@dataclass
+class _Velocity:
+    vx: float
+    vrot: float
+    end_time: float  # robot clock, seconds
+    command_id: int
+
+
+def _response_to(challenge: int) -> int:
+    return ctypes.c_ulonglong(~challenge).value
+
+
+class EmulatedRobot:
+    """The robot behind the emulator's services (see the module docstring)."""
+
+    def __init__(self, world: SimWorld, config: EmulatorConfig | None = None) -> None:
+        self.world = world
+        self.config = config or EmulatorConfig()
+        self.lock = threading.RLock()
+        self.clock_skew = 0.0  # robot clock = time.time() + clock_skew
+        self.clock_identifier = uuid.uuid4().hex
+        self.link_dropped = False
+        self._tokens: set[str] = set()
+        self._estop_config = estop_pb2.EstopConfig(unique_id=uuid.uuid4().hex[:8])
+        self._estop_config.endpoints.add(role=REQUIRED_ROLE, unique_id=uuid.uuid4().hex[:8])
+        self._endpoints: dict[str, _Endpoint] = {}
+        self._estop_tripped = ""  # external trip reason (fault injection)
+        self._estop_reason = "no e-stop endpoint registered"
+        self._lease_epoch = uuid.uuid4().hex[:12]
+        self._lease_root = 0
+        self._lease: lease_pb2.Lease | None = None  # newest lease seen for "body"
+        self._lease_owner = lease_pb2.LeaseOwner()
+        self._lease_revoked = False
+        self.motors_on = False
+        self.standing = False
+        self._velocity: _Velocity | None = None
+        self._next_command_id = 1
+        self._commands: dict[int, str] = {}  # id -> kind ("stand", "sit", "velocity", "stop")
+        self._last_command_id = 0
+        self._power_id = 0
+        self.pose = read_pose(world.odometry())
+        self.velocity = (0.0, 0.0, 0.0)  # vx, vy, vyaw in the odom frame
+        self.applied = (0.0, 0.0)  # last (velocity, yaw rate) handed to the world
+        self.events: list[str] = []  # what happened, for `status` and tests
+
+    # ------------------------------------------------------------------ time
+    def robot_time(self) -> float:
+        """The robot's clock (wall clock plus the injected skew), seconds."""
+        return time.time() + self.clock_skew
+
+    def _event(self, text: str) -> None:
+        log.info("emulator: %s", text)
+        self.events.append(text)
+        del self.events[:-50]
+
+    # ------------------------------------------------------------------ auth
+    def authenticate(self, username: str, password: str) -> str | None:
+        """A new token for valid credentials, else None (credentials are never logged)."""
+        if username == self.config.username and password == self.config.password:
+            token = uuid.uuid4().hex
+            with self.lock:
+                self._tokens.add(token)
+            return token
+        return None
+
+    def refresh_token(self, token: str) -> str | None:
+        with self.lock:
+            return token if token in self._tokens else None
+
+    def token_valid(self, token: str) -> bool:
+        with self.lock:
+            return token in self._tokens
+
+    # ----------------------------------------------------------------- estop
+    def estop_config(self) -> estop_pb2.EstopConfig:
+        with self.lock:
+            return estop_pb2.EstopConfig.FromString(self._estop_config.SerializeToString())
+
+    def set_estop_config(self, config: estop_pb2.EstopConfig, target_id: str) -> int:
+        """Replace the e-stop configuration; a SetEstopConfigResponse status."""
+        with self.lock:
+            if target_id != self._estop_config.unique_id:
+                return estop_pb2.SetEstopConfigResponse.STATUS_INVALID_ID
+            if self.motors_on:
+                return estop_pb2.SetEstopConfigResponse.STATUS_MOTORS_ON
+            new = estop_pb2.EstopConfig()
+            new.CopyFrom(config)
+            for ep in new.endpoints:
+                if not ep.unique_id:
+                    ep.unique_id = uuid.uuid4().hex[:8]
+            new.unique_id = uuid.uuid4().hex[:8]
+            self._estop_config = new
+            self._endpoints.clear()
+            return estop_pb2.SetEstopConfigResponse.STATUS_SUCCESS
+
+    def register_endpoint(self, req: estop_pb2.RegisterEstopEndpointRequest):
+        """(RegisterEstopEndpointResponse status, registered endpoint or None)."""
+        R = estop_pb2.RegisterEstopEndpointResponse
+        with self.lock:
+            if req.target_config_id != self._estop_config.unique_id:
+                return R.STATUS_CONFIG_MISMATCH, None
+            target = req.target_endpoint
+            for ep in self._estop_config.endpoints:
+                if (target.unique_id and ep.unique_id == target.unique_id) or (
+                    not target.unique_id and ep.role == target.role
+                ):
+                    uid = ep.unique_id
+                    ep.CopyFrom(req.new_endpoint)
+                    ep.unique_id = uid
+                    if ep.timeout.seconds == 0 and ep.timeout.nanos == 0:
+                        return R.STATUS_INVALID_ENDPOINT, None
+                    self._endpoints[uid] = _Endpoint(estop_pb2.EstopEndpoint.FromString(ep.SerializeToString()))
+                    self._event(f"e-stop endpoint {ep.name!r} registered")
+                    return R.STATUS_SUCCESS, ep
+            return R.STATUS_ENDPOINT_MISMATCH, None
+
+    def deregister_endpoint(self, unique_id: str) -> int:
+        with self.lock:
+            if self.motors_on:
+                return estop_pb2.DeregisterEstopEndpointResponse.STATUS_MOTORS_ON
+            if self._endpoints.pop(unique_id, None) is None:
+                return estop_pb2.DeregisterEstopEndpointResponse.STATUS_ENDPOINT_MISMATCH
+            return estop_pb2.DeregisterEstopEndpointResponse.STATUS_SUCCESS
+
+    def estop_check_in(self, req: estop_pb2.EstopCheckInRequest) -> tuple[int, int]:
+        """(EstopCheckInResponse status, new challenge)."""
+        C = estop_pb2.EstopCheckInResponse
+        with self.lock:
+            ep = self._endpoints.get(req.endpoint.unique_id)
+            if ep is None:
+                return C.STATUS_ENDPOINT_UNKNOWN, 0
+            ok = req.challenge == ep.challenge and req.response == _response_to(ep.challenge)
+            if ok:
+                ep.level = req.stop_level
+                ep.last_valid = time.monotonic()
+            ep.challenge = random.getrandbits(63)
+            self._update_estop()
+            return (C.STATUS_OK if ok else C.STATUS_INCORRECT_CHALLENGE_RESPONSE), ep.challenge
+
+    def _update_estop(self) -> None:
+        """Recompute the e-stop level; a stop cuts motor power."""
+        now = time.monotonic()
+        reason = ""
+        if self._estop_tripped:
+            reason = self._estop_tripped
+        elif not self._endpoints:
+            reason = "no e-stop endpoint registered"
+        else:
+            for uid, ep in self._endpoints.items():
+                if now - ep.last_valid > ep.timeout:
+                    reason = f"e-stop endpoint {ep.proto.name or uid!r} timed out"
+                    break
+                if ep.level != LEVEL_NONE:
+                    reason = (
+                        f"e-stop endpoint {ep.proto.name or uid!r} at level {estop_pb2.EstopStopLevel.Name(ep.level)}"
+                    )
+                    break
+        if reason and self.motors_on:
+            self._event(f"e-stop: {reason}: motors cut")
+            self.motors_on = False
+            self.standing = False
+            self._velocity = None
+        self._estop_reason = reason
+
+    def estop_status(self) -> estop_pb2.EstopSystemStatus:
+        with self.lock:
+            self._update_estop()
+            st = estop_pb2.EstopSystemStatus(
+                stop_level=LEVEL_CUT if self._estop_reason else LEVEL_NONE, stop_level_details=self._estop_reason
+            )
+            now = time.monotonic()
+            for ep in self._endpoints.values():
+                e = st.endpoints.add(stop_level=ep.level)
+                e.endpoint.CopyFrom(ep.proto)
+                e.time_since_valid_response.FromNanoseconds(int((now - ep.last_valid) * 1e9))
+            return st
+
+    @property
+    def estopped(self) -> str:
+        """The reason the robot is e-stopped, or "" when it is not."""
+        with self.lock:
+            self._update_estop()
+            return self._estop_reason
+
+    # ----------------------------------------------------------------- lease
+    def acquire_lease(self, resource: str, client_name: str, take: bool = False):
+        """(status name "OK"/"CLAIMED"/"INVALID_RESOURCE", lease, owner)."""
+        with self.lock:
+            if resource != BODY:
+                return "INVALID_RESOURCE", None, None
+            held = self._lease is not None and not self._lease_revoked
+            if held and not take and self._lease_owner.client_name != client_name:
+                return "CLAIMED", None, self._lease_owner
+            self._lease_root += 1
+            self._lease = lease_pb2.Lease(resource=BODY, epoch=self._lease_epoch, sequence=[self._lease_root, 0])
+            self._lease.client_names.append("root")
+            self._lease_owner = lease_pb2.LeaseOwner(client_name=client_name)
+            self._lease_revoked = False
+            self._event(f"lease {'taken' if take else 'acquired'} by {client_name}")
+            return "OK", self._lease, self._lease_owner
+
+    def use_lease(self, incoming: lease_pb2.Lease) -> lease_pb2.LeaseUseResult:
+        """Check (and record) a lease attached to a request."""
+        R = lease_pb2.LeaseUseResult
+        with self.lock:
+            res = R(attempted_lease=incoming)
+            res.owner.CopyFrom(self._lease_owner)
+            if self._lease is None or not incoming.resource or not incoming.sequence:
+                res.status = R.STATUS_INVALID_LEASE if self._lease is not None else R.STATUS_UNMANAGED
+                return res
+            res.latest_known_lease.CopyFrom(self._lease)
+            if incoming.epoch != self._lease.epoch:
+                res.status = R.STATUS_WRONG_EPOCH
+                return res
+            cmp = Lease(incoming).compare(Lease(self._lease))
+            if cmp in (Lease.CompareResult.OLDER, Lease.CompareResult.SUPER_LEASE):
+                res.status = R.STATUS_OLDER
+            elif self._lease_revoked and incoming.sequence[0] == self._lease.sequence[0]:
+                res.status = R.STATUS_REVOKED
+            else:
+                if cmp == Lease.CompareResult.NEWER:
+                    self._lease.CopyFrom(incoming)
+                res.status = R.STATUS_OK
+            return res
+
+    def return_lease(self, incoming: lease_pb2.Lease) -> bool:
+        with self.lock:
+            if self.use_lease(incoming).status != lease_pb2.LeaseUseResult.STATUS_OK:
+                return False
+            self._lease_revoked = True  # nobody holds it now
+            self._lease_owner = lease_pb2.LeaseOwner()
+            self._velocity = None
+            return True
+
+    def revoke_lease(self, reason: str = "lease revoked") -> None:
+        """Fault injection: the lease is revoked (as on a comms loss); motion stops."""
+        with self.lock:
+            self._lease_revoked = True
+            self._velocity = None
+            self._event(reason)
+
+    # ----------------------------------------------------------------- power
+    def power(self, on: bool) -> tuple[str, int]:
+        """("OK" or "ESTOPPED", power command id)."""
+        with self.lock:
+            self._power_id += 1
+            if on:
+                self._update_estop()
+                if self._estop_reason:
+                    return "ESTOPPED", self._power_id
+                if not self.motors_on:
+                    self._event("motors on")
+                self.motors_on = True
+            else:
+                if self.motors_on:
+                    self._event("motors off")
+                self.motors_on = False
+                self.standing = False
+                self._velocity = None
+            return "OK", self._power_id
+
+    # -------------------------------------------------------------- mobility
+    def _new_command(self, kind: str) -> int:
+        cid = self._next_command_id
+        self._next_command_id += 1
+        self._commands[cid] = kind
+        del_ids = [k for k in self._commands if k < cid - 200]
+        for k in del_ids:
+            del self._commands[k]
+        self._last_command_id = cid
+        return cid
+
+    def command(self, kind: str, vx: float = 0.0, vrot: float = 0.0, end_time: float | None = None):
+        """Execute a mobility command; (status name, message, command id)."""
+        with self.lock:
+            self._update_estop()
+            if kind == "safe_power_off":
+                self.power(False)
+                return "OK", "", self._new_command(kind)
+            if not self.motors_on:
+                return (
+                    "NOT_POWERED_ON",
+                    "motors are off" + (f" ({self._estop_reason})" if self._estop_reason else ""),
+                    0,
+                )
+            if kind == "velocity":
+                now = self.robot_time()
+                if end_time is None:
+                    return "INVALID_REQUEST", "a velocity command needs an end time", 0
+                if end_time <= now:
+                    return "EXPIRED", f"end time {now - end_time:.3f} s in the past", 0
+                if end_time > now + self.config.max_command_horizon_s:
+                    return "TOO_DISTANT", f"end time {end_time - now:.3f} s ahead", 0
+                if not all(math.isfinite(v) for v in (vx, vrot)):
+                    return "INVALID_REQUEST", "non-finite velocity", 0
+                cid = self._new_command(kind)
+                self.standing = True
+                self._velocity = _Velocity(vx, vrot, end_time, cid)
+                return "OK", "", cid
+            cid = self._new_command(kind)
+            self._velocity = None
+            if kind == "stand":
+                self.standing = True
+            elif kind == "sit":
+                self.standing = False
+            return "OK", "", cid
+
+    def command_status(self, cid: int) -> tuple[str, str]:
+        """(kind, "PROCESSING" / "OVERRIDDEN" / "TIMED_OUT" / "UNKNOWN") of a command id."""
+        with self.lock:
+            kind = self._commands.get(cid, "")
+            if not kind:
+                return "", "UNKNOWN"
+            if kind == "velocity":
+                v = self._velocity
+                if v is None or v.command_id != cid:
+                    return kind, "OVERRIDDEN" if cid != self._last_command_id else "TIMED_OUT"
+                return kind, "PROCESSING" if self.robot_time() < v.end_time else "TIMED_OUT"
+            if cid != self._last_command_id:
+                return kind, "OVERRIDDEN"
+            return kind, "PROCESSING"
+
+    # ---------------------------------------------------------------- faults
+    def trip_estop(self, reason: str = "e-stop tripped (fault injection)") -> None:
+        with self.lock:
+            self._estop_tripped = reason
+            self._update_estop()
+
+    def release_estop_trip(self) -> None:
+        with self.lock:
+            self._estop_tripped = ""
+            self._update_estop()
+
+    def skew_clock(self, seconds: float) -> None:
+        """Jump the robot clock by `seconds` (the client's time-sync estimate becomes wrong)."""
+        with self.lock:
+            self.clock_skew += float(seconds)
+            self._event(f"robot clock jumped {seconds:+.3f} s")
+
+    # --------------------------------------------------------------- physics
+    def motion_allowed(self) -> tuple[float, float]:
+        """The (velocity, yaw rate) the robot executes now: zero unless a valid command is running."""
+        v = self._velocity
+        if v is None or not self.motors_on or not self.standing or self._estop_reason or self._lease_revoked:
+            return 0.0, 0.0
+        if self.robot_time() >= v.end_time:
+            return 0.0, 0.0
+        return v.vx, v.vrot
+
+    def step(self, dt: float) -> Pose2D:
+        """Advance the world by `dt` under the current command; returns the new odometry pose."""
+        with self.lock:
+            self._update_estop()
+            vx, vrot = self.motion_allowed()
+            self.applied = (vx, vrot)
+            self.world.apply_command(vx, vrot)
+            self.world.advance(dt)
+            pose = read_pose(self.world.odometry())
+            if dt > 0:
+                dyaw = math.atan2(math.sin(pose.yaw - self.pose.yaw), math.cos(pose.yaw - self.pose.yaw))
+                self.velocity = ((pose.x - self.pose.x) / dt, (pose.y - self.pose.y) / dt, dyaw / dt)
+            self.pose = pose
+            return pose
+
+    def render(self):
+        with self.lock:
+            return self.world.render()
