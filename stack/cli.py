@@ -26,9 +26,10 @@ def _layers():
     import planner.cli
     import sim.cli
     import stack.commands
+    import stack.experiments
     import supervisor.cli
 
-    return (planner.cli, sim.cli, controller.cli, localization.cli, supervisor.cli, stack.commands)
+    return (planner.cli, sim.cli, controller.cli, localization.cli, supervisor.cli, stack.commands, stack.experiments)
 
 
 def build_parser() -> argparse.ArgumentParser:

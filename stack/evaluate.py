@@ -1,0 +1,259 @@
+"""Seeded evaluation trials of controllers (and the expert) on the simulator's tasks.
+
+`evaluate(EvalConfig)` runs N trials of every (model, task, condition) cell and
+returns `Cell`s with SR and CR computed by `sim.metrics` (the one SR/CR module).
+Trial i of every cell uses seed `seed + i`, so all models face the same worlds.
+Trials are spread over worker processes (one thread each: the simulator and the
+model share the cores).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from stack.errors import UserError
+
+log = logging.getLogger(__name__)
+
+EXPERT = "expert"
+
+# Held-out test conditions, as scenario parameter overrides (no code per condition).
+CONDITIONS: dict[str, dict[str, object]] = {
+    "default": {},
+    "night": {"lighting": "night"},
+    "unseen-textures": {"textures": "unseen"},
+}
+
+
+class EvalError(UserError):
+    """Bad evaluation input: unknown model, task, condition, or a missing checkpoint."""
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """What to evaluate: models (registry names or `expert`), tasks, conditions, trials per cell."""
+
+    models: tuple[str, ...]
+    tasks: tuple[str, ...]
+    trials: int = 20
+    seed: int = 10_000
+    conditions: tuple[str, ...] = ("default",)
+    checkpoints: Path = Path("results/checkpoints")
+    scenario: Path | None = None
+    runtime: str = "auto"
+    workers: int = 2
+    record_trajectories: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.models:
+            raise EvalError("models: give at least one model name (or `expert`)")
+        if not self.tasks and self.scenario is None:
+            raise EvalError("tasks: give at least one task name, or a --scenario file")
+        if not isinstance(self.trials, int) or self.trials < 1:
+            raise EvalError(f"trials = {self.trials!r}: must be an integer >= 1")
+        if not isinstance(self.workers, int) or self.workers < 1:
+            raise EvalError(f"workers = {self.workers!r}: must be an integer >= 1")
+        bad = [c for c in self.conditions if c not in CONDITIONS]
+        if bad:
+            raise EvalError(f"conditions: unknown {bad}; valid: {', '.join(CONDITIONS)}")
+        if self.scenario is not None and not Path(self.scenario).is_file():
+            raise EvalError(f"scenario = {str(self.scenario)!r}: no such file")
+
+
+@dataclass
+class Trial:
+    """One trial's outcome, with the driven path (x, y, yaw, level per step) when recorded."""
+
+    model: str
+    task: str
+    condition: str
+    seed: int
+    n_steps: int
+    steps_done: int
+    collisions: int
+    time_s: float
+    events: list[str] = field(default_factory=list)
+    path: list[list[float]] = field(default_factory=list)
+
+
+@dataclass
+class Cell:
+    """One row of the results: SR and CR (fractions) of a model on a task under a condition."""
+
+    model: str
+    task: str
+    condition: str
+    trials: int
+    sr: float
+    cr: float
+
+
+def checkpoint_path(checkpoints: Path, model: str) -> Path:
+    """Where the reproduction pipeline keeps (and eval looks for) the checkpoint of `model`."""
+    return Path(checkpoints) / model / "best.pt"
+
+
+def _scenario_for(task: str, condition: str, scenario: Path | None):
+    overrides = CONDITIONS[condition]
+    if scenario is not None:
+        import yaml
+
+        spec = yaml.safe_load(Path(scenario).read_text())
+        spec.setdefault("params", {}).update(overrides)
+        return spec
+    return {"task": task, "params": dict(overrides)} if overrides else None
+
+
+def make_agent(model: str, task: str, checkpoints: Path, runtime: str) -> Callable:
+    """An `act(obs, env) -> action` callable with a `reset()` for a model name or the expert."""
+    if model == EXPERT:
+        from sim import make_expert
+
+        return make_expert(task)
+    from controller import Policy
+
+    path = checkpoint_path(checkpoints, model)
+    if not path.exists():
+        raise EvalError(f"no checkpoint for model {model!r} at {path}; train it first "
+                        f"(decision-nav train --model {model} ...) or pass --checkpoints DIR")
+    return _PolicyAgent(Policy.load(path, runtime=runtime))
+
+
+class _PolicyAgent:
+    """Adapts a controller Policy (frame, mode -> command) to the trial loop."""
+
+    def __init__(self, policy) -> None:
+        self.policy = policy
+
+    def reset(self) -> None:
+        self.policy.reset()
+
+    def act(self, obs: dict, env) -> np.ndarray:
+        cmd = self.policy.step(obs["rgb"], int(obs["mode"]))
+        return np.array([cmd.velocity, cmd.yaw_rate], dtype=np.float64)
+
+
+def run_trial(agent, task: str, seed: int, condition: str = "default", scenario: Path | None = None,
+              model: str = "", record_path: bool = True) -> Trial:
+    """Drive one seeded trial to its end and return its step accounting."""
+    from sim import make_env
+
+    env = make_env(task, scenario=_scenario_for(task, condition, scenario), seed=seed)
+    try:
+        obs, info = env.reset(seed=seed)
+        agent.reset()
+        path: list[list[float]] = []
+        collisions = 0
+        while True:
+            action = agent.act(obs, env)
+            obs, _, terminated, truncated, info = env.step(action)
+            collisions += int(bool(info.get("collision", False)))
+            if record_path:
+                path.append([round(float(v), 3) for v in info["pose"]])
+            if terminated or truncated:
+                break
+        return Trial(model, task, condition, seed, int(info["n_steps"]), int(info["steps_done"]),
+                     collisions, float(info["time_s"]), list(info.get("events", [])), path)
+    finally:
+        close = getattr(env, "close", None)
+        if close is not None:
+            close()
+
+
+def _worker_init() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    os.environ.setdefault("LP_NUM_THREADS", "0")
+
+
+_AGENTS: dict[tuple[str, str], object] = {}
+
+
+def _run_job(job: tuple) -> Trial:
+    model, task, condition, seed, scenario, checkpoints, runtime, record = job
+    key = (model, task)
+    if key not in _AGENTS:
+        _AGENTS[key] = make_agent(model, task, checkpoints, runtime)
+    return run_trial(_AGENTS[key], task, seed, condition, scenario, model, record)
+
+
+def jobs_for(cfg: EvalConfig) -> list[tuple]:
+    """Every (model, task, condition, seed) trial of the config, as picklable jobs."""
+    tasks = cfg.tasks or (str(_scenario_for("", "default", cfg.scenario)["task"]),)
+    return [
+        (model, task, cond, cfg.seed + i, cfg.scenario, cfg.checkpoints, cfg.runtime, cfg.record_trajectories)
+        for model in cfg.models for task in tasks for cond in cfg.conditions for i in range(cfg.trials)
+    ]
+
+
+def evaluate(cfg: EvalConfig, progress: Callable[[Iterable], Iterable] | None = None) -> tuple[list[Cell], list[Trial]]:
+    """Run every trial of `cfg` and aggregate SR/CR per cell (with `sim.metrics`)."""
+    from sim import task_names
+
+    valid = set(task_names())
+    bad = [t for t in cfg.tasks if t not in valid]
+    if bad:
+        raise EvalError(f"tasks: unknown {bad}; valid: {', '.join(sorted(valid))}")
+    for model in cfg.models:  # fail before any trial runs
+        if model != EXPERT:
+            from controller import MODELS
+
+            if model not in MODELS:
+                raise EvalError(f"models: unknown {model!r}; valid: {EXPERT}, {', '.join(MODELS)}")
+            if not checkpoint_path(cfg.checkpoints, model).exists():
+                raise EvalError(f"no checkpoint for model {model!r} at {checkpoint_path(cfg.checkpoints, model)}")
+    jobs = jobs_for(cfg)
+    wrap = progress or (lambda it: it)
+    if cfg.workers == 1:
+        _worker_init()
+        trials = [t for t in wrap(map(_run_job, jobs))]
+    else:
+        import multiprocessing as mp
+
+        with ProcessPoolExecutor(cfg.workers, mp_context=mp.get_context("spawn"), initializer=_worker_init) as pool:
+            trials = list(wrap(pool.map(_run_job, jobs)))
+    return aggregate(trials), trials
+
+
+def aggregate(trials: list[Trial]) -> list[Cell]:
+    """SR/CR per (model, task, condition), in first-seen order."""
+    from sim.metrics import TrialResult, completion_rate, success_rate
+
+    groups: dict[tuple[str, str, str], list[TrialResult]] = {}
+    for t in trials:
+        groups.setdefault((t.model, t.task, t.condition), []).append(
+            TrialResult(t.task, t.n_steps, t.steps_done, t.seed, tuple(t.events)))
+    return [Cell(m, task, c, len(rs), success_rate(rs), completion_rate(rs)) for (m, task, c), rs in groups.items()]
+
+
+def write_results(out: Path, cells: list[Cell], trials: list[Trial], meta: dict | None = None) -> Path:
+    """results.json (`{"cells": [...]}` plus metadata), results.csv, and trials.jsonl under `out`."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    doc = {"cells": [asdict(c) for c in cells], **(meta or {})}
+    path = out / "results.json"
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(doc, indent=2))
+    os.replace(tmp, path)
+    lines = ["model,task,condition,trials,sr,cr"]
+    lines += [f"{c.model},{c.task},{c.condition},{c.trials},{c.sr:.3f},{c.cr:.3f}" for c in cells]
+    (out / "results.csv").write_text("\n".join(lines) + "\n")
+    with open(out / "trials.jsonl", "w") as f:
+        for t in trials:
+            f.write(json.dumps(asdict(t)) + "\n")
+    return path
+
+
+def fmt_pct(x: float) -> str:
+    """A fraction as a percentage for tables (`-` when missing)."""
+    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.0f}"
