@@ -1,0 +1,112 @@
+"""The paper's figures from our runs: t-SNE of pooled features, trajectories at junctions, training curves."""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from stack.modes import Mode
+
+log = logging.getLogger(__name__)
+MODE_COLOURS = {Mode.GO_FORWARD: "tab:blue", Mode.TURN_LEFT: "tab:green", Mode.TURN_RIGHT: "tab:orange",
+                Mode.TAKE_ELEVATOR: "tab:red"}
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def load_trials(path: Path) -> list[dict]:
+    """The trials of an eval run (`trials.jsonl`)."""
+    with open(path) as f:
+        return [json.loads(line) for line in f if line.strip()]
+
+
+def trajectories(trials: list[dict], models: tuple[str, ...], task: str, out: Path, max_trials: int = 20) -> Path:
+    """Top-down driven paths of each model on `task`, green for successful trials, red for failed ones."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(models), figsize=(5 * len(models), 5), squeeze=False)
+    for ax, model in zip(axes[0], models):
+        rows = [t for t in trials if t["model"] == model and t["task"] == task and t["condition"] == "default"]
+        for t in rows[:max_trials]:
+            p = np.asarray(t["path"], dtype=float)
+            if p.size == 0:
+                continue
+            ok = t["steps_done"] == t["n_steps"]
+            ax.plot(p[:, 0], p[:, 1], color="tab:green" if ok else "tab:red", alpha=0.6, lw=1)
+            ax.plot(p[0, 0], p[0, 1], "k.", ms=4)
+        n_ok = sum(t["steps_done"] == t["n_steps"] for t in rows)
+        ax.set_title(f"{model} on {task}: {n_ok}/{len(rows)} successful")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def training_curves(runs: dict[str, Path], out: Path) -> Path:
+    """Train and validation loss per epoch of each model, from each run's `losses.csv`."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for i, (model, csv_path) in enumerate(sorted(runs.items())):
+        if not Path(csv_path).exists():
+            log.warning("no loss log for %s at %s", model, csv_path)
+            continue
+        with open(csv_path) as f:
+            rows = list(csv.DictReader(f))
+        if not rows:
+            continue
+        ep = [int(r["epoch"]) for r in rows]
+        colour = f"C{i % 10}"
+        ax.plot(ep, [float(r["train_loss"]) for r in rows], color=colour, label=f"{model} train")
+        if rows[0].get("val_loss") not in (None, ""):
+            ax.plot(ep, [float(r["val_loss"]) for r in rows], color=colour, ls="--", label=f"{model} val")
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("L2 loss (velocity, yaw rate)")
+    ax.set_yscale("log")
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title("training curves")
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def tsne(features: dict[str, tuple[np.ndarray, np.ndarray]], out: Path, seed: int = 0) -> Path:
+    """t-SNE of pooled features coloured by mode, one panel per model.
+
+    `features[model] = (F, modes)`: F is (N, D) pooled features before the MLP, modes (N,) mode values.
+    """
+    from sklearn.manifold import TSNE
+
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(features), figsize=(5 * len(features), 5), squeeze=False)
+    for ax, (model, (feats, modes)) in zip(axes[0], features.items()):
+        perplexity = float(min(30, max(2, len(feats) // 4)))
+        emb = TSNE(n_components=2, perplexity=perplexity, random_state=seed, init="pca").fit_transform(feats)
+        for mode in Mode:
+            sel = modes == int(mode)
+            if sel.any():
+                ax.scatter(emb[sel, 0], emb[sel, 1], s=4, color=MODE_COLOURS[mode], label=mode.label)
+        ax.set_title(f"{model}: pooled features ({feats.shape[1]}-d) by mode")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.legend(markerscale=3, fontsize=8)
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
