@@ -68,19 +68,21 @@ class SupervisorCore:
 
     def tick(self, now_mono: float, now_wall: float) -> tuple[m.SafeCommand, m.SupervisorState]:
         """Gate at `now_mono`, send to the robot, and the two messages to publish."""
+        self._check_backend()
         out, state = self.gate.tick(now_mono)
         v, w = float(out.velocity), float(out.yaw_rate)
         if self.backend is not None:
             try:
                 if v == 0.0 and w == 0.0:
                     self.backend.stop()
-                else:
-                    self.backend.send_velocity(v, w, self.send_duration_s)
+                elif self.backend.send_velocity(v, w, self.send_duration_s) is False:
+                    raise RuntimeError("the robot refused the command")
             except Exception as err:  # any backend failure is a stop
                 self.backend_errors += 1
                 self.gate.fault("robot", f"{type(err).__name__}: {err}")
                 self.stop_robot()
                 v = w = 0.0
+                out, state = self.gate.tick(now_mono)
         self.last_out = (v, w)
         if v != 0.0 or w != 0.0:
             self.moving_since = self.moving_since or now_mono
@@ -92,6 +94,21 @@ class SupervisorCore:
         status = getattr(state.state, "value", str(state.state))
         return (m.SafeCommand(now_wall, 0, v, w),
                 m.SupervisorState(now_wall, 0, status, state.reason, state.active_source or "", v, w, counters))
+
+    def _check_backend(self) -> None:
+        """Latch a `robot` fault while the backend reports it cannot move (lease lost, e-stop, clock skew...)."""
+        status = getattr(self.backend, "status", None)
+        if not callable(status):
+            return
+        try:
+            st = status()
+        except Exception as err:  # a backend that cannot even say how it is: stop
+            self.gate.fault("robot", f"status failed: {type(err).__name__}: {err}")
+            return
+        if getattr(st, "ok", True):
+            self.gate.clear_fault("robot")
+        else:
+            self.gate.fault("robot", str(getattr(st, "reason", "backend not ok")))
 
     def stop_robot(self) -> None:
         """Stop the robot now (never raises)."""

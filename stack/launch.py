@@ -1,0 +1,403 @@
+"""Building the stack from its layers and running it: one process, or one process per node group.
+
+`build(cfg)` makes the real components (map, robot backend, localizer,
+planner, policy, gate) and `start_nodes` starts the node adapters on a bus.
+`run(cfg)` is `decision-nav run`: it opens the bus (listening on the stack
+endpoint so that `goto`, `status` and `teleop` can reach it), records every
+message, starts the nodes and waits for SIGINT or `--duration`; shutdown
+stops the robot first. With `split=True` the calling process is the bus hub
+and the recorder, and each node group runs in its own process
+(`python -m stack.launch --node NAME ...`):
+
+| group        | nodes                     | why together                               |
+|--------------|---------------------------|--------------------------------------------|
+| robot        | supervisor + camera       | one owner of the robot connection          |
+| localization | localization              |                                            |
+| planner      | planner                   |                                            |
+| controller   | controller                |                                            |
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import logging
+import math
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from stack.bus import DEFAULT_ENDPOINT, Bus, BusConfig, free_endpoint
+from stack.errors import UserError
+
+log = logging.getLogger(__name__)
+GROUPS: dict[str, tuple[str, ...]] = {
+    "robot": ("supervisor", "camera"),
+    "localization": ("localization",),
+    "planner": ("planner",),
+    "controller": ("controller",),
+}
+ROBOTS = ("sim", "spot")
+
+
+class LaunchError(UserError):
+    """The stack cannot be started as asked (a missing layer, a bad option)."""
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything `decision-nav run` needs. `robot` is the backend (`sim`, `spot`); `name` the namespace."""
+
+    robot: str = "sim"
+    name: str = "spot"
+    map_path: str | None = None
+    goal: str | None = None
+    start: str | None = None
+    split: bool = False
+    bus: BusConfig = field(default_factory=lambda: BusConfig(listen=(DEFAULT_ENDPOINT,)))
+    hostname: str | None = None
+    checkpoint: str | None = None
+    record: str | None = None
+    duration_s: float | None = None
+    seed: int = 0
+    rate_hz: float = 15.0
+
+    def __post_init__(self) -> None:
+        if self.robot not in ROBOTS:
+            raise LaunchError(f"RunConfig.robot must be one of {', '.join(ROBOTS)}, got {self.robot!r}")
+        if self.robot == "spot" and not self.hostname:
+            raise LaunchError("--robot spot needs --hostname (the robot's address, or 127.0.0.1 for the emulator)")
+        if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
+            raise LaunchError(f"RunConfig.duration_s must be > 0, got {self.duration_s!r}")
+        if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 50.0):
+            raise LaunchError(f"RunConfig.rate_hz must be in [1, 50], got {self.rate_hz!r}")
+
+
+def stack_supervisor_config(**overrides: Any):
+    """The gate's configuration in the running stack: watchdogs tight enough that a dead node
+    (controller, camera, localization) stops the robot within 0.5 s at a 20 Hz tick."""
+    from supervisor.config import SupervisorConfig
+
+    base = {"command_timeout_s": 0.3, "frame_timeout_s": 0.35, "pose_timeout_s": 0.35}
+    base.update(overrides)
+    return SupervisorConfig(**base)
+
+
+def _need(what: str, fn):
+    """Call a layer's factory; a layer that does not provide it yet becomes one clear error."""
+    try:
+        return fn()
+    except (ImportError, AttributeError, TypeError) as err:
+        raise LaunchError(f"cannot build the {what}: {type(err).__name__}: {err}") from None
+
+
+@dataclass
+class Components:
+    """The real parts of one stack (each None when its node does not run in this process)."""
+
+    campus_map: Any = None
+    backend: Any = None
+    localizer: Any = None
+    planner: Any = None
+    make_tracker: Any = None
+    make_pose: Any = None
+    policy: Any = None
+    gate: Any = None
+    start_pose: tuple[float, float, float, float] | None = None
+    fix_source: Any = None
+    closers: list = field(default_factory=list)
+
+    def close(self) -> None:
+        for fn in reversed(self.closers):
+            with contextlib.suppress(Exception):
+                fn()
+
+
+def _start_pose(campus_map, start: str | None) -> tuple[float, float, float, float]:
+    """(x, y, yaw, level) of the start place (default: the first place of the map), heading along its edge."""
+    places = campus_map.places
+    if not places:
+        raise LaunchError("the map has no named places; pass --start x,y")
+    place = places[0]
+    if start is not None:
+        hits = [p for p in places if start in (p.name, p.ref)]
+        if not hits:
+            names = ", ".join(p.name for p in places[:20])
+            raise LaunchError(f"unknown start place {start!r}; places include: {names}")
+        place = hits[0]
+    node = campus_map.graph.nodes[place.node]
+    yaw = 0.0
+    for _, v in campus_map.graph.out_edges(place.node):
+        nv = campus_map.graph.nodes[v]
+        yaw = math.atan2(nv["y"] - node["y"], nv["x"] - node["x"])
+        break
+    return float(node["x"]), float(node["y"]), yaw, float(node.get("level", place.level))
+
+
+def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
+    """The components the given nodes need."""
+    c = Components()
+    from maps import load_map
+
+    c.campus_map = _need("map", lambda: load_map(cfg.map_path))
+    c.start_pose = _start_pose(c.campus_map, cfg.start)
+    if "supervisor" in nodes or "camera" in nodes:
+        c.backend = _backend(cfg, c)
+        c.closers.append(c.backend.close)
+    if "supervisor" in nodes:
+        c.gate = _need("supervisor", lambda: __import__("supervisor.core", fromlist=["Supervisor"]).Supervisor(
+            stack_supervisor_config()))
+    if "localization" in nodes:
+        def make_loc():
+            from localization import Localizer, LocalizerConfig
+
+            loc = Localizer(c.campus_map, LocalizerConfig(), seed=cfg.seed)
+            x, y, yaw, level = c.start_pose
+            loc.reset(x, y, yaw, level, 1.0, 0.2, time.time())
+            return loc
+        c.localizer = _need("localizer", make_loc)
+    if "planner" in nodes:
+        def make_planner():
+            import planner as pl
+
+            c.make_tracker = lambda route: pl.RouteTracker(c.campus_map, route, pl.TrackerConfig())
+            c.make_pose = pl.PoseInput
+            return pl.Planner(c.campus_map, pl.PlannerConfig())
+        c.planner = _need("planner", make_planner)
+    if "controller" in nodes:
+        c.policy = _need("controller policy", lambda: _policy(cfg))
+    return c
+
+
+def _policy(cfg: RunConfig):
+    from controller import Policy
+
+    return Policy.load(cfg.checkpoint, runtime="auto") if cfg.checkpoint else Policy.load(None, runtime="auto")
+
+
+def _backend(cfg: RunConfig, c: Components):
+    """The robot backend of `cfg.robot`, connected (the sim one advances in real time)."""
+    def make():
+        from supervisor.backends import create_backend
+
+        if cfg.robot == "sim":
+            from sim import SimSession, world_from_map
+            from supervisor.backends.sim import SimBackendConfig
+
+            session = SimSession(world_from_map(c.campus_map), start=c.start_pose, seed=cfg.seed)
+            backend = create_backend("sim", world=session, config=SimBackendConfig(realtime=True))
+
+            def poll_fix():
+                with backend.lock:
+                    return session.poll_fix()
+            c.fix_source = poll_fix
+        else:
+            from supervisor.backends.spot import SpotConfig
+
+            backend = create_backend("spot", config=SpotConfig(hostname=cfg.hostname))
+        backend.connect()
+        return backend
+    return _need(f"{cfg.robot} robot backend", make)
+
+
+def start_nodes(bus: Bus, comps: Components, nodes: tuple[str, ...], cfg: RunConfig) -> dict[str, Any]:
+    """Start the node adapters named in `nodes` (supervisor first, so the robot is gated from the start)."""
+    from stack.nodes.camera import CameraConfig, CameraCore, CameraNode
+    from stack.nodes.controller import ControllerCore, ControllerNode
+    from stack.nodes.localization import LocalizationCore, LocalizationNode
+    from stack.nodes.planner import PlannerCore, PlannerNode
+    from stack.nodes.supervisor import SupervisorCore, SupervisorNode
+
+    started: dict[str, Any] = {}
+    b = comps.backend
+    makers = {
+        "supervisor": lambda: SupervisorNode(bus, SupervisorCore(comps.gate, b)),
+        "camera": lambda: CameraNode(bus, CameraCore(b.latest_frame, b.odometry, _fix_reader(comps)),
+                                     CameraConfig(frame_hz=cfg.rate_hz)),
+        "localization": lambda: LocalizationNode(bus, LocalizationCore(comps.localizer, comps.campus_map)),
+        "planner": lambda: PlannerNode(bus, PlannerCore(comps.planner, comps.make_tracker, comps.make_pose)),
+        "controller": lambda: ControllerNode(bus, ControllerCore(comps.policy)),
+    }
+    for name in ("supervisor", "camera", "localization", "planner", "controller"):
+        if name in nodes:
+            started[name] = makers[name]().start()
+    return started
+
+
+def _fix_reader(comps: Components):
+    """Fixes as (lat, lon, sigma_m) from the backend's local (x, y) fixes, if it has any."""
+    poll = comps.fix_source
+    if poll is None:
+        return None
+
+    def read():
+        fix = poll()
+        if fix is None:
+            return None
+        x, y = fix[0], fix[1]
+        sigma = fix[2] if len(fix) > 2 else 3.0
+        lat, lon = comps.campus_map.to_geo(x, y)
+        return lat, lon, sigma
+    return read
+
+
+def close_nodes(started: dict[str, Any]) -> None:
+    """Stop the robot first (the supervisor), then the rest."""
+    for name in ("supervisor", "camera", "controller", "planner", "localization"):
+        node = started.pop(name, None)
+        if node is not None:
+            with contextlib.suppress(Exception):
+                node.close()
+
+
+@contextlib.contextmanager
+def _sigint_event() -> Iterator[threading.Event]:
+    stop = threading.Event()
+    old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def handler(_sig, _frame):
+        stop.set()
+    for s in old:
+        signal.signal(s, handler)
+    try:
+        yield stop
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def run(cfg: RunConfig) -> int:
+    """`decision-nav run`: the whole stack until SIGINT or the duration; 0 on a clean shutdown."""
+    from stack.record import Recorder, default_bag_path
+
+    record_path = Path(cfg.record) if cfg.record else default_bag_path()
+    with _sigint_event() as stop, Bus.open(cfg.bus, cfg.name, "launcher") as bus, \
+            Recorder(bus, record_path) as recorder:
+        if cfg.split:
+            procs = _spawn_groups(cfg)
+            try:
+                _wait(cfg, stop, bus, procs)
+            finally:
+                _stop_groups(procs)
+        else:
+            nodes = tuple(n for g in GROUPS.values() for n in g)
+            comps = build(cfg, nodes)
+            started = start_nodes(bus, comps, nodes, cfg)
+            try:
+                _wait(cfg, stop, bus, {})
+            finally:
+                close_nodes(started)
+                comps.close()
+    print(f"recorded {recorder.count} messages to {record_path}")
+    return 0
+
+
+def _wait(cfg: RunConfig, stop: threading.Event, bus: Bus, procs: dict[str, subprocess.Popen]) -> None:
+    t_end = None if cfg.duration_s is None else time.monotonic() + cfg.duration_s
+    goal_sent = cfg.goal is None
+    while not stop.is_set():
+        if t_end is not None and time.monotonic() >= t_end:
+            break
+        if not goal_sent:
+            with contextlib.suppress(UserError):
+                reply = bus.query(bus.keys.goal, {"place": cfg.goal}, timeout_s=1.0)
+                goal_sent = True
+                if not reply.get("ok"):
+                    raise LaunchError(f"goal {cfg.goal!r} refused: {reply.get('error')}")
+                log.info("goal %s set: %s", cfg.goal, reply)
+        for name, p in procs.items():
+            if p.poll() is not None:
+                log.warning("node group %s exited with code %s", name, p.returncode)
+        stop.wait(0.2)
+
+
+def _child_argv(cfg: RunConfig, group: str, hub: str) -> list[str]:
+    argv = [sys.executable, "-m", "stack.launch", "--node", group, "--robot", cfg.robot, "--name", cfg.name,
+            "--connect", hub, "--seed", str(cfg.seed)]
+    for opt, value in (("--map", cfg.map_path), ("--start", cfg.start), ("--hostname", cfg.hostname),
+                       ("--checkpoint", cfg.checkpoint)):
+        if value:
+            argv += [opt, value]
+    return argv
+
+
+def _spawn_groups(cfg: RunConfig) -> dict[str, subprocess.Popen]:
+    hub = cfg.bus.listen[0] if cfg.bus.listen else DEFAULT_ENDPOINT
+    return {g: subprocess.Popen(_child_argv(cfg, g, hub)) for g in GROUPS}
+
+
+def _stop_groups(procs: dict[str, subprocess.Popen]) -> None:
+    """SIGINT to the robot group first (it stops the robot), then to the others; kill after 5 s."""
+    for name in ("robot", *[g for g in procs if g != "robot"]):
+        p = procs.get(name)
+        if p is not None and p.poll() is None:
+            p.send_signal(signal.SIGINT)
+            if name == "robot":
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    p.wait(5.0)
+    for p in procs.values():
+        try:
+            p.wait(5.0)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+def run_group(cfg: RunConfig, group: str) -> int:
+    """One node group in this process (the child side of `--split`), until SIGINT."""
+    nodes = GROUPS[group]
+    with _sigint_event() as stop, Bus.open(cfg.bus, cfg.name, group) as bus:
+        comps = build(cfg, nodes)
+        started = start_nodes(bus, comps, nodes, cfg)
+        try:
+            while not stop.is_set():
+                stop.wait(0.2)
+        finally:
+            close_nodes(started)
+            comps.close()
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry of a `--split` child process."""
+    p = argparse.ArgumentParser(prog="python -m stack.launch", description="one node group of a split stack")
+    p.add_argument("--node", required=True, choices=sorted(GROUPS))
+    p.add_argument("--robot", default="sim", choices=ROBOTS)
+    p.add_argument("--name", default="spot")
+    p.add_argument("--connect", required=True)
+    p.add_argument("--map")
+    p.add_argument("--start")
+    p.add_argument("--hostname")
+    p.add_argument("--checkpoint")
+    p.add_argument("--seed", type=int, default=0)
+    a = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format=f"%(levelname)s {a.node} %(name)s: %(message)s")
+    bus = BusConfig(listen=(free_endpoint(),), connect=(a.connect,))
+    cfg = RunConfig(robot=a.robot, name=a.name, map_path=a.map, start=a.start, bus=bus, hostname=a.hostname,
+                    checkpoint=a.checkpoint, seed=a.seed)
+    try:
+        return run_group(cfg, a.node)
+    except UserError as err:
+        print(f"decision-nav ({a.node}): error: {err}", file=sys.stderr)
+        return 2
+
+
+def config_from_args(args: argparse.Namespace) -> RunConfig:
+    """A RunConfig from `decision-nav run` arguments."""
+    listen = tuple(args.listen) if args.listen else (DEFAULT_ENDPOINT,)
+    bus = BusConfig(listen=listen, connect=tuple(args.connect or ()), config_file=args.zenoh_config)
+    return RunConfig(robot=args.robot, name=args.name, map_path=args.map, goal=args.goal, start=args.start,
+                     split=args.split, bus=bus, hostname=args.hostname, checkpoint=args.checkpoint,
+                     record=args.record, duration_s=args.duration, seed=args.seed)
+
+
+__all__ = ["GROUPS", "Components", "LaunchError", "RunConfig", "build", "close_nodes", "config_from_args",
+           "run", "run_group", "stack_supervisor_config", "start_nodes"]
+
+if __name__ == "__main__":
+    sys.exit(main())
