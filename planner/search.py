@@ -1,0 +1,224 @@
+"""Shortest-time search on a compiled copy of the map graph: A* (pure Python) and scipy Dijkstra.
+
+The networkx graph stays the model; `CompiledGraph` holds integer-indexed adjacency lists and a CSR
+matrix per option set (with or without stairs). Sources and targets carry offsets (seconds), so an
+origin or destination part-way along an edge costs exactly the part of the edge it uses.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from maps import CampusMap
+
+INF = math.inf
+
+
+@dataclass(frozen=True)
+class CostModel:
+    """Edge costs in seconds: walking and stairs by speed, elevators by wait plus ride time."""
+
+    walk_speed_mps: float = 1.0
+    stairs_speed_mps: float = 0.5
+    elevator_wait_s: float = 20.0
+    elevator_s_per_level: float = 6.0
+
+    def rate(self, kind: str) -> float:
+        """Seconds per metre on an edge of this kind (elevators: walking the car's length)."""
+        return 1.0 / (self.stairs_speed_mps if kind == "stairs" else self.walk_speed_mps)
+
+    def edge_cost(self, kind: str, length: float, dlevel: float) -> float:
+        """The cost of one edge, seconds."""
+        if kind == "elevator":
+            return self.elevator_wait_s + self.elevator_s_per_level * abs(dlevel) + length / self.walk_speed_mps
+        return length * self.rate(kind)
+
+    @property
+    def max_speed(self) -> float:
+        """The fastest speed of any edge kind (for an admissible heuristic)."""
+        return max(self.walk_speed_mps, self.stairs_speed_mps)
+
+
+@dataclass
+class SearchResult:
+    """A search's answer: total cost (s), the source and target used, and the node path (ids)."""
+
+    cost_s: float
+    path: list[int]
+    expanded: int = 0
+
+
+class CompiledGraph:
+    """Integer-indexed adjacency of a map graph for one cost model; `variant(avoid_stairs)`."""
+
+    def __init__(self, campus_map: CampusMap, costs: CostModel) -> None:
+        g = campus_map.graph
+        self.map = campus_map
+        self.costs = costs
+        self.ids: list[int] = list(g.nodes)
+        self.index = {n: i for i, n in enumerate(self.ids)}
+        self.xs = [float(g.nodes[n]["x"]) for n in self.ids]
+        self.ys = [float(g.nodes[n]["y"]) for n in self.ids]
+        self.levels = [float(g.nodes[n]["level"]) for n in self.ids]
+        self.edges = []  # (i, j, cost, key, kind)
+        for u, v, k, d in g.edges(keys=True, data=True):
+            i, j = self.index[u], self.index[v]
+            kind = d.get("kind", "walk")
+            c = costs.edge_cost(kind, float(d["length"]), self.levels[j] - self.levels[i])
+            self.edges.append((i, j, c, k, kind))
+        self._variants: dict[bool, _Variant] = {}
+        self._lock = threading.Lock()
+
+    def variant(self, avoid_stairs: bool) -> _Variant:
+        """The adjacency without stairs edges (`avoid_stairs=True`) or with all edges."""
+        with self._lock:
+            if avoid_stairs not in self._variants:
+                self._variants[avoid_stairs] = _Variant(self, avoid_stairs)
+            return self._variants[avoid_stairs]
+
+
+class _Variant:
+    def __init__(self, cg: CompiledGraph, avoid_stairs: bool) -> None:
+        n = len(cg.ids)
+        best: dict[tuple[int, int], tuple[float, int]] = {}
+        for i, j, c, k, kind in cg.edges:
+            if avoid_stairs and kind == "stairs":
+                continue
+            if i == j:
+                continue
+            old = best.get((i, j))
+            if old is None or c < old[0]:
+                best[(i, j)] = (c, k)
+        self.adj: list[list[tuple[int, float]]] = [[] for _ in range(n)]
+        self.key: dict[tuple[int, int], int] = {}
+        for (i, j), (c, k) in best.items():
+            self.adj[i].append((j, c))
+            self.key[(i, j)] = k
+        self.n = n
+        self._csr = None
+        self._csr_lock = threading.Lock()
+
+    def csr(self):
+        """The CSR matrix (N+1, N+1); row N is a virtual source with two slots at the end."""
+        if self._csr is None:
+            import scipy.sparse as sp
+
+            rows = [i for i in range(self.n) for _ in self.adj[i]]
+            cols = [j for i in range(self.n) for j, _ in self.adj[i]]
+            vals = [c for i in range(self.n) for _, c in self.adj[i]]
+            indptr = np.zeros(self.n + 2, dtype=np.int32)
+            np.add.at(indptr, np.asarray(rows, dtype=np.int64) + 1, 1)
+            indptr = np.cumsum(indptr).astype(np.int32)
+            indptr[-1] = indptr[-2] + 2
+            order = np.argsort(np.asarray(rows, dtype=np.int64), kind="stable")
+            indices = np.concatenate([np.asarray(cols, dtype=np.int32)[order], np.array([self.n, self.n], np.int32)])
+            data = np.concatenate([np.asarray(vals, dtype=np.float64)[order], np.array([1.0, 1.0])])
+            self._csr = sp.csr_matrix((data, indices, indptr), shape=(self.n + 1, self.n + 1))
+        return self._csr
+
+
+def astar(
+    cg: CompiledGraph, var: _Variant, sources: dict[int, float], targets: dict[int, float], goal: tuple[float, float]
+) -> SearchResult | None:
+    """A* from several sources (index -> start cost) to several targets (index -> finishing cost).
+
+    Heuristic: straight-line distance to `goal` over the fastest speed (admissible and consistent).
+    """
+    xs, ys, adj = cg.xs, cg.ys, var.adj
+    gx, gy = goal
+    inv = 1.0 / cg.costs.max_speed
+    hypot = math.hypot
+    dist: dict[int, float] = {}
+    parent: dict[int, int] = {}
+    heap: list[tuple[float, float, int]] = []
+    for s, c in sources.items():
+        if c < dist.get(s, INF):
+            dist[s] = c
+            parent[s] = -1
+            heap.append((c + hypot(xs[s] - gx, ys[s] - gy) * inv, c, s))
+    heapq.heapify(heap)
+    best, best_t, expanded = INF, -1, 0
+    pop, push = heapq.heappop, heapq.heappush
+    while heap:
+        f, gcost, n = pop(heap)
+        if f >= best:
+            break
+        if gcost > dist[n]:
+            continue
+        expanded += 1
+        off = targets.get(n)
+        if off is not None and gcost + off < best:
+            best, best_t = gcost + off, n
+        for j, c in adj[n]:
+            ng = gcost + c
+            if ng < dist.get(j, INF):
+                dist[j] = ng
+                parent[j] = n
+                push(heap, (ng + hypot(xs[j] - gx, ys[j] - gy) * inv, ng, j))
+    if best_t < 0:
+        return None
+    path = [best_t]
+    while parent[path[-1]] >= 0:
+        path.append(parent[path[-1]])
+    path.reverse()
+    return SearchResult(best, path, expanded)
+
+
+def csgraph_dijkstra(
+    cg: CompiledGraph, var: _Variant, sources: dict[int, float], targets: dict[int, float], goal: tuple[float, float]
+) -> SearchResult | None:
+    """Compiled Dijkstra (scipy.sparse.csgraph) from a virtual source joined to up to two sources."""
+    from scipy.sparse.csgraph import dijkstra
+
+    if len(sources) > 2:
+        raise ValueError(f"csgraph search takes at most 2 sources, got {len(sources)}")
+    m = var.csr()
+    with var._csr_lock:
+        items = list(sources.items()) + [(var.n, 1.0)] * (2 - len(sources))
+        m.indices[-2:] = [items[0][0], items[1][0]]
+        m.data[-2:] = [items[0][1], items[1][1]]
+        dist, pred = dijkstra(m, directed=True, indices=var.n, return_predecessors=True)
+    best, best_t = INF, -1
+    for t, off in targets.items():
+        total = dist[t] + off
+        if total < best:
+            best, best_t = float(total), t
+    if best_t < 0 or not math.isfinite(best):
+        return None
+    path = [best_t]
+    while True:
+        p = int(pred[path[-1]])
+        if p < 0 or p == var.n:
+            break
+        path.append(p)
+    path.reverse()
+    return SearchResult(best, path, 0)
+
+
+SearchFn = Callable[
+    [CompiledGraph, _Variant, dict[int, float], dict[int, float], tuple[float, float]], "SearchResult | None"
+]
+SEARCHES: dict[str, SearchFn] = {}
+
+
+def register_search(name: str, fn: SearchFn) -> None:
+    """Make a search function selectable by `PlannerConfig.search`."""
+    SEARCHES[name] = fn
+
+
+def get_search(name: str) -> SearchFn:
+    """The registered search `name`; ValueError listing the valid names."""
+    try:
+        return SEARCHES[name]
+    except KeyError:
+        raise ValueError(f"unknown search {name!r}; valid searches: auto, {', '.join(sorted(SEARCHES))}") from None
+
+
+register_search("astar", astar)
+register_search("csgraph", csgraph_dijkstra)
