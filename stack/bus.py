@@ -345,7 +345,7 @@ class Bus:
             if reply.ok is not None:
                 return json.loads(reply.ok.payload.to_bytes())
         raise BusError(f"no running stack answered on {key} within {timeout_s:.1f} s "
-                       "(start one with `decision-nav run`, or pass --connect ENDPOINT / --robot NAME)")
+                       "(start one with `decision-nav run`, or pass --connect ENDPOINT / --name NAME)")
 
     def close(self) -> None:
         if self._closed:

@@ -1,9 +1,176 @@
-"""Top-level subcommands that span layers: run, demo, goto, status, teleop, replay."""
+"""Top-level subcommands that span layers: run, goto, status, teleop, replay (and `bench stack`).
+
+Thin wrappers: the work is in `stack.launch`, `stack.teleop`, `stack.replay`, `stack.bench`.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
+
+from stack.bus import DEFAULT_ENDPOINT
+from stack.keys import DEFAULT_ROBOT
+
+BUS_HELP = (f"zenoh endpoint of the running stack (default {DEFAULT_ENDPOINT}, where `decision-nav run` listens)")
+
+
+def _bus_args(p: argparse.ArgumentParser, *, server: bool = False) -> None:
+    p.add_argument("--name", default=DEFAULT_ROBOT, help=f"robot namespace of the keys decision/NAME/... "
+                                                         f"(default {DEFAULT_ROBOT})")
+    p.add_argument("--connect", action="append", metavar="ENDPOINT",
+                   help="zenoh endpoint to connect to, e.g. tcp/10.0.0.2:7447 (a router or the stack); repeatable"
+                   if server else BUS_HELP)
+    p.add_argument("--zenoh-config", metavar="FILE", help="zenoh JSON5 config file (access control, TLS, routers)")
+    if server:
+        p.add_argument("--listen", action="append", metavar="ENDPOINT",
+                       help=f"endpoint(s) the stack listens on (default {DEFAULT_ENDPOINT})")
+
+
+def _client_bus(args):
+    from stack.bus import BusConfig
+
+    connect = tuple(args.connect) if args.connect else (DEFAULT_ENDPOINT,)
+    return BusConfig(connect=connect, config_file=args.zenoh_config)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the stack-level subcommands to `decision-nav`."""
+    p = sub.add_parser("run", help="run the whole stack (robot: sim or a Spot)", description=(
+        "Start the navigation stack: camera, localization, planner, controller and supervisor nodes over "
+        "zenoh, in one process (default) or one process per node group (--split). Every message is recorded "
+        "to a rosbag2/MCAP bag. Ctrl-C stops the robot first, then the nodes."))
+    p.add_argument("--robot", choices=("sim", "spot"), default="sim", help="robot backend (default sim)")
+    p.add_argument("--map", metavar="FILE", help="campus map (.osm / .osm.bz2; default the bundled map)")
+    p.add_argument("--goal", metavar="PLACE", help="destination to drive to at once (else use `decision-nav goto`)")
+    p.add_argument("--start", metavar="PLACE", help="start place (default the map's first place)")
+    p.add_argument("--split", action="store_true", help="each node group in its own process")
+    p.add_argument("--hostname", help="Spot's address (--robot spot; 127.0.0.1 for the emulator)")
+    p.add_argument("--checkpoint", metavar="FILE", help="controller checkpoint (default the shipped one)")
+    p.add_argument("--record", metavar="DIR", help="bag directory to write (default runs/run-DATE-TIME)")
+    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    p.add_argument("--seed", type=int, default=0)
+    _bus_args(p, server=True)
+    p.set_defaults(func=_run)
+
+    p = sub.add_parser("goto", help="set (or --cancel) the destination of a running stack")
+    p.add_argument("place", nargs="?", help="place name or ref, node id, `lat,lon` or `x,y[,level]`")
+    p.add_argument("--cancel", action="store_true", help="cancel the current destination (the robot stops)")
+    p.add_argument("--json", action="store_true", help="print the reply as JSON")
+    _bus_args(p)
+    p.set_defaults(func=_goto)
+
+    p = sub.add_parser("status", help="route, intention and supervisor state of a running stack")
+    p.add_argument("--json", action="store_true", help="print the status as JSON")
+    _bus_args(p)
+    p.set_defaults(func=_status)
+
+    p = sub.add_parser("teleop", help="drive a running stack from the keyboard (w/a/s/d), record demonstrations",
+                       description=__import__("stack.teleop", fromlist=["x"]).__doc__,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--record", metavar="DIR", help="dataset directory for demonstrations (sim dataset format)")
+    _bus_args(p)
+    p.set_defaults(func=_teleop)
+
+    p = sub.add_parser("replay", help="play a recorded run back through the nodes, or render it (--png)")
+    p.add_argument("bag", metavar="FILE", help="a bag directory written by `decision-nav run`")
+    p.add_argument("--png", metavar="DIR", help="render path.png and frames.png into DIR instead of playing")
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed factor (default 1)")
+    p.add_argument("--all", action="store_true", help="republish every message, not only camera/odom/fix")
+    _bus_args(p)
+    p.set_defaults(func=_replay)
+
+
+def register_bench(bench_sub: argparse._SubParsersAction) -> None:
+    """`decision-nav bench stack`."""
+    p = bench_sub.add_parser("stack", help="frame-to-command latency through the bus and the 15 Hz loop")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file or directory)")
+    p.add_argument("--frames", type=int, default=300, help="frames to send (default 300, 20 s at 15 Hz)")
+    p.add_argument("--model", default="decision", help="controller model (default decision)")
+    p.add_argument("--config", default="default", help="model config (default default)")
+    p.set_defaults(func=_bench)
+
+
+def _run(args) -> int:
+    from stack.launch import config_from_args, run
+
+    return run(config_from_args(args))
+
+
+def _goto(args) -> int:
+    from stack.bus import Bus
+    from stack.errors import UserError
+
+    if bool(args.place) == bool(args.cancel):
+        raise UserError("give a PLACE or --cancel (not both)")
+    with Bus.open(_client_bus(args), args.name, "goto") as bus:
+        reply = bus.query(bus.keys.goal, {"cancel": True} if args.cancel else {"place": args.place})
+    if args.json:
+        print(json.dumps(reply, indent=2))
+    elif not reply.get("ok"):
+        raise UserError(f"goal refused: {reply.get('error')}")
+    elif args.cancel:
+        print(f"cancelled {reply.get('cancelled')}")
+    else:
+        route = f", route {reply['length_m']:.0f} m, eta {reply['eta_s']:.0f} s" if reply.get("planned") else ""
+        print(f"destination {reply['destination']}{route}")
+    return 0 if reply.get("ok") else 2
+
+
+def _status(args) -> int:
+    from stack.bus import Bus
+
+    with Bus.open(_client_bus(args), args.name, "status") as bus:
+        reply = bus.query(bus.keys.status)
+    if args.json:
+        print(json.dumps(reply, indent=2))
+        return 0
+    route = reply.get("route", {})
+    print(f"robot {reply.get('robot')}: destination {route.get('destination') or '-'}"
+          f"{' (arrived)' if route.get('arrived') else ''}")
+    it = route.get("intention")
+    if it:
+        print(f"  intention {it['mode']}, {it['dist_remaining_m']:.1f} m to go, next maneuver in "
+              f"{it['dist_to_maneuver_m']:.1f} m, replans {it['replans']}")
+    pose = route.get("pose")
+    if pose:
+        print(f"  pose x {pose['x']:.1f} y {pose['y']:.1f} level {pose['level']:g} confidence {pose['confidence']:.2f}")
+    sup = reply.get("supervisor")
+    if sup:
+        print(f"  supervisor {sup['state']}: {sup['reason']} (v {sup['velocity']:+.2f}, w {sup['yaw_rate']:+.2f})")
+    return 0
+
+
+def _teleop(args) -> int:
+    from stack.bus import Bus
+    from stack.errors import UserError
+    from stack.teleop import run_teleop
+
+    if not sys.stdin.isatty():
+        raise UserError("teleop needs an interactive terminal")
+    with Bus.open(_client_bus(args), args.name, "teleop") as bus:
+        return run_teleop(bus, record_dir=args.record)
+
+
+def _replay(args) -> int:
+    from stack.bus import Bus
+    from stack.replay import play, render
+
+    if args.png:
+        for path in render(args.bag, args.png, None):
+            print(path)
+        return 0
+    with Bus.open(_client_bus(args), args.name, "replay") as bus:
+        print(f"sent {play(bus, args.bag, args.speed, args.all)} messages")
+    return 0
+
+
+def _bench(args) -> int:
+    from stack.bench import format_result, run_bench, write_result
+
+    result = run_bench(frames=args.frames, model=args.model, config=args.config)
+    if args.out:
+        write_result(result, args.out)
+    print(json.dumps(result, indent=2) if args.json else format_result(result))
+    return 0

@@ -1,0 +1,208 @@
+"""`decision-nav bench stack`: frame-to-command latency through the bus, and whether the loop holds 15 Hz.
+
+Set-up: this process is the camera and the supervisor side; a child process
+(`python -m stack.bench --child ...`) runs the real controller node (the
+`controller.Policy` runtime on an untrained model of the default config unless
+`--checkpoint`). This process publishes 112x112 frames at 15 Hz and a
+`go-forward` intention at 10 Hz over loopback TCP, and receives the commands
+through the same decode-and-filter path the supervisor uses. Per frame:
+
+- latency = command receipt - frame stamp (one wall clock: both processes are on this machine);
+- model time = the policy's `step` time in the child (reported at exit, paired by frame stamp);
+- bus overhead = latency - model time (two hops: frame out, command back, plus decode and queueing);
+- a deadline is missed when no command for a frame arrives within one frame period (66.7 ms),
+  including frames the controller skipped because it was still busy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from stack import messages as m
+from stack.bus import Bus, BusConfig, free_endpoint, wait_for_peers
+from stack.modes import Mode
+
+log = logging.getLogger(__name__)
+ROBOT = "bench"
+PERIOD_S = 1.0 / 15.0
+
+
+def _pct(values, q) -> float | None:
+    return float(np.percentile(values, q) * 1e3) if len(values) else None
+
+
+def _make_checkpoint(model: str, config: str, directory: str) -> str:
+    import torch
+
+    from controller import build_model
+    from controller.checkpoint import save_checkpoint
+
+    torch.manual_seed(0)
+    net = build_model(model, config)
+    net.eval()
+    return str(save_checkpoint(directory, net, model))
+
+
+def _child(args) -> int:
+    """The controller node, until stdin closes; writes {stamp_us: model_s} to args.report."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from controller import Policy
+    from stack.nodes.controller import ControllerCore, ControllerNode
+
+    policy = Policy.load(args.checkpoint, runtime="auto", threads=1)
+    times: dict[int, float] = {}
+
+    class Timed:
+        def reset(self):
+            policy.reset()
+
+        def step(self, frame, mode):
+            t0 = time.perf_counter()
+            out = policy.step(frame, mode)
+            times[current["stamp"]] = time.perf_counter() - t0
+            return out
+
+    current = {"stamp": 0}
+    core = ControllerCore(Timed())
+    orig = core.on_frame
+
+    def on_frame(msg, now_wall=None):
+        current["stamp"] = round(msg.stamp * 1e6)
+        return orig(msg, now_wall)
+    core.on_frame = on_frame
+    cfg = BusConfig(listen=(free_endpoint(),), connect=(args.connect,))
+    with Bus.open(cfg, ROBOT, "bench-controller") as bus, ControllerNode(bus, core):
+        print("ready", flush=True)
+        sys.stdin.read()  # the parent closes stdin when done
+    Path(args.report).write_text(json.dumps({str(k): v for k, v in times.items()}))
+    return 0
+
+
+def run_bench(frames: int = 300, model: str = "decision", config: str = "default",
+              checkpoint: str | None = None) -> dict:
+    """Run the benchmark; returns the result dict (times in ms)."""
+    endpoint = free_endpoint()
+    with tempfile.TemporaryDirectory() as tmp:
+        ckpt = checkpoint or _make_checkpoint(model, config, os.path.join(tmp, "ckpt"))
+        report = os.path.join(tmp, "report.json")
+        received: dict[int, float] = {}
+        lock = threading.Lock()
+
+        def on_cmd(msg: m.Command) -> None:
+            t = time.time()
+            with lock:
+                received.setdefault(round(msg.stamp * 1e6), t)
+
+        with Bus.open(BusConfig(listen=(endpoint,)), ROBOT, "bench") as bus:
+            bus.subscribe(bus.keys.cmd("controller"), m.Command, on_cmd, max_age_s=None)
+            child = subprocess.Popen(
+                [sys.executable, "-m", "stack.bench", "--child", "--connect", endpoint, "--checkpoint", ckpt,
+                 "--report", report], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                env={**os.environ, "OMP_NUM_THREADS": "1"})
+            try:
+                if child.stdout.readline().strip() != "ready":
+                    raise RuntimeError("the controller process did not start")
+                pub_f = bus.publisher(bus.keys.camera_rgb)
+                pub_i = bus.publisher(bus.keys.intention)
+                wait_for_peers(bus, bus.keys.camera_rgb, 5.0)
+                rng = np.random.default_rng(0)
+                images = [rng.integers(0, 255, (112, 112, 3), dtype=np.uint8) for _ in range(8)]
+                sent: list[int] = []
+                warmup = 15
+                next_t = time.monotonic()
+                for i in range(frames + warmup):
+                    if i % 2 == 0:
+                        pub_i.put(m.Intention(time.time(), 0, Mode.GO_FORWARD))
+                    msg = pub_f.put(m.Frame(time.time(), 0, images[i % len(images)]))
+                    if i >= warmup:
+                        sent.append(round(msg.stamp * 1e6))
+                    next_t += PERIOD_S
+                    time.sleep(max(0.0, next_t - time.monotonic()))
+                time.sleep(0.5)
+            finally:
+                if child.stdin:
+                    child.stdin.close()
+                child.wait(30)
+        model_s = {int(k): v for k, v in json.loads(Path(report).read_text()).items()} if os.path.exists(report) else {}
+    lat, model_t, overhead, missed = [], [], [], 0
+    for s in sent:
+        t = received.get(s)
+        if t is None:
+            missed += 1
+            continue
+        latency = t - s * 1e-6
+        lat.append(latency)
+        if latency > PERIOD_S:
+            missed += 1
+        if s in model_s:
+            model_t.append(model_s[s])
+            overhead.append(latency - model_s[s])
+    return {
+        "benchmark": "stack", "frames": len(sent), "commands": len(lat), "rate_hz": 15.0,
+        "model": model, "config": config, "checkpoint": checkpoint or "untrained (same architecture)",
+        "latency_ms": {"p50": _pct(lat, 50), "p99": _pct(lat, 99), "max": _pct(lat, 100)},
+        "model_ms": {"p50": _pct(model_t, 50), "p99": _pct(model_t, 99)},
+        "bus_overhead_ms": {"p50": _pct(overhead, 50), "p99": _pct(overhead, 99), "max": _pct(overhead, 100)},
+        "missed_deadline_fraction": missed / max(len(sent), 1),
+        "targets": {"bus_overhead_p99_ms": 5.0, "missed_deadline_fraction": 0.05},
+        "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform(),
+                    "note": "shared 2-core machine; other engineers' jobs ran at the same time"},
+        "command": f"decision-nav bench stack --json --frames {frames}",
+    }
+
+
+def format_result(r: dict) -> str:
+    def f(x):
+        return "-" if x is None else f"{x:.2f}"
+    o, lat, mt = r["bus_overhead_ms"], r["latency_ms"], r["model_ms"]
+    ok_o = o["p99"] is not None and o["p99"] <= r["targets"]["bus_overhead_p99_ms"]
+    ok_m = r["missed_deadline_fraction"] < r["targets"]["missed_deadline_fraction"]
+    return "\n".join([
+        f"stack bench: {r['frames']} frames at 15 Hz, {r['commands']} commands ({r['model']}/{r['config']})",
+        f"  frame -> command at supervisor: p50 {f(lat['p50'])} ms, p99 {f(lat['p99'])} ms",
+        f"  model time (apart):             p50 {f(mt['p50'])} ms, p99 {f(mt['p99'])} ms",
+        f"  bus overhead:                   p50 {f(o['p50'])} ms, p99 {f(o['p99'])} ms "
+        f"(target <= 5 ms: {'met' if ok_o else 'NOT met'})",
+        f"  missed 15 Hz deadlines: {100 * r['missed_deadline_fraction']:.1f} % "
+        f"(target < 5 %: {'met' if ok_m else 'NOT met'})",
+    ])
+
+
+def write_result(r: dict, out: str) -> Path:
+    p = Path(out)
+    if p.is_dir() or not p.suffix:
+        p.mkdir(parents=True, exist_ok=True)
+        p = p / "stack.json"
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(json.dumps(r, indent=2) + "\n")
+    return p
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m stack.bench")
+    p.add_argument("--child", action="store_true")
+    p.add_argument("--connect")
+    p.add_argument("--checkpoint")
+    p.add_argument("--report")
+    a = p.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING)
+    if a.child:
+        return _child(a)
+    print(format_result(run_bench()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
