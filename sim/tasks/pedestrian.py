@@ -95,8 +95,9 @@ class PedestrianTask(Task):
         return float(c * d[0] + s * d[1]), float(-s * d[0] + c * d[1])
 
     def _walk(self, session, dt: float) -> None:
-        if not self.standing:
-            self.target = self._blocking_point(session)
+        if self.standing:
+            return
+        self.target = self._blocking_point(session)
         goal = self.target
         u, v = self._robot_frame(session, self.pos)
         ut, _ = self._robot_frame(session, goal)

@@ -228,10 +228,10 @@ class BlindspotTask(RouteTask):
 
     name = "blindspot"
     PARAMS: ClassVar[dict[str, Param]] = {
-        "corridor_length_m": Param("float", 20.0, 8.0, 100.0, help="corridor length"),
+        "corridor_length_m": Param("float", 26.0, 8.0, 100.0, help="corridor length (5 baskets 5 m apart need 26 m)"),
         "n_baskets": Param("int", 5, 1, 20, help="baskets (steps)"),
         "basket_spacing_m": Param("float", 5.0, 2.5, 20.0, help="distance between baskets"),
-        "first_basket_m": Param("float", 4.0, 2.5, 20.0, help="first basket from the corridor start"),
+        "first_basket_m": Param("float", 3.0, 2.5, 20.0, help="first basket from the corridor start"),
         "basket_lateral_m": Param("range", [-0.3, 0.3], -0.6, 0.6, help="basket offset from the centreline"),
         "turn_announce_m": Param("float", 3.0, 0.5, 10.0, help="(unused: no turns)"),
     }

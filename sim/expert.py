@@ -1,0 +1,251 @@
+"""Privileged experts: careful operators that read the true state (hidden baskets, the adversary, the floor).
+
+`make_expert(task_or_env)` returns one with `reset()`, `act(env) -> np.ndarray (2,)` (the clean label)
+and `perturb(action, env)` (noise injection for recovery data: bursts of steering/speed noise; the label
+stays the clean action). HG-DAgger-style takeover lives in `sim.collect.run_episode`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.errors import SimError
+from sim.spot import wrap_angle
+
+
+@dataclass
+class ExpertConfig:
+    """Driving style and noise injection of an expert."""
+
+    cruise_mps: float = 0.7
+    turn_mps: float = 0.45  # near junctions
+    lookahead_m: float = 1.2
+    heading_gain: float = 2.0
+    noise_rate_per_s: float = 0.0  # expected perturbation bursts per second (0: none)
+    noise_duration_s: tuple[float, float] = (0.4, 1.2)
+    noise_yaw_rate: float = 0.6  # rad/s, std of a burst's yaw-rate offset
+    noise_velocity: float = 0.15  # m/s, std of a burst's velocity offset
+    seed: int | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("cruise_mps", "turn_mps", "lookahead_m", "heading_gain"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and v > 0):
+                raise SimError(f"expert.{name} = {v!r}: must be > 0")
+        if self.noise_rate_per_s < 0:
+            raise SimError(f"expert.noise_rate_per_s = {self.noise_rate_per_s!r}: must be >= 0")
+        lo, hi = self.noise_duration_s
+        if not 0 < lo <= hi:
+            raise SimError(f"expert.noise_duration_s = {self.noise_duration_s!r}: need 0 < lo <= hi")
+
+
+class Expert:
+    """Base expert: pursuit helpers and noise injection."""
+
+    def __init__(self, config: ExpertConfig | None = None) -> None:
+        self.config = config or ExpertConfig()
+        self.rng = np.random.default_rng(self.config.seed)
+        self._burst_left = 0.0
+        self._burst = np.zeros(2)
+
+    def reset(self) -> None:
+        self._burst_left = 0.0
+        self._burst = np.zeros(2)
+
+    def act(self, env) -> np.ndarray:
+        raise NotImplementedError
+
+    def perturb(self, action: np.ndarray, env) -> np.ndarray:
+        """The action to execute: `action` plus a noise burst when one is active (noise injection)."""
+        c = self.config
+        dt = env.dt
+        if self._burst_left <= 0 and c.noise_rate_per_s > 0 and self.rng.random() < c.noise_rate_per_s * dt:
+            self._burst_left = float(self.rng.uniform(*c.noise_duration_s))
+            self._burst = np.array([self.rng.normal(0, c.noise_velocity), self.rng.normal(0, c.noise_yaw_rate)])
+        if self._burst_left > 0:
+            self._burst_left -= dt
+            return np.asarray(action, float) + self._burst
+        return np.asarray(action, float)
+
+    @property
+    def perturbing(self) -> bool:
+        return self._burst_left > 0
+
+    def pursue(self, pose, target, v_des: float, w_max: float = 1.0) -> np.ndarray:
+        """Drive toward a point: turn toward it, slow down (to a stop) when badly misaligned."""
+        x, y, yaw = pose[:3]
+        alpha = wrap_angle(math.atan2(target[1] - y, target[0] - x) - yaw)
+        w = float(np.clip(self.config.heading_gain * alpha, -w_max, w_max))
+        v = v_des * max(0.0, math.cos(alpha)) ** 2 if abs(alpha) < 1.0 else 0.0
+        return np.array([v, w])
+
+
+class RouteExpert(Expert):
+    """For blindspot, loop and corridor: follow the route, swerve around baskets it knows are there."""
+
+    def act(self, env) -> np.ndarray:
+        task, s = env.task, env.session
+        pose = s.pose()
+        x, y = pose[0], pose[1]
+        k = task.k
+        along, _ = task.local(x, y, k)
+        w = task.width
+        # the nearest of the current and the next segment (clamped projections) gives the arc position
+        seg, pos = k, along
+        if k < len(task.dirs) - 1:
+            s2, lat2 = task.local(x, y, k + 1)
+            _, lat1 = task.local(x, y, k)
+            d1 = math.hypot(max(along - task.lens[k], 0.0), lat1)
+            d2 = math.hypot(min(s2, 0.0), lat2)
+            if d2 < d1:
+                seg, pos = k + 1, s2
+        target_s = max(pos, 0.0) + self.config.lookahead_m
+        if seg < len(task.dirs) - 1 and target_s > task.lens[seg]:
+            extra = target_s - task.lens[seg]
+            d = task.dirs[seg + 1]
+            p = task.pts[seg + 1] + d * extra + _normal(d) * self._lateral(task, seg + 1, extra, w)
+        else:
+            p = (
+                task.pts[seg]
+                + task.dirs[seg] * target_s
+                + _normal(task.dirs[seg]) * self._lateral(task, seg, target_s, w)
+            )
+        near_turn = k < len(task.dirs) - 1 and task.lens[k] - along < 2.5
+        just_turned = k > 0 and along < w / 2 + 0.8
+        v = self.config.turn_mps if (near_turn or just_turned) else self.config.cruise_mps
+        if any(b.seg == k and -3.5 < b.along - along < 1.5 for b in task.baskets):
+            v = min(v, 0.55)
+        return self.pursue(pose, p, v)
+
+    @staticmethod
+    def _lateral(task, k: int, s: float, width: float) -> float:
+        """The lateral offset of the expert's line at along-position s of segment k (swerves around baskets)."""
+        best, weight = 0.0, 0.0
+        clear = 0.13 + 0.25 + 0.32
+        limit = width / 2 - 0.25 - 0.12
+        for b in task.baskets:
+            if b.seg != k:
+                continue
+            o = b.lateral - clear if b.lateral >= 0 else b.lateral + clear
+            if abs(o) > limit:
+                o = b.lateral + clear if b.lateral >= 0 else b.lateral - clear
+            o = float(np.clip(o, -limit, limit))
+            d = s - b.along
+            if -1.6 <= d <= 1.2:
+                wgt = 1.0
+            elif -3.6 < d < -1.6:
+                wgt = (d + 3.6) / 2.0
+            elif 1.2 < d < 2.8:
+                wgt = (2.8 - d) / 1.6
+            else:
+                wgt = 0.0
+            if wgt > weight:
+                best, weight = o, wgt
+        return best * weight
+
+
+def _normal(d: np.ndarray) -> np.ndarray:
+    return np.array([-d[1], d[0]])
+
+
+class PedestrianExpert(Expert):
+    """Sees the adversary and where it is heading; passes it on the side with more room, slowing when close."""
+
+    def __init__(self, config: ExpertConfig | None = None) -> None:
+        super().__init__(config)
+        self.side = 0.0
+
+    def reset(self) -> None:
+        super().reset()
+        self.side = 0.0
+
+    def act(self, env) -> np.ndarray:
+        s = env.session
+        priv = env.task.privileged()
+        x, y, yaw, _ = s.pose()
+        px, py, r = priv["adversary"]
+        w = priv["width"]
+        half_w = s.config.spot.width_m / 2
+        front = s.config.spot.length_m / 2
+        c, sn = math.cos(yaw), math.sin(yaw)
+        u = c * (px - x) + sn * (py - y)
+        lat = -sn * (px - x) + c * (py - y)
+        clear = r + half_w + 0.34
+        limit = w / 2 - half_w - 0.1
+        room_left = w / 2 - (py + r)
+        room_right = (py - r) + w / 2
+        if u > front - 0.05:
+            side = 1.0 if room_left >= room_right else -1.0
+            if self.side != 0.0 and abs(room_left - room_right) < 0.3:
+                side = self.side  # keep a decision unless the other side is clearly better
+            self.side = side
+            y_pass = float(np.clip(py + side * clear, -limit, limit))
+            target = (max(px, x + 0.8), y_pass)
+            if not priv["standing"]:
+                return np.array([0.0, 0.0])  # freeze while the adversary walks: it routes around us
+            gap = u - front - r
+            clr = abs(lat) - half_w - r  # lateral clearance if we keep the current heading
+            act = self.pursue((x, y, yaw), target, 1.0)
+            if clr > 0.3 and (lat * side < 0 or abs(lat) > clear):
+                act[0] = min(act[0], 0.55)
+            elif gap > 0.5:
+                act[0] = min(act[0], 0.2)
+            else:
+                act = np.array([0.0, 0.8 * side])  # turn toward the free side in place
+            return act
+        # passing or passed: hold the line, drift back to the centre once clear
+        self.side = 0.0
+        target = (x + 1.5, float(np.clip(y * 0.5, -limit, limit)))
+        act = self.pursue((x, y, yaw), target, 0.4)
+        return act
+
+
+class ElevatorExpert(Expert):
+    """Knows the floor and the door: waits, enters, turns to face the door, waits for the ride, exits."""
+
+    def act(self, env) -> np.ndarray:
+        s = env.session
+        priv = env.task.privileged()
+        x, y, yaw, level = s.pose()
+        cx, cy, cyaw = priv["cabin"]
+        dx = priv["door_x"]
+        phase = priv["phase"]
+        if phase == "enter":
+            if priv["door"] < 1.0:
+                wait = (dx + 1.35, cy)
+                if math.hypot(x - wait[0], y - wait[1]) > 0.08:
+                    act = self.pursue((x, y, yaw), (wait[0] - 0.0, wait[1]), 0.3)
+                    if abs(x - wait[0]) < 0.3:
+                        act[0] = min(act[0], 0.1)
+                    return act
+                return np.array([0.0, float(np.clip(2.0 * wrap_angle(math.pi - yaw), -0.5, 0.5))])
+            dist = x - cx
+            target = (cx - 0.5, cy) if dist > 0.6 else (cx - 1.0, cy)
+            act = self.pursue((x, y, yaw), target, float(np.clip(0.8 * dist, 0.08, 0.4)))
+            return act
+        if phase in ("turn", "wait_close") or (phase == "exit" and (priv["door"] < 1.0 or level != 2.0)):
+            err = wrap_angle(cyaw - yaw)
+            return np.array([0.0, float(np.clip(2.0 * err, -1.0, 1.0))])
+        return self.pursue((x, y, yaw), (dx + 3.0, cy), 0.5)
+
+
+EXPERTS = {
+    "blindspot": RouteExpert,
+    "loop": RouteExpert,
+    "corridor": RouteExpert,
+    "pedestrian": PedestrianExpert,
+    "elevator": ElevatorExpert,
+}
+
+
+def make_expert(task_or_env, config: ExpertConfig | None = None) -> Expert:
+    """The privileged expert of a task (a name or a NavEnv); the error lists the tasks that have one."""
+    name = task_or_env if isinstance(task_or_env, str) else task_or_env.task_name
+    try:
+        cls = EXPERTS[name]
+    except KeyError:
+        raise SimError(f"no expert for task {name!r}; experts exist for: {', '.join(EXPERTS)}") from None
+    return cls(config)
