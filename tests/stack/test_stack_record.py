@@ -1,0 +1,49 @@
+"""Every run is recorded (rosbag2/MCAP) and can be rendered or played back through the nodes."""
+
+from __future__ import annotations
+
+import time
+
+from stack import messages as m
+from stack.record import Recorder, read_bag
+from stack.replay import play, render
+
+
+def test_record_render_and_play_back(harness, fakes, tmp_path):
+    h = harness
+    bag = tmp_path / "run"
+    with Recorder(h.bus, bag) as rec:
+        time.sleep(0.2)
+        h.bus.query(h.bus.keys.goal, {"place": "COM2-204"})
+        assert fakes.wait_until(h.robot.moving, 3.0)
+        time.sleep(0.6)
+    assert rec.count > 20
+    assert (bag / "metadata.yaml").exists() and list(bag.glob("*.mcap"))
+    msgs = list(read_bag(bag))
+    kinds = {type(r.msg) for r in msgs}
+    assert {m.Frame, m.Odometry, m.PoseEstimate, m.Intention, m.Command, m.SafeCommand, m.SupervisorState} <= kinds
+    assert all(r.key.startswith("decision/testbot/") for r in msgs)
+    assert [r.t_ns for r in msgs] == sorted(r.t_ns for r in msgs)
+
+    pngs = render(bag, tmp_path / "png")
+    assert {p.name for p in pngs} == {"path.png", "frames.png"}
+    assert all(p.stat().st_size > 1000 for p in pngs)
+
+    h.kill("camera")  # the replayed frames and odometry stand in for the camera node
+    frames_before = h.gate.state.counters["frames"]
+    sent = play(h.bus, bag, speed=4.0)
+    assert sent > 10
+    time.sleep(0.1)
+    assert h.gate.state.counters["frames"] > frames_before
+
+
+def test_recorder_refuses_an_existing_path(bus, tmp_path):
+    import pytest
+
+    from stack.record import RecordingError
+
+    (tmp_path / "x").mkdir()
+    with pytest.raises(RecordingError, match="already exists"):
+        Recorder(bus, tmp_path / "x")
+    with pytest.raises(RecordingError, match="no recording"):
+        list(read_bag(tmp_path / "missing"))
