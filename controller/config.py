@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from controller.errors import ConfigError
@@ -134,3 +135,11 @@ class CommandLimits:
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
+
+
+def cpu_has_amx() -> bool:
+    """True when /proc/cpuinfo lists amx_bf16 (bf16 matrix units: bf16 pays off on this CPU)."""
+    try:
+        return "amx_bf16" in Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False

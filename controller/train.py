@@ -24,7 +24,7 @@ from torch import nn
 from tqdm import tqdm
 
 from controller.checkpoint import save_checkpoint
-from controller.config import CommandLimits, ModelConfig, _check
+from controller.config import CommandLimits, ModelConfig, _check, cpu_has_amx
 from controller.dataset import DatasetConfig, FrameStore, load_split
 from controller.errors import CheckpointError, ConfigError
 from controller.registry import get_spec, model_config
@@ -100,14 +100,6 @@ class TrainConfig:
             if bad:
                 raise ConfigError(f"unknown {c.__name__} field(s) {bad}; valid: {sorted(names)}")
         return cls(dataset=DatasetConfig(**ds), limits=CommandLimits(**lim), **d)
-
-
-def cpu_has_amx() -> bool:
-    """True when /proc/cpuinfo lists amx_bf16 (bf16 matrix units)."""
-    try:
-        return "amx_bf16" in Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return False
 
 
 def load_config_file(path: str | Path) -> tuple[TrainConfig, dict[str, Any]]:
