@@ -34,7 +34,7 @@ def _f(x: Any, default: float = 0.0) -> float:
 class PlannerCore:
     """Goal + route + tracker, without a bus.
 
-    `planner` has `plan(origin, destination) -> Route`; `make_tracker(route)`
+    `planner` has `plan(origin, destination, heading=yaw) -> Route`; `make_tracker(route)`
     builds a RouteTracker; `make_pose(x, y, yaw, level, sigma_m, stamp)` builds
     its PoseInput. `status_extra()` (optional) adds fields to `status()`.
     """
@@ -80,7 +80,7 @@ class PlannerCore:
         if p is None:
             return
         origin = (p.x, p.y, p.level)
-        self.route = self.planner.plan(origin, self.destination)
+        self.route = self.planner.plan(origin, self.destination, heading=p.yaw)
         self.tracker = self.make_tracker(self.route)
         log.info("planner: route to %s: %.1f m, %d maneuvers", self.destination,
                  _f(getattr(self.route, "length_m", math.nan)), len(getattr(self.route, "maneuvers", ())))

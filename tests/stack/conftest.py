@@ -107,7 +107,7 @@ class FakePlanner:
     def __init__(self) -> None:
         self.calls: list = []
 
-    def plan(self, origin, destination):
+    def plan(self, origin, destination, heading=None):
         if destination == "nowhere":
             raise ValueError("unknown place 'nowhere'")
         self.calls.append((origin, destination))

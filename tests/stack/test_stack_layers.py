@@ -1,0 +1,89 @@
+"""The node cores around the real layers: planner + tracker on the bundled map, the particle filter."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from stack import messages as m
+from stack.modes import Mode
+from stack.nodes.localization import LocalizationCore, odom_delta
+from stack.nodes.planner import PlannerCore
+
+planner = pytest.importorskip("planner")
+maps = pytest.importorskip("maps")
+
+
+@pytest.fixture(scope="module")
+def campus():
+    return maps.load_map()
+
+
+def _planner_core(campus):
+    p = planner.Planner(campus, planner.PlannerConfig())
+    return PlannerCore(p, lambda r: planner.RouteTracker(campus, r, planner.TrackerConfig()), planner.PoseInput)
+
+
+def test_planner_core_emits_intentions_along_a_real_route(campus):
+    core = _planner_core(campus)
+    start = next(p for p in campus.places if p.name == "COM1 Lobby")
+    node = campus.graph.nodes[start.node]
+    pose = m.PoseEstimate(time.time(), 0, node["x"], node["y"], 0.0, node["level"])
+    assert core.on_pose(pose) is None  # no goal yet: no intention
+    info = core.set_goal("AdaComp Lab")
+    assert info["planned"] and info["length_m"] > 10
+    planned = {mv["mode"] for mv in info["maneuvers"]}
+    assert {"turn-left", "turn-right"} <= planned
+    seen, out = set(), None
+    for x, y, level in _densify(core.route.polyline, 0.5):
+        out = core.on_pose(m.PoseEstimate(time.time(), 0, x, y, 0.0, level, (0.04, 0, 0, 0, 0.04, 0, 0, 0, 0.01)))
+        assert isinstance(out, m.Intention)
+        m.decode(m.Intention, m.encode(out).payload)  # every emitted intention is encodable
+        seen.add(out.mode)
+    assert {Mode.TURN_LEFT, Mode.TURN_RIGHT} <= seen
+    assert out.arrived
+    st = core.status()
+    assert st["arrived"] and st["intentions_emitted"][0] in ("go-forward", "turn-left", "turn-right")
+    with pytest.raises(planner.PlaceError):
+        core.set_goal("Atlantis")
+    assert core.destination is None
+
+
+def _densify(polyline, step):
+    pts = []
+    for (x0, y0, l0), (x1, y1, l1) in zip(polyline[:-1], polyline[1:]):
+        n = max(1, int(math.hypot(x1 - x0, y1 - y0) / step))
+        for i in range(n):
+            t = i / n
+            pts.append((x0 + t * (x1 - x0), y0 + t * (y1 - y0), l0 if t < 0.5 else l1))
+    pts.append(tuple(polyline[-1]))
+    return pts
+
+
+def test_odom_delta_is_in_the_previous_body_frame():
+    a = m.Odometry(0.0, 0, 1.0, 1.0, math.pi / 2)
+    b = m.Odometry(0.1, 1, 1.0, 2.0, math.pi / 2 + 0.1)
+    dx, dy, dyaw = odom_delta(a, b)
+    assert dx == pytest.approx(1.0) and dy == pytest.approx(0.0, abs=1e-12) and dyaw == pytest.approx(0.1)
+
+
+def test_localization_core_with_the_particle_filter(campus):
+    loc_mod = pytest.importorskip("localization")
+    start = next(p for p in campus.places if p.name == "COM1 Lobby")
+    node = campus.graph.nodes[start.node]
+    loc = loc_mod.Localizer(campus, loc_mod.LocalizerConfig(), seed=0)
+    t0 = time.time()
+    loc.reset(node["x"], node["y"], 0.0, node["level"], 0.5, 0.1, t0)
+    core = LocalizationCore(loc, campus)
+    for i in range(10):
+        core.on_odom(m.Odometry(t0 + 0.1 * i, i, node["x"], node["y"], 0.0))
+    lat, lon = campus.to_geo(node["x"], node["y"])
+    core.on_fix(m.Fix(t0 + 1.0, 0, lat, lon, 3.0))
+    est = core.estimate(t0 + 1.0)
+    assert math.hypot(est.x - node["x"], est.y - node["y"]) < 3.0
+    assert 0.0 <= est.confidence <= 1.0 and len(est.covariance) == 9
+    m.decode(m.PoseEstimate, m.encode(est).payload)
+    assert np.isfinite(est.covariance).all()
