@@ -129,17 +129,30 @@ def make_agent(model: str, task: str, checkpoints: Path, runtime: str) -> Callab
 
 
 class _PolicyAgent:
-    """Adapts a controller Policy (frame, mode -> command) to the trial loop."""
+    """Adapts a controller Policy (frame, mode -> command) to the trial loop.
 
-    def __init__(self, policy) -> None:
+    The policy was trained on frames `fps / step_hz` simulator steps apart, so it
+    is stepped on every such frame and its command is held in between, as the
+    running stack does.
+    """
+
+    def __init__(self, policy, env_hz: float = 15.0) -> None:
         self.policy = policy
+        self.every = max(1, round(env_hz / float(getattr(policy, "step_hz", env_hz))))
+        self._t = 0
+        self._action = np.zeros(2)
 
     def reset(self) -> None:
         self.policy.reset()
+        self._t = 0
+        self._action = np.zeros(2)
 
     def act(self, obs: dict, env) -> np.ndarray:
-        cmd = self.policy.step(obs["rgb"], int(obs["mode"]))
-        return np.array([cmd.velocity, cmd.yaw_rate], dtype=np.float64)
+        if self._t % self.every == 0:
+            cmd = self.policy.step(obs["rgb"], int(obs["mode"]))
+            self._action = np.array([cmd.velocity, cmd.yaw_rate], dtype=np.float64)
+        self._t += 1
+        return self._action
 
 
 def run_trial(agent, task: str, seed: int, condition: str = "default", scenario: Path | None = None,
