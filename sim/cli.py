@@ -1,9 +1,165 @@
-"""CLI subcommands of the sim layer (registered by stack.cli)."""
+"""CLI subcommands of the sim layer: `decision-nav sim collect|expert|view` and `decision-nav bench sim`."""
 
 from __future__ import annotations
 
 import argparse
+import json
+
+from sim.errors import SimError
+
+USER_ERRORS = (SimError,)
+
+TASK_HELP = "task: pedestrian, blindspot, elevator, loop, corridor"
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add this layer's subcommands to `decision-nav`."""
+def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
+    """Add `decision-nav sim ...`; returns the `sim` subparsers action (the stack adds spot-emulator to it)."""
+    p = sub.add_parser(
+        "sim",
+        help="MuJoCo simulator: expert data collection, expert SR/CR, episode pictures",
+        description="The simulated Spot, the paper's tasks, the privileged expert and the recorder.",
+    )
+    sim_sub = p.add_subparsers(dest="sim_command", metavar="SIMCMD")
+    sim_sub.required = True
+
+    c = sim_sub.add_parser(
+        "collect",
+        help="record expert episodes into a dataset directory",
+        description="Run the privileged expert and record (frame, mode, action, pose, events) "
+        "episodes into DIR (format in docs/sim.md). Episode i uses seed SEED+i.",
+    )
+    c.add_argument("--task", required=True, help=TASK_HELP)
+    c.add_argument("--episodes", type=int, required=True, help="number of episodes to record")
+    c.add_argument("--out", required=True, help="dataset directory (created)")
+    c.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    c.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    c.add_argument("--scenario", help="scenario name (sim/scenarios) or YAML path (default: the task's)")
+    c.add_argument(
+        "--noise",
+        type=float,
+        default=0.0,
+        help="noise injection: perturbation bursts per second for recovery data (default 0)",
+    )
+    c.add_argument("--resume", action="store_true", help="append to an existing dataset after its last episode")
+    c.set_defaults(func=_collect)
+
+    e = sim_sub.add_parser(
+        "expert",
+        help="run the expert and print SR and CR",
+        description="Run the privileged expert for N seeded trials (headless) and print the "
+        "success rate and completion rate as the paper defines them.",
+    )
+    e.add_argument("--task", required=True, help=TASK_HELP)
+    e.add_argument("--trials", type=int, default=20, help="number of trials (default 20)")
+    e.add_argument("--seed", type=int, default=0, help="base seed (trial i uses seed+i)")
+    e.add_argument("--scenario", help="scenario name or YAML path")
+    e.add_argument("--render", action="store_true", help="also render frames (slower; same result)")
+    e.add_argument("--json", action="store_true", help='print {"task", "trials", "sr", "cr"} as JSON')
+    e.set_defaults(func=_expert)
+
+    v = sim_sub.add_parser(
+        "view",
+        help="write a picture of one expert episode",
+        description="A strip of camera frames beside a top-down view with the robot's path.",
+    )
+    v.add_argument("--task", required=True, help=TASK_HELP)
+    v.add_argument("--seed", type=int, default=0, help="episode seed")
+    v.add_argument("--out", required=True, help="output image file (PNG)")
+    v.add_argument("--scenario", help="scenario name or YAML path")
+    v.set_defaults(func=_view)
+    return sim_sub
+
+
+def register_bench(bench_sub: argparse._SubParsersAction) -> None:
+    b = bench_sub.add_parser(
+        "sim",
+        help="simulator render+step frames/s and collection throughput",
+        description="Frames/s of step+render at 112x112 per process for each task scene, "
+        "and collection throughput with 2 workers.",
+    )
+    b.add_argument("--json", action="store_true", help="print JSON (frames_per_s, collect_frames_per_s, ...)")
+    b.add_argument("--quick", action="store_true", help="fewer frames (a smoke run)")
+    b.add_argument("--out", help="also write the JSON to this file or directory (as sim.json)")
+    b.set_defaults(func=_bench)
+
+
+def _check_task(name: str) -> None:
+    from sim.tasks import get_task
+
+    get_task(name)
+
+
+def _collect(args) -> int:
+    from sim.collect import collect
+
+    _check_task(args.task)
+    if args.episodes < 1 or args.workers < 1:
+        raise SimError("--episodes and --workers must be >= 1")
+    entries = collect(
+        args.task,
+        args.episodes,
+        args.out,
+        workers=args.workers,
+        seed=args.seed,
+        scenario=args.scenario,
+        noise_rate=args.noise,
+        resume=args.resume,
+    )
+    frames = sum(e["n_frames"] for e in entries)
+    ok = sum(e["success"] for e in entries)
+    print(
+        f"collected {len(entries)} episodes ({frames} frames) of {args.task} into {args.out}; "
+        f"expert success {ok}/{len(entries)}"
+    )
+    return 0
+
+
+def _expert(args) -> int:
+    from sim.collect import evaluate_expert
+    from sim.metrics import completion_rate, success_rate
+
+    _check_task(args.task)
+    if args.trials < 1:
+        raise SimError("--trials must be >= 1")
+    res = evaluate_expert(
+        args.task, args.trials, seed=args.seed, scenario=args.scenario, render=args.render, progress=not args.json
+    )
+    sr, cr = success_rate(res), completion_rate(res)
+    if args.json:
+        print(json.dumps({"task": args.task, "trials": args.trials, "sr": sr, "cr": cr}))
+    else:
+        print(f"{args.task}: {args.trials} trials  SR {100 * sr:.1f} %  CR {100 * cr:.1f} %")
+    return 0
+
+
+def _view(args) -> int:
+    from sim.view import render_episode_picture
+
+    _check_task(args.task)
+    s = render_episode_picture(args.task, args.seed, args.out, scenario=args.scenario)
+    print(f"wrote {args.out}: {s['frames']} frames, {s['steps_done']}/{s['n_steps']} steps")
+    return 0
+
+
+def _bench(args) -> int:
+    from pathlib import Path
+
+    from sim.bench import run_bench
+
+    out = run_bench(quick=args.quick)
+    text = json.dumps(out, indent=2)
+    if args.out:
+        path = Path(args.out)
+        if path.is_dir() or not path.suffix:
+            path.mkdir(parents=True, exist_ok=True)
+            path = path / "sim.json"
+        path.write_text(text + "\n")
+    if args.json:
+        print(text)
+    else:
+        print(
+            f"render+step {out['frames_per_s']:.0f} frames/s (median over task scenes, min "
+            f"{out['frames_per_s_min']:.0f}; target 200), collection {out['collect_frames_per_s']:.0f} frames/s "
+            f"with {out['collect_workers']} workers [{out['note']}]"
+        )
+    return 0

@@ -1,0 +1,80 @@
+"""`decision-nav bench sim`: render+step frames/s per process at 112x112, collection throughput."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+import time
+
+import numpy as np
+
+
+def bench_render_step(task: str = "blindspot", frames: int = 600, seed: int = 0) -> dict:
+    """Frames/s of step+render for a full task scene (expert driving), and of a bare session step+render."""
+    from sim.env import make_env
+    from sim.expert import make_expert
+
+    env = make_env(task, render=True)
+    expert = make_expert(env)
+    env.reset(seed=seed)
+    expert.reset()
+    n = 0
+    t_render = 0.0
+    t0 = time.perf_counter()
+    while n < frames:
+        _, _, term, trunc, _ = env.step(expert.act(env))
+        n += 1
+        if term or trunc:
+            env.reset(seed=seed + n)
+            expert.reset()
+    dt = time.perf_counter() - t0
+    s = env.session
+    r0 = time.perf_counter()
+    for _ in range(200):
+        s.render()
+    t_render = (time.perf_counter() - r0) / 200
+    geoms = s.built.model.ngeom
+    env.close()
+    return {"task": task, "frames": n, "frames_per_s": n / dt, "render_only_per_s": 1.0 / t_render, "geoms": geoms}
+
+
+def bench_collect(task: str = "blindspot", episodes: int = 4, workers: int = 2) -> dict:
+    from sim.collect import collect
+
+    root = tempfile.mkdtemp(prefix="sim_bench_")
+    try:
+        t0 = time.perf_counter()
+        entries = collect(task, episodes, os.path.join(root, "ds"), workers=workers, progress=False)
+        dt = time.perf_counter() - t0
+    finally:
+        shutil.rmtree(root, ignore_errors=True)
+    frames = sum(e["n_frames"] for e in entries)
+    return {
+        "collect_frames_per_s": frames / dt,
+        "collect_frames": frames,
+        "collect_episodes": episodes,
+        "collect_workers": workers,
+        "collect_wall_s": dt,
+    }
+
+
+def run_bench(quick: bool = False) -> dict:
+    """The full sim benchmark (machine shared with other work: absolute numbers are noisy)."""
+    from sim.gl import gl_backend
+
+    out = {
+        "backend": gl_backend(),
+        "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS"),
+        "image": [112, 112],
+        "note": "measured on a shared 2-core machine while other engineers worked; numbers are noisy",
+    }
+    per_task = {}
+    for task in ("blindspot", "pedestrian", "elevator", "loop"):
+        per_task[task] = bench_render_step(task, frames=150 if quick else 600)
+    out["tasks"] = per_task
+    out["frames_per_s"] = float(np.median([v["frames_per_s"] for v in per_task.values()]))
+    out["frames_per_s_min"] = float(min(v["frames_per_s"] for v in per_task.values()))
+    out.update(bench_collect(episodes=2 if quick else 4))
+    out["target_frames_per_s"] = 200
+    return out

@@ -1,0 +1,207 @@
+"""Expert runs and dataset collection: `run_episode` (expert, noise injection, HG-DAgger takeover) and
+`collect` (many episodes over worker processes into a dataset directory)."""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sim.expert import ExpertConfig, make_expert
+from sim.metrics import TrialResult
+from sim.recorder import DatasetWriter, EpisodeBuffer, write_episode_file
+
+log = logging.getLogger(__name__)
+
+Learner = Callable[[dict], np.ndarray]  # obs -> action
+Takeover = Callable[..., bool]  # (env, expert_action, learner_action, expert_driving) -> expert drives next
+
+
+@dataclass
+class DeviationTakeover:
+    """HG-DAgger gate: the expert takes over when the learner's command deviates from its own by more
+    than the thresholds or an obstacle is close, and hands back after `hold_s` of agreement."""
+
+    velocity_tol: float = 0.3
+    yaw_rate_tol: float = 0.35
+    min_clearance_m: float = 0.35
+    hold_s: float = 1.0
+    _agree_s: float = 0.0
+
+    def __call__(self, env, expert_action, learner_action, expert_driving: bool) -> bool:
+        d = np.abs(np.asarray(expert_action) - np.asarray(learner_action))
+        close = env.session.clearance().obstacle_m < self.min_clearance_m
+        bad = d[0] > self.velocity_tol or d[1] > self.yaw_rate_tol or close
+        if bad:
+            self._agree_s = 0.0
+            return True
+        if expert_driving:
+            self._agree_s += env.dt
+            return self._agree_s < self.hold_s
+        return False
+
+
+def run_episode(
+    env,
+    expert,
+    *,
+    seed: int | None = None,
+    learner: Learner | None = None,
+    takeover: Takeover | None = None,
+    record: bool = True,
+):
+    """One episode. The executed action is the expert's (with its noise injection) or, with a learner,
+    the learner's unless `takeover` hands control to the expert. Labels are always the expert's.
+
+    Returns (EpisodeBuffer or None, TrialResult, last info).
+    """
+    obs, info = env.reset(seed=seed)
+    expert.reset()
+    if learner is not None and hasattr(learner, "reset"):
+        learner.reset()
+    takeover = takeover or (DeviationTakeover() if learner is not None else None)
+    buf = EpisodeBuffer() if record else None
+    expert_driving = learner is None
+    while True:
+        label = expert.act(env)
+        if learner is None:
+            executed = expert.perturb(label, env)
+        else:
+            proposal = np.asarray(learner(obs), float)
+            expert_driving = bool(takeover(env, label, proposal, expert_driving))
+            executed = label if expert_driving else proposal
+        if buf is not None:
+            buf.add(obs["rgb"], obs["mode"], label, executed, info["pose"], info["time_s"], expert_driving)
+        obs, _, term, trunc, info = env.step(executed)
+        if term or trunc:
+            return buf, info["result"], info
+
+
+@dataclass
+class CollectJob:
+    task: str
+    scenario: str | None
+    index: int
+    seed: int
+    root: str
+    noise_rate: float
+    compress: bool = True
+
+
+_worker_env = {}
+
+
+def _work(job: CollectJob) -> dict:
+    """Worker: run one episode and write its file; returns the manifest entry (without file/n_frames)."""
+    from sim.env import make_env
+
+    key = (job.task, job.scenario)
+    if key not in _worker_env:
+        _worker_env.clear()
+        _worker_env[key] = make_env(job.task, scenario=job.scenario, render=True)
+    env = _worker_env[key]
+    expert = make_expert(env, ExpertConfig(noise_rate_per_s=job.noise_rate, seed=job.seed))
+    buf, res, _ = run_episode(env, expert, seed=job.seed)
+    rel = write_episode_file(Path(job.root), job.index, buf.arrays(), job.compress)
+    return {
+        "file": rel,
+        "episode": job.index,
+        "task": job.task,
+        "seed": job.seed,
+        "n_frames": len(buf),
+        "success": res.success,
+        "sr_steps": res.steps_done,
+        "n_steps": res.n_steps,
+        "steps_done": res.steps_done,
+        "events": list(res.events),
+        "scenario": job.scenario or job.task,
+        "expert_noise": job.noise_rate,
+        "takeover": False,
+        "expert_frames": len(buf),
+    }
+
+
+def _init_worker() -> None:
+    import os
+
+    os.environ.setdefault("LP_NUM_THREADS", "0")
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def collect(
+    task: str,
+    episodes: int,
+    out: str | Path,
+    *,
+    workers: int = 1,
+    seed: int = 0,
+    scenario: str | None = None,
+    noise_rate: float = 0.0,
+    resume: bool = False,
+    progress: bool = True,
+    compress: bool = True,
+) -> list[dict]:
+    """Collect `episodes` expert episodes of `task` into dataset `out` (episode i uses seed + i)."""
+    from sim.env import load_scenario
+
+    sc = load_scenario(task, scenario)
+    cam = sc.session.camera
+    writer = DatasetWriter(out, fps=1.0 / sc.session.dt_s, image_size=(cam.height, cam.width), resume=resume)
+    start = writer.next_index()
+    jobs = [
+        CollectJob(task, scenario, i, seed + i, str(writer.root), noise_rate, compress)
+        for i in range(start, start + episodes)
+    ]
+    entries = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), desc=f"collect {task}", unit="ep")
+    if workers <= 1:
+        _init_worker()
+        results = map(_work, jobs)
+        pool = None
+    else:
+        pool = mp.get_context("spawn").Pool(workers, initializer=_init_worker)
+        results = pool.imap_unordered(_work, jobs)
+    try:
+        for entry in results:
+            writer.append(entry)
+            entries.append(entry)
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if pool is not None:
+            pool.terminate()
+        if bar is not None:
+            bar.close()
+        _worker_env.clear()
+    return entries
+
+
+def evaluate_expert(
+    task: str, trials: int, *, seed: int = 0, scenario: str | None = None, render: bool = False, progress: bool = False
+) -> list[TrialResult]:
+    """Run the expert for `trials` seeded trials (seed + i) and return their results."""
+    from sim.env import make_env
+
+    env = make_env(task, scenario=scenario, render=render)
+    expert = make_expert(env)
+    out = []
+    it = range(trials)
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(it, desc=f"expert {task}", unit="trial")
+    try:
+        for i in it:
+            _, res, _ = run_episode(env, expert, seed=seed + i, record=False)
+            out.append(res)
+    finally:
+        env.close()
+    return out
