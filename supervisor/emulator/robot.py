@@ -409,6 +409,8 @@ class EmulatedRobot:
         """Jump the robot clock by `seconds` (the client's time-sync estimate becomes wrong)."""
         with self.lock:
             self.clock_skew += float(seconds)
+            if self._velocity is not None:  # a running command keeps its remaining duration
+                self._velocity.end_time += float(seconds)
             self._event(f"robot clock jumped {seconds:+.3f} s")
 
     # --------------------------------------------------------------- physics

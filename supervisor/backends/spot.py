@@ -1,0 +1,437 @@
+"""The `spot` backend: a Boston Dynamics Spot through the official `bosdyn-client` SDK.
+
+`connect()`: authenticate with BOSDYN_CLIENT_USERNAME / BOSDYN_CLIENT_PASSWORD (never logged),
+time sync, an E-Stop endpoint with keep-alive, the body lease with keep-alive, power on, stand.
+`send_velocity()` sends `synchro_velocity_command` with `end_time_secs = now + duration`
+(at most 0.6 s ahead); call it at 10-20 Hz. Expired / too-distant commands (clock skew), lease
+loss, e-stop trips, motor power loss and link errors become faults in `status()`: the robot is
+then not commanded to move, and stops by itself when its last command's end time passes.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from supervisor.backends.base import Odometry, RobotBackend
+from supervisor.backends.camera import RealSenseCamera, decode_spot_image
+from supervisor.errors import BackendError
+
+log = logging.getLogger(__name__)
+
+USERNAME_ENV, PASSWORD_ENV = "BOSDYN_CLIENT_USERNAME", "BOSDYN_CLIENT_PASSWORD"
+MAX_END_TIME_S = 0.6
+BLOCKING = ("estop", "power", "lease")  # faults that forbid sending motion until recover()
+
+
+class _RedactCredentials(logging.Filter):
+    """Blanks the password and token of auth requests/replies the SDK logs at DEBUG level."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if isinstance(record.args, tuple):
+            record.args = tuple(_redacted(a) for a in record.args)
+        return True
+
+
+def _redacted(arg):
+    fields = getattr(getattr(arg, "DESCRIPTOR", None), "fields_by_name", {})
+    if "password" in fields or "token" in fields:
+        copy = type(arg)()
+        copy.CopyFrom(arg)
+        for name in ("password", "token"):
+            if name in fields and getattr(copy, name):
+                setattr(copy, name, "<redacted>")
+        return copy
+    return arg
+
+
+def _sdk_errors() -> tuple[type[Exception], ...]:
+    """The SDK's exception bases (its lease module has its own)."""
+    from bosdyn.client import exceptions, lease
+
+    return (exceptions.Error, lease.Error)
+
+
+@dataclass(frozen=True)
+class SpotConfig:
+    """How to reach and drive the robot."""
+
+    hostname: str = "192.168.80.3"
+    port: int | None = None
+    """Secure-channel port (None: the SDK default, 443); the emulator prints its port."""
+    ca_cert: str | None = None
+    """Robot CA certificate file (None: the SDK's bundled Boston Dynamics CA)."""
+    client_name: str = "decision-nav"
+    max_duration_s: float = MAX_END_TIME_S
+    """Velocity command end time = now + min(duration, this); at most 0.6 s."""
+    rpc_timeout_s: float = 0.3
+    estop_timeout_s: float = 5.0
+    take_lease: bool = False
+    """Take the lease even if another client holds it (otherwise fail with a clear error)."""
+    camera: str = "spot"
+    """"spot" (the image service), "realsense" (pyrealsense2) or "none"."""
+    camera_source: str = "frontleft_fisheye_image"
+    camera_rate_hz: float = 15.0
+    state_rate_hz: float = 10.0
+    power_off_on_close: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.hostname:
+            raise ValueError("SpotConfig.hostname must be set")
+        if self.port is not None and not 0 < int(self.port) < 65536:
+            raise ValueError(f"SpotConfig.port must be in 1..65535, got {self.port}")
+        if not (math.isfinite(self.max_duration_s) and 0 < self.max_duration_s <= MAX_END_TIME_S):
+            raise ValueError(f"SpotConfig.max_duration_s must be in (0, {MAX_END_TIME_S}], got {self.max_duration_s}")
+        for name in ("rpc_timeout_s", "estop_timeout_s", "camera_rate_hz", "state_rate_hz"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"SpotConfig.{name} must be > 0, got {v}")
+        if self.camera not in ("spot", "realsense", "none"):
+            raise ValueError(f"SpotConfig.camera must be spot, realsense or none, got {self.camera!r}")
+
+
+class SpotBackend(RobotBackend):
+    """A real (or emulated) Spot; see the module docstring."""
+
+    name = "spot"
+
+    def __init__(self, config: SpotConfig | None = None, **kwargs) -> None:
+        super().__init__()
+        self.config = config or SpotConfig(**kwargs)
+        self.robot = None
+        self._cmd = None
+        self._state_client = None
+        self._image_client = None
+        self._estop_keepalive = None
+        self._lease_keepalive = None
+        self._realsense: RealSenseCamera | None = None
+        self._frame: np.ndarray | None = None
+        self._odom: Odometry | None = None
+        self._lock = threading.Lock()
+        self._stop_evt = threading.Event()
+        self._resync = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self.sent = 0  # velocity commands the robot accepted
+        self._last_estop = ""
+
+    # ------------------------------------------------------------ connect
+    def connect(self) -> None:
+        """Authenticate, time-sync, E-Stop, lease, power on and stand; BackendError saying which step failed."""
+        import bosdyn.client
+
+        SdkError = _sdk_errors()
+
+        username, password = os.environ.get(USERNAME_ENV), os.environ.get(PASSWORD_ENV)
+        if not username or not password:
+            raise BackendError(f"set {USERNAME_ENV} and {PASSWORD_ENV} to the robot's credentials")
+        cfg = self.config
+        step = "creating the SDK"
+        try:
+            sdk = bosdyn.client.create_standard_sdk(cfg.client_name)
+            if cfg.ca_cert:
+                step = f"loading the robot CA {cfg.ca_cert}"
+                sdk.load_robot_cert(cfg.ca_cert)
+            robot = sdk.create_robot(cfg.hostname)
+            if cfg.port:
+                robot.update_secure_channel_port(int(cfg.port))
+            self.robot = robot
+            step = "authenticating"
+            self._redact_auth_logs(robot)
+            robot.authenticate(username, password, timeout=5.0)
+            step = "time sync"
+            robot.time_sync.wait_for_sync(timeout_sec=5.0)
+            self._setup_estop()
+            step = "acquiring the lease"
+            self._setup_lease()
+            step = "powering on"
+            robot.power_on(timeout_sec=20)
+            step = "standing"
+            self._stand()
+        except (*SdkError, OSError, RuntimeError) as err:
+            self._shutdown_keepalives()
+            raise BackendError(f"Spot at {cfg.hostname}: {step} failed: {type(err).__name__}: {err}") from err
+        self._connected = True
+        if cfg.camera == "realsense":
+            self._realsense = RealSenseCamera(fps=int(cfg.camera_rate_hz))
+            self._realsense.open()
+        self._start_threads()
+        log.info("Spot %s connected, powered and standing", cfg.hostname)
+
+    @staticmethod
+    def _redact_auth_logs(robot) -> None:
+        from bosdyn.client.auth import AuthClient
+
+        authority = robot._bootstrap_service_authorities[AuthClient.default_service_name]
+        client = robot.ensure_client(AuthClient.default_service_name, robot.ensure_secure_channel(authority))
+        client.logger.getChild("GetAuthToken").addFilter(_RedactCredentials())
+
+    def _setup_estop(self) -> None:
+        from bosdyn.client.estop import EstopClient, EstopEndpoint, EstopKeepAlive
+
+        client = self.robot.ensure_client(EstopClient.default_service_name)
+        endpoint = EstopEndpoint(client, self.config.client_name, self.config.estop_timeout_s)
+        endpoint.force_simple_setup()
+        self._estop_keepalive = EstopKeepAlive(endpoint)
+
+    def _setup_lease(self) -> None:
+        from bosdyn.client.lease import LeaseClient, LeaseKeepAlive
+
+        client = self.robot.ensure_client(LeaseClient.default_service_name)
+        if self.config.take_lease:
+            client.take()
+        self._lease_keepalive = LeaseKeepAlive(
+            client, must_acquire=True, return_at_exit=True, on_failure_callback=self._on_lease_failure
+        )
+
+    def _stand(self) -> None:
+        from bosdyn.client.robot_command import RobotCommandClient, blocking_stand
+        from bosdyn.client.robot_state import RobotStateClient
+
+        self._cmd = self.robot.ensure_client(RobotCommandClient.default_service_name)
+        self._state_client = self.robot.ensure_client(RobotStateClient.default_service_name)
+        blocking_stand(self._cmd, timeout_sec=10, update_frequency=10)
+
+    def _on_lease_failure(self, err: Exception) -> None:
+        from bosdyn.client.exceptions import LeaseUseError, RpcError
+
+        if isinstance(err, RpcError):
+            self._set_fault("link", f"lease keep-alive failed: {type(err).__name__}")
+        elif isinstance(err, LeaseUseError):
+            self._set_fault("lease", "lease lost (revoked or taken by another client)")
+        else:
+            self._set_fault("lease", f"lease keep-alive failed: {type(err).__name__}: {err}")
+
+    # ------------------------------------------------------------ command
+    def send_velocity(self, velocity: float, yaw_rate: float, duration_s: float) -> bool:
+        """One velocity command ending min(duration_s, max_duration_s) from now; False if not sent."""
+        from bosdyn.client import exceptions as ex
+        from bosdyn.client import robot_command as rc
+        from bosdyn.client.lease import LeaseNotOwnedByWallet, NoSuchLease
+        from bosdyn.client.time_sync import TimeSyncError
+
+        if not self._connected or self._cmd is None:
+            return False
+        if not all(math.isfinite(float(x)) for x in (velocity, yaw_rate, duration_s)):
+            log.warning("spot backend: refused a non-finite command")
+            return False
+        with self._faults_lock:
+            blocked = [k for k in BLOCKING if k in self._faults]
+        if blocked:
+            return False
+        duration = min(float(duration_s), self.config.max_duration_s)
+        if duration <= 0.0:
+            self.stop()
+            return False
+        command = rc.RobotCommandBuilder.synchro_velocity_command(v_x=float(velocity), v_y=0.0, v_rot=float(yaw_rate))
+        try:
+            self._cmd.robot_command(command, end_time_secs=time.time() + duration, timeout=self.config.rpc_timeout_s)
+        except (rc.ExpiredError, rc.TooDistantError, rc.NoTimeSyncError, TimeSyncError) as err:
+            self._set_fault("clock", f"robot clock skew: command rejected ({type(err).__name__}); re-syncing")
+            self._resync.set()
+            return False
+        except (ex.LeaseUseError, LeaseNotOwnedByWallet, NoSuchLease):
+            self._set_fault("lease", "lease lost (revoked or taken by another client)")
+            return False
+        except rc.NotPoweredOnError:
+            self._set_fault("power", "motors are off (e-stop or power loss)")
+            return False
+        except ex.RpcError as err:
+            self._set_fault("link", f"robot unreachable: {type(err).__name__}")
+            return False
+        except ex.Error as err:
+            self._set_fault("command", f"command refused: {type(err).__name__}: {err}")
+            return False
+        self._clear_fault("link")
+        self._clear_fault("command")
+        self.sent += 1
+        return True
+
+    def stop(self) -> None:
+        """Send a stop command (no end time needed); errors only logged."""
+        SdkError = _sdk_errors()
+        from bosdyn.client.robot_command import RobotCommandBuilder
+
+        if self._cmd is None:
+            return
+        try:
+            self._cmd.robot_command(RobotCommandBuilder.stop_command(), timeout=self.config.rpc_timeout_s)
+        except SdkError as err:
+            log.info(
+                "spot backend: stop command not delivered (%s); the robot stops at the end time", type(err).__name__
+            )
+
+    def recover(self) -> bool:
+        """Try to clear faults: re-acquire the lease, re-sync time, power on and stand. True if ok."""
+        SdkError = _sdk_errors()
+        from bosdyn.client.lease import LeaseClient
+
+        if self.robot is None:
+            return False
+        try:
+            if "lease" in self._faults:
+                client = self.robot.ensure_client(LeaseClient.default_service_name)
+                if self.config.take_lease:
+                    client.take()
+                else:
+                    client.acquire()
+                self._clear_fault("lease")
+            self.robot.time_sync.endpoint.establish_timesync(max_samples=5)
+            self._clear_fault("clock")
+            if not self.robot.is_estopped() and not self.robot.is_powered_on():
+                self.robot.power_on(timeout_sec=20)
+                self._stand()
+        except SdkError as err:
+            self._set_fault("recover", f"recovery failed: {type(err).__name__}: {err}")
+            return False
+        self._clear_fault("recover")
+        self._last_estop = ""
+        self._poll_state()
+        return self.status().ok
+
+    # ------------------------------------------------------------ threads
+    def _start_threads(self) -> None:
+        self._stop_evt.clear()
+        targets = [("spot-state", self._state_loop)]
+        if self.config.camera == "spot":
+            targets.append(("spot-camera", self._camera_loop))
+        for name, target in targets:
+            t = threading.Thread(target=target, name=name, daemon=True)
+            t.start()
+            self._threads.append(t)
+
+    def _poll_state(self) -> None:
+        from bosdyn.api import robot_state_pb2
+
+        SdkError = _sdk_errors()
+        from bosdyn.client.exceptions import RpcError
+        from bosdyn.client.frame_helpers import get_odom_tform_body
+        from bosdyn.client.lease import LeaseNotOwnedByWallet, NoSuchLease
+
+        try:
+            state = self._state_client.get_robot_state(timeout=max(0.5, self.config.rpc_timeout_s))
+        except RpcError as err:
+            self._set_fault("link", f"robot unreachable: {type(err).__name__}")
+            return
+        except SdkError as err:
+            log.warning("spot backend: robot state failed: %s", err)
+            return
+        self._clear_fault("link")
+        ks = state.kinematic_state
+        try:
+            pose = get_odom_tform_body(ks.transforms_snapshot)
+            yaw = pose.rotation.to_yaw()
+            vel = ks.velocity_of_body_in_odom
+            v = math.cos(yaw) * vel.linear.x + math.sin(yaw) * vel.linear.y
+            with self._lock:
+                self._odom = Odometry(pose.x, pose.y, yaw, v, vel.angular.z, time.monotonic())
+        except (ValueError, AttributeError) as err:
+            log.warning("spot backend: bad odometry: %s", err)
+        E = robot_state_pb2.EStopState
+        stopped = [e.state_description or e.name for e in state.estop_states if e.state == E.STATE_ESTOPPED]
+        if stopped:
+            self._last_estop = "e-stop tripped: " + ", ".join(stopped)
+            self._set_fault("estop", self._last_estop)
+        else:
+            self._clear_fault("estop")
+        P = robot_state_pb2.PowerState
+        if state.power_state.motor_power_state != P.MOTOR_POWER_STATE_ON:
+            self._set_fault("power", "motors are off" + (f" (after {self._last_estop})" if self._last_estop else ""))
+        elif "power" in self._faults and not stopped:
+            self._clear_fault("power")
+        try:
+            self.robot.lease_wallet.get_lease()
+        except (LeaseNotOwnedByWallet, NoSuchLease):
+            self._set_fault("lease", "lease lost (revoked or taken by another client)")
+        ka = self._estop_keepalive
+        while ka is not None and not ka.status_queue.empty():
+            status, msg = ka.status_queue.get_nowait()
+            if status != ka.KeepAliveStatus.OK:
+                self._set_fault("estop-keepalive", f"e-stop check-in failing: {msg.splitlines()[0] if msg else status}")
+            else:
+                self._clear_fault("estop-keepalive")
+
+    def _state_loop(self) -> None:
+        SdkError = _sdk_errors()
+
+        period = 1.0 / self.config.state_rate_hz
+        while not self._stop_evt.wait(period):
+            self._poll_state()
+            if self._resync.is_set():
+                self._resync.clear()
+                try:
+                    if self.robot.time_sync.endpoint.establish_timesync(max_samples=5):
+                        self._clear_fault("clock")
+                        log.info("spot backend: time re-synced")
+                except SdkError as err:
+                    log.warning("spot backend: re-sync failed: %s", type(err).__name__)
+                    self._resync.set()
+
+    def _camera_loop(self) -> None:
+        from bosdyn.api import image_pb2
+
+        SdkError = _sdk_errors()
+        from bosdyn.client.image import ImageClient, build_image_request
+
+        client = self.robot.ensure_client(ImageClient.default_service_name)
+        request = build_image_request(self.config.camera_source, image_format=image_pb2.Image.FORMAT_RAW)
+        period = 1.0 / self.config.camera_rate_hz
+        while not self._stop_evt.wait(period):
+            try:
+                reply = client.get_image([request], timeout=max(0.5, self.config.rpc_timeout_s))
+                frame = decode_spot_image(reply[0].shot.image)
+            except (*SdkError, ValueError, IndexError) as err:
+                log.debug("spot backend: no frame: %s", err)
+                continue
+            with self._lock:
+                self._frame = frame
+
+    # ------------------------------------------------------------ readouts
+    def latest_frame(self) -> np.ndarray | None:
+        if self._realsense is not None:
+            return self._realsense.latest_frame()
+        with self._lock:
+            return self._frame
+
+    def odometry(self) -> Odometry | None:
+        with self._lock:
+            return self._odom
+
+    # ------------------------------------------------------------ close
+    def _shutdown_keepalives(self) -> None:
+        for ka in (self._lease_keepalive, self._estop_keepalive):
+            if ka is not None:
+                try:
+                    ka.shutdown()
+                except RuntimeError as err:
+                    log.warning("spot backend: keep-alive shutdown: %s", err)
+        self._lease_keepalive = self._estop_keepalive = None
+
+    def close(self) -> None:
+        """Stop, sit and power off (if configured), return the lease, end the E-Stop keep-alive."""
+        SdkError = _sdk_errors()
+
+        self._stop_evt.set()
+        for t in self._threads:
+            t.join(timeout=2.0)
+        self._threads.clear()
+        if self._realsense is not None:
+            self._realsense.close()
+            self._realsense = None
+        if self.robot is not None and self._connected:
+            self.stop()
+            if self.config.power_off_on_close:
+                try:
+                    self.robot.power_off(cut_immediately=False, timeout_sec=20)
+                except SdkError as err:
+                    log.warning("spot backend: power off failed: %s", type(err).__name__)
+        self._shutdown_keepalives()
+        if self.robot is not None:
+            self.robot.stop_time_sync()
+            self.robot.shutdown()  # closes its gRPC channels
+        self._connected = False
