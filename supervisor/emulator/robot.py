@@ -46,6 +46,8 @@ class EmulatorConfig:
     """A velocity command ending further ahead of the robot clock than this is TOO_DISTANT."""
     image_sources: tuple[str, ...] = ("frontleft_fisheye_image",)
     """Names under which the world's camera is served (RGB, raw)."""
+    camera_rate_hz: float = 15.0
+    """Frames are rendered (in the physics thread) at most this often, and only while requested."""
 
     def __post_init__(self) -> None:
         if not self.username or not self.password:
@@ -56,6 +58,8 @@ class EmulatorConfig:
             raise ValueError(f"EmulatorConfig.physics_rate_hz must be in [1, 1000], got {self.physics_rate_hz}")
         if not (math.isfinite(self.max_command_horizon_s) and self.max_command_horizon_s > 0):
             raise ValueError(f"EmulatorConfig.max_command_horizon_s must be > 0, got {self.max_command_horizon_s}")
+        if not (math.isfinite(self.camera_rate_hz) and self.camera_rate_hz > 0):
+            raise ValueError(f"EmulatorConfig.camera_rate_hz must be > 0, got {self.camera_rate_hz}")
         if not self.image_sources or not all(isinstance(s, str) and s for s in self.image_sources):
             raise ValueError(f"EmulatorConfig.image_sources must be non-empty names, got {self.image_sources!r}")
 
@@ -87,10 +91,14 @@ def _response_to(challenge: int) -> int:
 class EmulatedRobot:
     """The robot behind the emulator's services (see the module docstring)."""
 
-    def __init__(self, world: SimWorld, config: EmulatorConfig | None = None) -> None:
-        self.world = world
+    def __init__(self, world: SimWorld | None = None, config: EmulatorConfig | None = None) -> None:
+        self.world: SimWorld | None = None
         self.config = config or EmulatorConfig()
         self.lock = threading.RLock()
+        self._frame_cond = threading.Condition(self.lock)
+        self._frame = None
+        self._frame_time = -math.inf  # monotonic
+        self._want_frame_until = -math.inf
         self.clock_skew = 0.0  # robot clock = time.time() + clock_skew
         self.clock_identifier = uuid.uuid4().hex
         self.link_dropped = False
@@ -112,10 +120,18 @@ class EmulatedRobot:
         self._commands: dict[int, str] = {}  # id -> kind ("stand", "sit", "velocity", "stop")
         self._last_command_id = 0
         self._power_id = 0
-        self.pose = read_pose(world.odometry())
+        self.pose = Pose2D()
         self.velocity = (0.0, 0.0, 0.0)  # vx, vy, vyaw in the odom frame
         self.applied = (0.0, 0.0)  # last (velocity, yaw rate) handed to the world
         self.events: list[str] = []  # what happened, for `status` and tests
+        if world is not None:
+            self.attach(world)
+
+    def attach(self, world: SimWorld) -> None:
+        """Put the robot in `world` (call from the thread that will step and render it)."""
+        with self.lock:
+            self.world = world
+            self.pose = read_pose(world.odometry())
 
     # ------------------------------------------------------------------ time
     def robot_time(self) -> float:
@@ -424,7 +440,7 @@ class EmulatedRobot:
         return v.vx, v.vrot
 
     def step(self, dt: float) -> Pose2D:
-        """Advance the world by `dt` under the current command; returns the new odometry pose."""
+        """Advance the world by `dt` under the current command (and render if a frame is wanted)."""
         with self.lock:
             self._update_estop()
             vx, vrot = self.motion_allowed()
@@ -436,8 +452,27 @@ class EmulatedRobot:
                 dyaw = math.atan2(math.sin(pose.yaw - self.pose.yaw), math.cos(pose.yaw - self.pose.yaw))
                 self.velocity = ((pose.x - self.pose.x) / dt, (pose.y - self.pose.y) / dt, dyaw / dt)
             self.pose = pose
+            now = time.monotonic()
+            if now < self._want_frame_until and now - self._frame_time >= 1.0 / self.config.camera_rate_hz:
+                try:
+                    self._frame = self.world.render()
+                except (RuntimeError, ValueError) as err:
+                    log.warning("emulator: render failed: %s", err)
+                    self._frame = None
+                self._frame_time = now
+                self._frame_cond.notify_all()
             return pose
 
-    def render(self):
+    def latest_frame(self, timeout: float = 0.5):
+        """The camera frame, at most one camera period old; None if the physics thread gave none in time.
+
+        Rendering happens in the physics thread (GL contexts are bound to one thread).
+        """
         with self.lock:
-            return self.world.render()
+            now = time.monotonic()
+            self._want_frame_until = now + 2.0
+            period = 1.0 / self.config.camera_rate_hz
+            if now - self._frame_time < period:
+                return self._frame
+            self._frame_cond.wait_for(lambda: self._frame_time >= now, timeout=timeout)
+            return self._frame if self._frame_time >= now - period else None

@@ -16,6 +16,7 @@ import logging
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from concurrent import futures
 from pathlib import Path
 
@@ -36,9 +37,18 @@ FAULTS = ("lease_revoked", "estop_tripped", "clock_skew", "dropped_link")
 class SpotEmulator:
     """A Spot the real `bosdyn-client` can talk to, backed by a `SimWorld` (see the module docstring)."""
 
-    def __init__(self, world: SimWorld, config: EmulatorConfig | None = None, cert_dir: str | Path | None = None):
+    def __init__(
+        self,
+        world: SimWorld | Callable[[], SimWorld],
+        config: EmulatorConfig | None = None,
+        cert_dir: str | Path | None = None,
+    ):
+        """`world` or a factory called in the physics thread (MuJoCo GL contexts belong to one thread)."""
         self.config = config or EmulatorConfig()
-        self.robot = EmulatedRobot(world, self.config)
+        self.robot = EmulatedRobot(None, self.config)
+        self._world = world
+        self._ready = threading.Event()
+        self._world_error: BaseException | None = None
         self._tmp = tempfile.TemporaryDirectory(prefix="spot-emulator-") if cert_dir is None else None
         self.tls = generate_tls(cert_dir if cert_dir is not None else self._tmp.name)
         self._server: grpc.Server | None = None
@@ -66,15 +76,29 @@ class SpotEmulator:
             raise SupervisorError(f"Spot emulator cannot listen on {address}: {err}") from err
         if port == 0:
             raise SupervisorError(f"Spot emulator cannot listen on {address} (port in use?)")
-        server.start()
-        self._server, self.port = server, port
         self._stop.clear()
+        self._ready.clear()
         self._thread = threading.Thread(target=self._physics, name="spot-emulator-physics", daemon=True)
         self._thread.start()
+        self._ready.wait()
+        if self._world_error is not None:
+            self._stop.set()
+            raise SupervisorError(f"Spot emulator: the simulator failed to start: {self._world_error}")
+        server.start()
+        self._server, self.port = server, port
         log.info("Spot emulator listening on %s:%d", self.config.host, port)
         return self
 
     def _physics(self) -> None:
+        world = self._world
+        is_world = all(callable(getattr(world, m, None)) for m in ("apply_command", "advance", "odometry"))
+        try:
+            self.robot.attach(world if is_world else world())
+        except Exception as err:  # reported by start() as a clear error
+            self._world_error = err
+            self._ready.set()
+            return
+        self._ready.set()
         period = 1.0 / self.config.physics_rate_hz
         last = time.monotonic()
         next_t = last + period

@@ -426,10 +426,11 @@ class Image(_Base, image_service_pb2_grpc.ImageServiceServicer):
             if ir.image_source_name not in self.robot.config.image_sources:
                 out.status = out.STATUS_UNKNOWN_CAMERA
                 continue
+            raw = self.robot.latest_frame()
             try:
-                frame = as_rgb_frame(self.robot.render())
-            except (ValueError, RuntimeError) as err:
-                log.warning("emulator: render failed: %s", err)
+                frame = as_rgb_frame(raw)
+            except ValueError as err:
+                log.warning("emulator: no camera frame: %s", err)
                 out.status = out.STATUS_IMAGE_DATA_ERROR
                 continue
             img = out.shot.image
