@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import logging
 import math
@@ -191,7 +192,12 @@ class Planner:
                 kind = data.get("kind", "walk")
                 la, lb = float(g.nodes[a]["level"]), float(g.nodes[b]["level"])
                 cost = costs.edge_cost(kind, float(data["length"]), lb - la)
-                legs.append((list(self.map.edge_geometry(a, b, k).coords), (a, b, k), kind, la, lb, cost, b))
+                if data.get("geometry") is None:
+                    na, nb = g.nodes[a], g.nodes[b]
+                    coords = [(na["x"], na["y"]), (nb["x"], nb["y"])]
+                else:
+                    coords = list(self.map.edge_geometry(a, b, k).coords)
+                legs.append((coords, (a, b, k), kind, la, lb, cost, b))
             if d.node is None:
                 p, q, k = d.edge
                 geom = self.map.edge_geometry(p, q, k)
@@ -233,13 +239,21 @@ class Planner:
         junction_m = [s for n, s in zip(route.nodes, route.node_m) if n in self.junctions]
         total = route.length_m
         w = cfg.heading_window_m
-        for n, s in zip(route.nodes, route.node_m):
+        pl, cm = route.polyline, route.cum_m
+        for n, s, vi in zip(route.nodes, route.node_m, route.node_vertex):
             if n not in self.junctions or n in elevator_nodes or s < 0.5 or s > total - 0.5:
                 continue
-            prev = max((js for js in junction_m if js < s - 1e-6), default=0.0)
-            nxt = min((js for js in junction_m if js > s + 1e-6), default=total)
+            j = bisect.bisect_left(junction_m, s - 1e-6)
+            prev = junction_m[j - 1] if j > 0 else 0.0
+            j = bisect.bisect_right(junction_m, s + 1e-6)
+            nxt = junction_m[j] if j < len(junction_m) else total
             w_in, w_out = max(min(w, s - prev), 0.5), max(min(w, nxt - s), 0.5)
-            h_in, h_out = route.heading_between(s - w_in, s), route.heading_between(s, s + w_out)
+            if 0 < vi < len(pl) - 1 and cm[vi] - cm[vi - 1] >= w_in and cm[vi + 1] - cm[vi] >= w_out:
+                # both windows lie on the adjacent straight segments: headings of those segments
+                h_in = math.atan2(pl[vi][1] - pl[vi - 1][1], pl[vi][0] - pl[vi - 1][0])
+                h_out = math.atan2(pl[vi + 1][1] - pl[vi][1], pl[vi + 1][0] - pl[vi][0])
+            else:
+                h_in, h_out = route.heading_between(s - w_in, s), route.heading_between(s, s + w_out)
             if h_in is None or h_out is None:
                 continue
             turn = math.degrees(math.atan2(math.sin(h_out - h_in), math.cos(h_out - h_in)))
@@ -266,7 +280,7 @@ def _polyline(o: Endpoint, d: Endpoint, legs: list, avoid_stairs: bool) -> Route
     cum_m: list[float] = []
     cum_s: list[float] = []
     seg_edge, seg_kind, seg_levels = [], [], []
-    nodes, node_m = [], []
+    nodes, node_m, node_vertex = [], [], []
     for coords, edge, kind, la, lb, cost, end_node in legs:
         la, lb = float(la), float(lb)
         lo, hi = min(la, lb), max(la, lb)
@@ -293,6 +307,7 @@ def _polyline(o: Endpoint, d: Endpoint, legs: list, avoid_stairs: bool) -> Route
         if end_node is not None:
             nodes.append(end_node)
             node_m.append(cum_m[-1])
+            node_vertex.append(len(pts) - 1)
     if len(pts) == 1:
         pts.append(pts[0])
         cum_m.append(0.0)
@@ -300,7 +315,8 @@ def _polyline(o: Endpoint, d: Endpoint, legs: list, avoid_stairs: bool) -> Route
         seg_edge.append(legs[0][1])
         seg_kind.append("walk")
         seg_levels.append((pts[0][2], pts[0][2]))
-    return Route(o, d, pts, cum_m, cum_s, seg_edge, seg_kind, seg_levels, nodes, node_m, [], avoid_stairs)
+    return Route(o, d, pts, cum_m, cum_s, seg_edge, seg_kind, seg_levels, nodes, node_m, [], avoid_stairs,
+                 node_vertex)  # fmt: skip
 
 
 def _same(a: tuple[float, float, float], b: tuple[float, float, float]) -> bool:

@@ -55,7 +55,8 @@ class Route:
     polyline: [(x, y, level)] vertices in metres; cum_m[i]: distance along the route of vertex i;
     cum_s[i]: planned time to reach it (s); seg_edge[i]: graph edge (u, v, key) of segment i (i -> i+1);
     seg_kind[i]: "walk" | "stairs" | "elevator"; seg_levels[i]: (lowest, highest) level of segment i.
-    nodes: graph node ids passed, node_m: their distances along the route. maneuvers: turn and elevator
+    nodes: graph node ids passed, node_m: their distances along the route, node_vertex: their
+    polyline vertex indices. maneuvers: turn and elevator
     events (go-forward everywhere else). length_m: horizontal length; eta_s: planned time.
     """
 
@@ -71,6 +72,7 @@ class Route:
     node_m: list[float]
     maneuvers: list[Maneuver] = field(default_factory=list)
     avoid_stairs: bool = False
+    node_vertex: list[int] = field(default_factory=list)
 
     @property
     def length_m(self) -> float:

@@ -101,8 +101,8 @@ class _Variant:
             self.adj[i].append((j, c))
             self.key[(i, j)] = k
         self.n = n
+        self.cg = cg
         self._csr = None
-        self._csr_lock = threading.Lock()
 
     def csr(self):
         """The CSR matrix (N+1, N+1); row N is a virtual source with two slots at the end."""
@@ -120,6 +120,13 @@ class _Variant:
             indices = np.concatenate([np.asarray(cols, dtype=np.int32)[order], np.array([self.n, self.n], np.int32)])
             data = np.concatenate([np.asarray(vals, dtype=np.float64)[order], np.array([1.0, 1.0])])
             self._csr = sp.csr_matrix((data, indices, indptr), shape=(self.n + 1, self.n + 1))
+            self.total_cost = float(np.sum(data[:-2])) + 1.0
+            self.indptr, self.indices, self.base = self._csr.indptr, self._csr.indices, self._csr.data.copy()
+            self.base[-2:] = 0.0
+            self.rows = np.repeat(np.arange(self.n + 1, dtype=np.int64), np.diff(self.indptr))
+            self.cols = self.indices.astype(np.int64)
+            self.X = np.asarray(self.cg.xs)
+            self.Y = np.asarray(self.cg.ys)
         return self._csr
 
 
@@ -170,25 +177,50 @@ def astar(
     return SearchResult(best, path, expanded)
 
 
-def csgraph_dijkstra(
+def csgraph_astar(
     cg: CompiledGraph, var: _Variant, sources: dict[int, float], targets: dict[int, float], goal: tuple[float, float]
 ) -> SearchResult | None:
-    """Compiled Dijkstra (scipy.sparse.csgraph) from a virtual source joined to up to two sources."""
+    """A* run as compiled Dijkstra (scipy.sparse.csgraph) on potential-reduced edge costs.
+
+    With the consistent heuristic h(n) = straight-line time to `goal`, the costs c(u, v) - h(u) + h(v)
+    are non-negative and a Dijkstra on them visits what A* visits. The search is bounded (`limit`)
+    and widened until the best target is provably optimal, so only a narrow region is explored.
+    Sources are joined through a virtual node (row N of the CSR matrix).
+    """
+    import scipy.sparse as sp
     from scipy.sparse.csgraph import dijkstra
 
     if len(sources) > 2:
         raise ValueError(f"csgraph search takes at most 2 sources, got {len(sources)}")
-    m = var.csr()
-    with var._csr_lock:
-        items = list(sources.items()) + [(var.n, 1.0)] * (2 - len(sources))
-        m.indices[-2:] = [items[0][0], items[1][0]]
-        m.data[-2:] = [items[0][1], items[1][1]]
-        dist, pred = dijkstra(m, directed=True, indices=var.n, return_predecessors=True)
-    best, best_t = INF, -1
-    for t, off in targets.items():
-        total = dist[t] + off
-        if total < best:
-            best, best_t = float(total), t
+    var.csr()
+    inv = 1.0 / cg.costs.max_speed
+    gx, gy = goal
+    h = np.empty(var.n + 1)
+    np.hypot(var.X - gx, var.Y - gy, out=h[:-1])
+    h[:-1] *= inv
+    items = list(sources.items())
+    h_virtual = min(c + h[s] for s, c in items)
+    h[-1] = h_virtual
+    data = var.base + h[var.cols] - h[var.rows]
+    indices = var.indices.copy()
+    items += [(var.n, 1.0)] * (2 - len(items))
+    for slot, (s, c) in zip((-2, -1), items):
+        indices[slot] = s
+        data[slot] = c + h[s] - h_virtual if s != var.n else 1.0
+    np.maximum(data, 0.0, out=data)
+    m = sp.csr_matrix((data, indices, var.indptr), shape=(var.n + 1, var.n + 1), copy=False)
+    limit = 0.25 * h_virtual + 20.0
+    while True:
+        lim = limit if limit < var.total_cost else np.inf
+        dist, pred = dijkstra(m, directed=True, indices=var.n, return_predecessors=True, limit=lim)
+        best, best_t = INF, -1
+        for t, off in targets.items():
+            total = dist[t] + h_virtual - h[t] + off
+            if total < best:
+                best, best_t = float(total), t
+        if (best_t >= 0 and best <= lim + h_virtual) or lim == np.inf:
+            break
+        limit *= 3.0
     if best_t < 0 or not math.isfinite(best):
         return None
     path = [best_t]
@@ -198,7 +230,7 @@ def csgraph_dijkstra(
             break
         path.append(p)
     path.reverse()
-    return SearchResult(best, path, 0)
+    return SearchResult(best, path, int(np.isfinite(dist).sum()))
 
 
 SearchFn = Callable[
@@ -221,4 +253,4 @@ def get_search(name: str) -> SearchFn:
 
 
 register_search("astar", astar)
-register_search("csgraph", csgraph_dijkstra)
+register_search("csgraph", csgraph_astar)

@@ -1,0 +1,152 @@
+"""`decision-nav bench planner`: route search and tracker update speed (medians)."""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import platform
+import random
+import statistics
+import time
+from pathlib import Path
+
+from tqdm import tqdm
+
+log = logging.getLogger(__name__)
+
+REAL_MAPS = ("MC_Rockville_campus.osm", "Berlin_Hbf_indoor.osm", "West-Oakland.osm.bz2")
+
+
+def default_real_maps_dir() -> Path:
+    """../shared/maps beside the repository root (where the project keeps the real OSM extracts)."""
+    return Path(__file__).resolve().parents[1].parent / "shared" / "maps"
+
+
+def _time_routes(planner, pairs, desc: str) -> list[float]:
+    out = []
+    for a, b in tqdm(pairs, desc=desc, leave=False, mininterval=1.0):
+        t0 = time.perf_counter()
+        planner.plan(a, b)
+        out.append((time.perf_counter() - t0) * 1e3)
+    return out
+
+
+def _pairs(planner, n: int, seed: int) -> list[tuple[int, int]]:
+    """Random node pairs that have a route (same weakly connected component)."""
+    import networkx as nx
+
+    g = planner.map.graph
+    comp = max(nx.weakly_connected_components(g), key=len)
+    nodes = sorted(comp)
+    rng = random.Random(seed)
+    return [(rng.choice(nodes), rng.choice(nodes)) for _ in range(n)]
+
+
+def _tracker_us(campus_map, planner, n_updates: int = 4000) -> float:
+    from planner.tracker import PoseInput, RouteTracker
+
+    route = planner.plan("COM1 Lobby", "Bus Stop COM2")
+    rng = random.Random(0)
+    poses = []
+    steps = max(int(route.length_m / 0.25), 2)
+    for i in range(n_updates):
+        s = (i % steps) * route.length_m / steps
+        x, y = route.point_at(s)
+        h = route.heading_between(max(s - 0.5, 0.0), min(s + 0.5, route.length_m)) or 0.0
+        poses.append(PoseInput(x + rng.gauss(0, 0.3), y + rng.gauss(0, 0.3), h, 1.0, 0.3, i * 0.1))
+    times = []
+    tracker = RouteTracker(campus_map, route, planner=planner)
+    for i, p in enumerate(poses):
+        if i % steps == 0:
+            tracker = RouteTracker(campus_map, route, planner=planner)
+        t0 = time.perf_counter()
+        tracker.update(p)
+        times.append((time.perf_counter() - t0) * 1e6)
+    return statistics.median(times)
+
+
+def run_bench(queries: int = 200, real_maps: str | None = None, nodes: int = 100_000) -> dict:
+    """Run every planner benchmark; returns the JSON-ready results (times in ms / us, medians)."""
+    from maps import load_map
+    from maps.synthetic import street_grid
+    from planner.planner import Planner, PlannerConfig
+
+    res: dict = {}
+    campus = load_map()
+    planner = Planner(campus)
+    pairs = _pairs(planner, queries, 1)
+    res["route_campus_ms"] = round(statistics.median(_time_routes(planner, pairs, "campus")), 3)
+    res["campus_search"] = planner.search_name
+    res["tracker_update_us"] = round(_tracker_us(campus, planner), 2)
+
+    folder = Path(real_maps) if real_maps else default_real_maps_dir()
+    loaded = []
+    for name in REAL_MAPS:
+        if (folder / name).exists():
+            loaded.append(load_map(folder / name))
+    if loaded:
+        big = max(loaded, key=lambda m: m.graph.number_of_nodes())
+        rp = Planner(big)
+        rpairs = _pairs(rp, queries, 2)
+        res["route_real_ms"] = round(statistics.median(_time_routes(rp, rpairs, big.name)), 3)
+        res["real_map"] = f"{big.name} ({big.graph.number_of_nodes()} nodes, {big.graph.number_of_edges()} edges)"
+        rc = Planner(big, PlannerConfig(search="csgraph"))
+        res["route_real_csgraph_ms"] = round(statistics.median(_time_routes(rc, rpairs, big.name + " csgraph")), 3)
+    else:
+        res["route_real_ms"] = None
+        res["real_map"] = f"not found in {folder}"
+
+    t0 = time.perf_counter()
+    grid = street_grid(nodes)
+    gp = Planner(grid)
+    gp.compiled.variant(False).csr()
+    res["graph_100k"] = (f"{grid.graph.number_of_nodes()} nodes, {grid.graph.number_of_edges()} edges "
+                         f"(built + compiled in {time.perf_counter() - t0:.1f} s)")  # fmt: skip
+    gpairs = _pairs(gp, max(queries // 2, 10), 3)
+    gp.plan(*gpairs[0])
+    res["route_100k_ms"] = round(statistics.median(_time_routes(gp, gpairs, "100k")), 3)
+    res["route_100k_search"] = gp.search_name
+    res["route_100k_baseline_networkx_astar_ms"] = round(_networkx_astar_ms(grid, gpairs[:5]), 1)
+    res["ratio_networkx_over_ours_100k"] = round(res["route_100k_baseline_networkx_astar_ms"] / res["route_100k_ms"], 1)
+    res["targets"] = {"route_100k_ms": 20.0, "tracker_update_us": 50.0}
+    res["targets_met"] = {
+        "route_100k_ms": res["route_100k_ms"] <= 20.0,
+        "tracker_update_us": res["tracker_update_us"] <= 50.0,
+    }
+    res["queries"] = queries
+    res["machine"] = (f"{platform.processor() or platform.machine()}, {platform.python_version()}; shared by "
+                      "several jobs while measured, so absolute times are noisy (compare the ratio)")  # fmt: skip
+    res["command"] = "decision-nav bench planner --json --out results/bench"
+    return res
+
+
+def _networkx_astar_ms(grid, pairs) -> float:
+    """Baseline: networkx A* (Euclidean heuristic) on the same graph."""
+    import networkx as nx
+
+    g = grid.graph
+
+    def h(a, b):
+        da, db = g.nodes[a], g.nodes[b]
+        return math.hypot(da["x"] - db["x"], da["y"] - db["y"])
+
+    times = []
+    for a, b in pairs:
+        t0 = time.perf_counter()
+        nx.astar_path(g, a, b, heuristic=h, weight="length")
+        times.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(times)
+
+
+def write_results(results: dict, out: str | Path) -> Path:
+    """Write results to OUT (a .json file, or OUT/planner.json) plus a .md table beside it."""
+    p = Path(out)
+    if p.suffix != ".json":
+        p = p / "planner.json"
+    p.parent.mkdir(parents=True, exist_ok=True)
+    p.write_text(json.dumps(results, indent=1) + "\n", encoding="utf-8")
+    lines = ["# Planner benchmark", "", f"Command: `{results.get('command')}`", "", "| metric | value |", "|---|---|"]
+    lines += [f"| {k} | {v} |" for k, v in results.items() if k != "command"]
+    p.with_suffix(".md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return p
