@@ -1,0 +1,90 @@
+"""The recorder: format, reader, and surviving a killed collection."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sim.recorder import DatasetWriter, EpisodeBuffer, iter_episodes, read_dataset
+
+
+def _buf(n, value):
+    b = EpisodeBuffer()
+    for t in range(n):
+        b.add(np.full((8, 8, 3), value, np.uint8), 1, [0.5, 0.1], [0.5, 0.2], [t, 0, 0, 1], t / 15, True)
+    return b
+
+
+def test_writer_and_reader_roundtrip_and_torn_manifest(tmp_path):
+    w = DatasetWriter(tmp_path / "ds", fps=15.0, image_size=(8, 8))
+    w.write(
+        0, _buf(5, 10), {"task": "blindspot", "seed": 0, "success": True, "sr_steps": 5, "n_steps": 5, "events": []}
+    )
+    w.write(
+        1,
+        _buf(3, 20),
+        {"task": "blindspot", "seed": 1, "success": False, "sr_steps": 2, "n_steps": 5, "events": ["1.00:collision"]},
+    )
+    with open(tmp_path / "ds" / "manifest.jsonl", "a") as f:
+        f.write('{"file": "episodes/episode_000002.npz", "epis')  # a torn line from a crash
+    (tmp_path / "ds" / "episodes" / "episode_000003.npz.tmp").write_bytes(b"partial")
+    ds = read_dataset(tmp_path / "ds")
+    assert ds.meta["action_units"] == "velocity m/s, yaw_rate rad/s" and ds.meta["image_size"] == [8, 8]
+    assert [e.episode for e in ds.episodes] == [0, 1]
+    eps = list(iter_episodes(tmp_path / "ds"))
+    assert eps[0].frames.shape == (5, 8, 8, 3) and eps[0].frames.dtype == np.uint8
+    assert eps[1].modes.dtype == np.int8 and eps[1].actions.dtype == np.float32
+    assert eps[1].poses.shape == (3, 4) and eps[1].time.dtype == np.float64 and eps[1].expert_driving.all()
+    # appending after a torn line still gives parseable lines
+    w2 = DatasetWriter(tmp_path / "ds", fps=15.0, image_size=(8, 8), resume=True)
+    assert w2.next_index() == 2
+    w2.write(
+        2, _buf(2, 30), {"task": "blindspot", "seed": 2, "success": True, "sr_steps": 5, "n_steps": 5, "events": []}
+    )
+    assert [e.episode for e in read_dataset(tmp_path / "ds").episodes] == [0, 1, 2]
+
+
+def test_recorder_survives_a_killed_collection(tmp_path):
+    out = tmp_path / "ds"
+    env = dict(os.environ, LP_NUM_THREADS="0", OMP_NUM_THREADS="1")
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "stack.cli",
+            "sim",
+            "collect",
+            "--task",
+            "blindspot",
+            "--episodes",
+            "50",
+            "--out",
+            str(out),
+            "--scenario",
+            str(Path(__file__).parent / "short_blindspot.yaml"),
+        ],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        cwd=Path(__file__).parents[2],
+    )
+    manifest = out / "manifest.jsonl"
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline:
+        if manifest.exists() and len(manifest.read_text().splitlines()) >= 2:
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    lines = [json.loads(x) for x in manifest.read_text().splitlines() if x.strip().endswith("}")]
+    assert len(lines) >= 2
+    eps = list(iter_episodes(out))
+    assert len(eps) >= 2
+    for ep in eps:
+        assert ep.frames.shape[0] == ep.info.n_frames == ep.actions.shape[0]
+        assert ep.frames.shape[1:] == (64, 64, 3)

@@ -1,0 +1,53 @@
+"""Scenario validation and the task registry."""
+
+import pytest
+
+import sim
+from sim.env import load_scenario
+from sim.errors import ScenarioError, SimError
+from sim.scenario import bundled_scenarios
+
+
+def test_registry_lists_valid_names():
+    assert {"pedestrian", "blindspot", "elevator", "loop", "corridor"} <= set(sim.task_names())
+    with pytest.raises(SimError, match="valid tasks: pedestrian, blindspot"):
+        sim.make_env("nope")
+
+
+def test_bundled_scenarios_validate():
+    for name in bundled_scenarios():
+        sc = load_scenario(None, name)
+        assert sc.task in sim.TASKS
+
+
+@pytest.mark.parametrize(
+    "raw, match",
+    [
+        ({"task": "blindspot", "params": {"n_basket": 3}}, "unknown parameter params.n_basket.*valid: .*n_baskets"),
+        ({"task": "blindspot", "params": {"n_baskets": 99}}, r"params.n_baskets = 99: out of range"),
+        ({"task": "blindspot", "params": {"lighting": "disco"}}, "unknown.*valid: day, dim, night"),
+        ({"task": "blindspot", "paramz": {}}, "unknown key 'paramz'"),
+        ({"task": "elevator", "params": {"door_open_delay_s": [10, 5]}}, "lo <= hi"),
+        ({"task": "blindspot", "session": {"camera": {"widht": 64}}}, "session.camera.widht: unknown key"),
+        ({"task": "blindspot", "session": {"dt_s": 5.0}}, "dt_s = 5.0"),
+    ],
+)
+def test_bad_scenarios_give_clear_errors(raw, match):
+    with pytest.raises(ScenarioError, match=match):
+        load_scenario(raw["task"], raw)
+
+
+def test_overrides_and_seeds_reproduce():
+    import numpy as np
+
+    env = sim.make_env("blindspot", render=False, lighting="night", camera={"width": 64, "height": 64})
+    assert env.config.camera.width == 64 and env.scenario.params["lighting"] == "night"
+    a = env.reset(seed=4)[1]["privileged"]["baskets"]
+    b = env.reset(seed=4)[1]["privileged"]["baskets"]
+    c = env.reset(seed=5)[1]["privileged"]["baskets"]
+    assert a == b and a != c
+    obs, info = env.reset(seed=4)
+    assert obs["rgb"] is None and obs["mode"] == 0
+    for key in ("pose", "odom", "fix", "collision", "n_steps", "steps_done", "time_s", "events"):
+        assert key in info
+    env.step(np.array([0.3, 0.0]))
