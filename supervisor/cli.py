@@ -1,9 +1,187 @@
-"""CLI subcommands of the supervisor layer (registered by stack.cli)."""
+"""CLI of the supervisor layer: `decision-nav sim spot-emulator` and `decision-nav supervisor spot-check`."""
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
+
+from supervisor.errors import SupervisorError
+
+USER_ERRORS = (SupervisorError,)
+
+FAULT_HELP = "lease_revoked, estop_tripped, clock_skew[=SECONDS], dropped_link"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add this layer's subcommands to `decision-nav`."""
+    """Add `decision-nav supervisor ...`."""
+    p = sub.add_parser(
+        "supervisor",
+        help="robot connection checks (Spot through the SDK, or the emulator)",
+        description="Tools of the supervisor layer. The supervisor itself runs inside `decision-nav run`.",
+    )
+    s = p.add_subparsers(dest="supervisor_command", metavar="CMD")
+    s.required = True
+    c = s.add_parser(
+        "spot-check",
+        help="connect to a Spot, stand, report state, sit and power off",
+        description="Runs the spot backend's full connect sequence (auth from BOSDYN_CLIENT_USERNAME / "
+        "BOSDYN_CLIENT_PASSWORD, time sync, E-Stop endpoint, lease, power on, stand), prints the "
+        "backend status, odometry and camera frame size, then sits and powers off. No motion is commanded.",
+    )
+    c.add_argument("--hostname", required=True, help="robot address (the emulator: 127.0.0.1)")
+    c.add_argument("--port", type=int, help="secure-channel port (default 443; the emulator prints its port)")
+    c.add_argument("--ca-cert", help="robot CA certificate (default: the SDK's Boston Dynamics CA)")
+    c.add_argument("--camera", default="spot", choices=("spot", "realsense", "none"), help="camera source")
+    c.add_argument("--camera-source", default="frontleft_fisheye_image", help="Spot image source name")
+    c.add_argument("--json", action="store_true", help="print the result as JSON")
+    c.set_defaults(func=_spot_check)
+
+
+def register_sim(sim_sub: argparse._SubParsersAction) -> None:
+    """Add `decision-nav sim spot-emulator` to the `sim` subcommand's subparsers."""
+    e = sim_sub.add_parser(
+        "spot-emulator",
+        help="serve a simulated Spot over the real Spot API (gRPC + TLS on loopback)",
+        description="A Spot emulator the official bosdyn-client talks to: directory, auth, robot-id, "
+        "time-sync, E-Stop, lease, power, robot-state, robot-command and image services, backed by "
+        "the simulator (velocity commands move the simulated Spot and honour their end times; the "
+        "image service returns its camera). Faults can be scheduled with --fault or typed on stdin "
+        f"({FAULT_HELP}; `clear NAME`; `status`; `quit`).",
+    )
+    e.add_argument("--task", default="corridor", help="simulator task whose world is served (default corridor)")
+    e.add_argument("--scenario", help="scenario name or YAML path (default: the task's)")
+    e.add_argument("--seed", type=int, default=0, help="world seed (default 0)")
+    e.add_argument("--host", default="127.0.0.1", help="listen address (default 127.0.0.1, loopback only)")
+    e.add_argument("--port", type=int, default=0, help="TCP port (default 0: a free port, printed)")
+    e.add_argument("--cert-dir", help="write ca.pem / server.pem / server.key here (default: a temp dir)")
+    e.add_argument("--username", default="user", help="accepted username (default user)")
+    e.add_argument("--password", default="password", help="accepted password (default password)")
+    e.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="NAME@SECONDS",
+        help=f"inject a fault after SECONDS (repeatable): {FAULT_HELP}, e.g. clock_skew=5@20",
+    )
+    e.add_argument("--duration", type=float, help="exit after this many seconds (default: until Ctrl-C)")
+    e.add_argument("--info", help="write {host, port, ca_cert, username} as JSON to this file")
+    e.set_defaults(func=_spot_emulator)
+
+
+def _parse_fault(text: str) -> tuple[str, float, float]:
+    """ "name[=value]@seconds" -> (name, value, at)."""
+    from supervisor.emulator import FAULTS
+
+    spec, sep, at = text.partition("@")
+    name, _, value = spec.partition("=")
+    try:
+        t = float(at) if sep else 0.0
+        v = float(value) if value else 5.0
+    except ValueError:
+        raise SupervisorError(f"--fault {text!r}: expected NAME[=VALUE]@SECONDS") from None
+    if name not in FAULTS:
+        raise SupervisorError(f"--fault {text!r}: unknown fault {name!r}; valid faults: {', '.join(FAULTS)}")
+    return name, v, t
+
+
+def _spot_emulator(args: argparse.Namespace) -> int:
+    import threading
+    import time
+
+    from supervisor.emulator import EmulatorConfig, SpotEmulator
+
+    faults = sorted((_parse_fault(f) for f in args.fault), key=lambda f: f[2])
+    config = EmulatorConfig(username=args.username, password=args.password, host=args.host, port=args.port)
+
+    def make_world():
+        from sim.env import make_env
+
+        env = make_env(args.task, scenario=args.scenario, seed=args.seed)
+        env.reset(seed=args.seed)
+        return env.session
+
+    with SpotEmulator(make_world, config, cert_dir=args.cert_dir) as emu:
+        info = {"host": args.host, "port": emu.port, "ca_cert": str(emu.ca_path), "username": args.username}
+        if args.info:
+            with open(args.info, "w") as f:
+                json.dump(info, f)
+        print(f"Spot emulator ({args.task}) on {args.host}:{emu.port}; CA certificate {emu.ca_path}")
+        print(
+            f"  connect: BOSDYN_CLIENT_USERNAME={args.username} BOSDYN_CLIENT_PASSWORD=... decision-nav run "
+            f"--robot spot --hostname {args.host} --port {emu.port} --ca-cert {emu.ca_path}",
+            flush=True,
+        )
+        stop = threading.Event()
+        if sys.stdin is not None and sys.stdin.isatty():
+            threading.Thread(target=_console, args=(emu, stop), daemon=True).start()
+        t0 = time.monotonic()
+        try:
+            while not stop.is_set():
+                elapsed = time.monotonic() - t0
+                while faults and faults[0][2] <= elapsed:
+                    name, value, _ = faults.pop(0)
+                    emu.inject(name, value)
+                    print(f"[{elapsed:6.1f} s] injected {name}", flush=True)
+                if args.duration is not None and elapsed >= args.duration:
+                    break
+                stop.wait(0.05)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
+def _console(emu, stop) -> None:
+    """Read fault commands from the terminal."""
+    for line in sys.stdin:
+        words = line.split()
+        if not words:
+            continue
+        try:
+            if words[0] in ("quit", "exit"):
+                stop.set()
+                return
+            if words[0] == "status":
+                r = emu.robot
+                print(
+                    f"motors {'on' if r.motors_on else 'off'}, e-stop: {r.estopped or 'released'}, "
+                    f"pose {r.pose}, applied {r.applied}; last events: {r.events[-3:]}",
+                    flush=True,
+                )
+            elif words[0] == "clear" and len(words) > 1:
+                emu.clear(words[1])
+            else:
+                name, value, _ = _parse_fault(words[0] + (f"={words[1]}" if len(words) > 1 else ""))
+                emu.inject(name, value)
+                print(f"injected {name}", flush=True)
+        except SupervisorError as err:
+            print(err, flush=True)
+
+
+def _spot_check(args: argparse.Namespace) -> int:
+    import time
+
+    from supervisor.backends import create_backend
+    from supervisor.backends.spot import SpotConfig
+
+    cfg = SpotConfig(
+        hostname=args.hostname,
+        port=args.port,
+        ca_cert=args.ca_cert,
+        camera=args.camera,
+        camera_source=args.camera_source,
+    )
+    backend = create_backend("spot", config=cfg)
+    with backend:
+        time.sleep(1.0)  # let the state and camera threads report
+        frame, odom, status = backend.latest_frame(), backend.odometry(), backend.status()
+        result = {
+            "status": status.to_dict(),
+            "odometry": None if odom is None else {"x": odom.x, "y": odom.y, "yaw": odom.yaw},
+            "frame_shape": None if frame is None else list(frame.shape),
+        }
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"Spot {args.hostname}: {status.reason}; odometry {result['odometry']}; frame {result['frame_shape']}")
+    return 0 if status.ok else 1
