@@ -1,0 +1,184 @@
+"""`decision-nav bench controller`: batch-1 streaming speed of every registered model and training speed.
+
+For every (model, config in paper/default, runtime in torch/torch-bf16/onnx): steps/s, median
+and p99 latency over `steps` steps in one mode, at `threads` torch / ONNX Runtime threads.
+"torch" is fp32 eager, "torch-bf16" bf16 weights + channels-last (the policy's torch runtime on
+a CPU with AMX), "onnx" ONNX Runtime over the exported mode-0 graph. Then the TBPTT training
+throughput of the default `decision` (batch 36, L=35, one mode per batch).
+"""
+
+from __future__ import annotations
+
+import logging
+import platform
+import tempfile
+import time
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from controller.config import cpu_has_amx
+from controller.registry import CONFIG_NAMES, MODELS, build_model
+
+log = logging.getLogger(__name__)
+
+RUNTIMES = ("torch", "torch-bf16", "onnx")
+
+
+def _latencies(step, steps: int) -> list[float]:
+    for _ in range(min(5, steps)):
+        step()
+    lat = []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        step()
+        lat.append(time.perf_counter() - t0)
+    return lat
+
+
+def _record(model: str, config: str, runtime: str, lat: list[float], **extra: Any) -> dict[str, Any]:
+    a = np.asarray(lat)
+    p50 = float(np.median(a))
+    return {"model": model, "config": config, "runtime": runtime, "hz": round(1.0 / p50, 1),
+            "p50_ms": round(p50 * 1e3, 3), "p99_ms": round(float(np.percentile(a, 99)) * 1e3, 3), **extra}
+
+
+def bench_streaming(name: str, config: str, runtime: str, steps: int, threads: int,
+                    overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One streaming record: batch-1 `step` of a freshly initialized model in mode 0."""
+    torch.set_num_threads(threads)
+    torch.manual_seed(0)
+    model = build_model(name, config, **(overrides or {})).eval()
+    cfg = model.config
+    params = round(sum(p.numel() for p in model.parameters()) / 1e6, 3)
+    x = torch.randn(1, cfg.views, 3, cfg.image_size, cfg.image_size)
+    extra = {"threads": threads, "steps": steps, "params_m": params, "image_size": cfg.image_size,
+             "width": cfg.width}
+    if runtime == "onnx":
+        from controller.export import OnnxRunner
+
+        with tempfile.TemporaryDirectory() as d:
+            _export_one(model, Path(d))
+            runner = OnnxRunner(d, threads)
+            xn = x.numpy()
+            lat = _latencies(lambda: runner.step(xn, 0), steps)
+        return _record(name, config, runtime, lat, **extra)
+    dtype = torch.float32
+    if runtime == "torch-bf16":
+        dtype = torch.bfloat16
+        model = model.to(dtype).to(memory_format=torch.channels_last)
+        x = x.to(dtype)
+    box = {"s": model.init_state(1, dtype=dtype)}
+
+    def step() -> None:
+        with torch.inference_mode():
+            _, box["s"] = model.step(x, 0, box["s"])
+
+    return _record(name, config, runtime, _latencies(step, steps), **extra)
+
+
+def _export_one(model: torch.nn.Module, d: Path) -> None:
+    """Export only the mode-0 graph (all mode graphs cost the same) in the layout OnnxRunner reads."""
+    import json
+    import warnings
+
+    from controller.export import _StepGraph
+
+    s = model.config.image_size
+    x = torch.zeros(1, model.config.views, 3, s, s)
+    state = model.init_state(1)
+    n = len(state)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        prog = torch.onnx.export(_StepGraph(model, 0), (x, *state), dynamo=True, verbose=False,
+                                 input_names=["frames"] + [f"state_{i}" for i in range(n)],
+                                 output_names=["out"] + [f"state_{i}_out" for i in range(n)])
+    prog.save(str(d / "mode_0.onnx"))
+    (d / "graphs.json").write_text(json.dumps({"graphs": ["mode_0.onnx"],
+                                               "state": [list(sh) for sh in model.state_shapes(1)]}))
+
+
+def bench_training(threads: int, batch_size: int = 36, seq_len: int = 35, batches: int = 1,
+                   bf16: bool | None = None, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """TBPTT(5, 10) training frames/s of the default `decision` on synthetic one-mode batches."""
+    from controller.tbptt import tbptt_batch
+
+    torch.set_num_threads(threads)
+    torch.manual_seed(0)
+    use_bf16 = cpu_has_amx() if bf16 is None else bf16
+    model = build_model("decision", "default", **(overrides or {})).train()
+    s = model.config.image_size
+    opt = torch.optim.AdamW(model.parameters(), lr=3.6e-5, weight_decay=5e-4)
+
+    def step() -> None:
+        torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
+        opt.step()
+        opt.zero_grad(set_to_none=True)
+
+    def batch(t: int) -> float:
+        frames = torch.randn(batch_size, t, 1, 3, s, s)
+        modes = torch.full((batch_size, t), 1, dtype=torch.long)
+        targets = torch.randn(batch_size, t, 2)
+        w = torch.ones(batch_size, t)
+        t0 = time.perf_counter()
+        tbptt_batch(model, frames, modes, targets, w, 5, 10, step, use_bf16)
+        return time.perf_counter() - t0
+
+    batch(min(seq_len, 10))  # warm-up
+    secs = sum(batch(seq_len) for _ in range(batches))
+    return {"model": "decision", "config": "default", "train_frames_per_s":
+            round(batch_size * seq_len * batches / secs, 1), "batch_size": batch_size, "seq_len": seq_len,
+            "bf16_autocast": use_bf16, "threads": threads, "k1": 5, "k2": 10}
+
+
+def run_bench(models: Iterable[str] | None = None, configs: Iterable[str] = CONFIG_NAMES,
+              runtimes: Iterable[str] = RUNTIMES, steps: dict[str, int] | None = None, threads: int = 1,
+              train: bool = True, train_kwargs: dict[str, Any] | None = None,
+              overrides: dict[str, Any] | None = None, progress: bool = True) -> list[dict[str, Any]]:
+    """All records: streaming for every (model, config, runtime), then one training record."""
+    steps = steps or {"paper": 50, "default": 200}
+    jobs = [(m, c, r) for m in (models or MODELS) for c in configs for r in runtimes]
+    records = []
+    for m, c, r in tqdm(jobs, desc="bench controller", unit="run", disable=not progress):
+        records.append(bench_streaming(m, c, r, steps.get(c, 50), threads, overrides))
+    if train:
+        records.append(bench_training(threads, overrides=overrides, **(train_kwargs or {})))
+    torch.set_num_threads(threads)
+    return records
+
+
+def ratios(records: list[dict[str, Any]]) -> list[str]:
+    """DECISION's throughput against CNN-LSTM and CNN (ResNet-50), per config and runtime (same run)."""
+    hz = {(r["model"], r["config"], r["runtime"]): r["hz"] for r in records if "hz" in r}
+    lines = []
+    for (m, c, rt), v in sorted(hz.items()):
+        if m != "decision":
+            continue
+        for other in ("cnn-lstm", "cnn"):
+            if (other, c, rt) in hz:
+                lines.append(f"{c}/{rt}: decision {v:.1f} Hz = {v / hz[(other, c, rt)]:.2f} x {other} "
+                             f"({hz[(other, c, rt)]:.1f} Hz)")
+    return lines
+
+
+def render_markdown(records: list[dict[str, Any]], command: str) -> str:
+    """A table of the records, the ratios and the conditions."""
+    out = ["# Controller benchmark", "", f"Command: `{command}`", "",
+           f"Machine: {platform.processor() or platform.machine()}, shared with other jobs (numbers are noisy; "
+           "compare ratios from the same run). torch threads / ONNX Runtime intra-op threads as listed.", "",
+           "| model | config | runtime | Hz | p50 ms | p99 ms | params M | threads |", "|---|---|---|---|---|---|---|---|"]
+    for r in records:
+        if "hz" in r:
+            out.append(f"| {r['model']} | {r['config']} | {r['runtime']} | {r['hz']} | {r['p50_ms']} | "
+                       f"{r['p99_ms']} | {r['params_m']} | {r['threads']} |")
+    out += ["", "Ratios (same run):", ""] + [f"- {x}" for x in ratios(records)]
+    for r in records:
+        if "train_frames_per_s" in r:
+            out += ["", f"Training (default decision, TBPTT(5, 10), batch {r['batch_size']}, L={r['seq_len']}, "
+                    f"bf16 autocast {r['bf16_autocast']}, {r['threads']} thread(s)): "
+                    f"{r['train_frames_per_s']} frames/s"]
+    return "\n".join(out) + "\n"
