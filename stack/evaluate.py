@@ -99,7 +99,7 @@ class Cell:
 
 def checkpoint_path(checkpoints: Path, model: str) -> Path:
     """Where the reproduction pipeline keeps (and eval looks for) the checkpoint of `model`."""
-    return Path(checkpoints) / model / "best.pt"
+    return Path(checkpoints) / model / "best"
 
 
 def _scenario_for(task: str, condition: str, scenario: Path | None):

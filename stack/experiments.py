@@ -23,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "and write DIR/results.json ({'cells': [{model, task, condition, trials, sr, cr}]}), "
         "results.csv, trials.jsonl and tables.md (the paper's Tables I and II beside ours). "
         "Model names are controller registry names or `expert`; checkpoints are looked up as "
-        "CHECKPOINTS/<model>/best.pt.",
+        "CHECKPOINTS/<model>/best (the output of decision-nav train).",
     )
     p.add_argument("--models", type=_csv, required=True, help="comma-separated, e.g. decision,cnn-lstm,expert")
     p.add_argument("--tasks", type=_csv, default=(), help="comma-separated task names, e.g. pedestrian,blindspot")
@@ -39,6 +39,23 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="controller benchmark JSON for the throughput column")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.set_defaults(func=_eval)
+
+    r = sub.add_parser(
+        "reproduce", help="collect -> train -> eval -> tables and figures, end to end, resumable",
+        description="Reproduce the paper's Tables I and II in simulation from a committed recipe "
+        "(configs/reproduce/<budget>.yaml): expert data collection with HG-DAgger for the elevator, "
+        "training of every model with a learning-rate check, N seeded trials per cell, tables and "
+        "figures. Re-running the same command resumes after the last finished step.",
+    )
+    r.add_argument("--budget", default="small", choices=("small", "full"), help="recipe size (default small)")
+    r.add_argument("--config", type=Path, default=None, help="your own recipe YAML instead of a budget")
+    r.add_argument("--out", type=Path, required=True, help="run directory (created; reused to resume)")
+    r.add_argument("--stages", type=_csv, default=("collect", "dagger", "train", "eval", "figures"),
+                   help="comma-separated subset of collect,dagger,train,eval,figures (default: all)")
+    r.add_argument("--models", type=_csv, default=None, help="train only these models (default: the recipe's)")
+    r.add_argument("--bench", type=Path, default=Path("results/bench/controller.json"),
+                   help="controller benchmark JSON for the throughput column")
+    r.set_defaults(func=_reproduce)
 
 
 def _git_commit() -> str:
@@ -67,4 +84,14 @@ def _eval(args: argparse.Namespace) -> int:
     for c in cells:
         print(f"{c.model:24s} {c.task:12s} {c.condition:16s} SR {100 * c.sr:5.1f}%  CR {100 * c.cr:5.1f}%  (N={c.trials})")
     print(f"wrote {args.out / 'results.json'}")
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from stack.reproduce import reproduce
+
+    timings = reproduce(args.budget, args.out, args.config, args.stages, args.models, args.bench)
+    for step, secs in timings.items():
+        print(f"{step:40s} {secs if secs is not None else '-':>10} s")
+    print(f"run directory: {args.out}")
     return 0

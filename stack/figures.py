@@ -110,3 +110,50 @@ def tsne(features: dict[str, tuple[np.ndarray, np.ndarray]], out: Path, seed: in
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+def pooled_features(checkpoint: Path, dataset: Path, tasks: tuple[str, ...] = ("loop",), max_frames: int = 1500,
+                    seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Pooled features before the MLP (the input of the controller's Head) over recorded episodes.
+
+    The model is stepped through whole episodes of `tasks` at its training stride, as at run
+    time; returns (F (N, D), modes (N,)) subsampled to at most `max_frames` rows.
+    """
+    import torch
+
+    from controller.base import Head
+    from controller.checkpoint import load_checkpoint
+    from controller.preprocess import normalize, resize_uint8, to_unit
+    from sim.recorder import iter_episodes
+
+    model, meta = load_checkpoint(checkpoint)
+    stride = int(meta.get("data", {}).get("stride", 1))
+    heads = [m for m in model.modules() if isinstance(m, Head)]
+    if not heads:
+        raise ValueError(f"{checkpoint}: model has no MLP head to take features from")
+    captured: list[np.ndarray] = []
+    hook = heads[0].register_forward_pre_hook(lambda _m, args: captured.append(args[0].detach().float().numpy()))
+    feats, modes = [], []
+    try:
+        with torch.inference_mode():
+            for ep in iter_episodes(dataset):
+                if ep.info.task not in tasks:
+                    continue
+                state = model.init_state(1)
+                model.begin_sequence()
+                frames = resize_uint8(ep.frames[::stride], model.config.image_size)
+                for frame, mode in zip(frames, ep.modes[::stride]):
+                    x = normalize(to_unit(torch.from_numpy(frame))).view(1, 1, 3, *frame.shape[:2])
+                    captured.clear()
+                    _, state = model.step(x, int(mode), state)
+                    feats.append(captured[-1][0])
+                    modes.append(int(mode))
+    finally:
+        hook.remove()
+    if not feats:
+        raise ValueError(f"{dataset}: no episodes of tasks {tasks}")
+    F, M = np.stack(feats), np.asarray(modes)
+    if len(F) > max_frames:
+        idx = np.sort(np.random.default_rng(seed).choice(len(F), max_frames, replace=False))
+        F, M = F[idx], M[idx]
+    return F, M

@@ -1,0 +1,348 @@
+"""`decision-nav reproduce`: collect -> train -> eval -> tables and figures, resuming what is done.
+
+The recipe is a committed YAML file (configs/reproduce/{small,full}.yaml). The run directory
+holds one dataset per collection item (`data/<item>/`), a merged view for training
+(`data/all/`, whose manifest points into the item datasets), one training run per model
+(`checkpoints/<model>/`), the evaluation (`eval/`), and `timings.json` with the wall time of
+every stage. A stage or item is marked done in `done/` only after it completed, so a rerun
+continues with the first unfinished one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from stack.errors import UserError
+
+log = logging.getLogger(__name__)
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs" / "reproduce"
+BUDGETS = ("small", "full")
+
+
+class ReproduceError(UserError):
+    """A bad reproduction recipe or run directory."""
+
+
+@dataclass(frozen=True)
+class CollectItem:
+    """One collection item: `episodes` expert episodes of `task`, seeds from `seed`."""
+
+    name: str
+    task: str
+    episodes: int
+    seed: int = 0
+    noise_rate: float = 0.0
+    scenario: str | None = None
+
+    def __post_init__(self) -> None:
+        if not self.name or "/" in self.name:
+            raise ReproduceError(f"collect item name = {self.name!r}: must be a non-empty name without '/'")
+        if self.episodes < 1:
+            raise ReproduceError(f"collect item {self.name}: episodes = {self.episodes}, must be >= 1")
+        if self.noise_rate < 0:
+            raise ReproduceError(f"collect item {self.name}: noise_rate = {self.noise_rate}, must be >= 0")
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """The whole reproduction recipe (see configs/reproduce/small.yaml for every field)."""
+
+    collect: tuple[CollectItem, ...]
+    collect_workers: int
+    dagger: dict[str, Any]
+    train: dict[str, Any]
+    eval: dict[str, Any]
+    source: str = ""
+
+    @classmethod
+    def load(cls, path: Path) -> Recipe:
+        if not Path(path).is_file():
+            raise ReproduceError(f"recipe {path}: no such file")
+        raw = yaml.safe_load(Path(path).read_text()) or {}
+        unknown = set(raw) - {"collect", "dagger", "train", "eval"}
+        if unknown:
+            raise ReproduceError(f"recipe {path}: unknown sections {sorted(unknown)}; valid: collect, dagger, train, eval")
+        col = raw.get("collect", {})
+        try:
+            items = tuple(CollectItem(**it) for it in col.get("items", []))
+        except TypeError as err:
+            raise ReproduceError(f"recipe {path}: bad collect item: {err}") from None
+        if not items:
+            raise ReproduceError(f"recipe {path}: collect.items is empty")
+        names = [it.name for it in items]
+        if len(set(names)) != len(names):
+            raise ReproduceError(f"recipe {path}: duplicate collect item names {names}")
+        train = raw.get("train", {})
+        if not train.get("models"):
+            raise ReproduceError(f"recipe {path}: train.models is empty")
+        return cls(items, int(col.get("workers", 1)), raw.get("dagger") or {}, train, raw.get("eval", {}),
+                   str(path))
+
+
+class Run:
+    """A reproduction run directory: done markers and stage timings."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = Path(root)
+        (self.root / "done").mkdir(parents=True, exist_ok=True)
+
+    def done(self, step: str) -> bool:
+        return (self.root / "done" / step).is_file()
+
+    def mark(self, step: str, info: dict[str, Any]) -> None:
+        path = self.root / "done" / step
+        path.write_text(json.dumps(info, indent=2))
+        timings_path = self.root / "timings.json"
+        timings = json.loads(timings_path.read_text()) if timings_path.is_file() else {}
+        timings[step] = info.get("wall_s")
+        timings_path.write_text(json.dumps(timings, indent=2))
+
+
+def _merge(root: Path, parts: list[Path]) -> Path:
+    """A dataset `root` whose manifest lists the episodes of every dataset in `parts`."""
+    root.mkdir(parents=True, exist_ok=True)
+    meta = None
+    lines = []
+    for part in parts:
+        if not (part / "dataset.json").is_file():
+            continue
+        m = json.loads((part / "dataset.json").read_text())
+        if meta is None:
+            meta = m
+        elif (m["fps"], m["image_size"]) != (meta["fps"], meta["image_size"]):
+            raise ReproduceError(f"{part}: fps/image size differ from the other datasets; cannot merge")
+        for line in (part / "manifest.jsonl").read_text().splitlines():
+            try:
+                entry = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # a partial last line of an interrupted item
+            entry["file"] = os.path.relpath(part / entry["file"], root)
+            entry["part"] = part.name
+            lines.append(json.dumps(entry))
+    if meta is None:
+        raise ReproduceError(f"no collected data under {root.parent}")
+    (root / "dataset.json").write_text(json.dumps(meta, indent=2))
+    (root / "manifest.jsonl").write_text("\n".join(lines) + "\n")
+    return root
+
+
+def stage_collect(run: Run, recipe: Recipe) -> None:
+    """Every collection item into data/<item>/, resuming a partly collected item."""
+    from sim.collect import collect
+    from sim.recorder import read_manifest
+
+    for item in recipe.collect:
+        step = f"collect-{item.name}"
+        if run.done(step):
+            continue
+        out = run.root / "data" / item.name
+        have = len(read_manifest(out)) if (out / "manifest.jsonl").is_file() else 0
+        t0 = time.monotonic()
+        if have < item.episodes:
+            collect(item.task, item.episodes - have, out, workers=recipe.collect_workers, seed=item.seed,
+                    scenario=item.scenario, noise_rate=item.noise_rate, resume=have > 0 or out.exists())
+        run.mark(step, {"wall_s": round(time.monotonic() - t0, 1), "episodes": item.episodes})
+
+
+def _train_config(recipe: Recipe, model: str, **extra: Any):
+    from controller.train import TrainConfig
+
+    d = {"epochs": int(recipe.train.get("epochs", 12)), **recipe.train.get("overrides", {}),
+         **recipe.train.get("per_model", {}).get(model, {}), **extra}
+    return TrainConfig.from_dict(d)
+
+
+def _train(run: Run, step: str, model: str, data: Path, out: Path, cfg, model_cfg: str) -> dict[str, Any]:
+    from controller.train import train
+
+    if run.done(step):
+        return json.loads((run.root / "done" / step).read_text())
+    t0 = time.monotonic()
+    resume = (out / "last" / "train_state.pt").is_file()
+    res = train(model, data, out, cfg, model_cfg=model_cfg, resume=resume)
+    info = {"wall_s": round(time.monotonic() - t0, 1), "train_loss": res.train_loss, "val_loss": res.val_loss,
+            "frames_per_s": res.frames_per_s, "epochs": res.epochs_done, "config": cfg.to_dict()}
+    run.mark(step, info)
+    return info
+
+
+def stage_dagger(run: Run, recipe: Recipe) -> None:
+    """HG-DAgger for the elevator: a warm-up `decision` drives, the expert corrects, both recorded."""
+    dag = recipe.dagger
+    if not dag or run.done("dagger"):
+        return
+    expert_data = _merge(run.root / "data" / "expert", [run.root / "data" / it.name for it in recipe.collect])
+    warm = run.root / "checkpoints" / "_dagger-warmup"
+    cfg = _train_config(recipe, "decision", epochs=int(dag.get("warmup_epochs", 4)))
+    _train(run, "dagger-warmup", "decision", expert_data, warm, cfg, recipe.train.get("config", "default"))
+    t0 = time.monotonic()
+    n = collect_dagger(warm / "best", run.root / "data" / "dagger", dag.get("task", "elevator"),
+                       int(dag.get("episodes", 20)), int(dag.get("seed", 6000)))
+    run.mark("dagger", {"wall_s": round(time.monotonic() - t0, 1), "episodes": n})
+
+
+def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: int) -> int:
+    """Learner-driven episodes with expert takeover (sim.collect.run_episode), appended to `out`."""
+    from tqdm import tqdm
+
+    from controller import Policy
+    from sim.collect import run_episode
+    from sim.env import make_env
+    from sim.expert import ExpertConfig, make_expert
+    from sim.recorder import DatasetWriter, write_episode_file
+    from stack.evaluate import _PolicyAgent
+
+    env = make_env(task, render=True)
+    cam = env.session.config.camera if hasattr(env, "session") else None
+    size = (cam.height, cam.width) if cam is not None else (112, 112)
+    writer = DatasetWriter(out, fps=15.0, image_size=size, resume=out.exists())
+    agent = _PolicyAgent(Policy.load(checkpoint, runtime="torch"))
+    start = writer.next_index()
+    for i in tqdm(range(start, episodes), desc=f"hg-dagger {task}", unit="ep"):
+        expert = make_expert(env, ExpertConfig(seed=seed + i))
+        buf, res, _ = run_episode(env, expert, seed=seed + i, learner=agent)
+        arrays = buf.arrays()
+        rel = write_episode_file(out, i, arrays)
+        writer.append({"file": rel, "episode": i, "task": task, "seed": seed + i, "n_frames": len(buf),
+                       "success": res.success, "sr_steps": res.steps_done, "n_steps": res.n_steps,
+                       "steps_done": res.steps_done, "events": list(res.events), "scenario": task,
+                       "expert_noise": 0.0, "takeover": True,
+                       "expert_frames": int(arrays["expert_driving"].sum())})
+    return episodes
+
+
+def stage_train(run: Run, recipe: Recipe, models: tuple[str, ...] | None = None) -> None:
+    """A short learning-rate check per model, then the full training on all the data."""
+    parts = [run.root / "data" / it.name for it in recipe.collect] + [run.root / "data" / "dagger"]
+    data = _merge(run.root / "data" / "all", parts)
+    check = recipe.train.get("hparam_check") or {}
+    model_cfg = recipe.train.get("config", "default")
+    for model in models or tuple(recipe.train["models"]):
+        scale = 1.0
+        scales = check.get("base_lr_scales") or []
+        if len(scales) > 1:
+            results = {}
+            for s in scales:
+                base = _train_config(recipe, model)
+                cfg = _train_config(recipe, model, epochs=int(check.get("epochs", 2)), base_lr=base.base_lr * s)
+                info = _train(run, f"hparam-{model}-x{s:g}", model, data, run.root / "hparam" / f"{model}-x{s:g}",
+                              cfg, model_cfg)
+                results[s] = info["val_loss"] if info["val_loss"] is not None else info["train_loss"]
+            scale = min(results, key=results.get)
+            (run.root / "hparam").mkdir(exist_ok=True)
+            (run.root / "hparam" / f"{model}.json").write_text(json.dumps(
+                {"tried_base_lr_scales": {str(k): v for k, v in results.items()}, "chosen": scale}, indent=2))
+        base = _train_config(recipe, model)
+        cfg = dataclasses.replace(base, base_lr=base.base_lr * scale)
+        _train(run, f"train-{model}", model, data, run.root / "checkpoints" / model, cfg, model_cfg)
+
+
+def stage_eval(run: Run, recipe: Recipe, bench_json: Path | None) -> list:
+    """Tables I, II and the held-out conditions, N trials per cell, into eval/."""
+    from tqdm import tqdm
+
+    from stack.evaluate import EvalConfig, evaluate, jobs_for, write_results
+    from stack.report import write_tables
+
+    ev = recipe.eval
+    all_cells, all_trials = [], []
+    t0 = time.monotonic()
+    for part in ("table1", "table2", "heldout"):
+        spec = ev.get(part)
+        if not spec:
+            continue
+        cache = run.root / "eval" / part / "trials.jsonl"
+        if run.done(f"eval-{part}") and cache.is_file():
+            from stack.evaluate import Trial, aggregate
+
+            trials = [Trial(**json.loads(line)) for line in cache.read_text().splitlines() if line.strip()]
+            cells = aggregate(trials)
+        else:
+            cfg = EvalConfig(models=tuple(spec["models"]), tasks=tuple(spec["tasks"]),
+                             trials=int(ev.get("trials", 20)), seed=int(ev.get("seed", 10_000)),
+                             conditions=tuple(spec.get("conditions", ["default"])),
+                             checkpoints=run.root / "checkpoints", workers=int(ev.get("workers", 2)))
+            total = len(jobs_for(cfg))
+            cells, trials = evaluate(cfg, progress=lambda it, t=total, p=part: tqdm(it, total=t, desc=f"eval {p}"))
+            write_results(run.root / "eval" / part, cells, trials)
+            run.mark(f"eval-{part}", {"wall_s": round(time.monotonic() - t0, 1)})
+        all_cells += cells
+        all_trials += trials
+    write_results(run.root / "eval", all_cells, all_trials, {"recipe": recipe.source})
+    write_tables(run.root / "eval", all_cells, bench_json)
+    return all_cells
+
+
+def recipe_path(budget: str, config: Path | None) -> Path:
+    """The recipe file of a budget, or the user's own."""
+    if config is not None:
+        return Path(config)
+    if budget not in BUDGETS:
+        raise ReproduceError(f"budget = {budget!r}; valid: {', '.join(BUDGETS)}")
+    return CONFIG_DIR / f"{budget}.yaml"
+
+
+def stage_figures(run: Run, recipe: Recipe) -> list[Path]:
+    """t-SNE of pooled features (decision vs shared memory), loop trajectories, training curves."""
+    from stack.figures import load_trials, pooled_features, training_curves, trajectories, tsne
+
+    figs = run.root / "figures"
+    out = []
+    curves = {m: run.root / "checkpoints" / m / "losses.csv" for m in recipe.train["models"]}
+    out.append(training_curves(curves, figs / "training_curves.png"))
+    trials_path = run.root / "eval" / "trials.jsonl"
+    pair = ("decision", "decision-shared-memory")
+    if trials_path.is_file():
+        trials = load_trials(trials_path)
+        out.append(trajectories(trials, pair, "loop", figs / "loop_trajectories.png"))
+        out.append(trajectories(trials, ("decision", "cnn-lstm", "decision-no-memory"), "blindspot",
+                                figs / "blindspot_trajectories.png"))
+    data = run.root / "data" / "all"
+    feats = {}
+    for model in pair:
+        ckpt = run.root / "checkpoints" / model / "best"
+        if ckpt.is_dir():
+            feats[model] = pooled_features(ckpt, data, tasks=("loop", "corridor"))
+    if feats:
+        out.append(tsne(feats, figs / "tsne_modes.png"))
+    return out
+
+
+def reproduce(budget: str = "small", out: Path = Path("runs/repro"), config: Path | None = None,
+              stages: tuple[str, ...] = ("collect", "dagger", "train", "eval", "figures"),
+              models: tuple[str, ...] | None = None, bench_json: Path | None = None) -> dict[str, Any]:
+    """The whole pipeline; each stage skips what its done markers say is finished."""
+    recipe = Recipe.load(recipe_path(budget, config))
+    run = Run(out)
+    (run.root / "recipe.yaml").write_text(Path(recipe.source).read_text())
+    valid = ("collect", "dagger", "train", "eval", "figures")
+    bad = [s for s in stages if s not in valid]
+    if bad:
+        raise ReproduceError(f"stages: unknown {bad}; valid: {', '.join(valid)}")
+    for stage in valid:
+        if stage not in stages:
+            continue
+        t0 = time.monotonic()
+        log.info("stage %s", stage)
+        if stage == "collect":
+            stage_collect(run, recipe)
+        elif stage == "dagger":
+            stage_dagger(run, recipe)
+        elif stage == "train":
+            stage_train(run, recipe, models)
+        elif stage == "eval":
+            stage_eval(run, recipe, bench_json)
+        else:
+            stage_figures(run, recipe)
+        log.info("stage %s took %.0f s", stage, time.monotonic() - t0)
+    timings = run.root / "timings.json"
+    return json.loads(timings.read_text()) if timings.is_file() else {}
