@@ -1,0 +1,95 @@
+"""The supervisor CLI: fault parsing, spot-check against the emulator, the emulator command itself."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import pytest
+
+from supervisor import cli
+from supervisor.emulator import SpotEmulator
+from supervisor.errors import SupervisorError
+
+
+def _parser():
+    p = argparse.ArgumentParser(prog="decision-nav")
+    sub = p.add_subparsers()
+    cli.register(sub)
+    sim = sub.add_parser("sim").add_subparsers()
+    cli.register_sim(sim)
+    return p
+
+
+def test_parse_fault():
+    assert cli._parse_fault("lease_revoked@3") == ("lease_revoked", 5.0, 3.0)
+    assert cli._parse_fault("clock_skew=-2.5@10") == ("clock_skew", -2.5, 10.0)
+    with pytest.raises(SupervisorError, match="valid faults"):
+        cli._parse_fault("meteor@1")
+    with pytest.raises(SupervisorError, match="NAME"):
+        cli._parse_fault("dropped_link@soon")
+
+
+def test_spot_check_against_emulator(fake_world, monkeypatch, capsys):
+    monkeypatch.setenv("BOSDYN_CLIENT_USERNAME", "user")
+    monkeypatch.setenv("BOSDYN_CLIENT_PASSWORD", "password")
+    with SpotEmulator(fake_world) as emu:
+        args = _parser().parse_args(
+            [
+                "supervisor",
+                "spot-check",
+                "--hostname",
+                "127.0.0.1",
+                "--port",
+                str(emu.port),
+                "--ca-cert",
+                str(emu.ca_path),
+                "--json",
+            ]
+        )
+        assert args.func(args) == 0
+        assert not emu.robot.motors_on  # powered off again
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"]["ok"] and out["frame_shape"] == [fake_world.h, fake_world.w, 3]
+
+
+def test_spot_emulator_command_serves_the_simulator(tmp_path, monkeypatch):
+    pytest.importorskip("mujoco")
+    import threading
+    import time
+
+    from bosdyn.client import create_standard_sdk
+
+    info = tmp_path / "info.json"
+    args = _parser().parse_args(
+        [
+            "sim",
+            "spot-emulator",
+            "--duration",
+            "6",
+            "--info",
+            str(info),
+            "--cert-dir",
+            str(tmp_path),
+            "--fault",
+            "estop_tripped@0.5",
+        ]
+    )
+    result = {}
+    th = threading.Thread(target=lambda: result.setdefault("rc", args.func(args)))
+    th.start()
+    for _ in range(200):
+        if info.exists() and info.stat().st_size:
+            break
+        time.sleep(0.05)
+    data = json.loads(info.read_text())
+    sdk = create_standard_sdk("cli-test")
+    sdk.load_robot_cert(data["ca_cert"])
+    robot = sdk.create_robot("127.0.0.1")
+    robot.update_secure_channel_port(data["port"])
+    robot.authenticate("user", "password")
+    assert robot.get_id().nickname == "spot-emulator"
+    time.sleep(0.8)
+    assert robot.is_estopped()  # the scheduled fault fired
+    th.join(timeout=10)
+    assert result.get("rc") == 0
