@@ -47,7 +47,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench_sub = bench.add_subparsers(dest="bench", metavar="LAYER")
     bench_sub.required = True
     for layer in _layers():
-        layer.register(sub)
+        layer_sub = layer.register(sub)
+        if layer.__name__ == "sim.cli" and layer_sub is not None:
+            # `decision-nav sim spot-emulator` belongs to the supervisor layer (which may import sim,
+            # not the reverse), so it is added to the sim subcommand from here.
+            import supervisor.cli
+
+            supervisor.cli.register_sim(layer_sub)
         register_bench = getattr(layer, "register_bench", None)
         if register_bench is not None:
             register_bench(bench_sub)
