@@ -140,6 +140,7 @@ class RouteTracker:
         self._planner_config = planner_config
         self.replans = 0
         self._cooldown = 0
+        self._replan_error = ""
         self.set_route(route)
 
     @property
@@ -240,11 +241,13 @@ class RouteTracker:
         s = self._s
         if not self._arrived:
             self._advance(p, s)
-        # missed turn / off route -> replan
+        # missed turn / off route -> replan (rate-limited after a failed replan)
         if allow_replan and cfg.replan and not self._arrived:
             why = self._check_replan(p, s, off, sigma)
             if self._cooldown > 0:
                 self._cooldown -= 1
+                if why and self._replan_error:
+                    reason = f"{why}; replan failed: {self._replan_error}"
             elif why:
                 return self._replan(p, why)
         if (
@@ -322,10 +325,11 @@ class RouteTracker:
                                     heading=p.yaw)  # fmt: skip
         except PlanError as err:
             self._cooldown = 5
-            self._off_count = self._missed_count = 0
+            self._replan_error = str(err)
             log.warning("replan failed: %s", err)
             return self._step(p, allow_replan=False, reason=f"{why}; replan failed: {err}")
         self.replans += 1
+        self._replan_error = ""
         log.info("replanned (%s): %.1f m, %d maneuvers", why, new.length_m, len(new.maneuvers))
         self.set_route(new)
         return self._step(p, allow_replan=False, reason=f"replanned: {why}", replanned=True)
