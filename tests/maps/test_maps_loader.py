@@ -62,7 +62,7 @@ def test_campus_is_placed_near_the_school_of_computing(campus):
     lats = [d["lat"] for _, d in campus.graph.nodes(data=True)]
     lons = [d["lon"] for _, d in campus.graph.nodes(data=True)]
     assert abs(sum(lats) / len(lats) - 1.2949) < 0.001 and abs(sum(lons) / len(lons) - 103.7737) < 0.001
-    n, d = next(iter(campus.graph.nodes(data=True)))
+    _n, d = next(iter(campus.graph.nodes(data=True)))
     x, y = campus.to_local(d["lat"], d["lon"])
     assert math.hypot(x - d["x"], y - d["y"]) < 0.01
     lat, lon = campus.to_geo(d["x"], d["y"])

@@ -7,6 +7,7 @@ compressed intention sequence exactly.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -35,7 +36,7 @@ def windows(route, cfg: TrackerConfig):
 
 def expected_mode(s, wins):
     """The mode at true progress s, or None within BAND of a window edge."""
-    for a, b, mode in wins:
+    for a, b, _ in wins:
         if abs(s - a) < BAND or abs(s - b) < BAND:
             return None
     for a, b, mode in wins:
@@ -74,7 +75,7 @@ def test_elevator_ride_with_left_turns(campus, planner, trace, seed):
     assert [m.mode for m in route.maneuvers] == [L, E, L]
     ride = route.maneuvers[1]
     assert (ride.level, ride.to_level) == (1.0, 2.0) and campus.graph.nodes[ride.exit_node]["level"] == 2.0
-    tracker, sts = run(campus, planner, route, trace(route, seed=seed))
+    _tracker, sts = run(campus, planner, route, trace(route, seed=seed))
     check_steps(route, sts)
     assert compress([st.mode for _, st in sts]) == [F, L, F, E, L, F]
     # in the car, across the level change, the intention stays take-elevator
@@ -89,7 +90,7 @@ def test_elevator_ride_with_left_turns(campus, planner, trace, seed):
 def test_right_and_left_turns_outdoors(campus, planner, trace, seed):
     route = planner.plan("COM1 Lobby", "Bus Stop COM2")
     assert [m.mode for m in route.maneuvers] == [R, L, R]
-    tracker, sts = run(campus, planner, route, trace(route, seed=seed))
+    _tracker, sts = run(campus, planner, route, trace(route, seed=seed))
     check_steps(route, sts)
     assert compress([st.mode for _, st in sts]) == [F, R, F, L, F, R, F]
     assert sts[-1][1].arrived
@@ -149,7 +150,7 @@ def test_hysteresis_stops_chatter_at_the_turn_start(campus, planner, trace):
     def changes(cfg):
         tracker = RouteTracker(campus, route, cfg, planner=planner)
         modes = [tracker.update(p).mode for p in poses]
-        return sum(a != b for a, b in zip(modes, modes[1:])), modes
+        return sum(a != b for a, b in itertools.pairwise(modes)), modes
 
     n, modes = changes(TrackerConfig(sigma_k=0.0))
     assert n == 1 and modes[-1] == R
@@ -213,11 +214,11 @@ def test_no_replan_when_uncertain_and_failed_replan_is_reported(campus, planner,
     x, y = route.point_at(60.0)
     tracker.update(PoseInput(x, y, 0.0, 1.0))
     # 6 m off the route, but sigma 5 m: within the inflated threshold, no replan
-    for i in range(5):
+    for _i in range(5):
         st = tracker.update(PoseInput(x, y + 6.0, 0.0, 1.0, 5.0))
     assert not st.replanned and st.replans == 0
     # 300 m away: off the map, the replan fails and says why
-    for i in range(3):
+    for _i in range(3):
         st = tracker.update(PoseInput(x, y + 300.0, 0.0, 1.0, 0.0))
     assert not st.replanned and "replan failed" in st.reason and "off the map" in st.reason
 
