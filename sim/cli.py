@@ -153,6 +153,7 @@ def _bench(args) -> int:
         if path.is_dir() or not path.suffix:
             path.mkdir(parents=True, exist_ok=True)
             path = path / "sim.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text + "\n")
     if args.json:
         print(text)

@@ -66,11 +66,14 @@ class Lighting:
     def preset(name: str, jitter: float = 0.0, rng: np.random.Generator | None = None) -> Lighting:
         """A named preset (day, dim, night), optionally with relative intensity jitter."""
         if name == "day":
-            lit = Lighting("day", 0.35, 0.35, (((0.3, 0.2, -1.0), 0.45), ((-0.4, -0.3, -1.0), 0.25)), (1.0, 0.98, 0.94))
+            sun = (((0.35, 0.55, -0.75), 0.35), ((-0.35, -0.55, -0.75), 0.3), ((0.6, -0.2, -0.7), 0.15))
+            lit = Lighting("day", 0.42, 0.4, sun, (1.0, 0.98, 0.94))
         elif name == "dim":
-            lit = Lighting("dim", 0.18, 0.22, (((0.3, 0.2, -1.0), 0.2),), (1.0, 0.92, 0.8))
+            lit = Lighting(
+                "dim", 0.22, 0.25, (((0.35, 0.55, -0.75), 0.18), ((-0.35, -0.55, -0.75), 0.12)), (1.0, 0.9, 0.75)
+            )
         elif name == "night":
-            lit = Lighting("night", 0.06, 0.2, (((0.2, -0.3, -1.0), 0.06),), (0.75, 0.82, 1.0))
+            lit = Lighting("night", 0.1, 0.3, (((0.2, -0.3, -1.0), 0.05),), (0.75, 0.82, 1.0))
         else:
             raise SimError(f"lighting = {name!r}: unknown; valid: {', '.join(LIGHTINGS)}")
         if jitter > 0 and rng is not None:
@@ -159,6 +162,11 @@ class ElevatorDesc:
         pts = ((h - 0.01, -w), (h + self.wall_m + 0.01, -w), (h + self.wall_m + 0.01, w), (h - 0.01, w))
         return Polygon([self.to_world(u, v) for u, v in pts])
 
+    def outer(self) -> Polygon:
+        """The cabin with its walls (corridor area overlapping it is cut away)."""
+        h = self.inner_m / 2 + self.wall_m
+        return Polygon([self.to_world(u, v) for u, v in ((-h, -h), (h, -h), (h, h), (-h, h))])
+
     def shaft(self) -> Polygon:
         """The cabin footprint (floor and ceiling slabs are cut here)."""
         return self.interior()
@@ -199,11 +207,13 @@ class World:
 
     def full_walkable(self, level: float) -> Polygon:
         """The walkable area of a level including elevator cabins and doorways serving it."""
-        parts = [self.walkable[level]]
+        area = self.walkable[level]
+        parts = []
         for e in self.elevators:
             if level in e.levels:
+                area = area.difference(e.outer())
                 parts += [e.interior(), e.doorway()]
-        return unary_union(parts)
+        return unary_union([area, *parts])
 
 
 def corridor_polygon(points: list[tuple[float, float]], width_m: float) -> Polygon:

@@ -1,0 +1,147 @@
+"""Worlds from the campus map (maps.CampusMap): corridors from its geometry, elevators at its elevators.
+
+`world_from_map(m)` gives a `World` whose levels are the map's levels, each level's walkable area
+the map's `corridors(level)` (simplified), and one elevator cabin per map elevator, placed beside
+the elevator's node with its door facing the corridor. `map_session(m, node)` opens a SimSession
+with the robot at a graph node and the elevators on automatic (`AutoElevators`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from shapely.geometry import Point, box
+
+from sim.errors import SimError
+from sim.world import Appearance, ElevatorDesc, Lighting, World
+
+
+def _door_yaw(area, x: float, y: float, probe_m: float) -> float:
+    """The axis direction (0, 90, 180, 270 deg) in which the corridor around (x, y) extends farthest."""
+    best, best_len = 0.0, -1.0
+    for k in range(4):
+        yaw = k * math.pi / 2
+        d = np.array([math.cos(yaw), math.sin(yaw)])
+        length = sum(area.contains(Point(x + d[0] * s, y + d[1] * s)) for s in np.linspace(0.2, probe_m, 12))
+        if length > best_len:
+            best, best_len = yaw, length
+    return best
+
+
+def world_from_map(
+    campus_map,
+    *,
+    levels=None,
+    bounds=None,
+    simplify_m: float = 0.15,
+    lighting: Lighting | None = None,
+    appearance: Appearance | None = None,
+    inner_m: float = 2.0,
+) -> World:
+    """A `World` from a `maps.CampusMap`.
+
+    levels: the levels to build (default all); bounds: (minx, miny, maxx, maxy) metres to crop to (a
+    whole campus renders slower: every wall segment is a geom). Each elevator's cabin sits behind its
+    node (the node is the hall point in front of the door), the door facing along the corridor that
+    leaves the node; corridor area under the cabin is cut away.
+    """
+    levels = tuple(float(v) for v in (levels or campus_map.levels))
+    walkable = {}
+    clip = box(*bounds) if bounds is not None else None
+    for lv in levels:
+        area = campus_map.corridors(lv)
+        if clip is not None:
+            area = area.intersection(clip)
+        area = area.simplify(simplify_m).buffer(0)
+        if area.is_empty:
+            raise SimError(f"map {campus_map.name}: no walkable area on level {lv:g} within {bounds}")
+        walkable[lv] = area
+    elevators = []
+    for e in campus_map.elevators:
+        served = tuple(lv for lv in e.levels if lv in walkable)
+        if len(served) < 2:
+            continue
+        if clip is not None and not clip.contains(Point(e.x, e.y)):
+            continue
+        yaw = _door_yaw(walkable[served[0]], e.x, e.y, 4.0)
+        back = inner_m / 2 + 0.15 + 0.6  # cabin centre behind the node: the node stays in the hall
+        cx, cy = e.x - math.cos(yaw) * back, e.y - math.sin(yaw) * back
+        name = "".join(c if c.isalnum() else "_" for c in str(e.id))
+        elevators.append(ElevatorDesc(f"lift_{name}", cx, cy, yaw, served, inner_m=inner_m))
+    return World(
+        walkable,
+        elevators=elevators,
+        lighting=lighting or Lighting.preset("day"),
+        appearance=appearance or Appearance(),
+    )
+
+
+class AutoElevators:
+    """Runs a session's elevators on their own: a car comes and opens when the robot waits at its door,
+    and rides to `targets[name]` (default: the next level served) once the robot is inside and the
+    doors have closed. Call `update()` after every `session.advance()`."""
+
+    def __init__(self, session, hold_s: float = 8.0, call_radius_m: float = 2.5) -> None:
+        self.session = session
+        self.hold_s = hold_s
+        self.call_radius_m = call_radius_m
+        self.targets: dict[str, float] = {}
+        self._open_since: dict[str, float] = {}
+
+    def update(self) -> None:
+        s = self.session
+        x, y, _, level = s.pose()
+        for name, car in s.cars.items():
+            e = car.desc
+            hall = e.to_world(e.inner_m / 2 + e.wall_m + 1.2, 0.0)
+            near = level in e.levels and math.hypot(x - hall[0], y - hall[1]) < self.call_radius_m
+            inside = s.inside_cabin(name) and car.level == level
+            if car.moving or car.target_level != car.level:
+                continue
+            if near and car.level != level and car.door == 0.0:
+                car.go_to(level)
+                continue
+            if (near or inside) and car.level == level and car.door_target == 0.0 and name not in self._open_since:
+                car.open()
+                self._open_since[name] = s.time_s
+            if name in self._open_since and s.time_s - self._open_since[name] > self.hold_s:
+                in_door = e.doorway().buffer(0.3).intersects(Point(x, y).buffer(0.6))
+                if not in_door:
+                    car.close()
+                    del self._open_since[name]
+                    if inside:
+                        i = e.levels.index(car.level)
+                        car.go_to(self.targets.get(name, e.levels[(i + 1) % len(e.levels)]))
+
+
+def map_session(
+    campus_map,
+    node,
+    *,
+    heading: float | None = None,
+    config=None,
+    render: bool = True,
+    seed: int | None = None,
+    **world_kw,
+):
+    """A SimSession on the map's world with the robot at graph node `node` (facing along an edge),
+    plus its `AutoElevators` (returned as `session.auto_elevators`)."""
+    from sim.session import SimSession
+
+    g = campus_map.graph
+    if node not in g.nodes:
+        raise SimError(f"map {campus_map.name}: no node {node!r}")
+    d = g.nodes[node]
+    if heading is None:
+        nbrs = [v for v in g.successors(node) if g.nodes[v].get("level") == d["level"]]
+        heading = 0.0
+        if nbrs:
+            n = g.nodes[nbrs[0]]
+            heading = math.atan2(n["y"] - d["y"], n["x"] - d["x"])
+    world = world_from_map(campus_map, **world_kw)
+    s = SimSession(
+        world, config, start=(float(d["x"]), float(d["y"]), heading, float(d["level"])), seed=seed, render=render
+    )
+    s.auto_elevators = AutoElevators(s)
+    return s

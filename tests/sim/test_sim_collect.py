@@ -1,0 +1,47 @@
+"""Noise injection and HG-DAgger takeover in the collection loop."""
+
+import numpy as np
+
+from sim.collect import DeviationTakeover, run_episode
+from sim.env import make_env
+from sim.expert import ExpertConfig, make_expert
+
+
+def _env():
+    return make_env("blindspot", render=True, n_baskets=2, corridor_length_m=12.0, camera={"width": 32, "height": 32})
+
+
+def test_noise_injection_perturbs_executed_not_labels():
+    env = _env()
+    try:
+        expert = make_expert(env, ExpertConfig(noise_rate_per_s=1.0, seed=3))
+        buf, _, _ = run_episode(env, expert, seed=1)
+        a = buf.arrays()
+        assert a["frames"].shape[1:] == (32, 32, 3)
+        diff = np.abs(a["executed"] - a["actions"]).max(axis=1)
+        assert (diff > 1e-3).mean() > 0.1  # some frames were perturbed
+        assert (diff < 1e-6).mean() > 0.1  # and some were not
+        assert a["expert_driving"].all()
+    finally:
+        env.close()
+
+
+def test_hg_dagger_expert_takes_over_a_bad_learner():
+    env = _env()
+    try:
+        expert = make_expert(env)
+
+        def learner(obs):  # drives straight into the baskets
+            assert obs["rgb"].shape == (32, 32, 3)
+            return np.array([0.6, 0.0])
+
+        buf, res, _ = run_episode(env, expert, seed=2, learner=learner, takeover=DeviationTakeover())
+        a = buf.arrays()
+        drove = a["expert_driving"]
+        assert drove.any() and (~drove).any()
+        # where the learner drove, the executed command is the learner's; the label is the expert's
+        assert np.allclose(a["executed"][~drove], [0.6, 0.0])
+        assert np.allclose(a["executed"][drove], a["actions"][drove])
+        assert res.steps_done == res.n_steps  # the corrections kept the trial collision-free
+    finally:
+        env.close()
