@@ -72,6 +72,8 @@ class LocalizerConfig:
     resample_ess_frac: float = 0.5
     roughen_xy_m: float = 0.05
     roughen_yaw_rad: float = 0.01
+    regularize_frac: float = 0.0
+    regularize_max_m: float = 1.0
     # recovery: a gated fix injects a small group of hypotheses around itself
     inject_fraction: float = 0.25
     inject_weight: float = 0.1
@@ -104,6 +106,8 @@ class LocalizerConfig:
             "drift_walk_per_m",
             "roughen_xy_m",
             "roughen_yaw_rad",
+            "regularize_frac",
+            "regularize_max_m",
         ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):

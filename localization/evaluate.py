@@ -135,3 +135,37 @@ def run_trace(
         np.array(t_fix),
         float(errs[-1]) if errs else math.nan,
     )
+
+
+def kidnap_trace(campus_map, rng, noise=None, jump_m: float = 30.0, leg_m: float = 100.0):
+    """A trace that drives leg_m, is teleported about jump_m (same level, walk edges only), drives on.
+
+    Returns (trace, teleport step) or None when no node lies at that distance from the first leg's end.
+    """
+    from localization.synth import random_tour, simulate
+
+    g = campus_map.graph
+    p1, path1 = random_tour(campus_map, rng, leg_m, allow_kinds={"walk"})
+    end = g.nodes[path1[-1]]
+    cands = sorted(
+        (n for n, d in g.nodes(data=True)
+         if d["level"] == end["level"] and abs(math.hypot(d["x"] - end["x"], d["y"] - end["y"]) - jump_m) <= 2.0),
+        key=str,
+    )  # fmt: skip
+    if not cands:
+        return None
+    start = cands[int(rng.integers(len(cands)))]
+    p2, _ = random_tour(campus_map, rng, leg_m, start=start, allow_kinds={"walk"})
+    trace = simulate([p1, p2], noise, rng)
+    return trace, trace.teleports[0]
+
+
+def fixes_to_recover(result: TraceResult, trace: Trace, teleport_k: int, ok_m: float = 2.0) -> tuple[int | None, list]:
+    """(n, errors): errors right after each fix from the teleport on, and the first n whose error and the next
+    fix's error are both <= ok_m (None if never)."""
+    after = [f[0] for f in trace.fixes if f[0] >= teleport_k]
+    errs = [float(result.error_m[min(np.searchsorted(result.k, k), result.k.size - 1)]) for k in after]
+    for i in range(len(errs) - 1):
+        if errs[i] <= ok_m and errs[i + 1] <= ok_m:
+            return i + 1, errs
+    return None, errs

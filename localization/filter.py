@@ -234,8 +234,18 @@ class Localizer:
         positions = (self.rng.random() + np.arange(n)) / n
         idx = np.searchsorted(np.cumsum(self.w), positions)
         np.minimum(idx, n - 1, out=idx)
-        self.px = self.px[idx] + self.rng.normal(0.0, self.cfg.roughen_xy_m, n)
-        self.py = self.py[idx] + self.rng.normal(0.0, self.cfg.roughen_xy_m, n)
+        # regularized resampling: jitter scaled to the cloud's spread per axis (capped), so that a
+        # tight cloud keeps enough diversity to follow fixes that disagree with it
+        c = self.cfg
+        jx, jy = (
+            min(
+                max(c.roughen_xy_m, c.regularize_frac * math.sqrt(float(np.dot(self.w, (p - np.dot(self.w, p)) ** 2)))),
+                c.regularize_max_m,
+            )
+            for p in (self.px, self.py)
+        )
+        self.px = self.px[idx] + self.rng.normal(0.0, jx, n)
+        self.py = self.py[idx] + self.rng.normal(0.0, jy, n)
         self.pyaw = wrap(self.pyaw[idx] + self.rng.normal(0.0, self.cfg.roughen_yaw_rad, n))
         self.plev = self.plev[idx]
         self.pscale = self.pscale[idx]

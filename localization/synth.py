@@ -131,6 +131,23 @@ def random_tour(
     return path_polyline(graph, path), path
 
 
+def waypoint_tour(campus_map, waypoints, rng=None, min_length_m: float = 0.0, allow_kinds=None):
+    """(polyline, node path) of shortest paths through the given nodes, extended by random legs
+    until >= min_length_m (rng needed then)."""
+    graph = campus_map.graph
+    path = [waypoints[0]]
+    for a, b in itertools.pairwise(waypoints):
+        path.extend(nx.shortest_path(graph, a, b, weight="length")[1:])
+    poly = path_polyline(graph, path)
+    if polyline_length(poly) < min_length_m:
+        _more, tail = random_tour(
+            campus_map, rng, min_length_m - polyline_length(poly), start=path[-1], allow_kinds=allow_kinds
+        )
+        path.extend(tail[1:])
+        poly = path_polyline(graph, path)
+    return poly, path
+
+
 def _sample_truth(polyline, noise: TraceNoise):
     """Dense truth samples (x, y, level) at dt along a polyline, and the level events."""
     dt = noise.dt_s
@@ -153,7 +170,7 @@ def _sample_truth(polyline, noise: TraceNoise):
                         ys.append(ys[-1])
                         lv.append(lv[-1])
             heading = new
-        if a[2] != b[2] and L < 0.5:  # elevator ride
+        if a[2] != b[2] and L < 2.0:  # elevator ride (a vertical edge, or a short way)
             events.append((len(xs), "begin", b[2]))
             for _ in range(round(noise.elevator_dwell_s / dt)):
                 xs.append(b[0])
@@ -239,6 +256,8 @@ def simulate(polylines, noise: TraceNoise | None = None, rng=None) -> Trace:
         offset += x.size
     x, y, lv = np.concatenate(xs), np.concatenate(ys), np.concatenate(lvs)
     yaw = _headings(x, y)
+    for k in teleports:  # the heading of the jump itself is not a real heading
+        yaw[k - 1] = yaw[k - 2]
     n = x.size
     t = np.arange(n) * noise.dt_s
     # true body-frame deltas
@@ -267,5 +286,7 @@ def simulate(polylines, noise: TraceNoise | None = None, rng=None) -> Trace:
             a = rng.uniform(0, 2 * math.pi)
             fx, fy = fx + r * math.cos(a), fy + r * math.sin(a)
         fixes.append((k, float(fx), float(fy), noise.fix_sigma_m, outlier))
-    length = float(np.hypot(np.diff(x), np.diff(y)).sum())
+    steps = np.hypot(np.diff(x), np.diff(y))
+    steps[[k - 1 for k in teleports]] = 0.0
+    length = float(steps.sum())
     return Trace(t, x, y, yaw, lv, odom, fixes, sorted(events), teleports, length)
