@@ -35,8 +35,9 @@ class ControllerNet(nn.Module):
         """Shapes of the recurrent state tensors for a batch (empty for reactive models)."""
         return []
 
-    def init_state(self, batch: int, device: torch.device | str | None = None,
-                   dtype: torch.dtype = torch.float32) -> State:
+    def init_state(
+        self, batch: int, device: torch.device | str | None = None, dtype: torch.dtype = torch.float32
+    ) -> State:
         """The zero state at the start of a sequence."""
         return [torch.zeros(s, device=device, dtype=dtype) for s in self.state_shapes(batch)]
 
@@ -57,8 +58,9 @@ class ControllerNet(nn.Module):
         """frames (B, V, 3, H, W) normalized float; modes (B,) int64 or one int -> (out (B, 2), state)."""
         raise NotImplementedError
 
-    def forward(self, frames: Tensor, modes: Tensor, state: State,
-                capture: int | None = None) -> tuple[Tensor, State, State | None]:
+    def forward(
+        self, frames: Tensor, modes: Tensor, state: State, capture: int | None = None
+    ) -> tuple[Tensor, State, State | None]:
         """frames (B, T, V, 3, H, W), modes (B, T) -> (out (B, T, 2), state after T, state after `capture`).
 
         `capture` (0..T) asks for the state after that many steps as well (None: not wanted);

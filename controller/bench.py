@@ -43,12 +43,20 @@ def _latencies(step, steps: int) -> list[float]:
 def _record(model: str, config: str, runtime: str, lat: list[float], **extra: Any) -> dict[str, Any]:
     a = np.asarray(lat)
     p50 = float(np.median(a))
-    return {"model": model, "config": config, "runtime": runtime, "hz": round(1.0 / p50, 1),
-            "p50_ms": round(p50 * 1e3, 3), "p99_ms": round(float(np.percentile(a, 99)) * 1e3, 3), **extra}
+    return {
+        "model": model,
+        "config": config,
+        "runtime": runtime,
+        "hz": round(1.0 / p50, 1),
+        "p50_ms": round(p50 * 1e3, 3),
+        "p99_ms": round(float(np.percentile(a, 99)) * 1e3, 3),
+        **extra,
+    }
 
 
-def bench_streaming(name: str, config: str, runtime: str, steps: int, threads: int,
-                    overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+def bench_streaming(
+    name: str, config: str, runtime: str, steps: int, threads: int, overrides: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """One streaming record: batch-1 `step` of a freshly initialized model in mode 0."""
     torch.set_num_threads(threads)
     torch.manual_seed(0)
@@ -56,8 +64,7 @@ def bench_streaming(name: str, config: str, runtime: str, steps: int, threads: i
     cfg = model.config
     params = round(sum(p.numel() for p in model.parameters()) / 1e6, 3)
     x = torch.randn(1, cfg.views, 3, cfg.image_size, cfg.image_size)
-    extra = {"threads": threads, "steps": steps, "params_m": params, "image_size": cfg.image_size,
-             "width": cfg.width}
+    extra = {"threads": threads, "steps": steps, "params_m": params, "image_size": cfg.image_size, "width": cfg.width}
     if runtime == "onnx":
         from controller.export import OnnxRunner
 
@@ -94,16 +101,28 @@ def _export_one(model: torch.nn.Module, d: Path) -> None:
     n = len(state)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        prog = torch.onnx.export(_StepGraph(model, 0), (x, *state), dynamo=True, verbose=False,
-                                 input_names=["frames"] + [f"state_{i}" for i in range(n)],
-                                 output_names=["out"] + [f"state_{i}_out" for i in range(n)])
+        prog = torch.onnx.export(
+            _StepGraph(model, 0),
+            (x, *state),
+            dynamo=True,
+            verbose=False,
+            input_names=["frames"] + [f"state_{i}" for i in range(n)],
+            output_names=["out"] + [f"state_{i}_out" for i in range(n)],
+        )
     prog.save(str(d / "mode_0.onnx"))
-    (d / "graphs.json").write_text(json.dumps({"graphs": ["mode_0.onnx"],
-                                               "state": [list(sh) for sh in model.state_shapes(1)]}))
+    (d / "graphs.json").write_text(
+        json.dumps({"graphs": ["mode_0.onnx"], "state": [list(sh) for sh in model.state_shapes(1)]})
+    )
 
 
-def bench_training(threads: int, batch_size: int = 36, seq_len: int = 35, batches: int = 1,
-                   bf16: bool | None = None, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+def bench_training(
+    threads: int,
+    batch_size: int = 36,
+    seq_len: int = 35,
+    batches: int = 1,
+    bf16: bool | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> dict[str, Any]:
     """TBPTT(5, 10) training frames/s of the default `decision` on synthetic one-mode batches."""
     from controller.tbptt import tbptt_batch
 
@@ -130,15 +149,30 @@ def bench_training(threads: int, batch_size: int = 36, seq_len: int = 35, batche
 
     batch(min(seq_len, 10))  # warm-up
     secs = sum(batch(seq_len) for _ in range(batches))
-    return {"model": "decision", "config": "default", "train_frames_per_s":
-            round(batch_size * seq_len * batches / secs, 1), "batch_size": batch_size, "seq_len": seq_len,
-            "bf16_autocast": use_bf16, "threads": threads, "k1": 5, "k2": 10}
+    return {
+        "model": "decision",
+        "config": "default",
+        "train_frames_per_s": round(batch_size * seq_len * batches / secs, 1),
+        "batch_size": batch_size,
+        "seq_len": seq_len,
+        "bf16_autocast": use_bf16,
+        "threads": threads,
+        "k1": 5,
+        "k2": 10,
+    }
 
 
-def run_bench(models: Iterable[str] | None = None, configs: Iterable[str] = CONFIG_NAMES,
-              runtimes: Iterable[str] = RUNTIMES, steps: dict[str, int] | None = None, threads: int = 1,
-              train: bool = True, train_kwargs: dict[str, Any] | None = None,
-              overrides: dict[str, Any] | None = None, progress: bool = True) -> list[dict[str, Any]]:
+def run_bench(
+    models: Iterable[str] | None = None,
+    configs: Iterable[str] = CONFIG_NAMES,
+    runtimes: Iterable[str] = RUNTIMES,
+    steps: dict[str, int] | None = None,
+    threads: int = 1,
+    train: bool = True,
+    train_kwargs: dict[str, Any] | None = None,
+    overrides: dict[str, Any] | None = None,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
     """All records: streaming for every (model, config, runtime), then one training record."""
     steps = steps or {"paper": 50, "default": 200}
     jobs = [(m, c, r) for m in (models or MODELS) for c in configs for r in runtimes]
@@ -160,25 +194,39 @@ def ratios(records: list[dict[str, Any]]) -> list[str]:
             continue
         for other in ("cnn-lstm", "cnn"):
             if (other, c, rt) in hz:
-                lines.append(f"{c}/{rt}: decision {v:.1f} Hz = {v / hz[(other, c, rt)]:.2f} x {other} "
-                             f"({hz[(other, c, rt)]:.1f} Hz)")
+                lines.append(
+                    f"{c}/{rt}: decision {v:.1f} Hz = {v / hz[(other, c, rt)]:.2f} x {other} "
+                    f"({hz[(other, c, rt)]:.1f} Hz)"
+                )
     return lines
 
 
 def render_markdown(records: list[dict[str, Any]], command: str) -> str:
     """A table of the records, the ratios and the conditions."""
-    out = ["# Controller benchmark", "", f"Command: `{command}`", "",
-           f"Machine: {platform.processor() or platform.machine()}, shared with other jobs (numbers are noisy; "
-           "compare ratios from the same run). torch threads / ONNX Runtime intra-op threads as listed.", "",
-           "| model | config | runtime | Hz | p50 ms | p99 ms | params M | threads |", "|---|---|---|---|---|---|---|---|"]
+    out = [
+        "# Controller benchmark",
+        "",
+        f"Command: `{command}`",
+        "",
+        f"Machine: {platform.processor() or platform.machine()}, shared with other jobs (numbers are noisy; "
+        "compare ratios from the same run). torch threads / ONNX Runtime intra-op threads as listed.",
+        "",
+        "| model | config | runtime | Hz | p50 ms | p99 ms | params M | threads |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in records:
         if "hz" in r:
-            out.append(f"| {r['model']} | {r['config']} | {r['runtime']} | {r['hz']} | {r['p50_ms']} | "
-                       f"{r['p99_ms']} | {r['params_m']} | {r['threads']} |")
+            out.append(
+                f"| {r['model']} | {r['config']} | {r['runtime']} | {r['hz']} | {r['p50_ms']} | "
+                f"{r['p99_ms']} | {r['params_m']} | {r['threads']} |"
+            )
     out += ["", "Ratios (same run):", ""] + [f"- {x}" for x in ratios(records)]
     for r in records:
         if "train_frames_per_s" in r:
-            out += ["", f"Training (default decision, TBPTT(5, 10), batch {r['batch_size']}, L={r['seq_len']}, "
-                    f"bf16 autocast {r['bf16_autocast']}, {r['threads']} thread(s)): "
-                    f"{r['train_frames_per_s']} frames/s"]
+            out += [
+                "",
+                f"Training (default decision, TBPTT(5, 10), batch {r['batch_size']}, L={r['seq_len']}, "
+                f"bf16 autocast {r['bf16_autocast']}, {r['threads']} thread(s)): "
+                f"{r['train_frames_per_s']} frames/s",
+            ]
     return "\n".join(out) + "\n"

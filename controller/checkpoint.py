@@ -28,8 +28,13 @@ def _atomic_write_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def save_checkpoint(directory: str | Path, model: ControllerNet, name: str,
-                    limits: CommandLimits | None = None, data: dict[str, Any] | None = None) -> Path:
+def save_checkpoint(
+    directory: str | Path,
+    model: ControllerNet,
+    name: str,
+    limits: CommandLimits | None = None,
+    data: dict[str, Any] | None = None,
+) -> Path:
     """Write `model.pt` and `config.json` into `directory` (created); returns the directory."""
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
@@ -38,8 +43,12 @@ def save_checkpoint(directory: str | Path, model: ControllerNet, name: str,
     torch.save(state, tmp)
     os.replace(tmp, d / "model.pt")
     meta = {
-        "format": FORMAT, "version": VERSION, "model": name, "model_config": model.config.to_dict(),
-        "limits": (limits or CommandLimits()).to_dict(), "data": data or {},
+        "format": FORMAT,
+        "version": VERSION,
+        "model": name,
+        "model_config": model.config.to_dict(),
+        "limits": (limits or CommandLimits()).to_dict(),
+        "data": data or {},
     }
     _atomic_write_text(d / "config.json", json.dumps(meta, indent=2))
     return d
@@ -58,8 +67,9 @@ def read_meta(directory: str | Path) -> dict[str, Any]:
     except json.JSONDecodeError as err:
         raise CheckpointError(f"{cfg}: invalid JSON ({err})") from None
     if meta.get("format") != FORMAT or meta.get("version") != VERSION:
-        raise CheckpointError(f"{cfg}: format {meta.get('format')!r} v{meta.get('version')!r}, "
-                              f"expected {FORMAT!r} v{VERSION}")
+        raise CheckpointError(
+            f"{cfg}: format {meta.get('format')!r} v{meta.get('version')!r}, expected {FORMAT!r} v{VERSION}"
+        )
     return meta
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -26,21 +27,31 @@ def _parse_value(text: str):
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this layer's subcommands to `decision-nav`."""
     t = sub.add_parser(
-        "train", help="train a controller model on a recorded dataset (TBPTT, AdamW; DDP under torchrun)",
+        "train",
+        help="train a controller model on a recorded dataset (TBPTT, AdamW; DDP under torchrun)",
         description="Train a registered controller model on a dataset recorded by `decision-nav sim collect` "
         "(format in docs/sim.md). Writes losses.csv/.png, data_mix.json, last/ (exact resume point) and "
         "best/ (the checkpoint to ship) under --out. Run under `torchrun --nproc-per-node N` for "
-        "DistributedDataParallel (gloo).")
+        "DistributedDataParallel (gloo).",
+    )
     t.add_argument("--model", required=True, help="registered model name (see `decision-nav controller models`)")
     t.add_argument("--data", required=True, type=Path, help="dataset directory (dataset.json, manifest.jsonl)")
     t.add_argument("--out", required=True, type=Path, help="output directory")
-    t.add_argument("--config", type=Path, help="YAML/JSON file with sections `train` (incl. `dataset`, "
-                   "`limits`) and `model` (model config overrides)")
+    t.add_argument(
+        "--config",
+        type=Path,
+        help="YAML/JSON file with sections `train` (incl. `dataset`, `limits`) and `model` (model config overrides)",
+    )
     t.add_argument("--model-config", default="default", help="named model config: default or paper")
     t.add_argument("--epochs", type=int, help="number of epochs (overrides the config file)")
     t.add_argument("--batch-size", type=int, help="global batch size (overrides the config file)")
-    t.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                   help="model config override, e.g. --set image_size=96 (repeatable)")
+    t.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="model config override, e.g. --set image_size=96 (repeatable)",
+    )
     t.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.set_defaults(func=_train)
@@ -51,8 +62,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     m = csub.add_parser("models", help="list the registered models and their named configs")
     m.add_argument("--json", action="store_true", help="print the configs as JSON")
     m.set_defaults(func=_models)
-    e = csub.add_parser("export", help="export a checkpoint to ONNX (one graph per mode, state as inputs/"
-                        "outputs) and record which runtime is faster for Policy.load(runtime='auto')")
+    e = csub.add_parser(
+        "export",
+        help="export a checkpoint to ONNX (one graph per mode, state as inputs/"
+        "outputs) and record which runtime is faster for Policy.load(runtime='auto')",
+    )
     e.add_argument("checkpoint", type=Path, help="checkpoint directory (model.pt + config.json)")
     e.add_argument("--steps", type=int, default=100, help="steps timed per runtime")
     e.add_argument("--threads", type=int, default=1, help="threads for the timing")
@@ -65,10 +79,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     """Add `decision-nav bench controller`."""
     b = bench_sub.add_parser(
-        "controller", help="batch-1 streaming Hz of every model (paper/default, torch/bf16/ONNX) and training "
-        "frames/s", description="Streaming steps/s (median, p99) of every registered model on the paper-size and "
+        "controller",
+        help="batch-1 streaming Hz of every model (paper/default, torch/bf16/ONNX) and training frames/s",
+        description="Streaming steps/s (median, p99) of every registered model on the paper-size and "
         "default configs, in eager torch (fp32 and bf16 weights + channels-last) and ONNX Runtime, and the "
-        "TBPTT training frames/s of the default decision. Slow (minutes); --quick for a CI-size run.")
+        "TBPTT training frames/s of the default decision. Slow (minutes); --quick for a CI-size run.",
+    )
     b.add_argument("--json", action="store_true", help="print the records as a JSON list")
     b.add_argument("--quick", action="store_true", help="CI size: default config only, few steps, small batch")
     b.add_argument("--models", nargs="+", help="only these models")
@@ -85,7 +101,7 @@ def _train(args: argparse.Namespace) -> int:
 
     from controller.train import TrainConfig, load_config_file, train
 
-    cfg, overrides = (load_config_file(args.config) if args.config else (TrainConfig(), {}))
+    cfg, overrides = load_config_file(args.config) if args.config else (TrainConfig(), {})
     for kv in args.set:
         if "=" not in kv:
             raise ControllerError(f"--set {kv!r}: expected FIELD=VALUE")
@@ -94,13 +110,27 @@ def _train(args: argparse.Namespace) -> int:
     changes = {k: v for k, v in (("epochs", args.epochs), ("batch_size", args.batch_size)) if v is not None}
     if changes:
         cfg = dataclasses.replace(cfg, **changes)
-    res = train(args.model, args.data, args.out, cfg, args.model_config, overrides, resume=args.resume,
-                progress=not args.no_progress)
+    res = train(
+        args.model,
+        args.data,
+        args.out,
+        cfg,
+        args.model_config,
+        overrides,
+        resume=args.resume,
+        progress=not args.no_progress,
+    )
+    if os.environ.get("RANK", "0") != "0":
+        return 0
     val = "n/a" if res.val_loss is None else f"{res.val_loss:.5f}"
-    print(f"trained {args.model} for {res.epochs_done} epochs: train loss {res.train_loss:.5f}, val loss {val}, "
-          f"{res.frames_per_s:.0f} frames/s; checkpoint {res.out / 'best'}")
-    print("data mix (sampled sequence share): " + ", ".join(
-        f"{k} {v['sampled_sequence_share']:.2f}" for k, v in res.mix["modes"].items()))
+    print(
+        f"trained {args.model} for {res.epochs_done} epochs: train loss {res.train_loss:.5f}, val loss {val}, "
+        f"{res.frames_per_s:.0f} frames/s; checkpoint {res.out / 'best'}"
+    )
+    print(
+        "data mix (sampled sequence share): "
+        + ", ".join(f"{k} {v['sampled_sequence_share']:.2f}" for k, v in res.mix["modes"].items())
+    )
     return 0
 
 
@@ -108,8 +138,9 @@ def _models(args: argparse.Namespace) -> int:
     from controller.registry import MODELS
 
     if args.json:
-        print(json.dumps({n: {c: cfg.to_dict() for c, cfg in s.configs().items()} for n, s in MODELS.items()},
-                         indent=2))
+        print(
+            json.dumps({n: {c: cfg.to_dict() for c, cfg in s.configs().items()} for n, s in MODELS.items()}, indent=2)
+        )
         return 0
     for name, spec in MODELS.items():
         p, d = spec.configs()["paper"], spec.configs()["default"]
@@ -121,8 +152,10 @@ def _export(args: argparse.Namespace) -> int:
     from controller.export import export_checkpoint
 
     rec = export_checkpoint(args.checkpoint, args.steps, args.threads)
-    print(f"exported {args.checkpoint / 'onnx'}: torch {rec['torch_hz']} Hz, onnx {rec['onnx_hz']} Hz "
-          f"({rec['threads']} thread(s)); runtime 'auto' will use {rec['fastest']}")
+    print(
+        f"exported {args.checkpoint / 'onnx'}: torch {rec['torch_hz']} Hz, onnx {rec['onnx_hz']} Hz "
+        f"({rec['threads']} thread(s)); runtime 'auto' will use {rec['fastest']}"
+    )
     return 0
 
 
@@ -139,10 +172,21 @@ def _bench(args: argparse.Namespace) -> int:
     configs = args.configs or (["default"] if args.quick else ["paper", "default"])
     steps = {"paper": 10, "default": 20} if args.quick else {"paper": 50, "default": 200}
     train_kwargs = {"batch_size": 8, "seq_len": 10} if args.quick else {}
-    recs = run_bench(args.models, configs, args.runtimes or RUNTIMES, steps, args.threads,
-                     train=not args.no_train, train_kwargs=train_kwargs, progress=not args.json)
-    command = "decision-nav " + " ".join(sys.argv[1:]) if sys.argv[0].endswith("decision-nav") else \
-        "decision-nav bench controller"
+    recs = run_bench(
+        args.models,
+        configs,
+        args.runtimes or RUNTIMES,
+        steps,
+        args.threads,
+        train=not args.no_train,
+        train_kwargs=train_kwargs,
+        progress=not args.json,
+    )
+    command = (
+        "decision-nav " + " ".join(sys.argv[1:])
+        if sys.argv[0].endswith("decision-nav")
+        else "decision-nav bench controller"
+    )
     if args.out:
         path = args.out / "controller.json" if args.out.suffix != ".json" else args.out
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -53,16 +53,25 @@ class ModelConfig:
 
     def __post_init__(self) -> None:
         _check(self.backbone in BACKBONES, "backbone", self.backbone, f"expected one of {BACKBONES}")
-        _check(isinstance(self.image_size, int) and self.image_size >= 16, "image_size", self.image_size,
-               "expected an int >= 16")
+        _check(
+            isinstance(self.image_size, int) and self.image_size >= 16,
+            "image_size",
+            self.image_size,
+            "expected an int >= 16",
+        )
         _check(0 < self.width <= 4, "width", self.width, "expected 0 < width <= 4")
         _check(isinstance(self.views, int) and 1 <= self.views <= 8, "views", self.views, "expected 1..8")
         object.__setattr__(self, "memory_layers", tuple(self.memory_layers))
-        _check(all(m in (1, 2, 3) for m in self.memory_layers) and len(set(self.memory_layers)) ==
-               len(self.memory_layers), "memory_layers", self.memory_layers, "expected distinct values of 1, 2, 3")
+        _check(
+            all(m in (1, 2, 3) for m in self.memory_layers) and len(set(self.memory_layers)) == len(self.memory_layers),
+            "memory_layers",
+            self.memory_layers,
+            "expected distinct values of 1, 2, 3",
+        )
         object.__setattr__(self, "memory_layers", tuple(sorted(self.memory_layers)))
-        _check(isinstance(self.num_modes, int) and 1 <= self.num_modes <= 16, "num_modes", self.num_modes,
-               "expected 1..16")
+        _check(
+            isinstance(self.num_modes, int) and 1 <= self.num_modes <= 16, "num_modes", self.num_modes, "expected 1..16"
+        )
         _check(0 <= self.dropout < 1, "dropout", self.dropout, "expected 0 <= p < 1")
         _check(0 <= self.head_dropout < 1, "head_dropout", self.head_dropout, "expected 0 <= p < 1")
         _check(self.head_hidden >= 1, "head_hidden", self.head_hidden, "expected >= 1")
@@ -73,8 +82,12 @@ class ModelConfig:
         _check(0 <= self.lstm_layers <= 8, "lstm_layers", self.lstm_layers, "expected 0..8")
         _check(self.lstm_hidden >= 1, "lstm_hidden", self.lstm_hidden, "expected >= 1")
         if self.backbone == "resnet50":
-            _check(not self.memory_layers, "memory_layers", self.memory_layers,
-                   "the resnet50 backbone has no memory layers")
+            _check(
+                not self.memory_layers,
+                "memory_layers",
+                self.memory_layers,
+                "the resnet50 backbone has no memory layers",
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -116,10 +129,18 @@ class CommandLimits:
     yaw_rate_scale: float = 1.0
 
     def __post_init__(self) -> None:
-        _check(self.velocity_min < self.velocity_max, "velocity_min", self.velocity_min,
-               f"must be below velocity_max={self.velocity_max}")
-        _check(self.yaw_rate_min < self.yaw_rate_max, "yaw_rate_min", self.yaw_rate_min,
-               f"must be below yaw_rate_max={self.yaw_rate_max}")
+        _check(
+            self.velocity_min < self.velocity_max,
+            "velocity_min",
+            self.velocity_min,
+            f"must be below velocity_max={self.velocity_max}",
+        )
+        _check(
+            self.yaw_rate_min < self.yaw_rate_max,
+            "yaw_rate_min",
+            self.yaw_rate_min,
+            f"must be below yaw_rate_max={self.yaw_rate_max}",
+        )
         _check(self.velocity_scale > 0, "velocity_scale", self.velocity_scale, "expected > 0")
         _check(self.yaw_rate_scale > 0, "yaw_rate_scale", self.yaw_rate_scale, "expected > 0")
 

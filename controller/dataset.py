@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -65,8 +66,7 @@ class DatasetConfig:
             v = getattr(self, name)
             _check(isinstance(v, int) and v >= 1, name, v, "expected an int >= 1")
         _check(self.k2 >= self.k1, "k2", self.k2, f"must be >= k1={self.k1}")
-        _check(self.min_seq_len <= self.seq_len, "min_seq_len", self.min_seq_len,
-               f"must be <= seq_len={self.seq_len}")
+        _check(self.min_seq_len <= self.seq_len, "min_seq_len", self.min_seq_len, f"must be <= seq_len={self.seq_len}")
         labels = {m.label for m in Mode}
         for k, v in self.mode_weights.items():
             _check(k in labels, "mode_weights", k, f"unknown mode; valid: {sorted(labels)}")
@@ -79,8 +79,12 @@ class DatasetConfig:
             v = getattr(self, name)
             _check(0 <= v < 1, name, v, "expected 0 <= a < 1")
         _check(0 <= self.hue <= 0.5, "hue", self.hue, "expected 0..0.5")
-        _check(self.sequences_per_epoch is None or self.sequences_per_epoch >= 1, "sequences_per_epoch",
-               self.sequences_per_epoch, "expected None or >= 1")
+        _check(
+            self.sequences_per_epoch is None or self.sequences_per_epoch >= 1,
+            "sequences_per_epoch",
+            self.sequences_per_epoch,
+            "expected None or >= 1",
+        )
 
     def window(self, mode: int) -> tuple[int, int, int]:
         """(L, k1, k2) for a mode: tripled (elevator_factor) for take-elevator."""
@@ -163,8 +167,9 @@ def _cut(seg_idx: np.ndarray, mode: int, cfg: DatasetConfig) -> list[np.ndarray]
     return [seg_idx[s : s + L] for s in starts]
 
 
-def build_sequences(modes: np.ndarray, actions: np.ndarray, offsets: list[tuple[int, int]],
-                    cfg: DatasetConfig) -> Sequences:
+def build_sequences(
+    modes: np.ndarray, actions: np.ndarray, offsets: list[tuple[int, int]], cfg: DatasetConfig
+) -> Sequences:
     """Sequences over episodes given as (start, length) slices of the global frame arrays."""
     windows: list[np.ndarray] = []
     wmodes: list[int] = []
@@ -189,8 +194,9 @@ def build_sequences(modes: np.ndarray, actions: np.ndarray, offsets: list[tuple[
     return Sequences(arr, length, np.asarray(wmodes, np.int64), straight)
 
 
-def load_split(root: str | Path, model_cfg: ModelConfig, cfg: DatasetConfig
-               ) -> tuple[FrameStore, FrameStore | None, dict[str, Any]]:
+def load_split(
+    root: str | Path, model_cfg: ModelConfig, cfg: DatasetConfig
+) -> tuple[FrameStore, FrameStore | None, dict[str, Any]]:
     """Read a dataset directory -> (train store, validation store or None, dataset.json).
 
     Every `round(1 / val_fraction)`-th episode is held out for validation (none when fewer than
@@ -200,39 +206,47 @@ def load_split(root: str | Path, model_cfg: ModelConfig, cfg: DatasetConfig
     root = Path(root)
     meta, entries = read_meta(root)
     if model_cfg.views != 1:
-        raise DatasetError(f"{root}: recorded datasets hold one camera view; the model has views="
-                           f"{model_cfg.views}")
+        raise DatasetError(f"{root}: recorded datasets hold one camera view; the model has views={model_cfg.views}")
     size = meta.get("image_size")
     if size and min(size) < model_cfg.image_size:
-        raise DatasetError(f"{root}: images are {size[0]}x{size[1]}, smaller than the model input "
-                           f"{model_cfg.image_size}x{model_cfg.image_size}; use a model with image_size <= "
-                           f"{min(size)} or record larger frames")
+        raise DatasetError(
+            f"{root}: images are {size[0]}x{size[1]}, smaller than the model input "
+            f"{model_cfg.image_size}x{model_cfg.image_size}; use a model with image_size <= "
+            f"{min(size)} or record larger frames"
+        )
     n_val = round(1 / cfg.val_fraction) if cfg.val_fraction > 0 and len(entries) >= 2 else 0
     val_ids = {i for i in range(len(entries)) if n_val and i % n_val == n_val - 1}
     parts: dict[str, list] = {"train": [], "val": []}
-    for i, e in enumerate(tqdm(entries, desc="reading episodes", unit="ep", leave=False)):
+    for i, e in enumerate(
+        tqdm(entries, desc="reading episodes", unit="ep", leave=False, disable=os.environ.get("RANK", "0") != "0")
+    ):
         parts["val" if i in val_ids else "train"].append(_read_episode(root, e, size, model_cfg))
     stores = {k: _store(v, cfg) if v else None for k, v in parts.items()}
     train = stores["train"]
     present = set(np.unique(train.modes).tolist())
     if max(present) >= model_cfg.num_modes:
-        raise DatasetError(f"{root}: holds mode {Mode(max(present)).label} but the model has num_modes="
-                           f"{model_cfg.num_modes}")
+        raise DatasetError(
+            f"{root}: holds mode {Mode(max(present)).label} but the model has num_modes={model_cfg.num_modes}"
+        )
     for m in cfg.required_modes():
         if m.value >= model_cfg.num_modes:
             continue
         if int(m) not in present:
-            raise DatasetError(f"{root}: no training frames of mode {m.label} ({int(m)}), which the training "
-                               f"needs (mode_weights[{m.label!r}]={cfg.mode_weights[m.label]}); record some, "
-                               "or set its weight to 0 in the training config")
+            raise DatasetError(
+                f"{root}: no training frames of mode {m.label} ({int(m)}), which the training "
+                f"needs (mode_weights[{m.label!r}]={cfg.mode_weights[m.label]}); record some, "
+                "or set its weight to 0 in the training config"
+            )
         if not np.any(train.sequences.mode == int(m)):
-            raise DatasetError(f"{root}: mode {m.label} has no run of >= min_seq_len={cfg.min_seq_len} "
-                               f"frames at stride {cfg.stride}")
+            raise DatasetError(
+                f"{root}: mode {m.label} has no run of >= min_seq_len={cfg.min_seq_len} frames at stride {cfg.stride}"
+            )
     return train, stores["val"], meta
 
 
-def _read_episode(root: Path, entry: dict[str, Any], size: list[int] | None,
-                  model_cfg: ModelConfig) -> tuple[str, np.ndarray, np.ndarray, np.ndarray]:
+def _read_episode(
+    root: Path, entry: dict[str, Any], size: list[int] | None, model_cfg: ModelConfig
+) -> tuple[str, np.ndarray, np.ndarray, np.ndarray]:
     path = root / entry.get("file", "")
     if not path.is_file():
         raise DatasetError(f"{root}: manifest lists {entry.get('file')!r}, which does not exist")
@@ -245,19 +259,21 @@ def _read_episode(root: Path, entry: dict[str, Any], size: list[int] | None,
     if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
         raise DatasetError(f"{path}: frames must be (T, H, W, 3) uint8, got {frames.shape} {frames.dtype}")
     if size and list(frames.shape[1:3]) != list(size):
-        raise DatasetError(f"{path}: frames are {frames.shape[1]}x{frames.shape[2]} but dataset.json says "
-                           f"image_size {size}")
+        raise DatasetError(
+            f"{path}: frames are {frames.shape[1]}x{frames.shape[2]} but dataset.json says image_size {size}"
+        )
     if min(frames.shape[1:3]) < model_cfg.image_size:
-        raise DatasetError(f"{path}: frames {frames.shape[1]}x{frames.shape[2]} are smaller than the model "
-                           f"input {model_cfg.image_size}")
+        raise DatasetError(
+            f"{path}: frames {frames.shape[1]}x{frames.shape[2]} are smaller than the model "
+            f"input {model_cfg.image_size}"
+        )
     if modes.shape != (t,) or actions.shape != (t, 2):
         raise DatasetError(f"{path}: modes {modes.shape} / actions {actions.shape} do not match {t} frames")
     if not np.isfinite(actions).all():
         raise DatasetError(f"{path}: actions hold NaN or inf")
     if modes.min(initial=0) < 0 or modes.max(initial=0) >= len(Mode):
         raise DatasetError(f"{path}: unknown mode values {sorted(set(modes.tolist()) - set(range(len(Mode))))}")
-    return str(path), resize_uint8(frames, model_cfg.image_size), modes.astype(np.int64), \
-        actions.astype(np.float32)
+    return str(path), resize_uint8(frames, model_cfg.image_size), modes.astype(np.int64), actions.astype(np.float32)
 
 
 def _store(eps: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]], cfg: DatasetConfig) -> FrameStore:

@@ -17,8 +17,9 @@ from controller.config import ModelConfig
 
 
 def _conv_bn(cin: int, cout: int, k: int, stride: int) -> nn.Sequential:
-    return nn.Sequential(nn.Conv2d(cin, cout, k, stride, k // 2, bias=False), nn.BatchNorm2d(cout),
-                         nn.ReLU(inplace=True))
+    return nn.Sequential(
+        nn.Conv2d(cin, cout, k, stride, k // 2, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True)
+    )
 
 
 class DecisionBackbone(nn.Module):
@@ -32,10 +33,12 @@ class DecisionBackbone(nn.Module):
         self.stem = nn.Sequential(_conv_bn(3, c0, 7, 2), nn.MaxPool2d(3, 2, 1))
         self.stages = nn.ModuleList([_conv_bn(c0, c1, 3, 1), _conv_bn(c1, c2, 3, 2), _conv_bn(c2, c3, 3, 2)])
         cells = cfg.num_modes if cfg.multimodal else 1
-        self.memory = nn.ModuleDict({
-            str(i): MemoryLayer(self.widths[i - 1], cells, cfg.kernel_size, cfg.gn_groups, cfg.dropout)
-            for i in cfg.memory_layers
-        })
+        self.memory = nn.ModuleDict(
+            {
+                str(i): MemoryLayer(self.widths[i - 1], cells, cfg.kernel_size, cfg.gn_groups, cfg.dropout)
+                for i in cfg.memory_layers
+            }
+        )
         self.pool = nn.AdaptiveAvgPool2d(cfg.pool)
         self.features = c3 * cfg.pool * cfg.pool
         with torch.no_grad():
@@ -105,8 +108,9 @@ class DecisionNet(ControllerNet):
         feat, state = self.backbone.suffix(x, start, self._view_modes(modes), state)
         return self.head(feat.reshape(b, -1), modes), state
 
-    def forward(self, frames: Tensor, modes: Tensor, state: State,
-                capture: int | None = None) -> tuple[Tensor, State, State | None]:
+    def forward(
+        self, frames: Tensor, modes: Tensor, state: State, capture: int | None = None
+    ) -> tuple[Tensor, State, State | None]:
         b, t = frames.shape[:2]
         # The stages before the first memory layer have no state: run them on all T at once.
         pre, start = self.backbone.prefix(frames.flatten(0, 2))
@@ -132,8 +136,12 @@ class CnnLstm(ControllerNet):
         feats = self.backbone.features * cfg.views
         hid = cfg.lstm_hidden
         self.lstm = nn.ModuleList(nn.LSTMCell(feats if i == 0 else hid, hid) for i in range(cfg.lstm_layers))
-        self.head = Head(hid if cfg.lstm_layers else feats, cfg.head_hidden, cfg.head_dropout,
-                         cfg.num_modes if cfg.head_branched else 1)
+        self.head = Head(
+            hid if cfg.lstm_layers else feats,
+            cfg.head_hidden,
+            cfg.head_dropout,
+            cfg.num_modes if cfg.head_branched else 1,
+        )
 
     def state_shapes(self, batch: int) -> list[tuple[int, ...]]:
         return [(batch, self.config.lstm_hidden)] * (2 * self.config.lstm_layers)
@@ -157,8 +165,9 @@ class CnnLstm(ControllerNet):
         z, state = self._recur(self._features(frames), state)
         return self.head(z, modes), state
 
-    def forward(self, frames: Tensor, modes: Tensor, state: State,
-                capture: int | None = None) -> tuple[Tensor, State, State | None]:
+    def forward(
+        self, frames: Tensor, modes: Tensor, state: State, capture: int | None = None
+    ) -> tuple[Tensor, State, State | None]:
         b, t = frames.shape[:2]
         feats = self._features(frames.flatten(0, 1)).view(b, t, -1)
         outs = []

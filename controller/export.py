@@ -63,13 +63,26 @@ def export_onnx(model: ControllerNet, directory: str | Path) -> list[Path]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             prog = torch.onnx.export(
-                _StepGraph(model, mode), (x, *state), dynamo=True, verbose=False,
+                _StepGraph(model, mode),
+                (x, *state),
+                dynamo=True,
+                verbose=False,
                 input_names=["frames"] + [f"state_{i}" for i in range(n)],
-                output_names=["out"] + [f"state_{i}_out" for i in range(n)])
+                output_names=["out"] + [f"state_{i}_out" for i in range(n)],
+            )
         prog.save(str(d / fname))
         paths.append(d / fname)
-    (d / "graphs.json").write_text(json.dumps({"graphs": [p.name for p in paths], "state": [
-        list(sh) for sh in model.state_shapes(1)], "image_size": s, "views": model.config.views}, indent=2))
+    (d / "graphs.json").write_text(
+        json.dumps(
+            {
+                "graphs": [p.name for p in paths],
+                "state": [list(sh) for sh in model.state_shapes(1)],
+                "image_size": s,
+                "views": model.config.views,
+            },
+            indent=2,
+        )
+    )
     log.info("exported %d ONNX graph(s) to %s", len(paths), d)
     return paths
 
@@ -89,8 +102,9 @@ class OnnxRunner:
         opts.intra_op_num_threads = threads
         opts.inter_op_num_threads = 1
         opts.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        self.sessions = [ort.InferenceSession(str(d / g), opts, providers=["CPUExecutionProvider"])
-                         for g in meta["graphs"]]
+        self.sessions = [
+            ort.InferenceSession(str(d / g), opts, providers=["CPUExecutionProvider"]) for g in meta["graphs"]
+        ]
         self.shapes = [tuple(s) for s in meta["state"]]
         self.state: list[np.ndarray] = []
         self.reset()

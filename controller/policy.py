@@ -76,8 +76,18 @@ class _TorchRunner:
 class Policy:
     """Batch-1 streaming controller. Use `Policy.load(path)`; then `reset()` and `step(frame, mode)`."""
 
-    def __init__(self, runner: Any, *, name: str, model_config: Any, limits: CommandLimits, step_hz: float,
-                 runtime: str, on_mode_switch: str, mc_samples: int) -> None:
+    def __init__(
+        self,
+        runner: Any,
+        *,
+        name: str,
+        model_config: Any,
+        limits: CommandLimits,
+        step_hz: float,
+        runtime: str,
+        on_mode_switch: str,
+        mc_samples: int,
+    ) -> None:
         self._runner = runner
         self.name = name
         self.model_config = model_config
@@ -90,8 +100,17 @@ class Policy:
         self._last_mode: int | None = None
 
     @classmethod
-    def load(cls, path: str | Path, runtime: str = "auto", *, mc_samples: int = 0, on_mode_switch: str = "reset",
-             bf16: str = "auto", threads: int | None = 1, limits: CommandLimits | None = None) -> Policy:
+    def load(
+        cls,
+        path: str | Path,
+        runtime: str = "auto",
+        *,
+        mc_samples: int = 0,
+        on_mode_switch: str = "reset",
+        bf16: str = "auto",
+        threads: int | None = 1,
+        limits: CommandLimits | None = None,
+    ) -> Policy:
         """Load a checkpoint directory (`model.pt` + `config.json`, optionally `onnx/`).
 
         runtime: auto | torch | onnx; mc_samples: K > 1 enables MC dropout (torch only);
@@ -130,8 +149,16 @@ class Policy:
             use_bf16 = bf16 == "on" or (bf16 == "auto" and cpu_has_amx())
             runner = _TorchRunner(model, max(1, mc_samples), use_bf16)
         step_hz = float(meta.get("data", {}).get("step_hz", 7.5))
-        return cls(runner, name=meta["model"], model_config=model.config, limits=lim, step_hz=step_hz,
-                   runtime=runtime, on_mode_switch=on_mode_switch, mc_samples=mc_samples)
+        return cls(
+            runner,
+            name=meta["model"],
+            model_config=model.config,
+            limits=lim,
+            step_hz=step_hz,
+            runtime=runtime,
+            on_mode_switch=on_mode_switch,
+            mc_samples=mc_samples,
+        )
 
     def reset(self) -> None:
         """Start a new run: zero the memory (and draw new MC-dropout masks)."""
@@ -144,8 +171,12 @@ class Policy:
             raise PolicyInputError(f"frame must be a numpy array, got {type(frame).__name__}")
         want = "(H, W, 3)" if views == 1 else f"({views}, H, W, 3)"
         nd = 3 if views == 1 else 4
-        if frame.ndim != nd or frame.shape[-1] != 3 or (views > 1 and frame.shape[0] != views) \
-                or min(frame.shape[-3:-1]) < 1:
+        if (
+            frame.ndim != nd
+            or frame.shape[-1] != 3
+            or (views > 1 and frame.shape[0] != views)
+            or min(frame.shape[-3:-1]) < 1
+        ):
             raise PolicyInputError(f"frame must be {want} RGB, got shape {frame.shape}")
         if frame.dtype == np.uint8:
             img = frame
@@ -167,8 +198,9 @@ class Policy:
         except ValueError as err:
             raise PolicyInputError(str(err)) from None
         if int(m) >= self.model_config.num_modes:
-            raise PolicyInputError(f"mode {m.label} ({int(m)}) is beyond this model's num_modes="
-                                   f"{self.model_config.num_modes}")
+            raise PolicyInputError(
+                f"mode {m.label} ({int(m)}) is beyond this model's num_modes={self.model_config.num_modes}"
+            )
         return int(m)
 
     def step(self, frame: np.ndarray, mode: Mode | int | str) -> Command:
@@ -184,6 +216,9 @@ class Policy:
         mean = out.mean(0)
         std = out.std(0) if out.shape[0] > 1 else np.zeros(2)
         lim = self.limits
-        return Command(float(np.clip(mean[0], lim.velocity_min, lim.velocity_max)),
-                       float(np.clip(mean[1], lim.yaw_rate_min, lim.yaw_rate_max)),
-                       float(std[0]), float(std[1]))
+        return Command(
+            float(np.clip(mean[0], lim.velocity_min, lim.velocity_max)),
+            float(np.clip(mean[1], lim.yaw_rate_min, lim.yaw_rate_max)),
+            float(std[0]),
+            float(std[1]),
+        )

@@ -49,8 +49,15 @@ def _gray(x: Tensor) -> Tensor:
     return (x * _GRAY.view(3, 1, 1)).sum(-3, keepdim=True)
 
 
-def color_augment(x: Tensor, gen: torch.Generator, brightness: float, contrast: float, saturation: float,
-                  hue: float, grayscale_p: float) -> Tensor:
+def color_augment(
+    x: Tensor,
+    gen: torch.Generator,
+    brightness: float,
+    contrast: float,
+    saturation: float,
+    hue: float,
+    grayscale_p: float,
+) -> Tensor:
     """Strong colour jitter and random grayscale on (B, T, 3, H, W) in [0, 1], one draw per sequence.
 
     Brightness, contrast and saturation factors are drawn from [1-a, 1+a]; hue is rotated by up

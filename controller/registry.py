@@ -44,21 +44,34 @@ class ModelSpec:
 MODELS: dict[str, ModelSpec] = {
     "decision": ModelSpec(DecisionNet, "DECISION: memory layers #1-#3, one cell per mode", {}),
     "decision-no-memory": ModelSpec(
-        DecisionNet, "ablation w/o L#1-3: the backbone alone, mode-branched MLP",
-        {"memory_layers": (), "head_branched": True}),
+        DecisionNet,
+        "ablation w/o L#1-3: the backbone alone, mode-branched MLP",
+        {"memory_layers": (), "head_branched": True},
+    ),
     "decision-l1": ModelSpec(DecisionNet, "ablation w/o L#2-3: memory layer #1 only", {"memory_layers": (1,)}),
     "decision-l3": ModelSpec(DecisionNet, "ablation w/o L#1-2: memory layer #3 only", {"memory_layers": (3,)}),
     "decision-shared-memory": ModelSpec(
-        DecisionNet, "ablation w/o multimodal memory: one cell per layer shared by all modes, "
-        "mode-branched MLP", {"multimodal": False, "head_branched": True}),
-    "cnn": ModelSpec(CnnNet, "baseline: ResNet-50 + MLP branched by mode (reactive)",
-                     {"backbone": "resnet50", "memory_layers": (), "head_branched": True}),
-    "mf-cnn": ModelSpec(CnnNet, "baseline: ResNet-50 features of 5 frames + MLP branched by mode",
-                        {"backbone": "resnet50", "memory_layers": (), "head_branched": True, "frames": 5}),
+        DecisionNet,
+        "ablation w/o multimodal memory: one cell per layer shared by all modes, mode-branched MLP",
+        {"multimodal": False, "head_branched": True},
+    ),
+    "cnn": ModelSpec(
+        CnnNet,
+        "baseline: ResNet-50 + MLP branched by mode (reactive)",
+        {"backbone": "resnet50", "memory_layers": (), "head_branched": True},
+    ),
+    "mf-cnn": ModelSpec(
+        CnnNet,
+        "baseline: ResNet-50 features of 5 frames + MLP branched by mode",
+        {"backbone": "resnet50", "memory_layers": (), "head_branched": True, "frames": 5},
+    ),
     "cnn-lstm": ModelSpec(
-        CnnLstm, "baseline: DECISION backbone w/o memory + 3-layer LSTM + MLP branched by mode",
+        CnnLstm,
+        "baseline: DECISION backbone w/o memory + 3-layer LSTM + MLP branched by mode",
         {"memory_layers": (), "head_branched": True, "lstm_layers": 3},
-        paper_changes={"lstm_hidden": 512}, default_changes={"lstm_hidden": 128}),
+        paper_changes={"lstm_hidden": 512},
+        default_changes={"lstm_hidden": 128},
+    ),
 }
 
 CONFIG_NAMES = ("paper", "default")
@@ -80,8 +93,7 @@ def model_config(name: str, config: str | ModelConfig = "default", **overrides: 
     else:
         named = spec.configs()
         if config not in named:
-            raise UnknownModelError(f"unknown config {config!r} for model {name!r}; "
-                                    f"named configs: {', '.join(named)}")
+            raise UnknownModelError(f"unknown config {config!r} for model {name!r}; named configs: {', '.join(named)}")
         cfg = named[config]
     return cfg.replace(**overrides) if overrides else cfg
 

@@ -82,8 +82,10 @@ def load_torchvision_weights(backbone: ResNet50, path: str | Path) -> None:
     state = {k: v for k, v in state.items() if not k.startswith("fc.")}
     missing, unexpected = backbone.load_state_dict(state, strict=False)
     if missing or unexpected:
-        raise CheckpointError(f"{path}: not a torchvision ResNet-50 state_dict for this width "
-                              f"(missing {missing[:3]}..., unexpected {unexpected[:3]}...)")
+        raise CheckpointError(
+            f"{path}: not a torchvision ResNet-50 state_dict for this width "
+            f"(missing {missing[:3]}..., unexpected {unexpected[:3]}...)"
+        )
 
 
 class CnnNet(ControllerNet):
@@ -94,8 +96,9 @@ class CnnNet(ControllerNet):
         super().__init__(cfg)
         self.backbone = ResNet50(cfg.width)
         self.feat = self.backbone.features * cfg.views
-        self.head = Head(self.feat * cfg.frames, cfg.head_hidden, cfg.head_dropout,
-                         cfg.num_modes if cfg.head_branched else 1)
+        self.head = Head(
+            self.feat * cfg.frames, cfg.head_hidden, cfg.head_dropout, cfg.num_modes if cfg.head_branched else 1
+        )
 
     def state_shapes(self, batch: int) -> list[tuple[int, ...]]:
         if self.config.frames == 1:
@@ -120,8 +123,9 @@ class CnnNet(ControllerNet):
         win, state = self._window(state[0], state[1], feat)
         return self.head(win, modes), state
 
-    def forward(self, frames: Tensor, modes: Tensor, state: State,
-                capture: int | None = None) -> tuple[Tensor, State, State | None]:
+    def forward(
+        self, frames: Tensor, modes: Tensor, state: State, capture: int | None = None
+    ) -> tuple[Tensor, State, State | None]:
         b, t = frames.shape[:2]
         feats = self._features(frames.flatten(0, 1)).view(b, t, -1)
         if self.config.frames == 1:

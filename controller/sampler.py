@@ -54,8 +54,9 @@ def mix_report(seqs: Sequences, probs: np.ndarray) -> dict[str, Any]:
     return out
 
 
-def epoch_batches(seqs: Sequences, cfg: DatasetConfig, batch_size: int, seed: int, epoch: int,
-                  rank: int = 0, world: int = 1) -> list[np.ndarray]:
+def epoch_batches(
+    seqs: Sequences, cfg: DatasetConfig, batch_size: int, seed: int, epoch: int, rank: int = 0, world: int = 1
+) -> list[np.ndarray]:
     """The batches (arrays of sequence ids) of one epoch for one rank; the same on every resume.
 
     Draws `sequences_per_epoch` sequences (default: as many as there are divided by the stride,
@@ -90,8 +91,14 @@ class Batch:
     k2: int
 
 
-def assemble(store: FrameStore, ids: np.ndarray, cfg: DatasetConfig, scale: tuple[float, float],
-             gen: torch.Generator | None, augment: bool) -> Batch:
+def assemble(
+    store: FrameStore,
+    ids: np.ndarray,
+    cfg: DatasetConfig,
+    scale: tuple[float, float],
+    gen: torch.Generator | None,
+    augment: bool,
+) -> Batch:
     """Gather the frames of sequences `ids` into a training batch (augmented when `augment`)."""
     seqs = store.sequences
     lmax = int(seqs.length[ids].max())
@@ -108,8 +115,9 @@ def assemble(store: FrameStore, ids: np.ndarray, cfg: DatasetConfig, scale: tupl
             x[flip] = x[flip].flip(-1)
             act[flip, :, 1] = -act[flip, :, 1]
             m = modes[flip]
-            modes[flip] = torch.where(m == Mode.TURN_LEFT, int(Mode.TURN_RIGHT),
-                                      torch.where(m == Mode.TURN_RIGHT, int(Mode.TURN_LEFT), m))
+            modes[flip] = torch.where(
+                m == Mode.TURN_LEFT, int(Mode.TURN_RIGHT), torch.where(m == Mode.TURN_RIGHT, int(Mode.TURN_LEFT), m)
+            )
     act[..., 0] /= scale[0]
     act[..., 1] /= scale[1]
     k1, k2 = cfg.window(int(seqs.mode[ids[0]]))[1:]

@@ -29,8 +29,17 @@ def masked_mse(pred: Tensor, target: Tensor, weights: Tensor) -> tuple[Tensor, T
     return (err * weights).sum(), weights.sum()
 
 
-def tbptt_batch(net: nn.Module, frames: Tensor, modes: Tensor, targets: Tensor, weights: Tensor,
-                k1: int, k2: int, step: Callable[[], None], bf16: bool = False) -> tuple[float, float]:
+def tbptt_batch(
+    net: nn.Module,
+    frames: Tensor,
+    modes: Tensor,
+    targets: Tensor,
+    weights: Tensor,
+    k1: int,
+    k2: int,
+    step: Callable[[], None],
+    bf16: bool = False,
+) -> tuple[float, float]:
     """Train on one batch of sequences with exact TBPTT(k1, k2).
 
     net: the model or its DistributedDataParallel wrapper; frames (B, T, V, 3, H, W), modes (B, T),
@@ -60,8 +69,9 @@ def tbptt_batch(net: nn.Module, frames: Tensor, modes: Tensor, targets: Tensor, 
 
 
 @torch.no_grad()
-def sequence_loss(model: ControllerNet, frames: Tensor, modes: Tensor, targets: Tensor, weights: Tensor,
-                  bf16: bool = False) -> tuple[float, float]:
+def sequence_loss(
+    model: ControllerNet, frames: Tensor, modes: Tensor, targets: Tensor, weights: Tensor, bf16: bool = False
+) -> tuple[float, float]:
     """Validation: the whole sequence from the zero state, no gradient -> (weighted SSE, weight sum)."""
     model.begin_sequence()
     with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):

@@ -62,8 +62,12 @@ class TrainConfig:
         _check(self.base_lr > 0, "base_lr", self.base_lr, "expected > 0")
         _check(self.weight_decay >= 0, "weight_decay", self.weight_decay, "expected >= 0")
         object.__setattr__(self, "lr_milestones", tuple(self.lr_milestones))
-        _check(all(0 < m < 1 for m in self.lr_milestones), "lr_milestones", self.lr_milestones,
-               "expected fractions of the epochs in (0, 1)")
+        _check(
+            all(0 < m < 1 for m in self.lr_milestones),
+            "lr_milestones",
+            self.lr_milestones,
+            "expected fractions of the epochs in (0, 1)",
+        )
         _check(0 < self.lr_gamma <= 1, "lr_gamma", self.lr_gamma, "expected 0 < gamma <= 1")
         _check(self.grad_clip > 0, "grad_clip", self.grad_clip, "expected > 0")
         _check(self.bf16 in ("auto", "on", "off"), "bf16", self.bf16, "expected auto, on or off")
@@ -145,6 +149,19 @@ class Dist:
         dist.all_reduce(t)
         return t.tolist()
 
+    def check_in_sync(self, model: nn.Module) -> None:
+        """Raise when the processes' weights differ (DDP keeps them identical)."""
+        if self.world == 1:
+            return
+        import torch.distributed as dist
+
+        with torch.no_grad():
+            total = torch.stack([p.double().sum() for p in model.parameters()]).sum().view(1)
+        gathered = [torch.zeros(1, dtype=torch.float64) for _ in range(self.world)]
+        dist.all_gather(gathered, total)
+        if any(abs(float(g) - float(total)) > 1e-9 * max(1.0, abs(float(total))) for g in gathered):
+            raise RuntimeError(f"DDP processes diverged: weight sums {[float(g) for g in gathered]}")
+
 
 @dataclass
 class TrainResult:
@@ -201,9 +218,16 @@ def _plot(csv_path: Path, png: Path) -> None:
     plt.close(fig)
 
 
-def train(model_name: str, data: str | Path, out: str | Path, cfg: TrainConfig | None = None,
-          model_cfg: str | ModelConfig = "default", model_overrides: dict[str, Any] | None = None,
-          resume: bool = False, progress: bool = True) -> TrainResult:
+def train(
+    model_name: str,
+    data: str | Path,
+    out: str | Path,
+    cfg: TrainConfig | None = None,
+    model_cfg: str | ModelConfig = "default",
+    model_overrides: dict[str, Any] | None = None,
+    resume: bool = False,
+    progress: bool = True,
+) -> TrainResult:
     """Train `model_name` on the recorded dataset `data`, writing to `out` (see the module doc).
 
     Raises DatasetError for unusable data, CheckpointError when `out` holds a run and
@@ -219,8 +243,9 @@ def train(model_name: str, data: str | Path, out: str | Path, cfg: TrainConfig |
     if resume and not (last / "train_state.pt").is_file():
         raise CheckpointError(f"{out}: nothing to resume (no last/train_state.pt)")
     if not resume and (last / "train_state.pt").is_file():
-        raise CheckpointError(f"{out} already holds a training run; pass --resume to continue it "
-                              "or choose another --out")
+        raise CheckpointError(
+            f"{out} already holds a training run; pass --resume to continue it or choose another --out"
+        )
     train_store, val_store, meta = load_split(data, mcfg, cfg.dataset)
     probs = sequence_weights(train_store.sequences, cfg.dataset)
     mix = mix_report(train_store.sequences, probs)
@@ -232,8 +257,10 @@ def train(model_name: str, data: str | Path, out: str | Path, cfg: TrainConfig |
     if resume:
         st = torch.load(last / "train_state.pt", map_location="cpu", weights_only=True)
         if st["model_name"] != model_name or st["model_config"] != json.dumps(mcfg.to_dict(), sort_keys=True):
-            raise CheckpointError(f"{last}: was trained as {st['model_name']} with another config; "
-                                  "resume with the same --model and --config")
+            raise CheckpointError(
+                f"{last}: was trained as {st['model_name']} with another config; "
+                "resume with the same --model and --config"
+            )
         model.load_state_dict(torch.load(last / "model.pt", map_location="cpu", weights_only=True))
         opt.load_state_dict(st["optimizer"])
         sched.load_state_dict(st["scheduler"])
@@ -243,22 +270,38 @@ def train(model_name: str, data: str | Path, out: str | Path, cfg: TrainConfig |
     if dist.world > 1:
         net = nn.parallel.DistributedDataParallel(model, find_unused_parameters=True)
     bf16 = cfg.use_bf16()
-    data_info = {"fps": float(meta.get("fps", 15.0)), "stride": cfg.dataset.stride,
-                 "step_hz": float(meta.get("fps", 15.0)) / cfg.dataset.stride, "dataset": str(data)}
+    data_info = {
+        "fps": float(meta.get("fps", 15.0)),
+        "stride": cfg.dataset.stride,
+        "step_hz": float(meta.get("fps", 15.0)) / cfg.dataset.stride,
+        "dataset": str(data),
+    }
     main = dist.rank == 0
     if main:
         out.mkdir(parents=True, exist_ok=True)
         (out / "data_mix.json").write_text(json.dumps(mix, indent=2))
-        (out / "train_config.json").write_text(json.dumps(
-            {"model": model_name, "model_config": mcfg.to_dict(), "train": cfg.to_dict()}, indent=2))
+        (out / "train_config.json").write_text(
+            json.dumps(
+                {
+                    "model": model_name,
+                    "model_config": mcfg.to_dict(),
+                    "train": cfg.to_dict(),
+                    "world_size": dist.world,
+                    "bf16_autocast": cfg.use_bf16(),
+                    "lr": cfg.lr,
+                },
+                indent=2,
+            )
+        )
     csv_path = out / "losses.csv"
     epochs = range(start_epoch, cfg.epochs)
     train_loss, val_loss, fps = float("nan"), None, 0.0
     for epoch in epochs:
         torch.manual_seed(cfg.seed * 100003 + epoch * 101 + dist.rank)
         gen = torch.Generator().manual_seed(cfg.seed * 7919 + epoch * 13 + dist.rank)
-        batches = epoch_batches(train_store.sequences, cfg.dataset, cfg.batch_size, cfg.seed, epoch,
-                                dist.rank, dist.world)
+        batches = epoch_batches(
+            train_store.sequences, cfg.dataset, cfg.batch_size, cfg.seed, epoch, dist.rank, dist.world
+        )
         model.train()
         s = n = 0.0
         t0 = time.monotonic()
@@ -268,14 +311,16 @@ def train(model_name: str, data: str | Path, out: str | Path, cfg: TrainConfig |
             opt.step()
             opt.zero_grad(set_to_none=True)
 
-        bar = tqdm(batches, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", disable=not (progress and main),
-                   leave=False)
+        bar = tqdm(
+            batches, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", disable=not (progress and main), leave=False
+        )
         for ids in bar:
             b = assemble(train_store, ids, cfg.dataset, _scale(cfg), gen, augment=True)
             ds, dn = tbptt_batch(net, b.frames, b.modes, b.targets, b.weights, b.k1, b.k2, step, bf16)
             s, n = s + ds, n + dn
             bar.set_postfix(loss=f"{ds / max(dn, 1):.4f}", fps=f"{n / max(time.monotonic() - t0, 1e-9):.0f}")
         s, n = dist.all_sum([s, n])
+        dist.check_in_sync(model)
         secs = time.monotonic() - t0
         fps = n / max(secs, 1e-9)
         train_loss = s / max(n, 1.0)
@@ -288,17 +333,32 @@ def train(model_name: str, data: str | Path, out: str | Path, cfg: TrainConfig |
                 w = csv.writer(f)
                 if new:
                     w.writerow(["epoch", "train_loss", "val_loss", "lr", "frames", "frames_per_s", "seconds"])
-                w.writerow([epoch + 1, f"{train_loss:.6g}", "" if val_loss is None else f"{val_loss:.6g}",
-                            f"{lr:.3g}", int(n), f"{fps:.1f}", f"{secs:.1f}"])
+                w.writerow(
+                    [
+                        epoch + 1,
+                        f"{train_loss:.6g}",
+                        "" if val_loss is None else f"{val_loss:.6g}",
+                        f"{lr:.3g}",
+                        int(n),
+                        f"{fps:.1f}",
+                        f"{secs:.1f}",
+                    ]
+                )
             _plot(csv_path, out / "losses.png")
             score = val_loss if val_loss is not None else train_loss
             if score < best:
                 best = score
                 save_checkpoint(out / "best", model, model_name, cfg.limits, {**data_info, "epoch": epoch + 1})
             save_checkpoint(last, model, model_name, cfg.limits, {**data_info, "epoch": epoch + 1})
-            state = {"optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
-                     "torch_rng": torch.get_rng_state(), "epoch": epoch + 1, "best": best,
-                     "model_name": model_name, "model_config": json.dumps(mcfg.to_dict(), sort_keys=True)}
+            state = {
+                "optimizer": opt.state_dict(),
+                "scheduler": sched.state_dict(),
+                "torch_rng": torch.get_rng_state(),
+                "epoch": epoch + 1,
+                "best": best,
+                "model_name": model_name,
+                "model_config": json.dumps(mcfg.to_dict(), sort_keys=True),
+            }
             torch.save(state, last / "train_state.pt.tmp")
             os.replace(last / "train_state.pt.tmp", last / "train_state.pt")
             log.info("epoch %d: train %.5f val %s, %.0f frames/s", epoch + 1, train_loss, val_loss, fps)

@@ -43,9 +43,12 @@ def test_policy_steps_in_physical_units_within_limits(checkpoint):
     cmds = [pol.step(f, m) for f, m in zip(_frames(12), ["go-forward", 1, Mode.TURN_RIGHT] * 4)]
     assert all(isinstance(c, Command) and c.velocity_std == 0 for c in cmds)
     assert all(-0.5 <= c.velocity <= 1.2 and -1 <= c.yaw_rate <= 1 for c in cmds)
-    tight = Policy.load(checkpoint, runtime="torch", bf16="off",
-                        limits=CommandLimits(velocity_min=0.0, velocity_max=0.01, yaw_rate_min=-0.01,
-                                             yaw_rate_max=0.01))
+    tight = Policy.load(
+        checkpoint,
+        runtime="torch",
+        bf16="off",
+        limits=CommandLimits(velocity_min=0.0, velocity_max=0.01, yaw_rate_min=-0.01, yaw_rate_max=0.01),
+    )
     c = tight.step(_frames(1)[0], 0)
     assert 0.0 <= c.velocity <= 0.01 and abs(c.yaw_rate) <= 0.01
 
@@ -78,16 +81,19 @@ def test_mc_dropout_returns_mean_and_spread(checkpoint):
         Policy.load(checkpoint, mc_samples=1)
 
 
-@pytest.mark.parametrize(("frame", "mode", "match"), [
-    (np.zeros((32, 32), np.uint8), 0, "shape"),
-    (np.zeros((32, 32, 4), np.uint8), 0, "shape"),
-    (np.zeros((32, 32, 3), np.int32), 0, "dtype"),
-    (np.full((32, 32, 3), np.nan, np.float32), 0, "NaN"),
-    (np.full((32, 32, 3), 2.0, np.float32), 0, r"\[0, 1\]"),
-    ([[0]], 0, "numpy array"),
-    (np.zeros((32, 32, 3), np.uint8), "fly", "unknown mode"),
-    (np.zeros((32, 32, 3), np.uint8), 7, "unknown mode"),
-])
+@pytest.mark.parametrize(
+    ("frame", "mode", "match"),
+    [
+        (np.zeros((32, 32), np.uint8), 0, "shape"),
+        (np.zeros((32, 32, 4), np.uint8), 0, "shape"),
+        (np.zeros((32, 32, 3), np.int32), 0, "dtype"),
+        (np.full((32, 32, 3), np.nan, np.float32), 0, "NaN"),
+        (np.full((32, 32, 3), 2.0, np.float32), 0, r"\[0, 1\]"),
+        ([[0]], 0, "numpy array"),
+        (np.zeros((32, 32, 3), np.uint8), "fly", "unknown mode"),
+        (np.zeros((32, 32, 3), np.uint8), 7, "unknown mode"),
+    ],
+)
 def test_bad_step_input_raises_a_clear_error(checkpoint, frame, mode, match):
     pol = Policy.load(checkpoint, runtime="torch", bf16="off")
     with pytest.raises(PolicyInputError, match=match):

@@ -78,8 +78,15 @@ def test_sequences_split_at_mode_changes_and_elevator_is_tripled(make_dataset, t
 
 
 def test_resampling_reaches_the_target_mix_and_flip_swaps_turns(synthetic_dataset):
-    cfg = DatasetConfig(seq_len=6, min_seq_len=3, k1=2, k2=4, val_fraction=0, group_by_mode=False,
-                        mode_weights={"go-forward": 0.7, "turn-left": 0.1, "turn-right": 0.1, "take-elevator": 0.1})
+    cfg = DatasetConfig(
+        seq_len=6,
+        min_seq_len=3,
+        k1=2,
+        k2=4,
+        val_fraction=0,
+        group_by_mode=False,
+        mode_weights={"go-forward": 0.7, "turn-left": 0.1, "turn-right": 0.1, "take-elevator": 0.1},
+    )
     store, _, _ = load_split(synthetic_dataset, build_model("decision", **TINY).config, cfg)
     p = sequence_weights(store.sequences, cfg)
     assert abs(p[store.sequences.mode == 0].sum() - 0.7) < 1e-9
@@ -118,8 +125,7 @@ def test_train_writes_outputs_and_resumes_exactly(make_dataset, tmp_path):
     b = torch.load(tmp_path / "part" / "last" / "model.pt", weights_only=True)
     for k in a:
         assert torch.equal(a[k], b[k]), k
-    assert (tmp_path / "part" / "losses.csv").read_text() .splitlines()[2].split(",")[:3] == \
-        rows[2].split(",")[:3]
+    assert (tmp_path / "part" / "losses.csv").read_text().splitlines()[2].split(",")[:3] == rows[2].split(",")[:3]
 
 
 def test_dataset_errors_are_clear(make_dataset, tmp_path):
@@ -134,8 +140,9 @@ def test_dataset_errors_are_clear(make_dataset, tmp_path):
     no_el = make_dataset(tmp_path / "noel", episodes=2, modes=(0, 1, 2))
     with pytest.raises(DatasetError, match="take-elevator"):
         load_split(no_el, mcfg, cfg)
-    ok = DatasetConfig(**{**cfg.to_dict(), "mode_weights": {"go-forward": 1, "turn-left": 1, "turn-right": 1,
-                                                             "take-elevator": 0}})
+    ok = DatasetConfig(
+        **{**cfg.to_dict(), "mode_weights": {"go-forward": 1, "turn-left": 1, "turn-right": 1, "take-elevator": 0}}
+    )
     load_split(no_el, mcfg, ok)  # fine once the mode is not needed
     with pytest.raises(DatasetError, match="smaller than the model input"):
         load_split(no_el, mcfg.replace(image_size=64), ok)
