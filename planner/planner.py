@@ -100,7 +100,11 @@ class Planner:
         var = cg.variant(avoid_stairs)
         sources = self._offsets(o, origin=True, heading=heading)
         targets = self._offsets(d, origin=False)
-        result = self._search(cg, var, sources, targets, (d.x, d.y))
+        banned: frozenset[tuple[int, int]] = frozenset()
+        if o.edge is not None:  # never travel the whole origin edge: starting from its end is shorter
+            iu, iv = cg.index[o.edge[0]], cg.index[o.edge[1]]
+            banned = frozenset({(iu, iv), (iv, iu)})
+        result = self._search(cg, var, sources, targets, (d.x, d.y), banned)
         direct = self._direct(o, d)
         if direct is not None and (result is None or direct <= result.cost_s):
             return self._assemble(o, d, None, avoid_stairs)

@@ -131,13 +131,22 @@ class _Variant:
 
 
 def astar(
-    cg: CompiledGraph, var: _Variant, sources: dict[int, float], targets: dict[int, float], goal: tuple[float, float]
+    cg: CompiledGraph,
+    var: _Variant,
+    sources: dict[int, float],
+    targets: dict[int, float],
+    goal: tuple[float, float],
+    banned: frozenset[tuple[int, int]] = frozenset(),
 ) -> SearchResult | None:
     """A* from several sources (index -> start cost) to several targets (index -> finishing cost).
 
     Heuristic: straight-line distance to `goal` over the fastest speed (admissible and consistent).
+    `banned`: directed index pairs not to use (the edge an origin lies on).
     """
     xs, ys, adj = cg.xs, cg.ys, var.adj
+    override = {}
+    for a, b in banned:
+        override[a] = [(j, c) for j, c in override.get(a, adj[a]) if j != b]
     gx, gy = goal
     inv = 1.0 / cg.costs.max_speed
     hypot = math.hypot
@@ -162,7 +171,7 @@ def astar(
         off = targets.get(n)
         if off is not None and gcost + off < best:
             best, best_t = gcost + off, n
-        for j, c in adj[n]:
+        for j, c in override[n] if n in override else adj[n]:
             ng = gcost + c
             if ng < dist.get(j, INF):
                 dist[j] = ng
@@ -178,7 +187,12 @@ def astar(
 
 
 def csgraph_astar(
-    cg: CompiledGraph, var: _Variant, sources: dict[int, float], targets: dict[int, float], goal: tuple[float, float]
+    cg: CompiledGraph,
+    var: _Variant,
+    sources: dict[int, float],
+    targets: dict[int, float],
+    goal: tuple[float, float],
+    banned: frozenset[tuple[int, int]] = frozenset(),
 ) -> SearchResult | None:
     """A* run as compiled Dijkstra (scipy.sparse.csgraph) on potential-reduced edge costs.
 
@@ -208,6 +222,9 @@ def csgraph_astar(
         indices[slot] = s
         data[slot] = c + h[s] - h_virtual if s != var.n else 1.0
     np.maximum(data, 0.0, out=data)
+    for a, b in banned:
+        lo, hi = var.indptr[a], var.indptr[a + 1]
+        data[lo:hi][indices[lo:hi] == b] = np.inf
     m = sp.csr_matrix((data, indices, var.indptr), shape=(var.n + 1, var.n + 1), copy=False)
     limit = 0.25 * h_virtual + 20.0
     while True:
@@ -233,9 +250,7 @@ def csgraph_astar(
     return SearchResult(best, path, int(np.isfinite(dist).sum()))
 
 
-SearchFn = Callable[
-    [CompiledGraph, _Variant, dict[int, float], dict[int, float], tuple[float, float]], "SearchResult | None"
-]
+SearchFn = Callable[..., "SearchResult | None"]  # (cg, variant, sources, targets, goal, banned)
 SEARCHES: dict[str, SearchFn] = {}
 
 
