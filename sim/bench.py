@@ -75,6 +75,9 @@ def run_bench(quick: bool = False) -> dict:
     out["tasks"] = per_task
     out["frames_per_s"] = float(np.median([v["frames_per_s"] for v in per_task.values()]))
     out["frames_per_s_min"] = float(min(v["frames_per_s"] for v in per_task.values()))
-    out.update(bench_collect(episodes=2 if quick else 4))
+    base = bench_collect(episodes=2 if quick else 4, workers=1)
+    out["collect_1worker_frames_per_s"] = base["collect_frames_per_s"]
+    out.update(bench_collect(episodes=2 if quick else 6, workers=2))
+    out["collect_speedup_2_workers"] = out["collect_frames_per_s"] / base["collect_frames_per_s"]
     out["target_frames_per_s"] = 200
     return out

@@ -7,10 +7,12 @@ no multisampling (offsamples 0 is set in the model), no shadows, reflections or 
 
 from __future__ import annotations
 
+import atexit
 import importlib
 import logging
 import os
 import sys
+import weakref
 
 import numpy as np
 
@@ -26,6 +28,17 @@ INSTALL_HINT = (
 
 _backend: str | None = None
 _context_cls = None
+_live_renderers: weakref.WeakSet = weakref.WeakSet()
+
+
+@atexit.register
+def _close_all() -> None:
+    """Free GL resources before interpreter shutdown (PyOpenGL cannot do it during shutdown)."""
+    for r in list(_live_renderers):
+        try:
+            r.close()
+        except Exception:
+            log.debug("closing a renderer at exit failed", exc_info=True)
 
 
 def _purge_opengl() -> None:
@@ -104,6 +117,7 @@ class Renderer:
         self._pert = mujoco.MjvPerturb()
         self._cam = mujoco.MjvCamera()
         self._rect = mujoco.MjrRect(0, 0, width, height)
+        _live_renderers.add(self)
 
     def set_model(self, model) -> None:
         """Use this compiled model from now on (frees the previous model's GPU resources)."""

@@ -210,7 +210,7 @@ class RouteTask(Task):
             return Mode.GO_FORWARD
         x, y, _, _ = session.pose()
         s, _ = self.local(x, y)
-        if s >= self.lens[self.k] - self.p["turn_announce_m"] - self.width / 2:
+        if s >= self.lens[self.k] - self.p.get("turn_announce_m", 3.0) - self.width / 2:
             return Mode.TURN_LEFT if self.turn_signs[self.k] > 0 else Mode.TURN_RIGHT
         return Mode.GO_FORWARD
 
@@ -233,7 +233,6 @@ class BlindspotTask(RouteTask):
         "basket_spacing_m": Param("float", 5.0, 2.5, 20.0, help="distance between baskets"),
         "first_basket_m": Param("float", 3.0, 2.5, 20.0, help="first basket from the corridor start"),
         "basket_lateral_m": Param("range", [-0.3, 0.3], -0.6, 0.6, help="basket offset from the centreline"),
-        "turn_announce_m": Param("float", 3.0, 0.5, 10.0, help="(unused: no turns)"),
     }
 
     def route(self):
