@@ -19,7 +19,7 @@ def test_no_backend_names_the_packages(monkeypatch):
 
     monkeypatch.setattr(gl, "_try_backend", broken)
     monkeypatch.setattr(gl, "_purge_opengl", lambda: None)
-    with pytest.raises(RenderBackendError, match="egl: OSError.*osmesa: OSError.*libegl1 libegl-mesa0.*libosmesa6"):
+    with pytest.raises(RenderBackendError, match=r"egl: OSError.*osmesa: OSError.*libegl1 libegl-mesa0.*libosmesa6"):
         gl.gl_backend()
 
 
