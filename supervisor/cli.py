@@ -36,6 +36,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--camera-source", default="frontleft_fisheye_image", help="Spot image source name")
     c.add_argument("--json", action="store_true", help="print the result as JSON")
     c.set_defaults(func=_spot_check)
+    a = s.add_parser(
+        "acl",
+        help="print a zenoh access-control block that restricts who may publish commands",
+        description='Prints {"access_control": ...} for a zenoh 1.x router (or the robot computer\'s peer) '
+        "config: only the controller identities may put cmd/controller (and cmd/safe), only the teleop "
+        "identities cmd/teleop and the operator queries (supervisor/control, goal); nobody else. "
+        "Identify machines by TLS certificate common names (with mTLS) or by zenoh ids. See docs/supervisor.md.",
+    )
+    a.add_argument("--robot", default="spot", help="robot namespace (default spot)")
+    a.add_argument("--controller-cn", action="append", default=[], help="certificate CN of the robot computer")
+    a.add_argument("--teleop-cn", action="append", default=[], help="certificate CN of an operator station")
+    a.add_argument("--controller-zid", action="append", default=[], help="zenoh id of the robot computer")
+    a.add_argument("--teleop-zid", action="append", default=[], help="zenoh id of an operator station")
+    a.set_defaults(func=_acl)
 
 
 def register_sim(sim_sub: argparse._SubParsersAction) -> None:
@@ -156,6 +170,17 @@ def _console(emu, stop) -> None:
                 print(f"injected {name}", flush=True)
         except SupervisorError as err:
             print(err, flush=True)
+
+
+def _acl(args: argparse.Namespace) -> int:
+    from supervisor.acl import command_acl
+
+    try:
+        block = command_acl(args.robot, args.controller_cn, args.teleop_cn, args.controller_zid, args.teleop_zid)
+    except ValueError as err:
+        raise SupervisorError(str(err)) from err
+    print(json.dumps({"access_control": block}, indent=2))
+    return 0
 
 
 def _spot_check(args: argparse.Namespace) -> int:
