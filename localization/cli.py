@@ -3,7 +3,50 @@
 from __future__ import annotations
 
 import argparse
+import json
+from pathlib import Path
+
+from localization.config import LocalizationError
+
+USER_ERRORS = (LocalizationError,)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add this layer's subcommands to `decision-nav`."""
+    """Add this layer's subcommands to `decision-nav` (none besides its benchmark)."""
+
+
+def register_bench(bench_sub: argparse._SubParsersAction) -> None:
+    """Add `decision-nav bench localization`."""
+    p = bench_sub.add_parser(
+        "localization",
+        help="localizer update time and accuracy on synthetic campus traces",
+        description=(
+            "Drive synthetic >= 300 m tours of the bundled campus map (odometry drift of a few percent, "
+            "fixes every 10 s with 3 m noise and 10 %% outliers) through the particle filter and report "
+            "the update time, p95 error, map-matched edge accuracy, level after elevator rides, kidnap "
+            "recovery and the error growth with odometry only."
+        ),
+    )
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--routes", type=int, default=8, help="number of tours (default 8)")
+    p.add_argument("--kidnaps", type=int, default=20, help="number of kidnap trials (default 20)")
+    p.add_argument("--length", type=float, default=300.0, help="minimum tour length in metres (default 300)")
+    p.add_argument("--particles", type=int, default=None, help="particle count (default: LocalizerConfig)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--out", type=Path, default=None, help="also write the JSON to this file")
+    p.set_defaults(func=_bench)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from localization.bench import render, run_bench
+
+    if args.routes < 1 or args.kidnaps < 0 or args.length <= 0:
+        raise LocalizationError("--routes must be >= 1, --kidnaps >= 0 and --length > 0")
+    result = run_bench(routes=args.routes, kidnaps=args.kidnaps, length_m=args.length, particles=args.particles,
+                       seed=args.seed, progress=not args.json)  # fmt: skip
+    text = json.dumps(result, indent=2)
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text + "\n")
+    print(text if args.json else render(result))
+    return 0

@@ -19,6 +19,7 @@ class TraceResult:
     k: np.ndarray
     error_m: np.ndarray
     edge_ok: np.ndarray
+    edge_ok_strict: np.ndarray
     level_ok: np.ndarray
     lost: np.ndarray
     confidence: np.ndarray
@@ -35,6 +36,13 @@ class TraceResult:
     def edge_match(self) -> float:
         """Fraction of evaluated steps whose map-matched edge is the truth's."""
         return float(self.edge_ok.mean()) if self.edge_ok.size else math.nan
+
+
+def travel_m(trace: Trace) -> np.ndarray:
+    """(T,) distance the truth has travelled at each step (teleports excluded)."""
+    steps = np.hypot(np.diff(trace.x), np.diff(trace.y))
+    steps[[k - 1 for k in trace.teleports]] = 0.0
+    return np.concatenate([[0.0], np.cumsum(steps)])
 
 
 def _undirected(edge) -> frozenset | None:
@@ -79,7 +87,7 @@ def run_trace(
     for k, kind, level in trace.events:
         (begins if kind == "begin" else ends).setdefault(k, []).append(level)
     transition = False
-    ks, errs, edges_ok, levels_ok, losts, confs, after_rides, fix_results = [], [], [], [], [], [], [], []
+    ks, errs, edges_ok, strict_ok, levels_ok, losts, confs, after_rides, fix_results = ([] for _ in range(9))
     t_pred, t_fix = [], []
     nodes = campus_map.graph.nodes
     for k in range(1, trace.t.size):
@@ -115,6 +123,7 @@ def run_trace(
         if score_edges:
             te = truth_edge(campus_map, trace.x[k], trace.y[k], trace.level[k])
             ok = _undirected(est.edge) == _undirected(te)
+            strict_ok.append(ok)
             if not ok and junction_tolerance_m > 0 and est.edge is not None:
                 shared = _undirected(est.edge) & _undirected(te)
                 ok = any(
@@ -126,6 +135,7 @@ def run_trace(
         np.array(ks),
         np.array(errs),
         np.array(edges_ok, dtype=bool),
+        np.array(strict_ok, dtype=bool),
         np.array(levels_ok, dtype=bool),
         np.array(losts, dtype=bool),
         np.array(confs),

@@ -1,0 +1,170 @@
+"""`decision-nav bench localization`: update time and accuracy of the localizer on synthetic campus traces.
+
+Routes are shortest-path tours on the bundled campus map (networkx on `m.graph`, half of
+them through an elevator), driven by `localization.synth` with the noise of issue 6:
+odometry drift of a few percent, fixes every 10 s with 3 m noise and 10 % outliers.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import platform
+import time
+
+import numpy as np
+
+from localization.config import LocalizerConfig
+from localization.evaluate import fixes_to_recover, kidnap_trace, run_trace, travel_m
+from localization.filter import Localizer
+from localization.synth import TraceNoise, random_tour, simulate, waypoint_tour
+
+log = logging.getLogger(__name__)
+
+MARKS_M = (50, 100, 150, 200, 250, 300)
+
+
+def _reference_us(n: int) -> float:
+    """Median time of a fixed numpy workload of n elements (a yardstick for a shared machine)."""
+    rng = np.random.default_rng(0)
+    a = rng.random(n)
+    times = []
+    for _ in range(300):
+        t0 = time.perf_counter()
+        b = np.exp(-0.5 * (a * 3.0) ** 2)
+        np.cos(a) * b + np.sin(a)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times) * 1e6)
+
+
+def _tour(campus_map, rng, i: int, length_m: float):
+    if i % 2 == 0 and campus_map.elevators:
+        el = campus_map.elevators[(i // 2) % len(campus_map.elevators)]
+        lv = sorted(el.nodes)
+        return waypoint_tour(campus_map, [el.nodes[lv[0]], el.nodes[lv[-1]]], rng, length_m)[0]
+    return random_tour(campus_map, rng, length_m)[0]
+
+
+def run_bench(campus_map=None, *, routes: int = 8, kidnaps: int = 20, length_m: float = 300.0,
+              particles: int | None = None, seed: int = 0, progress: bool = False) -> dict:  # fmt: skip
+    """Run the benchmark; returns the JSON-ready dict (see docs/localization.md for the fields)."""
+    if campus_map is None:
+        from maps import load_map
+
+        campus_map = load_map()
+    cfg = LocalizerConfig() if particles is None else LocalizerConfig(num_particles=particles)
+    filter_log = logging.getLogger("localization.filter")
+    level = filter_log.level
+    filter_log.setLevel(logging.ERROR)  # the traces' outliers and kidnaps are expected, not news
+    try:
+        return _run(campus_map, cfg, routes, kidnaps, length_m, seed, progress)
+    finally:
+        filter_log.setLevel(level)
+
+
+def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: float, seed: int,
+         progress: bool) -> dict:  # fmt: skip
+    from tqdm import tqdm
+
+    noise = TraceNoise()
+    rng = np.random.default_rng(seed)
+    errors, edge_ok, edge_strict, level_ok, rides, pred_s, fix_s = [], [], [], [], [], [], []
+    odom_final, odom_marks = [], {m: [] for m in MARKS_M}
+    for i in tqdm(range(routes), desc="routes", disable=not progress):
+        trace = simulate(_tour(campus_map, rng, i, length_m), noise, rng)
+        res = run_trace(Localizer(campus_map, cfg, seed=seed + i), trace, campus_map, junction_tolerance_m=1.0)
+        errors.append(res.error_m)
+        edge_ok.append(res.edge_ok)
+        edge_strict.append(res.edge_ok_strict)
+        level_ok.append(res.level_ok)
+        rides.extend(res.level_after_rides)
+        pred_s.append(res.predict_s)
+        fix_s.append(res.fix_s)
+        odo = run_trace(Localizer(campus_map, cfg, seed=seed + i), trace, campus_map, use_fixes=False,
+                        score_edges=False)  # fmt: skip
+        odom_final.append(odo.final_error_m)
+        dist = travel_m(trace)[odo.k]
+        for mark in MARKS_M:
+            j = int(np.searchsorted(dist, mark))
+            if j < dist.size:
+                odom_marks[mark].append(float(odo.error_m[j]))
+    recovered = []
+    krng = np.random.default_rng(seed + 1000)
+    for j in tqdm(range(kidnaps), desc="kidnaps", disable=not progress):
+        made = kidnap_trace(campus_map, krng, noise, jump_m=30.0)
+        if made is None:
+            continue
+        trace, k = made
+        res = run_trace(Localizer(campus_map, cfg, seed=seed + j), trace, campus_map, eval_stride=1,
+                        score_edges=False)  # fmt: skip
+        recovered.append(fixes_to_recover(res, trace, k)[0])
+    # estimate() cost on a warm filter
+    loc = Localizer(campus_map, cfg, seed=seed)
+    p = campus_map.nearest_walkable(0.0, 0.0, campus_map.levels[0])
+    loc.reset(p.x, p.y, 0.0, campus_map.levels[0])
+    est_s = []
+    for n in range(300):
+        loc.predict(0.05, 0.0, 0.0, 0.1 * (n + 1))
+        t0 = time.perf_counter()
+        loc.estimate()
+        est_s.append(time.perf_counter() - t0)
+    err = np.concatenate(errors)
+    pred = np.concatenate(pred_s)
+    fixes = np.concatenate(fix_s)
+    rec = [r if r is not None else math.inf for r in recovered]
+    ref = _reference_us(cfg.num_particles)
+    return {
+        "update_ms": round(float(np.median(pred)) * 1e3, 4),
+        "p95_error_m": round(float(np.percentile(err, 95)), 3),
+        "edge_match": round(float(np.concatenate(edge_ok).mean()), 4),
+        "level_ok": bool(all(rides)) and bool(np.concatenate(level_ok).all()),
+        "odom_only_p95_m": round(float(np.percentile(odom_final, 95)), 3),
+        "update_p99_ms": round(float(np.percentile(pred, 99)) * 1e3, 4),
+        "fix_update_ms": round(float(np.median(fixes)) * 1e3, 4),
+        "estimate_ms": round(float(np.median(est_s)) * 1e3, 4),
+        "median_error_m": round(float(np.median(err)), 3),
+        "edge_match_strict": round(float(np.concatenate(edge_strict).mean()), 4),
+        "elevator_rides": len(rides),
+        "level_ok_after_rides": int(sum(rides)),
+        "kidnap_trials": len(rec),
+        "kidnap_recovered_within_3_fixes": round(float(np.mean([r <= 3 for r in rec])), 3) if rec else None,
+        "kidnap_recovered_within_5_fixes": round(float(np.mean([r <= 5 for r in rec])), 3) if rec else None,
+        "odom_only_error_by_distance_m": {
+            str(m): {"p50": round(float(np.median(v)), 2), "p95": round(float(np.percentile(v, 95)), 2), "n": len(v)}
+            for m, v in odom_marks.items()
+            if v
+        },
+        "odom_only_final_m": [round(float(v), 2) for v in odom_final],
+        "routes": routes,
+        "route_length_m": length_m,
+        "particles": cfg.num_particles,
+        "reference_numpy_us": round(ref, 2),
+        "update_per_reference": round(float(np.median(pred)) * 1e6 / ref, 2),
+        "noise": {
+            k: getattr(noise, k)
+            for k in ("odom_scale_bias", "odom_yaw_drift_per_m", "fix_period_s", "fix_sigma_m", "fix_outlier_prob")
+        },
+        "machine": f"{platform.machine()} {platform.python_implementation()} {platform.python_version()}, "
+        "2 shared cores (timings are noisy: other engineers' jobs ran at the same time)",
+        "seed": seed,
+    }
+
+
+def render(result: dict) -> str:
+    """A human-readable table of a bench result."""
+    lines = [
+        f"localization bench ({result['routes']} routes of >= {result['route_length_m']:.0f} m, "
+        f"{result['particles']} particles)",
+        f"  update (predict) median  {result['update_ms']:.3f} ms   p99 {result['update_p99_ms']:.3f} ms",
+        f"  fix update median        {result['fix_update_ms']:.3f} ms   estimate {result['estimate_ms']:.3f} ms",
+        f"  p95 / median error       {result['p95_error_m']:.2f} m / {result['median_error_m']:.2f} m",
+        f"  edge match               {result['edge_match']:.3f} (strict {result['edge_match_strict']:.3f})",
+        f"  level ok after rides     {result['level_ok_after_rides']}/{result['elevator_rides']}",
+        f"  kidnap (30 m) recovered  {result['kidnap_recovered_within_3_fixes']} within 3 fixes, "
+        f"{result['kidnap_recovered_within_5_fixes']} within 5 ({result['kidnap_trials']} trials)",
+        f"  odometry only, p95 at the end of the route  {result['odom_only_p95_m']:.2f} m",
+    ]
+    for mark, v in result["odom_only_error_by_distance_m"].items():
+        lines.append(f"    after {mark:>4} m: p50 {v['p50']:.2f} m  p95 {v['p95']:.2f} m")
+    lines.append(f"  ({result['machine']})")
+    return "\n".join(lines)

@@ -1,0 +1,38 @@
+"""The benchmark command (a tiny run) and the full statistical sweep (slow)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from stack.cli import main
+
+
+def test_bench_cli_json(campus_map, tmp_path, capsys):
+    out = tmp_path / "loc.json"
+    rc = main(["bench", "localization", "--json", "--routes", "1", "--kidnaps", "1", "--length", "80",
+               "--particles", "200", "--out", str(out)])  # fmt: skip
+    assert rc == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert json.loads(out.read_text()) == printed
+    for key in ("update_ms", "p95_error_m", "edge_match", "level_ok", "odom_only_p95_m"):
+        assert key in printed
+    assert printed["update_ms"] > 0 and printed["particles"] == 200
+
+
+def test_bench_cli_rejects_bad_arguments(capsys):
+    assert main(["bench", "localization", "--routes", "0"]) == 2
+    assert "--routes must be >= 1" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_statistical_sweep_meets_the_targets(campus_map):
+    from localization.bench import run_bench
+
+    r = run_bench(campus_map, routes=12, kidnaps=30, seed=1)
+    assert r["p95_error_m"] <= 2.0
+    assert r["edge_match"] >= 0.95
+    assert r["level_ok"]
+    assert r["kidnap_recovered_within_5_fixes"] >= 0.9
+    assert r["update_ms"] <= 1.0
