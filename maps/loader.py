@@ -90,8 +90,11 @@ def load_map(path: str | Path | None = None, config: MapConfig | None = None) ->
     cfg = config or MapConfig()
     p = bundled_map_path() if path is None else check_map_path(path)
     osm = read_osm(p)
-    raw = _osmnx_graph(p)
-    return _Builder(osm, raw, cfg, p).run()
+    builder = _Builder(osm, nx.MultiDiGraph(), cfg, p)
+    if not any(builder.walkable(w) for w in osm.ways.values()):
+        builder.no_walkable()
+    builder.raw = _osmnx_graph(p)
+    return builder.run()
 
 
 @contextmanager
@@ -153,6 +156,14 @@ class _Builder:
             return False
         return not (t.get("access") in ("no", "private") and t.get("foot") not in ("yes", "designated", "permissive"))
 
+    def no_walkable(self) -> None:
+        """Raise the MapError for a map without walkable ways, naming the highway values it has."""
+        found = sorted({w.tags["highway"] for w in self.osm.ways.values() if "highway" in w.tags})
+        raise MapError(
+            f"no walkable ways in {self.path}: {len(self.osm.ways)} ways, highway values found: "
+            f"{', '.join(found) if found else 'none'}"
+        )
+
     def run(self) -> CampusMap:
         g = self.raw
         self.ways = {wid: w for wid, w in self.osm.ways.items() if self.walkable(w)}
@@ -160,11 +171,7 @@ class _Builder:
         g.remove_edges_from(drop)
         g.remove_nodes_from([n for n in list(g.nodes) if g.degree(n) == 0])
         if g.number_of_edges() == 0:
-            found = sorted({w.tags["highway"] for w in self.osm.ways.values() if "highway" in w.tags})
-            raise MapError(
-                f"no walkable ways in {self.path}: {len(self.osm.ways)} ways, highway values found: "
-                f"{', '.join(found) if found else 'none'}"
-            )
+            self.no_walkable()
         self._edge_attrs()
         self._node_levels()
         center = self._project()
