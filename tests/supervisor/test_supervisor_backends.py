@@ -59,6 +59,45 @@ def test_sim_backend_realtime_thread(fake_world):
     assert 0.15 < fake_world.x < 0.45  # about the 0.3 s the command lasted (scheduling jitter allowed)
 
 
+def test_sim_backend_realtime_with_factory_renders_in_its_thread(fake_world):
+    import threading
+    import time
+
+    threads = []
+
+    class Tracking(type(fake_world)):
+        def render(self):
+            threads.append(threading.current_thread().name)
+            return super().render()
+
+    with SimBackend(lambda: Tracking(), SimBackendConfig(realtime=True, physics_rate_hz=100)) as b:
+        time.sleep(0.3)
+        frame = b.latest_frame()
+        assert frame is not None and frame.shape == (48, 64, 3)
+        assert b.status().ok
+    assert threads and set(threads) == {"sim-backend"}
+
+
+def test_sim_backend_with_real_session_factory():
+    pytest.importorskip("mujoco")
+    import time
+
+    def make():
+        from sim.env import make_env
+
+        env = make_env("corridor", seed=0)
+        env.reset(seed=0)
+        return env.session
+
+    with SimBackend(make, SimBackendConfig(realtime=True)) as b:
+        x0 = b.odometry().x
+        b.send_velocity(0.8, 0.0, 0.5)
+        time.sleep(0.4)
+        frame, odo = b.latest_frame(), b.odometry()
+        assert frame is not None and frame.ndim == 3 and frame.dtype == np.uint8
+        assert odo.x - x0 > 0.02 and b.status().ok, b.status()
+
+
 def test_read_pose_and_frames():
     assert read_pose((1, 2, 3, 4)).yaw == 3.0
     assert read_pose({"x": 1, "y": 2, "yaw": 0.5}).x == 1.0
