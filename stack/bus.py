@@ -84,13 +84,16 @@ class BusConfig:
         """The `zenoh.Config` of this configuration."""
         import zenoh
 
-        cfg = zenoh.Config.from_file(self.config_file) if self.config_file else zenoh.Config()
-        cfg.insert_json5("mode", json.dumps(self.mode))
-        cfg.insert_json5("scouting/multicast/enabled", json.dumps(bool(self.multicast_scouting)))
-        if self.listen or self.config_file is None:
-            cfg.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
-        if self.connect or self.config_file is None:
-            cfg.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
+        try:
+            cfg = zenoh.Config.from_file(self.config_file) if self.config_file else zenoh.Config()
+            cfg.insert_json5("mode", json.dumps(self.mode))
+            cfg.insert_json5("scouting/multicast/enabled", json.dumps(bool(self.multicast_scouting)))
+            if self.listen or self.config_file is None:
+                cfg.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
+            if self.connect or self.config_file is None:
+                cfg.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
+        except zenoh.ZError as err:
+            raise BusError(f"invalid zenoh configuration ({self.config_file or 'built-in'}): {err}") from None
         return cfg
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 
@@ -54,7 +55,7 @@ def test_planner_core_emits_intentions_along_a_real_route(campus):
 
 def _densify(polyline, step):
     pts = []
-    for (x0, y0, l0), (x1, y1, l1) in zip(polyline[:-1], polyline[1:]):
+    for (x0, y0, l0), (x1, y1, l1) in itertools.pairwise(polyline):
         n = max(1, int(math.hypot(x1 - x0, y1 - y0) / step))
         for i in range(n):
             t = i / n
