@@ -70,7 +70,7 @@ def run_bench(queries: int = 200, real_maps: str | None = None, nodes: int = 100
     """Run every planner benchmark; returns the JSON-ready results (times in ms / us, medians)."""
     from maps import load_map
     from maps.synthetic import street_grid
-    from planner.planner import Planner, PlannerConfig
+    from planner.planner import Planner
 
     res: dict = {}
     campus = load_map()
@@ -81,18 +81,16 @@ def run_bench(queries: int = 200, real_maps: str | None = None, nodes: int = 100
     res["tracker_update_us"] = round(_tracker_us(campus, planner), 2)
 
     folder = Path(real_maps) if real_maps else default_real_maps_dir()
-    loaded = []
-    for name in REAL_MAPS:
-        if (folder / name).exists():
-            loaded.append(load_map(folder / name))
+    loaded = [load_map(folder / name) for name in REAL_MAPS if (folder / name).exists()]
     if loaded:
+        per_map = {}
+        for i, rm in enumerate(loaded):
+            rp = Planner(rm)
+            per_map[rm.name] = round(statistics.median(_time_routes(rp, _pairs(rp, queries, 2 + i), rm.name)), 3)
         big = max(loaded, key=lambda m: m.graph.number_of_nodes())
-        rp = Planner(big)
-        rpairs = _pairs(rp, queries, 2)
-        res["route_real_ms"] = round(statistics.median(_time_routes(rp, rpairs, big.name)), 3)
+        res["route_real_ms"] = per_map[big.name]
         res["real_map"] = f"{big.name} ({big.graph.number_of_nodes()} nodes, {big.graph.number_of_edges()} edges)"
-        rc = Planner(big, PlannerConfig(search="csgraph"))
-        res["route_real_csgraph_ms"] = round(statistics.median(_time_routes(rc, rpairs, big.name + " csgraph")), 3)
+        res["route_real_by_map_ms"] = per_map
     else:
         res["route_real_ms"] = None
         res["real_map"] = f"not found in {folder}"
@@ -105,9 +103,12 @@ def run_bench(queries: int = 200, real_maps: str | None = None, nodes: int = 100
                          f"(built + compiled in {time.perf_counter() - t0:.1f} s)")  # fmt: skip
     gpairs = _pairs(gp, max(queries // 2, 10), 3)
     gp.plan(*gpairs[0])
-    res["route_100k_ms"] = round(statistics.median(_time_routes(gp, gpairs, "100k")), 3)
+    times = sorted(_time_routes(gp, gpairs, "100k"))
+    res["route_100k_ms"] = round(statistics.median(times), 3)
+    res["route_100k_p90_ms"] = round(times[int(0.9 * (len(times) - 1))], 3)
     res["route_100k_search"] = gp.search_name
     res["route_100k_baseline_networkx_astar_ms"] = round(_networkx_astar_ms(grid, gpairs[:5]), 1)
+    res["route_100k_baseline_scipy_full_dijkstra_ms"] = round(_full_dijkstra_ms(gp, gpairs[:20]), 2)
     res["ratio_networkx_over_ours_100k"] = round(res["route_100k_baseline_networkx_astar_ms"] / res["route_100k_ms"], 1)
     res["targets"] = {"route_100k_ms": 20.0, "tracker_update_us": 50.0}
     res["targets_met"] = {
@@ -135,6 +136,19 @@ def _networkx_astar_ms(grid, pairs) -> float:
     for a, b in pairs:
         t0 = time.perf_counter()
         nx.astar_path(g, a, b, heuristic=h, weight="length")
+        times.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(times)
+
+
+def _full_dijkstra_ms(planner, pairs) -> float:
+    """Baseline: one unbounded scipy Dijkstra tree from the origin (what a plain compiled search costs)."""
+    from scipy.sparse.csgraph import dijkstra
+
+    m = planner.compiled.variant(False).csr()
+    times = []
+    for a, _ in pairs:
+        t0 = time.perf_counter()
+        dijkstra(m, directed=True, indices=planner.compiled.index[a], return_predecessors=True)
         times.append((time.perf_counter() - t0) * 1e3)
     return statistics.median(times)
 

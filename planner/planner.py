@@ -41,7 +41,7 @@ class PlannerConfig:
     heading_window_m: float = 3.0
     max_snap_m: float = 25.0
     search: str = "auto"
-    astar_max_nodes: int = 20_000
+    astar_max_nodes: int = 2_000
     uturn_penalty_s: float = 10.0
 
     def __post_init__(self) -> None:
