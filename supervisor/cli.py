@@ -6,9 +6,10 @@ import argparse
 import json
 import sys
 
+from supervisor.config import SupervisorConfigError
 from supervisor.errors import SupervisorError
 
-USER_ERRORS = (SupervisorError,)
+USER_ERRORS = (SupervisorError, SupervisorConfigError)
 
 FAULT_HELP = "lease_revoked, estop_tripped, clock_skew[=SECONDS], dropped_link"
 
@@ -50,6 +51,46 @@ def register(sub: argparse._SubParsersAction) -> None:
     a.add_argument("--controller-zid", action="append", default=[], help="zenoh id of the robot computer")
     a.add_argument("--teleop-zid", action="append", default=[], help="zenoh id of an operator station")
     a.set_defaults(func=_acl)
+
+
+def register_bench(bench_sub: argparse._SubParsersAction) -> None:
+    """Add `decision-nav bench supervisor`."""
+    b = bench_sub.add_parser(
+        "supervisor",
+        help="gate cost per control cycle; Spot SDK command latency through the emulator",
+        description="Times the supervisor gate (on_frame + on_pose + on_command + tick) and "
+        "SpotBackend.send_velocity (one RobotCommand RPC over gRPC + TLS) against the Spot emulator "
+        "backed by the simulator, plus how long the emulated robot takes to stop after the last "
+        "command's end time. Writes results/bench/supervisor.json with --out.",
+    )
+    b.add_argument("--json", action="store_true", help="print the result as JSON")
+    b.add_argument("--quick", action="store_true", help="fewer samples (a smoke run)")
+    b.add_argument("--out", help="also write the JSON result to this file")
+    b.set_defaults(func=_bench)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from supervisor.bench import run
+
+    result = run(quick=args.quick)
+    text = json.dumps(result, indent=2)
+    if args.out:
+        import pathlib
+
+        pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        pathlib.Path(args.out).write_text(text + "\n")
+    if args.json:
+        print(text)
+    else:
+        g, s = result["gate"]["cycle"], result["spot_emulator"]
+        print(f"gate cycle: p50 {g['p50_ms'] * 1e3:.1f} us, p99 {g['p99_ms'] * 1e3:.1f} us")
+        sv = s["send_velocity"]
+        print(
+            f"spot send_velocity via emulator: p50 {sv['p50_ms']:.2f} ms, p99 {sv['p99_ms']:.2f} ms; "
+            f"connect {s['connect_s']:.2f} s; robot stopped {s['stop_after_end_time_s']:.3f} s after the "
+            f"last command (end time {s['end_time_s']} s)"
+        )
+    return 0
 
 
 def register_sim(sim_sub: argparse._SubParsersAction) -> None:

@@ -93,3 +93,14 @@ def test_spot_emulator_command_serves_the_simulator(tmp_path, monkeypatch):
     assert robot.is_estopped()  # the scheduled fault fired
     th.join(timeout=10)
     assert result.get("rc") == 0
+
+
+@pytest.mark.slow
+def test_bench_quick_runs():
+    pytest.importorskip("mujoco")
+    from supervisor.bench import run
+
+    result = run(quick=True)
+    assert result["gate"]["cycle"]["p50_ms"] < 1.0
+    assert result["spot_emulator"]["send_velocity"]["n"] == 30
+    assert 0.25 < result["spot_emulator"]["stop_after_end_time_s"] < 0.6
