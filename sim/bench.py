@@ -39,6 +39,28 @@ def bench_render_step(task: str = "blindspot", frames: int = 600, seed: int = 0)
     return {"task": task, "frames": n, "frames_per_s": n / dt, "render_only_per_s": 1.0 / t_render, "geoms": geoms}
 
 
+def bench_bare(frames: int = 600) -> dict:
+    """Baseline in the same run: a bare corridor (floor, ceiling, 2 walls, 5 plain cylinders) step+render."""
+    from sim.session import SimSession
+    from sim.world import Obstacle, World, rect
+
+    world = World(
+        {1.0: rect(0, -1.25, 30, 1.25)}, obstacles=[Obstacle(f"b{i}", "bin", 4 + 5 * i, 0.6) for i in range(5)]
+    )
+    s = SimSession(world, start=(1.0, 0.0, 0.0, 1.0), seed=0)
+    t0 = time.perf_counter()
+    for i in range(frames):
+        if i % 300 == 0:
+            s.teleport(1.0, 0.0, 0.0)
+        s.apply_command(0.8, 0.0)
+        s.advance()
+        s.render()
+    fps = frames / (time.perf_counter() - t0)
+    n = s.built.model.ngeom
+    s.close()
+    return {"bare_frames_per_s": fps, "bare_geoms": n}
+
+
 def bench_collect(task: str = "blindspot", episodes: int = 4, workers: int = 2) -> dict:
     from sim.collect import collect
 
@@ -69,12 +91,14 @@ def run_bench(quick: bool = False) -> dict:
         "image": [112, 112],
         "note": "measured on a shared 2-core machine while other engineers worked; numbers are noisy",
     }
+    out.update(bench_bare(300 if quick else 600))
     per_task = {}
     for task in ("blindspot", "pedestrian", "elevator", "loop"):
         per_task[task] = bench_render_step(task, frames=150 if quick else 600)
     out["tasks"] = per_task
     out["frames_per_s"] = float(np.median([v["frames_per_s"] for v in per_task.values()]))
     out["frames_per_s_min"] = float(min(v["frames_per_s"] for v in per_task.values()))
+    out["full_over_bare"] = out["frames_per_s"] / out["bare_frames_per_s"]
     base = bench_collect(episodes=2 if quick else 4, workers=1)
     out["collect_1worker_frames_per_s"] = base["collect_frames_per_s"]
     out.update(bench_collect(episodes=2 if quick else 6, workers=2))

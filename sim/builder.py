@@ -20,6 +20,16 @@ from sim.config import CameraConfig, SpotConfig
 from sim.world import ElevatorDesc, MaterialDesc, Obstacle, World
 
 ROBOT_GROUP = 3  # geom group of the robot's own body: hidden from its camera
+ALWAYS_GROUP = 2  # moving things and levels past the fourth: always drawn
+LEVEL_GROUPS = (0, 1, 4, 5)  # static geoms of the 1st..4th level: only the robot's level is drawn
+
+
+def level_group(levels: tuple[float, ...], level: float) -> int:
+    """The geom group of a level's static geoms."""
+    i = levels.index(level)
+    return LEVEL_GROUPS[i] if i < len(LEVEL_GROUPS) else ALWAYS_GROUP
+
+
 CABIN_HEIGHT_M = 2.4
 DOOR_HEIGHT_M = 2.1
 
@@ -69,6 +79,7 @@ class _Builder:
         self.spec.modelname = "decision_nav_world"
         self.wb = self.spec.worldbody
         self.n_geoms = 0
+        self.group = 0  # the group of static geoms being added
         self._materials: dict[str, str] = {}
 
     # --- materials -------------------------------------------------------------------------
@@ -108,7 +119,7 @@ class _Builder:
         self._materials[role] = f"mat_{role}"
         return f"mat_{role}"
 
-    def geom(self, body, kind: str, size, pos, *, quat=None, rgba=None, material=None, group=0, fromto=None):
+    def geom(self, body, kind: str, size, pos, *, quat=None, rgba=None, material=None, group=None, fromto=None):
         mj = self.mj
         types = {
             "box": mj.mjtGeom.mjGEOM_BOX,
@@ -117,6 +128,8 @@ class _Builder:
             "sphere": mj.mjtGeom.mjGEOM_SPHERE,
         }
         kw = {"type": types[kind], "size": list(size) + [0.0] * (3 - len(size)), "contype": 0, "conaffinity": 0}
+        if group is None:
+            group = self.group if body is self.wb else ALWAYS_GROUP
         kw["group"] = group
         if fromto is not None:
             kw["fromto"] = list(fromto)
@@ -320,6 +333,7 @@ class _Builder:
             names.append(name)
         # lintels above the doorway on every level served
         for level in e.levels:
+            self.group = level_group(w.levels, level)
             zl = w.level_z(level)
             top = w.level_height_m - DOOR_HEIGHT_M
             cx, cy = e.to_world(e.door_line_u(), 0.0)
@@ -377,12 +391,15 @@ def build_world(world: World, spot: SpotConfig | None = None, camera: CameraConf
     b.spec.visual.global_.offheight = max(camera.height, 64)
     b.lighting()
     for level in world.levels:
+        b.group = level_group(world.levels, level)
         b.walls(level)
         b.slabs(level)
     for d in world.doors:
+        b.group = level_group(world.levels, d.level)
         b.door(d)
     dynamic = []
     for o in world.obstacles:
+        b.group = level_group(world.levels, o.level)
         name = b.obstacle(o)
         if name:
             dynamic.append(name)

@@ -13,8 +13,11 @@ def footprint(x: float, y: float, yaw: float, length: float, width: float) -> Po
     """The robot's rectangle at a pose."""
     c, s = math.cos(yaw), math.sin(yaw)
     hl, hw = length / 2, width / 2
-    pts = [(x + c * u - s * v, y + s * u + c * v) for u, v in ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))]
-    return Polygon(pts)
+    uv = np.array(((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw), (hl, hw)))
+    pts = np.empty_like(uv)
+    pts[:, 0] = x + c * uv[:, 0] - s * uv[:, 1]
+    pts[:, 1] = y + s * uv[:, 0] + c * uv[:, 1]
+    return shapely.polygons(pts)
 
 
 def rect_point_distance(x: float, y: float, yaw: float, length: float, width: float, px, py) -> np.ndarray:

@@ -134,6 +134,11 @@ class Renderer:
         for flag in (mj.mjtRndFlag.mjRND_SHADOW, mj.mjtRndFlag.mjRND_REFLECTION, mj.mjtRndFlag.mjRND_SKYBOX):
             self._scene.flags[flag] = 0
 
+    def set_visible_groups(self, groups) -> None:
+        """Draw only these geom groups (0-5); the robot's own group 3 is never drawn."""
+        for g in range(6):
+            self._opt.geomgroup[g] = 1 if (g in groups and g != 3) else 0
+
     def render(self, data, camera: int | str = 0, out: np.ndarray | None = None) -> np.ndarray:
         """The image of a fixed camera (id or name) for `data` (kinematics must be current): (H, W, 3) uint8."""
         mj = self._mj

@@ -63,6 +63,7 @@ class SimSession:
         for level in world.levels:
             area = world.full_walkable(level)
             self._areas[level] = (area, prep(area), area.boundary)
+        self._clearance: Clearance | None = None
         self._owns_renderer = False
         self.renderer = None
         if render:
@@ -81,21 +82,38 @@ class SimSession:
         return self.spot.command(v, yaw_rate)
 
     def advance(self, dt: float | None = None) -> None:
-        """Move the world forward by dt seconds (default: the control period)."""
+        """Move the world forward by dt seconds (default: the control period).
+
+        The motion is integrated in substeps; walls are checked at the end of the period and, only
+        when the robot would touch one, substep by substep (it stops at the last free pose).
+        """
         dt = self.config.dt_s if dt is None else float(dt)
         n = max(1, math.ceil(dt / self.config.spot.substep_s - 1e-9))
         h = dt / n
         self.blocked = False
+        self._clearance = None
+        sp = self.spot
+        saved = (sp.x, sp.y, sp.yaw, sp.v, sp.w)
+        path = []
         for _ in range(n):
-            self.spot.velocity_step(h)
-            x, y, yaw = self.spot.pose_after(h)
-            if self._pose_free(x, y, yaw):
-                v, w = self.spot.v, self.spot.w
-                self.spot.x, self.spot.y, self.spot.yaw = x, y, yaw
-                self.odom.integrate(v, w, h, self.config.dt_s)
-            else:
-                self.spot.stop()
-                self.blocked = True
+            sp.velocity_step(h)
+            sp.x, sp.y, sp.yaw = sp.pose_after(h)
+            path.append((sp.v, sp.w))
+        if not self._pose_free(sp.x, sp.y, sp.yaw):
+            sp.x, sp.y, sp.yaw, sp.v, sp.w = saved
+            path = []
+            for _ in range(n):
+                sp.velocity_step(h)
+                x, y, yaw = sp.pose_after(h)
+                if self._pose_free(x, y, yaw):
+                    sp.x, sp.y, sp.yaw = x, y, yaw
+                    path.append((sp.v, sp.w))
+                else:
+                    sp.stop()
+                    self.blocked = True
+                    path.append((0.0, 0.0))
+        for v, w in path:
+            self.odom.integrate(v, w, h, self.config.dt_s)
             self._update_cars(h)
             self.time_s += h
         self._sync()
@@ -158,6 +176,7 @@ class SimSession:
         """Move a dynamic object (a pedestrian) on its level."""
         obj = self.objects[name]
         obj[0], obj[1] = float(x), float(y)
+        self._clearance = None
         if name in self.built.mocap:
             self.built.set_mocap(name, x, y, self.world.level_z(obj[2]), yaw)
 
@@ -168,7 +187,15 @@ class SimSession:
         return self.cars[name].desc.interior().buffer(1e-6).contains(foot)
 
     def clearance(self) -> Clearance:
-        """Distances from the footprint to the nearest colliding object and to the walls/doors."""
+        """Distances from the footprint to the nearest colliding object and to the walls/doors.
+
+        Cached until the world changes (advance, teleport, move_object).
+        """
+        if self._clearance is None:
+            self._clearance = self._compute_clearance()
+        return self._clearance
+
+    def _compute_clearance(self) -> Clearance:
         c = self.config.spot
         x, y, yaw = self.spot.x, self.spot.y, self.spot.yaw
         best, best_d = None, math.inf
@@ -195,6 +222,7 @@ class SimSession:
         """Push robot, cabins and doors into the MuJoCo state and update kinematics."""
         import mujoco
 
+        self._clearance = None
         b = self.built
         lz = self.world.level_z
         z = lz(self.level)
@@ -217,6 +245,13 @@ class SimSession:
         """The front camera frame: (H, W, 3) uint8."""
         if self.renderer is None:
             raise RuntimeError("this session was made with render=False")
+        from sim.builder import ALWAYS_GROUP, LEVEL_GROUPS, level_group
+
+        if self._riding is not None:
+            groups = {*LEVEL_GROUPS, ALWAYS_GROUP}
+        else:
+            groups = {level_group(self.world.levels, self.level), ALWAYS_GROUP}
+        self.renderer.set_visible_groups(groups)
         return self.renderer.render(self.built.data, self.built.camera_id)
 
     def close(self) -> None:
