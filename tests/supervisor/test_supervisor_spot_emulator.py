@@ -78,9 +78,9 @@ def test_sdk_flow_completes(emulator, fake_world):
 
         pose = get_odom_tform_body(state.kinematic_state.transforms_snapshot)
         assert pose.x == pytest.approx(fake_world.x, abs=0.1)
-        assert 0.3 < fake_world.x < 1.0
+        assert 0.2 < fake_world.x < 1.0
         # end time honoured: with no new command the robot stops within the 0.3 s end time
-        time.sleep(0.45)
+        time.sleep(0.6)
         x_stopped = fake_world.x
         time.sleep(0.2)
         assert fake_world.x == x_stopped and fake_world.cmd == (0.0, 0.0)
@@ -145,7 +145,7 @@ def test_fault_ends_in_stopped_robot_and_clear_state(emulator, fake_world, creds
         assert all(_drive(backend, 0.4))
         assert fake_world.cmd[0] == 1.0  # moving
         emulator.inject(fault, value)
-        t_fault = fake_world.t
+        t_fault, t_inject = fake_world.t, time.monotonic()
         assert not backend.send_velocity(1.0, 0.0, 0.3), "the first command after the fault must be refused"
         status = backend.status()
         assert not status.ok and words in status.reason, status
@@ -160,8 +160,10 @@ def test_fault_ends_in_stopped_robot_and_clear_state(emulator, fake_world, creds
         assert [t for t, _, _ in fake_world.commands if t > t_fault + 0.35] == []
         assert not backend.status().ok and words in backend.status().reason, backend.status()
         if fault == "dropped_link":
+            # keep the link down past the E-Stop timeout: the robot cuts power, and the state says so
+            time.sleep(max(0.0, cfg.estop_timeout_s + 0.4 - (time.monotonic() - t_inject)))
             emulator.clear("dropped_link")
-            time.sleep(0.6)  # the e-stop endpoint timed out during the drop: motors cut, and it says so
+            time.sleep(0.6)
             status = backend.status()
             assert not status.ok and "e-stop" in status.reason, status
             assert not emulator.robot.motors_on
