@@ -80,3 +80,17 @@ def test_elevator_open_door_looks_the_same_on_both_floors():
         assert (np.abs(closed - frames["d"]).sum(axis=2) > 3).mean() > 0.05
     finally:
         env.close()
+
+
+def test_seeded_episodes_render_reproducibly_and_vary_by_seed():
+    from sim.env import make_env
+
+    env = make_env("blindspot", render=True, lighting="day", camera={"width": 48, "height": 48})
+    try:
+        a = env.reset(seed=11)[0]["rgb"].astype(int)
+        b = env.reset(seed=11)[0]["rgb"].astype(int)
+        c = env.reset(seed=12)[0]["rgb"].astype(int)
+    finally:
+        env.close()
+    assert np.array_equal(a, b)
+    assert np.abs(a - c).mean() > 3  # per-episode materials and layout differ
