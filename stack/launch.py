@@ -23,6 +23,7 @@ import argparse
 import contextlib
 import logging
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -110,6 +111,7 @@ class Components:
     policy: Any = None
     gate: Any = None
     start_pose: tuple[float, float, float, float] | None = None
+    start_node: int | None = None
     fix_source: Any = None
     closers: list = field(default_factory=list)
 
@@ -119,8 +121,8 @@ class Components:
                 fn()
 
 
-def _start_pose(campus_map, start: str | None) -> tuple[float, float, float, float]:
-    """(x, y, yaw, level) of the start place (default: the first place of the map), heading along its edge."""
+def _start_pose(campus_map, start: str | None) -> tuple[tuple[float, float, float, float], int]:
+    """((x, y, yaw, level), node) of the start place (default: the map's first place), heading along an edge."""
     places = campus_map.places
     if not places:
         raise LaunchError("the map has no named places; pass --start x,y")
@@ -137,7 +139,7 @@ def _start_pose(campus_map, start: str | None) -> tuple[float, float, float, flo
         nv = campus_map.graph.nodes[v]
         yaw = math.atan2(nv["y"] - node["y"], nv["x"] - node["x"])
         break
-    return float(node["x"]), float(node["y"]), yaw, float(node.get("level", place.level))
+    return (float(node["x"]), float(node["y"]), yaw, float(node.get("level", place.level))), place.node
 
 
 def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
@@ -146,7 +148,7 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
     from maps import load_map
 
     c.campus_map = _need("map", lambda: load_map(cfg.map_path))
-    c.start_pose = _start_pose(c.campus_map, cfg.start)
+    c.start_pose, c.start_node = _start_pose(c.campus_map, cfg.start)
     if "supervisor" in nodes or "camera" in nodes:
         c.backend = _backend(cfg, c)
         c.closers.append(c.backend.close)
@@ -175,10 +177,62 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
     return c
 
 
+def shipped_checkpoint() -> Path | None:
+    """The checkpoint shipped with the controller package (`controller/checkpoints/*/config.json`), if any."""
+    import controller
+
+    root = Path(controller.__file__).parent / "checkpoints"
+    found = sorted(p.parent for p in root.glob("*/config.json"))
+    preferred = [p for p in found if p.name in ("default", "decision")]
+    return (preferred or found or [None])[0]
+
+
 def _policy(cfg: RunConfig):
     from controller import Policy
 
-    return Policy.load(cfg.checkpoint, runtime="auto") if cfg.checkpoint else Policy.load(None, runtime="auto")
+    path = cfg.checkpoint or shipped_checkpoint()
+    if path is None:
+        raise LaunchError("no controller checkpoint is shipped yet; pass --checkpoint DIR "
+                          "(a directory with model.pt and config.json, as `decision-nav train` writes)")
+    return Policy.load(path, runtime="auto", threads=1)
+
+
+def _release_gl_context() -> None:
+    """Release this thread's EGL context so that another thread can make it current (EGL contexts are
+    current in at most one thread; the session's renderer made it current here when it was built)."""
+    if os.environ.get("MUJOCO_GL", "").lower() != "egl":
+        return
+    with contextlib.suppress(ImportError, AttributeError):
+        import mujoco.egl
+
+        mujoco.egl.EGL.eglReleaseThread()
+
+
+class MapWorld:
+    """A map session as the sim backend's world: `advance` also runs the automatic elevators."""
+
+    def __init__(self, session) -> None:
+        self.session = session
+        _release_gl_context()  # frames are rendered on the camera thread, not on this one
+
+
+    def apply_command(self, velocity: float, yaw_rate: float) -> None:
+        self.session.apply_command(velocity, yaw_rate)
+
+    def advance(self, dt: float) -> None:
+        self.session.advance(dt)
+        auto = getattr(self.session, "auto_elevators", None)
+        if auto is not None:
+            auto.update()
+
+    def render(self):
+        return self.session.render()
+
+    def odometry(self):
+        return self.session.odometry()
+
+    def velocity(self):
+        return self.session.velocity()
 
 
 def _backend(cfg: RunConfig, c: Components):
@@ -187,11 +241,12 @@ def _backend(cfg: RunConfig, c: Components):
         from supervisor.backends import create_backend
 
         if cfg.robot == "sim":
-            from sim import SimSession, world_from_map
+            from sim.mapworld import map_session
             from supervisor.backends.sim import SimBackendConfig
 
-            session = SimSession(world_from_map(c.campus_map), start=c.start_pose, seed=cfg.seed)
-            backend = create_backend("sim", world=session, config=SimBackendConfig(realtime=True))
+            yaw = c.start_pose[2]
+            session = map_session(c.campus_map, c.start_node, heading=yaw, seed=cfg.seed)
+            backend = create_backend("sim", world=MapWorld(session), config=SimBackendConfig(realtime=True))
 
             def poll_fix():
                 with backend.lock:
