@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import os
 import platform
 import random
 import statistics
@@ -116,8 +117,10 @@ def run_bench(queries: int = 200, real_maps: str | None = None, nodes: int = 100
         "tracker_update_us": res["tracker_update_us"] <= 50.0,
     }
     res["queries"] = queries
-    res["machine"] = (f"{platform.processor() or platform.machine()}, {platform.python_version()}; shared by "
-                      "several jobs while measured, so absolute times are noisy (compare the ratio)")  # fmt: skip
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg()) if hasattr(os, "getloadavg") else "n/a"
+    res["machine"] = (f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}; load "
+                      f"average {load} at the end: shared by several jobs while measured, so absolute times "
+                      "are noisy (compare the ratios to the baselines measured in the same run)")  # fmt: skip
     res["command"] = "decision-nav bench planner --json --out results/bench"
     return res
 

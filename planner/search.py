@@ -186,6 +186,10 @@ def astar(
     return SearchResult(best, path, expanded)
 
 
+LIMIT_START = 0.15  # first bound on the excess over the straight-line time, as a fraction of it (+ 20 s)
+LIMIT_GROWTH = 2.0  # bound growth per retry
+
+
 def csgraph_astar(
     cg: CompiledGraph,
     var: _Variant,
@@ -226,7 +230,7 @@ def csgraph_astar(
         lo, hi = var.indptr[a], var.indptr[a + 1]
         data[lo:hi][indices[lo:hi] == b] = np.inf
     m = sp.csr_matrix((data, indices, var.indptr), shape=(var.n + 1, var.n + 1), copy=False)
-    limit = 0.25 * h_virtual + 20.0
+    limit = LIMIT_START * h_virtual + 20.0
     while True:
         lim = limit if limit < var.total_cost else np.inf
         dist, pred = dijkstra(m, directed=True, indices=var.n, return_predecessors=True, limit=lim)
@@ -237,7 +241,7 @@ def csgraph_astar(
                 best, best_t = float(total), t
         if (best_t >= 0 and best <= lim + h_virtual) or lim == np.inf:
             break
-        limit *= 3.0
+        limit *= LIMIT_GROWTH
     if best_t < 0 or not math.isfinite(best):
         return None
     path = [best_t]
