@@ -41,6 +41,30 @@ class NavEnv:
         self.done = True
 
     @property
+    def action_space(self):
+        """gymnasium Box: [velocity m/s, yaw_rate rad/s] within the Spot limits."""
+        from gymnasium import spaces
+
+        c = self.config.spot
+        return spaces.Box(
+            np.array([c.v_min, -c.yaw_rate_max], np.float32),
+            np.array([c.v_max, c.yaw_rate_max], np.float32),
+            dtype=np.float32,
+        )
+
+    @property
+    def observation_space(self):
+        """gymnasium Dict: rgb (H, W, 3) uint8 and mode (Discrete over stack.modes.Mode)."""
+        from gymnasium import spaces
+
+        from stack.modes import NUM_MODES
+
+        cam = self.config.camera
+        return spaces.Dict(
+            {"rgb": spaces.Box(0, 255, (cam.height, cam.width, 3), np.uint8), "mode": spaces.Discrete(NUM_MODES)}
+        )
+
+    @property
     def dt(self) -> float:
         return self.config.dt_s
 

@@ -51,3 +51,6 @@ def test_overrides_and_seeds_reproduce():
     for key in ("pose", "odom", "fix", "collision", "n_steps", "steps_done", "time_s", "events"):
         assert key in info
     env.step(np.array([0.3, 0.0]))
+    assert env.action_space.contains(np.array([1.2, -1.0], np.float32))
+    assert not env.action_space.contains(np.array([1.5, 0.0], np.float32))
+    assert env.observation_space["rgb"].shape == (64, 64, 3)
