@@ -24,12 +24,15 @@ def default_real_maps_dir() -> Path:
     return Path(__file__).resolve().parents[1].parent / "shared" / "maps"
 
 
-def _time_routes(planner, pairs, desc: str) -> list[float]:
+def _time_routes(planner, pairs, desc: str, cpu: list[float] | None = None) -> list[float]:
+    """Wall-clock ms of `plan()` per pair; appends this thread's CPU ms to `cpu` when given."""
     out = []
     for a, b in tqdm(pairs, desc=desc, leave=False, mininterval=1.0):
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         planner.plan(a, b)
         out.append((time.perf_counter() - t0) * 1e3)
+        if cpu is not None:
+            cpu.append((time.thread_time() - c0) * 1e3)
     return out
 
 
@@ -104,8 +107,10 @@ def run_bench(queries: int = 200, real_maps: str | None = None, nodes: int = 100
                          f"(built + compiled in {time.perf_counter() - t0:.1f} s)")  # fmt: skip
     gpairs = _pairs(gp, max(queries // 2, 10), 3)
     gp.plan(*gpairs[0])
-    times = sorted(_time_routes(gp, gpairs, "100k"))
+    cpu: list[float] = []
+    times = sorted(_time_routes(gp, gpairs, "100k", cpu))
     res["route_100k_ms"] = round(statistics.median(times), 3)
+    res["route_100k_cpu_ms"] = round(statistics.median(cpu), 3)
     res["route_100k_p90_ms"] = round(times[int(0.9 * (len(times) - 1))], 3)
     res["route_100k_search"] = gp.search_name
     res["route_100k_baseline_networkx_astar_ms"] = round(_networkx_astar_ms(grid, gpairs[:5]), 1)

@@ -69,12 +69,20 @@ def _draw_level(ax, campus_map: CampusMap, level: float) -> None:
         area = campus_map.corridors(level)
     except Exception:
         area = None
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path as MplPath
+    from shapely.geometry.polygon import orient
+
     for geom in getattr(area, "geoms", [area]) if area is not None else []:
         if geom is None or geom.is_empty:
             continue
-        ax.fill(*geom.exterior.xy, color="0.88", zorder=1)
-        for hole in geom.interiors:
-            ax.fill(*hole.xy, color="white", zorder=1)
+        geom = orient(geom, 1.0)  # exterior counter-clockwise, holes clockwise: holes stay empty
+        verts, codes = [], []
+        for ring in (geom.exterior, *geom.interiors):
+            xy = list(ring.coords)
+            verts += xy
+            codes += [MplPath.MOVETO] + [MplPath.LINETO] * (len(xy) - 2) + [MplPath.CLOSEPOLY]
+        ax.add_patch(PathPatch(MplPath(verts, codes), facecolor="0.88", edgecolor="none", zorder=1))
     for lv, poly, kind in campus_map.areas:
         if lv is not None and abs(lv - level) > 1e-6:
             continue
