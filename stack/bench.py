@@ -158,6 +158,7 @@ def run_bench(frames: int = 300, model: str = "decision", config: str = "default
         "missed_deadline_fraction": missed / max(len(sent), 1),
         "targets": {"bus_overhead_p99_ms": 5.0, "missed_deadline_fraction": 0.05},
         "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform(),
+                    "load_average_1min": round(os.getloadavg()[0], 2),
                     "note": "shared 2-core machine; other engineers' jobs ran at the same time"},
         "command": f"decision-nav bench stack --json --frames {frames}",
     }
