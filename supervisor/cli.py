@@ -105,6 +105,14 @@ def register_sim(sim_sub: argparse._SubParsersAction) -> None:
         f"({FAULT_HELP}; `clear NAME`; `status`; `quit`).",
     )
     e.add_argument("--task", default="corridor", help="simulator task whose world is served (default corridor)")
+    e.add_argument(
+        "--map",
+        nargs="?",
+        const="bundled",
+        help="serve the campus map's world instead of a task's (FILE, or no value for the bundled map): "
+        "the world `decision-nav run --robot spot` plans on",
+    )
+    e.add_argument("--start", help="with --map: start place name or ref (default: the map's first place)")
     e.add_argument("--scenario", help="scenario name or YAML path (default: the task's)")
     e.add_argument("--seed", type=int, default=0, help="world seed (default 0)")
     e.add_argument("--host", default="127.0.0.1", help="listen address (default 127.0.0.1, loopback only)")
@@ -150,6 +158,8 @@ def _spot_emulator(args: argparse.Namespace) -> int:
     config = EmulatorConfig(username=args.username, password=args.password, host=args.host, port=args.port)
 
     def make_world():
+        if args.map:
+            return _campus_session(None if args.map == "bundled" else args.map, args.start, args.seed)
         from sim.env import make_env
 
         env = make_env(args.task, scenario=args.scenario, seed=args.seed)
@@ -161,7 +171,8 @@ def _spot_emulator(args: argparse.Namespace) -> int:
         if args.info:
             with open(args.info, "w") as f:
                 json.dump(info, f)
-        print(f"Spot emulator ({args.task}) on {args.host}:{emu.port}; CA certificate {emu.ca_path}")
+        what = f"map {args.map}" if args.map else args.task
+        print(f"Spot emulator ({what}) on {args.host}:{emu.port}; CA certificate {emu.ca_path}")
         print(
             f"  connect: BOSDYN_CLIENT_USERNAME={args.username} BOSDYN_CLIENT_PASSWORD=... decision-nav run "
             f"--robot spot --hostname {args.host} --port {emu.port} --ca-cert {emu.ca_path}",
@@ -184,6 +195,35 @@ def _spot_emulator(args: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             pass
     return 0
+
+
+def _campus_session(map_path: str | None, start: str | None, seed: int):
+    """A simulator session in the campus map's world, at a named place, heading along its first edge."""
+    import math
+
+    from maps import load_map
+    from sim import SimSession, world_from_map
+
+    campus = load_map(map_path)
+    places = campus.places
+    if not places:
+        raise SupervisorError("the map has no named places to start at")
+    place = places[0]
+    if start is not None:
+        hits = [p for p in places if start in (p.name, p.ref)]
+        if not hits:
+            raise SupervisorError(
+                f"unknown start place {start!r}; places include: {', '.join(p.name for p in places[:20])}"
+            )
+        place = hits[0]
+    node = campus.graph.nodes[place.node]
+    yaw = 0.0
+    for _, v in campus.graph.out_edges(place.node):
+        nv = campus.graph.nodes[v]
+        yaw = math.atan2(nv["y"] - node["y"], nv["x"] - node["x"])
+        break
+    pose = (float(node["x"]), float(node["y"]), yaw, float(node.get("level", place.level)))
+    return SimSession(world_from_map(campus), start=pose, seed=seed)
 
 
 def _console(emu, stop) -> None:
