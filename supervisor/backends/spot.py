@@ -21,6 +21,7 @@ import numpy as np
 
 from supervisor.backends.base import Odometry, RobotBackend
 from supervisor.backends.camera import RealSenseCamera, decode_spot_image
+from supervisor.backends.redact import RedactCredentials
 from supervisor.errors import BackendError
 
 log = logging.getLogger(__name__)
@@ -28,27 +29,6 @@ log = logging.getLogger(__name__)
 USERNAME_ENV, PASSWORD_ENV = "BOSDYN_CLIENT_USERNAME", "BOSDYN_CLIENT_PASSWORD"
 MAX_END_TIME_S = 0.6
 BLOCKING = ("estop", "power", "lease")  # faults that forbid sending motion until recover()
-
-
-class _RedactCredentials(logging.Filter):
-    """Blanks the password and token of auth requests/replies the SDK logs at DEBUG level."""
-
-    def filter(self, record: logging.LogRecord) -> bool:
-        if isinstance(record.args, tuple):
-            record.args = tuple(_redacted(a) for a in record.args)
-        return True
-
-
-def _redacted(arg):
-    fields = getattr(getattr(arg, "DESCRIPTOR", None), "fields_by_name", {})
-    if "password" in fields or "token" in fields:
-        copy = type(arg)()
-        copy.CopyFrom(arg)
-        for name in ("password", "token"):
-            if name in fields and getattr(copy, name):
-                setattr(copy, name, "<redacted>")
-        return copy
-    return arg
 
 
 def _sdk_errors() -> tuple[type[Exception], ...]:
@@ -169,7 +149,7 @@ class SpotBackend(RobotBackend):
 
         authority = robot._bootstrap_service_authorities[AuthClient.default_service_name]
         client = robot.ensure_client(AuthClient.default_service_name, robot.ensure_secure_channel(authority))
-        client.logger.getChild("GetAuthToken").addFilter(_RedactCredentials())
+        client.logger.getChild("GetAuthToken").addFilter(RedactCredentials())
 
     def _setup_estop(self) -> None:
         from bosdyn.client.estop import EstopClient, EstopEndpoint, EstopKeepAlive

@@ -22,7 +22,8 @@ from pathlib import Path
 
 import grpc
 
-from supervisor.emulator.robot import EmulatedRobot, EmulatorConfig
+from supervisor.emulator.config import EmulatorConfig
+from supervisor.emulator.robot import EmulatedRobot
 from supervisor.emulator.services import add_all
 from supervisor.emulator.tls import generate_tls
 from supervisor.errors import SupervisorError
