@@ -98,6 +98,8 @@ class SpotBackend(RobotBackend):
         self._resync = threading.Event()
         self._threads: list[threading.Thread] = []
         self.sent = 0  # velocity commands the robot accepted
+        self.gaps = 0  # accepted commands that came after the previous one had already ended (stutter)
+        self._last_end = 0.0  # monotonic end of the last accepted command
         self._last_estop = ""
 
     # ------------------------------------------------------------ connect
@@ -230,6 +232,11 @@ class SpotBackend(RobotBackend):
         self._clear_fault("link")
         self._clear_fault("command")
         self.sent += 1
+        now = time.monotonic()
+        if self.sent > 1 and now > self._last_end:
+            self.gaps += 1
+            log.debug("spot backend: %.3f s without a valid command (send at 10-20 Hz)", now - self._last_end)
+        self._last_end = now + duration
         return True
 
     def stop(self) -> None:
