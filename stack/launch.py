@@ -63,6 +63,8 @@ class RunConfig:
     split: bool = False
     bus: BusConfig = field(default_factory=lambda: BusConfig(listen=(DEFAULT_ENDPOINT,)))
     hostname: str | None = None
+    spot_port: int | None = None
+    spot_ca: str | None = None
     checkpoint: str | None = None
     record: str | None = None
     duration_s: float | None = None
@@ -255,7 +257,8 @@ def _backend(cfg: RunConfig, c: Components):
         else:
             from supervisor.backends.spot import SpotConfig
 
-            backend = create_backend("spot", config=SpotConfig(hostname=cfg.hostname))
+            backend = create_backend("spot", config=SpotConfig(hostname=cfg.hostname, port=cfg.spot_port,
+                                                               ca_cert=cfg.spot_ca))
         backend.connect()
         return backend
     return _need(f"{cfg.robot} robot backend", make)
@@ -376,9 +379,9 @@ def _child_argv(cfg: RunConfig, group: str, hub: str) -> list[str]:
     argv = [sys.executable, "-m", "stack.launch", "--node", group, "--robot", cfg.robot, "--name", cfg.name,
             "--connect", hub, "--seed", str(cfg.seed)]
     for opt, value in (("--map", cfg.map_path), ("--start", cfg.start), ("--hostname", cfg.hostname),
-                       ("--checkpoint", cfg.checkpoint)):
+                       ("--checkpoint", cfg.checkpoint), ("--spot-port", cfg.spot_port), ("--spot-ca", cfg.spot_ca)):
         if value:
-            argv += [opt, value]
+            argv += [opt, str(value)]
     return argv
 
 
@@ -428,13 +431,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--map")
     p.add_argument("--start")
     p.add_argument("--hostname")
+    p.add_argument("--spot-port", type=int)
+    p.add_argument("--spot-ca")
     p.add_argument("--checkpoint")
     p.add_argument("--seed", type=int, default=0)
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format=f"%(levelname)s {a.node} %(name)s: %(message)s")
     bus = BusConfig(listen=(free_endpoint(),), connect=(a.connect,))
     cfg = RunConfig(robot=a.robot, name=a.name, map_path=a.map, start=a.start, bus=bus, hostname=a.hostname,
-                    checkpoint=a.checkpoint, seed=a.seed)
+                    spot_port=a.spot_port, spot_ca=a.spot_ca, checkpoint=a.checkpoint, seed=a.seed)
     try:
         return run_group(cfg, a.node)
     except UserError as err:
@@ -447,7 +452,8 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     listen = tuple(args.listen) if args.listen else (DEFAULT_ENDPOINT,)
     bus = BusConfig(listen=listen, connect=tuple(args.connect or ()), config_file=args.zenoh_config)
     return RunConfig(robot=args.robot, name=args.name, map_path=args.map, goal=args.goal, start=args.start,
-                     split=args.split, bus=bus, hostname=args.hostname, checkpoint=args.checkpoint,
+                     split=args.split, bus=bus, hostname=args.hostname, spot_port=args.spot_port,
+                     spot_ca=args.spot_ca, checkpoint=args.checkpoint,
                      record=args.record, duration_s=args.duration, seed=args.seed)
 
 
