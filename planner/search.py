@@ -103,6 +103,7 @@ class _Variant:
         self.n = n
         self.cg = cg
         self._csr = None
+        self._alt = None
 
     def csr(self):
         """The CSR matrix (N+1, N+1); row N is a virtual source with two slots at the end."""
@@ -128,6 +129,53 @@ class _Variant:
             self.X = np.asarray(self.cg.xs)
             self.Y = np.asarray(self.cg.ys)
         return self._csr
+
+
+def _variant_landmarks(self: _Variant) -> np.ndarray | None:
+    """(K, N) shortest times from K far-apart landmarks (None: graph too small or not symmetric)."""
+    if self._alt is None:
+        self._alt = False
+        if self.n >= ALT_MIN_NODES:
+            import scipy.sparse as sp
+            from scipy.sparse.csgraph import dijkstra
+
+            m = self.csr()
+            a = sp.csr_matrix((self.base[:-2], m.indices[:-2], m.indptr[:-1]), shape=(self.n, self.n))
+            if abs(a - a.T).max() <= 1e-9:
+                table, nearest = [], None
+                far = int(np.argmax(np.where(np.isfinite(d := dijkstra(a, indices=0)), d, -1.0)))
+                for _ in range(ALT_LANDMARKS):
+                    d = dijkstra(a, indices=far)
+                    d[~np.isfinite(d)] = _FAR
+                    table.append(d)
+                    nearest = d if nearest is None else np.minimum(nearest, d)
+                    far = int(np.argmax(np.where(nearest < _FAR, nearest, -1.0)))
+                self._alt = np.array(table)
+    return None if self._alt is False else self._alt
+
+
+def _variant_potential(self: _Variant, targets: dict[int, float], goal: tuple[float, float]) -> np.ndarray:
+    """(N,) a consistent lower bound of the time from each node to the destination."""
+    table = self.landmarks()
+    if table is None:
+        h = np.hypot(self.X - goal[0], self.Y - goal[1])
+        h *= 1.0 / self.cg.costs.max_speed
+        return h
+    out = None
+    tmp = np.empty(self.n)
+    for t, off in targets.items():
+        h = np.zeros(self.n)
+        for row in table:
+            np.subtract(row, row[t], out=tmp)
+            np.abs(tmp, out=tmp)
+            np.maximum(h, tmp, out=h)
+        h += off
+        out = h if out is None else np.minimum(out, h)
+    return out
+
+
+_Variant.landmarks = _variant_landmarks
+_Variant.potential = _variant_potential
 
 
 def astar(
@@ -187,7 +235,11 @@ def astar(
 
 
 LIMIT_START = 0.15  # first bound on the excess over the straight-line time, as a fraction of it (+ 20 s)
+LIMIT_START_ALT = 0.02  # the same with landmark potentials (much tighter)
 LIMIT_GROWTH = 2.0  # bound growth per retry
+ALT_MIN_NODES = 5_000  # graphs at least this big get landmark (ALT) potentials
+ALT_LANDMARKS = 8
+_FAR = 1e12  # stands for "unreachable" in landmark tables
 
 
 def csgraph_astar(
@@ -200,8 +252,9 @@ def csgraph_astar(
 ) -> SearchResult | None:
     """A* run as compiled Dijkstra (scipy.sparse.csgraph) on potential-reduced edge costs.
 
-    With the consistent heuristic h(n) = straight-line time to `goal`, the costs c(u, v) - h(u) + h(v)
-    are non-negative and a Dijkstra on them visits what A* visits. The search is bounded (`limit`)
+    With a consistent heuristic h (straight-line time to `goal`, or on large symmetric graphs the
+    landmark bound max_L |d(L, t) - d(L, n)|, "ALT"), the costs c(u, v) - h(u) + h(v) are
+    non-negative and a Dijkstra on them visits what A* visits. The search is bounded (`limit`)
     and widened until the best target is provably optimal, so only a narrow region is explored.
     Sources are joined through a virtual node (row N of the CSR matrix).
     """
@@ -211,11 +264,8 @@ def csgraph_astar(
     if len(sources) > 2:
         raise ValueError(f"csgraph search takes at most 2 sources, got {len(sources)}")
     var.csr()
-    inv = 1.0 / cg.costs.max_speed
-    gx, gy = goal
     h = np.empty(var.n + 1)
-    np.hypot(var.X - gx, var.Y - gy, out=h[:-1])
-    h[:-1] *= inv
+    h[:-1] = var.potential(targets, goal)
     items = list(sources.items())
     h_virtual = min(c + h[s] for s, c in items)
     h[-1] = h_virtual
@@ -230,7 +280,7 @@ def csgraph_astar(
         lo, hi = var.indptr[a], var.indptr[a + 1]
         data[lo:hi][indices[lo:hi] == b] = np.inf
     m = sp.csr_matrix((data, indices, var.indptr), shape=(var.n + 1, var.n + 1), copy=False)
-    limit = LIMIT_START * h_virtual + 20.0
+    limit = (LIMIT_START_ALT if var.landmarks() is not None else LIMIT_START) * h_virtual + 20.0
     while True:
         lim = limit if limit < var.total_cost else np.inf
         dist, pred = dijkstra(m, directed=True, indices=var.n, return_predecessors=True, limit=lim)

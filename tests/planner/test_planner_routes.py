@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from planner import Planner, PlannerConfig
+from planner import PlanError, Planner, PlannerConfig
 from stack.modes import Mode
 
 
@@ -87,3 +87,34 @@ def test_large_generated_graph_uses_the_compiled_search():
     nodes = sorted(g.graph.nodes)
     for a, b in [(nodes[0], nodes[-1]), (nodes[10], nodes[-300]), (nodes[1200], nodes[40])]:
         assert auto.plan(a, b).eta_s == pytest.approx(ref.plan(a, b).eta_s)
+
+
+@pytest.mark.parametrize("which", ["grid", "campus"])
+def test_landmark_potentials_stay_exact(monkeypatch, campus, which):
+    import random
+
+    import planner.search as search
+    from maps.synthetic import street_grid
+
+    monkeypatch.setattr(search, "ALT_MIN_NODES", 0)  # force ALT potentials on a small graph
+    g = street_grid(900, seed=4) if which == "grid" else campus
+    alt = Planner(g, PlannerConfig(search="csgraph"))
+    ref = Planner(g, PlannerConfig(search="astar"))
+    assert alt.compiled.variant(False).landmarks() is not None
+    rng = random.Random(5)
+    xmin, ymin, xmax, ymax = g.bounds()
+    nodes = sorted(g.graph.nodes)
+    checked = 0
+    for _ in range(40):
+        a = rng.choice(nodes) if rng.random() < 0.5 else (rng.uniform(xmin, xmax), rng.uniform(ymin, ymax))
+        b = rng.choice(nodes) if rng.random() < 0.5 else (rng.uniform(xmin, xmax), rng.uniform(ymin, ymax))
+        avoid = rng.random() < 0.3
+        try:
+            want = ref.plan(a, b, avoid_stairs=avoid)
+        except PlanError as err:  # off the map or unreachable: the other search must fail alike
+            with pytest.raises(type(err)):
+                alt.plan(a, b, avoid_stairs=avoid)
+            continue
+        assert alt.plan(a, b, avoid_stairs=avoid).eta_s == pytest.approx(want.eta_s)
+        checked += 1
+    assert checked >= 15
