@@ -103,6 +103,7 @@ def run_bench(queries: int = 200, real_maps: str | None = None, nodes: int = 100
     grid = street_grid(nodes)
     gp = Planner(grid)
     gp.compiled.variant(False).csr()
+    gp.compiled.variant(False).landmarks()  # ALT tables: K full Dijkstra trees, once per graph
     res["graph_100k"] = (f"{grid.graph.number_of_nodes()} nodes, {grid.graph.number_of_edges()} edges "
                          f"(built + compiled in {time.perf_counter() - t0:.1f} s)")  # fmt: skip
     gpairs = _pairs(gp, max(queries // 2, 10), 3)
