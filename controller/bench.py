@@ -101,6 +101,7 @@ def _export_one(model: torch.nn.Module, d: Path) -> None:
     n = len(state)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        logging.getLogger("torch.onnx").setLevel(logging.ERROR)
         prog = torch.onnx.export(
             _StepGraph(model, 0),
             (x, *state),

@@ -62,6 +62,7 @@ def export_onnx(model: ControllerNet, directory: str | Path) -> list[Path]:
     for mode, fname in enumerate(graph_names(model)):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
+            logging.getLogger("torch.onnx").setLevel(logging.ERROR)
             prog = torch.onnx.export(
                 _StepGraph(model, mode),
                 (x, *state),

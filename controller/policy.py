@@ -3,8 +3,8 @@
 The policy holds the recurrent state (batch 1), resizes frames of any size to the model
 input, and returns commands in physical units clamped to the checkpoint's limits.
 
-Runtimes: "torch" (eager; bf16 weights + channels-last where the CPU has AMX, unless
-bf16="off"), "onnx" (ONNX Runtime over graphs exported into `<checkpoint>/onnx/`), "auto"
+Runtimes: "torch" (eager; bf16 weights + channels-last for models of >= 10M parameters where
+the CPU has AMX, unless bf16="off"), "onnx" (ONNX Runtime over graphs exported into `<checkpoint>/onnx/`), "auto"
 (the runtime `export` measured faster, recorded in `onnx/runtime.json`; torch without it,
 and always torch for MC dropout).
 Memory at a mode switch (`on_mode_switch`): "reset" (default) zeroes the state when the mode
@@ -34,6 +34,9 @@ log = logging.getLogger(__name__)
 
 RUNTIMES = ("auto", "torch", "onnx")
 MODE_SWITCH = ("reset", "keep")
+BF16_MIN_PARAMS = 10_000_000
+"""bf16="auto" casts weights to bf16 only for models this large: measured here, bf16 + channels-last made
+the paper-size decision 2.7x faster but the default (3M parameters) 0.7x as fast (per-op overhead)."""
 
 
 @dataclass(frozen=True)
@@ -146,7 +149,8 @@ class Policy:
         else:
             if threads is not None:
                 torch.set_num_threads(threads)
-            use_bf16 = bf16 == "on" or (bf16 == "auto" and cpu_has_amx())
+            big = sum(p.numel() for p in model.parameters()) >= BF16_MIN_PARAMS
+            use_bf16 = bf16 == "on" or (bf16 == "auto" and big and cpu_has_amx())
             runner = _TorchRunner(model, max(1, mc_samples), use_bf16)
         step_hz = float(meta.get("data", {}).get("step_hz", 7.5))
         return cls(

@@ -15,7 +15,7 @@ import torch
 from torch import Tensor
 
 from controller.dataset import DatasetConfig, FrameStore, Sequences
-from controller.preprocess import color_augment, normalize, to_unit
+from controller.preprocess import color_matrix, prepare_batch
 from stack.modes import Mode
 
 
@@ -107,18 +107,19 @@ def assemble(
     modes = torch.from_numpy(store.modes[idx])
     act = torch.from_numpy(store.actions[idx]).clone()
     weights = (torch.arange(lmax)[None, :] < torch.from_numpy(seqs.length[ids])[:, None]).float()
-    x = to_unit(frames)  # (B, T, 3, S, S)
+    jitter = None
     if augment:
-        x = color_augment(x, gen, cfg.brightness, cfg.contrast, cfg.saturation, cfg.hue, cfg.grayscale_p)
+        jitter = color_matrix(len(ids), gen, cfg.brightness, cfg.contrast, cfg.saturation, cfg.hue, cfg.grayscale_p)
         flip = torch.rand(len(ids), generator=gen) < cfg.flip_p
         if flip.any():
-            x[flip] = x[flip].flip(-1)
+            frames[flip] = frames[flip].flip(-2)  # (B, T, H, W, 3): W is dim -2
             act[flip, :, 1] = -act[flip, :, 1]
             m = modes[flip]
             modes[flip] = torch.where(
                 m == Mode.TURN_LEFT, int(Mode.TURN_RIGHT), torch.where(m == Mode.TURN_RIGHT, int(Mode.TURN_LEFT), m)
             )
+    x = prepare_batch(frames, jitter)  # (B, T, 3, S, S)
     act[..., 0] /= scale[0]
     act[..., 1] /= scale[1]
     k1, k2 = cfg.window(int(seqs.mode[ids[0]]))[1:]
-    return Batch(normalize(x).unsqueeze(2), modes, act, weights, k1, k2)
+    return Batch(x.unsqueeze(2), modes, act, weights, k1, k2)

@@ -14,6 +14,7 @@ import json
 import logging
 import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -312,13 +313,29 @@ def train(
             opt.zero_grad(set_to_none=True)
 
         bar = tqdm(
-            batches, desc=f"epoch {epoch + 1}/{cfg.epochs}", unit="batch", disable=not (progress and main), leave=False
+            total=len(batches),
+            desc=f"epoch {epoch + 1}/{cfg.epochs}",
+            unit="batch",
+            disable=not (progress and main),
+            leave=False,
         )
-        for ids in bar:
-            b = assemble(train_store, ids, cfg.dataset, _scale(cfg), gen, augment=True)
-            ds, dn = tbptt_batch(net, b.frames, b.modes, b.targets, b.weights, b.k1, b.k2, step, bf16)
-            s, n = s + ds, n + dn
-            bar.set_postfix(loss=f"{ds / max(dn, 1):.4f}", fps=f"{n / max(time.monotonic() - t0, 1e-9):.0f}")
+
+        def load(i: int, gen: torch.Generator = gen, batches: list = batches) -> Any:
+            return assemble(train_store, batches[i], cfg.dataset, _scale(cfg), gen, augment=True)
+
+        # One batch is assembled ahead in a thread (torch releases the GIL); the generator is used
+        # by that thread alone and in batch order, so the augmentation stays reproducible.
+        with ThreadPoolExecutor(1) as pool:
+            fut = pool.submit(load, 0) if batches else None
+            for i in range(len(batches)):
+                b = fut.result()
+                if i + 1 < len(batches):
+                    fut = pool.submit(load, i + 1)
+                ds, dn = tbptt_batch(net, b.frames, b.modes, b.targets, b.weights, b.k1, b.k2, step, bf16)
+                s, n = s + ds, n + dn
+                bar.update(1)
+                bar.set_postfix(loss=f"{ds / max(dn, 1):.4f}", fps=f"{n / max(time.monotonic() - t0, 1e-9):.0f}")
+        bar.close()
         s, n = dist.all_sum([s, n])
         dist.check_in_sync(model)
         secs = time.monotonic() - t0
