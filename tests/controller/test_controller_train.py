@@ -171,20 +171,3 @@ def test_batch_preparation_matches_plain_normalization_and_jitter_is_bounded():
     torch.testing.assert_close(unit[..., 0, :, :], unit[..., 1, :, :], rtol=1e-4, atol=1e-4)  # grayscale
     jit = prepare_batch(frames, color_matrix(3, gen, 0.4, 0.4, 0.4, 0.1, 0.0))
     assert not torch.allclose(jit, normalize(to_unit(frames)), atol=1e-2)
-
-
-def test_batch_preparation_matches_plain_normalization_and_jitter_is_bounded():
-    from controller.preprocess import _HI, _LO, color_matrix, normalize, prepare_batch, to_unit
-
-    frames = torch.randint(0, 256, (3, 4, 8, 8, 3), dtype=torch.uint8)
-    torch.testing.assert_close(prepare_batch(frames), normalize(to_unit(frames)), rtol=1e-5, atol=1e-5)
-    gen = torch.Generator().manual_seed(0)
-    same = prepare_batch(frames, color_matrix(3, gen, 0.0, 0.0, 0.0, 0.0, 0.0))
-    torch.testing.assert_close(same, normalize(to_unit(frames)), rtol=1e-5, atol=1e-5)
-    gray = prepare_batch(frames, color_matrix(3, gen, 0.4, 0.4, 0.4, 0.1, 1.0))
-    assert torch.all(gray >= _LO.view(3, 1, 1) - 1e-6) and torch.all(gray <= _HI.view(3, 1, 1) + 1e-6)
-    std = torch.tensor([0.229, 0.224, 0.225]).view(3, 1, 1)
-    unit = gray * std + torch.tensor([0.485, 0.456, 0.406]).view(3, 1, 1)
-    torch.testing.assert_close(unit[..., 0, :, :], unit[..., 1, :, :], rtol=1e-4, atol=1e-4)  # grayscale
-    jit = prepare_batch(frames, color_matrix(3, gen, 0.4, 0.4, 0.4, 0.1, 0.0))
-    assert not torch.allclose(jit, normalize(to_unit(frames)), atol=1e-2)
