@@ -64,6 +64,7 @@ class LocalizerConfig:
     # fixes
     gate_chi2: float = 13.8
     gate_min_support: float = 0.01
+    surprise_support: float = 0.5
     fix_outlier_prob: float = 0.05
     max_fix_sigma_m: float = 50.0
     max_fix_off_map_m: float = 25.0
@@ -137,6 +138,7 @@ class LocalizerConfig:
         _fraction("resample_ess_frac", self.resample_ess_frac, closed_low=False)
         _fraction("lost_map_likelihood", self.lost_map_likelihood)
         _fraction("gate_min_support", self.gate_min_support)
+        _fraction("surprise_support", self.surprise_support)
         _fraction("inject_fraction", self.inject_fraction, closed_low=False)
         _fraction("inject_weight", self.inject_weight, closed_low=False)
         _fraction("reseed_uniform_yaw", self.reseed_uniform_yaw)
