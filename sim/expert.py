@@ -83,6 +83,45 @@ class Expert:
         return np.array([v, w])
 
 
+def predicted_clearance(env, action, horizon_s: float = 0.4) -> tuple[float, float]:
+    """(object, wall) clearance of the footprint after `horizon_s` at a constant command."""
+    import shapely
+
+    from sim.geometry import footprint, rect_point_distance
+
+    s = env.session
+    c = s.config.spot
+    x, y, yaw, level = s.pose()
+    v, w = float(action[0]), float(action[1])
+    mid = yaw + 0.5 * w * horizon_s
+    x2, y2, yaw2 = x + v * horizon_s * math.cos(mid), y + v * horizon_s * math.sin(mid), yaw + w * horizon_s
+    foot = footprint(x2, y2, yaw2, c.length_m, c.width_m)
+    wall = float(shapely.distance(s._areas[level][2], foot))
+    objs = [o for o in s.objects.values() if o[4] and o[2] == level]
+    obj = np.inf
+    if objs:
+        a = np.array([o[:4] for o in objs], float)
+        obj = float(np.min(rect_point_distance(x2, y2, yaw2, c.length_m, c.width_m, a[:, 0], a[:, 1]) - a[:, 3]))
+    return obj, wall
+
+
+def turn_in_place(env, w: float) -> np.ndarray:
+    """Turn in place unless the footprint's corners would swing into a wall or an object; then turn on a
+    short arc forward or backward instead (the first that keeps the margins; else the best of them)."""
+    cfg = env.session.config
+    need_obj, need_wall = cfg.collision_distance_m + 0.03, cfg.wall_collision_distance_m + 0.03
+
+    def margin(a):
+        o, wall = predicted_clearance(env, a)
+        return min(o - need_obj, wall - need_wall)
+
+    candidates = [np.array(c) for c in ((0.0, w), (0.15, w), (0.25, w / 2), (-0.15, w), (0.2, 0.0), (-0.15, 0.0))]
+    for c in candidates:
+        if margin(c) > 0:
+            return c
+    return max(candidates, key=margin)
+
+
 class RouteExpert(Expert):
     """For blindspot, loop and corridor: follow the route, swerve around baskets it knows are there."""
 
@@ -152,7 +191,9 @@ def _normal(d: np.ndarray) -> np.ndarray:
 
 
 class PedestrianExpert(Expert):
-    """Sees the adversary and where it is heading; passes it on the side with more room, slowing when close."""
+    """Sees the adversary and where it is heading; passes it on the side with more room, slowing when close.
+
+    Near a wall it turns on a short arc instead of in place (the corners would swing into the wall)."""
 
     def __init__(self, config: ExpertConfig | None = None) -> None:
         super().__init__(config)
@@ -194,7 +235,7 @@ class PedestrianExpert(Expert):
             elif gap > 0.5:
                 act[0] = min(act[0], 0.2)
             else:
-                act = np.array([0.0, 0.8 * side])  # turn toward the free side in place
+                act = turn_in_place(env, 0.8 * side)  # turn toward the free side
             return act
         # passing or passed: hold the line, drift back to the centre once clear
         self.side = 0.0
