@@ -205,3 +205,32 @@ def evaluate_expert(
     finally:
         env.close()
     return out
+
+
+def evaluate_policy(
+    task: str, policy: Learner, trials: int, *, seed: int = 0, scenario=None, progress: bool = False, **overrides
+) -> list[TrialResult]:
+    """Run a policy (obs -> [velocity, yaw_rate]; optional `reset()` per trial) for `trials` seeded trials
+    of `task` with rendering on, and return their results (SR/CR with `sim.metrics`)."""
+    from sim.env import make_env
+
+    env = make_env(task, scenario=scenario, render=True, **overrides)
+    out = []
+    it = range(trials)
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(it, desc=f"policy {task}", unit="trial")
+    try:
+        for i in it:
+            obs, _ = env.reset(seed=seed + i)
+            if hasattr(policy, "reset"):
+                policy.reset()
+            while True:
+                obs, _, term, trunc, info = env.step(np.asarray(policy(obs), float))
+                if term or trunc:
+                    out.append(info["result"])
+                    break
+    finally:
+        env.close()
+    return out

@@ -45,3 +45,19 @@ def test_hg_dagger_expert_takes_over_a_bad_learner():
         assert res.steps_done == res.n_steps  # the corrections kept the trial collision-free
     finally:
         env.close()
+
+
+def test_evaluate_policy_scores_a_blind_policy():
+    from sim.collect import evaluate_policy
+    from sim.metrics import success_rate
+
+    res = evaluate_policy(
+        "blindspot",
+        lambda obs: np.array([0.8, 0.0]),
+        2,
+        basket_lateral_m=0.0,
+        n_baskets=2,
+        corridor_length_m=12.0,
+        camera={"width": 32, "height": 32},
+    )
+    assert success_rate(res) == 0.0 and all(r.steps_done == 0 and r.n_steps == 2 for r in res)
