@@ -177,9 +177,16 @@ class SupervisorNode(NodeAdapter):
         self.pub_state.put(state)
 
     def close(self) -> None:
-        """Stop the robot first, then the loop and the subscriptions."""
+        """Stop the robot first, then the loop and the subscriptions; the last messages say so."""
         with self.lock:
             self.core.stop_robot()
-        super().close()
+            self.closed = True
+        for t in self._tickers:
+            t.stop()
         with self.lock, contextlib.suppress(Exception):
             self.core.stop_robot()
+            self.core.gate.fault("shutdown", "the stack is shutting down")
+            out, state = self.core.tick(time.monotonic(), time.time())
+            self.pub_safe.put(out)
+            self.pub_state.put(state)
+        super().close()
