@@ -118,76 +118,113 @@ def read_key(timeout_s: float) -> str | None:
     return sys.stdin.read(1) if ready else None
 
 
+class TeleopSession:
+    """Teleop on a bus without a terminal: `key(ch)` and `tick()` (call at `rate_hz`); `close()` stops.
+
+    While an episode is being recorded, every camera frame becomes a step: the frame, the
+    intention (typed or the planner's), the operator's command (`actions`), the supervisor's
+    `cmd/safe` (`executed`) and the pose estimate.
+    """
+
+    def __init__(self, bus: Bus, config: TeleopConfig | None = None, record_dir: str | None = None) -> None:
+        self.bus, self.core = bus, TeleopCore(config)
+        self.pub = bus.publisher(bus.keys.cmd(SOURCE))
+        self.lock = threading.Lock()
+        self.writer = DemoWriter(record_dir) if record_dir else None
+        self.episode: Episode | None = None
+        self.saved: list = []
+        self.safe, self.pose, self.state = (0.0, 0.0), (math.nan,) * 4, ""
+        k = bus.keys
+        bus.subscribe(k.camera_rgb, m.Frame, self._on_frame)
+        bus.subscribe(k.intention, m.Intention, self._on_intention)
+        bus.subscribe(k.cmd_safe, m.SafeCommand, self._on_safe)
+        bus.subscribe(k.pose, m.PoseEstimate, self._on_pose)
+        bus.subscribe(k.supervisor_state, m.SupervisorState, self._on_state)
+
+    def _on_frame(self, msg: m.Frame) -> None:
+        with self.lock:
+            if self.episode is not None and self.writer is not None:
+                self.writer.add_step(self.episode, msg.image, self.core.mode, self.core.command(time.monotonic()),
+                                     self.safe, self.pose, msg.stamp)
+
+    def _on_intention(self, msg: m.Intention) -> None:
+        self.core.planner_mode = msg.mode
+
+    def _on_safe(self, msg: m.SafeCommand) -> None:
+        self.safe = (msg.velocity, msg.yaw_rate)
+
+    def _on_pose(self, msg: m.PoseEstimate) -> None:
+        self.pose = (msg.x, msg.y, msg.yaw, msg.level)
+
+    def _on_state(self, msg: m.SupervisorState) -> None:
+        self.state = f"{msg.state}: {msg.reason}"
+
+    @property
+    def recording(self) -> bool:
+        return self.episode is not None
+
+    def key(self, ch: str) -> None:
+        with self.lock:
+            self.core.key(ch.lower(), time.monotonic())
+        if self.core.estop:
+            self.core.estop = False
+            with contextlib.suppress(Exception):
+                self.bus.query(self.bus.keys.supervisor_control, {"action": "estop"}, timeout_s=0.5)
+        if self.core.toggle_record:
+            self.core.toggle_record = False
+            if self.writer is None:
+                log.warning("teleop: not recording (start with --record DIR)")
+            else:
+                self._toggle()
+
+    def _toggle(self) -> None:
+        with self.lock:
+            if self.episode is None:
+                self.episode = Episode()
+                return
+            ep, self.episode = self.episode, None
+        path = self.writer.write(ep)
+        if path is not None:
+            self.saved.append(path)
+
+    def tick(self) -> tuple[float, float]:
+        """Publish the current command; returns it."""
+        with self.lock:
+            v, w = self.core.command(time.monotonic())
+        self.pub.put(m.Command(time.time(), 0, SOURCE, v, w))
+        return v, w
+
+    def close(self) -> None:
+        """Zero commands, and the open episode written."""
+        for _ in range(3):
+            self.pub.put(m.Command(time.time(), 0, SOURCE, 0.0, 0.0))
+        if self.episode is not None and self.writer is not None:
+            self._toggle()
+
+
 def run_teleop(bus: Bus, config: TeleopConfig | None = None, record_dir: str | None = None,
                rate_hz: float = 15.0) -> int:
-    """The interactive loop; returns when the user quits."""
-    core = TeleopCore(config)
-    pub = bus.publisher(bus.keys.cmd(SOURCE))
-    lock = threading.Lock()
-    writer = DemoWriter(record_dir) if record_dir else None
-    episode: Episode | None = None
-    latest = {"safe": (0.0, 0.0), "pose": (math.nan,) * 4, "state": ""}
-
-    def on_frame(msg: m.Frame) -> None:
-        with lock:
-            if episode is not None and writer is not None:
-                writer.add_step(episode, msg.image, core.mode, core.command(time.monotonic()), latest["safe"],
-                                latest["pose"], msg.stamp)
-
-    def on_intention(msg: m.Intention) -> None:
-        core.planner_mode = msg.mode
-
-    def on_safe(msg: m.SafeCommand) -> None:
-        latest["safe"] = (msg.velocity, msg.yaw_rate)
-
-    def on_pose(msg: m.PoseEstimate) -> None:
-        latest["pose"] = (msg.x, msg.y, msg.yaw, msg.level)
-
-    def on_state(msg: m.SupervisorState) -> None:
-        latest["state"] = f"{msg.state}: {msg.reason}"
-
-    bus.subscribe(bus.keys.camera_rgb, m.Frame, on_frame)
-    bus.subscribe(bus.keys.intention, m.Intention, on_intention)
-    bus.subscribe(bus.keys.cmd_safe, m.SafeCommand, on_safe)
-    bus.subscribe(bus.keys.pose, m.PoseEstimate, on_pose)
-    bus.subscribe(bus.keys.supervisor_state, m.SupervisorState, on_state)
+    """The interactive terminal loop; returns when the user quits."""
+    session = TeleopSession(bus, config, record_dir)
     print(__doc__.split("\n\n")[1], file=sys.stderr)
     period = 1.0 / rate_hz
     next_t = time.monotonic()
     with raw_terminal():
         try:
-            while not core.quit:
+            while not session.core.quit:
                 ch = read_key(max(0.0, next_t - time.monotonic()))
-                now = time.monotonic()
                 if ch is not None:
-                    with lock:
-                        core.key(ch.lower(), now)
-                if core.estop:
-                    core.estop = False
-                    with contextlib.suppress(Exception):
-                        bus.query(bus.keys.supervisor_control, {"action": "estop"}, timeout_s=0.5)
-                if core.toggle_record and writer is not None:
-                    core.toggle_record = False
-                    with lock:
-                        if episode is None:
-                            episode = Episode()
-                        else:
-                            path = writer.write(episode)
-                            episode = None
-                            print(f"\r\nsaved {path}", file=sys.stderr)
+                    session.key(ch)
+                now = time.monotonic()
                 if now >= next_t:
-                    v, w = core.command(now)
-                    pub.put(m.Command(time.time(), 0, SOURCE, v, w))
-                    rec = " REC" if episode is not None else ""
-                    print(f"\rv {v:+.2f} m/s  w {w:+.2f} rad/s  mode {core.mode.label:<13}{rec} "
-                          f"| {latest['state'][:50]:<50}", end="", file=sys.stderr)
-                    next_t += period
-                    if now > next_t:
-                        next_t = now + period
+                    v, w = session.tick()
+                    rec = " REC" if session.recording else ""
+                    print(f"\rv {v:+.2f} m/s  w {w:+.2f} rad/s  mode {session.core.mode.label:<13}{rec} "
+                          f"| {session.state[:50]:<50}", end="", file=sys.stderr)
+                    next_t = max(next_t + period, now)
         finally:
-            for _ in range(3):
-                pub.put(m.Command(time.time(), 0, SOURCE, 0.0, 0.0))
-            if episode is not None and writer is not None:
-                writer.write(episode)
+            session.close()
+            for path in session.saved:
+                print(f"\nsaved {path}", file=sys.stderr)
             print(file=sys.stderr)
     return 0

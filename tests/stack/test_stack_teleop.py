@@ -48,8 +48,15 @@ def test_demo_writer_follows_the_dataset_format(tmp_path):
     ep = Episode()
     rng = np.random.default_rng(0)
     for t in range(5):
-        w.add_step(ep, rng.integers(0, 255, (60, 80, 3), dtype=np.uint8), Mode.TURN_LEFT, (0.5, 0.2),
-                   (0.4, 0.2), (1.0, 2.0, 0.1, 1.0), 0.1 * t)
+        w.add_step(
+            ep,
+            rng.integers(0, 255, (60, 80, 3), dtype=np.uint8),
+            Mode.TURN_LEFT,
+            (0.5, 0.2),
+            (0.4, 0.2),
+            (1.0, 2.0, 0.1, 1.0),
+            0.1 * t,
+        )
     path = w.write(ep)
     assert path.name == "episode_000000.npz"
     meta = json.loads((tmp_path / "ds" / "dataset.json").read_text())
@@ -64,3 +71,32 @@ def test_demo_writer_follows_the_dataset_format(tmp_path):
         assert z["time"].dtype == np.float64 and z["expert_driving"].all()
     assert DemoWriter(tmp_path / "ds").next_index == 1  # appends after the last listed episode
     assert w.write(Episode()) is None
+
+
+def test_teleop_session_drives_over_the_controller_and_records(harness, fakes, tmp_path):
+    import time
+
+    from stack.teleop import TeleopSession
+
+    h = harness
+    h.bus.query(h.bus.keys.goal, {"place": "COM2-204"})
+    assert fakes.wait_until(h.robot.moving, 3.0)
+    s = TeleopSession(h.bus, TeleopConfig(hold_s=2.0), record_dir=str(tmp_path / "demos"))
+    time.sleep(0.2)
+    s.key("3")  # intention typed by the operator: turn-right
+    s.key("r")
+    for ch in ("s", "s", "a"):
+        s.key(ch)
+    for _ in range(15):
+        s.tick()
+        time.sleep(1 / 15)
+    assert h.gate.state.state.value == "teleop"
+    assert h.robot.log[-1][1] < 0 and h.robot.log[-1][2] > 0  # backing up and turning left, as keyed
+    s.key("r")
+    assert len(s.saved) == 1
+    with np.load(s.saved[0]) as z:
+        assert len(z["frames"]) >= 5
+        assert set(z["modes"]) == {int(Mode.TURN_RIGHT)}
+        assert np.allclose(z["actions"][-1], (-0.4, 0.3))
+        assert (z["executed"][:, 0] <= 0.5 + 1e-6).all()
+    s.close()
