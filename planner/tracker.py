@@ -86,6 +86,16 @@ class PoseInput:
     sigma_m: float = 0.0
     stamp: float = 0.0
 
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.x) and math.isfinite(self.y)):
+            raise ValueError(f"PoseInput.x and .y must be finite, got ({self.x!r}, {self.y!r})")
+        if self.yaw is not None and not math.isfinite(self.yaw):
+            raise ValueError(f"PoseInput.yaw must be finite or None, got {self.yaw!r}")
+        if self.level is not None and not math.isfinite(self.level):
+            raise ValueError(f"PoseInput.level must be finite or None, got {self.level!r}")
+        if not (math.isfinite(self.sigma_m) and self.sigma_m >= 0):
+            raise ValueError(f"PoseInput.sigma_m must be a finite number >= 0, got {self.sigma_m!r}")
+
 
 @dataclass(frozen=True, slots=True)
 class RouteStatus:

@@ -228,3 +228,18 @@ def test_tracker_config_is_validated():
         TrackerConfig(turn_lead_m=-1)
     with pytest.raises(ValueError, match=r"replan_after must be an int >= 1"):
         TrackerConfig(replan_after=0)
+
+
+def test_unknown_level_and_yaw(campus, planner, trace):
+    route = planner.plan("COM1 Lobby", "Bus Stop COM2")
+    poses = [PoseInput(p.x, p.y, None, None, p.sigma_m, p.stamp) for _, p in trace(route, seed=11)]
+    tracker = RouteTracker(campus, route, planner=planner)
+    modes = [tracker.update(p).mode for p in poses]
+    assert compress(modes) == [F, R, F, L, F, R, F] and tracker.replans == 0
+
+
+def test_pose_input_is_validated():
+    with pytest.raises(ValueError, match=r"PoseInput.x and .y must be finite, got \(nan, 1.0\)"):
+        PoseInput(float("nan"), 1.0, 0.0, 1.0)
+    with pytest.raises(ValueError, match=r"PoseInput.sigma_m must be a finite number >= 0, got -1"):
+        PoseInput(0.0, 1.0, 0.0, 1.0, -1)
