@@ -202,3 +202,74 @@ def test_credentials_never_logged(emulator, creds, caplog):
     assert "GetAuthToken" in caplog.text  # the SDK did log the auth exchange, redacted
     for token in emulator.robot._tokens:
         assert token not in caplog.text
+
+
+def test_every_reply_copies_the_request_header(emulator):
+    from bosdyn.api import (
+        directory_pb2,
+        directory_service_pb2_grpc,
+        estop_pb2,
+        estop_service_pb2_grpc,
+        header_pb2,
+        image_pb2,
+        image_service_pb2_grpc,
+        lease_pb2,
+        lease_service_pb2_grpc,
+        power_pb2,
+        power_service_pb2_grpc,
+        robot_command_pb2,
+        robot_command_service_pb2_grpc,
+        robot_id_pb2,
+        robot_id_service_pb2_grpc,
+        robot_state_pb2,
+        robot_state_service_pb2_grpc,
+    )
+
+    robot = _sdk_robot(emulator)
+    robot.authenticate("op", "secret-pw")
+    calls = [
+        (
+            "directory",
+            directory_service_pb2_grpc.DirectoryServiceStub,
+            "ListServiceEntries",
+            directory_pb2.ListServiceEntriesRequest(),
+        ),
+        ("robot-id", robot_id_service_pb2_grpc.RobotIdServiceStub, "GetRobotId", robot_id_pb2.RobotIdRequest()),
+        ("estop", estop_service_pb2_grpc.EstopServiceStub, "GetEstopConfig", estop_pb2.GetEstopConfigRequest()),
+        (
+            "estop",
+            estop_service_pb2_grpc.EstopServiceStub,
+            "GetEstopSystemStatus",
+            estop_pb2.GetEstopSystemStatusRequest(),
+        ),
+        (
+            "lease",
+            lease_service_pb2_grpc.LeaseServiceStub,
+            "AcquireLease",
+            lease_pb2.AcquireLeaseRequest(resource="body"),
+        ),
+        ("power", power_service_pb2_grpc.PowerServiceStub, "PowerCommand", power_pb2.PowerCommandRequest()),
+        (
+            "robot-state",
+            robot_state_service_pb2_grpc.RobotStateServiceStub,
+            "GetRobotState",
+            robot_state_pb2.RobotStateRequest(),
+        ),
+        (
+            "robot-command",
+            robot_command_service_pb2_grpc.RobotCommandServiceStub,
+            "RobotCommandFeedback",
+            robot_command_pb2.RobotCommandFeedbackRequest(robot_command_id=1),
+        ),
+        ("image", image_service_pb2_grpc.ImageServiceStub, "ListImageSources", image_pb2.ListImageSourcesRequest()),
+    ]
+    robot.sync_with_directory()
+    for i, (service, stub_cls, method, request) in enumerate(calls):
+        request.header.client_name = f"header-test-{i}"
+        request.header.request_timestamp.FromNanoseconds(1_000_000_000 + i)
+        reply = getattr(stub_cls(robot.ensure_channel(service)), method)(request, timeout=5)
+        assert reply.header.request_header == request.header, method
+        assert reply.header.error.code == header_pb2.CommonError.CODE_OK, method
+        assert (
+            reply.header.response_timestamp.ToNanoseconds() >= reply.header.request_received_timestamp.ToNanoseconds()
+        )
