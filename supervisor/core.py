@@ -245,8 +245,9 @@ class Supervisor:
         """A pose estimate with localization `confidence` in [0, 1] arrived at `now`; True if accepted."""
         if not _finite(confidence, now) or not 0.0 <= confidence <= 1.0:
             return self._reject("poses_rejected", f"pose with invalid confidence/time ({confidence!r}, {now!r})")
-        self._last_pose = float(now) if self._last_pose is None else max(self._last_pose, float(now))
-        self._confidence = float(confidence)
+        if self._last_pose is None or now >= self._last_pose:  # an older estimate does not overwrite a newer one
+            self._last_pose = float(now)
+            self._confidence = float(confidence)
         self._counters["poses"] += 1
         return True
 

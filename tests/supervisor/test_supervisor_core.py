@@ -277,6 +277,18 @@ def test_low_confidence_slows_then_stops():
     assert cmd.is_stop and "confidence" in st.reason
 
 
+def test_older_pose_does_not_overwrite_confidence():
+    sup = Supervisor()
+    drive(sup, 1.0, 0.0, 0.0, 1.0)
+    t = 1.05
+    sup.on_frame(t)
+    sup.on_pose(0.9, t)
+    sup.on_pose(0.05, t - 0.5)  # a late, older estimate
+    sup.on_command("controller", 1.0, 0.0, t, t)
+    cmd, st = sup.tick(t)
+    assert st.state == Status.ACTIVE and cmd.velocity > 0
+
+
 def test_invalid_pose_and_frame_rejected():
     sup = Supervisor()
     assert not sup.on_pose(1.5, 0.0)
