@@ -213,9 +213,10 @@ def _release_gl_context() -> None:
 class MapWorld:
     """A map session as the sim backend's world: `advance` also runs the automatic elevators."""
 
-    def __init__(self, session) -> None:
+    def __init__(self, session, release_gl: bool = True) -> None:
         self.session = session
-        _release_gl_context()  # frames are rendered on the camera thread, not on this one
+        if release_gl:
+            _release_gl_context()  # frames are rendered on the camera thread, not on this one
 
 
     def apply_command(self, velocity: float, yaw_rate: float) -> None:
