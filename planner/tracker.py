@@ -14,7 +14,7 @@ import logging
 import math
 from dataclasses import dataclass
 
-from maps import CampusMap, format_level
+from maps import CampusMap, MapError, format_level
 from planner.errors import PlanError
 from planner.planner import Planner, PlannerConfig
 from planner.route import Maneuver, Route
@@ -329,11 +329,14 @@ class RouteTracker:
         return ""
 
     def _replan(self, p: PoseInput, why: str) -> RouteStatus:
-        origin = (p.x, p.y) if p.level is None else (p.x, p.y, p.level)
+        if p.level is None:
+            origin: tuple = (p.x, p.y)
+        else:  # the map level nearest to the estimate (an estimate may sit between levels)
+            origin = (p.x, p.y, min(self.map.levels, key=lambda lv: abs(lv - p.level)))
         try:
             new = self.planner.plan(origin, self.route.destination, avoid_stairs=self.route.avoid_stairs,
                                     heading=p.yaw)  # fmt: skip
-        except PlanError as err:
+        except (PlanError, MapError) as err:
             self._cooldown = 5
             self._replan_error = str(err)
             log.warning("replan failed: %s", err)

@@ -243,3 +243,13 @@ def test_pose_input_is_validated():
         PoseInput(float("nan"), 1.0, 0.0, 1.0)
     with pytest.raises(ValueError, match=r"PoseInput.sigma_m must be a finite number >= 0, got -1"):
         PoseInput(0.0, 1.0, 0.0, 1.0, -1)
+
+
+def test_replan_from_a_level_between_levels(campus, planner):
+    route = planner.plan("COM1 Lobby", "Vision Lab", avoid_stairs=True)
+    tracker = RouteTracker(campus, route, planner=planner)
+    x, y = route.point_at(10.0)
+    tracker.update(PoseInput(x, y, 0.0, 1.0))
+    for _ in range(3):  # 8 m off the corridor, level estimate 1.4: replans from level 1
+        st = tracker.update(PoseInput(x, y + 8.0, 0.0, 1.4))
+    assert st.replans == 1 and tracker.route.origin.level == 1.0
