@@ -104,4 +104,5 @@ def run_bench(quick: bool = False) -> dict:
     out.update(bench_collect(episodes=2 if quick else 6, workers=2))
     out["collect_speedup_2_workers"] = out["collect_frames_per_s"] / base["collect_frames_per_s"]
     out["target_frames_per_s"] = 200
+    out["loadavg_1min_after"] = os.getloadavg()[0]
     return out

@@ -66,8 +66,8 @@ class Lighting:
     def preset(name: str, jitter: float = 0.0, rng: np.random.Generator | None = None) -> Lighting:
         """A named preset (day, dim, night), optionally with relative intensity jitter."""
         if name == "day":
-            sun = (((0.35, 0.55, -0.75), 0.35), ((-0.35, -0.55, -0.75), 0.3), ((0.6, -0.2, -0.7), 0.15))
-            lit = Lighting("day", 0.42, 0.4, sun, (1.0, 0.98, 0.94))
+            sun = (((0.35, 0.55, -0.75), 0.4), ((-0.45, -0.5, -0.75), 0.35))  # 2 lights: a 3rd costs ~40 %
+            lit = Lighting("day", 0.45, 0.4, sun, (1.0, 0.98, 0.94))
         elif name == "dim":
             lit = Lighting(
                 "dim", 0.22, 0.25, (((0.35, 0.55, -0.75), 0.18), ((-0.35, -0.55, -0.75), 0.12)), (1.0, 0.9, 0.75)
