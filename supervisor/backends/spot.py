@@ -83,6 +83,8 @@ class SpotBackend(RobotBackend):
 
     def __init__(self, config: SpotConfig | None = None, **kwargs) -> None:
         super().__init__()
+        if config is not None and kwargs:
+            raise ValueError(f"SpotBackend: pass a SpotConfig or keyword settings, not both ({sorted(kwargs)})")
         self.config = config or SpotConfig(**kwargs)
         self.robot = None
         self._cmd = None
@@ -105,6 +107,8 @@ class SpotBackend(RobotBackend):
     # ------------------------------------------------------------ connect
     def connect(self) -> None:
         """Authenticate, time-sync, E-Stop, lease, power on and stand; BackendError saying which step failed."""
+        if self._connected:
+            return
         import bosdyn.client
 
         SdkError = _sdk_errors()
@@ -412,9 +416,11 @@ class SpotBackend(RobotBackend):
             self._realsense = None
         if self.robot is not None and self._connected:
             self.stop()
-            if self.config.power_off_on_close:
+            with self._faults_lock:
+                unreachable = "link" in self._faults
+            if self.config.power_off_on_close and not unreachable:
                 try:
-                    self.robot.power_off(cut_immediately=False, timeout_sec=20)
+                    self.robot.power_off(cut_immediately=False, timeout_sec=20, timeout=2.0)
                 except SdkError as err:
                     log.warning("spot backend: power off failed: %s", type(err).__name__)
         self._shutdown_keepalives()
