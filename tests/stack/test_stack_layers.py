@@ -88,3 +88,21 @@ def test_localization_core_with_the_particle_filter(campus):
     assert 0.0 <= est.confidence <= 1.0 and len(est.covariance) == 9
     m.decode(m.PoseEstimate, m.encode(est).payload)
     assert np.isfinite(est.covariance).all()
+
+
+def test_elevator_intentions_drive_the_localizers_level_change(campus, fakes):
+    core = _planner_core(campus)
+    start = next(p for p in campus.places if p.name == "COM1 Lobby")
+    node = campus.graph.nodes[start.node]
+    core.on_pose(m.PoseEstimate(time.time(), 0, node["x"], node["y"], 0.0, node["level"]))
+    core.set_goal("COM1-02-04")
+    loc = fakes.FakeLocalizer()
+    lcore = LocalizationCore(loc, campus)
+    levels = []
+    for x, y, level in _densify(core.route.polyline, 0.5):
+        out = core.on_pose(m.PoseEstimate(time.time(), 0, x, y, 0.0, level, (0.04, 0, 0, 0, 0.04, 0, 0, 0, 0.01)))
+        lcore.on_intention(out)
+        levels.append((out.mode, loc.level, getattr(loc, "level_target", None)))
+    assert any(mode == Mode.TAKE_ELEVATOR for mode, _, _ in levels)
+    assert any(target == 2.0 for _, _, target in levels), "the ride to level 2 was never begun"
+    assert loc.level == 2.0, "the ride never ended on level 2"
