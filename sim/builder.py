@@ -80,6 +80,7 @@ class _Builder:
         self.wb = self.spec.worldbody
         self.n_geoms = 0
         self.group = 0  # the group of static geoms being added
+        self._legs: list[str] = []
         self._materials: dict[str, str] = {}
 
     # --- materials -------------------------------------------------------------------------
@@ -237,6 +238,11 @@ class _Builder:
         if o.kind == "pedestrian":
             body = self.wb.add_body(name=o.name, mocap=True, pos=[o.x, o.y, z0], quat=_quat_yaw(o.yaw))
             self.person(body, o.height_m, rgba, rgba2)
+            s = o.height_m / 1.75
+            for side in ("l", "r"):  # legs: separate bodies hinged at the hip, swung while walking
+                leg = self.wb.add_body(name=f"{o.name}_leg_{side}", mocap=True, pos=[o.x, o.y, z0 + 0.85 * s])
+                self.geom(leg, "capsule", (0.07 * s,), None, fromto=(0, 0, 0, 0, 0, -0.77 * s), rgba=rgba2)
+                self._legs.append(f"{o.name}_leg_{side}")
             return o.name
         parent = self.wb
         pos0 = (0.0, 0.0, 0.0)
@@ -296,8 +302,6 @@ class _Builder:
         s = height / 1.75
         skin = (0.85, 0.68, 0.55, 1.0)
         for side in (-1, 1):
-            y = 0.1 * side * s
-            self.geom(body, "capsule", (0.07 * s,), None, fromto=(0, y, 0.08 * s, 0, y, 0.85 * s), rgba=pants)
             self.geom(
                 body,
                 "capsule",
@@ -407,6 +411,7 @@ def build_world(world: World, spot: SpotConfig | None = None, camera: CameraConf
         dynamic += b.elevator(e)
     b.spot(spot, camera)
     dynamic.append("spot")
+    dynamic += b._legs
     model = b.spec.compile()
     data = mujoco.MjData(model)
     mocap = {name: int(model.body(name).mocapid[0]) for name in dynamic}

@@ -64,6 +64,7 @@ class SimSession:
             area = world.full_walkable(level)
             self._areas[level] = (area, prep(area), area.boundary)
         self._clearance: Clearance | None = None
+        self._gait: dict[str, float] = {}
         self._owns_renderer = False
         self.renderer = None
         if render:
@@ -175,10 +176,32 @@ class SimSession:
     def move_object(self, name: str, x: float, y: float, yaw: float = 0.0) -> None:
         """Move a dynamic object (a pedestrian) on its level."""
         obj = self.objects[name]
+        moved = math.hypot(float(x) - obj[0], float(y) - obj[1])
         obj[0], obj[1] = float(x), float(y)
         self._clearance = None
+        z = self.world.level_z(obj[2])
         if name in self.built.mocap:
-            self.built.set_mocap(name, x, y, self.world.level_z(obj[2]), yaw)
+            self.built.set_mocap(name, x, y, z, yaw)
+        if f"{name}_leg_l" in self.built.mocap:
+            self._swing_legs(name, x, y, z, yaw, moved)
+
+    def _swing_legs(self, name: str, x: float, y: float, z: float, yaw: float, moved: float) -> None:
+        """Walking animation: legs swing about the hip with the distance walked (a stride of ~0.7 m)."""
+        height = next(o.height_m for o in self.world.obstacles if o.name == name)
+        s = height / 1.75
+        phase = self._gait.get(name, 0.0) + moved / 0.7 * 2 * math.pi
+        amp = 0.35 if moved > 1e-4 else 0.0
+        self._gait[name] = phase
+        c, sn = math.cos(yaw), math.sin(yaw)
+        for side, sign in (("l", 1.0), ("r", -1.0)):
+            hx, hy = x - sn * 0.1 * s * sign, y + c * 0.1 * s * sign
+            swing = amp * math.sin(phase) * sign
+            i = self.built.mocap[f"{name}_leg_{side}"]
+            self.built.data.mocap_pos[i] = (hx, hy, z + 0.85 * s)
+            # yaw about z, then swing (pitch) about the body's y axis
+            qy = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+            qp = (math.cos(swing / 2), 0.0, math.sin(swing / 2), 0.0)
+            self.built.data.mocap_quat[i] = _qmul(qy, qp)
 
     def inside_cabin(self, name: str) -> bool:
         """Whether the whole footprint is on the cabin floor of elevator `name`."""
@@ -259,6 +282,17 @@ class SimSession:
         if self._owns_renderer and self.renderer is not None:
             self.renderer.close()
         self.renderer = None
+
+
+def _qmul(a, b):
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return (
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    )
 
 
 def _closed(car: ElevatorCar):
