@@ -77,8 +77,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("replay", help="play a recorded run back through the nodes, or render it (--png)")
     p.add_argument("bag", metavar="FILE", help="a bag directory written by `decision-nav run`")
     p.add_argument("--png", metavar="DIR", help="render path.png and frames.png into DIR instead of playing")
+    p.add_argument("--map", metavar="FILE", help="with --png: the map drawn under the path (default the bundled "
+                                                 "map; 'none' for no map)")
     p.add_argument("--speed", type=float, default=1.0, help="playback speed factor (default 1)")
     p.add_argument("--all", action="store_true", help="republish every message, not only camera/odom/fix")
+    p.add_argument("--through", action="store_true",
+                   help="offline: run the recording through fresh supervisor (and, with --checkpoint, controller) "
+                        "cores and compare their outputs with the recorded ones")
+    p.add_argument("--checkpoint", metavar="DIR", help="with --through: the controller checkpoint to replay")
     _bus_args(p)
     p.set_defaults(func=_replay)
 
@@ -160,8 +166,23 @@ def _replay(args) -> int:
     from stack.replay import play, render
 
     if args.png:
-        for path in render(args.bag, args.png, None):
+        campus_map = None
+        if args.map != "none":
+            from maps import load_map
+
+            campus_map = load_map(args.map)
+        for path in render(args.bag, args.png, None, campus_map=campus_map):
             print(path)
+        return 0
+    if args.through:
+        from stack.replay import through_nodes
+
+        policy = None
+        if args.checkpoint:
+            from controller import Policy
+
+            policy = Policy.load(args.checkpoint, runtime="auto", threads=1)
+        print(json.dumps(through_nodes(args.bag, policy), indent=2))
         return 0
     with Bus.open(_client_bus(args), args.name, "replay") as bus:
         print(f"sent {play(bus, args.bag, args.speed, args.all)} messages")

@@ -52,8 +52,10 @@ def play(bus: Bus, path: str | Path, speed: float = 1.0, everything: bool = Fals
     return sent
 
 
-def render(path: str | Path, out_dir: str | Path, robot: str | None = None, n_frames: int = 8) -> list[Path]:
-    """Write `path.png` (top-down driven path) and `frames.png` (camera strip) under `out_dir`."""
+def render(path: str | Path, out_dir: str | Path, robot: str | None = None, n_frames: int = 8,
+           campus_map=None) -> list[Path]:
+    """Write `path.png` (top-down driven path, over the map's corridors if given) and `frames.png`
+    (camera strip) under `out_dir`."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -66,7 +68,7 @@ def render(path: str | Path, out_dir: str | Path, robot: str | None = None, n_fr
         if isinstance(msg, m.Intention):
             mode = msg.mode.label
         elif isinstance(msg, m.PoseEstimate):
-            poses.append((msg.x, msg.y, mode))
+            poses.append((msg.x, msg.y, mode, msg.level))
         elif isinstance(msg, m.Odometry):
             odoms.append((msg.x, msg.y))
         elif isinstance(msg, m.Frame):
@@ -79,11 +81,13 @@ def render(path: str | Path, out_dir: str | Path, robot: str | None = None, n_fr
     out.mkdir(parents=True, exist_ok=True)
     written = []
     fig, ax = plt.subplots(figsize=(7, 7))
+    if campus_map is not None and poses:
+        _draw_corridors(ax, campus_map, sorted({lv for _, _, _, lv in poses}), poses)
     if odoms:
         o = np.asarray(odoms)
         ax.plot(o[:, 0], o[:, 1], color="0.6", lw=1, label="odometry")
     for label, colour in COLOURS.items():
-        pts = np.asarray([(x, y) for x, y, md in poses if md == label])
+        pts = np.asarray([(x, y) for x, y, md, _ in poses if md == label])
         if len(pts):
             ax.scatter(pts[:, 0], pts[:, 1], s=4, color=colour, label=f"pose ({label})")
     ax.set_aspect("equal")
@@ -109,3 +113,81 @@ def render(path: str | Path, out_dir: str | Path, robot: str | None = None, n_fr
         plt.close(fig)
         written.append(p)
     return written
+
+
+def _draw_corridors(ax, campus_map, levels, poses, margin_m: float = 15.0) -> None:
+    """The walkable area of `levels` around the driven poses, in light grey."""
+    xs, ys = [p[0] for p in poses], [p[1] for p in poses]
+    box = (min(xs) - margin_m, min(ys) - margin_m, max(xs) + margin_m, max(ys) + margin_m)
+    from shapely.geometry import box as make_box
+
+    clip = make_box(*box)
+    for lv, shade in zip(levels, ("0.85", "0.92", "0.95")):
+        area = campus_map.corridors(lv).intersection(clip)
+        for poly in getattr(area, "geoms", [area]):
+            if poly.is_empty or not hasattr(poly, "exterior"):
+                continue
+            x, y = poly.exterior.xy
+            ax.fill(x, y, color=shade, zorder=0, lw=0)
+            for ring in poly.interiors:
+                x, y = ring.xy
+                ax.fill(x, y, color="white", zorder=0, lw=0)
+    ax.set_xlim(box[0], box[2])
+    ax.set_ylim(box[1], box[3])
+
+
+def through_nodes(path: str | Path, policy=None, robot: str | None = None) -> dict:
+    """Play a bag through fresh node cores offline, on the recorded receive times, and compare.
+
+    - the supervisor gate (the stack's configuration) sees the recorded commands, frames and poses
+      and its output is compared with the recorded `cmd/safe`;
+    - with `policy` (a `controller.Policy`), the controller core sees the recorded intentions and
+      frames and its commands are compared with the recorded `cmd/controller`.
+    Returns counts and the largest differences.
+    """
+    from stack.launch import stack_supervisor_config
+    from stack.nodes.controller import ControllerCore
+    from stack.nodes.supervisor import SupervisorCore
+    from supervisor.core import Supervisor
+
+    sup = SupervisorCore(Supervisor(stack_supervisor_config()))
+    ctl = ControllerCore(policy) if policy is not None else None
+    recorded_cmds = {}
+    replayed_cmds = {}
+    safe_rec, safe_new = [], []
+    t_first = None
+    for rec in read_bag(path, robot):
+        t = rec.t_ns * 1e-9
+        t_first = t if t_first is None else t_first
+        msg = rec.msg
+        if isinstance(msg, m.Command) and rec.key.endswith(f"/cmd/{msg.source}"):
+            if msg.source == "controller":
+                recorded_cmds[round(msg.stamp * 1e6)] = (msg.velocity, msg.yaw_rate)
+            sup.on_command(msg.source, msg, t, t)
+        elif isinstance(msg, m.Frame):
+            sup.on_frame(msg, t, t)
+            if ctl is not None:
+                out = ctl.on_frame(msg, now_wall=t)
+                if out is not None:
+                    replayed_cmds[round(msg.stamp * 1e6)] = (out.velocity, out.yaw_rate)
+        elif isinstance(msg, m.PoseEstimate):
+            sup.on_pose(msg, t, t)
+        elif isinstance(msg, m.Intention) and ctl is not None:
+            ctl.on_intention(msg, now_wall=t)
+        elif isinstance(msg, m.SafeCommand):
+            safe_rec.append((msg.velocity, msg.yaw_rate))
+            out, _ = sup.tick(t, t)
+            safe_new.append((out.velocity, out.yaw_rate))
+    if t_first is None:
+        raise RecordingError(f"{path} is empty")
+    safe_diff = [max(abs(a[0] - b[0]), abs(a[1] - b[1])) for a, b in zip(safe_rec, safe_new)]
+    result = {"safe_commands": len(safe_rec), "safe_max_diff": max(safe_diff, default=0.0),
+              "safe_moving_recorded": sum(1 for v, w in safe_rec if v or w),
+              "safe_moving_replayed": sum(1 for v, w in safe_new if v or w)}
+    if ctl is not None:
+        common = sorted(set(recorded_cmds) & set(replayed_cmds))
+        diffs = [max(abs(recorded_cmds[k][0] - replayed_cmds[k][0]), abs(recorded_cmds[k][1] - replayed_cmds[k][1]))
+                 for k in common]
+        result.update(controller_commands=len(recorded_cmds), controller_replayed=len(replayed_cmds),
+                      controller_compared=len(common), controller_max_diff=max(diffs, default=0.0))
+    return result

@@ -29,6 +29,12 @@ def test_record_render_and_play_back(harness, fakes, tmp_path):
     assert {p.name for p in pngs} == {"path.png", "frames.png"}
     assert all(p.stat().st_size > 1000 for p in pngs)
 
+    from stack.replay import through_nodes
+
+    report = through_nodes(bag, fakes.FakePolicy())
+    assert report["controller_compared"] > 5 and report["controller_max_diff"] < 1e-9
+    assert report["safe_commands"] > 5 and report["safe_moving_replayed"] > 0
+
     h.kill("camera")  # the replayed frames and odometry stand in for the camera node
     frames_before = h.gate.state.counters["frames"]
     sent = play(h.bus, bag, speed=4.0)
