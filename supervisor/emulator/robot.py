@@ -19,7 +19,7 @@ from bosdyn.api import estop_pb2, lease_pb2
 from bosdyn.client.lease import Lease
 
 from supervisor.emulator.config import EmulatorConfig
-from supervisor.emulator.estop import REQUIRED_ROLE, EstopMixin, EndpointState
+from supervisor.emulator.estop import REQUIRED_ROLE, EndpointState, EstopMixin
 from supervisor.world import Pose2D, SimWorld, read_pose
 
 log = logging.getLogger(__name__)
