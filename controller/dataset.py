@@ -273,7 +273,33 @@ def _read_episode(
         raise DatasetError(f"{path}: actions hold NaN or inf")
     if modes.min(initial=0) < 0 or modes.max(initial=0) >= len(Mode):
         raise DatasetError(f"{path}: unknown mode values {sorted(set(modes.tolist()) - set(range(len(Mode))))}")
-    return str(path), resize_uint8(frames, model_cfg.image_size), modes.astype(np.int64), actions.astype(np.float32)
+    return str(path), _resized(path, frames, model_cfg.image_size), modes.astype(np.int64), actions.astype(np.float32)
+
+
+def _resized(path: Path, frames: np.ndarray, size: int) -> np.ndarray:
+    """Frames resized to the model input, cached beside the episode as `<name>.s<size>.npy`.
+
+    Resizing (and decompressing) dominates loading; the cache makes every later training run
+    on the same data start in seconds. It is written atomically, rebuilt when older than the
+    episode or of the wrong shape, and skipped where the dataset is read-only.
+    """
+    cache = path.with_name(f"{path.stem}.s{size}.npy")
+    if cache.is_file() and cache.stat().st_mtime >= path.stat().st_mtime:
+        try:
+            cached = np.load(cache, mmap_mode="r")
+            if cached.shape == (len(frames), size, size, 3) and cached.dtype == np.uint8:
+                return np.ascontiguousarray(cached)
+        except (OSError, ValueError):
+            pass
+    out = resize_uint8(frames, size)
+    try:
+        tmp = cache.with_name(cache.name + ".tmp")
+        with open(tmp, "wb") as f:
+            np.save(f, out)
+        os.replace(tmp, cache)
+    except OSError as err:
+        log.debug("no frame cache for %s: %s", path, err)
+    return out
 
 
 def _store(eps: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]], cfg: DatasetConfig) -> FrameStore:
