@@ -9,7 +9,9 @@ through the same decode-and-filter path the supervisor uses. Per frame:
 
 - latency = command receipt - frame stamp (one wall clock: both processes are on this machine);
 - model time = the policy's `step` time in the child (reported at exit, paired by frame stamp);
-- bus overhead = latency - model time (two hops: frame out, command back, plus decode and queueing);
+- bus overhead = latency - model time (two hops: frame out, command back, plus decode and queueing),
+  also split into the frame hop (publish -> decoded at the controller) and the command hop
+  (published -> decoded at the supervisor side);
 - a deadline is missed when no command for a frame arrives within one frame period (66.7 ms),
   including frames the controller skipped because it was still busy.
 """
@@ -56,13 +58,13 @@ def _make_checkpoint(model: str, config: str, directory: str) -> str:
 
 
 def _child(args) -> int:
-    """The controller node, until stdin closes; writes {stamp_us: model_s} to args.report."""
+    """The controller node, until stdin closes; writes {stamp_us: [t_in, model_s, t_out]} to args.report."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from controller import Policy
     from stack.nodes.controller import ControllerCore, ControllerNode
 
     policy = Policy.load(args.checkpoint, runtime="auto", threads=1)
-    times: dict[int, float] = {}
+    times: dict[int, list[float]] = {}
 
     class Timed:
         def reset(self):
@@ -71,19 +73,22 @@ def _child(args) -> int:
         def step(self, frame, mode):
             t0 = time.perf_counter()
             out = policy.step(frame, mode)
-            times[current["stamp"]] = time.perf_counter() - t0
+            times[current["stamp"]][1] = time.perf_counter() - t0
             return out
 
     current = {"stamp": 0}
-    core = ControllerCore(Timed())
-    orig = core.on_frame
 
-    def on_frame(msg, now_wall=None):
-        current["stamp"] = round(msg.stamp * 1e6)
-        return orig(msg, now_wall)
-    core.on_frame = on_frame
+    class TimedCore(ControllerCore):
+        def on_frame(self, msg, now_wall=None):
+            key = round(msg.stamp * 1e6)
+            current["stamp"] = key
+            times[key] = [time.time(), 0.0, 0.0]
+            out = super().on_frame(msg, now_wall)
+            times[key][2] = time.time()
+            return out
+
     cfg = BusConfig(listen=(free_endpoint(),), connect=(args.connect,))
-    with Bus.open(cfg, ROBOT, "bench-controller") as bus, ControllerNode(bus, core):
+    with Bus.open(cfg, ROBOT, "bench-controller") as bus, ControllerNode(bus, TimedCore(Timed())):
         print("ready", flush=True)
         sys.stdin.read()  # the parent closes stdin when done
     Path(args.report).write_text(json.dumps({str(k): v for k, v in times.items()}))
@@ -136,7 +141,7 @@ def run_bench(frames: int = 300, model: str = "decision", config: str = "default
                     child.stdin.close()
                 child.wait(30)
         model_s = {int(k): v for k, v in json.loads(Path(report).read_text()).items()} if os.path.exists(report) else {}
-    lat, model_t, overhead, missed = [], [], [], 0
+    lat, model_t, overhead, hop_in, hop_out, missed = [], [], [], [], [], 0
     for s in sent:
         t = received.get(s)
         if t is None:
@@ -147,14 +152,19 @@ def run_bench(frames: int = 300, model: str = "decision", config: str = "default
         if latency > PERIOD_S:
             missed += 1
         if s in model_s:
-            model_t.append(model_s[s])
-            overhead.append(latency - model_s[s])
+            t_in, step_s, t_out = model_s[s]
+            model_t.append(step_s)
+            overhead.append(latency - step_s)
+            hop_in.append(t_in - s * 1e-6)
+            hop_out.append(t - t_out)
     return {
         "benchmark": "stack", "frames": len(sent), "commands": len(lat), "rate_hz": 15.0,
         "model": model, "config": config, "checkpoint": checkpoint or "untrained (same architecture)",
         "latency_ms": {"p50": _pct(lat, 50), "p99": _pct(lat, 99), "max": _pct(lat, 100)},
         "model_ms": {"p50": _pct(model_t, 50), "p99": _pct(model_t, 99)},
         "bus_overhead_ms": {"p50": _pct(overhead, 50), "p99": _pct(overhead, 99), "max": _pct(overhead, 100)},
+        "frame_hop_ms": {"p50": _pct(hop_in, 50), "p99": _pct(hop_in, 99)},
+        "command_hop_ms": {"p50": _pct(hop_out, 50), "p99": _pct(hop_out, 99)},
         "missed_deadline_fraction": missed / max(len(sent), 1),
         "targets": {"bus_overhead_p99_ms": 5.0, "missed_deadline_fraction": 0.05},
         "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform(),
@@ -176,6 +186,8 @@ def format_result(r: dict) -> str:
         f"  model time (apart):             p50 {f(mt['p50'])} ms, p99 {f(mt['p99'])} ms",
         f"  bus overhead:                   p50 {f(o['p50'])} ms, p99 {f(o['p99'])} ms "
         f"(target <= 5 ms: {'met' if ok_o else 'NOT met'})",
+        f"    frame hop p50 {f(r['frame_hop_ms']['p50'])} / p99 {f(r['frame_hop_ms']['p99'])} ms, "
+        f"command hop p50 {f(r['command_hop_ms']['p50'])} / p99 {f(r['command_hop_ms']['p99'])} ms",
         f"  missed 15 Hz deadlines: {100 * r['missed_deadline_fraction']:.1f} % "
         f"(target < 5 %: {'met' if ok_m else 'NOT met'})",
     ])
