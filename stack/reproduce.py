@@ -130,8 +130,10 @@ def _merge(root: Path, parts: list[Path]) -> Path:
             lines.append(json.dumps(entry))
     if meta is None:
         raise ReproduceError(f"no collected data under {root.parent}")
-    (root / "dataset.json").write_text(json.dumps(meta, indent=2))
-    (root / "manifest.jsonl").write_text("\n".join(lines) + "\n")
+    for name, text in (("dataset.json", json.dumps(meta, indent=2)), ("manifest.jsonl", "\n".join(lines) + "\n")):
+        tmp = root / f".{name}.{os.getpid()}.tmp"  # atomic: parallel trainings may merge at once
+        tmp.write_text(text)
+        os.replace(tmp, root / name)
     return root
 
 

@@ -23,14 +23,16 @@ dagger:                   # HG-DAgger for the elevator, as the paper did: a firs
 train:
   models: [decision, decision-shared-memory, decision-no-memory, decision-l1, decision-l3, cnn-lstm, mf-cnn, cnn]
   config: default         # controller model config (docs/controller.md)
-  epochs: 12
-  overrides: {}           # TrainConfig fields for every model
+  epochs: 10
+  overrides:              # TrainConfig fields for every model
+    threads: 1            # two 1-thread trainings side by side beat one 2-thread one (DESIGN.md 4)
+    dataset: {sequences_per_epoch: 300}
   per_model:              # TrainConfig fields per model (the result of the hyperparameter check)
     cnn: {batch_size: 16}
     mf-cnn: {batch_size: 16}
   hparam_check:           # short runs per model over learning-rate scales; the best scale is used
-    epochs: 2
-    base_lr_scales: [0.5, 1.0, 2.0]
+    epochs: 1             # the paper's LR rule assumes 200 epochs; short budgets need a larger LR
+    base_lr_scales: [1.0, 4.0, 16.0]
 
 eval:
   trials: 20
