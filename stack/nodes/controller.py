@@ -1,7 +1,10 @@
 """The controller node: camera frames + the planner's intention in, `Command(source="controller")` out.
 
-The core runs the policy on every frame while a fresh intention says where to
-go; with no intention (no goal, planner gone: older than `intention_timeout_s`)
+The core runs the policy while a fresh intention says where to go, at the
+rate it was trained at: on every `round(frame_hz / policy.step_hz)`-th frame
+(a policy trained at 7.5 Hz on a 15 Hz camera steps on every 2nd frame; the
+held command is re-sent, with the new frame's stamp, on the others; a mode
+change steps at once); with no intention (no goal, planner gone: older than `intention_timeout_s`)
 it publishes nothing, so the supervisor's watchdog stops the robot; once
 arrived it publishes zero commands. The policy's memory is reset when a new
 route starts.
@@ -26,12 +29,16 @@ SOURCE = "controller"
 
 @dataclass(frozen=True)
 class ControllerNodeConfig:
-    """`intention_timeout_s`: an intention older than this (wall clock) no longer drives; `source`: our identity."""
+    """`intention_timeout_s`: an intention older than this (wall clock) no longer drives; `source`: our identity;
+    `frame_hz`: the camera's frame rate (with the policy's `step_hz` it sets how often the policy steps)."""
 
     intention_timeout_s: float = 1.0
     source: str = SOURCE
+    frame_hz: float = 15.0
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.frame_hz) and self.frame_hz > 0):
+            raise ValueError(f"ControllerNodeConfig.frame_hz must be > 0, got {self.frame_hz!r}")
         if not (math.isfinite(self.intention_timeout_s) and self.intention_timeout_s > 0):
             raise ValueError(f"ControllerNodeConfig.intention_timeout_s must be > 0, got {self.intention_timeout_s!r}")
 
@@ -47,10 +54,17 @@ class ControllerCore:
         self._intention_wall: float = -math.inf
         self.steps = 0
         self.model_time_s: list[float] = []
+        step_hz = getattr(policy, "step_hz", None)
+        ok = isinstance(step_hz, int | float) and math.isfinite(step_hz) and step_hz > 0
+        self.every = max(1, round(self.config.frame_hz / step_hz)) if ok else 1
+        """The policy steps on every `every`-th driving frame (1 when the policy has no `step_hz`)."""
+        self._frames = 0
+        self._held: tuple[Mode, float, float, float, float] | None = None
 
     def on_intention(self, msg: m.Intention, now_wall: float | None = None) -> None:
         if self.intention is None or (self.intention.arrived and not msg.arrived) or msg.replans < self.intention.replans:
             self.policy.reset()
+            self._frames, self._held = 0, None
         self.intention = msg
         self._intention_wall = time.time() if now_wall is None else now_wall
 
@@ -68,6 +82,12 @@ class ControllerCore:
             return None
         if self.intention is not None and self.intention.arrived:
             return m.Command(msg.stamp, 0, self.config.source, 0.0, 0.0)
+        held = self._held
+        self._frames += 1
+        if held is not None and held[0] == mode and (self._frames - 1) % self.every != 0:
+            _, v, w, vs, ws = held  # between policy steps: the held command, stamped with this frame
+            return m.Command(msg.stamp, 0, self.config.source, v, w, vs, ws)
+        self._frames = 1
         t0 = time.perf_counter()
         out = self.policy.step(msg.image, mode)
         self.model_time_s.append(time.perf_counter() - t0)
@@ -76,6 +96,7 @@ class ControllerCore:
         self.steps += 1
         v, w = float(out.velocity), float(out.yaw_rate)
         vs, ws = float(getattr(out, "velocity_std", 0.0)), float(getattr(out, "yaw_rate_std", 0.0))
+        self._held = (mode, v, w, vs, ws)
         # stamped with the frame's time: the supervisor judges the age of what the command is based on
         return m.Command(msg.stamp, 0, self.config.source, v, w, vs, ws)
 
