@@ -14,7 +14,7 @@ import numpy as np
 from shapely.geometry import Point, box
 
 from sim.errors import SimError
-from sim.world import Appearance, ElevatorDesc, Lighting, World
+from sim.world import Appearance, ElevatorDesc, Lighting, Obstacle, World
 
 
 def _door_yaw(area, x: float, y: float, probe_m: float) -> float:
@@ -38,13 +38,15 @@ def world_from_map(
     lighting: Lighting | None = None,
     appearance: Appearance | None = None,
     inner_m: float = 2.0,
+    obstacles: tuple[Obstacle, ...] | list[Obstacle] = (),
 ) -> World:
     """A `World` from a `maps.CampusMap`.
 
     levels: the levels to build (default all); bounds: (minx, miny, maxx, maxy) metres to crop to (a
     whole campus renders slower: every wall segment is a geom). Each elevator's cabin sits behind its
     node (the node is the hall point in front of the door), the door facing along the corridor that
-    leaves the node; corridor area under the cabin is cut away.
+    leaves the node; corridor area under the cabin is cut away. obstacles: extra `Obstacle`s
+    (clutter, pedestrians with `dynamic=True`, moved with `session.move_object`) added as given.
     """
     levels = tuple(float(v) for v in (levels or campus_map.levels))
     walkable = {}
@@ -71,6 +73,7 @@ def world_from_map(
         elevators.append(ElevatorDesc(f"lift_{name}", cx, cy, yaw, served, inner_m=inner_m))
     return World(
         walkable,
+        obstacles=list(obstacles),
         elevators=elevators,
         lighting=lighting or Lighting.preset("day"),
         appearance=appearance or Appearance(),
