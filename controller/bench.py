@@ -10,6 +10,7 @@ throughput of the default `decision` (batch 36, L=35, one mode per batch).
 from __future__ import annotations
 
 import logging
+import os
 import platform
 import tempfile
 import time
@@ -176,12 +177,18 @@ def run_bench(
 ) -> list[dict[str, Any]]:
     """All records: streaming for every (model, config, runtime), then one training record."""
     steps = steps or {"paper": 50, "default": 200}
+    load0 = os.getloadavg()[0]
     jobs = [(m, c, r) for m in (models or MODELS) for c in configs for r in runtimes]
     records = []
     for m, c, r in tqdm(jobs, desc="bench controller", unit="run", disable=not progress):
-        records.append(bench_streaming(m, c, r, steps.get(c, 50), threads, overrides))
+        rec = bench_streaming(m, c, r, steps.get(c, 50), threads, overrides)
+        rec["load_avg_1min"] = round(os.getloadavg()[0], 2)
+        records.append(rec)
     if train:
-        records.append(bench_training(threads, overrides=overrides, **(train_kwargs or {})))
+        rec = bench_training(threads, overrides=overrides, **(train_kwargs or {}))
+        rec["load_avg_1min"] = round(os.getloadavg()[0], 2)
+        records.append(rec)
+    log.info("load average %.2f at start, %.2f at end", load0, os.getloadavg()[0])
     torch.set_num_threads(threads)
     return records
 
@@ -202,6 +209,16 @@ def ratios(records: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def render_markdown(records: list[dict[str, Any]], command: str) -> str:
     """A table of the records, the ratios and the conditions."""
     out = [
@@ -209,17 +226,18 @@ def render_markdown(records: list[dict[str, Any]], command: str) -> str:
         "",
         f"Command: `{command}`",
         "",
-        f"Machine: {platform.processor() or platform.machine()}, shared with other jobs (numbers are noisy; "
-        "compare ratios from the same run). torch threads / ONNX Runtime intra-op threads as listed.",
+        f"Machine: {_cpu_name()}, {os.cpu_count()} cores, shared with other jobs (numbers are noisy; "
+        "compare ratios from the same run; `load avg` is the 1-minute load average after each run). "
+        "torch threads / ONNX Runtime intra-op threads as listed.",
         "",
-        "| model | config | runtime | Hz | p50 ms | p99 ms | params M | threads |",
-        "|---|---|---|---|---|---|---|---|",
+        "| model | config | runtime | Hz | p50 ms | p99 ms | params M | threads | load avg |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in records:
         if "hz" in r:
             out.append(
                 f"| {r['model']} | {r['config']} | {r['runtime']} | {r['hz']} | {r['p50_ms']} | "
-                f"{r['p99_ms']} | {r['params_m']} | {r['threads']} |"
+                f"{r['p99_ms']} | {r['params_m']} | {r['threads']} | {r.get('load_avg_1min', '')} |"
             )
     out += ["", "Ratios (same run):", ""] + [f"- {x}" for x in ratios(records)]
     for r in records:
@@ -227,7 +245,8 @@ def render_markdown(records: list[dict[str, Any]], command: str) -> str:
             out += [
                 "",
                 f"Training (default decision, TBPTT(5, 10), batch {r['batch_size']}, L={r['seq_len']}, "
-                f"bf16 autocast {r['bf16_autocast']}, {r['threads']} thread(s)): "
+                f"bf16 autocast {r['bf16_autocast']}, {r['threads']} thread(s), load average "
+                f"{r.get('load_avg_1min', '?')}): "
                 f"{r['train_frames_per_s']} frames/s",
             ]
     return "\n".join(out) + "\n"

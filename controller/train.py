@@ -295,6 +295,10 @@ def train(
             )
         )
     csv_path = out / "losses.csv"
+    if main and resume and csv_path.is_file():  # drop rows of epochs after the resume point (a crash)
+        rows = csv_path.read_text().splitlines()
+        keep = [rows[0]] + [r for r in rows[1:] if int(r.split(",")[0]) <= start_epoch]
+        csv_path.write_text("\n".join(keep) + "\n")
     epochs = range(start_epoch, cfg.epochs)
     train_loss, val_loss, fps = float("nan"), None, 0.0
     for epoch in epochs:
