@@ -10,33 +10,53 @@ import time
 import numpy as np
 
 
-def bench_render_step(task: str = "blindspot", frames: int = 600, seed: int = 0) -> dict:
-    """Frames/s of step+render for a full task scene (expert driving), and of a bare session step+render."""
+def bench_render_step(
+    tasks=("blindspot", "pedestrian", "elevator", "loop"), frames: int = 600, rounds: int = 4, seed: int = 0
+) -> dict:
+    """Frames/s of step+render for full task scenes (the expert driving) and of render alone.
+
+    The tasks are measured in interleaved rounds and the median round is kept, so that load from other
+    processes on a shared machine hits every task alike.
+    """
     from sim.env import make_env
     from sim.expert import make_expert
 
-    env = make_env(task, render=True)
-    expert = make_expert(env)
-    env.reset(seed=seed)
-    expert.reset()
-    n = 0
-    t_render = 0.0
-    t0 = time.perf_counter()
-    while n < frames:
-        _, _, term, trunc, _ = env.step(expert.act(env))
-        n += 1
-        if term or trunc:
-            env.reset(seed=seed + n)
-            expert.reset()
-    dt = time.perf_counter() - t0
-    s = env.session
-    r0 = time.perf_counter()
-    for _ in range(200):
-        s.render()
-    t_render = (time.perf_counter() - r0) / 200
-    geoms = s.built.model.ngeom
-    env.close()
-    return {"task": task, "frames": n, "frames_per_s": n / dt, "render_only_per_s": 1.0 / t_render, "geoms": geoms}
+    envs = {t: make_env(t, render=True, lighting="day") for t in tasks}
+    experts = {t: make_expert(e) for t, e in envs.items()}
+    for t, e in envs.items():
+        e.reset(seed=seed)
+        experts[t].reset()
+    per = max(1, frames // rounds)
+    step_fps = {t: [] for t in tasks}
+    render_fps = {t: [] for t in tasks}
+    try:
+        for r in range(rounds):
+            for t in tasks:
+                env, ex = envs[t], experts[t]
+                t0 = time.perf_counter()
+                for i in range(per):
+                    _, _, term, trunc, _ = env.step(ex.act(env))
+                    if term or trunc:
+                        env.reset(seed=seed + 1000 * r + i)
+                        ex.reset()
+                step_fps[t].append(per / (time.perf_counter() - t0))
+                t0 = time.perf_counter()
+                for _ in range(per // 3 + 1):
+                    env.session.render()
+                render_fps[t].append((per // 3 + 1) / (time.perf_counter() - t0))
+        return {
+            t: {
+                "frames": per * rounds,
+                "frames_per_s": float(np.median(step_fps[t])),
+                "render_only_per_s": float(np.median(render_fps[t])),
+                "geoms": envs[t].session.built.model.ngeom,
+                "rounds_frames_per_s": [round(v, 1) for v in step_fps[t]],
+            }
+            for t in tasks
+        }
+    finally:
+        for e in envs.values():
+            e.close()
 
 
 def bench_bare(frames: int = 600) -> dict:
@@ -89,12 +109,13 @@ def run_bench(quick: bool = False) -> dict:
         "backend": gl_backend(),
         "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS"),
         "image": [112, 112],
+        "cpus": os.cpu_count(),
+        "loadavg_1min_before": os.getloadavg()[0],
+        "lighting": "day (fixed, for comparable scenes)",
         "note": "measured on a shared 2-core machine while other engineers worked; numbers are noisy",
     }
     out.update(bench_bare(300 if quick else 600))
-    per_task = {}
-    for task in ("blindspot", "pedestrian", "elevator", "loop"):
-        per_task[task] = bench_render_step(task, frames=150 if quick else 600)
+    per_task = bench_render_step(frames=160 if quick else 600)
     out["tasks"] = per_task
     out["frames_per_s"] = float(np.median([v["frames_per_s"] for v in per_task.values()]))
     out["frames_per_s_min"] = float(min(v["frames_per_s"] for v in per_task.values()))

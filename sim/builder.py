@@ -390,7 +390,12 @@ def build_world(world: World, spot: SpotConfig | None = None, camera: CameraConf
     spot = spot or SpotConfig()
     camera = camera or CameraConfig()
     b = _Builder(world)
-    b.spec.visual.quality.offsamples = 0
+    b.spec.visual.quality.offsamples = 0  # no multisampling
+    # coarser tessellation: at 112x112 it looks the same and renders ~2.7x faster on llvmpipe
+    # (default 28 slices, 16 stacks, 4 quads per box face)
+    b.spec.visual.quality.numslices = 12
+    b.spec.visual.quality.numstacks = 6
+    b.spec.visual.quality.numquads = 1
     b.spec.visual.global_.offwidth = max(camera.width, 64)
     b.spec.visual.global_.offheight = max(camera.height, 64)
     b.lighting()

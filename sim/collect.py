@@ -167,7 +167,12 @@ def collect(
         results = map(_work, jobs)
         pool = None
     else:
-        pool = mp.get_context("spawn").Pool(workers, initializer=_init_worker)
+        # fork starts fast (the parent holds no GL context: it only validated the scenario); spawn elsewhere
+        import sim.gl
+
+        fork_ok = "fork" in mp.get_all_start_methods() and sim.gl._backend is None
+        method = "fork" if fork_ok else "spawn"
+        pool = mp.get_context(method).Pool(workers, initializer=_init_worker)
         results = pool.imap_unordered(_work, jobs)
     try:
         for entry in results:
