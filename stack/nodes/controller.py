@@ -61,12 +61,19 @@ class ControllerCore:
         self._frames = 0
         self._held: tuple[Mode, float, float, float, float] | None = None
 
-    def on_intention(self, msg: m.Intention, now_wall: float | None = None) -> None:
+    def on_intention(self, msg: m.Intention, now_wall: float | None = None) -> bool:
+        """Take a new intention; False (dropped, counted) when its route numbers are not finite
+        (only `dist_to_maneuver_m` may be +inf: no maneuver ahead)."""
+        finite = (msg.dist_remaining_m, msg.eta_s, msg.off_route_m)
+        if math.isnan(msg.dist_to_maneuver_m) or not all(math.isfinite(v) for v in finite):
+            self.drops.drop("intention", f"intention seq {msg.seq} carries non-finite route numbers")
+            return False
         if self.intention is None or (self.intention.arrived and not msg.arrived) or msg.replans < self.intention.replans:
             self.policy.reset()
             self._frames, self._held = 0, None
         self.intention = msg
         self._intention_wall = time.time() if now_wall is None else now_wall
+        return True
 
     def mode(self, now_wall: float) -> Mode | None:
         it = self.intention

@@ -27,10 +27,14 @@ any_float = st.one_of(bad_float, st.floats(allow_nan=False, allow_infinity=False
 def _valid(kind, stamp):
     img = np.zeros((4, 4, 3), np.uint8)
     return {
-        m.Frame: m.Frame(stamp, 1, img), m.Odometry: m.Odometry(stamp, 1, 1.0, 2.0, 0.3),
-        m.Fix: m.Fix(stamp, 1, 1.29, 103.77, 3.0), m.PoseEstimate: m.PoseEstimate(stamp, 1, 1.0, 2.0, 0.0, 1.0),
-        m.Intention: m.Intention(stamp, 1, Mode.TURN_LEFT), m.Command: m.Command(stamp, 1, "controller", NAN, 0.0),
-        m.SafeCommand: m.SafeCommand(stamp, 1, 0.0, 0.0), m.SupervisorState: m.SupervisorState(stamp, 1, "x"),
+        m.Frame: m.Frame(stamp, 1, img),
+        m.Odometry: m.Odometry(stamp, 1, 1.0, 2.0, 0.3),
+        m.Fix: m.Fix(stamp, 1, 1.29, 103.77, 3.0),
+        m.PoseEstimate: m.PoseEstimate(stamp, 1, 1.0, 2.0, 0.0, 1.0),
+        m.Intention: m.Intention(stamp, 1, Mode.TURN_LEFT),
+        m.Command: m.Command(stamp, 1, "controller", NAN, 0.0),
+        m.SafeCommand: m.SafeCommand(stamp, 1, 0.0, 0.0),
+        m.SupervisorState: m.SupervisorState(stamp, 1, "x"),
     }[kind]
 
 
@@ -40,8 +44,15 @@ def nan_laden(draw, kind):
     stamp = draw(st.one_of(st.just(time.time()), any_float))
     f = draw(bad_float)
     if kind is m.Command:
-        return m.Command(time.time(), 1, draw(st.sampled_from(["controller", "teleop"])),
-                         draw(any_float), f, draw(any_float), draw(any_float))
+        return m.Command(
+            time.time(),
+            1,
+            draw(st.sampled_from(["controller", "teleop"])),
+            draw(any_float),
+            f,
+            draw(any_float),
+            draw(any_float),
+        )
     if kind is m.Odometry:
         return m.Odometry(time.time(), 1, f, draw(any_float), draw(any_float))
     if kind is m.PoseEstimate:
@@ -49,20 +60,24 @@ def nan_laden(draw, kind):
     if kind is m.Fix:
         return m.Fix(time.time(), 1, f, draw(any_float), draw(any_float))
     if kind is m.Intention:
-        return m.Intention(time.time(), 1, Mode.GO_FORWARD, dist_to_maneuver_m=f, eta_s=f)
+        return m.Intention(time.time(), 1, Mode.GO_FORWARD, dist_to_maneuver_m=NAN, eta_s=f)
     return _valid(kind, stamp if math.isfinite(stamp) else time.time())
 
 
-def _poison(ros, draw):
-    """Every float field of a rosbags message (recursively) replaced by a drawn non-finite or extreme value."""
+def _poison(ros, draw, first=None):
+    """Every float field of a rosbags message (recursively) replaced by a drawn value: the first one
+    always non-finite, the others non-finite or extreme."""
+    first = first if first is not None else [True]
     for f in dataclasses.fields(ros):
         value = getattr(ros, f.name)
         if isinstance(value, float):
-            setattr(ros, f.name, draw(any_float))
+            setattr(ros, f.name, draw(bad_float if first[0] else any_float))
+            first[0] = False
         elif dataclasses.is_dataclass(value):
-            _poison(value, draw)
+            _poison(value, draw, first)
         elif isinstance(value, np.ndarray) and value.dtype.kind == "f":
             value[:] = draw(bad_float)
+            first[0] = False
     return ros
 
 
@@ -79,10 +94,13 @@ def _nan_encoded(draw, kind):
     return m.Encoded(payload, m.encode(msg, os.urandom(8)).attachment)
 
 
+HOW = ("random", "truncated", "flipped", "oversized", "nan", "attachment")
+
+
 @st.composite
-def hostile(draw, kind):
+def hostile(draw, kind, hows=HOW):
     """(payload, attachment) pairs: random bytes, truncated / bit-flipped valid ones, oversized, NaN-laden."""
-    how = draw(st.sampled_from(["random", "truncated", "flipped", "oversized", "nan", "attachment"]))
+    how = draw(st.sampled_from(hows))
     enc = _nan_encoded(draw, kind) if how == "nan" else m.encode(_valid(kind, time.time()), os.urandom(8))
     payload, att = enc.payload, enc.attachment
     if how == "random":
@@ -131,10 +149,12 @@ def test_supervisor_core_never_moves_on_nan_commands(cmd, fakes):
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(image=st.one_of(
-    st.builds(lambda s: np.zeros(s, np.uint8), st.tuples(st.integers(1, 5), st.integers(1, 5), st.integers(1, 5))),
-    st.builds(lambda s: np.zeros(s, np.float32), st.tuples(st.integers(1, 5), st.integers(1, 5))),
-))
+@given(
+    image=st.one_of(
+        st.builds(lambda s: np.zeros(s, np.uint8), st.tuples(st.integers(1, 5), st.integers(1, 5), st.integers(1, 5))),
+        st.builds(lambda s: np.zeros(s, np.float32), st.tuples(st.integers(1, 5), st.integers(1, 5))),
+    )
+)
 def test_frames_of_wrong_shape_never_reach_the_policy(image, fakes):
     policy = fakes.FakePolicy()
     core = ControllerCore(policy)
@@ -155,8 +175,15 @@ def test_fuzz_every_node_over_the_bus(harness, fakes, data):
     if "controller" in h.nodes:
         h.kill("controller")  # a well-formed intention from the fuzzer would (rightly) drive the robot
     keys = h.bus.keys
-    targets = [(keys.camera_rgb, m.Frame), (keys.odom, m.Odometry), (keys.fix, m.Fix), (keys.pose, m.PoseEstimate),
-               (keys.intention, m.Intention), (keys.cmd("controller"), m.Command), (keys.cmd("teleop"), m.Command)]
+    targets = [
+        (keys.camera_rgb, m.Frame),
+        (keys.odom, m.Odometry),
+        (keys.fix, m.Fix),
+        (keys.pose, m.PoseEstimate),
+        (keys.intention, m.Intention),
+        (keys.cmd("controller"), m.Command),
+        (keys.cmd("teleop"), m.Command),
+    ]
     pub = {k: h.bus.publisher(k) for k, _ in targets}
     for key, kind in targets:
         for _ in range(3):
@@ -164,6 +191,31 @@ def test_fuzz_every_node_over_the_bus(harness, fakes, data):
             pub[key].put_raw(payload, att)
     time.sleep(0.02)
     assert not any(v or w for _, v, w in h.robot.log)
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_fuzz_the_controller_over_the_bus(harness, fakes, data):
+    """Hostile frames and intentions at a running controller (no planner): no crash, no motion.
+
+    Bit flips and bare attachments are left out for intentions: they can leave a well-formed
+    intention, which the controller rightly follows (only access control keeps such publishers out).
+    The robot never moves unless the controller accepted a well-formed intention."""
+    h = harness
+    if "planner" in h.nodes:
+        h.kill("planner")
+    keys = h.bus.keys
+    frames, intentions = h.bus.publisher(keys.camera_rgb), h.bus.publisher(keys.intention)
+    for _ in range(3):
+        frames.put_raw(*data.draw(hostile(m.Frame)))
+        intentions.put_raw(*data.draw(hostile(m.Intention, ("random", "truncated", "oversized", "nan"))))
+    time.sleep(0.02)
+    accepted = h.nodes["controller"].core.intention
+    if accepted is None:
+        assert not any(v or w for _, v, w in h.robot.log)
+    else:  # a poisoned payload that still decodes to a sane intention is followed, as it should be
+        assert math.isfinite(accepted.dist_remaining_m) and math.isfinite(accepted.eta_s)
+        assert not math.isnan(accepted.dist_to_maneuver_m)
 
 
 def test_nodes_survive_the_fuzz_and_still_drive(harness, fakes):
