@@ -136,8 +136,7 @@ class NavEnv:
         truncated = not terminated and self.task.timeout(s)
         fix = s.poll_fix()
         info = self._info(state.events, collided, fix)
-        reward = float(len([e for e in state.events if ":step_ok:" in f":{e.split(':', 1)[1]}"]))
-        reward -= float(len([e for e in state.events if "step_fail" in e]))
+        reward = float(sum(":step_ok:" in e for e in state.events) - sum(":step_fail:" in e for e in state.events))
         if terminated or truncated:
             self.done = True
             if truncated:

@@ -26,6 +26,18 @@ def test_world_from_map_has_levels_corridors_and_elevators(campus):
             assert w.full_walkable(lv).contains(e.interior().buffer(-0.01))
 
 
+def test_map_world_renders(campus):
+    from sim.mapworld import map_session
+
+    e = campus.elevators[0]
+    s = map_session(campus, e.nodes[e.levels[0]], render=True, seed=0)
+    try:
+        f = s.render()
+        assert f.shape == (112, 112, 3) and f.std() > 5  # walls, floor, not a blank frame
+    finally:
+        s.close()
+
+
 def test_map_session_drives_and_elevator_comes(campus):
     from sim.mapworld import map_session
 
