@@ -236,6 +236,9 @@ def stage_train(run: Run, recipe: Recipe, models: tuple[str, ...] | None = None)
             for s in scales:
                 base = _train_config(recipe, model)
                 cfg = _train_config(recipe, model, epochs=int(check.get("epochs", 2)), base_lr=base.base_lr * s)
+                if check.get("sequences_per_epoch"):
+                    cfg = dataclasses.replace(cfg, dataset=dataclasses.replace(
+                        cfg.dataset, sequences_per_epoch=int(check["sequences_per_epoch"])))
                 info = _train(run, f"hparam-{model}-x{s:g}", model, data, run.root / "hparam" / f"{model}-x{s:g}",
                               cfg, model_cfg)
                 results[s] = info["val_loss"] if info["val_loss"] is not None else info["train_loss"]

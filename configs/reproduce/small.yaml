@@ -23,7 +23,7 @@ dagger:                   # HG-DAgger for the elevator, as the paper did: a firs
 train:
   models: [decision, decision-shared-memory, decision-no-memory, decision-l1, decision-l3, cnn-lstm, mf-cnn, cnn]
   config: default         # controller model config (docs/controller.md)
-  epochs: 10
+  epochs: 6
   overrides:              # TrainConfig fields for every model
     threads: 1            # two 1-thread trainings side by side beat one 2-thread one (DESIGN.md 4)
     dataset: {sequences_per_epoch: 300}
@@ -32,6 +32,7 @@ train:
     mf-cnn: {batch_size: 16}
   hparam_check:           # short runs per model over learning-rate scales; the best scale is used
     epochs: 1             # the paper's LR rule assumes 200 epochs; short budgets need a larger LR
+    sequences_per_epoch: 150
     base_lr_scales: [1.0, 4.0, 16.0]
 
 eval:
