@@ -100,7 +100,9 @@ class FakePolicy:
 class FakeRoute:
     length_m: float = 20.0
     eta_s: float = 30.0
-    maneuvers: list = field(default_factory=lambda: [SimpleNamespace(mode=Mode.TURN_LEFT, at_m=10.0, node=2, level=1.0)])
+    maneuvers: list = field(
+        default_factory=lambda: [SimpleNamespace(mode=Mode.TURN_LEFT, at_m=10.0, node=2, level=1.0)]
+    )
 
 
 class FakePlanner:
@@ -123,9 +125,21 @@ class FakeTracker:
     def update(self, p):
         mode = Mode.TURN_LEFT if 5.0 <= p.x < 8.0 else Mode.GO_FORWARD
         arrived = p.x >= self.goal_x
-        return SimpleNamespace(mode=mode, last_node=1, next_node=2, edge=(1, 2), dist_to_maneuver_m=3.0,
-                               next_maneuver_mode=Mode.TURN_LEFT, dist_remaining_m=max(self.goal_x - p.x, 0.0),
-                               eta_s=10.0, arrived=arrived, replanned=False, replans=0, off_route_m=0.0, reason="")
+        return SimpleNamespace(
+            mode=mode,
+            last_node=1,
+            next_node=2,
+            edge=(1, 2),
+            dist_to_maneuver_m=3.0,
+            next_maneuver_mode=Mode.TURN_LEFT,
+            dist_remaining_m=max(self.goal_x - p.x, 0.0),
+            eta_s=10.0,
+            arrived=arrived,
+            replanned=False,
+            replans=0,
+            off_route_m=0.0,
+            reason="",
+        )
 
 
 class FakeLocalizer:
@@ -156,8 +170,18 @@ class FakeLocalizer:
         self.level = level if level is not None else self.level_target
 
     def estimate(self):
-        return SimpleNamespace(x=self.x, y=self.y, yaw=self.yaw, level=self.level, cov=np.eye(3) * 0.01,
-                               edge=(1, 2, 0), along_m=self.x, confidence=0.9, lost=False, stamp=0.0)
+        return SimpleNamespace(
+            x=self.x,
+            y=self.y,
+            yaw=self.yaw,
+            level=self.level,
+            cov=np.eye(3) * 0.01,
+            edge=(1, 2, 0),
+            along_m=self.x,
+            confidence=0.9,
+            lost=False,
+            stamp=0.0,
+        )
 
 
 def make_pose(x, y, yaw, level, sigma_m, stamp):
@@ -165,8 +189,7 @@ def make_pose(x, y, yaw, level, sigma_m, stamp):
 
 
 def stack_supervisor_config(**kw) -> SupervisorConfig:
-    base = dict(command_timeout_s=0.3, frame_timeout_s=0.35, pose_timeout_s=0.35, max_accel=10.0,
-                max_yaw_accel=10.0)
+    base = dict(command_timeout_s=0.3, frame_timeout_s=0.35, pose_timeout_s=0.35, max_accel=10.0, max_yaw_accel=10.0)
     base.update(kw)
     return SupervisorConfig(**base)
 
@@ -185,11 +208,15 @@ class Harness:
 
     def start(self, name: str):
         make = {
-            "camera": lambda: CameraNode(self.bus, CameraCore(self.robot.latest_frame, self.robot.odometry),
-                                         CameraConfig(frame_hz=15.0, fix_hz=0.0)),
+            "camera": lambda: CameraNode(
+                self.bus,
+                CameraCore(self.robot.latest_frame, self.robot.odometry),
+                CameraConfig(frame_hz=15.0, fix_hz=0.0),
+            ),
             "localization": lambda: LocalizationNode(self.bus, LocalizationCore(self.loc)),
-            "planner": lambda: PlannerNode(self.bus, PlannerCore(
-                self.planner, lambda r: FakeTracker(r, self.goal_x), make_pose)),
+            "planner": lambda: PlannerNode(
+                self.bus, PlannerCore(self.planner, lambda r: FakeTracker(r, self.goal_x), make_pose)
+            ),
             "controller": lambda: ControllerNode(self.bus, ControllerCore(self.policy)),
             "supervisor": lambda: SupervisorNode(self.bus, self.sup_core),
         }
@@ -238,6 +265,14 @@ def harness(bus):
 @pytest.fixture
 def fakes():
     """The fake classes, for tests that build their own set-up."""
-    return SimpleNamespace(FakeRobot=FakeRobot, FakePolicy=FakePolicy, FakePlanner=FakePlanner,
-                           FakeTracker=FakeTracker, FakeLocalizer=FakeLocalizer, make_pose=make_pose,
-                           Harness=Harness, wait_until=wait_until, stack_supervisor_config=stack_supervisor_config)
+    return SimpleNamespace(
+        FakeRobot=FakeRobot,
+        FakePolicy=FakePolicy,
+        FakePlanner=FakePlanner,
+        FakeTracker=FakeTracker,
+        FakeLocalizer=FakeLocalizer,
+        make_pose=make_pose,
+        Harness=Harness,
+        wait_until=wait_until,
+        stack_supervisor_config=stack_supervisor_config,
+    )

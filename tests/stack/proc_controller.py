@@ -24,8 +24,10 @@ def main() -> int:
     endpoint, robot = sys.argv[1], sys.argv[2]
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    with Bus.open(BusConfig(listen=(free_endpoint(),), connect=(endpoint,)), robot, "proc") as bus, \
-            ControllerNode(bus, ControllerCore(Policy())):
+    with (
+        Bus.open(BusConfig(listen=(free_endpoint(),), connect=(endpoint,)), robot, "proc") as bus,
+        ControllerNode(bus, ControllerCore(Policy())),
+    ):
         print("ready", flush=True)
         stop.wait()
     return 0
