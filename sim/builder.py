@@ -418,6 +418,10 @@ def build_world(world: World, spot: SpotConfig | None = None, camera: CameraConf
     dynamic.append("spot")
     dynamic += b._legs
     model = b.spec.compile()
+    # clip planes in metres (MuJoCo scales them by the model extent, which is large for map worlds)
+    extent = max(float(model.stat.extent), 1e-3)
+    model.vis.map.znear = 0.03 / extent
+    model.vis.map.zfar = 150.0 / extent
     data = mujoco.MjData(model)
     mocap = {name: int(model.body(name).mocapid[0]) for name in dynamic}
     built = BuiltWorld(world, model, data, mocap, camera_id=model.camera("front").id, n_geoms=b.n_geoms)
