@@ -34,6 +34,7 @@ def test_map_world_renders(campus):
     try:
         f = s.render()
         assert f.shape == (112, 112, 3) and f.std() > 5  # walls, floor, not a blank frame
+        assert f[-12:].min() > 10  # the floor right in front of the robot is drawn (clip planes in metres)
     finally:
         s.close()
 
