@@ -45,7 +45,7 @@ def _tour(campus_map, rng, i: int, length_m: float):
     return random_tour(campus_map, rng, length_m)[0]
 
 
-def run_bench(campus_map=None, *, routes: int = 8, kidnaps: int = 20, length_m: float = 300.0,
+def run_bench(campus_map=None, *, routes: int = 8, kidnaps: int = 40, length_m: float = 300.0,
               particles: int | None = None, seed: int = 0, progress: bool = False) -> dict:  # fmt: skip
     """Run the benchmark; returns the JSON-ready dict (see docs/localization.md for the fields)."""
     if campus_map is None:
@@ -88,7 +88,7 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
             j = int(np.searchsorted(dist, mark))
             if j < dist.size:
                 odom_marks[mark].append(float(odo.error_m[j]))
-    recovered = []
+    recovered, recovered_3m = [], []
     krng = np.random.default_rng(seed + 1000)
     for j in tqdm(range(kidnaps), desc="kidnaps", disable=not progress):
         made = kidnap_trace(campus_map, krng, noise, jump_m=30.0)
@@ -97,7 +97,8 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
         trace, k = made
         res = run_trace(Localizer(campus_map, cfg, seed=seed + j), trace, campus_map, eval_stride=1,
                         score_edges=False)  # fmt: skip
-        recovered.append(fixes_to_recover(res, trace, k)[0])
+        recovered.append(fixes_to_recover(res, trace, k, ok_m=2.0)[0])
+        recovered_3m.append(fixes_to_recover(res, trace, k, ok_m=3.0)[0])
     # estimate() cost on a warm filter
     loc = Localizer(campus_map, cfg, seed=seed)
     p = campus_map.nearest_walkable(0.0, 0.0, campus_map.levels[0])
@@ -112,6 +113,7 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
     pred = np.concatenate(pred_s)
     fixes = np.concatenate(fix_s)
     rec = [r if r is not None else math.inf for r in recovered]
+    rec3 = [r if r is not None else math.inf for r in recovered_3m]
     ref = _reference_us(cfg.num_particles)
     return {
         "update_ms": round(float(np.median(pred)) * 1e3, 4),
@@ -129,6 +131,7 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
         "kidnap_trials": len(rec),
         "kidnap_recovered_within_3_fixes": round(float(np.mean([r <= 3 for r in rec])), 3) if rec else None,
         "kidnap_recovered_within_5_fixes": round(float(np.mean([r <= 5 for r in rec])), 3) if rec else None,
+        "kidnap_recovered_within_3_fixes_3m": round(float(np.mean([r <= 3 for r in rec3])), 3) if rec3 else None,
         "odom_only_error_by_distance_m": {
             str(m): {"p50": round(float(np.median(v)), 2), "p95": round(float(np.percentile(v, 95)), 2), "n": len(v)}
             for m, v in odom_marks.items()
@@ -161,7 +164,8 @@ def render(result: dict) -> str:
         f"  edge match               {result['edge_match']:.3f} (strict {result['edge_match_strict']:.3f})",
         f"  level ok after rides     {result['level_ok_after_rides']}/{result['elevator_rides']}",
         f"  kidnap (30 m) recovered  {result['kidnap_recovered_within_3_fixes']} within 3 fixes, "
-        f"{result['kidnap_recovered_within_5_fixes']} within 5 ({result['kidnap_trials']} trials)",
+        f"{result['kidnap_recovered_within_5_fixes']} within 5 ({result['kidnap_trials']} trials, 2 m); "
+        f"{result['kidnap_recovered_within_3_fixes_3m']} within 3 (3 m)",
         f"  odometry only, p95 at the end of the route  {result['odom_only_p95_m']:.2f} m",
     ]
     for mark, v in result["odom_only_error_by_distance_m"].items():

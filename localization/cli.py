@@ -29,7 +29,12 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--routes", type=int, default=8, help="number of tours (default 8)")
-    p.add_argument("--kidnaps", type=int, default=20, help="number of kidnap trials (default 20)")
+    p.add_argument(
+        "--kidnaps",
+        type=int,
+        default=40,
+        help="number of kidnap attempts (default 40; those without a node 30 m away are skipped)",
+    )
     p.add_argument("--length", type=float, default=300.0, help="minimum tour length in metres (default 300)")
     p.add_argument("--particles", type=int, default=None, help="particle count (default: LocalizerConfig)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")

@@ -61,6 +61,8 @@ class Localizer:
         self.plev = np.zeros(n, dtype=np.int64)
         self.pscale = np.ones(n)
         self.pdrift = np.zeros(n)
+        self.pgroup = np.zeros(n, dtype=np.int64)  # which injection each particle descends from
+        self._group_id = 0
         self.w = np.full(n, 1.0 / n)
         self.initialized = False
         self.lost = False
@@ -157,6 +159,7 @@ class Localizer:
 
     def _start(self, stamp: float) -> None:
         self._seed_calibration(self.px.size)
+        self.pgroup = np.zeros(self.px.size, dtype=np.int64)
         self.initialized = True
         self.lost = False
         self._stamp = self._odom_stamp = float(stamp)
@@ -250,6 +253,7 @@ class Localizer:
         self.plev = self.plev[idx]
         self.pscale = self.pscale[idx]
         self.pdrift = self.pdrift[idx]
+        self.pgroup = self.pgroup[idx]
         self.w = np.full(n, 1.0 / n)
         self.stats["resamples"] += 1
 
@@ -307,7 +311,13 @@ class Localizer:
         sx, sy = recovery.sample_walkable(self.grid, self.rng, li, x, y, sigma * self.cfg.reseed_sigma_factor, k)
         lv = np.full(k, li, dtype=np.int64)
         yaw = recovery.corridor_yaw(self.grid, self.rng, lv, sx, sy, self.cfg.reseed_uniform_yaw)
-        idx = np.arange(n) if k == n else np.argpartition(self.w, k)[:k]
+        if k == n:
+            idx = np.arange(n)
+        else:  # the lowest weights, sparing the group of the previous injection (it may be the truth)
+            spare = self.w + (self.pgroup == self._group_id) * 1.0
+            idx = np.argpartition(spare, k)[:k]
+        self._group_id += 1
+        self.pgroup[idx] = self._group_id
         src = self.rng.integers(0, n, k)  # calibration states of random particles
         self.pscale[idx], self.pdrift[idx] = self.pscale[src], self.pdrift[src]
         self.px[idx], self.py[idx], self.pyaw[idx], self.plev[idx] = sx, sy, yaw, lv
