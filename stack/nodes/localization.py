@@ -65,17 +65,45 @@ class LocalizationCore:
             return None
         return float(self.map.graph.nodes[node].get("level", math.nan))
 
+    def _ride_target(self, node: int, current: float, hops: int = 3) -> float | None:
+        """The level a ride that begins near `node` goes to: the node's own level when it differs from
+        `current`, else the one other level reached by the elevator edges of the nodes within `hops`
+        same-level edges of it (the mode switches a few metres before the elevator's node); None when
+        there is none or several."""
+        level = self._node_level(node)
+        if level is not None and math.isfinite(level) and level != current:
+            return level
+        g = self.map.graph if self.map is not None else None
+        if g is None or node < 0 or node not in g.nodes:
+            return None
+        others: set[float] = set()
+        frontier, seen = {node}, {node}
+        for _ in range(hops + 1):
+            nxt = set()
+            for u in frontier:
+                for _, v, d in g.out_edges(u, data=True):
+                    lv = self._node_level(v)
+                    if d.get("kind") == "elevator" and lv is not None and lv != current:
+                        others.add(lv)
+                    elif lv == current and v not in seen:
+                        seen.add(v)
+                        nxt.add(v)
+            frontier = nxt
+        return others.pop() if len(others) == 1 else None
+
     def on_intention(self, msg: m.Intention) -> None:
         mode, before = msg.mode, self._mode
         self._mode = mode
         if mode == Mode.TAKE_ELEVATOR and before != Mode.TAKE_ELEVATOR:
             current = float(self.localizer.estimate().level)
-            target = self._node_level(msg.next_node)
+            target = self._ride_target(msg.next_node, current)
             if target is not None and math.isfinite(target) and target != current:
                 self.localizer.begin_level_change(target)
                 self._riding_from = current
         elif before == Mode.TAKE_ELEVATOR and mode != Mode.TAKE_ELEVATOR and self._riding_from is not None:
             level = self._node_level(msg.last_node)
+            if level == self._riding_from and not msg.replanned:
+                level = None  # the tracker still places us before the ride (it follows our estimate): the target
             self.localizer.end_level_change(level if level is not None and math.isfinite(level) else None)
             self._riding_from = None
 
