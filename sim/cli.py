@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
         description="Run the privileged expert and record (frame, mode, action, pose, events) "
         "episodes into DIR (format in docs/sim.md). Episode i uses seed SEED+i.",
     )
-    c.add_argument("--task", required=True, help=TASK_HELP)
+    c.add_argument("--task", required=True, help=TASK_HELP + " (a comma-separated list mixes tasks)")
     c.add_argument("--episodes", type=int, required=True, help="number of episodes to record")
     c.add_argument("--out", required=True, help="dataset directory (created)")
     c.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
@@ -41,6 +41,12 @@ def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
         help="noise injection: perturbation bursts per second for recovery data (default 0)",
     )
     c.add_argument("--resume", action="store_true", help="append to an existing dataset after its last episode")
+    c.add_argument(
+        "--learner",
+        metavar="MODULE:FACTORY",
+        help="HG-DAgger: FACTORY() returns a policy (obs -> [velocity, yaw_rate]) that drives; the "
+        "expert takes over when it deviates or an obstacle is close; labels stay the expert's",
+    )
     c.set_defaults(func=_collect)
 
     e = sim_sub.add_parser(
@@ -92,7 +98,8 @@ def _check_task(name: str) -> None:
 def _collect(args) -> int:
     from sim.collect import collect
 
-    _check_task(args.task)
+    for t in args.task.split(","):
+        _check_task(t.strip())
     if args.episodes < 1 or args.workers < 1:
         raise SimError("--episodes and --workers must be >= 1")
     entries = collect(
@@ -104,12 +111,14 @@ def _collect(args) -> int:
         scenario=args.scenario,
         noise_rate=args.noise,
         resume=args.resume,
+        learner=args.learner,
     )
     frames = sum(e["n_frames"] for e in entries)
     ok = sum(e["success"] for e in entries)
+    driven = sum(e["expert_frames"] for e in entries)
     print(
         f"collected {len(entries)} episodes ({frames} frames) of {args.task} into {args.out}; "
-        f"expert success {ok}/{len(entries)}"
+        f"success {ok}/{len(entries)}; expert drove {driven}/{frames} frames"
     )
     return 0
 

@@ -90,9 +90,27 @@ class CollectJob:
     root: str
     noise_rate: float
     compress: bool = True
+    learner: str | None = None  # "package.module:factory" (HG-DAgger), factory() -> callable obs -> action
 
 
 _worker_env = {}
+_worker_learner = {}
+
+
+def load_learner(spec: str):
+    """Import a learner factory from "package.module:function" and call it (no arguments)."""
+    import importlib
+
+    from sim.errors import SimError
+
+    mod_name, _, fn_name = spec.partition(":")
+    if not mod_name or not fn_name:
+        raise SimError(f"--learner {spec!r}: expected package.module:function")
+    try:
+        factory = getattr(importlib.import_module(mod_name), fn_name)
+    except (ImportError, AttributeError) as err:
+        raise SimError(f"--learner {spec!r}: cannot import: {err}") from err
+    return factory()
 
 
 def _work(job: CollectJob) -> dict:
@@ -105,8 +123,14 @@ def _work(job: CollectJob) -> dict:
         _worker_env[key] = make_env(job.task, scenario=job.scenario, render=True)
     env = _worker_env[key]
     expert = make_expert(env, ExpertConfig(noise_rate_per_s=job.noise_rate, seed=job.seed))
-    buf, res, _ = run_episode(env, expert, seed=job.seed)
-    rel = write_episode_file(Path(job.root), job.index, buf.arrays(), job.compress)
+    learner = None
+    if job.learner:
+        if job.learner not in _worker_learner:
+            _worker_learner[job.learner] = load_learner(job.learner)
+        learner = _worker_learner[job.learner]
+    buf, res, _ = run_episode(env, expert, seed=job.seed, learner=learner)
+    arrays = buf.arrays()
+    rel = write_episode_file(Path(job.root), job.index, arrays, job.compress)
     return {
         "file": rel,
         "episode": job.index,
@@ -120,8 +144,9 @@ def _work(job: CollectJob) -> dict:
         "events": list(res.events),
         "scenario": job.scenario or job.task,
         "expert_noise": job.noise_rate,
-        "takeover": False,
-        "expert_frames": len(buf),
+        "takeover": learner is not None,
+        "learner": job.learner,
+        "expert_frames": int(arrays["expert_driving"].sum()),
     }
 
 
@@ -144,16 +169,30 @@ def collect(
     resume: bool = False,
     progress: bool = True,
     compress: bool = True,
+    learner: str | None = None,
 ) -> list[dict]:
-    """Collect `episodes` expert episodes of `task` into dataset `out` (episode i uses seed + i)."""
-    from sim.env import load_scenario
+    """Collect `episodes` episodes into dataset `out`; episode i uses seed + i and task i mod len(tasks).
 
-    sc = load_scenario(task, scenario)
-    cam = sc.session.camera
-    writer = DatasetWriter(out, fps=1.0 / sc.session.dt_s, image_size=(cam.height, cam.width), resume=resume)
+    task: one task or a comma-separated list (mixed datasets). learner: "package.module:factory" for
+    HG-DAgger collection (the learner drives, the expert takes over; labels are the expert's).
+    """
+    from sim.env import load_scenario
+    from sim.errors import SimError
+
+    tasks = [t.strip() for t in task.split(",") if t.strip()]
+    if scenario is not None and len(tasks) > 1:
+        raise SimError("--scenario applies to one task; give one --task with it")
+    configs = [load_scenario(t, scenario).session for t in tasks]
+    cam, dt = configs[0].camera, configs[0].dt_s
+    for t, c in zip(tasks, configs, strict=True):
+        if (c.camera.height, c.camera.width, c.dt_s) != (cam.height, cam.width, dt):
+            raise SimError(f"task {t}: its camera/dt differ from {tasks[0]}'s; one dataset has one image size and rate")
+    if learner is not None:
+        load_learner(learner)  # fail early, in the parent, with a clear message
+    writer = DatasetWriter(out, fps=1.0 / dt, image_size=(cam.height, cam.width), resume=resume)
     start = writer.next_index()
     jobs = [
-        CollectJob(task, scenario, i, seed + i, str(writer.root), noise_rate, compress)
+        CollectJob(tasks[i % len(tasks)], scenario, i, seed + i, str(writer.root), noise_rate, compress, learner)
         for i in range(start, start + episodes)
     ]
     entries = []
@@ -186,6 +225,7 @@ def collect(
         if bar is not None:
             bar.close()
         _worker_env.clear()
+        _worker_learner.clear()
     return entries
 
 

@@ -19,9 +19,13 @@ from stack.modes import Mode
 COMMON_PARAMS: dict[str, Param] = {
     "lighting": Param("choice", list(LIGHTINGS), choices=LIGHTINGS, help="one name, or a list drawn per episode"),
     "light_jitter": Param("float", 0.1, 0.0, 0.5, help="relative std of light intensities per episode"),
-    "textures": Param("choice", "random", choices=("random", "fixed", "unseen"),
-                      help="random colours per episode, fixed, or `unseen`: a held-out family (patterned walls, "
-                      "saturated colours, gradient floors) that the random family never produces"),
+    "textures": Param(
+        "choice",
+        "random",
+        choices=("random", "fixed", "unseen"),
+        help="random colours per episode, fixed, or `unseen`: a held-out family (patterned walls, "
+        "saturated colours, gradient floors) that the random family never produces",
+    ),
     "corridor_width_m": Param("range", 2.5, 1.8, 6.0, help="corridor width"),
     "doors": Param("int", 4, 0, 30, help="closed doors on the walls (landmarks)"),
     "posters": Param("int", 4, 0, 30, help="boards and posters on the walls"),
@@ -235,13 +239,26 @@ def unseen_appearance(rng: np.random.Generator) -> Appearance:
     0.35 saturation on floors and walls) and gradient floors (random ones are checker or flat)."""
     h = rng.random()
     v = rng.uniform(0.35, 0.65)
-    floor = MaterialDesc("gradient", _hsv(h, rng.uniform(0.55, 0.9), v), _hsv(h + 0.1, rng.uniform(0.55, 0.9), v * 0.7),
-                         "cross", _hsv(h + 0.5, 0.6, v), 0.0, float(rng.uniform(0.5, 1.5)))
+    floor = MaterialDesc(
+        "gradient",
+        _hsv(h, rng.uniform(0.55, 0.9), v),
+        _hsv(h + 0.1, rng.uniform(0.55, 0.9), v * 0.7),
+        "cross",
+        _hsv(h + 0.5, 0.6, v),
+        0.0,
+        float(rng.uniform(0.5, 1.5)),
+    )
     hw = (h + rng.uniform(0.3, 0.7)) % 1.0
     wv = rng.uniform(0.5, 0.85)
-    wall = MaterialDesc(str(rng.choice(["checker", "gradient"])), _hsv(hw, rng.uniform(0.5, 0.9), wv),
-                        _hsv(hw + 0.15, rng.uniform(0.5, 0.9), wv * 0.75), "edge", _hsv(hw, 0.8, wv * 0.5), 0.0,
-                        float(rng.uniform(0.5, 2.0)))
+    wall = MaterialDesc(
+        str(rng.choice(["checker", "gradient"])),
+        _hsv(hw, rng.uniform(0.5, 0.9), wv),
+        _hsv(hw + 0.15, rng.uniform(0.5, 0.9), wv * 0.75),
+        "edge",
+        _hsv(hw, 0.8, wv * 0.5),
+        0.0,
+        float(rng.uniform(0.5, 2.0)),
+    )
     cv = rng.uniform(0.5, 0.7)
     ceiling = MaterialDesc("checker", _hsv(hw, 0.4, cv), _hsv(hw, 0.4, cv * 0.8), "none", (0.0, 0.0, 0.0), 0.0, 0.5)
     door = MaterialDesc("checker", _hsv(h + 0.3, 0.8, 0.5), _hsv(h + 0.3, 0.8, 0.3), "none")

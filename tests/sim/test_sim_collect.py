@@ -61,3 +61,22 @@ def test_evaluate_policy_scores_a_blind_policy():
         camera={"width": 32, "height": 32},
     )
     assert success_rate(res) == 0.0 and all(r.steps_done == 0 and r.n_steps == 2 for r in res)
+
+
+def test_collect_with_a_learner_records_takeovers(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    from sim.collect import collect
+    from sim.recorder import iter_episodes
+
+    (tmp_path / "simtest_straight_learner.py").write_text(
+        "import numpy as np\n\ndef make():\n    return lambda obs: np.array([0.6, 0.0])\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))
+    scenario = str(Path(__file__).parent / "short_blindspot.yaml")
+    entries = collect(
+        "blindspot", 2, tmp_path / "ds", scenario=scenario, progress=False, learner="simtest_straight_learner:make"
+    )
+    assert all(e["takeover"] and 0 < e["expert_frames"] < e["n_frames"] for e in entries)
+    eps = list(iter_episodes(tmp_path / "ds"))
+    assert [int(ep.expert_driving.sum()) for ep in eps] == [e["expert_frames"] for e in entries]
