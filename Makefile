@@ -32,8 +32,14 @@ test: install lint
 test-all: install
 	MUJOCO_GL=egl $(BIN)/pytest -m ''
 
+# Every layer's benchmark; outputs committed under results/bench/ (run on an idle machine).
 bench: install
-	MUJOCO_GL=egl $(BIN)/decision-nav bench all --out results/bench
+	MUJOCO_GL=egl $(BIN)/decision-nav bench planner --out results/bench
+	MUJOCO_GL=egl $(BIN)/decision-nav bench sim --out results/bench
+	MUJOCO_GL=egl $(BIN)/decision-nav bench controller --out results/bench/controller.json
+	MUJOCO_GL=egl $(BIN)/decision-nav bench localization --out results/bench/localization.json
+	MUJOCO_GL=egl $(BIN)/decision-nav bench supervisor --out results/bench/supervisor.json
+	MUJOCO_GL=egl $(BIN)/decision-nav bench stack --out results/bench
 
 clean:
 	rm -rf $(VENV) build *.egg-info
