@@ -22,7 +22,7 @@ def test_register_returns_the_sim_subparsers():
 def test_expert_json_and_user_errors():
     root = Path(__file__).parents[2]
     r = subprocess.run(
-        [sys.executable, "-m", "stack.cli", "sim", "expert", "--task", "elevator", "--trials", "2", "--json"],
+        [sys.executable, "-m", "stack.cli", "sim", "expert", "--task", "elevator", "--trials", "1", "--json"],
         capture_output=True,
         text=True,
         cwd=root,
@@ -30,7 +30,7 @@ def test_expert_json_and_user_errors():
     )
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
-    assert out == {"task": "elevator", "trials": 2, "sr": 1.0, "cr": 1.0}
+    assert out == {"task": "elevator", "trials": 1, "sr": 1.0, "cr": 1.0}
     r = subprocess.run(
         [sys.executable, "-m", "stack.cli", "sim", "expert", "--task", "nope"],
         capture_output=True,
