@@ -139,6 +139,13 @@ class Policy:
             rec = onnx_dir / "runtime.json"
             if mc_samples == 0 and rec.is_file():
                 runtime = json.loads(rec.read_text()).get("fastest", "torch")
+            elif mc_samples == 0:
+                log.info(
+                    "%s has no ONNX export; using torch (run `decision-nav controller export %s` to let "
+                    "runtime 'auto' pick the faster of torch and ONNX Runtime)",
+                    d,
+                    d,
+                )
         if runtime == "onnx" and mc_samples:
             raise ConfigError("MC dropout (mc_samples > 1) needs runtime='torch'")
         lim = limits or CommandLimits.from_dict(meta.get("limits", {}))

@@ -39,6 +39,9 @@ log = logging.getLogger(__name__)
 class TrainConfig:
     """Optimization settings (the paper's values; `bf16` "auto" = bf16 autocast where the CPU has AMX).
 
+    threads: torch threads per process (default 1: on this 2-core machine a 2-thread job beside
+    another busy process collapses; None = all cores divided by the processes).
+
     batch_size is the global batch (split over DDP processes); the learning rate is
     base_lr * batch_size * dataset.k2; it decays by lr_gamma at the lr_milestones fractions of
     `epochs` (the paper's 70 and 140 of 200).
@@ -53,7 +56,7 @@ class TrainConfig:
     grad_clip: float = 10.0
     bf16: str = "auto"
     seed: int = 0
-    threads: int | None = None
+    threads: int | None = 1
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
     limits: CommandLimits = field(default_factory=CommandLimits)
 
