@@ -2,7 +2,8 @@
 
 Batches never mix take-elevator with other modes (its TBPTT window is `elevator_factor`
 times longer); with `group_by_mode` (default, up to 30 % faster on small models) every
-batch holds one mode. Horizontal flips negate the yaw rate and swap turn-left/turn-right.
+batch holds one mode. Horizontal flips negate the yaw rate and swap turn-left/turn-right
+(the whole batch at once with `group_by_mode`, so it stays one mode).
 """
 
 from __future__ import annotations
@@ -110,7 +111,10 @@ def assemble(
     jitter = None
     if augment:
         jitter = color_matrix(len(ids), gen, cfg.brightness, cfg.contrast, cfg.saturation, cfg.hue, cfg.grayscale_p)
-        flip = torch.rand(len(ids), generator=gen) < cfg.flip_p
+        # With group_by_mode one coin flips the whole batch, so a turn batch stays one mode after the
+        # left/right swap (mixed-mode batches are slower); otherwise one coin per sequence.
+        coins = torch.rand(1 if cfg.group_by_mode else len(ids), generator=gen)
+        flip = (coins < cfg.flip_p).expand(len(ids))
         if flip.any():
             frames[flip] = frames[flip].flip(-2)  # (B, T, H, W, 3): W is dim -2
             act[flip, :, 1] = -act[flip, :, 1]

@@ -103,6 +103,15 @@ def test_resampling_reaches_the_target_mix_and_flip_swaps_turns(synthetic_datase
     assert torch.all(flipped.modes[plain.weights > 0] == Mode.TURN_RIGHT)
     torch.testing.assert_close(flipped.targets[..., 1], -plain.targets[..., 1])
     assert plain.frames.shape[2:] == (1, 3, 32, 32)
+    grouped = DatasetConfig(**{**cfg.to_dict(), "group_by_mode": True, "flip_p": 0.5})
+    gen = torch.Generator().manual_seed(1)
+    turns = np.flatnonzero(store.sequences.mode == Mode.TURN_LEFT)[:4]
+    seen = set()
+    for _ in range(8):  # flipped or not, a one-mode batch stays one mode
+        b = assemble(store, turns, grouped, (1.0, 1.0), gen, augment=True)
+        assert len(b.modes[b.weights > 0].unique()) == 1
+        seen.add(int(b.modes[0, 0]))
+    assert seen == {int(Mode.TURN_LEFT), int(Mode.TURN_RIGHT)}
 
 
 def test_train_writes_outputs_and_resumes_exactly(make_dataset, tmp_path):
