@@ -1,0 +1,423 @@
+"""`decision-nav demo`: the whole stack drives the simulated Spot across the campus map to a destination.
+
+The default route (COM1 -> Vision Lab, about 50 m, planned without stairs) turns right, turns left,
+rides the COM1 elevator to level 2 and turns left again, past clutter and a walking pedestrian
+(`stack.demo_scene`). The five node cores (camera, localization, planner, controller, supervisor)
+run on the simulated Spot with the controller checkpoint (the shipped one by default).
+
+Two ways to run (`DemoConfig.realtime`):
+- fast (default): `stack.lockstep.LockstepStack`, the cores in lockstep with the simulator (one
+  control period per step, simulated time; frames, intentions and commands strictly in order, as
+  fast as the renderer and the model allow). Every message is published on a local zenoh bus and
+  recorded.
+- real time: the node adapters on a local zenoh bus in this process (`stack.launch.start_nodes`),
+  the simulator advancing in wall-clock time (as `decision-nav run --robot sim`).
+
+It stops on arrival, after `timeout_s`, or on SIGINT (the robot is stopped first), prints a summary
+and writes into `out`: `summary.json`, `map.png` (route, true path, localization estimate,
+clutter, pedestrian), `frames.png` (camera strip with the intention) and `bag/` (the recording).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import math
+import shutil
+import threading
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from stack.demo_scene import SceneConfig
+from stack.errors import UserError
+
+log = logging.getLogger(__name__)
+DEFAULT_START = "COM1"
+DEFAULT_GOAL = "Vision Lab"
+
+
+class DemoError(UserError):
+    """The demo cannot run as asked (unknown place, no checkpoint, a bad option)."""
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    """Options of `decision-nav demo` (see the module docstring). `strip_frames`: frames in frames.png;
+    `keep_frame_s`: how often a camera frame is kept for the strip."""
+
+    start: str = DEFAULT_START
+    goal: str = DEFAULT_GOAL
+    checkpoint: str | None = None
+    timeout_s: float = 300.0
+    seed: int = 0
+    out: str = "runs/demo"
+    realtime: bool = False
+    map_path: str | None = None
+    rate_hz: float = 15.0
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    strip_frames: int = 10
+    keep_frame_s: float = 0.5
+    record: bool = True
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.timeout_s, int | float) and math.isfinite(self.timeout_s) and self.timeout_s > 0):
+            raise DemoError(f"DemoConfig.timeout_s must be > 0, got {self.timeout_s!r}")
+        if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 50.0):
+            raise DemoError(f"DemoConfig.rate_hz must be in [1, 50], got {self.rate_hz!r}")
+        if not (isinstance(self.strip_frames, int) and 1 <= self.strip_frames <= 40):
+            raise DemoError(f"DemoConfig.strip_frames must be in [1, 40], got {self.strip_frames!r}")
+        if not (math.isfinite(self.keep_frame_s) and self.keep_frame_s > 0):
+            raise DemoError(f"DemoConfig.keep_frame_s must be > 0, got {self.keep_frame_s!r}")
+        for name in ("start", "goal"):
+            if not (isinstance(getattr(self, name), str) and getattr(self, name).strip()):
+                raise DemoError(f"DemoConfig.{name} must be a place name, got {getattr(self, name)!r}")
+
+
+class StairFreePlanner:
+    """A `planner.Planner` whose routes avoid stairs (the simulated Spot rides elevators, it does not climb)."""
+
+    def __init__(self, planner: Any) -> None:
+        self._planner = planner
+
+    def plan(self, origin, destination, *, heading=None, avoid_stairs: bool = True):
+        return self._planner.plan(origin, destination, avoid_stairs=True, heading=heading)
+
+    def __getattr__(self, name: str):
+        return getattr(self._planner, name)
+
+
+@dataclass
+class Trace:
+    """What a run collected: true poses (t, x, y, yaw, level), estimates (t, x, y, level), kept frames
+    (t, image, mode label), the intention changes (t, label), supervisor interventions (t, reason)."""
+
+    truth: list[tuple[float, float, float, float, float]] = field(default_factory=list)
+    estimates: list[tuple[float, float, float, float]] = field(default_factory=list)
+    frames: list[tuple[float, Any, str]] = field(default_factory=list)
+    intentions: list[tuple[float, str]] = field(default_factory=list)
+    interventions: list[tuple[float, str]] = field(default_factory=list)
+    collisions: list[tuple[float, str]] = field(default_factory=list)
+
+
+@dataclass
+class DemoResult:
+    """The summary of one demo run (`to_dict` is the `--json` output)."""
+
+    reached: bool
+    time_s: float
+    distance_m: float
+    collisions: int
+    interventions: int
+    intentions: list[dict]
+    route_length_m: float
+    start: str
+    goal: str
+    mode: str
+    controller: str
+    stopped_by: str
+    wall_s: float
+    out_files: list[str] = field(default_factory=list)
+    intervention_reasons: dict[str, int] = field(default_factory=dict)
+    elevator_rides: int = 0
+    recorded_messages: int = 0
+    scene: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class Setup:
+    """The built parts of one demo: map, planned route (preview), scene, session, backend, policy."""
+
+    campus_map: Any
+    route: Any
+    scene: Any
+    session: Any
+    backend: Any
+    planner: Any
+    policy: Any
+    start_pose: tuple[float, float, float, float]
+    controller_name: str
+
+
+def load_policy(checkpoint: str | None):
+    """The controller policy of `checkpoint` (default: the shipped one); (policy, description)."""
+    from stack.launch import shipped_checkpoint
+
+    path = checkpoint or shipped_checkpoint()
+    if path is None:
+        raise DemoError("no controller checkpoint is shipped yet (controller/checkpoints/<name>/); pass "
+                        "--checkpoint DIR (a directory with model.pt and config.json, as `decision-nav train` "
+                        "writes)")
+    if not (Path(path) / "config.json").is_file():
+        raise DemoError(f"--checkpoint {path}: no config.json there (expected a `decision-nav train` output)")
+    from controller import Policy
+
+    return Policy.load(path, runtime="auto", threads=1), f"checkpoint {path}"
+
+
+def setup(cfg: DemoConfig, policy: Any = None) -> Setup:
+    """Map, route preview, scene, simulator session and backend (not connected), policy."""
+    import planner as pl
+    from maps import MapError, load_map
+    from sim.mapworld import map_session
+    from stack.demo_scene import DemoWorld, place_scene
+    from stack.launch import _start_pose
+    from supervisor.backends import create_backend
+    from supervisor.backends.sim import SimBackendConfig
+
+    campus_map = load_map(cfg.map_path)
+    try:
+        pose, node = _start_pose(campus_map, cfg.start)
+    except UserError as err:
+        raise DemoError(str(err)) from None
+    planner = StairFreePlanner(pl.Planner(campus_map, pl.PlannerConfig()))
+    try:
+        route = planner.plan((pose[0], pose[1], pose[3]), cfg.goal, heading=pose[2])
+    except (pl.PlanError, MapError) as err:
+        raise DemoError(f"cannot plan {cfg.start!r} -> {cfg.goal!r}: {err}") from None
+    name = "given policy"
+    if policy is None:
+        policy, name = load_policy(cfg.checkpoint)
+    scene = place_scene(campus_map, route.polyline, cfg.scene, seed=cfg.seed)
+    session = map_session(campus_map, node, heading=pose[2], seed=cfg.seed, obstacles=scene.obstacles)
+    world = DemoWorld(session, scene, release_gl=cfg.realtime)
+    backend = create_backend("sim", world=world, config=SimBackendConfig(realtime=cfg.realtime,
+                                                                          camera_rate_hz=cfg.rate_hz))
+    return Setup(campus_map, route, scene, session, backend, planner, policy, pose, name)
+
+
+def _clear_out(out: Path) -> None:
+    """Remove the previous run's bag from `out` (only a rosbag2 directory we wrote: it has metadata.yaml)."""
+    bag = out / "bag"
+    if bag.exists():
+        if not (bag / "metadata.yaml").is_file() and any(bag.iterdir()):
+            raise DemoError(f"{bag} exists and is not a recording of an earlier demo; pick another --out")
+        shutil.rmtree(bag)
+
+
+def run_demo(cfg: DemoConfig, policy: Any = None, stop: threading.Event | None = None) -> DemoResult:
+    """Run the demo (see the module docstring). `policy`: use this one instead of a checkpoint (anything
+    with `reset()` and `step(frame, mode)`; one with `attach(run)` is given the running demo, e.g. a
+    privileged test oracle). `stop`: set it to end the run early (as SIGINT does)."""
+    from stack.bus import Bus, BusConfig
+    from stack.demo_report import write_pictures
+    from stack.record import Recorder
+
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    _clear_out(out)
+    stop = stop or threading.Event()
+    su = setup(cfg, policy)
+    trace = Trace()
+    wall0 = time.monotonic()
+    with Bus.open(BusConfig(), "spot", "demo") as bus:
+        recorder = Recorder(bus, out / "bag").start() if cfg.record else None
+        try:
+            if cfg.realtime:
+                from stack.demo_realtime import drive_realtime
+
+                summary = drive_realtime(cfg, su, bus, trace, stop)
+            else:
+                summary = _drive_lockstep(cfg, su, bus, trace, stop)
+        finally:
+            with contextlib.suppress(Exception):
+                su.backend.stop()
+            su.backend.close()
+            with contextlib.suppress(Exception):
+                su.session.close()
+            if recorder is not None:
+                time.sleep(0.2)  # let the last samples reach the recorder
+                recorder.close()
+    result = DemoResult(
+        reached=summary["reached"], time_s=round(summary["time_s"], 2), distance_m=round(_distance(trace), 2),
+        collisions=len(trace.collisions), interventions=len(trace.interventions),
+        intentions=[{"t_s": round(t, 2), "mode": label} for t, label in trace.intentions],
+        route_length_m=round(float(su.route.length_m), 2), start=cfg.start, goal=cfg.goal,
+        mode="realtime" if cfg.realtime else "fast", controller=su.controller_name, stopped_by=summary["stopped_by"],
+        wall_s=round(time.monotonic() - wall0, 1), elevator_rides=_rides(trace),
+        recorded_messages=recorder.count if recorder is not None else 0,
+        scene={"clutter": len(su.scene.clutter()), "pedestrians": len(su.scene.walkers)},
+    )
+    for _, reason in trace.interventions:
+        key = reason.split(" (")[0] or "stopped"
+        result.intervention_reasons[key] = result.intervention_reasons.get(key, 0) + 1
+    files = write_pictures(out, su, trace, result, cfg.strip_frames)
+    summary_path = out / "summary.json"
+    result.out_files = [str(p) for p in (*files, summary_path)] + ([str(out / "bag")] if recorder else [])
+    summary_path.write_text(json.dumps(result.to_dict(), indent=1))
+    return result
+
+
+def _distance(trace: Trace) -> float:
+    return sum(math.hypot(b[1] - a[1], b[2] - a[2]) for a, b in zip(trace.truth, trace.truth[1:], strict=False)
+               if a[4] == b[4])
+
+
+def _rides(trace: Trace) -> int:
+    return sum(a[4] != b[4] for a, b in zip(trace.truth, trace.truth[1:], strict=False))
+
+
+class Observer:
+    """Per-step bookkeeping shared by both ways of running: truth, collisions, interventions, frames."""
+
+    def __init__(self, cfg: DemoConfig, su: Setup, trace: Trace) -> None:
+        self.cfg, self.su, self.trace = cfg, su, trace
+        self._colliding = False
+        self._was_active = False
+        self._next_frame = 0.0
+
+    def observe(self, t: float, state, frame, mode: str | None, pose, colliding: bool, near: str | None) -> None:
+        tr = self.trace
+        tr.truth.append((t, *pose))
+        if colliding and not self._colliding:
+            tr.collisions.append((t, near or "wall"))
+        self._colliding = colliding
+        if state is not None:
+            active = state.state == "active"
+            if self._was_active and not active:
+                tr.interventions.append((t, state.reason or state.state))
+            self._was_active = active
+        if frame is not None and mode is not None and t >= self._next_frame:
+            self._next_frame = t + self.cfg.keep_frame_s
+            tr.frames.append((t, frame.copy(), mode))
+            if len(tr.frames) > 2000:  # keep memory bounded on very long runs: thin out every other one
+                del tr.frames[1::2]
+                self.cfg = _replace(self.cfg, keep_frame_s=self.cfg.keep_frame_s * 2)
+
+
+def _replace(cfg: DemoConfig, **kw) -> DemoConfig:
+    from dataclasses import replace
+
+    return replace(cfg, **kw)
+
+
+def _drive_lockstep(cfg: DemoConfig, su: Setup, bus, trace: Trace, stop: threading.Event) -> dict:
+    """The cores in lockstep with the simulator until arrival, timeout (simulated time) or `stop`."""
+    from localization import Localizer, LocalizerConfig
+    from planner import PoseInput, RouteTracker, TrackerConfig
+    from stack.launch import stack_supervisor_config
+    from stack.lockstep import LockstepStack
+    from stack.nodes.controller import ControllerCore, ControllerNodeConfig
+    from supervisor.core import Supervisor
+
+    m = su.campus_map
+    su.backend.connect()
+    x, y, yaw, level = su.start_pose
+    loc = Localizer(m, LocalizerConfig(), seed=cfg.seed)
+    loc.reset(x, y, yaw, level, 0.5, 0.1, 0.0)
+    session = su.session
+    stack = LockstepStack(su.backend, Supervisor(stack_supervisor_config()), loc, m, su.planner,
+                          lambda route: RouteTracker(m, route, TrackerConfig()), PoseInput, su.policy,
+                          rate_hz=cfg.rate_hz, truth=session.pose, collision=session.collision,
+                          fix=session.poll_fix, bus=bus)
+    stack.controller = ControllerCore(su.policy, ControllerNodeConfig(frame_hz=cfg.rate_hz))
+    stack.session = session
+    estimate = stack.localization.estimate
+
+    def recording_estimate(stamp):
+        pose = estimate(stamp)
+        trace.estimates.append((stamp, pose.x, pose.y, pose.level))
+        return pose
+    stack.localization.estimate = recording_estimate
+    attach = getattr(su.policy, "attach", None)
+    if callable(attach):
+        attach(stack)
+    obs = Observer(cfg, su, trace)
+    reply = stack.set_goal(cfg.goal)
+    log.info("demo: goal %s: %s", cfg.goal, reply)
+    stopped_by = "timeout"
+    while stack.t < cfg.timeout_s:
+        if stop.is_set():
+            stopped_by = "interrupted"
+            break
+        frame = su.backend.latest_frame()
+        _, state = stack.step()
+        mode = stack.last_intention.mode.label if stack.last_intention is not None else None
+        cl = session.clearance()
+        near = cl.obstacle_name if cl.obstacle_m < session.config.collision_distance_m else None
+        obs.observe(stack.t, state, frame, mode, session.pose(), session.collision(), near)
+        if stack.planner.arrived:
+            stopped_by = "arrived"
+            break
+    su.backend.stop()
+    trace.intentions = [(t, label) for t, label in stack.planner.mode_changes]
+    return {"reached": stack.planner.arrived, "time_s": stack.t, "stopped_by": stopped_by}
+
+
+def format_summary(r: DemoResult) -> str:
+    """The human-readable summary printed by `decision-nav demo`."""
+    lines = [
+        f"demo {r.start} -> {r.goal} ({r.mode}, {r.controller})",
+        f"  reached:       {'yes' if r.reached else 'NO'} ({r.stopped_by})",
+        f"  time:          {r.time_s:.1f} s {'simulated' if r.mode == 'fast' else 'in real time'} ({r.wall_s:.1f} s wall)",
+        f"  distance:      {r.distance_m:.1f} m driven (route {r.route_length_m:.1f} m), "
+        f"{r.elevator_rides} level change(s)",
+        f"  collisions:    {r.collisions}",
+        f"  interventions: {r.interventions}"
+        + (f" ({', '.join(f'{k}: {v}' for k, v in r.intervention_reasons.items())})" if r.interventions else ""),
+        f"  scene:         {r.scene.get('clutter', 0)} clutter object(s), {r.scene.get('pedestrians', 0)} pedestrian(s)",
+        "  intentions:    " + " -> ".join(f"{i['mode']}@{i['t_s']:.1f}s" for i in r.intentions),
+        f"  recorded:      {r.recorded_messages} messages",
+        "  wrote:         " + ", ".join(r.out_files),
+    ]
+    return "\n".join(lines)
+
+
+def register(sub) -> None:
+    """Add `decision-nav demo`."""
+    p = sub.add_parser(
+        "demo", help="the main job: the whole stack drives the simulated Spot across the campus (elevator included)",
+        description=(
+            "On the bundled campus map, in simulation, the whole stack (camera, localization, planner, controller "
+            "with the shipped checkpoint, supervisor) drives from --start to --goal past clutter and a walking "
+            "pedestrian, riding an elevator on the way. Stops on arrival, after --timeout or on Ctrl-C (robot "
+            "stopped first); prints a summary and writes summary.json, map.png (route, true and estimated "
+            "path), frames.png (camera strip with the intention) and bag/ (every message, rosbag2/MCAP) into --out."
+        ),
+    )
+    p.add_argument("--start", default=DEFAULT_START, help=f"start place (default: {DEFAULT_START})")
+    p.add_argument("--goal", default=DEFAULT_GOAL, help=f"destination place (default: {DEFAULT_GOAL})")
+    p.add_argument("--checkpoint", help="controller checkpoint directory (default: the shipped one)")
+    p.add_argument("--timeout", type=float, default=300.0,
+                   help="give up after this many seconds (simulated time with --fast, wall clock with --realtime)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the scene, odometry noise and fixes")
+    p.add_argument("--out", default="runs/demo", help="output directory (default: runs/demo)")
+    p.add_argument("--map", dest="map_path", help="map file (default: the bundled campus)")
+    speed = p.add_mutually_exclusive_group()
+    speed.add_argument("--fast", dest="realtime", action="store_false",
+                       help="(default) the node cores in lockstep with the simulator, as fast as the machine allows")
+    speed.add_argument("--realtime", dest="realtime", action="store_true",
+                       help="the node adapters over the zenoh bus, the simulator in wall-clock time")
+    p.add_argument("--clutter", type=int, default=1, help="clutter objects per long straight (default 1)")
+    p.add_argument("--pedestrians", type=int, default=1, help="walking pedestrians (default 1)")
+    p.add_argument("--no-record", dest="record", action="store_false", help="do not record the bag")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=handler, realtime=False)
+
+
+def handler(args) -> int:
+    """`decision-nav demo`: 0 when the goal was reached, 1 when not."""
+    from stack.launch import _sigint_event
+
+    try:
+        scene = SceneConfig(clutter_per_segment=args.clutter, pedestrians=args.pedestrians)
+    except ValueError as err:
+        raise DemoError(str(err)) from None
+    cfg = DemoConfig(start=args.start, goal=args.goal, checkpoint=args.checkpoint, timeout_s=args.timeout,
+                     seed=args.seed, out=args.out, realtime=args.realtime, map_path=args.map_path, scene=scene,
+                     record=args.record)
+    with _sigint_event() as stop:
+        result = run_demo(cfg, stop=stop)
+    print(json.dumps(result.to_dict(), indent=1) if args.json else format_summary(result))
+    return 0 if result.reached else 1
+
+
+USER_ERRORS = (DemoError,)
+
+__all__ = ["DemoConfig", "DemoError", "DemoResult", "StairFreePlanner", "format_summary", "handler", "load_policy",
+           "register", "run_demo", "setup"]

@@ -1,0 +1,103 @@
+"""`decision-nav demo` end to end.
+
+1. The full default demo route (COM1 -> Vision Lab: right, left, the elevator to level 2, left; clutter
+   and a walking pedestrian) driven by the real planner, tracker, localizer, controller core and
+   supervisor gate in lockstep with the simulator. The policy is a PRIVILEGED oracle
+   (`demo_oracle.RouteOracle`: true pose + the planner's route, obeying the mode it is given), so
+   this proves the stack pipeline, elevator ride included, not the learned controller.
+2. The demo with a real (untrained) DECISION checkpoint for a few simulated seconds, through the CLI
+   handler: summary, JSON, pictures and the recording are written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("maps")
+pytest.importorskip("mujoco")
+
+HERE = Path(__file__).parent
+
+
+def _oracle():
+    spec = importlib.util.spec_from_file_location("demo_oracle", HERE / "demo_oracle.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.RouteOracle()
+
+
+def test_demo_route_reaches_the_goal_with_turns_elevator_and_pedestrian(tmp_path):
+    from stack.demo import DemoConfig, run_demo
+    from stack.modes import Mode
+    from stack.record import read_bag
+
+    oracle = _oracle()
+    result = run_demo(DemoConfig(out=str(tmp_path / "demo"), timeout_s=150.0), policy=oracle)
+    d = result.to_dict()
+    assert result.reached, d
+    assert result.stopped_by == "arrived"
+    modes = [i["mode"] for i in result.intentions]
+    assert {"turn-left", "turn-right", "take-elevator"} <= set(modes), modes
+    assert modes.index("turn-right") < modes.index("take-elevator")
+    assert {Mode.TURN_LEFT, Mode.TURN_RIGHT, Mode.TAKE_ELEVATOR} <= set(oracle.modes)  # the controller saw them
+    assert result.elevator_rides == 1
+    assert result.scene["pedestrians"] >= 1 and result.scene["clutter"] >= 2
+    assert result.collisions == 0
+    assert 0.9 * result.route_length_m < result.distance_m < 1.3 * result.route_length_m
+    assert result.time_s < 150.0
+    out = tmp_path / "demo"
+    assert json.loads((out / "summary.json").read_text())["reached"] is True
+    for name in ("map.png", "frames.png"):
+        assert (out / name).stat().st_size > 10_000
+    kinds = {type(r.msg).__name__ for r in read_bag(out / "bag")}
+    assert {"Frame", "Intention", "PoseEstimate", "Command", "SafeCommand", "SupervisorState"} <= kinds, kinds
+
+
+def test_demo_cli_with_an_untrained_checkpoint_writes_summary_and_pictures(tmp_path, capsys):
+    import torch
+
+    from controller import build_model
+    from controller.checkpoint import save_checkpoint
+    from stack import demo
+
+    torch.manual_seed(0)
+    torch.set_num_threads(1)
+    net = build_model("decision", "default")
+    net.eval()
+    ckpt = save_checkpoint(tmp_path / "ckpt", net, "decision")
+    parser = argparse.ArgumentParser()
+    demo.register(parser.add_subparsers())
+    out = tmp_path / "out"
+    args = parser.parse_args(["demo", "--checkpoint", str(ckpt), "--timeout", "4", "--out", str(out), "--json"])
+    rc = args.func(args)
+    summary = json.loads(capsys.readouterr().out)
+    assert rc == 1 and summary["reached"] is False and summary["stopped_by"] == "timeout"
+    for key in ("reached", "time_s", "collisions", "intentions", "distance_m", "interventions", "route_length_m",
+                "out_files"):
+        assert key in summary
+    assert summary["intentions"][0]["mode"] == "go-forward"
+    assert 3.9 < summary["time_s"] < 4.3
+    assert summary["controller"].startswith("checkpoint")
+    for name in ("map.png", "frames.png", "summary.json"):
+        assert (out / name).is_file(), summary["out_files"]
+    assert (out / "bag" / "metadata.yaml").is_file()
+    # a second run into the same directory replaces the previous recording
+    args = parser.parse_args(["demo", "--checkpoint", str(ckpt), "--timeout", "1", "--out", str(out), "--no-record"])
+    assert args.func(args) == 1
+    assert not (out / "bag").exists()
+
+
+def test_demo_refuses_unknown_places_and_missing_checkpoints(tmp_path):
+    from stack.demo import DemoConfig, DemoError, run_demo
+
+    with pytest.raises(DemoError, match="Nowhere"):
+        run_demo(DemoConfig(goal="Nowhere Hall", out=str(tmp_path / "a"), checkpoint=str(tmp_path)))
+    with pytest.raises(DemoError, match=r"config\.json"):
+        run_demo(DemoConfig(out=str(tmp_path / "b"), checkpoint=str(tmp_path)))
+    with pytest.raises(DemoError, match="timeout_s"):
+        DemoConfig(timeout_s=0)
