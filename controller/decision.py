@@ -54,7 +54,8 @@ class DecisionBackbone(nn.Module):
         return [self.map_shapes[int(k) - 1] for k in self.memory]
 
     def prefix(self, x: Tensor) -> tuple[Tensor, int]:
-        """Run the stages before the first memory layer on (N, 3, H, W): (map, next stage index)."""
+        """Stem + the stages up to the first memory layer on (N, 3, H, W) -> (map, index of its stage;
+        3 when there is no memory layer). They have no state, so training runs them on all T frames at once."""
         x = self.stem(x)
         if not len(self.memory):
             for st in self.stages:
