@@ -132,9 +132,13 @@ class SimSession:
     def _pose_free(self, x: float, y: float, yaw: float) -> bool:
         c = self.config.spot
         foot = footprint(x, y, yaw, c.length_m, c.width_m)
-        _, prepared, _ = self._areas[self.level]
+        area, prepared, _ = self._areas[self.level]
         if not prepared.contains(foot):
-            return False
+            # a robot placed partly inside a wall may still move out of it (never further in)
+            now = footprint(self.spot.x, self.spot.y, self.spot.yaw, c.length_m, c.width_m)
+            if prepared.contains(now):
+                return False
+            return foot.difference(area).area <= now.difference(area).area - 1e-9
         return not any(b.intersects(foot) for b in self.barriers())
 
     def barriers(self):

@@ -114,3 +114,16 @@ def test_loop_missed_turns_fail_each_step():
             break
     res = info["result"]
     assert res.n_steps == 4 and res.steps_done == 0 and term
+
+
+def test_a_robot_placed_in_a_wall_can_back_out_but_not_go_further():
+    s = _session()
+    s.teleport(2.0, 1.25 - 0.1, math.pi / 2)  # front half inside the wall
+    s.apply_command(0.5, 0.0)
+    for _ in range(10):
+        s.advance()
+    assert s.pose()[1] == pytest.approx(1.15) and s.blocked
+    s.apply_command(-0.5, 0.0)
+    for _ in range(30):
+        s.advance()
+    assert s.pose()[1] < 1.25 - 0.55
