@@ -30,6 +30,8 @@ class SpotConfig:
     length_m: float = 1.1  # footprint along the body x axis
     width_m: float = 0.5  # footprint across
     substep_s: float = 1.0 / 60.0  # integration step inside advance(dt)
+    deadband_v: float = 0.0  # |velocity| commands below this do not move the robot (real Spot: ~0.3 m/s)
+    deadband_yaw_rate: float = 0.0  # same for the yaw rate (real Spot: ~0.3 rad/s)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -38,6 +40,13 @@ class SpotConfig:
         for name in ("yaw_rate_max", "accel_max", "yaw_accel_max", "length_m", "width_m", "substep_s"):
             _check(getattr(self, name) > 0, f"spot.{name}", getattr(self, name), "must be > 0")
         _check(self.lag_s >= 0, "spot.lag_s", self.lag_s, "must be >= 0")
+        _check(0 <= self.deadband_v < self.v_max, "spot.deadband_v", self.deadband_v, "must be in [0, v_max)")
+        _check(
+            0 <= self.deadband_yaw_rate < self.yaw_rate_max,
+            "spot.deadband_yaw_rate",
+            self.deadband_yaw_rate,
+            "must be in [0, yaw_rate_max)",
+        )
 
 
 @dataclass

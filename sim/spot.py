@@ -36,6 +36,10 @@ class KinematicSpot:
         yaw_rate = float(yaw_rate) if math.isfinite(yaw_rate) else 0.0
         self.cmd_v = min(max(v, c.v_min), c.v_max)
         self.cmd_w = min(max(yaw_rate, -c.yaw_rate_max), c.yaw_rate_max)
+        if abs(self.cmd_v) < c.deadband_v:
+            self.cmd_v = 0.0
+        if abs(self.cmd_w) < c.deadband_yaw_rate:
+            self.cmd_w = 0.0
         return self.cmd_v, self.cmd_w
 
     def velocity_step(self, dt: float) -> None:

@@ -69,6 +69,20 @@ def test_kinematics_limits_lag_and_walls_block():
     assert y + 0.55 <= 1.25 + 1e-6 and s2.blocked
 
 
+def test_optional_deadband_like_the_real_spot():
+    from sim.config import SessionConfig, SpotConfig
+
+    world = World({1.0: rect(0, -1.25, 20, 1.25)})
+    s = SimSession(
+        world,
+        SessionConfig(spot=SpotConfig(deadband_v=0.3, deadband_yaw_rate=0.3)),
+        start=(2.0, 0.0, 0.0, 1.0),
+        render=False,
+    )
+    assert s.apply_command(0.2, 0.2) == (0.0, 0.0)
+    assert s.apply_command(0.4, -0.5) == (0.4, -0.5)
+
+
 def test_odometry_drifts_but_starts_true_and_fixes_are_noisy():
     s = _session()
     assert s.odometry() == pytest.approx(s.pose()[:3])
