@@ -22,7 +22,7 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
         help="localizer update time and accuracy on synthetic campus traces",
         description=(
             "Drive synthetic >= 300 m tours of the bundled campus map (odometry drift of a few percent, "
-            "fixes every 10 s with 3 m noise and 10 %% outliers) through the particle filter and report "
+            "fixes every 10 s with 3 m noise and 10 % outliers) through the particle filter and report "
             "the update time, p95 error, map-matched edge accuracy, level after elevator rides, kidnap "
             "recovery and the error growth with odometry only."
         ),

@@ -85,7 +85,7 @@ def run_trace(
     begins: dict[int, list] = {}
     ends: dict[int, list] = {}
     for k, kind, level in trace.events:
-        (begins if kind == "begin" else ends).setdefault(k, []).append(level)
+        (begins if kind.endswith("begin") else ends).setdefault(k, []).append(level)
     transition = False
     ks, errs, edges_ok, strict_ok, levels_ok, losts, confs, after_rides, fix_results = ([] for _ in range(9))
     t_pred, t_fix = [], []

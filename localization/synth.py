@@ -53,8 +53,9 @@ class TraceNoise:
 @dataclass
 class Trace:
     """A simulated run: truth (T,) arrays, odometry (T, 3) (row k: delta from step k-1 to k),
-    fixes [(k, x, y, sigma, is_outlier)], level events [(k, "begin"|"end", level)] applied
-    before (begin) / after (end) the odometry of step k, teleports: step indices where the
+    fixes [(k, x, y, sigma, is_outlier)], level events [(k, kind, level)] with kind "begin" / "end"
+    (elevator rides) or "stairs-begin" / "stairs-end", applied before (begin) / after (end) the
+    odometry of step k, teleports: step indices where the
     truth jumped without odometry noticing (kidnapping)."""
 
     t: np.ndarray
@@ -183,7 +184,7 @@ def _sample_truth(polyline, noise: TraceNoise):
             continue
         stairs = a[2] != b[2]
         if stairs:
-            events.append((len(xs), "begin", b[2]))
+            events.append((len(xs), "stairs-begin", b[2]))
         ds = (noise.stairs_speed_mps if stairs else noise.speed_mps) * dt
         s = ds - carry
         while s <= L:
@@ -195,7 +196,7 @@ def _sample_truth(polyline, noise: TraceNoise):
         carry = L - (s - ds)
         if stairs:
             lv[-1] = b[2]
-            events.append((len(xs) - 1, "end", b[2]))
+            events.append((len(xs) - 1, "stairs-end", b[2]))
     return np.array(xs), np.array(ys), np.array(lv), events
 
 
