@@ -46,12 +46,12 @@ def tour_results(campus_map):
     return out
 
 
-def test_tours_are_long_and_ride_elevators(tour_results):
-    rides = 0
+def test_tours_are_long_and_ride_elevators_and_stairs(tour_results):
+    kinds = [kind for _, trace, _ in tour_results for _, kind, _ in trace.events]
     for _stops, trace, res in tour_results:
         assert trace.length_m >= 300.0
-        rides += len(res.level_after_rides)
-    assert rides >= 4
+        assert len(res.level_after_rides) == sum(kind.endswith("end") for _, kind, _ in trace.events)
+    assert kinds.count("end") >= 2 and kinds.count("stairs-end") >= 2
 
 
 def test_p95_error_within_2_m(tour_results):
