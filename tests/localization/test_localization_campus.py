@@ -152,3 +152,23 @@ def test_handoff_tracker_fed_by_the_filter_emits_the_expected_intentions(campus_
     travel = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(trace.x), np.diff(trace.y)))])
     for a, b in zip(est_starts, true_starts):
         assert abs(travel[a + 1] - travel[b + 1]) <= planner.TrackerConfig().turn_lead_m
+
+
+def test_global_localization_from_an_unknown_start(campus_map):
+    """No reset pose at all: particles on every level; fixes and the map find the robot."""
+    route = planner.Planner(campus_map).plan("Car Park", "Bus Stop COM2")
+    trace = simulate([tuple(map(float, q)) for q in route.polyline], NOISE, np.random.default_rng(2))
+    loc = Localizer(campus_map, LocalizerConfig(num_particles=2000), seed=2)
+    loc.reset_global(level=None)
+    assert loc.estimate().lost
+    fixes = {f[0]: f for f in trace.fixes}
+    errors = []
+    for k in range(1, trace.t.size):
+        loc.predict(*trace.odom[k], float(trace.t[k]))
+        if k in fixes:
+            loc.update_fix(*fixes[k][1:4], float(trace.t[k]))
+            e = loc.estimate()
+            errors.append(math.hypot(e.x - trace.x[k], e.y - trace.y[k]))
+    assert len(errors) >= 6
+    assert max(errors[3:]) < 3.0, errors
+    assert loc.estimate().level == 1.0 and not loc.estimate().lost
