@@ -52,7 +52,7 @@ def draw_map(path: Path, su, trace, result) -> Path:
     pts = np.array([(x, y) for x, y, _ in route] + [(p[1], p[2]) for p in trace.truth])
     lo, hi = pts.min(axis=0) - 5.0, pts.max(axis=0) + 5.0
     clip = box(lo[0], lo[1], hi[0], hi[1])
-    fig, axes = plt.subplots(1, len(levels), figsize=(6.5 * len(levels), 6.0), squeeze=False)
+    fig, axes = plt.subplots(1, len(levels), figsize=(6.5 * len(levels), 6.0), squeeze=False, layout="constrained")
     for ax, lv in zip(axes[0], levels, strict=False):
         area = su.campus_map.corridors(lv).intersection(clip)
         for poly in getattr(area, "geoms", [area]):

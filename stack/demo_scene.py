@@ -24,7 +24,7 @@ PED_RADIUS_M = 0.25
 
 @dataclass(frozen=True)
 class SceneConfig:
-    """`clutter_per_segment` static objects on each straight of at least `min_segment_m`; `pedestrians`
+    """`clutter_per_segment` static objects per 8 m of each straight of at least `min_segment_m`; `pedestrians`
     walkers on the longest straights, at `pedestrian_speed_mps`; `wall_gap_m` left between an object
     and the wall; `end_margin_m` kept free at both ends of a straight."""
 
@@ -99,12 +99,21 @@ def _half_width(area, p: np.ndarray, n: np.ndarray, limit: float = 3.0) -> float
 
 
 def _straights(polyline, min_len: float) -> list[tuple[np.ndarray, np.ndarray, float]]:
-    """Consecutive same-level route vertices at least `min_len` apart: (start, end, level)."""
-    out = []
+    """The route's straights at least `min_len` long: (start, end, level); collinear same-level segments
+    (a straight through a junction) are merged."""
+    merged: list[list] = []
     for (x0, y0, l0), (x1, y1, l1) in itertools.pairwise(polyline):
-        if l0 == l1 and math.hypot(x1 - x0, y1 - y0) >= min_len:
-            out.append((np.array([x0, y0], float), np.array([x1, y1], float), float(l0)))
-    return out
+        if l0 != l1 or math.hypot(x1 - x0, y1 - y0) < 1e-6:
+            merged.append(None)
+            continue
+        heading = math.atan2(y1 - y0, x1 - x0)
+        last = merged[-1] if merged else None
+        if last is not None and last[2] == l0 and abs(math.remainder(heading - last[3], 2 * math.pi)) < 0.05:
+            last[1] = (x1, y1)
+        else:
+            merged.append([(x0, y0), (x1, y1), float(l0), heading])
+    return [(np.array(a, float), np.array(b, float), lv) for a, b, lv, _ in filter(None, merged)
+            if math.dist(a, b) >= min_len]
 
 
 def place_scene(campus_map, polyline, config: SceneConfig | None = None, seed: int = 0) -> Scene:
@@ -124,9 +133,10 @@ def place_scene(campus_map, polyline, config: SceneConfig | None = None, seed: i
         n = np.array([-u[1], u[0]])
         side = 1.0 if k % 2 == 0 else -1.0
         usable = length - 2 * cfg.end_margin_m
-        for j in range(cfg.clutter_per_segment):
+        n_clutter = cfg.clutter_per_segment * max(1, round(usable / 8.0))  # about one per 8 m of straight
+        for j in range(n_clutter):
             r = float(rng.uniform(0.15, 0.22))
-            f = (j + 0.5) / cfg.clutter_per_segment
+            f = (j + 0.5) / n_clutter
             p = p0 + u * (cfg.end_margin_m + usable * float(np.clip(f + rng.uniform(-0.1, 0.1), 0.05, 0.95)))
             off = _half_width(area, p, n * side) - r - cfg.wall_gap_m
             if off - r < 0.55:  # too narrow: the robot could not pass on the route's centre line

@@ -101,3 +101,15 @@ def test_demo_refuses_unknown_places_and_missing_checkpoints(tmp_path):
         run_demo(DemoConfig(out=str(tmp_path / "b"), checkpoint=str(tmp_path)))
     with pytest.raises(DemoError, match="timeout_s"):
         DemoConfig(timeout_s=0)
+
+
+@pytest.mark.slow
+def test_demo_realtime_over_the_bus_reaches_the_goal(tmp_path):
+    """The same route with the node adapters on the zenoh bus and the simulator in real time (~80 s)."""
+    from stack.demo import DemoConfig, run_demo
+
+    oracle = _oracle()
+    result = run_demo(DemoConfig(out=str(tmp_path / "rt"), timeout_s=150.0, realtime=True), policy=oracle)
+    assert result.reached, result.to_dict()
+    assert result.elevator_rides == 1 and result.collisions == 0
+    assert {"turn-left", "turn-right", "take-elevator"} <= {i["mode"] for i in result.intentions}
