@@ -113,3 +113,69 @@ def test_demo_realtime_over_the_bus_reaches_the_goal(tmp_path):
     assert result.reached, result.to_dict()
     assert result.elevator_rides == 1 and result.collisions == 0
     assert {"turn-left", "turn-right", "take-elevator"} <= {i["mode"] for i in result.intentions}
+
+
+def test_scene_places_clutter_and_a_pedestrian_clear_of_the_route_inside_the_corridors():
+    from shapely.geometry import LineString, Point
+
+    import maps
+    import planner as pl
+    from stack.demo import StairFreePlanner
+    from stack.demo_scene import SceneConfig, Walker, place_scene
+
+    campus = maps.load_map()
+    route = StairFreePlanner(pl.Planner(campus, pl.PlannerConfig())).plan("COM1", "Vision Lab")
+    scene = place_scene(campus, route.polyline, SceneConfig(), seed=3)
+    assert len(scene.clutter()) >= 3 and len(scene.walkers) == 1
+    for lv in {o.level for o in scene.obstacles}:
+        centre = LineString([(x, y) for x, y, lev in route.polyline if lev == lv])
+        area = campus.corridors(lv)
+        for o in (o for o in scene.obstacles if o.level == lv):
+            assert area.contains(Point(o.x, o.y).buffer(o.radius_m)), o
+            assert centre.distance(Point(o.x, o.y)) - o.radius_m >= 0.5, o
+    w = Walker("p", (0.0, 0.0), (2.0, 0.0), 1.0, 1.0)
+    xs = []
+    for _ in range(50):
+        w.update(0.1)
+        xs.append(w.position()[0])
+    assert max(xs) == 2.0 and min(xs[20:]) < 1.0  # walks to the end and back
+
+
+def test_demo_stops_on_sigint_with_the_robot_stopped(tmp_path, capsys):
+    import os
+    import signal
+    import threading
+    import time
+
+    from stack import demo
+
+    oracle = _oracle()
+    original = signal.getsignal(signal.SIGINT)
+
+    def interrupt():  # once the demo has installed its handler (setup takes a few seconds)
+        t_end = time.monotonic() + 60
+        while signal.getsignal(signal.SIGINT) is original and time.monotonic() < t_end:
+            time.sleep(0.05)
+        time.sleep(1.5)
+        os.kill(os.getpid(), signal.SIGINT)
+    threading.Thread(target=interrupt, daemon=True).start()
+    stopped = {}
+    real_run = demo.run_demo
+
+    def run_with_oracle(cfg, policy=None, stop=None):
+        result = real_run(cfg, policy=oracle, stop=stop)
+        s = oracle.stack
+        stopped["cmd"] = s.backend._cmd
+        return result
+    parser = argparse.ArgumentParser()
+    demo.register(parser.add_subparsers())
+    args = parser.parse_args(["demo", "--timeout", "120", "--out", str(tmp_path), "--json", "--no-record"])
+    demo.run_demo = run_with_oracle
+    try:
+        rc = args.func(args)
+    finally:
+        demo.run_demo = real_run
+    summary = json.loads(capsys.readouterr().out)
+    assert rc == 1 and summary["stopped_by"] == "interrupted" and summary["time_s"] < 100, summary
+    assert stopped["cmd"] == (0.0, 0.0)
+    assert signal.getsignal(signal.SIGINT) is original
