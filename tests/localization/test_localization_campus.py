@@ -117,15 +117,24 @@ def _modes(tracker_cls, campus_map, route, poses):
     return seq, starts
 
 
-def test_handoff_tracker_fed_by_the_filter_emits_the_expected_intentions(campus_map):
-    route = planner.Planner(campus_map).plan("Car Park", "COM1 Level 2 Lounge")
-    assert polyline_length(route.polyline) > 150
-    trace = simulate([tuple(map(float, q)) for q in route.polyline], NOISE, np.random.default_rng(11))
+@pytest.mark.parametrize(
+    ("origin", "destination", "seed"),
+    [("Car Park", "COM1 Level 2 Lounge", 11), ("Central Plaza", "AdaComp Lab", 12)],
+)
+def test_handoff_tracker_fed_by_the_filter_emits_the_expected_intentions(campus_map, origin, destination, seed):
+    """Routes with left and right turns and an elevator ride (first) or stairs (second)."""
+    route = planner.Planner(campus_map).plan(origin, destination)
+    assert polyline_length(route.polyline) > 100
+    modes = {m.mode for m in route.maneuvers}
+    assert {Mode.TURN_LEFT, Mode.TURN_RIGHT} <= modes
+    trace = simulate([tuple(map(float, q)) for q in route.polyline], NOISE, np.random.default_rng(seed))
+    assert any(kind.endswith("end") for _, kind, _ in trace.events)  # an elevator ride or a climb
     loc = Localizer(campus_map, CFG, seed=4)
     loc.reset(trace.x[0], trace.y[0], trace.yaw[0], trace.level[0], sigma_xy=1.0, sigma_yaw=0.1)
     fixes = {f[0]: f for f in trace.fixes}
-    begins = {k: lv for k, kind, lv in trace.events if kind == "begin"}
-    ends = {k: lv for k, kind, lv in trace.events if kind == "end"}
+    # the planner's take-elevator leg and its stairs legs announce the level change
+    begins = {k: lv for k, kind, lv in trace.events if kind.endswith("begin")}
+    ends = {k: lv for k, kind, lv in trace.events if kind.endswith("end")}
     est_poses, true_poses = [], []
     for k in range(1, trace.t.size):
         if k in begins:
