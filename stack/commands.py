@@ -28,10 +28,13 @@ def _bus_args(p: argparse.ArgumentParser, *, server: bool = False) -> None:
 
 
 def _client_bus(args):
-    from stack.bus import BusConfig
+    """Peer session connecting to the stack; it also listens on a free loopback port, so that the nodes
+    of a `--split` stack can connect back to it (peers do not forward each other's samples)."""
+    from stack.bus import BusConfig, free_endpoint
 
     connect = tuple(args.connect) if args.connect else (DEFAULT_ENDPOINT,)
-    return BusConfig(connect=connect, config_file=args.zenoh_config)
+    listen = () if args.zenoh_config else (free_endpoint(),)
+    return BusConfig(listen=listen, connect=connect, config_file=args.zenoh_config)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -45,6 +48,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--goal", metavar="PLACE", help="destination to drive to at once (else use `decision-nav goto`)")
     p.add_argument("--start", metavar="PLACE", help="start place (default the map's first place)")
     p.add_argument("--split", action="store_true", help="each node group in its own process")
+    p.add_argument("--no-respawn", action="store_true",
+                   help="with --split: do not restart a localization, planner or controller process that died")
     p.add_argument("--hostname", help="Spot's address (--robot spot; 127.0.0.1 for the emulator)")
     p.add_argument("--port", "--spot-port", dest="spot_port", type=int, help="Spot's secure-channel port (default 443; the emulator prints it)")
     p.add_argument("--ca-cert", "--spot-ca", dest="spot_ca", metavar="FILE", help="Spot's CA certificate (the emulator prints its ca.pem)")

@@ -70,6 +70,8 @@ class RunConfig:
     duration_s: float | None = None
     seed: int = 0
     rate_hz: float = 15.0
+    respawn: bool = True
+    init_pose: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.robot not in ROBOTS:
@@ -162,7 +164,7 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
             from localization import Localizer, LocalizerConfig
 
             loc = Localizer(c.campus_map, LocalizerConfig(), seed=cfg.seed)
-            x, y, yaw, level = c.start_pose
+            x, y, yaw, level = cfg.init_pose or c.start_pose
             loc.reset(x, y, yaw, level, 1.0, 0.2, time.time())
             return loc
         c.localizer = _need("localizer", make_loc)
@@ -357,38 +359,77 @@ def run(cfg: RunConfig) -> int:
     return 0
 
 
+RESPAWN = ("localization", "planner", "controller")
+
+
 def _wait(cfg: RunConfig, stop: threading.Event, bus: Bus, procs: dict[str, subprocess.Popen]) -> None:
+    """Until SIGINT or the duration: send the goal once the planner answers; with `--split`, restart a
+    group of `RESPAWN` that died (the planner gets the current destination again, localization starts
+    from the last published pose); the robot group is not restarted (the robot stays stopped)."""
+    from stack import messages as m
+
     t_end = None if cfg.duration_s is None else time.monotonic() + cfg.duration_s
-    goal_sent = cfg.goal is None
+    goal = cfg.goal
+    last_pose: list = [None]
+    if procs:
+        bus.subscribe(bus.keys.pose, m.PoseEstimate, lambda msg: last_pose.__setitem__(0, msg), max_age_s=None)
+    reported: set[str] = set()
+    next_status = time.monotonic()
     while not stop.is_set():
-        if t_end is not None and time.monotonic() >= t_end:
+        now = time.monotonic()
+        if t_end is not None and now >= t_end:
             break
-        if not goal_sent:
+        if goal is not None:
             with contextlib.suppress(UserError):
-                reply = bus.query(bus.keys.goal, {"place": cfg.goal}, timeout_s=1.0)
-                goal_sent = True
+                reply = bus.query(bus.keys.goal, {"place": goal}, timeout_s=1.0)
                 if not reply.get("ok"):
-                    raise LaunchError(f"goal {cfg.goal!r} refused: {reply.get('error')}")
-                log.info("goal %s set: %s", cfg.goal, reply)
-        for name, p in procs.items():
-            if p.poll() is not None:
+                    raise LaunchError(f"goal {goal!r} refused: {reply.get('error')}")
+                log.info("goal %s set: %s", goal, reply)
+                goal = None
+        if procs and now >= next_status:  # remember the destination, for a planner restart
+            next_status = now + 1.0
+            with contextlib.suppress(UserError):
+                cfg = _with(cfg, goal=bus.query(bus.keys.status, timeout_s=0.5).get("route", {}).get("destination"))
+        for name, p in list(procs.items()):
+            if p.poll() is None:
+                continue
+            if cfg.respawn and name in RESPAWN and not stop.is_set():
+                log.warning("node group %s exited with code %s; restarting it", name, p.returncode)
+                pose = last_pose[0]
+                init = (pose.x, pose.y, pose.yaw, pose.level) if name == "localization" and pose else None
+                procs[name] = subprocess.Popen(_child_argv(cfg, name, _hub(cfg), init_pose=init))
+                if name == "planner" and cfg.goal:
+                    goal = cfg.goal
+            elif name not in reported:
+                reported.add(name)
                 log.warning("node group %s exited with code %s", name, p.returncode)
         stop.wait(0.2)
 
 
-def _child_argv(cfg: RunConfig, group: str, hub: str) -> list[str]:
+def _with(cfg: RunConfig, **kw) -> RunConfig:
+    from dataclasses import replace
+
+    return replace(cfg, **kw)
+
+
+def _hub(cfg: RunConfig) -> str:
+    return cfg.bus.listen[0] if cfg.bus.listen else DEFAULT_ENDPOINT
+
+
+def _child_argv(cfg: RunConfig, group: str, hub: str, init_pose=None) -> list[str]:
     argv = [sys.executable, "-m", "stack.launch", "--node", group, "--robot", cfg.robot, "--name", cfg.name,
             "--connect", hub, "--seed", str(cfg.seed)]
     for opt, value in (("--map", cfg.map_path), ("--start", cfg.start), ("--hostname", cfg.hostname),
                        ("--checkpoint", cfg.checkpoint), ("--spot-port", cfg.spot_port), ("--spot-ca", cfg.spot_ca)):
         if value:
             argv += [opt, str(value)]
+    if init_pose is not None:
+        argv += ["--init-pose", ",".join(f"{v:.6f}" for v in init_pose)]
     return argv
 
 
 def _spawn_groups(cfg: RunConfig) -> dict[str, subprocess.Popen]:
-    hub = cfg.bus.listen[0] if cfg.bus.listen else DEFAULT_ENDPOINT
-    return {g: subprocess.Popen(_child_argv(cfg, g, hub)) for g in GROUPS}
+    return {g: subprocess.Popen(_child_argv(cfg, g, _hub(cfg))) for g in GROUPS}
 
 
 def _stop_groups(procs: dict[str, subprocess.Popen]) -> None:
@@ -408,13 +449,18 @@ def _stop_groups(procs: dict[str, subprocess.Popen]) -> None:
 
 
 def run_group(cfg: RunConfig, group: str) -> int:
-    """One node group in this process (the child side of `--split`), until SIGINT."""
+    """One node group in this process (the child side of `--split`), until SIGINT or until the launcher
+    that started it is gone (a killed launcher leaves no orphans driving the robot)."""
     nodes = GROUPS[group]
+    parent = os.getppid()
     with _sigint_event() as stop, Bus.open(cfg.bus, cfg.name, group) as bus:
         comps = build(cfg, nodes)
         started = start_nodes(bus, comps, nodes, cfg)
         try:
             while not stop.is_set():
+                if os.getppid() != parent:
+                    log.warning("%s: the launcher is gone; shutting down", group)
+                    break
                 stop.wait(0.2)
         finally:
             close_nodes(started)
@@ -436,11 +482,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--spot-ca")
     p.add_argument("--checkpoint")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--init-pose", help="x,y,yaw,level the localizer starts from (a restarted localization)")
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format=f"%(levelname)s {a.node} %(name)s: %(message)s")
     bus = BusConfig(listen=(free_endpoint(),), connect=(a.connect,))
     cfg = RunConfig(robot=a.robot, name=a.name, map_path=a.map, start=a.start, bus=bus, hostname=a.hostname,
-                    spot_port=a.spot_port, spot_ca=a.spot_ca, checkpoint=a.checkpoint, seed=a.seed)
+                    spot_port=a.spot_port, spot_ca=a.spot_ca, checkpoint=a.checkpoint, seed=a.seed,
+                    init_pose=tuple(float(v) for v in a.init_pose.split(",")) if a.init_pose else None)
     try:
         return run_group(cfg, a.node)
     except UserError as err:
@@ -455,7 +503,8 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     return RunConfig(robot=args.robot, name=args.name, map_path=args.map, goal=args.goal, start=args.start,
                      split=args.split, bus=bus, hostname=args.hostname, spot_port=args.spot_port,
                      spot_ca=args.spot_ca, checkpoint=args.checkpoint,
-                     record=args.record, duration_s=args.duration, seed=args.seed)
+                     record=args.record, duration_s=args.duration, seed=args.seed,
+                     respawn=not getattr(args, "no_respawn", False))
 
 
 __all__ = ["GROUPS", "Components", "LaunchError", "RunConfig", "build", "close_nodes", "config_from_args",

@@ -74,3 +74,58 @@ def test_run_sim_status_goto_and_sigint(checkpoint, tmp_path):
     assert safe[-1].velocity == 0.0 and safe[-1].yaw_rate == 0.0
     assert "shutting down" in states[-1].reason
     assert {type(r.msg) for r in msgs} >= {m.Frame, m.Odometry, m.PoseEstimate, m.Intention, m.Command}
+
+
+def _child_of(parent: int, *words: str) -> int:
+    """The pid of the child of `parent` whose command line holds all `words`."""
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/cmdline", "rb") as f:
+                    args = f.read().decode(errors="replace").split("\0")
+                with open(f"/proc/{entry}/stat") as f:
+                    ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+            if ppid == parent and all(w in args for w in words):
+                return int(entry)
+    raise LookupError(f"no child of {parent} with {words}")
+
+
+@pytest.mark.slow
+def test_run_split_kill_the_controller_process_and_the_launcher_restarts_it(checkpoint, tmp_path):
+    """`run --split`: SIGKILL the controller group: the robot stops within 0.5 s, the launcher restarts
+    the group and driving resumes."""
+    from stack.bus import Bus, BusConfig
+
+    ep = free_endpoint()
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    proc = subprocess.Popen([sys.executable, "-m", "stack.cli", "run", "--robot", "sim", "--split", "--start",
+                             "COM1 Lobby", "--goal", "AdaComp Lab", "--checkpoint", checkpoint, "--record",
+                             str(tmp_path / "bag"), "--listen", ep, "--name", "splitbot"], env=env)
+    states = []
+    try:
+        with Bus.open(BusConfig(listen=(free_endpoint(),), connect=(ep,)), "splitbot", "watch") as bus:
+            bus.subscribe(bus.keys.supervisor_state, m.SupervisorState,
+                          lambda s: states.append((time.monotonic(), s.state, s.reason)), max_age_s=None)
+            deadline = time.monotonic() + 150
+            while time.monotonic() < deadline and not (states and states[-1][1] == "active"):
+                time.sleep(0.5)
+            assert states and states[-1][1] == "active", states[-1:] if states else "no supervisor state"
+            pid = _child_of(proc.pid, "--node", "controller")
+            t_kill = time.monotonic()
+            os.kill(pid, signal.SIGKILL)
+            deadline = time.monotonic() + 90
+            while time.monotonic() < deadline and not any(t > t_kill and s == "active" and i > 0 for i, (t, s, _)
+                                                          in enumerate(states) if states[i - 1][1] != "active"):
+                time.sleep(0.5)
+        stops = [(t - t_kill, why) for t, s, why in states if t > t_kill and s == "stopped"]
+        after = [(round(t - t_kill, 2), s, why) for t, s, why in states if t > t_kill - 1]
+        assert stops and stops[0][0] < 0.5 and "stale" in stops[0][1], (stops[:1], after[:5], len(states))
+        assert any(t > t_kill + stops[0][0] and s == "active" for t, s, _ in states), "driving never resumed"
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(60) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
