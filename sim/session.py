@@ -65,6 +65,8 @@ class SimSession:
             self._areas[level] = (area, prep(area), area.boundary)
         self._clearance: Clearance | None = None
         self._gait: dict[str, float] = {}
+        self._cabins = {e.name: prep(e.interior().buffer(1e-6)) for e in world.elevators}
+        self._inside_cache: tuple = (None, False)
         self._owns_renderer = False
         self.renderer = None
         if render:
@@ -121,7 +123,8 @@ class SimSession:
 
     def _update_cars(self, h: float) -> None:
         for name, car in self.cars.items():
-            inside = car.at_level and car.level == self.level and self.inside_cabin(name)
+            inside = car.at_level and car.level == self.level and (car.moving or car.target_level != car.level)
+            inside = inside and self.inside_cabin(name)  # only needed when a ride starts
             arrived = car.update(h, self.world.level_z)
             if car.moving and (self._riding == name or inside):
                 self._riding = name
@@ -210,8 +213,11 @@ class SimSession:
     def inside_cabin(self, name: str) -> bool:
         """Whether the whole footprint is on the cabin floor of elevator `name`."""
         c = self.config.spot
-        foot = footprint(self.spot.x, self.spot.y, self.spot.yaw, c.length_m, c.width_m)
-        return self.cars[name].desc.interior().buffer(1e-6).contains(foot)
+        key = (self.spot.x, self.spot.y, self.spot.yaw, name)
+        if self._inside_cache[0] != key:
+            foot = footprint(self.spot.x, self.spot.y, self.spot.yaw, c.length_m, c.width_m)
+            self._inside_cache = (key, self._cabins[name].contains(foot))
+        return self._inside_cache[1]
 
     def clearance(self) -> Clearance:
         """Distances from the footprint to the nearest colliding object and to the walls/doors.
