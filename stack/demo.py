@@ -393,7 +393,7 @@ def register(sub) -> None:
                        help="(default) the node cores in lockstep with the simulator, as fast as the machine allows")
     speed.add_argument("--realtime", dest="realtime", action="store_true",
                        help="the node adapters over the zenoh bus, the simulator in wall-clock time")
-    p.add_argument("--clutter", type=int, default=1, help="clutter objects per long straight (default 1)")
+    p.add_argument("--clutter", type=int, default=1, help="clutter objects per 8 m of each long straight (default 1)")
     p.add_argument("--pedestrians", type=int, default=1, help="walking pedestrians (default 1)")
     p.add_argument("--no-record", dest="record", action="store_false", help="do not record the bag")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
