@@ -129,3 +129,55 @@ def test_run_split_kill_the_controller_process_and_the_launcher_restarts_it(chec
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+@pytest.mark.slow
+def test_run_spot_through_the_sdk_against_the_emulator(checkpoint, tmp_path):
+    """`run --robot spot` drives the emulated Spot through bosdyn-client; a dropped link (the emulator
+    killed) ends in a stopped robot whose state says why; SIGINT still exits cleanly."""
+    info = tmp_path / "emu.json"
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), "BOSDYN_CLIENT_USERNAME": "user",
+           "BOSDYN_CLIENT_PASSWORD": "password"}
+    emu = subprocess.Popen([sys.executable, "-m", "stack.cli", "sim", "spot-emulator", "--map", "bundled", "--start",
+                            "COM1 Lobby", "--cert-dir", str(tmp_path / "certs"), "--info", str(info)], env=env,
+                           stdout=subprocess.DEVNULL)
+    run = None
+    try:
+        deadline = time.monotonic() + 120
+        while not info.exists() and time.monotonic() < deadline:
+            assert emu.poll() is None
+            time.sleep(0.5)
+        emu_info = json.loads(info.read_text())
+        ep = free_endpoint()
+        run = subprocess.Popen([sys.executable, "-m", "stack.cli", "run", "--robot", "spot", "--hostname", "127.0.0.1",
+                                "--port", str(emu_info["port"]), "--ca-cert", emu_info["ca_cert"], "--start",
+                                "COM1 Lobby", "--goal", "AdaComp Lab", "--checkpoint", checkpoint, "--record",
+                                str(tmp_path / "bag"), "--listen", ep, "--name", "sdkbot"], env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        state = {}
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and state.get("state") != "active":
+            r = _cli("status", "--json", "--connect", ep, "--name", "sdkbot", timeout=30)
+            state = json.loads(r.stdout).get("supervisor", {}) if r.returncode == 0 else {}
+            assert run.poll() is None, run.communicate()[1][-2000:]
+            time.sleep(1.0)
+        assert state.get("state") == "active", state
+        emu.kill()  # the link drops
+        emu.wait(10)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            r = _cli("status", "--json", "--connect", ep, "--name", "sdkbot", timeout=30)
+            state = json.loads(r.stdout).get("supervisor", {}) if r.returncode == 0 else {}
+            if state.get("state") == "stopped":
+                break
+            time.sleep(0.5)
+        assert state.get("state") == "stopped" and "robot" in state.get("reason", ""), state
+        assert state.get("velocity") == 0.0 and state.get("yaw_rate") == 0.0
+        run.send_signal(signal.SIGINT)
+        _, err = run.communicate(timeout=60)
+        assert run.returncode == 0, err[-2000:]
+    finally:
+        for p in (run, emu):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
