@@ -13,7 +13,10 @@ through the same decode-and-filter path the supervisor uses. Per frame:
   also split into the frame hop (publish -> decoded at the controller) and the command hop
   (published -> decoded at the supervisor side);
 - a deadline is missed when no command for a frame arrives within one frame period (66.7 ms),
-  including frames the controller skipped because it was still busy.
+  including frames the controller skipped because it was still busy;
+- baseline, in the same run and processes: a raw zenoh round trip (37 KB out, 76 B echoed back,
+  no encoding, no filtering), half a frame period after each frame; the machine's load shows in
+  both, so the stack's own cost is the overhead minus this baseline.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from stack.modes import Mode
 
 log = logging.getLogger(__name__)
 ROBOT = "bench"
+PING, PONG = "decision/bench/raw/ping", "decision/bench/raw/pong"
 PERIOD_S = 1.0 / 15.0
 
 
@@ -89,6 +93,9 @@ def _child(args) -> int:
 
     cfg = BusConfig(listen=(free_endpoint(),), connect=(args.connect,))
     with Bus.open(cfg, ROBOT, "bench-controller") as bus, ControllerNode(bus, TimedCore(Timed())):
+        pong = bus.session.declare_publisher(PONG, express=True)
+        # the baseline: raw zenoh, no encoding, no filtering: echo 76 bytes for every ping
+        bus.session.declare_subscriber(PING, lambda sample: pong.put(sample.payload.to_bytes()[:76]))
         print("ready", flush=True)
         sys.stdin.read()  # the parent closes stdin when done
     Path(args.report).write_text(json.dumps({str(k): v for k, v in times.items()}))
@@ -110,8 +117,16 @@ def run_bench(frames: int = 300, model: str = "decision", config: str = "default
             with lock:
                 received.setdefault(round(msg.stamp * 1e6), t)
 
+        pongs: dict[bytes, float] = {}
+
+        def on_pong(sample) -> None:
+            pongs.setdefault(sample.payload.to_bytes()[:8], time.perf_counter())
+
         with Bus.open(BusConfig(listen=(endpoint,)), ROBOT, "bench") as bus:
             bus.subscribe(bus.keys.cmd("controller"), m.Command, on_cmd, max_age_s=None)
+            bus.session.declare_subscriber(PONG, on_pong)
+            ping = bus.session.declare_publisher(PING, express=True)
+            pings: dict[bytes, float] = {}
             child = subprocess.Popen(
                 [sys.executable, "-m", "stack.bench", "--child", "--connect", endpoint, "--checkpoint", ckpt,
                  "--report", report], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
@@ -134,6 +149,11 @@ def run_bench(frames: int = 300, model: str = "decision", config: str = "default
                     if i >= warmup:
                         sent.append(round(msg.stamp * 1e6))
                     next_t += PERIOD_S
+                    time.sleep(max(0.0, next_t - PERIOD_S / 2 - time.monotonic()))
+                    if i >= warmup:  # half a period later: the raw zenoh baseline, same payload size
+                        tag = i.to_bytes(8, "little")
+                        pings[tag] = time.perf_counter()
+                        ping.put(tag + images[0].tobytes())
                     time.sleep(max(0.0, next_t - time.monotonic()))
                 time.sleep(0.5)
             finally:
@@ -141,6 +161,7 @@ def run_bench(frames: int = 300, model: str = "decision", config: str = "default
                     child.stdin.close()
                 child.wait(30)
         model_s = {int(k): v for k, v in json.loads(Path(report).read_text()).items()} if os.path.exists(report) else {}
+    raw = [pongs[k] - t for k, t in pings.items() if k in pongs]
     lat, model_t, overhead, hop_in, hop_out, missed = [], [], [], [], [], 0
     for s in sent:
         t = received.get(s)
@@ -164,6 +185,8 @@ def run_bench(frames: int = 300, model: str = "decision", config: str = "default
         "model_ms": {"p50": _pct(model_t, 50), "p99": _pct(model_t, 99)},
         "bus_overhead_ms": {"p50": _pct(overhead, 50), "p99": _pct(overhead, 99), "max": _pct(overhead, 100)},
         "frame_hop_ms": {"p50": _pct(hop_in, 50), "p99": _pct(hop_in, 99)},
+        "raw_zenoh_round_trip_ms": {"p50": _pct(raw, 50), "p99": _pct(raw, 99), "n": len(raw),
+                                    "what": "same processes, 37 KB out / 76 B back, no encoding or filtering"},
         "command_hop_ms": {"p50": _pct(hop_out, 50), "p99": _pct(hop_out, 99)},
         "missed_deadline_fraction": missed / max(len(sent), 1),
         "targets": {"bus_overhead_p99_ms": 5.0, "missed_deadline_fraction": 0.05},
@@ -188,6 +211,8 @@ def format_result(r: dict) -> str:
         f"(target <= 5 ms: {'met' if ok_o else 'NOT met'})",
         f"    frame hop p50 {f(r['frame_hop_ms']['p50'])} / p99 {f(r['frame_hop_ms']['p99'])} ms, "
         f"command hop p50 {f(r['command_hop_ms']['p50'])} / p99 {f(r['command_hop_ms']['p99'])} ms",
+        f"  baseline, raw zenoh round trip (same run): p50 {f(r['raw_zenoh_round_trip_ms']['p50'])} ms, "
+        f"p99 {f(r['raw_zenoh_round_trip_ms']['p99'])} ms",
         f"  missed 15 Hz deadlines: {100 * r['missed_deadline_fraction']:.1f} % "
         f"(target < 5 %: {'met' if ok_m else 'NOT met'})",
     ])
