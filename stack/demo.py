@@ -192,10 +192,11 @@ def setup(cfg: DemoConfig, policy: Any = None) -> Setup:
 
 
 def _clear_out(out: Path) -> None:
-    """Remove the previous run's bag from `out` (only a rosbag2 directory we wrote: it has metadata.yaml)."""
+    """Remove the previous run's bag from `out` (only a rosbag2 directory: metadata.yaml and .mcap files;
+    an interrupted recording may lack the metadata)."""
     bag = out / "bag"
     if bag.exists():
-        if not (bag / "metadata.yaml").is_file() and any(bag.iterdir()):
+        if not bag.is_dir() or any(f.name != "metadata.yaml" and f.suffix != ".mcap" for f in bag.iterdir()):
             raise DemoError(f"{bag} exists and is not a recording of an earlier demo; pick another --out")
         shutil.rmtree(bag)
 
@@ -218,12 +219,9 @@ def run_demo(cfg: DemoConfig, policy: Any = None, stop: threading.Event | None =
     with Bus.open(BusConfig(), "spot", "demo") as bus:
         recorder = Recorder(bus, out / "bag").start() if cfg.record else None
         try:
-            if cfg.realtime:
-                from stack.demo_realtime import drive_realtime
+            from stack.demo_drive import drive_lockstep, drive_realtime
 
-                summary = drive_realtime(cfg, su, bus, trace, stop)
-            else:
-                summary = _drive_lockstep(cfg, su, bus, trace, stop)
+            summary = (drive_realtime if cfg.realtime else drive_lockstep)(cfg, su, bus, trace, stop)
         finally:
             with contextlib.suppress(Exception):
                 su.backend.stop()
@@ -260,93 +258,6 @@ def _distance(trace: Trace) -> float:
 
 def _rides(trace: Trace) -> int:
     return sum(a[4] != b[4] for a, b in zip(trace.truth, trace.truth[1:], strict=False))
-
-
-class Observer:
-    """Per-step bookkeeping shared by both ways of running: truth, collisions, interventions, frames."""
-
-    def __init__(self, cfg: DemoConfig, su: Setup, trace: Trace) -> None:
-        self.cfg, self.su, self.trace = cfg, su, trace
-        self._colliding = False
-        self._was_active = False
-        self._next_frame = 0.0
-
-    def observe(self, t: float, state, frame, mode: str | None, pose, colliding: bool, near: str | None) -> None:
-        tr = self.trace
-        tr.truth.append((t, *pose))
-        if colliding and not self._colliding:
-            tr.collisions.append((t, near or "wall"))
-        self._colliding = colliding
-        if state is not None:
-            active = state.state == "active"
-            if self._was_active and not active:
-                tr.interventions.append((t, state.reason or state.state))
-            self._was_active = active
-        if frame is not None and mode is not None and t >= self._next_frame:
-            self._next_frame = t + self.cfg.keep_frame_s
-            tr.frames.append((t, frame.copy(), mode))
-            if len(tr.frames) > 2000:  # keep memory bounded on very long runs: thin out every other one
-                del tr.frames[1::2]
-                self.cfg = _replace(self.cfg, keep_frame_s=self.cfg.keep_frame_s * 2)
-
-
-def _replace(cfg: DemoConfig, **kw) -> DemoConfig:
-    from dataclasses import replace
-
-    return replace(cfg, **kw)
-
-
-def _drive_lockstep(cfg: DemoConfig, su: Setup, bus, trace: Trace, stop: threading.Event) -> dict:
-    """The cores in lockstep with the simulator until arrival, timeout (simulated time) or `stop`."""
-    from localization import Localizer, LocalizerConfig
-    from planner import PoseInput, RouteTracker, TrackerConfig
-    from stack.launch import stack_supervisor_config
-    from stack.lockstep import LockstepStack
-    from stack.nodes.controller import ControllerCore, ControllerNodeConfig
-    from supervisor.core import Supervisor
-
-    m = su.campus_map
-    su.backend.connect()
-    x, y, yaw, level = su.start_pose
-    loc = Localizer(m, LocalizerConfig(), seed=cfg.seed)
-    loc.reset(x, y, yaw, level, 0.5, 0.1, 0.0)
-    session = su.session
-    stack = LockstepStack(su.backend, Supervisor(stack_supervisor_config()), loc, m, su.planner,
-                          lambda route: RouteTracker(m, route, TrackerConfig()), PoseInput, su.policy,
-                          rate_hz=cfg.rate_hz, truth=session.pose, collision=session.collision,
-                          fix=session.poll_fix, bus=bus)
-    stack.controller = ControllerCore(su.policy, ControllerNodeConfig(frame_hz=cfg.rate_hz))
-    stack.session = session
-    estimate = stack.localization.estimate
-
-    def recording_estimate(stamp):
-        pose = estimate(stamp)
-        trace.estimates.append((stamp, pose.x, pose.y, pose.level))
-        return pose
-    stack.localization.estimate = recording_estimate
-    attach = getattr(su.policy, "attach", None)
-    if callable(attach):
-        attach(stack)
-    obs = Observer(cfg, su, trace)
-    reply = stack.set_goal(cfg.goal)
-    log.info("demo: goal %s: %s", cfg.goal, reply)
-    stopped_by = "timeout"
-    while stack.t < cfg.timeout_s:
-        if stop.is_set():
-            stopped_by = "interrupted"
-            break
-        frame = su.backend.latest_frame()
-        _, state = stack.step()
-        mode = stack.last_intention.mode.label if stack.last_intention is not None else None
-        cl = session.clearance()
-        near = cl.obstacle_name if cl.obstacle_m < session.config.collision_distance_m else None
-        obs.observe(stack.t, state, frame, mode, session.pose(), session.collision(), near)
-        if stack.planner.arrived:
-            stopped_by = "arrived"
-            break
-    su.backend.stop()
-    trace.intentions = [(t, label) for t, label in stack.planner.mode_changes]
-    return {"reached": stack.planner.arrived, "time_s": stack.t, "stopped_by": stopped_by}
 
 
 def format_summary(r: DemoResult) -> str:
