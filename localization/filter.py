@@ -87,7 +87,7 @@ class Localizer:
         self._low_map_travel = 0.0
         self._consistency = 1.0
         self._transition: tuple[int, int] | None = None
-        self._last_fix: tuple[float, float, float, float] | None = None
+        self._last_fix: tuple[float, float, float, float, float] | None = None  # x, y, sigma, stamp, travel
         self._route: np.ndarray | None = None
         self._cache: PoseEstimate | None = None
 
@@ -158,6 +158,7 @@ class Localizer:
         self.pdrift = self.rng.normal(0.0, self.cfg.drift_prior_sigma, n)
 
     def _start(self, stamp: float) -> None:
+        self._last_fix = None
         self._seed_calibration(self.px.size)
         self.pgroup = np.zeros(self.px.size, dtype=np.int64)
         self.initialized = True
@@ -297,7 +298,7 @@ class Localizer:
         self._reweight((1.0 - eps) * np.exp(-0.5 * d2) + eps * math.exp(-0.5 * c.gate_chi2))
         if support < c.surprise_support:  # accepted by a tail of the cloud only: hedge with a new group
             self._inject(x, y, sigma_m, c.inject_fraction, c.inject_weight, "surprising fix")
-        self._last_fix = (float(x), float(y), float(sigma_m), float(stamp))
+        self._last_fix = (float(x), float(y), float(sigma_m), float(stamp), self._travel)
         self.stats["fix_accepted"] += 1
         return True
 
@@ -334,28 +335,33 @@ class Localizer:
         if k == n:
             self.lost = False
             self._low_map_travel = 0.0
+            self._last_fix = (float(x), float(y), float(sigma), self._fix_stamp, self._travel)
         self.stats["reseeds"] += 1
-        log.log(
-            logging.WARNING if k == n else logging.INFO,
-            "localizer: seeded %d hypotheses at fix (%.1f, %.1f) on level %s: %s",
-            k,
-            x,
-            y,
-            self.levels[li],
-            why,
-        )
+        level = logging.WARNING if k == n else logging.INFO
+        log.log(level, "localizer: seeded %d hypotheses at (%.1f, %.1f), level %s: %s", k, x, y, self.levels[li], why)
 
     def _declare_lost(self, why: str) -> None:
-        """Widen the cloud and, with a route, re-seed along it; the next valid fix re-seeds at the fix."""
+        """Re-seed along the route (if set), else around the last fix (if recent), else widen the cloud.
+
+        While lost, the next valid fix re-seeds the whole cloud around itself.
+        """
         self.lost = True
         self.stats["widen"] += 1
         log.warning("localizer: lost (%s); widening", why)
         n = self.px.size
         mx, my = float(np.dot(self.w, self.px)), float(np.dot(self.w, self.py))
+        since = self._travel - self._last_fix[4] if self._last_fix is not None else math.inf
         if self._route is not None:
             rx, ry, ryaw, rlev = recovery.sample_route(self._route, self.rng, mx, my, self.cfg.route_reseed_window_m, n)
             self.px, self.py, self.pyaw = rx, ry, ryaw
             self.plev = np.array([self.grid.level_index.get(float(v), 0) for v in rlev], dtype=np.int64)
+            self.stats["reseeds"] += 1
+        elif since <= self.cfg.route_reseed_window_m:  # around the last accepted fix, grown by the travel since
+            fx, fy, fs = self._last_fix[:3]
+            li = self._mode_level()
+            self.px, self.py = recovery.sample_walkable(self.grid, self.rng, li, fx, fy, math.hypot(fs, since), n)
+            self.plev = np.full(n, li, dtype=np.int64)
+            self.pyaw = recovery.corridor_yaw(self.grid, self.rng, self.plev, self.px, self.py, 0.2)
             self.stats["reseeds"] += 1
         else:
             self.px = self.px + self.rng.normal(0.0, self.cfg.widen_sigma_m, n)

@@ -172,3 +172,16 @@ def test_particles_are_copies(loc):
     p = loc.particles
     p["x"][:] = 1e6
     assert loc.estimate().x < 100
+
+
+def test_lost_without_route_reseeds_around_the_last_fix(fake_map):
+    lz = Localizer(fake_map, CFG, seed=2)
+    lz.reset(0.0, 5.0, math.pi / 2, 1.0, sigma_xy=0.2, sigma_yaw=0.02)
+    assert lz.update_fix(0.0, 5.5, 1.0, 0.05)
+    t = drive(lz, 4, step=0.0, dyaw=-math.pi / 8, t0=0.05)
+    t = drive(lz, 60, t0=t)  # 7.2 m east, into the wall
+    assert lz.stats["widen"] >= 1 and lz.stats["reseeds"] >= 1
+    p = lz.particles
+    assert np.median(np.hypot(p["x"] - 0.0, p["y"] - 5.5)) < 8.0  # around the fix, grown by the travel
+    est = lz.estimate()
+    assert fake_map.nearest_walkable(est.x, est.y, 1.0).distance_m < 2.0
