@@ -29,7 +29,7 @@ SOURCE = "controller"
 
 @dataclass(frozen=True)
 class ControllerNodeConfig:
-    """`intention_timeout_s`: an intention older than this (wall clock) no longer drives; `source`: our identity;
+    """`intention_timeout_s`: an intention received longer ago than this (monotonic clock) no longer drives; `source`: our identity;
     `frame_hz`: the camera's frame rate (with the policy's `step_hz` it sets how often the policy steps)."""
 
     intention_timeout_s: float = 1.0
@@ -62,6 +62,9 @@ class ControllerCore:
         self._held: tuple[Mode, float, float, float, float] | None = None
 
     def on_intention(self, msg: m.Intention, now_wall: float | None = None) -> bool:
+        # `now_wall` (here and in `on_frame`, `mode`): the receipt time, on one clock for all three
+        # calls; the default is time.monotonic() (the intention timeout is a watchdog); the lockstep
+        # stack passes its simulated time.
         """Take a new intention; False (dropped, counted) when its route numbers are not finite
         (only `dist_to_maneuver_m` may be +inf: no maneuver ahead)."""
         finite = (msg.dist_remaining_m, msg.eta_s, msg.off_route_m)
@@ -72,7 +75,7 @@ class ControllerCore:
             self.policy.reset()
             self._frames, self._held = 0, None
         self.intention = msg
-        self._intention_wall = time.time() if now_wall is None else now_wall
+        self._intention_wall = time.monotonic() if now_wall is None else now_wall
         return True
 
     def mode(self, now_wall: float) -> Mode | None:
@@ -83,7 +86,7 @@ class ControllerCore:
 
     def on_frame(self, msg: m.Frame, now_wall: float | None = None) -> m.Command | None:
         """The command for this frame, or None (no fresh intention)."""
-        now_wall = time.time() if now_wall is None else now_wall
+        now_wall = time.monotonic() if now_wall is None else now_wall
         mode = self.mode(now_wall)
         if mode is None:
             return None
