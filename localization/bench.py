@@ -17,7 +17,7 @@ import numpy as np
 from localization.config import LocalizerConfig
 from localization.evaluate import fixes_to_recover, kidnap_trace, run_trace, travel_m
 from localization.filter import Localizer
-from localization.synth import TraceNoise, random_tour, simulate, waypoint_tour
+from localization.synth import TraceNoise, path_polyline, random_tour, simulate, straight_corridor_map, waypoint_tour
 
 log = logging.getLogger(__name__)
 
@@ -88,6 +88,17 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
             j = int(np.searchsorted(dist, mark))
             if j < dist.size:
                 odom_marks[mark].append(float(odo.error_m[j]))
+    # odometry only on one long straight corridor: nothing pins the along-track error
+    straight = straight_corridor_map(350.0)
+    straight_poly = path_polyline(straight.graph, list(range(7)))  # 300 m, stops 50 m before the end
+    straight_marks = {m: [] for m in MARKS_M}
+    for i in range(4):
+        trace = simulate(straight_poly, noise, np.random.default_rng(seed + 500 + i))
+        odo = run_trace(Localizer(straight, cfg, seed=seed + i), trace, straight, use_fixes=False,
+                        score_edges=False)  # fmt: skip
+        dist = travel_m(trace)[odo.k]
+        for mark in MARKS_M:
+            straight_marks[mark].append(float(odo.error_m[min(np.searchsorted(dist, mark), dist.size - 1)]))
     recovered, recovered_3m = [], []
     krng = np.random.default_rng(seed + 1000)
     for j in tqdm(range(kidnaps), desc="kidnaps", disable=not progress):
@@ -138,6 +149,10 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
             if v
         },
         "odom_only_final_m": [round(float(v), 2) for v in odom_final],
+        "odom_only_straight_error_by_distance_m": {
+            str(m): {"p50": round(float(np.median(v)), 2), "max": round(float(np.max(v)), 2), "n": len(v)}
+            for m, v in straight_marks.items()
+        },
         "routes": routes,
         "route_length_m": length_m,
         "particles": cfg.num_particles,
@@ -170,5 +185,8 @@ def render(result: dict) -> str:
     ]
     for mark, v in result["odom_only_error_by_distance_m"].items():
         lines.append(f"    after {mark:>4} m: p50 {v['p50']:.2f} m  p95 {v['p95']:.2f} m")
+    lines.append("  odometry only on a straight 350 m corridor (no turns):")
+    for mark, v in result["odom_only_straight_error_by_distance_m"].items():
+        lines.append(f"    after {mark:>4} m: p50 {v['p50']:.2f} m  max {v['max']:.2f} m")
     lines.append(f"  ({result['machine']})")
     return "\n".join(lines)

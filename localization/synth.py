@@ -291,3 +291,21 @@ def simulate(polylines, noise: TraceNoise | None = None, rng=None) -> Trace:
     steps[[k - 1 for k in teleports]] = 0.0
     length = float(steps.sum())
     return Trace(t, x, y, yaw, lv, odom, fixes, sorted(events), teleports, length)
+
+
+def straight_corridor_map(length_m: float = 350.0, width_m: float = 2.4, node_every_m: float = 50.0):
+    """A maps.CampusMap of one straight corridor along +x (nodes every node_every_m): the worst case
+    for odometry-only localization, with no turn to pin the along-track error."""
+    from shapely.geometry import LineString
+
+    from maps import CampusMap
+
+    g = nx.MultiDiGraph()
+    n = max(int(length_m // node_every_m), 1)
+    for i in range(n + 1):
+        g.add_node(i, x=node_every_m * i, y=0.0, level=1.0, lat=0.0, lon=0.0)
+    for i in range(n):
+        for a, b in ((i, i + 1), (i + 1, i)):
+            geom = LineString([(g.nodes[a]["x"], 0.0), (g.nodes[b]["x"], 0.0)])
+            g.add_edge(a, b, length=node_every_m, kind="walk", width=width_m, level=1.0, geometry=geom)
+    return CampusMap(g, name="straight corridor")
