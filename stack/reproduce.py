@@ -255,18 +255,29 @@ def stage_eval(run: Run, recipe: Recipe, bench_json: Path | None) -> list:
     """Tables I, II and the held-out conditions, N trials per cell, into eval/."""
     from tqdm import tqdm
 
-    from stack.evaluate import EvalConfig, evaluate, jobs_for, write_results
+    from stack.evaluate import EXPERT, EvalConfig, checkpoint_path, evaluate, jobs_for, write_results
     from stack.report import write_tables
 
     ev = recipe.eval
     all_cells, all_trials = [], []
+    missing: set[str] = set()
     t0 = time.monotonic()
     for part in ("table1", "table2", "heldout"):
         spec = ev.get(part)
         if not spec:
             continue
+        trained = [m for m in spec["models"] if m == EXPERT or checkpoint_path(run.root / "checkpoints", m).is_dir()]
+        missing |= set(spec["models"]) - set(trained)
+        if not trained:
+            continue
+        if len(trained) < len(spec["models"]):
+            log.warning("eval %s: no checkpoint for %s (not trained yet); their rows stay empty", part,
+                        ", ".join(sorted(set(spec["models"]) - set(trained))))
+        spec = {**spec, "models": trained}
         cache = run.root / "eval" / part / "trials.jsonl"
-        if run.done(f"eval-{part}") and cache.is_file():
+        marker = run.root / "done" / f"eval-{part}"
+        same = marker.is_file() and json.loads(marker.read_text()).get("models") == trained
+        if same and cache.is_file():
             from stack.evaluate import Trial, aggregate
 
             trials = [Trial(**json.loads(line)) for line in cache.read_text().splitlines() if line.strip()]
@@ -279,10 +290,11 @@ def stage_eval(run: Run, recipe: Recipe, bench_json: Path | None) -> list:
             total = len(jobs_for(cfg))
             cells, trials = evaluate(cfg, progress=lambda it, t=total, p=part: tqdm(it, total=t, desc=f"eval {p}"))
             write_results(run.root / "eval" / part, cells, trials)
-            run.mark(f"eval-{part}", {"wall_s": round(time.monotonic() - t0, 1)})
+            run.mark(f"eval-{part}", {"wall_s": round(time.monotonic() - t0, 1), "models": trained})
         all_cells += cells
         all_trials += trials
-    write_results(run.root / "eval", all_cells, all_trials, {"recipe": recipe.source})
+    write_results(run.root / "eval", all_cells, all_trials,
+                  {"recipe": Path(recipe.source).name, "not_trained": sorted(missing)})
     write_tables(run.root / "eval", all_cells, bench_json)
     return all_cells
 
