@@ -7,7 +7,7 @@ endpoint so that `goto`, `status` and `teleop` can reach it), records every
 message, starts the nodes and waits for SIGINT or `--duration`; shutdown
 stops the robot first. With `split=True` the calling process is the bus hub
 and the recorder, and each node group runs in its own process
-(`python -m stack.launch --node NAME ...`):
+(`stack.split`: `python -m stack.split --node NAME ...`):
 
 | group        | nodes                     | why together                               |
 |--------------|---------------------------|--------------------------------------------|
@@ -23,10 +23,8 @@ import argparse
 import contextlib
 import logging
 import math
-import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -34,8 +32,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from stack.bus import DEFAULT_ENDPOINT, Bus, BusConfig, free_endpoint
+from stack.bus import DEFAULT_ENDPOINT, Bus, BusConfig
 from stack.errors import UserError
+from stack.robots import MapWorld, fix_reader, make_backend
 
 log = logging.getLogger(__name__)
 GROUPS: dict[str, tuple[str, ...]] = {
@@ -154,7 +153,7 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
     c.campus_map = _need("map", lambda: load_map(cfg.map_path))
     c.start_pose, c.start_node = _start_pose(c.campus_map, cfg.start)
     if "supervisor" in nodes or "camera" in nodes:
-        c.backend = _backend(cfg, c)
+        c.backend = _need(f"{cfg.robot} robot backend", lambda: make_backend(cfg, c))
         c.closers.append(c.backend.close)
     if "supervisor" in nodes:
         c.gate = _need("supervisor", lambda: __import__("supervisor.core", fromlist=["Supervisor"]).Supervisor(
@@ -201,72 +200,6 @@ def _policy(cfg: RunConfig):
     return Policy.load(path, runtime="auto", threads=1)
 
 
-def _release_gl_context() -> None:
-    """Release this thread's EGL context so that another thread can make it current (EGL contexts are
-    current in at most one thread; the session's renderer made it current here when it was built)."""
-    if os.environ.get("MUJOCO_GL", "").lower() != "egl":
-        return
-    with contextlib.suppress(ImportError, AttributeError):
-        import mujoco.egl
-
-        mujoco.egl.EGL.eglReleaseThread()
-
-
-class MapWorld:
-    """A map session as the sim backend's world: `advance` also runs the automatic elevators."""
-
-    def __init__(self, session, release_gl: bool = True) -> None:
-        self.session = session
-        if release_gl:
-            _release_gl_context()  # frames are rendered on the camera thread, not on this one
-
-
-    def apply_command(self, velocity: float, yaw_rate: float) -> None:
-        self.session.apply_command(velocity, yaw_rate)
-
-    def advance(self, dt: float) -> None:
-        self.session.advance(dt)
-        auto = getattr(self.session, "auto_elevators", None)
-        if auto is not None:
-            auto.update()
-
-    def render(self):
-        return self.session.render()
-
-    def odometry(self):
-        return self.session.odometry()
-
-    def velocity(self):
-        return self.session.velocity()
-
-
-def _backend(cfg: RunConfig, c: Components):
-    """The robot backend of `cfg.robot`, connected (the sim one advances in real time)."""
-    def make():
-        from supervisor.backends import create_backend
-
-        if cfg.robot == "sim":
-            from sim.mapworld import map_session
-            from supervisor.backends.sim import SimBackendConfig
-
-            yaw = c.start_pose[2]
-            session = map_session(c.campus_map, c.start_node, heading=yaw, seed=cfg.seed)
-            backend = create_backend("sim", world=MapWorld(session), config=SimBackendConfig(realtime=True))
-
-            def poll_fix():
-                with backend.lock:
-                    return session.poll_fix()
-            c.fix_source = poll_fix
-        else:
-            from supervisor.backends.spot import SpotConfig
-
-            backend = create_backend("spot", config=SpotConfig(hostname=cfg.hostname, port=cfg.spot_port,
-                                                               ca_cert=cfg.spot_ca))
-        backend.connect()
-        return backend
-    return _need(f"{cfg.robot} robot backend", make)
-
-
 def start_nodes(bus: Bus, comps: Components, nodes: tuple[str, ...], cfg: RunConfig) -> dict[str, Any]:
     """Start the node adapters named in `nodes` (supervisor first, so the robot is gated from the start)."""
     from stack.nodes.camera import CameraConfig, CameraCore, CameraNode
@@ -279,7 +212,7 @@ def start_nodes(bus: Bus, comps: Components, nodes: tuple[str, ...], cfg: RunCon
     b = comps.backend
     makers = {
         "supervisor": lambda: SupervisorNode(bus, SupervisorCore(comps.gate, b)),
-        "camera": lambda: CameraNode(bus, CameraCore(b.latest_frame, b.odometry, _fix_reader(comps)),
+        "camera": lambda: CameraNode(bus, CameraCore(b.latest_frame, b.odometry, fix_reader(comps)),
                                      CameraConfig(frame_hz=cfg.rate_hz)),
         "localization": lambda: LocalizationNode(bus, LocalizationCore(comps.localizer, comps.campus_map)),
         "planner": lambda: PlannerNode(bus, PlannerCore(comps.planner, comps.make_tracker, comps.make_pose)),
@@ -289,23 +222,6 @@ def start_nodes(bus: Bus, comps: Components, nodes: tuple[str, ...], cfg: RunCon
         if name in nodes:
             started[name] = makers[name]().start()
     return started
-
-
-def _fix_reader(comps: Components):
-    """Fixes as (lat, lon, sigma_m) from the backend's local (x, y) fixes, if it has any."""
-    poll = comps.fix_source
-    if poll is None:
-        return None
-
-    def read():
-        fix = poll()
-        if fix is None:
-            return None
-        x, y = fix[0], fix[1]
-        sigma = fix[2] if len(fix) > 2 else 3.0
-        lat, lon = comps.campus_map.to_geo(x, y)
-        return lat, lon, sigma
-    return read
 
 
 def close_nodes(started: dict[str, Any]) -> None:
@@ -341,11 +257,13 @@ def run(cfg: RunConfig) -> int:
     with _sigint_event() as stop, Bus.open(cfg.bus, cfg.name, "launcher") as bus, \
             Recorder(bus, record_path) as recorder:
         if cfg.split:
-            procs = _spawn_groups(cfg)
+            from stack.split import spawn_groups, stop_groups
+
+            procs = spawn_groups(cfg)
             try:
                 _wait(cfg, stop, bus, procs)
             finally:
-                _stop_groups(procs)
+                stop_groups(procs)
         else:
             nodes = tuple(n for g in GROUPS.values() for n in g)
             comps = build(cfg, nodes)
@@ -397,7 +315,9 @@ def _wait(cfg: RunConfig, stop: threading.Event, bus: Bus, procs: dict[str, subp
                 log.warning("node group %s exited with code %s; restarting it", name, p.returncode)
                 pose = last_pose[0]
                 init = (pose.x, pose.y, pose.yaw, pose.level) if name == "localization" and pose else None
-                procs[name] = subprocess.Popen(_child_argv(cfg, name, _hub(cfg), init_pose=init))
+                from stack.split import child_argv
+
+                procs[name] = subprocess.Popen(child_argv(cfg, name, _hub(cfg), init_pose=init))
                 if name == "planner" and cfg.goal:
                     goal = cfg.goal
             elif name not in reported:
@@ -416,86 +336,6 @@ def _hub(cfg: RunConfig) -> str:
     return cfg.bus.listen[0] if cfg.bus.listen else DEFAULT_ENDPOINT
 
 
-def _child_argv(cfg: RunConfig, group: str, hub: str, init_pose=None) -> list[str]:
-    argv = [sys.executable, "-m", "stack.launch", "--node", group, "--robot", cfg.robot, "--name", cfg.name,
-            "--connect", hub, "--seed", str(cfg.seed)]
-    for opt, value in (("--map", cfg.map_path), ("--start", cfg.start), ("--hostname", cfg.hostname),
-                       ("--checkpoint", cfg.checkpoint), ("--spot-port", cfg.spot_port), ("--spot-ca", cfg.spot_ca)):
-        if value:
-            argv += [opt, str(value)]
-    if init_pose is not None:
-        argv += ["--init-pose", ",".join(f"{v:.6f}" for v in init_pose)]
-    return argv
-
-
-def _spawn_groups(cfg: RunConfig) -> dict[str, subprocess.Popen]:
-    return {g: subprocess.Popen(_child_argv(cfg, g, _hub(cfg))) for g in GROUPS}
-
-
-def _stop_groups(procs: dict[str, subprocess.Popen]) -> None:
-    """SIGINT to the robot group first (it stops the robot), then to the others; kill after 5 s."""
-    for name in ("robot", *[g for g in procs if g != "robot"]):
-        p = procs.get(name)
-        if p is not None and p.poll() is None:
-            p.send_signal(signal.SIGINT)
-            if name == "robot":
-                with contextlib.suppress(subprocess.TimeoutExpired):
-                    p.wait(5.0)
-    for p in procs.values():
-        try:
-            p.wait(5.0)
-        except subprocess.TimeoutExpired:
-            p.kill()
-
-
-def run_group(cfg: RunConfig, group: str) -> int:
-    """One node group in this process (the child side of `--split`), until SIGINT or until the launcher
-    that started it is gone (a killed launcher leaves no orphans driving the robot)."""
-    nodes = GROUPS[group]
-    parent = os.getppid()
-    with _sigint_event() as stop, Bus.open(cfg.bus, cfg.name, group) as bus:
-        comps = build(cfg, nodes)
-        started = start_nodes(bus, comps, nodes, cfg)
-        try:
-            while not stop.is_set():
-                if os.getppid() != parent:
-                    log.warning("%s: the launcher is gone; shutting down", group)
-                    break
-                stop.wait(0.2)
-        finally:
-            close_nodes(started)
-            comps.close()
-    return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Entry of a `--split` child process."""
-    p = argparse.ArgumentParser(prog="python -m stack.launch", description="one node group of a split stack")
-    p.add_argument("--node", required=True, choices=sorted(GROUPS))
-    p.add_argument("--robot", default="sim", choices=ROBOTS)
-    p.add_argument("--name", default="spot")
-    p.add_argument("--connect", required=True)
-    p.add_argument("--map")
-    p.add_argument("--start")
-    p.add_argument("--hostname")
-    p.add_argument("--spot-port", type=int)
-    p.add_argument("--spot-ca")
-    p.add_argument("--checkpoint")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--init-pose", help="x,y,yaw,level the localizer starts from (a restarted localization)")
-    a = p.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format=f"%(levelname)s {a.node} %(name)s: %(message)s")
-    bus = BusConfig(listen=(free_endpoint(),), connect=(a.connect,))
-    cfg = RunConfig(robot=a.robot, name=a.name, map_path=a.map, start=a.start, bus=bus, hostname=a.hostname,
-                    spot_port=a.spot_port, spot_ca=a.spot_ca, checkpoint=a.checkpoint, seed=a.seed,
-                    init_pose=tuple(float(v) for v in a.init_pose.split(",")) if a.init_pose else None)
-    try:
-        return run_group(cfg, a.node)
-    except UserError as err:
-        print(f"decision-nav ({a.node}): error: {err}", file=sys.stderr)
-        return 2
-
-
 def config_from_args(args: argparse.Namespace) -> RunConfig:
     """A RunConfig from `decision-nav run` arguments."""
     listen = tuple(args.listen) if args.listen else (DEFAULT_ENDPOINT,)
@@ -507,8 +347,5 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                      respawn=not getattr(args, "no_respawn", False))
 
 
-__all__ = ["GROUPS", "Components", "LaunchError", "RunConfig", "build", "close_nodes", "config_from_args",
-           "run", "run_group", "stack_supervisor_config", "start_nodes"]
-
-if __name__ == "__main__":
-    sys.exit(main())
+__all__ = ["GROUPS", "Components", "LaunchError", "MapWorld", "RunConfig", "build", "close_nodes",
+           "config_from_args", "run", "shipped_checkpoint", "stack_supervisor_config", "start_nodes"]

@@ -1,0 +1,89 @@
+"""Robot backends for the launcher: the simulated campus world (real time) and a Spot through the SDK."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from typing import Any
+
+
+def _release_gl_context() -> None:
+    """Release this thread's EGL context so that another thread can make it current (EGL contexts are
+    current in at most one thread; the session's renderer made it current here when it was built)."""
+    if os.environ.get("MUJOCO_GL", "").lower() != "egl":
+        return
+    with contextlib.suppress(ImportError, AttributeError):
+        import mujoco.egl
+
+        mujoco.egl.EGL.eglReleaseThread()
+
+
+class MapWorld:
+    """A map session as the sim backend's world: `advance` also runs the automatic elevators."""
+
+    def __init__(self, session, release_gl: bool = True) -> None:
+        self.session = session
+        if release_gl:
+            _release_gl_context()  # frames are rendered on the camera thread, not on this one
+
+    def apply_command(self, velocity: float, yaw_rate: float) -> None:
+        self.session.apply_command(velocity, yaw_rate)
+
+    def advance(self, dt: float) -> None:
+        self.session.advance(dt)
+        auto = getattr(self.session, "auto_elevators", None)
+        if auto is not None:
+            auto.update()
+
+    def render(self):
+        return self.session.render()
+
+    def odometry(self):
+        return self.session.odometry()
+
+    def velocity(self):
+        return self.session.velocity()
+
+
+def make_backend(cfg: Any, c: Any):
+    """The robot backend of `cfg.robot`, connected (the sim one advances in real time)."""
+    def make():
+        from supervisor.backends import create_backend
+
+        if cfg.robot == "sim":
+            from sim.mapworld import map_session
+            from supervisor.backends.sim import SimBackendConfig
+
+            yaw = c.start_pose[2]
+            session = map_session(c.campus_map, c.start_node, heading=yaw, seed=cfg.seed)
+            backend = create_backend("sim", world=MapWorld(session), config=SimBackendConfig(realtime=True))
+
+            def poll_fix():
+                with backend.lock:
+                    return session.poll_fix()
+            c.fix_source = poll_fix
+        else:
+            from supervisor.backends.spot import SpotConfig
+
+            backend = create_backend("spot", config=SpotConfig(hostname=cfg.hostname, port=cfg.spot_port,
+                                                               ca_cert=cfg.spot_ca))
+        backend.connect()
+        return backend
+    return make()
+
+
+def fix_reader(comps: Any):
+    """Fixes as (lat, lon, sigma_m) from the backend's local (x, y) fixes, if it has any."""
+    poll = comps.fix_source
+    if poll is None:
+        return None
+
+    def read():
+        fix = poll()
+        if fix is None:
+            return None
+        x, y = fix[0], fix[1]
+        sigma = fix[2] if len(fix) > 2 else 3.0
+        lat, lon = comps.campus_map.to_geo(x, y)
+        return lat, lon, sigma
+    return read
