@@ -249,6 +249,11 @@ def stage_train(run: Run, recipe: Recipe, models: tuple[str, ...] | None = None)
         base = _train_config(recipe, model)
         cfg = dataclasses.replace(base, base_lr=base.base_lr * scale)
         _train(run, f"train-{model}", model, data, run.root / "checkpoints" / model, cfg, model_cfg)
+        if not run.done(f"export-{model}"):
+            from controller.export import export_checkpoint
+
+            rec = export_checkpoint(run.root / "checkpoints" / model / "best")  # runtime "auto" picks the faster
+            run.mark(f"export-{model}", {"wall_s": None, **{k: v for k, v in rec.items() if k.endswith("hz")}})
 
 
 def stage_eval(run: Run, recipe: Recipe, bench_json: Path | None) -> list:
