@@ -152,9 +152,6 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
 
     c.campus_map = _need("map", lambda: load_map(cfg.map_path))
     c.start_pose, c.start_node = _start_pose(c.campus_map, cfg.start)
-    if "supervisor" in nodes or "camera" in nodes:
-        c.backend = _need(f"{cfg.robot} robot backend", lambda: make_backend(cfg, c))
-        c.closers.append(c.backend.close)
     if "supervisor" in nodes:
         c.gate = _need("supervisor", lambda: __import__("supervisor.core", fromlist=["Supervisor"]).Supervisor(
             stack_supervisor_config()))
@@ -177,6 +174,9 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
         c.planner = _need("planner", make_planner)
     if "controller" in nodes:
         c.policy = _need("controller policy", lambda: _policy(cfg))
+    if "supervisor" in nodes or "camera" in nodes:  # last: the robot connects (or the world runs) once all else is ready
+        c.backend = _need(f"{cfg.robot} robot backend", lambda: make_backend(cfg, c))
+        c.closers.append(c.backend.close)
     return c
 
 
@@ -250,29 +250,36 @@ def _sigint_event() -> Iterator[threading.Event]:
 
 
 def run(cfg: RunConfig) -> int:
-    """`decision-nav run`: the whole stack until SIGINT or the duration; 0 on a clean shutdown."""
+    """`decision-nav run`: the whole stack until SIGINT or the duration; 0 on a clean shutdown.
+
+    The components are built first (a missing checkpoint or an unreachable robot fails before any
+    bag is created), then the bus, the recorder and the nodes start.
+    """
     from stack.record import Recorder, default_bag_path
 
     record_path = Path(cfg.record) if cfg.record else default_bag_path()
-    with _sigint_event() as stop, Bus.open(cfg.bus, cfg.name, "launcher") as bus, \
-            Recorder(bus, record_path) as recorder:
-        if cfg.split:
-            from stack.split import spawn_groups, stop_groups
+    nodes = tuple(n for g in GROUPS.values() for n in g)
+    comps = None if cfg.split else build(cfg, nodes)
+    try:
+        with _sigint_event() as stop, Bus.open(cfg.bus, cfg.name, "launcher") as bus, \
+                Recorder(bus, record_path) as recorder:
+            if comps is None:
+                from stack.split import spawn_groups, stop_groups
 
-            procs = spawn_groups(cfg)
-            try:
-                _wait(cfg, stop, bus, procs)
-            finally:
-                stop_groups(procs)
-        else:
-            nodes = tuple(n for g in GROUPS.values() for n in g)
-            comps = build(cfg, nodes)
-            started = start_nodes(bus, comps, nodes, cfg)
-            try:
-                _wait(cfg, stop, bus, {})
-            finally:
-                close_nodes(started)
-                comps.close()
+                procs = spawn_groups(cfg)
+                try:
+                    _wait(cfg, stop, bus, procs)
+                finally:
+                    stop_groups(procs)
+            else:
+                started = start_nodes(bus, comps, nodes, cfg)
+                try:
+                    _wait(cfg, stop, bus, {})
+                finally:
+                    close_nodes(started)
+    finally:
+        if comps is not None:
+            comps.close()
     print(f"recorded {recorder.count} messages to {record_path}")
     return 0
 
