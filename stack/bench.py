@@ -193,7 +193,7 @@ def run_bench(frames: int = 300, model: str = "decision", config: str = "default
         "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform(),
                     "load_average_1min": round(os.getloadavg()[0], 2),
                     "note": "shared 2-core machine; other engineers' jobs ran at the same time"},
-        "command": f"decision-nav bench stack --json --frames {frames}",
+        "command": f"decision-nav bench stack --json --frames {frames} --out results/bench/stack.json",
     }
 
 
