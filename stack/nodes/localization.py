@@ -5,7 +5,13 @@ consecutive ones into the robot-frame delta the localizer expects. Fixes arrive
 in WGS84 and are projected with the map. Level changes follow the planner's
 intention: `take-elevator` begins one (target: the level of the intention's
 next node when it differs from the current level), leaving it ends it on the
-level of the node the robot is at.
+level of the node the robot is at. Stairs get the same (the planner emits
+`go-forward` on them): an intention whose `edge` is a map edge of kind "stairs"
+begins a level change to the level of its far node, and the climb ends on that
+level once the estimate is within `STAIRS_END_M` of the far node along the
+flight (the tracker keeps a climbing robot on the stairs edge until then: the
+estimate stays on the old level), or on the level of `last_node` when the
+intention leaves the stairs edge first (turned back, replanned).
 """
 
 from __future__ import annotations
@@ -21,6 +27,9 @@ from stack.modes import Mode
 from stack.nodes.common import NodeAdapter
 
 log = logging.getLogger(__name__)
+
+STAIRS_END_M = 1.0
+"""A climb ends when the estimate is this close (along the flight) to the far end of the stairs edge."""
 
 
 def odom_delta(prev: m.Odometry, cur: m.Odometry) -> tuple[float, float, float]:
@@ -40,6 +49,7 @@ class LocalizationCore:
         self._prev: m.Odometry | None = None
         self._mode: Mode | None = None
         self._riding_from: float | None = None
+        self._climb: tuple[int, int, float] | None = None  # (u, v, target level) of the stairs edge climbed
 
     def on_odom(self, msg: m.Odometry) -> bool:
         prev, self._prev = self._prev, msg
@@ -91,9 +101,50 @@ class LocalizationCore:
             frontier = nxt
         return others.pop() if len(others) == 1 else None
 
+    def _is_stairs(self, u: int, v: int) -> bool:
+        g = self.map.graph if self.map is not None else None
+        if g is None or u < 0 or v < 0 or not g.has_edge(u, v):
+            return False
+        data = g.get_edge_data(u, v)
+        items = data.values() if g.is_multigraph() else (data,)
+        return any(d.get("kind") == "stairs" for d in items)
+
+    def _near_flight_end(self, u: int, v: int) -> bool:
+        """The estimate is within STAIRS_END_M of node v along the edge u -> v (and within 3 m of it)."""
+        nodes = self.map.graph.nodes
+        ux, uy, vx, vy = nodes[u]["x"], nodes[u]["y"], nodes[v]["x"], nodes[v]["y"]
+        est = self.localizer.estimate()
+        dx, dy, length = vx - ux, vy - uy, math.hypot(vx - ux, vy - uy)
+        if length < 1e-6:
+            return True
+        along = ((est.x - ux) * dx + (est.y - uy) * dy) / length
+        lateral = abs((est.y - uy) * dx - (est.x - ux) * dy) / length
+        return along >= length - STAIRS_END_M and lateral <= 3.0
+
+    def _on_stairs(self, msg: m.Intention) -> None:
+        u, v = int(msg.edge[0]), int(msg.edge[1])
+        if self._climb is not None:
+            cu, cv, target = self._climb
+            if (u, v) == (cu, cv) and not msg.replanned:
+                if self._near_flight_end(cu, cv):
+                    self.localizer.end_level_change(target)
+                    self._climb = None
+                return
+            level = self._node_level(msg.last_node)  # left the flight first: where the tracker puts us
+            self.localizer.end_level_change(level if level is not None and math.isfinite(level) else None)
+            self._climb = None
+        if self._is_stairs(u, v):
+            current = float(self.localizer.estimate().level)
+            target = self._node_level(v)
+            if target is not None and math.isfinite(target) and target != current:
+                self.localizer.begin_level_change(target)
+                self._climb = (u, v, target)
+
     def on_intention(self, msg: m.Intention) -> None:
         mode, before = msg.mode, self._mode
         self._mode = mode
+        if mode != Mode.TAKE_ELEVATOR and self._riding_from is None:
+            self._on_stairs(msg)
         if mode == Mode.TAKE_ELEVATOR and before != Mode.TAKE_ELEVATOR:
             current = float(self.localizer.estimate().level)
             target = self._ride_target(msg.next_node, current)
