@@ -5,7 +5,11 @@ consecutive ones into the robot-frame delta the localizer expects. Fixes arrive
 in WGS84 and are projected with the map. Level changes follow the planner's
 intention: `take-elevator` begins one (target: the level of the intention's
 next node when it differs from the current level), leaving it ends it on the
-level of the node the robot is at. Stairs get the same (the planner emits
+level of the node the robot is at; so does walking out of the cabin (the
+estimate leaving `CABIN_RADIUS_M` of the elevator's node) after standing in it
+for `RIDE_DWELL_S`, which ends the ride on its target level first: the tracker
+leaves `take-elevator` only once the estimate is on the target level, so a goal
+right at the exit is otherwise never reached. Stairs get the same (the planner emits
 `go-forward` on them): an intention whose `edge` is a map edge of kind "stairs"
 begins a level change to the level of its far node, and the climb ends on that
 level once the estimate is within `STAIRS_END_M` of the far node along the
@@ -30,6 +34,12 @@ log = logging.getLogger(__name__)
 
 STAIRS_END_M = 1.0
 """A climb ends when the estimate is this close (along the flight) to the far end of the stairs edge."""
+CABIN_RADIUS_M = 1.5
+"""The estimate is in an elevator cabin within this distance of the elevator's node."""
+RIDE_DWELL_S = 4.0
+"""Standing in a cabin this long (odometry still) during `take-elevator` counts as the ride."""
+STILL_MPS = 0.1
+"""Odometry slower than this is standing still (turning in place included)."""
 
 
 def odom_delta(prev: m.Odometry, cur: m.Odometry) -> tuple[float, float, float]:
@@ -50,6 +60,9 @@ class LocalizationCore:
         self._mode: Mode | None = None
         self._riding_from: float | None = None
         self._climb: tuple[int, int, float] | None = None  # (u, v, target level) of the stairs edge climbed
+        self._still_s = 0.0  # time stood still in a cabin during the ride
+        self._cabin: tuple[float, float] | None = None  # the cabin stood in (x, y), once RIDE_DWELL_S was reached
+        self._cabins: list[tuple[float, float]] | None = None
 
     def on_odom(self, msg: m.Odometry) -> bool:
         prev, self._prev = self._prev, msg
@@ -59,7 +72,35 @@ class LocalizationCore:
         ok = bool(self.localizer.predict(dx, dy, dyaw, msg.stamp))
         if not ok:
             self.drops.drop("odom", f"localizer rejected odometry seq {msg.seq}")
+        elif self._riding_from is not None:
+            self._watch_ride(math.hypot(dx, dy), msg.stamp - prev.stamp)
         return ok
+
+    def _cabin_near(self, x: float, y: float) -> tuple[float, float] | None:
+        """The (x, y) of the elevator node within CABIN_RADIUS_M of (x, y), if any."""
+        if self._cabins is None:
+            g = self.map.graph if self.map is not None else None
+            nodes = {u for u, _, d in g.edges(data=True) if d.get("kind") == "elevator"} if g is not None else set()
+            self._cabins = [(float(g.nodes[n]["x"]), float(g.nodes[n]["y"])) for n in sorted(nodes)]
+        near = [c for c in self._cabins if math.hypot(c[0] - x, c[1] - y) <= CABIN_RADIUS_M]
+        return min(near, key=lambda c: math.hypot(c[0] - x, c[1] - y)) if near else None
+
+    def _watch_ride(self, moved_m: float, dt: float) -> None:
+        """End the ride on its target once the robot, after standing in a cabin, walks out of it."""
+        est = self.localizer.estimate()
+        if self._cabin is not None:
+            if math.hypot(est.x - self._cabin[0], est.y - self._cabin[1]) > CABIN_RADIUS_M:
+                log.info("localization: walked out of the elevator: the ride is over")
+                self.localizer.end_level_change(None)
+                self._riding_from, self._cabin, self._still_s = None, None, 0.0
+            return
+        cabin = self._cabin_near(float(est.x), float(est.y))
+        if cabin is None or dt <= 0 or moved_m / dt >= STILL_MPS:
+            self._still_s = 0.0
+            return
+        self._still_s += dt
+        if self._still_s >= RIDE_DWELL_S:
+            self._cabin = cabin
 
     def on_fix(self, msg: m.Fix) -> bool:
         if self.map is None:
@@ -150,13 +191,13 @@ class LocalizationCore:
             target = self._ride_target(msg.next_node, current)
             if target is not None and math.isfinite(target) and target != current:
                 self.localizer.begin_level_change(target)
-                self._riding_from = current
+                self._riding_from, self._cabin, self._still_s = current, None, 0.0
         elif before == Mode.TAKE_ELEVATOR and mode != Mode.TAKE_ELEVATOR and self._riding_from is not None:
             level = self._node_level(msg.last_node)
             if level == self._riding_from and not msg.replanned:
                 level = None  # the tracker still places us before the ride (it follows our estimate): the target
             self.localizer.end_level_change(level if level is not None and math.isfinite(level) else None)
-            self._riding_from = None
+            self._riding_from, self._cabin = None, None
 
     def estimate(self, stamp: float) -> m.PoseEstimate:
         est = self.localizer.estimate()

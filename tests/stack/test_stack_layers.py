@@ -108,30 +108,31 @@ def test_elevator_intentions_drive_the_localizers_level_change(campus, fakes):
     assert loc.level == 2.0, "the ride never ended on level 2"
 
 
-def test_stairs_climb_drives_the_real_localizers_level_change(campus):
-    """A route over the stairs 14 -> 26 (to Vision Lab, level 2) driven by odometry through the real
-    Localizer and tracker: the climb moves the filter to level 2 and the goal is reached."""
+def _drive_synthetic_route(campus, start_node, goal):
+    """Odometry from a synthetic trace along the planned route, through the real Localizer, the
+    localization core and the planner core (tracker) in a loop; (last intention, localizer, levels seen)."""
     loc_mod = pytest.importorskip("localization")
     from localization import synth
 
-    start = campus.graph.nodes[12]  # level 1, two short corridors before the stairs
+    start = campus.graph.nodes[start_node]
     core = _planner_core(campus)
     t0 = 1000.0
     loc = loc_mod.Localizer(campus, loc_mod.LocalizerConfig(), seed=0)
     loc.reset(start["x"], start["y"], 0.0, start["level"], 0.3, 0.05, t0)
     lcore = LocalizationCore(loc, campus)
     core.on_pose(lcore.estimate(t0))
-    core.set_goal("Vision Lab")
-    stairs = [(u, v) for u, v in itertools.pairwise(core.route.nodes)
-              if any(d.get("kind") == "stairs" for d in campus.graph.get_edge_data(u, v).values())]
-    assert stairs, "the test route must climb stairs"
+    core.set_goal(goal)
     noise = synth.TraceNoise(fix_period_s=1e6, lateral_wander_m=0.0)
     trace = synth.simulate(core.route.polyline, noise, np.random.default_rng(1))
     x, y, yaw, out, levels = trace.x[0], trace.y[0], trace.yaw[0], None, set()
     for k in range(trace.t.size):
         if k:
             dx, dy, dyaw = trace.odom[k]
-            x, y, yaw = x + dx * math.cos(yaw) - dy * math.sin(yaw), y + dx * math.sin(yaw) + dy * math.cos(yaw), yaw + dyaw
+            x, y, yaw = (
+                x + dx * math.cos(yaw) - dy * math.sin(yaw),
+                y + dx * math.sin(yaw) + dy * math.cos(yaw),
+                yaw + dyaw,
+            )
         t = t0 + float(trace.t[k])
         lcore.on_odom(m.Odometry(t, k, x, y, yaw))
         out = core.on_pose(lcore.estimate(t))
@@ -139,6 +140,29 @@ def test_stairs_climb_drives_the_real_localizers_level_change(campus):
         levels.add(loc.estimate().level)
         if out.arrived:
             break
+    return core, out, loc, levels
+
+
+def _edge_kinds(campus, nodes):
+    return {d.get("kind") for u, v in itertools.pairwise(nodes) for d in campus.graph.get_edge_data(u, v).values()}
+
+
+def test_stairs_climb_drives_the_real_localizers_level_change(campus):
+    """A route over the stairs 14 -> 26 (to Vision Lab, level 2): the climb moves the filter to level 2
+    and the goal is reached."""
+    core, out, loc, levels = _drive_synthetic_route(campus, 12, "Vision Lab")  # node 12: level 1
+    assert "stairs" in _edge_kinds(campus, core.route.nodes), "the test route must climb stairs"
     assert loc.estimate().level == 2.0, "the filter stayed on the level before the climb"
     assert out.arrived and out.replans == 0, out.reason
     assert levels == {1.0, 2.0}
+
+
+def test_a_goal_at_the_elevator_exit_is_reached(campus):
+    """COM1 Elevator Hall L2 lies 3 m from the lift: walking out of the cabin ends the ride, so the
+    tracker (which needs the estimate on level 2 to leave take-elevator) reaches the goal."""
+    lobby = next(p for p in campus.places if p.name == "COM1 Lobby")
+    core, out, loc, _ = _drive_synthetic_route(campus, lobby.node, "COM1 Elevator Hall L2")
+    assert "elevator" in _edge_kinds(campus, core.route.nodes)
+    assert Mode.TAKE_ELEVATOR.label in [mode for _, mode in core.mode_changes]
+    assert out.arrived and out.replans == 0, out.reason
+    assert loc.estimate().level == 2.0
