@@ -33,6 +33,7 @@ from typing import Any
 
 from stack.demo_scene import SceneConfig
 from stack.errors import UserError
+from stack.robots import StairFreePlanner
 
 log = logging.getLogger(__name__)
 DEFAULT_START = "COM1"
@@ -74,19 +75,6 @@ class DemoConfig:
         for name in ("start", "goal"):
             if not (isinstance(getattr(self, name), str) and getattr(self, name).strip()):
                 raise DemoError(f"DemoConfig.{name} must be a place name, got {getattr(self, name)!r}")
-
-
-class StairFreePlanner:
-    """A `planner.Planner` whose routes avoid stairs (the simulated Spot rides elevators, it does not climb)."""
-
-    def __init__(self, planner: Any) -> None:
-        self._planner = planner
-
-    def plan(self, origin, destination, *, heading=None, avoid_stairs: bool = True):
-        return self._planner.plan(origin, destination, avoid_stairs=True, heading=heading)
-
-    def __getattr__(self, name: str):
-        return getattr(self._planner, name)
 
 
 @dataclass

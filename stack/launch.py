@@ -34,7 +34,7 @@ from typing import Any
 
 from stack.bus import DEFAULT_ENDPOINT, Bus, BusConfig
 from stack.errors import UserError
-from stack.robots import MapWorld, fix_reader, make_backend
+from stack.robots import MapWorld, fix_reader, make_backend, planner_for_robot
 
 log = logging.getLogger(__name__)
 GROUPS: dict[str, tuple[str, ...]] = {
@@ -170,7 +170,7 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
 
             c.make_tracker = lambda route: pl.RouteTracker(c.campus_map, route, pl.TrackerConfig())
             c.make_pose = pl.PoseInput
-            return pl.Planner(c.campus_map, pl.PlannerConfig())
+            return planner_for_robot(cfg.robot, pl.Planner(c.campus_map, pl.PlannerConfig()))
         c.planner = _need("planner", make_planner)
     if "controller" in nodes:
         c.policy = _need("controller policy", lambda: _policy(cfg))

@@ -18,6 +18,24 @@ def _release_gl_context() -> None:
         mujoco.egl.EGL.eglReleaseThread()
 
 
+class StairFreePlanner:
+    """A `planner.Planner` whose routes avoid stairs (the simulated Spot rides elevators, it does not climb)."""
+
+    def __init__(self, planner: Any) -> None:
+        self._planner = planner
+
+    def plan(self, origin, destination, *, heading=None, avoid_stairs: bool = True):
+        return self._planner.plan(origin, destination, avoid_stairs=True, heading=heading)
+
+    def __getattr__(self, name: str):
+        return getattr(self._planner, name)
+
+
+def planner_for_robot(robot: str, planner: Any) -> Any:
+    """The planner a robot backend can follow: stair-free (`StairFreePlanner`) for `sim`, `planner` itself otherwise."""
+    return StairFreePlanner(planner) if robot == "sim" else planner
+
+
 class MapWorld:
     """A map session as the sim backend's world: `advance` also runs the automatic elevators."""
 

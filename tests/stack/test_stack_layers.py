@@ -166,3 +166,18 @@ def test_a_goal_at_the_elevator_exit_is_reached(campus):
     assert Mode.TAKE_ELEVATOR.label in [mode for _, mode in core.mode_changes]
     assert out.arrived and out.replans == 0, out.reason
     assert loc.estimate().level == 2.0
+
+
+def test_run_plans_stair_free_routes_for_the_sim_robot_only(campus):
+    """`decision-nav run --robot sim` builds a stair-free planner (the simulated Spot cannot climb);
+    a real Spot keeps the planner that takes stairs."""
+    from stack.launch import RunConfig, build
+
+    sim = build(RunConfig(robot="sim"), ("planner",))
+    spot = build(RunConfig(robot="spot", hostname="127.0.0.1"), ("planner",))
+    assert "stairs" in _edge_kinds(campus, spot.planner.plan("Robotics Lab", "Vision Lab").nodes)
+    route = sim.planner.plan("Robotics Lab", "Vision Lab")
+    assert "stairs" not in _edge_kinds(campus, route.nodes)
+    assert route.avoid_stairs
+    tracker = sim.make_tracker(route)  # replans of the tracker keep avoiding stairs
+    assert tracker.route.avoid_stairs
