@@ -11,7 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from shapely.geometry import Point, box
+from shapely.geometry import Point, Polygon, box
+from shapely.ops import unary_union
 
 from sim.errors import SimError
 from sim.world import Appearance, ElevatorDesc, Lighting, Obstacle, World
@@ -27,6 +28,12 @@ def _door_yaw(area, x: float, y: float, probe_m: float) -> float:
         if length > best_len:
             best, best_len = yaw, length
     return best
+
+
+def door_approach(e: ElevatorDesc, depth_m: float) -> Polygon:
+    """The floor in front of a cabin's doorway: door-wide, from the front wall's outer face `depth_m` out."""
+    h, w = e.inner_m / 2 + e.wall_m, e.door_width_m / 2
+    return Polygon([e.to_world(u, v) for u, v in ((h, -w), (h + depth_m, -w), (h + depth_m, w), (h, w))])
 
 
 def world_from_map(
@@ -45,7 +52,9 @@ def world_from_map(
     levels: the levels to build (default all); bounds: (minx, miny, maxx, maxy) metres to crop to (a
     whole campus renders slower: every wall segment is a geom). Each elevator's cabin sits behind its
     node (the node is the hall point in front of the door), the door facing along the corridor that
-    leaves the node; corridor area under the cabin is cut away. obstacles: extra `Obstacle`s
+    leaves the node; corridor area under the cabin is cut away, and the floor between the doorway and
+    the node is made walkable (`door_approach`: a simplified corridor end may leave a notch there that
+    blocks the door). obstacles: extra `Obstacle`s
     (clutter, pedestrians with `dynamic=True`, moved with `session.move_object`) added as given.
     """
     levels = tuple(float(v) for v in (levels or campus_map.levels))
@@ -60,6 +69,7 @@ def world_from_map(
             raise SimError(f"map {campus_map.name}: no walkable area on level {lv:g} within {bounds}")
         walkable[lv] = area
     elevators = []
+    hall_m = 0.6  # the node stands this far in front of the cabin's front wall
     for e in campus_map.elevators:
         served = tuple(lv for lv in e.levels if lv in walkable)
         if len(served) < 2:
@@ -67,10 +77,14 @@ def world_from_map(
         if clip is not None and not clip.contains(Point(e.x, e.y)):
             continue
         yaw = _door_yaw(walkable[served[0]], e.x, e.y, 4.0)
-        back = inner_m / 2 + 0.15 + 0.6  # cabin centre behind the node: the node stays in the hall
+        back = inner_m / 2 + 0.15 + hall_m  # cabin centre behind the node: the node stays in the hall
         cx, cy = e.x - math.cos(yaw) * back, e.y - math.sin(yaw) * back
         name = "".join(c if c.isalnum() else "_" for c in str(e.id))
-        elevators.append(ElevatorDesc(f"lift_{name}", cx, cy, yaw, served, inner_m=inner_m))
+        desc = ElevatorDesc(f"lift_{name}", cx, cy, yaw, served, inner_m=inner_m)
+        elevators.append(desc)
+        approach = door_approach(desc, hall_m)
+        for lv in served:
+            walkable[lv] = unary_union([walkable[lv], approach]).buffer(0)
     return World(
         walkable,
         obstacles=list(obstacles),

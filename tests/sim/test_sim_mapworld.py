@@ -26,6 +26,24 @@ def test_world_from_map_has_levels_corridors_and_elevators(campus):
             assert w.full_walkable(lv).contains(e.interior().buffer(-0.01))
 
 
+def test_every_elevator_door_approach_is_walkable(campus):
+    """The floor from each cabin's doorway to its hall node is walkable on every level served (a simplified
+    corridor end left a notch in front of the COM2 lift way/26 on level 1 that blocked the door)."""
+    from shapely.geometry import Point, Polygon
+
+    from sim.mapworld import world_from_map
+
+    w = world_from_map(campus)
+    assert len(w.elevators) >= 2
+    for e in w.elevators:
+        h, half = e.inner_m / 2 + e.wall_m, e.door_width_m / 2
+        front = Polygon([e.to_world(u, v) for u, v in ((h, -half), (h + 0.6, -half), (h + 0.6, half), (h, half))])
+        for lv in e.levels:
+            missing = front.difference(w.walkable[lv])
+            assert missing.area < 1e-6, (e.name, lv, missing.bounds)
+            assert w.full_walkable(lv).contains(Point(e.to_world(h - 0.5 * e.wall_m, 0.0)))  # door joins hall
+
+
 def test_map_world_renders(campus):
     from sim.mapworld import map_session
 
