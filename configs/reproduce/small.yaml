@@ -23,9 +23,10 @@ dagger:                   # HG-DAgger for the elevator, as the paper did: a firs
 train:
   models: [decision, decision-shared-memory, decision-no-memory, decision-l1, decision-l3, cnn-lstm, mf-cnn, cnn]
   config: default         # controller model config (docs/controller.md)
-  epochs: 6
+  epochs: 9
   overrides:              # TrainConfig fields for every model
     threads: 1            # two 1-thread trainings side by side beat one 2-thread one (DESIGN.md 4)
+    lr_milestones: [0.7, 0.9]   # with few epochs the paper's 35 %/70 % decays stop learning too early
     dataset: {sequences_per_epoch: 300}
   per_model:              # TrainConfig fields per model (the result of the hyperparameter check)
     cnn: {batch_size: 16}
