@@ -154,13 +154,13 @@ def setup(cfg: DemoConfig, policy: Any = None) -> Setup:
     from maps import MapError, load_map
     from sim.mapworld import map_session
     from stack.demo_scene import DemoWorld, place_scene
-    from stack.launch import _start_pose
+    from stack.launch import start_pose
     from supervisor.backends import create_backend
     from supervisor.backends.sim import SimBackendConfig
 
     campus_map = load_map(cfg.map_path)
     try:
-        pose, node = _start_pose(campus_map, cfg.start)
+        pose, node = start_pose(campus_map, cfg.start)
     except UserError as err:
         raise DemoError(str(err)) from None
     planner = StairFreePlanner(pl.Planner(campus_map, pl.PlannerConfig()))

@@ -124,8 +124,10 @@ class Components:
                 fn()
 
 
-def _start_pose(campus_map, start: str | None) -> tuple[tuple[float, float, float, float], int]:
-    """((x, y, yaw, level), node) of the start place (default: the map's first place), heading along an edge."""
+def start_pose(campus_map, start: str | None) -> tuple[tuple[float, float, float, float], int]:
+    """Where a run starts: ((x, y, yaw, level), node) of the place named `start` (a place's name or ref;
+    None: the map's first place), at the place's graph node, heading along its first outgoing edge.
+    LaunchError (listing place names) for an unknown place or a map without places."""
     places = campus_map.places
     if not places:
         raise LaunchError("the map has no named places; pass --start x,y")
@@ -151,7 +153,7 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
     from maps import load_map
 
     c.campus_map = _need("map", lambda: load_map(cfg.map_path))
-    c.start_pose, c.start_node = _start_pose(c.campus_map, cfg.start)
+    c.start_pose, c.start_node = start_pose(c.campus_map, cfg.start)
     if "supervisor" in nodes:
         c.gate = _need("supervisor", lambda: __import__("supervisor.core", fromlist=["Supervisor"]).Supervisor(
             stack_supervisor_config()))
@@ -355,4 +357,4 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
 
 
 __all__ = ["GROUPS", "Components", "LaunchError", "MapWorld", "RunConfig", "build", "close_nodes",
-           "config_from_args", "run", "shipped_checkpoint", "stack_supervisor_config", "start_nodes"]
+           "config_from_args", "run", "shipped_checkpoint", "stack_supervisor_config", "start_nodes", "start_pose"]

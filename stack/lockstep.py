@@ -168,12 +168,12 @@ def from_map(campus_map, start: str, policy: Any, *, seed: int = 0, rate_hz: flo
     from localization import Localizer, LocalizerConfig
     from planner import Planner, PlannerConfig, PoseInput, RouteTracker, TrackerConfig
     from sim.mapworld import map_session
-    from stack.launch import MapWorld, _start_pose, stack_supervisor_config
+    from stack.launch import MapWorld, stack_supervisor_config, start_pose
     from supervisor.backends import create_backend
     from supervisor.backends.sim import SimBackendConfig
     from supervisor.core import Supervisor
 
-    pose, node = _start_pose(campus_map, start)
+    pose, node = start_pose(campus_map, start)
     session = map_session(campus_map, node, heading=pose[2], seed=seed, **session_kw)
     backend = create_backend("sim", world=MapWorld(session, release_gl=False),
                              config=SimBackendConfig(realtime=False, camera_rate_hz=rate_hz))

@@ -181,3 +181,15 @@ def test_run_plans_stair_free_routes_for_the_sim_robot_only(campus):
     assert route.avoid_stairs
     tracker = sim.make_tracker(route)  # replans of the tracker keep avoiding stairs
     assert tracker.route.avoid_stairs
+
+
+def test_start_pose_of_a_place_and_a_clear_error_for_an_unknown_one(campus):
+    from stack.launch import LaunchError, start_pose
+
+    lobby = next(p for p in campus.places if p.name == "COM1 Lobby")
+    (x, y, yaw, level), node = start_pose(campus, "COM1 Lobby")
+    n = campus.graph.nodes[lobby.node]
+    assert node == lobby.node and (x, y, level) == (n["x"], n["y"], n["level"]) and math.isfinite(yaw)
+    assert start_pose(campus, None)[1] == campus.places[0].node
+    with pytest.raises(LaunchError, match="unknown start place 'Atlantis'"):
+        start_pose(campus, "Atlantis")
