@@ -169,6 +169,7 @@ def from_map(campus_map, start: str, policy: Any, *, seed: int = 0, rate_hz: flo
     from planner import Planner, PlannerConfig, PoseInput, RouteTracker, TrackerConfig
     from sim.mapworld import map_session
     from stack.launch import MapWorld, stack_supervisor_config, start_pose
+    from stack.robots import planner_for_robot
     from supervisor.backends import create_backend
     from supervisor.backends.sim import SimBackendConfig
     from supervisor.core import Supervisor
@@ -182,7 +183,7 @@ def from_map(campus_map, start: str, policy: Any, *, seed: int = 0, rate_hz: flo
     loc.reset(pose[0], pose[1], pose[2], pose[3], 0.5, 0.1, 0.0)
     gate = Supervisor(stack_supervisor_config(**(gate_overrides or {})))
     stack = LockstepStack(
-        backend, gate, loc, campus_map, Planner(campus_map, PlannerConfig()),
+        backend, gate, loc, campus_map, planner_for_robot("sim", Planner(campus_map, PlannerConfig())),
         lambda route: RouteTracker(campus_map, route, TrackerConfig()), PoseInput, policy, rate_hz=rate_hz,
         truth=session.pose, collision=session.collision, fix=session.poll_fix if fixes else None, bus=bus)
     stack.session = session
