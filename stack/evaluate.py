@@ -116,9 +116,7 @@ def _scenario_for(task: str, condition: str, scenario: Path | None):
 def make_agent(model: str, task: str, checkpoints: Path, runtime: str) -> Callable:
     """An `act(obs, env) -> action` callable with a `reset()` for a model name or the expert."""
     if model == EXPERT:
-        from sim import make_expert
-
-        return make_expert(task)
+        return _ExpertAgent(task)
     from controller import Policy
 
     path = checkpoint_path(checkpoints, model)
@@ -126,6 +124,25 @@ def make_agent(model: str, task: str, checkpoints: Path, runtime: str) -> Callab
         raise EvalError(f"no checkpoint for model {model!r} at {path}; train it first "
                         f"(decision-nav train --model {model} ...) or pass --checkpoints DIR")
     return _PolicyAgent(Policy.load(path, runtime=runtime))
+
+
+class _ExpertAgent:
+    """The simulator's privileged expert (it reads the env's true state), as an agent."""
+
+    def __init__(self, task: str) -> None:
+        self.task = task
+        self.expert = None
+
+    def reset(self) -> None:
+        self.expert = None  # built on the first step, for the episode's env
+
+    def act(self, obs: dict, env) -> np.ndarray:
+        if self.expert is None:
+            from sim import make_expert
+
+            self.expert = make_expert(env)
+            self.expert.reset()
+        return np.asarray(self.expert.act(env), dtype=np.float64)
 
 
 class _PolicyAgent:
