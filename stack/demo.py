@@ -145,7 +145,10 @@ def load_policy(checkpoint: str | None):
         raise DemoError(f"--checkpoint {path}: no config.json there (expected a `decision-nav train` output)")
     from controller import Policy
 
-    return Policy.load(path, runtime="auto", threads=1), f"checkpoint {path}"
+    shown = Path(path).resolve()
+    with contextlib.suppress(ValueError):  # reports name the checkpoint relative to the working directory
+        shown = shown.relative_to(Path.cwd())
+    return Policy.load(path, runtime="auto", threads=1), f"checkpoint {shown}"
 
 
 def setup(cfg: DemoConfig, policy: Any = None) -> Setup:
