@@ -72,6 +72,7 @@ def export_onnx(model: ControllerNet, directory: str | Path) -> list[Path]:
                 output_names=["out"] + [f"state_{i}_out" for i in range(n)],
             )
         prog.save(str(d / fname))
+        strip_debug_metadata(d / fname)
         paths.append(d / fname)
     (d / "graphs.json").write_text(
         json.dumps(
@@ -86,6 +87,20 @@ def export_onnx(model: ControllerNet, directory: str | Path) -> list[Path]:
     )
     log.info("exported %d ONNX graph(s) to %s", len(paths), d)
     return paths
+
+
+def strip_debug_metadata(path: str | Path) -> None:
+    """Drop the exporter's per-node debug metadata (Python stack traces with this machine's paths,
+    FX node dumps) from an ONNX file; the graph and weights are unchanged."""
+    import onnx
+
+    m = onnx.load(str(path))
+    for node in m.graph.node:
+        keep = [(p.key, p.value) for p in node.metadata_props if not p.key.startswith("pkg.torch.onnx.")]
+        del node.metadata_props[:]
+        for key, value in keep:
+            node.metadata_props.add(key=key, value=value)
+    onnx.save(m, str(path))
 
 
 class OnnxRunner:
