@@ -315,19 +315,23 @@ def recipe_path(budget: str, config: Path | None) -> Path:
 
 def stage_figures(run: Run, recipe: Recipe) -> list[Path]:
     """t-SNE of pooled features (decision vs shared memory), loop trajectories, training curves."""
+    from stack.evaluate import EXPERT
     from stack.figures import load_trials, pooled_features, training_curves, trajectories, tsne
 
     figs = run.root / "figures"
     out = []
-    curves = {m: run.root / "checkpoints" / m / "losses.csv" for m in recipe.train["models"]}
+    curves = {m: run.root / "checkpoints" / m / "losses.csv" for m in recipe.train["models"]
+              if (run.root / "checkpoints" / m / "losses.csv").is_file()}
     out.append(training_curves(curves, figs / "training_curves.png"))
     trials_path = run.root / "eval" / "trials.jsonl"
     pair = ("decision", "decision-shared-memory")
     if trials_path.is_file():
         trials = load_trials(trials_path)
         out.append(trajectories(trials, pair, "loop", figs / "loop_trajectories.png"))
-        out.append(trajectories(trials, ("decision", "cnn-lstm", "decision-no-memory"), "blindspot",
-                                figs / "blindspot_trajectories.png"))
+        evaluated = {t["model"] for t in trials if t["task"] == "blindspot"}
+        models = tuple(m for m in ("decision", "cnn-lstm", "decision-no-memory", EXPERT) if m in evaluated)
+        if models:
+            out.append(trajectories(trials, models, "blindspot", figs / "blindspot_trajectories.png"))
     data = run.root / "data" / "all"
     feats = {}
     for model in pair:
