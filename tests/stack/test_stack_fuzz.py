@@ -185,9 +185,14 @@ def test_fuzz_every_node_over_the_bus(harness, fakes, data):
         (keys.cmd("teleop"), m.Command),
     ]
     pub = {k: h.bus.publisher(k) for k, _ in targets}
+    # A bit-flipped command can still decode to a well-formed, finite command (CDR has no checksum),
+    # and a valid command with a missing attachment is still a valid command: from a configured source
+    # the supervisor rightly obeys those. On command keys only the malformed kinds are thrown.
+    malformed = tuple(h_ for h_ in HOW if h_ not in ("flipped", "attachment"))
     for key, kind in targets:
+        hows = malformed if kind is m.Command else HOW
         for _ in range(3):
-            payload, att = data.draw(hostile(kind))
+            payload, att = data.draw(hostile(kind, hows))
             pub[key].put_raw(payload, att)
     time.sleep(0.02)
     assert not any(v or w for _, v, w in h.robot.log)
