@@ -1,39 +1,11 @@
-"""Fixtures of the planner tests: the bundled campus map and the real OSM extracts in ../shared/maps."""
+"""Fixtures of the planner tests: a planner on the campus map and noisy pose traces along routes
+(`campus` and `real_map` come from tests/conftest.py)."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
-REAL_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "maps"
-REAL_MAPS = ("West-Oakland.osm.bz2", "MC_Rockville_campus.osm", "Berlin_Hbf_indoor.osm")
 _CACHE: dict = {}
-
-
-@pytest.fixture(scope="session")
-def campus():
-    from maps import load_map
-
-    if "campus" not in _CACHE:
-        _CACHE["campus"] = load_map()
-    return _CACHE["campus"]
-
-
-@pytest.fixture(scope="session")
-def real_map():
-    """A loader of one real map by file name (skips with a reason when ../shared/maps lacks it)."""
-    from maps import load_map
-
-    def get(name: str):
-        path = REAL_DIR / name
-        if not path.exists():
-            pytest.skip(f"real map {name} not found in {REAL_DIR} (the project keeps them in ../shared/maps)")
-        if name not in _CACHE:
-            _CACHE[name] = load_map(path)
-        return _CACHE[name]
-
-    return get
 
 
 @pytest.fixture(scope="session")
