@@ -132,6 +132,21 @@ class AutoElevators:
                         car.go_to(self.targets.get(name, e.levels[(i + 1) % len(e.levels)]))
 
 
+def node_pose(campus_map, node) -> tuple[float, float, float, float]:
+    """(x, y, yaw, level) at graph node `node`, facing along its first edge on the same level (yaw 0
+    when it has none). SimError for a node the map does not have."""
+    g = campus_map.graph
+    if node not in g.nodes:
+        raise SimError(f"map {campus_map.name}: no node {node!r}")
+    d = g.nodes[node]
+    heading = 0.0
+    nbrs = [v for v in g.successors(node) if g.nodes[v].get("level") == d["level"]]
+    if nbrs:
+        n = g.nodes[nbrs[0]]
+        heading = math.atan2(n["y"] - d["y"], n["x"] - d["x"])
+    return float(d["x"]), float(d["y"]), heading, float(d["level"])
+
+
 def map_session(
     campus_map,
     node,
@@ -146,19 +161,8 @@ def map_session(
     plus its `AutoElevators` (returned as `session.auto_elevators`)."""
     from sim.session import SimSession
 
-    g = campus_map.graph
-    if node not in g.nodes:
-        raise SimError(f"map {campus_map.name}: no node {node!r}")
-    d = g.nodes[node]
-    if heading is None:
-        nbrs = [v for v in g.successors(node) if g.nodes[v].get("level") == d["level"]]
-        heading = 0.0
-        if nbrs:
-            n = g.nodes[nbrs[0]]
-            heading = math.atan2(n["y"] - d["y"], n["x"] - d["x"])
+    x, y, yaw, level = node_pose(campus_map, node)
     world = world_from_map(campus_map, **world_kw)
-    s = SimSession(
-        world, config, start=(float(d["x"]), float(d["y"]), heading, float(d["level"])), seed=seed, render=render
-    )
+    s = SimSession(world, config, start=(x, y, yaw if heading is None else heading, level), seed=seed, render=render)
     s.auto_elevators = AutoElevators(s)
     return s

@@ -126,7 +126,7 @@ class Components:
 
 def start_pose(campus_map, start: str | None) -> tuple[tuple[float, float, float, float], int]:
     """Where a run starts: ((x, y, yaw, level), node) of the place named `start` (a place's name or ref;
-    None: the map's first place), at the place's graph node, heading along its first outgoing edge.
+    None: the map's first place), at the place's graph node, heading along its first edge on that level (`sim.mapworld.node_pose`).
     LaunchError (listing place names) for an unknown place or a map without places."""
     places = campus_map.places
     if not places:
@@ -138,13 +138,9 @@ def start_pose(campus_map, start: str | None) -> tuple[tuple[float, float, float
             names = ", ".join(p.name for p in places[:20])
             raise LaunchError(f"unknown start place {start!r}; places include: {names}")
         place = hits[0]
-    node = campus_map.graph.nodes[place.node]
-    yaw = 0.0
-    for _, v in campus_map.graph.out_edges(place.node):
-        nv = campus_map.graph.nodes[v]
-        yaw = math.atan2(nv["y"] - node["y"], nv["x"] - node["x"])
-        break
-    return (float(node["x"]), float(node["y"]), yaw, float(node.get("level", place.level))), place.node
+    from sim.mapworld import node_pose
+
+    return node_pose(campus_map, place.node), place.node
 
 
 def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:

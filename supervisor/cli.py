@@ -199,10 +199,9 @@ def _spot_emulator(args: argparse.Namespace) -> int:
 
 def _campus_session(map_path: str | None, start: str | None, seed: int):
     """A simulator session in the campus map's world, at a named place, heading along its first edge."""
-    import math
-
     from maps import load_map
     from sim import SimSession, world_from_map
+    from sim.mapworld import node_pose
 
     campus = load_map(map_path)
     places = campus.places
@@ -216,14 +215,7 @@ def _campus_session(map_path: str | None, start: str | None, seed: int):
                 f"unknown start place {start!r}; places include: {', '.join(p.name for p in places[:20])}"
             )
         place = hits[0]
-    node = campus.graph.nodes[place.node]
-    yaw = 0.0
-    for _, v in campus.graph.out_edges(place.node):
-        nv = campus.graph.nodes[v]
-        yaw = math.atan2(nv["y"] - node["y"], nv["x"] - node["x"])
-        break
-    pose = (float(node["x"]), float(node["y"]), yaw, float(node.get("level", place.level)))
-    return SimSession(world_from_map(campus), start=pose, seed=seed)
+    return SimSession(world_from_map(campus), start=node_pose(campus, place.node), seed=seed)
 
 
 def _console(emu, stop) -> None:
