@@ -52,6 +52,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="FIELD=VALUE",
         help="model config override, e.g. --set image_size=96 (repeatable)",
     )
+    t.add_argument(
+        "--init",
+        type=Path,
+        help="warm start from this checkpoint directory (same model and config; e.g. the shipped one)",
+    )
     t.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.set_defaults(func=_train)
@@ -107,7 +112,13 @@ def _train(args: argparse.Namespace) -> int:
             raise ControllerError(f"--set {kv!r}: expected FIELD=VALUE")
         k, v = kv.split("=", 1)
         overrides[k.strip()] = _parse_value(v)
-    changes = {k: v for k, v in (("epochs", args.epochs), ("batch_size", args.batch_size)) if v is not None}
+    changes = {
+        k: v
+        for k, v in (("epochs", args.epochs), ("batch_size", args.batch_size), ("init_from", args.init))
+        if v is not None
+    }
+    if "init_from" in changes:
+        changes["init_from"] = str(changes["init_from"])
     if changes:
         cfg = dataclasses.replace(cfg, **changes)
     res = train(

@@ -24,7 +24,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from controller.checkpoint import save_checkpoint
+from controller.checkpoint import load_checkpoint, save_checkpoint
 from controller.config import CommandLimits, ModelConfig, _check, cpu_has_amx
 from controller.dataset import DatasetConfig, FrameStore, load_split
 from controller.errors import CheckpointError, ConfigError
@@ -41,6 +41,9 @@ class TrainConfig:
 
     threads: torch threads per process (default 1: on this 2-core machine a 2-thread job beside
     another busy process collapses; None = all cores divided by the processes).
+    init_from: a checkpoint directory of the same model and config whose weights start the run
+    (warm start: fine-tune the shipped checkpoint on new data, or continue a short run longer);
+    the optimizer and the schedule start fresh.
 
     batch_size is the global batch (split over DDP processes); the learning rate is
     base_lr * batch_size * dataset.k2; it decays by lr_gamma at the lr_milestones fractions of
@@ -57,6 +60,7 @@ class TrainConfig:
     bf16: str = "auto"
     seed: int = 0
     threads: int | None = 1
+    init_from: str | None = None
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
     limits: CommandLimits = field(default_factory=CommandLimits)
 
@@ -76,6 +80,12 @@ class TrainConfig:
         _check(self.grad_clip > 0, "grad_clip", self.grad_clip, "expected > 0")
         _check(self.bf16 in ("auto", "on", "off"), "bf16", self.bf16, "expected auto, on or off")
         _check(self.threads is None or self.threads >= 1, "threads", self.threads, "expected None or >= 1")
+        _check(
+            self.init_from is None or (Path(self.init_from) / "model.pt").is_file(),
+            "init_from",
+            self.init_from,
+            "expected a checkpoint directory holding model.pt (e.g. RUN/best)",
+        )
 
     @property
     def lr(self) -> float:
@@ -222,6 +232,18 @@ def _plot(csv_path: Path, png: Path) -> None:
     plt.close(fig)
 
 
+def _warm_start(model: nn.Module, model_name: str, mcfg: ModelConfig, src: Path) -> None:
+    """Copy the weights of checkpoint `src` into `model` after checking it is the same model and config."""
+    init, meta = load_checkpoint(src)
+    if meta.get("model") != model_name or init.config.to_dict() != mcfg.to_dict():
+        raise CheckpointError(
+            f"init_from={src}: holds {meta.get('model')!r} with another config than {model_name!r} "
+            "with the one asked for; warm start needs the same model and model config"
+        )
+    model.load_state_dict(init.state_dict())
+    log.info("warm start from %s", src)
+
+
 def train(
     model_name: str,
     data: str | Path,
@@ -258,6 +280,8 @@ def train(
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.MultiStepLR(opt, cfg.milestones(), cfg.lr_gamma)
     start_epoch, best = 0, float("inf")
+    if cfg.init_from and not resume:
+        _warm_start(model, model_name, mcfg, Path(cfg.init_from))
     if resume:
         st = torch.load(last / "train_state.pt", map_location="cpu", weights_only=True)
         if st["model_name"] != model_name or st["model_config"] != json.dumps(mcfg.to_dict(), sort_keys=True):

@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from localization.config import LocalizerConfig
-from localization.evaluate import fixes_to_recover, kidnap_trace, run_trace, travel_m
+from localization.evaluate import fixes_to_recover, kidnap_trace, oracle_fixes_to_recover, run_trace, travel_m
 from localization.filter import Localizer
 from localization.synth import TraceNoise, path_polyline, random_tour, simulate, straight_corridor_map, waypoint_tour
 
@@ -99,7 +99,7 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
         dist = travel_m(trace)[odo.k]
         for mark in MARKS_M:
             straight_marks[mark].append(float(odo.error_m[min(np.searchsorted(dist, mark), dist.size - 1)]))
-    recovered, recovered_3m = [], []
+    recovered, recovered_3m, oracle = [], [], []
     krng = np.random.default_rng(seed + 1000)
     for j in tqdm(range(kidnaps), desc="kidnaps", disable=not progress):
         made = kidnap_trace(campus_map, krng, noise, jump_m=30.0)
@@ -110,6 +110,7 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
                         score_edges=False)  # fmt: skip
         recovered.append(fixes_to_recover(res, trace, k, ok_m=2.0)[0])
         recovered_3m.append(fixes_to_recover(res, trace, k, ok_m=3.0)[0])
+        oracle.append(oracle_fixes_to_recover(trace, k, ok_m=2.0))
     # estimate() cost on a warm filter
     loc = Localizer(campus_map, cfg, seed=seed)
     p = campus_map.nearest_walkable(0.0, 0.0, campus_map.levels[0])
@@ -125,6 +126,7 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
     fixes = np.concatenate(fix_s)
     rec = [r if r is not None else math.inf for r in recovered]
     rec3 = [r if r is not None else math.inf for r in recovered_3m]
+    orc = [r if r is not None else math.inf for r in oracle]
     ref = _reference_us(cfg.num_particles)
     return {
         "update_ms": round(float(np.median(pred)) * 1e3, 4),
@@ -143,6 +145,7 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
         "kidnap_recovered_within_3_fixes": round(float(np.mean([r <= 3 for r in rec])), 3) if rec else None,
         "kidnap_recovered_within_5_fixes": round(float(np.mean([r <= 5 for r in rec])), 3) if rec else None,
         "kidnap_recovered_within_3_fixes_3m": round(float(np.mean([r <= 3 for r in rec3])), 3) if rec3 else None,
+        "kidnap_oracle_within_3_fixes": round(float(np.mean([r <= 3 for r in orc])), 3) if orc else None,
         "odom_only_error_by_distance_m": {
             str(m): {"p50": round(float(np.median(v)), 2), "p95": round(float(np.percentile(v, 95)), 2), "n": len(v)}
             for m, v in odom_marks.items()
@@ -180,7 +183,8 @@ def render(result: dict) -> str:
         f"  level ok after rides     {result['level_ok_after_rides']}/{result['elevator_rides']}",
         f"  kidnap (30 m) recovered  {result['kidnap_recovered_within_3_fixes']} within 3 fixes, "
         f"{result['kidnap_recovered_within_5_fixes']} within 5 ({result['kidnap_trials']} trials, 2 m); "
-        f"{result['kidnap_recovered_within_3_fixes_3m']} within 3 (3 m)",
+        f"{result['kidnap_recovered_within_3_fixes_3m']} within 3 (3 m); the fix-noise bound (oracle, 2 m) "
+        f"{result['kidnap_oracle_within_3_fixes']} within 3",
         f"  odometry only, p95 at the end of the route  {result['odom_only_p95_m']:.2f} m",
     ]
     for mark, v in result["odom_only_error_by_distance_m"].items():

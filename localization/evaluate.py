@@ -179,3 +179,22 @@ def fixes_to_recover(result: TraceResult, trace: Trace, teleport_k: int, ok_m: f
         if errs[i] <= ok_m and errs[i + 1] <= ok_m:
             return i + 1, errs
     return None, errs
+
+
+def oracle_fixes_to_recover(trace: Trace, teleport_k: int, ok_m: float = 2.0) -> int | None:
+    """`fixes_to_recover` for an ideal estimator: the bound that the fix noise alone sets.
+
+    The oracle knows which fixes are outliers, has perfect odometry and a perfect map (no
+    lateral error), so its along-track error after fix n is the mean along-track noise of
+    the inlier fixes since the teleport. No filter can do better on average.
+    """
+    errs, acc = [], []
+    for k, x, y, _sigma, outlier in (f for f in trace.fixes if f[0] >= teleport_k):
+        if not outlier:
+            h = float(trace.yaw[k])
+            acc.append((x - float(trace.x[k])) * math.cos(h) + (y - float(trace.y[k])) * math.sin(h))
+        errs.append(abs(float(np.mean(acc))) if acc else math.inf)
+    for i in range(len(errs) - 1):
+        if errs[i] <= ok_m and errs[i + 1] <= ok_m:
+            return i + 1
+    return None

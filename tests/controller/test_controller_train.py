@@ -11,7 +11,7 @@ import torch
 
 from controller import build_model
 from controller.dataset import DatasetConfig, load_split
-from controller.errors import CheckpointError, DatasetError
+from controller.errors import CheckpointError, ConfigError, DatasetError
 from controller.sampler import assemble, epoch_batches, sequence_weights
 from controller.tbptt import tbptt_batch
 from controller.train import TrainConfig, train
@@ -135,6 +135,25 @@ def test_train_writes_outputs_and_resumes_exactly(make_dataset, tmp_path):
     for k in a:
         assert torch.equal(a[k], b[k]), k
     assert (tmp_path / "part" / "losses.csv").read_text().splitlines()[2].split(",")[:3] == rows[2].split(",")[:3]
+
+
+def test_warm_start_begins_from_the_checkpoint_and_rejects_another_model(make_dataset, tmp_path):
+    data = make_dataset(tmp_path / "data", episodes=3, frames=40, size=32)
+    cfg = TrainConfig(epochs=1, batch_size=8, threads=1, dataset=SMALL_DS)
+    train("decision", data, tmp_path / "a", cfg, model_overrides=TINY, progress=False)
+    src = tmp_path / "a" / "best"
+    with pytest.raises(ConfigError, match="init_from"):
+        TrainConfig(init_from=str(tmp_path / "nowhere"))
+    warm = TrainConfig(**{**cfg.__dict__, "init_from": str(src), "base_lr": 1e-30})
+    train("decision", data, tmp_path / "b", warm, model_overrides=TINY, progress=False)
+    a = torch.load(src / "model.pt", weights_only=True)
+    b = torch.load(tmp_path / "b" / "last" / "model.pt", weights_only=True)
+    weights = [k for k in a if "running_" not in k and "num_batches" not in k]  # BatchNorm statistics move
+    assert weights
+    for k in weights:  # an LR of 1e-30 leaves the warm-started weights as they were
+        assert torch.allclose(a[k].float(), b[k].float(), atol=1e-6), k
+    with pytest.raises(CheckpointError, match="same model"):
+        train("decision-l1", data, tmp_path / "c", warm, model_overrides=TINY, progress=False)
 
 
 def test_dataset_errors_are_clear(make_dataset, tmp_path):

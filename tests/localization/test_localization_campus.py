@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from localization import Localizer, LocalizerConfig
-from localization.evaluate import fixes_to_recover, kidnap_trace, run_trace
+from localization.evaluate import fixes_to_recover, kidnap_trace, oracle_fixes_to_recover, run_trace
 from localization.synth import TraceNoise, polyline_length, simulate
 from stack.modes import Mode
 
@@ -95,6 +95,26 @@ def test_kidnapped_robot_recovered(campus_map):
         recovered.append(n if n is not None else 99)
     assert sum(n <= 3 for n in recovered) >= 4, recovered
     assert sum(n <= 5 for n in recovered) >= 6, recovered
+
+
+def test_kidnap_oracle_bounds_what_the_fixes_allow(campus_map):
+    """The fix-noise bound: with 3 m fixes even an ideal estimator (knows the outliers, perfect
+    odometry and lateral position) is not within 2 m by the 3rd fix in every kidnap, while exact fixes
+    recover it at the first one."""
+    rng = np.random.default_rng(11)
+    noisy, exact = [], []
+    for _ in range(40):
+        made = kidnap_trace(campus_map, rng, NOISE, jump_m=30.0)
+        if made is None:  # no node 30 m from this leg's end
+            continue
+        trace, k = made
+        n = oracle_fixes_to_recover(trace, k, ok_m=2.0)
+        noisy.append(n if n is not None else 99)
+        trace.fixes = [(f[0], float(trace.x[f[0]]), float(trace.y[f[0]]), f[3], False) for f in trace.fixes]
+        exact.append(oracle_fixes_to_recover(trace, k, ok_m=2.0))
+    assert len(exact) >= 20 and all(n == 1 for n in exact), exact
+    rate = float(np.mean([n <= 3 for n in noisy]))
+    assert 0.5 < rate < 0.95, rate
 
 
 def test_odometry_only_stays_on_the_map(campus_map):
