@@ -81,6 +81,7 @@ class LocalizerConfig:
     reseed_sigma_factor: float = 1.2
     reseed_uniform_yaw: float = 0.2
     cluster_radius_m: float = 8.0
+    lost_inject_fraction: float = 0.75  # share of the cloud a fix re-seeds while lost (1 = all)
     lost_map_likelihood: float = 0.02
     lost_after_m: float = 3.0
     lost_spread_m: float = 15.0
@@ -137,6 +138,7 @@ class LocalizerConfig:
         _fraction("fix_outlier_prob", self.fix_outlier_prob)
         _fraction("resample_ess_frac", self.resample_ess_frac, closed_low=False)
         _fraction("lost_map_likelihood", self.lost_map_likelihood)
+        _fraction("lost_inject_fraction", self.lost_inject_fraction)
         _fraction("gate_min_support", self.gate_min_support)
         _fraction("surprise_support", self.surprise_support)
         _fraction("inject_fraction", self.inject_fraction, closed_low=False)

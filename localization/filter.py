@@ -283,8 +283,15 @@ class Localizer:
         self._fix_stamp = float(stamp)
         self._stamp = max(self._stamp, float(stamp))
         self._cache = None
-        if not self.initialized or self.lost:
-            self._inject(x, y, sigma_m, 1.0, 1.0, "lost" if self.initialized else "first fix before reset()")
+        if not self.initialized:
+            self._inject(x, y, sigma_m, 1.0, 1.0, "first fix before reset()")
+            return True
+        if self.lost:  # most of the cloud moves to the fix; the group of the last gated fix is spared (the
+            # fix may be an outlier, and that group may hold the truth)
+            self._inject(x, y, sigma_m, c.lost_inject_fraction, c.lost_inject_fraction, "lost")
+            self.lost = False
+            self._low_map_travel = 0.0
+            self._last_fix = (float(x), float(y), float(sigma_m), float(stamp), self._travel)
             return True
         d2 = ((self.px - x) ** 2 + (self.py - y) ** 2) / sigma_m**2
         support = float(self.w[d2 <= c.gate_chi2].sum())
