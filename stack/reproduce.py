@@ -204,14 +204,15 @@ def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: 
     from stack.evaluate import _PolicyAgent
 
     env = make_env(task, render=True)
-    cam = env.session.config.camera if hasattr(env, "session") else None
-    size = (cam.height, cam.width) if cam is not None else (112, 112)
-    writer = DatasetWriter(out, fps=15.0, image_size=size, resume=out.exists())
-    agent = _PolicyAgent(Policy.load(checkpoint, runtime="torch"))
+    cam = env.config.camera
+    writer = DatasetWriter(out, fps=1.0 / env.config.dt_s, image_size=(cam.height, cam.width),
+                           resume=out.exists())
+    agent = _PolicyAgent(Policy.load(checkpoint, runtime="torch"), env_hz=1.0 / env.config.dt_s)
     start = writer.next_index()
     for i in tqdm(range(start, episodes), desc=f"hg-dagger {task}", unit="ep"):
         expert = make_expert(env, ExpertConfig(seed=seed + i))
-        buf, res, _ = run_episode(env, expert, seed=seed + i, learner=agent)
+        agent.reset()
+        buf, res, _ = run_episode(env, expert, seed=seed + i, learner=lambda obs: agent.act(obs, env))
         arrays = buf.arrays()
         rel = write_episode_file(out, i, arrays)
         writer.append({"file": rel, "episode": i, "task": task, "seed": seed + i, "n_frames": len(buf),

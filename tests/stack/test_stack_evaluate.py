@@ -76,3 +76,27 @@ def test_merge_points_into_the_item_datasets(tmp_path):
     merged = _merge(tmp_path / "all", [tmp_path / "a", tmp_path / "b", tmp_path / "missing"])
     lines = [json.loads(x) for x in (merged / "manifest.jsonl").read_text().splitlines()]
     assert [e["file"] for e in lines] == ["../a/episodes/episode_000000.npz", "../b/episodes/episode_000000.npz"]
+
+
+def test_hg_dagger_collection_records_learner_states_with_expert_labels(tmp_path):
+    """The HG-DAgger stage: the shipped checkpoint drives, the expert takes over, labels are the expert's."""
+    import numpy as np
+
+    from controller.checkpoint import read_meta
+    from stack.reproduce import collect_dagger
+
+    shipped = Path(__file__).resolve().parents[2] / "controller" / "checkpoints" / "decision"
+    read_meta(shipped)  # a controller checkpoint
+    out = tmp_path / "dagger"
+    assert collect_dagger(shipped, out, "blindspot", 1, 7000) == 1
+    meta = json.loads((out / "dataset.json").read_text())
+    assert meta["fps"] == 15.0
+    entry = json.loads((out / "manifest.jsonl").read_text().splitlines()[0])
+    assert entry["takeover"] and entry["task"] == "blindspot"
+    a = np.load(out / entry["file"])
+    drove = a["expert_driving"]
+    assert entry["expert_frames"] == int(drove.sum()) and (~drove).any()  # the learner drives first
+    assert np.allclose(a["executed"][drove], a["actions"][drove])
+    assert tuple(a["frames"].shape[1:3]) == tuple(meta["image_size"])
+    assert collect_dagger(shipped, out, "blindspot", 1, 7000) == 1  # resumes: nothing left to collect
+    assert len((out / "manifest.jsonl").read_text().splitlines()) == 1
