@@ -1,4 +1,4 @@
-"""`decision-nav eval` and `decision-nav reproduce`: the paper's experiments in simulation."""
+"""`decision-nav eval`, `reproduce` and `figures`: the paper's experiments in simulation."""
 
 from __future__ import annotations
 
@@ -8,6 +8,8 @@ import subprocess
 import time
 from pathlib import Path
 
+from stack.errors import UserError
+
 log = logging.getLogger(__name__)
 
 
@@ -16,7 +18,7 @@ def _csv(text: str) -> tuple[str, ...]:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add `eval` and `reproduce` to `decision-nav`."""
+    """Add `eval`, `reproduce` and `figures` to `decision-nav`."""
     p = sub.add_parser(
         "eval", help="seeded trials of models on tasks -> results.json, CSV, Markdown tables",
         description="Run N seeded trials of every model on every task (and condition) in simulation, "
@@ -56,6 +58,62 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--bench", type=Path, default=Path("results/bench/controller.json"),
                    help="controller benchmark JSON for the throughput column")
     r.set_defaults(func=_reproduce)
+
+    f = sub.add_parser(
+        "figures", help="compare runs in pictures: driven paths per eval run, chained training curves",
+        description="Figures across runs. `trajectories` draws one panel per labelled eval directory "
+        "(its trials.jsonl or trials.jsonl.gz): the driven paths of MODEL on TASK, green where every "
+        "step succeeded. `curves` draws train/validation loss from labelled losses.csv files; with "
+        "--chain the runs continue one another (a warm start) and share a training-frames axis.",
+    )
+    fsub = f.add_subparsers(dest="figure", required=True, metavar="FIGURE")
+    ft = fsub.add_parser("trajectories", help="driven paths of one model on one task, one panel per run")
+    ft.add_argument("--run", type=_labelled, action="append", required=True, metavar="LABEL=EVAL_DIR",
+                    help="an eval output directory and its panel label (repeat)")
+    ft.add_argument("--model", default="decision", help="model name in the trials (default decision)")
+    ft.add_argument("--task", required=True, help="task name, e.g. loop")
+    ft.add_argument("--condition", default="default", help="condition (default: default)")
+    ft.add_argument("--out", type=Path, required=True, help="PNG to write")
+    ft.set_defaults(func=_figure_trajectories)
+    fc = fsub.add_parser("curves", help="training curves of several runs")
+    fc.add_argument("--run", type=_labelled, action="append", required=True, metavar="LABEL=LOSSES_CSV",
+                    help="a losses.csv (decision-nav train output) and its label (repeat)")
+    fc.add_argument("--chain", action="store_true", help="the runs continue one another (warm starts)")
+    fc.add_argument("--out", type=Path, required=True, help="PNG to write")
+    fc.set_defaults(func=_figure_curves)
+
+
+def _labelled(text: str) -> tuple[str, Path]:
+    label, sep, path = text.partition("=")
+    if not sep or not label or not path:
+        raise argparse.ArgumentTypeError(f"expected LABEL=PATH, got {text!r}")
+    return label, Path(path)
+
+
+def _figure_trajectories(args: argparse.Namespace) -> int:
+    from stack.figures import compare_trajectories, load_trials
+
+    runs = {}
+    for label, path in args.run:
+        if not path.exists():
+            raise UserError(f"figures: --run {label}={path}: no such eval directory or file")
+        runs[label] = load_trials(path)
+    try:
+        out = compare_trajectories(runs, args.model, args.task, args.out, condition=args.condition)
+    except ValueError as e:
+        raise UserError(f"figures: {e}") from None
+    print(f"wrote {out}")
+    return 0
+
+
+def _figure_curves(args: argparse.Namespace) -> int:
+    from stack.figures import training_curves
+
+    missing = [f"{label}={path}" for label, path in args.run if not path.is_file()]
+    if missing:
+        raise UserError(f"figures: no such losses.csv: {', '.join(missing)}")
+    print(f"wrote {training_curves(dict(args.run), args.out, chain=args.chain)}")
+    return 0
 
 
 def _git_commit() -> str:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import gzip
 import json
 import logging
 from pathlib import Path
@@ -26,41 +27,77 @@ def _plt():
 
 
 def load_trials(path: Path) -> list[dict]:
-    """The trials of an eval run (`trials.jsonl`)."""
-    with open(path) as f:
+    """The trials of an eval run (`trials.jsonl`, or `trials.jsonl.gz` as committed results keep them)."""
+    path = Path(path)
+    if path.is_dir():
+        path = next((path / n for n in ("trials.jsonl", "trials.jsonl.gz") if (path / n).is_file()), path / "trials.jsonl")
+    opener = gzip.open if path.suffix == ".gz" else open
+    with opener(path, "rt") as f:
         return [json.loads(line) for line in f if line.strip()]
+
+
+def _paths(ax, rows: list[dict], title: str, max_trials: int) -> None:
+    """Draw driven paths on `ax`: green where every step succeeded, red otherwise."""
+    for t in rows[:max_trials]:
+        p = np.asarray(t.get("path") or [], dtype=float)
+        if p.size == 0:
+            continue
+        ok = t["steps_done"] == t["n_steps"]
+        ax.plot(p[:, 0], p[:, 1], color="tab:green" if ok else "tab:red", alpha=0.6, lw=1)
+        ax.plot(p[0, 0], p[0, 1], "k.", ms=4)
+    n_ok = sum(t["steps_done"] == t["n_steps"] for t in rows)
+    ax.set_title(f"{title}: {n_ok}/{len(rows)} successful", fontsize=9)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+def _save(fig, out: Path) -> Path:
+    fig.tight_layout()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    _plt().close(fig)
+    return out
 
 
 def trajectories(trials: list[dict], models: tuple[str, ...], task: str, out: Path, max_trials: int = 20) -> Path:
     """Top-down driven paths of each model on `task`, green for successful trials, red for failed ones."""
-    plt = _plt()
-    fig, axes = plt.subplots(1, len(models), figsize=(5 * len(models), 5), squeeze=False)
+    fig, axes = _plt().subplots(1, len(models), figsize=(5 * len(models), 5), squeeze=False)
     for ax, model in zip(axes[0], models):
         rows = [t for t in trials if t["model"] == model and t["task"] == task and t["condition"] == "default"]
-        for t in rows[:max_trials]:
-            p = np.asarray(t["path"], dtype=float)
-            if p.size == 0:
-                continue
-            ok = t["steps_done"] == t["n_steps"]
-            ax.plot(p[:, 0], p[:, 1], color="tab:green" if ok else "tab:red", alpha=0.6, lw=1)
-            ax.plot(p[0, 0], p[0, 1], "k.", ms=4)
-        n_ok = sum(t["steps_done"] == t["n_steps"] for t in rows)
-        ax.set_title(f"{model} on {task}: {n_ok}/{len(rows)} successful")
-        ax.set_aspect("equal")
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+        _paths(ax, rows, f"{model} on {task}", max_trials)
+    return _save(fig, out)
 
 
-def training_curves(runs: dict[str, Path], out: Path) -> Path:
-    """Train and validation loss per epoch of each model, from each run's `losses.csv`."""
+def compare_trajectories(runs: dict[str, list[dict]], model: str, task: str, out: Path,
+                         condition: str = "default", max_trials: int = 20) -> Path:
+    """One panel per labelled eval run: `model`'s driven paths on `task` (e.g. two checkpoints).
+
+    Raises ValueError when a run has no trial of that model, task and condition.
+    """
+    if not runs:
+        raise ValueError("compare_trajectories: no runs given")
+    fig, axes = _plt().subplots(1, len(runs), figsize=(5 * len(runs), 5), squeeze=False)
+    for ax, (label, trials) in zip(axes[0], runs.items()):
+        rows = [t for t in trials if t["model"] == model and t["task"] == task and t["condition"] == condition]
+        if not rows:
+            _plt().close(fig)
+            raise ValueError(f"run {label!r} has no trial of model {model!r} on task {task!r} ({condition}); "
+                             f"it has: {sorted({(t['model'], t['task'], t['condition']) for t in trials})}")
+        _paths(ax, rows, f"{label}: {model} on {task}", max_trials)
+    return _save(fig, out)
+
+
+def training_curves(runs: dict[str, Path], out: Path, chain: bool = False) -> Path:
+    """Train and validation loss per epoch of each run, from each run's `losses.csv`.
+
+    chain: the runs continue one another (a warm start): drawn one after the other against the
+    cumulative number of training frames instead of each against its own epochs.
+    """
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 5))
-    for i, (model, csv_path) in enumerate(sorted(runs.items())):
+    seen = 0
+    for i, (model, csv_path) in enumerate(runs.items() if chain else sorted(runs.items())):
         if not Path(csv_path).exists():
             log.warning("no loss log for %s at %s", model, csv_path)
             continue
@@ -68,21 +105,22 @@ def training_curves(runs: dict[str, Path], out: Path) -> Path:
             rows = list(csv.DictReader(f))
         if not rows:
             continue
-        ep = [int(r["epoch"]) for r in rows]
+        if chain:
+            x = (seen + np.cumsum([float(r["frames"]) for r in rows])).tolist()
+            seen = x[-1]
+        else:
+            x = [int(r["epoch"]) for r in rows]
         colour = f"C{i % 10}"
-        ax.plot(ep, [float(r["train_loss"]) for r in rows], color=colour, label=f"{model} train")
-        if rows[0].get("val_loss") not in (None, ""):
-            ax.plot(ep, [float(r["val_loss"]) for r in rows], color=colour, ls="--", label=f"{model} val")
-    ax.set_xlabel("epoch")
+        ax.plot(x, [float(r["train_loss"]) for r in rows], color=colour, marker=".", label=f"{model} train")
+        val = [(xi, float(r["val_loss"])) for xi, r in zip(x, rows) if r.get("val_loss") not in (None, "")]
+        if val:
+            ax.plot(*zip(*val), color=colour, ls="--", marker=".", label=f"{model} val")
+    ax.set_xlabel("training frames" if chain else "epoch")
     ax.set_ylabel("L2 loss (velocity, yaw rate)")
     ax.set_yscale("log")
     ax.legend(fontsize=7, ncol=2)
     ax.set_title("training curves")
-    fig.tight_layout()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def tsne(features: dict[str, tuple[np.ndarray, np.ndarray]], out: Path, seed: int = 0) -> Path:
