@@ -123,7 +123,7 @@ def turn_in_place(env, w: float) -> np.ndarray:
 
 
 class RouteExpert(Expert):
-    """For blindspot, loop and corridor: follow the route, swerve around baskets it knows are there."""
+    """For blindspot, loop, corridor and campus: follow the route, swerve around baskets it knows are there."""
 
     def act(self, env) -> np.ndarray:
         task, s = env.task, env.session
@@ -277,6 +277,7 @@ EXPERTS = {
     "blindspot": RouteExpert,
     "loop": RouteExpert,
     "corridor": RouteExpert,
+    "campus": RouteExpert,
     "pedestrian": PedestrianExpert,
     "elevator": ElevatorExpert,
 }

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from sim.errors import SimError
 from sim.tasks.base import Task
+from sim.tasks.campus import CampusTask
 from sim.tasks.elevator import ElevatorTask
 from sim.tasks.pedestrian import PedestrianTask
 from sim.tasks.route import BlindspotTask, CorridorTask, LoopTask
@@ -19,7 +20,7 @@ def register_task(cls: type[Task]) -> type[Task]:
     return cls
 
 
-for _cls in (PedestrianTask, BlindspotTask, ElevatorTask, LoopTask, CorridorTask):
+for _cls in (PedestrianTask, BlindspotTask, ElevatorTask, LoopTask, CorridorTask, CampusTask):
     register_task(_cls)
 
 

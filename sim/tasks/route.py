@@ -54,19 +54,13 @@ class RouteTask(Task):
         w = self.sample("corridor_width_m")
         self.width = w
         pts = [np.asarray(p, float) for p in self.route()]
+        w = self.width = self.route_width(w)
         self.pts = pts
         self.dirs = [(b - a) / np.linalg.norm(b - a) for a, b in itertools.pairwise(pts)]
         self.lens = [float(np.linalg.norm(b - a)) for a, b in itertools.pairwise(pts)]
-        parts = [corridor_polygon([tuple(p) for p in pts], w)]
-        stubs = []
         stub_len = self.p.get("stub_length_m", 3.0)
-        for k in range(1, len(pts) - 1):
-            d = self.dirs[k - 1]
-            stubs.append(
-                LineString([tuple(pts[k]), tuple(pts[k] + d * (w / 2 + stub_len))]).buffer(w / 2, cap_style="flat")
-            )
-        area = unary_union(parts + stubs).buffer(0)
-        world = World({1.0: area}, lighting=self.lighting(), appearance=self.appearance())
+        world = self.make_world(pts, w, stub_len)
+        lv = self.level
         self.baskets = []
         for i, (seg, along, lat) in enumerate(self.basket_specs(self.lens)):
             n = np.array([-self.dirs[seg][1], self.dirs[seg][0]])
@@ -78,7 +72,7 @@ class RouteTask(Task):
                     "basket",
                     float(c[0]),
                     float(c[1]),
-                    1.0,
+                    lv,
                     0.0,
                     BASKET_RADIUS_M,
                     BASKET_HEIGHT_M,
@@ -95,11 +89,11 @@ class RouteTask(Task):
                     ]
                 ).buffer(w / 2 - 0.05, cap_style="flat")
                 for k in range(1, len(pts) - 1)
-                if stub_len > 1.6
+                if stub_len > 1.6 and self.stubs
             ]
             + ([self.end_zone()] if self.end_zone() is not None else [])
         )
-        self.decorate(world, 1.0, avoid=None, clutter_zone=zone)
+        self.decorate(world, lv, avoid=None, clutter_zone=zone)
         self.k = 0  # current segment
         self.n_turns = len(pts) - 2
         self.tracker.n_steps = self.n_turns + len(self.baskets)
@@ -111,7 +105,29 @@ class RouteTask(Task):
         self._terminated = False
         yaw = math.atan2(self.dirs[0][1], self.dirs[0][0])
         start = pts[0] + self.dirs[0] * self.start_along()
-        return world, (float(start[0]), float(start[1]), yaw, 1.0)
+        return world, (float(start[0]), float(start[1]), yaw, lv)
+
+    level = 1.0
+    """The level the route is on."""
+    stubs = True
+    """Junctions get a dead-end stub straight ahead (the synthetic corridors; a map has its own)."""
+
+    def route_width(self, sampled: float) -> float:
+        """The corridor width of the episode, given the sampled `corridor_width_m` (after `route()`)."""
+        return sampled
+
+    def make_world(self, pts: list[np.ndarray], width: float, stub_len: float) -> World:
+        """The episode's world around the route: the corridor along `pts` plus a dead-end stub at each junction."""
+        parts = [corridor_polygon([tuple(p) for p in pts], width)]
+        for k in range(1, len(pts) - 1):
+            d = self.dirs[k - 1]
+            parts.append(
+                LineString([tuple(pts[k]), tuple(pts[k] + d * (width / 2 + stub_len))]).buffer(
+                    width / 2, cap_style="flat"
+                )
+            )
+        area = unary_union(parts).buffer(0)
+        return World({self.level: area}, lighting=self.lighting(), appearance=self.appearance())
 
     def start_along(self) -> float:
         return 1.0

@@ -9,7 +9,7 @@ from sim.scenario import bundled_scenarios
 
 
 def test_registry_lists_valid_names():
-    assert {"pedestrian", "blindspot", "elevator", "loop", "corridor"} <= set(sim.task_names())
+    assert {"pedestrian", "blindspot", "elevator", "loop", "corridor", "campus"} <= set(sim.task_names())
     with pytest.raises(SimError, match="valid tasks: pedestrian, blindspot"):
         sim.make_env("nope")
 

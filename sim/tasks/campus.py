@@ -1,0 +1,123 @@
+"""`campus`: corridor driving in the world of a real map (the bundled campus by default), for training.
+
+The synthetic `corridor` task has clean 90-degree junctions with a dead-end stub straight ahead, so
+a model can learn to turn where the wall ends instead of where the intention says. The map world
+has what a building has: junctions that continue straight and to both sides, side branches passed
+in `go-forward`, corridor widths of the map's ways. Each episode draws a route on one level between
+two nodes of the map's walk graph (no stairs, no elevators), between `min_route_m` and
+`max_route_m` long with at least `min_turns` turns; collinear map vertices are merged, so a turn is
+a change of heading of at least `turn_min_deg`. Steps: every turn (as in `corridor`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import ClassVar
+
+import networkx as nx
+import numpy as np
+from shapely.geometry import LineString
+
+from sim.errors import SimError
+from sim.scenario import Param
+from sim.tasks.route import RouteTask
+from sim.world import World
+
+_MAPS: dict[str, object] = {}
+CLEARANCE_M = 0.45
+"""The route's straight lines keep this far inside the map's corridors (Spot is 0.5 m wide)."""
+
+
+def _bundled_map():
+    """The bundled campus map (loaded once per process: it is immutable)."""
+    if "bundled" not in _MAPS:
+        from maps import load_map
+
+        _MAPS["bundled"] = load_map()
+    return _MAPS["bundled"]
+
+
+def _turn_deg(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+    u, v = b - a, c - b
+    return abs(math.degrees(math.atan2(u[0] * v[1] - u[1] * v[0], float(u @ v))))
+
+
+def merge_collinear(pts: list[np.ndarray], min_deg: float) -> list[np.ndarray]:
+    """`pts` without the interior vertices where the heading changes by less than `min_deg`."""
+    out = [pts[0]]
+    for i in range(1, len(pts) - 1):
+        if _turn_deg(out[-1], pts[i], pts[i + 1]) >= min_deg:
+            out.append(pts[i])
+    out.append(pts[-1])
+    return out
+
+
+class CampusTask(RouteTask):
+    """Training data: a random one-level route in the bundled campus map's world (n = its turns)."""
+
+    name = "campus"
+    stubs = False
+    DEFAULTS: ClassVar[dict[str, object]] = {"time_limit_s": 240.0, "clutter": 0}
+    PARAMS: ClassVar[dict[str, Param]] = {
+        "level": Param("choice", ["1", "2"], choices=("1", "2"), help="map level of the route (drawn per episode)"),
+        "min_route_m": Param("float", 25.0, 5.0, 500.0, help="shortest route drawn"),
+        "max_route_m": Param("float", 70.0, 5.0, 500.0, help="longest route drawn"),
+        "min_turns": Param("int", 1, 0, 10, help="fewest turns on a route"),
+        "turn_min_deg": Param("float", 35.0, 5.0, 120.0, help="a heading change at least this large is a turn"),
+        "min_segment_m": Param("float", 4.0, 2.0, 20.0, help="shortest straight between two turns"),
+        "margin_m": Param("float", 8.0, 2.0, 50.0, help="map area kept around the route (the rest is cropped)"),
+        "turn_announce_m": Param("float", 3.0, 0.5, 10.0, help="the turn mode starts this far before a junction"),
+    }
+
+    def route(self):
+        m = _bundled_map()
+        lv = float(self.sample("level"))
+        g = nx.Graph()
+        for u, v, k, d in m.graph.edges(keys=True, data=True):
+            if d.get("kind") == "walk" and d.get("level") == lv:
+                g.add_edge(u, v, length=float(d["length"]), width=float(d.get("width", 2.0)), key=(u, v, k))
+        if g.number_of_nodes() < 2:
+            raise SimError(f"campus: level {lv:g} of map {m.name} has no walk edges")
+        nodes = sorted(g.nodes)
+        lo, hi = self.p["min_route_m"], self.p["max_route_m"]
+        if lo > hi:
+            raise SimError(f"campus: min_route_m {lo} > max_route_m {hi}")
+        for _ in range(200):
+            a = nodes[int(self.rng.integers(len(nodes)))]
+            dist, paths = nx.single_source_dijkstra(g, a, weight="length")
+            far = sorted(n for n, d in dist.items() if lo <= d <= hi)
+            if not far:
+                continue
+            path = paths[far[int(self.rng.integers(len(far)))]]
+            xy = [np.array((m.graph.nodes[path[0]]["x"], m.graph.nodes[path[0]]["y"]), float)]
+            for u, v in itertools.pairwise(path):
+                line = list(m.edge_geometry(*g.edges[u, v]["key"]).coords)
+                if g.edges[u, v]["key"][0] != u:
+                    line.reverse()
+                xy += [np.array(c[:2], float) for c in line[1:]]
+            pts = merge_collinear(xy, self.p["turn_min_deg"])
+            segs = [float(np.linalg.norm(q - p)) for p, q in itertools.pairwise(pts)]
+            if len(pts) - 2 < self.p["min_turns"] or min(segs) < self.p["min_segment_m"]:
+                continue
+            # the straight segments must stay in the corridors (a merged bend could cut a corner)
+            if not LineString([tuple(p) for p in pts]).buffer(CLEARANCE_M).within(m.corridors(lv)):
+                continue
+            self.level = lv
+            self._width = min(g.edges[u, v]["width"] for u, v in itertools.pairwise(path))
+            return [tuple(p) for p in pts]
+        raise SimError(f"campus: no route of {lo}-{hi} m with >= {self.p['min_turns']} turns on level {lv:g} "
+                       f"of map {m.name} in 200 draws; widen the length range or lower min_turns")
+
+    def route_width(self, sampled: float) -> float:
+        """The narrowest map way on the route (the map sets the corridors, not `corridor_width_m`)."""
+        return self._width
+
+    def make_world(self, pts, width, stub_len) -> World:
+        from sim.mapworld import world_from_map
+
+        xy = np.asarray(pts)
+        mg = self.p["margin_m"]
+        bounds = (*(xy.min(axis=0) - mg), *(xy.max(axis=0) + mg))
+        return world_from_map(_bundled_map(), levels=(self.level,), bounds=tuple(float(b) for b in bounds),
+                              lighting=self.lighting(), appearance=self.appearance())

@@ -1,0 +1,50 @@
+"""The `campus` training task: one-level routes in the bundled campus map's world."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString
+
+from sim.collect import evaluate_expert
+from sim.env import make_env
+from sim.errors import SimError
+from sim.tasks.campus import CLEARANCE_M, _bundled_map, _turn_deg, merge_collinear
+
+
+def test_merge_collinear_keeps_only_real_turns():
+    pts = [np.array(p, float) for p in [(0, 0), (5, 0.2), (10, 0), (10, 8), (10.3, 12)]]
+    out = merge_collinear(pts, 35.0)
+    assert [tuple(p) for p in out] == [(0, 0), (10, 0), (10.3, 12)]
+
+
+def test_routes_follow_the_map_corridors_and_turn_like_the_planner():
+    env = make_env("campus", render=False)
+    try:
+        for seed in range(4):
+            env.reset(seed=seed)
+            t = env.task
+            assert t.level in _bundled_map().levels
+            assert len(t.pts) - 2 >= 1
+            turns = [_turn_deg(t.pts[i - 1], t.pts[i], t.pts[i + 1]) for i in range(1, len(t.pts) - 1)]
+            assert min(turns) >= 35.0  # the planner's turn threshold
+            line = LineString([tuple(p) for p in t.pts])
+            assert line.buffer(CLEARANCE_M).within(_bundled_map().corridors(t.level))
+            assert 25.0 <= line.length <= 70.0 * 1.5  # the graph length bound, shortened by merged bends
+            assert env.session.pose()[3] == t.level
+    finally:
+        env.close()
+
+
+def test_the_expert_drives_campus_routes_to_the_end():
+    results = evaluate_expert("campus", 3, seed=20)
+    assert all(r.steps_done == r.n_steps and r.n_steps >= 1 for r in results), results
+
+
+def test_an_impossible_route_length_says_what_to_change():
+    env = make_env("campus", render=False, min_route_m=450.0, max_route_m=500.0)
+    try:
+        with pytest.raises(SimError, match="widen the length range"):
+            env.reset(seed=0)
+    finally:
+        env.close()
