@@ -13,6 +13,10 @@ collect:                  # expert demonstrations (sim/collect.py), one dataset 
     - {name: elevator,        task: elevator,   episodes: 160, seed: 4000,   noise_rate: 0.0}
     - {name: loop,            task: loop,       episodes: 48, seed: 5000,   noise_rate: 0.0}
     - {name: loop-noisy,      task: loop,       episodes: 24,  seed: 5500,   noise_rate: 0.3}
+    # routes in the bundled campus map's world: junctions that continue straight, side branches
+    # passed in go-forward (the demo drives this map; the small budget's corridors all dead-end)
+    - {name: campus,          task: campus,     episodes: 80, seed: 7000,   noise_rate: 0.0}
+    - {name: campus-noisy,    task: campus,     episodes: 40, seed: 7500,   noise_rate: 0.3}
 
 dagger:                   # HG-DAgger for the elevator, as the paper did: a first `decision` drives,
   task: elevator          # the expert takes over when it deviates; the corrections are recorded
