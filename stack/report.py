@@ -89,11 +89,27 @@ def heldout_table(cells: list[Cell]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def other_table(cells: list[Cell]) -> str:
+    """Default-condition cells of tasks outside Tables I and II (e.g. `campus`, `corridor`)."""
+    rows = [c for c in cells if c.condition == "default" and c.task not in (*TABLE1_TASKS, "loop")]
+    if not rows:
+        return ""
+    lines = ["| model | task | SR | CR | trials |", "|---|---|---|---|---|"]
+    lines += [f"| {c.model} | {c.task} | {fmt_pct(c.sr)} | {fmt_pct(c.cr)} | {c.trials} |" for c in rows]
+    return "\n".join(lines) + "\n\nSR and CR in percent; these tasks are not in the paper.\n"
+
+
 def write_tables(out: Path, cells: list[Cell], bench_json: Path | None = None) -> Path:
-    """tables.md with Table I, Table II and the held-out conditions."""
+    """tables.md with Table I, Table II, other tasks and the held-out conditions (the ones with cells)."""
     hz = throughput(bench_json)
-    parts = ["# Results\n", "## Table I: navigation under partial observability\n", table1(cells, hz),
-             "\n## Table II: navigation with multimodal behaviours (loop with 4 turns)\n", table2(cells)]
+    parts = ["# Results\n"]
+    if any(c.task in TABLE1_TASKS for c in cells):
+        parts += ["## Table I: navigation under partial observability\n", table1(cells, hz)]
+    if any(c.task == "loop" for c in cells):
+        parts += ["\n## Table II: navigation with multimodal behaviours (loop with 4 turns)\n", table2(cells)]
+    other = other_table(cells)
+    if other:
+        parts += ["\n## Other tasks\n", other]
     held = heldout_table(cells)
     if held:
         parts += ["\n## Held-out conditions (not in the training data)\n", held]

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from stack.evaluate import EvalConfig, EvalError, Trial, aggregate, make_agent, run_trial, write_results
-from stack.report import table1, table2
+from stack.report import table1, table2, write_tables
 from stack.reproduce import Recipe, ReproduceError, _merge, recipe_path
 
 
@@ -35,6 +35,13 @@ def test_results_json_schema_and_tables(tmp_path):
     assert "| decision | 100 (90) | 100 (98.8) |" in t1
     t2 = table2(cells)
     assert "| decision | 0 (90) | 50 (97.5) | 1 |" in t2 and "decision-shared-memory | 0 (0) | 0 (30)" in t2
+
+
+def test_tables_show_only_the_tables_with_cells_and_other_tasks_apart(tmp_path):
+    cells = aggregate([_trial("decision", "campus", 1, 2), _trial("expert", "campus", 2, 2)])
+    md = write_tables(tmp_path, cells).read_text()
+    assert "Table I" not in md and "Table II" not in md
+    assert "| decision | campus | 0 | 50 | 1 |" in md and "| expert | campus | 100 | 100 | 1 |" in md
 
 
 def test_eval_config_errors_name_what_is_wrong(tmp_path):
