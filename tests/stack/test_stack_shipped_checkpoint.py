@@ -1,0 +1,45 @@
+"""The shipped `decision` checkpoint drives seeded trials of the tasks it solves, as the README reports.
+
+The seeds are trial seeds of the committed evaluation (results/decision-shipped/trials.jsonl.gz) that
+the shipped checkpoint completed there; the runtime is the one `decision-nav demo` uses ("auto").
+Tasks it does not solve yet (results/decision-shipped/tables.md) have no trial here: see the
+README's analysis.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from controller import Policy
+from stack.evaluate import _PolicyAgent, run_trial
+from stack.figures import load_trials
+from stack.launch import shipped_checkpoint
+
+ROOT = Path(__file__).resolve().parents[2]
+# task -> trial seeds the shipped checkpoint completed in the committed evaluation (tried in order; the
+# first success passes: a closed-loop trial can drift apart on another CPU's float rounding).
+# pedestrian, blindspot and elevator: SR 0 (README, "Reproducing the paper"), so no trial here.
+SOLVED = {"loop": (10000, 10001, 10002)}
+
+
+def test_the_seeds_are_successes_of_the_committed_evaluation():
+    rows = load_trials(ROOT / "results" / "decision-shipped")
+    ok = {(r["task"], r["seed"]) for r in rows
+          if r["model"] == "decision" and r["condition"] == "default" and r["steps_done"] == r["n_steps"]}
+    assert {(t, s) for t, seeds in SOLVED.items() for s in seeds} <= ok
+
+
+@pytest.mark.parametrize("task", sorted(SOLVED))
+def test_shipped_checkpoint_drives_a_seeded_trial_to_success(task):
+    ckpt = shipped_checkpoint()
+    assert ckpt is not None and (ckpt / "onnx").is_dir()
+    agent = _PolicyAgent(Policy.load(ckpt, runtime="auto"))
+    tried = []
+    for seed in SOLVED[task]:
+        trial = run_trial(agent, task, seed, model="decision", record_path=False)
+        if trial.steps_done == trial.n_steps:
+            return
+        tried.append((seed, trial.steps_done, trial.n_steps, trial.events))
+    pytest.fail(f"the shipped checkpoint completed none of the seeded {task} trials: {tried}")
