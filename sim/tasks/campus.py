@@ -11,6 +11,7 @@ a change of heading of at least `turn_min_deg`. Steps: every turn (as in `corrid
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from typing import ClassVar
@@ -24,18 +25,16 @@ from sim.scenario import Param
 from sim.tasks.route import RouteTask
 from sim.world import World
 
-_MAPS: dict[str, object] = {}
 CLEARANCE_M = 0.45
 """The route's straight lines keep this far inside the map's corridors (Spot is 0.5 m wide)."""
 
 
+@functools.cache
 def _bundled_map():
     """The bundled campus map (loaded once per process: it is immutable)."""
-    if "bundled" not in _MAPS:
-        from maps import load_map
+    from maps import load_map
 
-        _MAPS["bundled"] = load_map()
-    return _MAPS["bundled"]
+    return load_map()
 
 
 def _turn_deg(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
