@@ -186,7 +186,8 @@ def oracle_fixes_to_recover(trace: Trace, teleport_k: int, ok_m: float = 2.0) ->
 
     The oracle knows which fixes are outliers, has perfect odometry and a perfect map (no
     lateral error), so its along-track error after fix n is the mean along-track noise of
-    the inlier fixes since the teleport. No filter can do better on average.
+    the inlier fixes since the teleport. A reference, not a strict bound: a filter can beat it
+    on a trial where the map (a corner after the jump) pins the along-track position.
     """
     errs, acc = [], []
     for k, x, y, _sigma, outlier in (f for f in trace.fixes if f[0] >= teleport_k):

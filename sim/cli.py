@@ -9,7 +9,7 @@ from sim.errors import SimError
 
 USER_ERRORS = (SimError,)
 
-TASK_HELP = "task: pedestrian, blindspot, elevator, loop, corridor"
+TASK_HELP = "task: pedestrian, blindspot, elevator, loop, corridor, campus"  # tests check it lists every registered task
 
 
 def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:

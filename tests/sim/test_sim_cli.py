@@ -39,3 +39,10 @@ def test_expert_json_and_user_errors():
         timeout=60,
     )
     assert r.returncode == 2 and "valid tasks: pedestrian" in r.stderr
+
+
+def test_task_help_lists_every_registered_task():
+    from sim.tasks import task_names
+
+    listed = {t.strip() for t in sim.cli.TASK_HELP.split(":", 1)[1].split("#")[0].split(",")}
+    assert listed == set(task_names())
