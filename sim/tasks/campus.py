@@ -37,6 +37,23 @@ def _bundled_map():
     return load_map()
 
 
+@functools.cache
+def _walk_graph(level: float) -> nx.Graph:
+    """The bundled map's walk edges on one level (built once per process; do not mutate)."""
+    m = _bundled_map()
+    g = nx.Graph()
+    for u, v, k, d in m.graph.edges(keys=True, data=True):
+        if d.get("kind") == "walk" and d.get("level") == level:
+            g.add_edge(u, v, length=float(d["length"]), width=float(d.get("width", 2.0)), key=(u, v, k))
+    return g
+
+
+@functools.lru_cache(maxsize=1024)
+def _shortest_paths(level: float, source) -> tuple[dict, dict]:
+    """Dijkstra distances and paths from `source` on `_walk_graph(level)` (cached; do not mutate)."""
+    return nx.single_source_dijkstra(_walk_graph(level), source, weight="length")
+
+
 def _turn_deg(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
     u, v = b - a, c - b
     return abs(math.degrees(math.atan2(u[0] * v[1] - u[1] * v[0], float(u @ v))))
@@ -72,10 +89,7 @@ class CampusTask(RouteTask):
     def route(self):
         m = _bundled_map()
         lv = float(self.sample("level"))
-        g = nx.Graph()
-        for u, v, k, d in m.graph.edges(keys=True, data=True):
-            if d.get("kind") == "walk" and d.get("level") == lv:
-                g.add_edge(u, v, length=float(d["length"]), width=float(d.get("width", 2.0)), key=(u, v, k))
+        g = _walk_graph(lv)
         if g.number_of_nodes() < 2:
             raise SimError(f"campus: level {lv:g} of map {m.name} has no walk edges")
         nodes = sorted(g.nodes)
@@ -84,7 +98,7 @@ class CampusTask(RouteTask):
             raise SimError(f"campus: min_route_m {lo} > max_route_m {hi}")
         for _ in range(200):
             a = nodes[int(self.rng.integers(len(nodes)))]
-            dist, paths = nx.single_source_dijkstra(g, a, weight="length")
+            dist, paths = _shortest_paths(lv, a)
             far = sorted(n for n, d in dist.items() if lo <= d <= hi)
             if not far:
                 continue
