@@ -49,6 +49,17 @@ def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
     )
     c.set_defaults(func=_collect)
 
+    mg = sim_sub.add_parser(
+        "merge",
+        help="one dataset listing the episodes of several (to train on them together)",
+        description="Write OUT/dataset.json and OUT/manifest.jsonl listing every episode of the PART "
+        "datasets (no frames are copied; the entries point at the parts' files). The parts must share "
+        "fps and image size. Re-running replaces OUT's manifest.",
+    )
+    mg.add_argument("parts", nargs="+", metavar="PART", help="dataset directories recorded by `sim collect`")
+    mg.add_argument("--out", required=True, help="merged dataset directory (created)")
+    mg.set_defaults(func=_merge)
+
     e = sim_sub.add_parser(
         "expert",
         help="run the expert and print SR and CR",
@@ -93,6 +104,14 @@ def _check_task(name: str) -> None:
     from sim.tasks import get_task
 
     get_task(name)
+
+
+def _merge(args) -> int:
+    from sim.recorder import merge_datasets, read_manifest
+
+    root = merge_datasets(args.out, args.parts)
+    print(f"{len(read_manifest(root))} episodes of {len(args.parts)} datasets listed in {root}")
+    return 0
 
 
 def _collect(args) -> int:

@@ -243,3 +243,46 @@ def iter_episodes(root: str | Path) -> Iterator[Episode]:
     ds = read_dataset(root)
     for info in ds.episodes:
         yield load_episode(ds.root, info)
+
+
+def merge_datasets(root: str | Path, parts: list[str | Path], skip_missing: bool = False) -> Path:
+    """Make `root` a dataset whose manifest lists every episode of the datasets in `parts`.
+
+    No frames are copied: the manifest entries point at the parts' episode files (relative
+    paths, so the tree can move as a whole); each entry gets `part` (the part's name) and
+    `part_episode` (its index there) and is renumbered so that episode indices stay unique.
+    The parts must share fps and image size. Parts without a dataset.json raise DatasetError,
+    or are skipped with `skip_missing`. Files are replaced atomically.
+    """
+    root = Path(root)
+    meta = None
+    lines = []
+    for part in map(Path, parts):
+        if not (part / "dataset.json").is_file():
+            if skip_missing:
+                continue
+            raise DatasetError(f"{part}: no dataset.json (not a recorded dataset; see docs/sim.md)")
+        m = json.loads((part / "dataset.json").read_text())
+        if meta is None:
+            meta = m
+        elif (m["fps"], m["image_size"]) != (meta["fps"], meta["image_size"]):
+            raise DatasetError(f"{part}: fps {m['fps']} / image size {m['image_size']} differ from the other "
+                               f"datasets' ({meta['fps']} / {meta['image_size']}); cannot merge")
+        man = part / "manifest.jsonl"
+        for line in (man.read_text().splitlines() if man.is_file() else []):
+            try:
+                entry = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # a partial last line of an interrupted collection
+            entry["file"] = os.path.relpath(part / entry["file"], root)
+            entry["part"], entry["part_episode"] = part.name, entry.get("episode")
+            entry["episode"] = len(lines)  # unique in the merged dataset (read_manifest keys on it)
+            lines.append(json.dumps(entry))
+    if meta is None:
+        raise DatasetError(f"nothing to merge into {root}: none of {[str(p) for p in parts]} is a dataset")
+    root.mkdir(parents=True, exist_ok=True)
+    for name, text in (("dataset.json", json.dumps(meta, indent=2)), ("manifest.jsonl", "\n".join(lines) + "\n")):
+        tmp = root / f".{name}.{os.getpid()}.tmp"  # atomic: parallel trainings may merge at once
+        tmp.write_text(text)
+        os.replace(tmp, root / name)
+    return root

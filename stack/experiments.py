@@ -1,4 +1,4 @@
-"""`decision-nav eval`, `reproduce` and `figures`: the paper's experiments in simulation."""
+"""`decision-nav eval`, `reproduce`, `dagger` and `figures`: the paper's experiments in simulation."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ def _csv(text: str) -> tuple[str, ...]:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add `eval`, `reproduce` and `figures` to `decision-nav`."""
+    """Add `eval`, `reproduce`, `dagger` and `figures` to `decision-nav`."""
     p = sub.add_parser(
         "eval", help="seeded trials of models on tasks -> results.json, CSV, Markdown tables",
         description="Run N seeded trials of every model on every task (and condition) in simulation, "
@@ -58,6 +58,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--bench", type=Path, default=Path("results/bench/controller.json"),
                    help="controller benchmark JSON for the throughput column")
     r.set_defaults(func=_reproduce)
+
+    d = sub.add_parser(
+        "dagger", help="HG-DAgger collection: a trained checkpoint drives, the expert takes over and labels",
+        description="Record HG-DAgger episodes (the paper's correction data for the elevator): the "
+        "controller checkpoint drives the simulated Spot, the privileged expert takes over when the "
+        "command deviates from its own or an obstacle is close, and every frame is labelled with the "
+        "expert's action. Episode i uses seed SEED+i; re-running appends the missing episodes. The "
+        "output is a dataset directory like `decision-nav sim collect`'s.",
+    )
+    d.add_argument("--checkpoint", type=Path, required=True, help="controller checkpoint directory (e.g. the shipped one)")
+    d.add_argument("--task", default="elevator", help="task name (default elevator)")
+    d.add_argument("--episodes", type=int, required=True, help="number of episodes in --out when done")
+    d.add_argument("--seed", type=int, default=6000, help="base seed (default 6000)")
+    d.add_argument("--out", type=Path, required=True, help="dataset directory (created; reused to resume)")
+    d.set_defaults(func=_dagger)
 
     f = sub.add_parser(
         "figures", help="compare runs in pictures: driven paths per eval run, chained training curves",
@@ -142,6 +157,23 @@ def _eval(args: argparse.Namespace) -> int:
     for c in cells:
         print(f"{c.model:24s} {c.task:12s} {c.condition:16s} SR {100 * c.sr:5.1f}%  CR {100 * c.cr:5.1f}%  (N={c.trials})")
     print(f"wrote {args.out / 'results.json'}")
+    return 0
+
+
+def _dagger(args: argparse.Namespace) -> int:
+    from controller.errors import ControllerError
+    from sim.errors import SimError
+    from stack.reproduce import collect_dagger
+
+    if args.episodes < 1:
+        raise UserError(f"dagger: --episodes must be >= 1, got {args.episodes}")
+    if not (args.checkpoint / "model.pt").is_file():
+        raise UserError(f"dagger: --checkpoint {args.checkpoint} is not a checkpoint directory (no model.pt)")
+    try:
+        n = collect_dagger(args.checkpoint, args.out, args.task, args.episodes, args.seed)
+    except (ControllerError, SimError) as e:
+        raise UserError(f"dagger: {e}") from None
+    print(f"{n} HG-DAgger episodes of {args.task} in {args.out}")
     return 0
 
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -108,33 +107,14 @@ class Run:
 
 
 def _merge(root: Path, parts: list[Path]) -> Path:
-    """A dataset `root` whose manifest lists the episodes of every dataset in `parts`."""
-    root.mkdir(parents=True, exist_ok=True)
-    meta = None
-    lines = []
-    for part in parts:
-        if not (part / "dataset.json").is_file():
-            continue
-        m = json.loads((part / "dataset.json").read_text())
-        if meta is None:
-            meta = m
-        elif (m["fps"], m["image_size"]) != (meta["fps"], meta["image_size"]):
-            raise ReproduceError(f"{part}: fps/image size differ from the other datasets; cannot merge")
-        for line in (part / "manifest.jsonl").read_text().splitlines():
-            try:
-                entry = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a partial last line of an interrupted item
-            entry["file"] = os.path.relpath(part / entry["file"], root)
-            entry["part"] = part.name
-            lines.append(json.dumps(entry))
-    if meta is None:
-        raise ReproduceError(f"no collected data under {root.parent}")
-    for name, text in (("dataset.json", json.dumps(meta, indent=2)), ("manifest.jsonl", "\n".join(lines) + "\n")):
-        tmp = root / f".{name}.{os.getpid()}.tmp"  # atomic: parallel trainings may merge at once
-        tmp.write_text(text)
-        os.replace(tmp, root / name)
-    return root
+    """A dataset `root` whose manifest lists the episodes of every dataset in `parts` (missing ones skipped)."""
+    from sim.errors import DatasetError
+    from sim.recorder import merge_datasets
+
+    try:
+        return merge_datasets(root, parts, skip_missing=True)
+    except DatasetError as e:
+        raise ReproduceError(str(e) if "nothing to merge" not in str(e) else f"no collected data under {root.parent}") from None
 
 
 def stage_collect(run: Run, recipe: Recipe) -> None:

@@ -88,3 +88,23 @@ def test_recorder_survives_a_killed_collection(tmp_path):
     for ep in eps:
         assert ep.frames.shape[0] == ep.info.n_frames == ep.actions.shape[0]
         assert ep.frames.shape[1:] == (64, 64, 3)
+
+
+def test_merge_lists_every_part_and_names_bad_input(tmp_path, capsys):
+    from stack.cli import main
+
+    info = {"seed": 0, "success": True, "sr_steps": 1, "n_steps": 1, "events": []}
+    for name, n, size in (("a", 2, (8, 8)), ("b", 1, (8, 8)), ("c", 1, (16, 16))):
+        w = DatasetWriter(tmp_path / name, fps=15.0, image_size=size)
+        for i in range(n):
+            w.write(i, _buf(3, 10 * i), {**info, "task": name})
+    out = tmp_path / "merged" / "all"
+    assert main(["sim", "merge", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(out)]) == 0
+    assert "3 episodes of 2 datasets" in capsys.readouterr().out
+    eps = list(iter_episodes(out))  # the entries resolve to the parts' files
+    assert [e.info.task for e in eps] == ["a", "a", "b"] and eps[1].frames[0, 0, 0, 0] == 10
+    assert [json.loads(x)["part"] for x in (out / "manifest.jsonl").read_text().splitlines()] == ["a", "a", "b"]
+    assert main(["sim", "merge", str(tmp_path / "a"), str(tmp_path / "c"), "--out", str(tmp_path / "m2")]) == 2
+    assert "image size" in capsys.readouterr().err
+    assert main(["sim", "merge", str(tmp_path / "nope"), "--out", str(tmp_path / "m3")]) == 2
+    assert "no dataset.json" in capsys.readouterr().err and not (tmp_path / "m3").exists()

@@ -107,3 +107,21 @@ def test_hg_dagger_collection_records_learner_states_with_expert_labels(tmp_path
     assert tuple(a["frames"].shape[1:3]) == tuple(meta["image_size"])
     assert collect_dagger(shipped, out, "blindspot", 1, 7000) == 1  # resumes: nothing left to collect
     assert len((out / "manifest.jsonl").read_text().splitlines()) == 1
+
+
+def test_dagger_cli_collects_and_names_bad_input(tmp_path, capsys):
+    """`decision-nav dagger`: a thin wrapper over collect_dagger; bad input is a message, not a traceback."""
+    from stack.cli import main
+
+    shipped = Path(__file__).resolve().parents[2] / "controller" / "checkpoints" / "decision"
+    out = tmp_path / "d"
+    assert main(["dagger", "--checkpoint", str(tmp_path), "--episodes", "1", "--out", str(out)]) == 2
+    assert "not a checkpoint directory" in capsys.readouterr().err
+    assert main(["dagger", "--checkpoint", str(shipped), "--task", "nope", "--episodes", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "nope" in err and "elevator" in err  # the valid task names are listed
+    assert not out.exists()
+    assert main(["dagger", "--checkpoint", str(shipped), "--task", "blindspot", "--episodes", "1", "--seed", "7000",
+                 "--out", str(out)]) == 0
+    assert "1 HG-DAgger episodes of blindspot" in capsys.readouterr().out
+    assert len((out / "manifest.jsonl").read_text().splitlines()) == 1
