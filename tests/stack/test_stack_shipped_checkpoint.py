@@ -1,9 +1,11 @@
 """The shipped `decision` checkpoint drives seeded trials of the tasks it solves, as the README reports.
 
-The seeds are trial seeds of the committed evaluation (results/decision-shipped/trials.jsonl.gz) that
-the shipped checkpoint completed there; the runtime is the one `decision-nav demo` uses ("auto").
-Tasks it does not solve yet (results/decision-shipped/tables.md) have no trial here: see the
-README's analysis.
+The seeds are trial seeds of the committed evaluation (results/decision-shipped/trials.jsonl.gz and
+campus-shipped/) that the shipped checkpoint completed there; the runtime is the one `decision-nav
+demo` uses ("auto"). Pedestrian and elevator, which it completed once in 20 (SR 5 %), run as the
+evaluation did (runtime torch) and are marked slow: one success in 20 is not a robust CI check (a
+closed-loop trial can drift apart on another CPU's float rounding). Blindspot (SR 0) has no trial
+here: see the README's analysis.
 """
 
 from __future__ import annotations
@@ -20,15 +22,17 @@ from stack.launch import shipped_checkpoint
 ROOT = Path(__file__).resolve().parents[2]
 # task -> trial seeds the shipped checkpoint completed in the committed evaluation (tried in order; the
 # first success passes: a closed-loop trial can drift apart on another CPU's float rounding).
-# pedestrian, blindspot and elevator: SR 0 (README, "Reproducing the paper"), so no trial here.
-SOLVED = {"loop": (10000, 10001, 10002)}
+SOLVED = {"loop": (10000, 10001, 10002), "campus": (20001, 20004, 20005)}
+RARE = {"pedestrian": 10008, "elevator": 10017}  # the one completed trial of 20 of each
 
 
 def test_the_seeds_are_successes_of_the_committed_evaluation():
-    rows = load_trials(ROOT / "results" / "decision-shipped")
+    rows = load_trials(ROOT / "results" / "decision-shipped") + load_trials(
+        ROOT / "results" / "decision-shipped" / "campus-shipped")
     ok = {(r["task"], r["seed"]) for r in rows
           if r["model"] == "decision" and r["condition"] == "default" and r["steps_done"] == r["n_steps"]}
     assert {(t, s) for t, seeds in SOLVED.items() for s in seeds} <= ok
+    assert set(RARE.items()) <= ok
 
 
 @pytest.mark.parametrize("task", sorted(SOLVED))
@@ -43,3 +47,11 @@ def test_shipped_checkpoint_drives_a_seeded_trial_to_success(task):
             return
         tried.append((seed, trial.steps_done, trial.n_steps, trial.events))
     pytest.fail(f"the shipped checkpoint completed none of the seeded {task} trials: {tried}")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", sorted(RARE))
+def test_shipped_checkpoint_repeats_its_rare_successes(task):
+    agent = _PolicyAgent(Policy.load(shipped_checkpoint(), runtime="torch"))
+    trial = run_trial(agent, task, RARE[task], model="decision", record_path=False)
+    assert trial.steps_done == trial.n_steps, (trial.steps_done, trial.n_steps, trial.events)
