@@ -111,10 +111,12 @@ def _merge(root: Path, parts: list[Path]) -> Path:
     from sim.errors import DatasetError
     from sim.recorder import merge_datasets
 
+    if not any((part / "dataset.json").is_file() for part in parts):
+        raise ReproduceError(f"no collected data under {root.parent}")
     try:
         return merge_datasets(root, parts, skip_missing=True)
     except DatasetError as e:
-        raise ReproduceError(str(e) if "nothing to merge" not in str(e) else f"no collected data under {root.parent}") from None
+        raise ReproduceError(str(e)) from None
 
 
 def stage_collect(run: Run, recipe: Recipe) -> None:
@@ -184,10 +186,10 @@ def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: 
     from stack.evaluate import _PolicyAgent
 
     env = make_env(task, render=True)
-    cam = env.config.camera
+    agent = _PolicyAgent(Policy.load(checkpoint, runtime="torch"), env_hz=1.0 / env.config.dt_s)
+    cam = env.config.camera  # the writer creates `out`: only after the task and checkpoint are known good
     writer = DatasetWriter(out, fps=1.0 / env.config.dt_s, image_size=(cam.height, cam.width),
                            resume=out.exists())
-    agent = _PolicyAgent(Policy.load(checkpoint, runtime="torch"), env_hz=1.0 / env.config.dt_s)
     start = writer.next_index()
     for i in tqdm(range(start, episodes), desc=f"hg-dagger {task}", unit="ep"):
         expert = make_expert(env, ExpertConfig(seed=seed + i))

@@ -44,5 +44,5 @@ def test_expert_json_and_user_errors():
 def test_task_help_lists_every_registered_task():
     from sim.tasks import task_names
 
-    listed = {t.strip() for t in sim.cli.TASK_HELP.split(":", 1)[1].split("#")[0].split(",")}
+    listed = {t.strip() for t in sim.cli.TASK_HELP.split(":", 1)[1].split(",")}
     assert listed == set(task_names())
