@@ -99,7 +99,7 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
         dist = travel_m(trace)[odo.k]
         for mark in MARKS_M:
             straight_marks[mark].append(float(odo.error_m[min(np.searchsorted(dist, mark), dist.size - 1)]))
-    recovered, recovered_3m, oracle = [], [], []
+    recovered, recovered_3m, recovered_5m, oracle, oracle_3m, oracle_5m = [], [], [], [], [], []
     krng = np.random.default_rng(seed + 1000)
     for j in tqdm(range(kidnaps), desc="kidnaps", disable=not progress):
         made = kidnap_trace(campus_map, krng, noise, jump_m=30.0)
@@ -110,7 +110,10 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
                         score_edges=False)  # fmt: skip
         recovered.append(fixes_to_recover(res, trace, k, ok_m=2.0)[0])
         recovered_3m.append(fixes_to_recover(res, trace, k, ok_m=3.0)[0])
+        recovered_5m.append(fixes_to_recover(res, trace, k, ok_m=5.0)[0])
         oracle.append(oracle_fixes_to_recover(trace, k, ok_m=2.0))
+        oracle_3m.append(oracle_fixes_to_recover(trace, k, ok_m=3.0))
+        oracle_5m.append(oracle_fixes_to_recover(trace, k, ok_m=5.0))
     # estimate() cost on a warm filter
     loc = Localizer(campus_map, cfg, seed=seed)
     p = campus_map.nearest_walkable(0.0, 0.0, campus_map.levels[0])
@@ -124,9 +127,10 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
     err = np.concatenate(errors)
     pred = np.concatenate(pred_s)
     fixes = np.concatenate(fix_s)
+    def within3(fixes: list) -> float | None:  # share of kidnaps recovered by the 3rd fix
+        return round(float(np.mean([n is not None and n <= 3 for n in fixes])), 3) if fixes else None
+
     rec = [r if r is not None else math.inf for r in recovered]
-    rec3 = [r if r is not None else math.inf for r in recovered_3m]
-    orc = [r if r is not None else math.inf for r in oracle]
     ref = _reference_us(cfg.num_particles)
     return {
         "update_ms": round(float(np.median(pred)) * 1e3, 4),
@@ -142,10 +146,13 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
         "elevator_rides": len(rides),
         "level_ok_after_rides": int(sum(rides)),
         "kidnap_trials": len(rec),
-        "kidnap_recovered_within_3_fixes": round(float(np.mean([r <= 3 for r in rec])), 3) if rec else None,
+        "kidnap_recovered_within_3_fixes": within3(recovered),
         "kidnap_recovered_within_5_fixes": round(float(np.mean([r <= 5 for r in rec])), 3) if rec else None,
-        "kidnap_recovered_within_3_fixes_3m": round(float(np.mean([r <= 3 for r in rec3])), 3) if rec3 else None,
-        "kidnap_oracle_within_3_fixes": round(float(np.mean([r <= 3 for r in orc])), 3) if orc else None,
+        "kidnap_recovered_within_3_fixes_3m": within3(recovered_3m),
+        "kidnap_recovered_within_3_fixes_5m": within3(recovered_5m),
+        "kidnap_oracle_within_3_fixes": within3(oracle),
+        "kidnap_oracle_within_3_fixes_3m": within3(oracle_3m),
+        "kidnap_oracle_within_3_fixes_5m": within3(oracle_5m),
         "odom_only_error_by_distance_m": {
             str(m): {"p50": round(float(np.median(v)), 2), "p95": round(float(np.percentile(v, 95)), 2), "n": len(v)}
             for m, v in odom_marks.items()
@@ -183,8 +190,10 @@ def render(result: dict) -> str:
         f"  level ok after rides     {result['level_ok_after_rides']}/{result['elevator_rides']}",
         f"  kidnap (30 m) recovered  {result['kidnap_recovered_within_3_fixes']} within 3 fixes, "
         f"{result['kidnap_recovered_within_5_fixes']} within 5 ({result['kidnap_trials']} trials, 2 m); "
-        f"{result['kidnap_recovered_within_3_fixes_3m']} within 3 (3 m); the fix-noise bound (oracle, 2 m) "
-        f"{result['kidnap_oracle_within_3_fixes']} within 3",
+        f"{result['kidnap_recovered_within_3_fixes_3m']} / {result['kidnap_recovered_within_3_fixes_5m']} within 3 "
+        f"(3 m / 5 m); an ideal estimator (oracle) {result['kidnap_oracle_within_3_fixes']} / "
+        f"{result['kidnap_oracle_within_3_fixes_3m']} / {result['kidnap_oracle_within_3_fixes_5m']} within 3 "
+        "(2 / 3 / 5 m)",
         f"  odometry only, p95 at the end of the route  {result['odom_only_p95_m']:.2f} m",
     ]
     for mark, v in result["odom_only_error_by_distance_m"].items():

@@ -69,6 +69,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     d.add_argument("--checkpoint", type=Path, required=True, help="controller checkpoint directory (e.g. the shipped one)")
     d.add_argument("--task", default="elevator", help="task name (default elevator)")
+    d.add_argument("--scenario", default=None,
+                   help="scenario name (sim/scenarios, e.g. campus_elevator) or YAML path (default: the task's)")
     d.add_argument("--episodes", type=int, required=True, help="number of episodes in --out when done")
     d.add_argument("--seed", type=int, default=6000, help="base seed (default 6000)")
     d.add_argument("--out", type=Path, required=True, help="dataset directory (created; reused to resume)")
@@ -170,7 +172,7 @@ def _dagger(args: argparse.Namespace) -> int:
     if not (args.checkpoint / "model.pt").is_file():
         raise UserError(f"dagger: --checkpoint {args.checkpoint} is not a checkpoint directory (no model.pt)")
     try:
-        n = collect_dagger(args.checkpoint, args.out, args.task, args.episodes, args.seed)
+        n = collect_dagger(args.checkpoint, args.out, args.task, args.episodes, args.seed, scenario=args.scenario)
     except (ControllerError, SimError) as e:
         raise UserError(f"dagger: {e}") from None
     print(f"{n} HG-DAgger episodes of {args.task} in {args.out}")

@@ -174,8 +174,12 @@ def stage_dagger(run: Run, recipe: Recipe) -> None:
     run.mark("dagger", {"wall_s": round(time.monotonic() - t0, 1), "episodes": n})
 
 
-def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: int) -> int:
-    """Learner-driven episodes with expert takeover (sim.collect.run_episode), appended to `out`."""
+def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: int,
+                   scenario: str | None = None) -> int:
+    """Learner-driven episodes with expert takeover (sim.collect.run_episode), appended to `out`.
+
+    `scenario` is a scenario name or YAML path of `task` (default: the task's own).
+    """
     from tqdm import tqdm
 
     from controller import Policy
@@ -185,7 +189,7 @@ def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: 
     from sim.recorder import DatasetWriter, write_episode_file
     from stack.evaluate import _PolicyAgent
 
-    env = make_env(task, render=True)
+    env = make_env(task, scenario=scenario, render=True)
     agent = _PolicyAgent(Policy.load(checkpoint, runtime="torch"), env_hz=1.0 / env.config.dt_s)
     cam = env.config.camera  # the writer creates `out`: only after the task and checkpoint are known good
     writer = DatasetWriter(out, fps=1.0 / env.config.dt_s, image_size=(cam.height, cam.width),
@@ -199,7 +203,7 @@ def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: 
         rel = write_episode_file(out, i, arrays)
         writer.append({"file": rel, "episode": i, "task": task, "seed": seed + i, "n_frames": len(buf),
                        "success": res.success, "sr_steps": res.steps_done, "n_steps": res.n_steps,
-                       "steps_done": res.steps_done, "events": list(res.events), "scenario": task,
+                       "steps_done": res.steps_done, "events": list(res.events), "scenario": scenario or task,
                        "expert_noise": 0.0, "takeover": True,
                        "expert_frames": int(arrays["expert_driving"].sum())})
     return episodes

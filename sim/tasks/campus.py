@@ -7,6 +7,10 @@ in `go-forward`, corridor widths of the map's ways. Each episode draws a route o
 two nodes of the map's walk graph (no stairs, no elevators), between `min_route_m` and
 `max_route_m` long with at least `min_turns` turns; collinear map vertices are merged, so a turn is
 a change of heading of at least `turn_min_deg`. Steps: every turn (as in `corridor`).
+
+With `destination: elevator` (scenario `campus_elevator`) every route ends at the door of one of the
+level's elevators, so the last turn is the one into the elevator's side branch that a route through
+an elevator takes (the ride itself is the `elevator` task).
 """
 
 from __future__ import annotations
@@ -84,6 +88,8 @@ class CampusTask(RouteTask):
         "min_segment_m": Param("float", 4.0, 2.0, 20.0, help="shortest straight between two turns"),
         "margin_m": Param("float", 8.0, 2.0, 50.0, help="map area kept around the route (the rest is cropped)"),
         "turn_announce_m": Param("float", 3.0, 0.5, 10.0, help="the turn mode starts this far before a junction"),
+        "destination": Param("choice", "any", choices=("any", "elevator"),
+                             help="where routes end: any node, or the door of one of the level's elevators"),
     }
 
     def route(self):
@@ -92,7 +98,11 @@ class CampusTask(RouteTask):
         g = _walk_graph(lv)
         if g.number_of_nodes() < 2:
             raise SimError(f"campus: level {lv:g} of map {m.name} has no walk edges")
-        nodes = sorted(g.nodes)
+        to_elevator = self.sample("destination") == "elevator"
+        nodes = sorted(e.nodes[lv] for e in m.elevators if e.nodes.get(lv) in g) if to_elevator else sorted(g.nodes)
+        if not nodes:
+            raise SimError(f"campus: destination elevator, but level {lv:g} of map {m.name} has no elevator "
+                           "on its walk graph; use destination: any")
         lo, hi = self.p["min_route_m"], self.p["max_route_m"]
         if lo > hi:
             raise SimError(f"campus: min_route_m {lo} > max_route_m {hi}")
@@ -103,6 +113,8 @@ class CampusTask(RouteTask):
             if not far:
                 continue
             path = paths[far[int(self.rng.integers(len(far)))]]
+            if to_elevator:  # drawn from the elevator outwards; driven towards it
+                path = path[::-1]
             xy = [np.array((m.graph.nodes[path[0]]["x"], m.graph.nodes[path[0]]["y"]), float)]
             for u, v in itertools.pairwise(path):
                 line = list(m.edge_geometry(*g.edges[u, v]["key"]).coords)

@@ -19,6 +19,10 @@ def test_bench_cli_json(campus_map, tmp_path, capsys):
     for key in ("update_ms", "p95_error_m", "edge_match", "level_ok", "odom_only_p95_m"):
         assert key in printed
     assert printed["update_ms"] > 0 and printed["particles"] == 200
+    for radius in ("", "_3m", "_5m"):  # the filter's recovery rate and the ideal estimator's, per radius
+        for who in ("recovered", "oracle"):
+            rate = printed[f"kidnap_{who}_within_3_fixes{radius}"]
+            assert rate is None or 0.0 <= rate <= 1.0
 
 
 def test_bench_cli_rejects_bad_arguments(capsys):

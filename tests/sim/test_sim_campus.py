@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from shapely.geometry import LineString
@@ -32,6 +34,22 @@ def test_routes_follow_the_map_corridors_and_turn_like_the_planner():
             assert line.buffer(CLEARANCE_M).within(_bundled_map().corridors(t.level))
             assert 25.0 <= line.length <= 70.0 * 1.5  # the graph length bound, shortened by merged bends
             assert env.session.pose()[3] == t.level
+    finally:
+        env.close()
+
+
+def test_elevator_destination_routes_end_at_an_elevator_door():
+    """Scenario campus_elevator: every route ends at one of its level's elevators, after a turn into its branch."""
+    m = _bundled_map()
+    env = make_env("campus", scenario="campus_elevator", render=False)
+    try:
+        for seed in range(4):
+            env.reset(seed=seed)
+            t = env.task
+            doors = [(e.x, e.y) for e in m.elevators if t.level in e.nodes]
+            end = t.pts[-1]
+            assert min(math.hypot(end[0] - x, end[1] - y) for x, y in doors) < 0.5
+            assert len(t.pts) - 2 >= 1 and _turn_deg(t.pts[-3], t.pts[-2], t.pts[-1]) >= 35.0
     finally:
         env.close()
 

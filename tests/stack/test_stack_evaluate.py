@@ -120,6 +120,9 @@ def test_dagger_cli_collects_and_names_bad_input(tmp_path, capsys):
     assert main(["dagger", "--checkpoint", str(shipped), "--task", "nope", "--episodes", "1", "--out", str(out)]) == 2
     err = capsys.readouterr().err
     assert "nope" in err and "elevator" in err  # the valid task names are listed
+    assert main(["dagger", "--checkpoint", str(shipped), "--task", "campus", "--scenario", "no_such_scenario",
+                 "--episodes", "1", "--out", str(out)]) == 2
+    assert "no_such_scenario" in capsys.readouterr().err
     assert not out.exists()
     assert main(["dagger", "--checkpoint", str(shipped), "--task", "blindspot", "--episodes", "1", "--seed", "7000",
                  "--out", str(out)]) == 0
