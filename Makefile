@@ -37,7 +37,7 @@ bench: install
 	MUJOCO_GL=egl $(BIN)/decision-nav bench planner --out results/bench
 	MUJOCO_GL=egl $(BIN)/decision-nav bench sim --out results/bench
 	MUJOCO_GL=egl $(BIN)/decision-nav bench controller --out results/bench/controller.json
-	MUJOCO_GL=egl $(BIN)/decision-nav bench localization --out results/bench/localization.json
+	MUJOCO_GL=egl $(BIN)/decision-nav bench localization --kidnaps 100 --out results/bench/localization.json
 	MUJOCO_GL=egl $(BIN)/decision-nav bench supervisor --out results/bench/supervisor.json
 	MUJOCO_GL=egl $(BIN)/decision-nav bench stack --out results/bench
 

@@ -99,7 +99,7 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
         dist = travel_m(trace)[odo.k]
         for mark in MARKS_M:
             straight_marks[mark].append(float(odo.error_m[min(np.searchsorted(dist, mark), dist.size - 1)]))
-    recovered, recovered_3m, recovered_5m, oracle, oracle_3m, oracle_5m = [], [], [], [], [], []
+    recovered, recovered_3m, recovered_5m, oracle, oracle_3m, oracle_5m, misses = [], [], [], [], [], [], []
     krng = np.random.default_rng(seed + 1000)
     for j in tqdm(range(kidnaps), desc="kidnaps", disable=not progress):
         made = kidnap_trace(campus_map, krng, noise, jump_m=30.0)
@@ -110,7 +110,16 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
                         score_edges=False)  # fmt: skip
         recovered.append(fixes_to_recover(res, trace, k, ok_m=2.0)[0])
         recovered_3m.append(fixes_to_recover(res, trace, k, ok_m=3.0)[0])
-        recovered_5m.append(fixes_to_recover(res, trace, k, ok_m=5.0)[0])
+        n5, errs = fixes_to_recover(res, trace, k, ok_m=5.0)
+        recovered_5m.append(n5)
+        if n5 is None or n5 > 3:  # not even within 5 m by the 3rd fix: what the fixes were
+            after = [f for f in trace.fixes if f[0] >= k][:6]
+            misses.append({
+                "trial": j,
+                "error_after_fix_m": [round(e, 1) for e in errs[:6]],
+                "fix_error_m": [round(math.hypot(f[1] - trace.x[f[0]], f[2] - trace.y[f[0]]), 1) for f in after],
+                "fix_outlier": [bool(f[4]) for f in after],
+            })
         oracle.append(oracle_fixes_to_recover(trace, k, ok_m=2.0))
         oracle_3m.append(oracle_fixes_to_recover(trace, k, ok_m=3.0))
         oracle_5m.append(oracle_fixes_to_recover(trace, k, ok_m=5.0))
@@ -153,6 +162,7 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
         "kidnap_oracle_within_3_fixes": within3(oracle),
         "kidnap_oracle_within_3_fixes_3m": within3(oracle_3m),
         "kidnap_oracle_within_3_fixes_5m": within3(oracle_5m),
+        "kidnap_misses_5m": misses,
         "odom_only_error_by_distance_m": {
             str(m): {"p50": round(float(np.median(v)), 2), "p95": round(float(np.percentile(v, 95)), 2), "n": len(v)}
             for m, v in odom_marks.items()
@@ -194,6 +204,9 @@ def render(result: dict) -> str:
         f"(3 m / 5 m); an ideal estimator (oracle) {result['kidnap_oracle_within_3_fixes']} / "
         f"{result['kidnap_oracle_within_3_fixes_3m']} / {result['kidnap_oracle_within_3_fixes_5m']} within 3 "
         "(2 / 3 / 5 m)",
+        *(f"    not within 5 m by the 3rd fix: trial {m['trial']}, error after each fix {m['error_after_fix_m']} m, "
+          f"fix errors {m['fix_error_m']} m, outliers {[int(o) for o in m['fix_outlier']]}"
+          for m in result.get("kidnap_misses_5m", [])),
         f"  odometry only, p95 at the end of the route  {result['odom_only_p95_m']:.2f} m",
     ]
     for mark, v in result["odom_only_error_by_distance_m"].items():
