@@ -5,7 +5,8 @@ take every `stride`-th frame (every phase of the stride gives its own sequences)
 at mode changes and cut into windows of `seq_len` frames (times `elevator_factor` for
 take-elevator); runs shorter than a window become one shorter, padded sequence when they
 hold at least `min_seq_len` frames. The sampler resamples sequences to the target mode mix
-of `mode_weights` and keeps all-straight go-forward sequences with weight `straight_keep_prob`.
+of `mode_weights` and keeps all-straight go-forward sequences with weight `straight_keep_prob`;
+inside a mode, `task_weights` weighs the sequences of a task (the episode's manifest `task`) up or down.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,6 +51,7 @@ class DatasetConfig:
     elevator_factor: int = 3
     min_seq_len: int = 5
     mode_weights: dict[str, float] = field(default_factory=_default_weights)
+    task_weights: dict[str, float] = field(default_factory=dict)  # ours: a task's sequences count this much
     straight_keep_prob: float = 0.1
     straight_yaw_threshold: float = 0.15
     val_fraction: float = 0.1
@@ -72,6 +75,11 @@ class DatasetConfig:
             _check(k in labels, "mode_weights", k, f"unknown mode; valid: {sorted(labels)}")
             _check(v >= 0, f"mode_weights[{k}]", v, "expected >= 0")
         _check(sum(self.mode_weights.values()) > 0, "mode_weights", self.mode_weights, "all weights are 0")
+        _check(isinstance(self.task_weights, dict), "task_weights", self.task_weights, "expected {task: weight}")
+        for k, v in self.task_weights.items():
+            _check(isinstance(k, str) and k != "", "task_weights", k, "expected task names")
+            _check(isinstance(v, (int, float)) and math.isfinite(v) and v >= 0, f"task_weights[{k}]", v,
+                   "expected a finite number >= 0")
         for name in ("straight_keep_prob", "val_fraction", "grayscale_p", "flip_p"):
             v = getattr(self, name)
             _check(0 <= v <= 1, name, v, "expected 0..1")
@@ -103,12 +111,15 @@ class DatasetConfig:
 @dataclass
 class Sequences:
     """Sequences as global frame indices: idx (N, Lmax) int64 padded with the last index, length (N,),
-    mode (N,), straight (N,) bool (all |yaw rate| below the threshold)."""
+    mode (N,), straight (N,) bool (all |yaw rate| below the threshold), task (N,) int64 indices into
+    `task_names` (the episodes' manifest tasks)."""
 
     idx: np.ndarray
     length: np.ndarray
     mode: np.ndarray
     straight: np.ndarray
+    task: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    task_names: tuple[str, ...] = ()
 
     def __len__(self) -> int:
         return len(self.length)
@@ -168,12 +179,20 @@ def _cut(seg_idx: np.ndarray, mode: int, cfg: DatasetConfig) -> list[np.ndarray]
 
 
 def build_sequences(
-    modes: np.ndarray, actions: np.ndarray, offsets: list[tuple[int, int]], cfg: DatasetConfig
+    modes: np.ndarray,
+    actions: np.ndarray,
+    offsets: list[tuple[int, int]],
+    cfg: DatasetConfig,
+    tasks: list[str] | None = None,
 ) -> Sequences:
-    """Sequences over episodes given as (start, length) slices of the global frame arrays."""
+    """Sequences over episodes given as (start, length) slices of the global frame arrays; `tasks`
+    names each episode's task ("" for all when None)."""
+    tasks = list(tasks) if tasks is not None else [""] * len(offsets)
+    names = tuple(sorted(set(tasks)))
     windows: list[np.ndarray] = []
     wmodes: list[int] = []
-    for start, n in offsets:
+    wtasks: list[int] = []
+    for (start, n), task in zip(offsets, tasks):
         for phase in range(min(cfg.stride, n)):
             idx = np.arange(start + phase, start + n, cfg.stride)
             m = modes[idx]
@@ -182,6 +201,7 @@ def build_sequences(
                 for w in _cut(seg, int(modes[seg[0]]), cfg):
                     windows.append(w)
                     wmodes.append(int(modes[seg[0]]))
+                    wtasks.append(names.index(task))
     lmax = max((len(w) for w in windows), default=1)
     arr = np.zeros((len(windows), lmax), np.int64)
     length = np.zeros(len(windows), np.int64)
@@ -191,7 +211,7 @@ def build_sequences(
         arr[i, len(w) :] = w[-1]
         length[i] = len(w)
         straight[i] = bool(np.all(np.abs(actions[w, 1]) < cfg.straight_yaw_threshold))
-    return Sequences(arr, length, np.asarray(wmodes, np.int64), straight)
+    return Sequences(arr, length, np.asarray(wmodes, np.int64), straight, np.asarray(wtasks, np.int64), names)
 
 
 def load_split(
@@ -241,12 +261,18 @@ def load_split(
             raise DatasetError(
                 f"{root}: mode {m.label} has no run of >= min_seq_len={cfg.min_seq_len} frames at stride {cfg.stride}"
             )
+    unknown = sorted(set(cfg.task_weights) - set(train.sequences.task_names))
+    if unknown:
+        raise DatasetError(
+            f"{root}: task_weights names {unknown}, which no training episode has; the tasks here are "
+            f"{[t for t in train.sequences.task_names if t]}"
+        )
     return train, stores["val"], meta
 
 
 def _read_episode(
     root: Path, entry: dict[str, Any], size: list[int] | None, model_cfg: ModelConfig
-) -> tuple[str, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[str, np.ndarray, np.ndarray, np.ndarray, str]:
     path = root / entry.get("file", "")
     if not path.is_file():
         raise DatasetError(f"{root}: manifest lists {entry.get('file')!r}, which does not exist")
@@ -273,7 +299,8 @@ def _read_episode(
         raise DatasetError(f"{path}: actions hold NaN or inf")
     if modes.min(initial=0) < 0 or modes.max(initial=0) >= len(Mode):
         raise DatasetError(f"{path}: unknown mode values {sorted(set(modes.tolist()) - set(range(len(Mode))))}")
-    return str(path), _resized(path, frames, model_cfg.image_size), modes.astype(np.int64), actions.astype(np.float32)
+    return (str(path), _resized(path, frames, model_cfg.image_size), modes.astype(np.int64),
+            actions.astype(np.float32), str(entry.get("task", "")))
 
 
 def _resized(path: Path, frames: np.ndarray, size: int) -> np.ndarray:
@@ -302,7 +329,7 @@ def _resized(path: Path, frames: np.ndarray, size: int) -> np.ndarray:
     return out
 
 
-def _store(eps: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]], cfg: DatasetConfig) -> FrameStore:
+def _store(eps: list[tuple[str, np.ndarray, np.ndarray, np.ndarray, str]], cfg: DatasetConfig) -> FrameStore:
     frames = np.concatenate([e[1] for e in eps])
     modes = np.concatenate([e[2] for e in eps])
     actions = np.concatenate([e[3] for e in eps])
@@ -310,5 +337,5 @@ def _store(eps: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]], cfg: Datas
     for e in eps:
         offsets.append((s, len(e[1])))
         s += len(e[1])
-    seqs = build_sequences(modes, actions, offsets, cfg)
+    seqs = build_sequences(modes, actions, offsets, cfg, [e[4] for e in eps])
     return FrameStore(frames, actions, modes, seqs, [e[0] for e in eps])

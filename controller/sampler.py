@@ -22,9 +22,13 @@ from stack.modes import Mode
 
 def sequence_weights(seqs: Sequences, cfg: DatasetConfig) -> np.ndarray:
     """Sampling probability of every sequence: the mode's share of `mode_weights` (renormalized over the
-    modes present), spread over its sequences; all-straight go-forward ones count `straight_keep_prob`."""
+    modes present), spread over its sequences; all-straight go-forward ones count `straight_keep_prob`,
+    and a task's ones `task_weights[task]` (default 1)."""
     w = np.zeros(len(seqs))
     inner = np.where((seqs.mode == Mode.GO_FORWARD) & seqs.straight, cfg.straight_keep_prob, 1.0)
+    if cfg.task_weights and len(seqs.task) == len(seqs):
+        per_task = np.array([cfg.task_weights.get(t, 1.0) for t in seqs.task_names] or [1.0])
+        inner = inner * per_task[seqs.task]
     for m in Mode:
         sel = seqs.mode == int(m)
         tot = inner[sel].sum()
@@ -46,6 +50,14 @@ def mix_report(seqs: Sequences, probs: np.ndarray) -> dict[str, Any]:
             "recorded_frame_share": round(float(frames[sel].sum() / max(frames.sum(), 1)), 4),
             "sampled_sequence_share": round(float(probs[sel].sum()), 4),
             "sampled_frame_share": round(float((probs * frames)[sel].sum() / max((probs * frames).sum(), 1e-12)), 4),
+        }
+    if len(seqs.task) == len(seqs) and len(seqs.task_names) > 1:
+        out["tasks"] = {
+            name: {
+                "sequences": int((seqs.task == i).sum()),
+                "sampled_sequence_share": round(float(probs[seqs.task == i].sum()), 4),
+            }
+            for i, name in enumerate(seqs.task_names)
         }
     fwd = seqs.mode == Mode.GO_FORWARD
     out["straight_go_forward_share"] = {

@@ -77,6 +77,33 @@ def test_sequences_split_at_mode_changes_and_elevator_is_tripled(make_dataset, t
     assert cfg.window(Mode.TAKE_ELEVATOR) == (12, 4, 8)
 
 
+def test_task_weights_weigh_a_tasks_sequences_inside_each_mode(synthetic_dataset):
+    """task_weights multiplies the sampling weight of a task's sequences; the mode mix is unchanged."""
+    man = synthetic_dataset / "manifest.jsonl"
+    rows = [json.loads(line) for line in man.read_text().splitlines()]
+    for i, row in enumerate(rows):
+        row["task"] = "blindspot" if i % 2 else "corridor"
+    man.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    base = dict(seq_len=6, min_seq_len=3, k1=2, k2=4, val_fraction=0, straight_keep_prob=1.0)
+    model_cfg = build_model("decision", **TINY).config
+    store, _, _ = load_split(synthetic_dataset, model_cfg, DatasetConfig(**base))
+    seqs = store.sequences
+    assert seqs.task_names == ("blindspot", "corridor") and len(seqs.task) == len(seqs)
+    plain = sequence_weights(seqs, DatasetConfig(**base))
+    heavy = sequence_weights(seqs, DatasetConfig(**base, task_weights={"blindspot": 3.0}))
+    blind = seqs.task == 0
+    for m in Mode:
+        sel = seqs.mode == int(m)
+        assert abs(heavy[sel].sum() - plain[sel].sum()) < 1e-9  # the mode mix stays
+        if (sel & blind).any() and (sel & ~blind).any():
+            ratio = heavy[sel & blind].mean() / heavy[sel & ~blind].mean()
+            assert abs(ratio / (plain[sel & blind].mean() / plain[sel & ~blind].mean()) - 3.0) < 1e-9
+    with pytest.raises(DatasetError, match=r"pedestrian.*blindspot"):
+        load_split(synthetic_dataset, model_cfg, DatasetConfig(**base, task_weights={"pedestrian": 2.0}))
+    with pytest.raises(ConfigError, match=r"task_weights\[blindspot\]"):
+        DatasetConfig(task_weights={"blindspot": -1.0})
+
+
 def test_resampling_reaches_the_target_mix_and_flip_swaps_turns(synthetic_dataset):
     cfg = DatasetConfig(
         seq_len=6,
