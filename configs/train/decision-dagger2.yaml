@@ -4,7 +4,7 @@
 # (the small budget's 160 expert episodes, 90 campus routes, 50 HG-DAgger elevator episodes of the
 # medium checkpoint) plus 240 HG-DAgger episodes driven by the shipped checkpoint: 80 elevator,
 # 80 blindspot, 50 pedestrian, 30 campus (it drives, the expert takes over when it deviates; the
-# expert's labels). 540 episodes, 393k frames. Run (2 DDP processes, 1 thread each; about 5 min per
+# expert's labels). 540 episodes, 397k frames. Run (2 DDP processes, 1 thread each; about 5 min per
 # epoch on a 2-core machine):
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-dagger2 --config configs/train/decision-dagger2.yaml \
