@@ -118,8 +118,8 @@ class Sequences:
     length: np.ndarray
     mode: np.ndarray
     straight: np.ndarray
-    task: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    task_names: tuple[str, ...] = ()
+    task: np.ndarray
+    task_names: tuple[str, ...]
 
     def __len__(self) -> int:
         return len(self.length)
@@ -193,6 +193,7 @@ def build_sequences(
     wmodes: list[int] = []
     wtasks: list[int] = []
     for (start, n), task in zip(offsets, tasks):
+        tid = names.index(task)
         for phase in range(min(cfg.stride, n)):
             idx = np.arange(start + phase, start + n, cfg.stride)
             m = modes[idx]
@@ -201,7 +202,7 @@ def build_sequences(
                 for w in _cut(seg, int(modes[seg[0]]), cfg):
                     windows.append(w)
                     wmodes.append(int(modes[seg[0]]))
-                    wtasks.append(names.index(task))
+                    wtasks.append(tid)
     lmax = max((len(w) for w in windows), default=1)
     arr = np.zeros((len(windows), lmax), np.int64)
     length = np.zeros(len(windows), np.int64)

@@ -26,8 +26,8 @@ def sequence_weights(seqs: Sequences, cfg: DatasetConfig) -> np.ndarray:
     and a task's ones `task_weights[task]` (default 1)."""
     w = np.zeros(len(seqs))
     inner = np.where((seqs.mode == Mode.GO_FORWARD) & seqs.straight, cfg.straight_keep_prob, 1.0)
-    if cfg.task_weights and len(seqs.task) == len(seqs):
-        per_task = np.array([cfg.task_weights.get(t, 1.0) for t in seqs.task_names] or [1.0])
+    if cfg.task_weights:
+        per_task = np.array([cfg.task_weights.get(t, 1.0) for t in seqs.task_names], float)
         inner = inner * per_task[seqs.task]
     for m in Mode:
         sel = seqs.mode == int(m)
@@ -51,7 +51,7 @@ def mix_report(seqs: Sequences, probs: np.ndarray) -> dict[str, Any]:
             "sampled_sequence_share": round(float(probs[sel].sum()), 4),
             "sampled_frame_share": round(float((probs * frames)[sel].sum() / max((probs * frames).sum(), 1e-12)), 4),
         }
-    if len(seqs.task) == len(seqs) and len(seqs.task_names) > 1:
+    if len(seqs.task_names) > 1:
         out["tasks"] = {
             name: {
                 "sequences": int((seqs.task == i).sum()),

@@ -22,6 +22,7 @@ from localization.synth import TraceNoise, path_polyline, random_tour, simulate,
 log = logging.getLogger(__name__)
 
 MARKS_M = (50, 100, 150, 200, 250, 300)
+RECOVERY_RADII_M = (2.0, 3.0, 5.0)  # a kidnap is recovered once the error stays within this
 
 
 def _reference_us(n: int) -> float:
@@ -99,7 +100,9 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
         dist = travel_m(trace)[odo.k]
         for mark in MARKS_M:
             straight_marks[mark].append(float(odo.error_m[min(np.searchsorted(dist, mark), dist.size - 1)]))
-    recovered, recovered_3m, recovered_5m, oracle, oracle_3m, oracle_5m, misses = [], [], [], [], [], [], []
+    recovered = {r: [] for r in RECOVERY_RADII_M}  # radius -> fixes to recover per kidnap (None: never)
+    oracle = {r: [] for r in RECOVERY_RADII_M}
+    misses = []
     krng = np.random.default_rng(seed + 1000)
     for j in tqdm(range(kidnaps), desc="kidnaps", disable=not progress):
         made = kidnap_trace(campus_map, krng, noise, jump_m=30.0)
@@ -108,10 +111,11 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
         trace, k = made
         res = run_trace(Localizer(campus_map, cfg, seed=seed + j), trace, campus_map, eval_stride=1,
                         score_edges=False)  # fmt: skip
-        recovered.append(fixes_to_recover(res, trace, k, ok_m=2.0)[0])
-        recovered_3m.append(fixes_to_recover(res, trace, k, ok_m=3.0)[0])
-        n5, errs = fixes_to_recover(res, trace, k, ok_m=5.0)
-        recovered_5m.append(n5)
+        for r in RECOVERY_RADII_M:
+            n, errs = fixes_to_recover(res, trace, k, ok_m=r)  # errs (after each fix) is the same for every r
+            recovered[r].append(n)
+            oracle[r].append(oracle_fixes_to_recover(trace, k, ok_m=r))
+        n5 = recovered[5.0][-1]
         if n5 is None or n5 > 3:  # not even within 5 m by the 3rd fix: what the fixes were
             after = [f for f in trace.fixes if f[0] >= k][:6]
             misses.append({
@@ -120,9 +124,6 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
                 "fix_error_m": [round(math.hypot(f[1] - trace.x[f[0]], f[2] - trace.y[f[0]]), 1) for f in after],
                 "fix_outlier": [bool(f[4]) for f in after],
             })
-        oracle.append(oracle_fixes_to_recover(trace, k, ok_m=2.0))
-        oracle_3m.append(oracle_fixes_to_recover(trace, k, ok_m=3.0))
-        oracle_5m.append(oracle_fixes_to_recover(trace, k, ok_m=5.0))
     # estimate() cost on a warm filter
     loc = Localizer(campus_map, cfg, seed=seed)
     p = campus_map.nearest_walkable(0.0, 0.0, campus_map.levels[0])
@@ -136,10 +137,11 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
     err = np.concatenate(errors)
     pred = np.concatenate(pred_s)
     fixes = np.concatenate(fix_s)
-    def within3(fixes: list) -> float | None:  # share of kidnaps recovered by the 3rd fix
-        return round(float(np.mean([n is not None and n <= 3 for n in fixes])), 3) if fixes else None
 
-    rec = [r if r is not None else math.inf for r in recovered]
+    def within(n_fixes: int, radius: float, ideal: bool = False) -> float | None:  # share recovered by fix n
+        runs = (oracle if ideal else recovered)[radius]
+        return round(float(np.mean([n is not None and n <= n_fixes for n in runs])), 3) if runs else None
+
     ref = _reference_us(cfg.num_particles)
     return {
         "update_ms": round(float(np.median(pred)) * 1e3, 4),
@@ -154,14 +156,14 @@ def _run(campus_map, cfg: LocalizerConfig, routes: int, kidnaps: int, length_m: 
         "edge_match_strict": round(float(np.concatenate(edge_strict).mean()), 4),
         "elevator_rides": len(rides),
         "level_ok_after_rides": int(sum(rides)),
-        "kidnap_trials": len(rec),
-        "kidnap_recovered_within_3_fixes": within3(recovered),
-        "kidnap_recovered_within_5_fixes": round(float(np.mean([r <= 5 for r in rec])), 3) if rec else None,
-        "kidnap_recovered_within_3_fixes_3m": within3(recovered_3m),
-        "kidnap_recovered_within_3_fixes_5m": within3(recovered_5m),
-        "kidnap_oracle_within_3_fixes": within3(oracle),
-        "kidnap_oracle_within_3_fixes_3m": within3(oracle_3m),
-        "kidnap_oracle_within_3_fixes_5m": within3(oracle_5m),
+        "kidnap_trials": len(recovered[2.0]),
+        "kidnap_recovered_within_3_fixes": within(3, 2.0),
+        "kidnap_recovered_within_5_fixes": within(5, 2.0),
+        "kidnap_recovered_within_3_fixes_3m": within(3, 3.0),
+        "kidnap_recovered_within_3_fixes_5m": within(3, 5.0),
+        "kidnap_oracle_within_3_fixes": within(3, 2.0, ideal=True),
+        "kidnap_oracle_within_3_fixes_3m": within(3, 3.0, ideal=True),
+        "kidnap_oracle_within_3_fixes_5m": within(3, 5.0, ideal=True),
         "kidnap_misses_5m": misses,
         "odom_only_error_by_distance_m": {
             str(m): {"p50": round(float(np.median(v)), 2), "p95": round(float(np.percentile(v, 95)), 2), "n": len(v)}

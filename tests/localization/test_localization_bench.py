@@ -23,6 +23,10 @@ def test_bench_cli_json(campus_map, tmp_path, capsys):
         for who in ("recovered", "oracle"):
             rate = printed[f"kidnap_{who}_within_3_fixes{radius}"]
             assert rate is None or 0.0 <= rate <= 1.0
+    for who in ("recovered", "oracle"):  # a wider radius never recovers fewer kidnaps
+        rates = [printed[f"kidnap_{who}_within_3_fixes{radius}"] for radius in ("", "_3m", "_5m")]
+        assert None in rates or rates == sorted(rates), rates
+    assert isinstance(printed["kidnap_misses_5m"], list)
 
 
 def test_bench_cli_rejects_bad_arguments(capsys):
