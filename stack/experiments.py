@@ -68,7 +68,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "output is a dataset directory like `decision-nav sim collect`'s.",
     )
     d.add_argument("--checkpoint", type=Path, required=True, help="controller checkpoint directory (e.g. the shipped one)")
-    d.add_argument("--task", default="elevator", help="task name (default elevator)")
+    d.add_argument("--task", default=None,
+                   help="task name (default: the --scenario's task, else elevator)")
     d.add_argument("--scenario", default=None,
                    help="scenario name (sim/scenarios, e.g. campus_elevator) or YAML path (default: the task's)")
     d.add_argument("--episodes", type=int, required=True, help="number of episodes in --out when done")
@@ -165,6 +166,7 @@ def _eval(args: argparse.Namespace) -> int:
 def _dagger(args: argparse.Namespace) -> int:
     from controller.errors import ControllerError
     from sim.errors import SimError
+    from sim.env import load_scenario
     from stack.reproduce import collect_dagger
 
     if args.episodes < 1:
@@ -172,10 +174,11 @@ def _dagger(args: argparse.Namespace) -> int:
     if not (args.checkpoint / "model.pt").is_file():
         raise UserError(f"dagger: --checkpoint {args.checkpoint} is not a checkpoint directory (no model.pt)")
     try:
-        n = collect_dagger(args.checkpoint, args.out, args.task, args.episodes, args.seed, scenario=args.scenario)
+        task = args.task or (load_scenario(None, args.scenario).task if args.scenario else "elevator")
+        n = collect_dagger(args.checkpoint, args.out, task, args.episodes, args.seed, scenario=args.scenario)
     except (ControllerError, SimError) as e:
         raise UserError(f"dagger: {e}") from None
-    print(f"{n} HG-DAgger episodes of {args.task} in {args.out}")
+    print(f"{n} HG-DAgger episodes of {task} in {args.out}")
     return 0
 
 

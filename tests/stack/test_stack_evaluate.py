@@ -124,7 +124,13 @@ def test_dagger_cli_collects_and_names_bad_input(tmp_path, capsys):
                  "--episodes", "1", "--out", str(out)]) == 2
     assert "no_such_scenario" in capsys.readouterr().err
     assert not out.exists()
-    assert main(["dagger", "--checkpoint", str(shipped), "--task", "blindspot", "--episodes", "1", "--seed", "7000",
-                 "--out", str(out)]) == 0
-    assert "1 HG-DAgger episodes of blindspot" in capsys.readouterr().out
-    assert len((out / "manifest.jsonl").read_text().splitlines()) == 1
+    assert main(["dagger", "--checkpoint", str(shipped), "--scenario", "no_such_scenario",
+                 "--episodes", "1", "--out", str(out)]) == 2
+    assert "no_such_scenario" in capsys.readouterr().err
+    assert not out.exists()
+    # a scenario alone names its task (campus_elevator is a campus scenario)
+    assert main(["dagger", "--checkpoint", str(shipped), "--scenario", "campus_elevator", "--episodes", "1",
+                 "--seed", "7000", "--out", str(out)]) == 0
+    assert "1 HG-DAgger episodes of campus" in capsys.readouterr().out
+    rows = [json.loads(line) for line in (out / "manifest.jsonl").read_text().splitlines()]
+    assert [(r["task"], r["scenario"]) for r in rows] == [("campus", "campus_elevator")]
