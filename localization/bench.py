@@ -7,6 +7,7 @@ odometry drift of a few percent, fixes every 10 s with 3 m noise and 10 % outlie
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import platform
@@ -47,13 +48,19 @@ def _tour(campus_map, rng, i: int, length_m: float):
 
 
 def run_bench(campus_map=None, *, routes: int = 8, kidnaps: int = 40, length_m: float = 300.0,
-              particles: int | None = None, seed: int = 0, progress: bool = False) -> dict:  # fmt: skip
-    """Run the benchmark; returns the JSON-ready dict (see docs/localization.md for the fields)."""
+              particles: int | None = None, seed: int = 0, progress: bool = False,
+              config: LocalizerConfig | None = None) -> dict:  # fmt: skip
+    """Run the benchmark; returns the JSON-ready dict (see docs/localization.md for the fields).
+
+    config: the filter's tuning (default LocalizerConfig()); particles overrides its num_particles.
+    """
     if campus_map is None:
         from maps import load_map
 
         campus_map = load_map()
-    cfg = LocalizerConfig() if particles is None else LocalizerConfig(num_particles=particles)
+    cfg = config or LocalizerConfig()
+    if particles is not None:
+        cfg = dataclasses.replace(cfg, num_particles=particles)
     filter_log = logging.getLogger("localization.filter")
     level = filter_log.level
     filter_log.setLevel(logging.ERROR)  # the traces' outliers and kidnaps are expected, not news

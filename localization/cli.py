@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
-from localization.config import LocalizationError
+from localization.config import LocalizationError, LocalizerConfig
 
 USER_ERRORS = (LocalizationError,)
 
@@ -37,9 +38,36 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--length", type=float, default=300.0, help="minimum tour length in metres (default 300)")
     p.add_argument("--particles", type=int, default=None, help="particle count (default: LocalizerConfig)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="a LocalizerConfig field for this run, e.g. --set surprise_weight=0.03 (repeatable; "
+        "docs/localization.md lists the fields)",
+    )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", type=Path, default=None, help="also write the JSON to this file")
     p.set_defaults(func=_bench)
+
+
+def config_with(overrides: list[str]) -> LocalizerConfig:
+    """LocalizerConfig() with `FIELD=VALUE` overrides (numbers), validated by the dataclass."""
+    fields = {f.name: f for f in dataclasses.fields(LocalizerConfig)}
+    changes = {}
+    for item in overrides:
+        name, sep, value = item.partition("=")
+        if not sep or name not in fields:
+            raise LocalizationError(
+                f"--set {item!r}: expected FIELD=VALUE with FIELD one of {', '.join(sorted(fields))}"
+            )
+        default = getattr(LocalizerConfig(), name)
+        try:
+            changes[name] = type(default)(float(value) if isinstance(default, float) else int(value))
+        except ValueError:
+            raise LocalizationError(f"--set {item!r}: {value!r} is not a valid {type(default).__name__}") from None
+    return LocalizerConfig(**changes)
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -47,8 +75,11 @@ def _bench(args: argparse.Namespace) -> int:
 
     if args.routes < 1 or args.kidnaps < 0 or args.length <= 0:
         raise LocalizationError("--routes must be >= 1, --kidnaps >= 0 and --length > 0")
+    config = config_with(args.overrides)
     result = run_bench(routes=args.routes, kidnaps=args.kidnaps, length_m=args.length, particles=args.particles,
-                       seed=args.seed, progress=not args.json)  # fmt: skip
+                       seed=args.seed, progress=not args.json, config=config)  # fmt: skip
+    if args.overrides:
+        result["overrides"] = dict(o.split("=", 1) for o in args.overrides)
     text = json.dumps(result, indent=2)
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)

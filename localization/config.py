@@ -78,6 +78,7 @@ class LocalizerConfig:
     # recovery: a gated fix injects a small group of hypotheses around itself
     inject_fraction: float = 0.25
     inject_weight: float = 0.1
+    surprise_weight: float = 0.1  # weight of the group an accepted but surprising fix injects
     reseed_sigma_factor: float = 1.2
     reseed_uniform_yaw: float = 0.2
     cluster_radius_m: float = 8.0
@@ -143,6 +144,7 @@ class LocalizerConfig:
         _fraction("surprise_support", self.surprise_support)
         _fraction("inject_fraction", self.inject_fraction, closed_low=False)
         _fraction("inject_weight", self.inject_weight, closed_low=False)
+        _fraction("surprise_weight", self.surprise_weight, closed_low=False)
         _fraction("reseed_uniform_yaw", self.reseed_uniform_yaw)
         if self.grid_resolution_m > 2.0:
             raise LocalizationError(

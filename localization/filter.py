@@ -304,7 +304,7 @@ class Localizer:
         eps = c.fix_outlier_prob
         self._reweight((1.0 - eps) * np.exp(-0.5 * d2) + eps * math.exp(-0.5 * c.gate_chi2))
         if support < c.surprise_support:  # accepted by a tail of the cloud only: hedge with a new group
-            self._inject(x, y, sigma_m, c.inject_fraction, c.inject_weight, "surprising fix")
+            self._inject(x, y, sigma_m, c.inject_fraction, c.surprise_weight, "surprising fix")
         self._last_fix = (float(x), float(y), float(sigma_m), float(stamp), self._travel)
         self.stats["fix_accepted"] += 1
         return True

@@ -32,6 +32,23 @@ def test_bench_cli_json(campus_map, tmp_path, capsys):
 def test_bench_cli_rejects_bad_arguments(capsys):
     assert main(["bench", "localization", "--routes", "0"]) == 2
     assert "--routes must be >= 1" in capsys.readouterr().err
+    assert main(["bench", "localization", "--set", "no_such_field=1"]) == 2
+    err = capsys.readouterr().err
+    assert "no_such_field" in err and "surprise_weight" in err  # the valid fields are listed
+    assert main(["bench", "localization", "--set", "num_particles=many"]) == 2
+    assert "'many' is not a valid int" in capsys.readouterr().err
+    assert main(["bench", "localization", "--set", "surprise_weight=2"]) == 2  # the dataclass validates it
+    assert "LocalizerConfig.surprise_weight must be in (0, 1], got 2.0" in capsys.readouterr().err
+
+
+def test_config_overrides_change_only_the_named_fields():
+    from localization.cli import config_with
+    from localization.config import LocalizerConfig
+
+    cfg = config_with(["surprise_weight=0.03", "num_particles=500"])
+    assert (cfg.surprise_weight, cfg.num_particles) == (0.03, 500)
+    assert cfg.inject_weight == LocalizerConfig().inject_weight
+    assert config_with([]) == LocalizerConfig()
 
 
 @pytest.mark.slow
