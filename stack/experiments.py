@@ -91,6 +91,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     ft.add_argument("--model", default="decision", help="model name in the trials (default decision)")
     ft.add_argument("--task", required=True, help="task name, e.g. loop")
     ft.add_argument("--condition", default="default", help="condition (default: default)")
+    ft.add_argument("--window", type=_window, default=None, metavar="X0,X1,Y0,Y1",
+                    help="zoom every panel into this map area in metres, e.g. one junction: --window=-45,-28,-25,-12 (with =, as the numbers may be negative)")
     ft.add_argument("--out", type=Path, required=True, help="PNG to write")
     ft.set_defaults(func=_figure_trajectories)
     fc = fsub.add_parser("curves", help="training curves of several runs")
@@ -108,6 +110,16 @@ def _labelled(text: str) -> tuple[str, Path]:
     return label, Path(path)
 
 
+def _window(text: str) -> tuple[float, float, float, float]:
+    try:
+        x0, x1, y0, y1 = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X0,X1,Y0,Y1 (four numbers, metres), got {text!r}") from None
+    if not (x0 < x1 and y0 < y1):
+        raise argparse.ArgumentTypeError(f"expected X0 < X1 and Y0 < Y1, got {text!r}")
+    return x0, x1, y0, y1
+
+
 def _figure_trajectories(args: argparse.Namespace) -> int:
     from stack.figures import compare_trajectories, load_trials
 
@@ -117,7 +129,8 @@ def _figure_trajectories(args: argparse.Namespace) -> int:
             raise UserError(f"figures: --run {label}={path}: no such eval directory or file")
         runs[label] = load_trials(path)
     try:
-        out = compare_trajectories(runs, args.model, args.task, args.out, condition=args.condition)
+        out = compare_trajectories(runs, args.model, args.task, args.out, condition=args.condition,
+                                   window=args.window)
     except ValueError as e:
         raise UserError(f"figures: {e}") from None
     print(f"wrote {out}")
@@ -165,8 +178,8 @@ def _eval(args: argparse.Namespace) -> int:
 
 def _dagger(args: argparse.Namespace) -> int:
     from controller.errors import ControllerError
-    from sim.errors import SimError
     from sim.env import load_scenario
+    from sim.errors import SimError
     from stack.reproduce import collect_dagger
 
     if args.episodes < 1:

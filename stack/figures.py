@@ -36,17 +36,31 @@ def load_trials(path: Path) -> list[dict]:
         return [json.loads(line) for line in f if line.strip()]
 
 
-def _paths(ax, rows: list[dict], title: str, max_trials: int) -> None:
-    """Draw driven paths on `ax`: green where every step succeeded, red otherwise."""
+JUMP_M = 0.5  # a step longer than this between recorded poses is a re-placement, not driving
+
+
+def _paths(ax, rows: list[dict], title: str, max_trials: int, window=None) -> None:
+    """Draw driven paths on `ax`: green where every step succeeded, red otherwise.
+
+    Where a task put the robot somewhere (a missed turn, a basket hit), the jump is dotted grey.
+    window: (x0, x1, y0, y1) to zoom into, e.g. one junction.
+    """
     for t in rows[:max_trials]:
         p = np.asarray(t.get("path") or [], dtype=float)
         if p.size == 0:
             continue
-        ok = t["steps_done"] == t["n_steps"]
-        ax.plot(p[:, 0], p[:, 1], color="tab:green" if ok else "tab:red", alpha=0.6, lw=1)
+        colour = "tab:green" if t["steps_done"] == t["n_steps"] else "tab:red"
+        cuts = np.flatnonzero(np.hypot(*np.diff(p[:, :2], axis=0).T) > JUMP_M) + 1
+        for part in np.split(p, cuts):
+            ax.plot(part[:, 0], part[:, 1], color=colour, alpha=0.6, lw=1)
+        for c in cuts:
+            ax.plot(p[c - 1 : c + 1, 0], p[c - 1 : c + 1, 1], color="0.5", ls=":", lw=0.8)
         ax.plot(p[0, 0], p[0, 1], "k.", ms=4)
     n_ok = sum(t["steps_done"] == t["n_steps"] for t in rows)
     ax.set_title(f"{title}: {n_ok}/{len(rows)} successful", fontsize=9)
+    if window is not None:
+        ax.set_xlim(window[0], window[1])
+        ax.set_ylim(window[2], window[3])
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -70,8 +84,10 @@ def trajectories(trials: list[dict], models: tuple[str, ...], task: str, out: Pa
 
 
 def compare_trajectories(runs: dict[str, list[dict]], model: str, task: str, out: Path,
-                         condition: str = "default", max_trials: int = 20) -> Path:
+                         condition: str = "default", max_trials: int = 20, window=None) -> Path:
     """One panel per labelled eval run: `model`'s driven paths on `task` (e.g. two checkpoints).
+
+    window: (x0, x1, y0, y1) in map metres to zoom every panel into (default: the whole paths).
 
     Raises ValueError when a run has no trial of that model, task and condition.
     """
@@ -84,7 +100,7 @@ def compare_trajectories(runs: dict[str, list[dict]], model: str, task: str, out
             _plt().close(fig)
             raise ValueError(f"run {label!r} has no trial of model {model!r} on task {task!r} ({condition}); "
                              f"it has: {sorted({(t['model'], t['task'], t['condition']) for t in trials})}")
-        _paths(ax, rows, f"{label}: {model} on {task}", max_trials)
+        _paths(ax, rows, f"{label}: {model} on {task}", max_trials, window)
     return _save(fig, out)
 
 

@@ -64,3 +64,33 @@ def test_chained_training_curves_and_the_cli(tmp_path, capsys):
     with pytest.raises(SystemExit):  # argparse: LABEL=PATH expected
         main(["figures", "trajectories", "--run", "nolabel", "--task", "loop", "--out", str(tmp_path / "e.png")])
     assert "expected LABEL=PATH" in capsys.readouterr().err
+
+
+def test_trajectories_zoom_and_draw_re_placements_apart(tmp_path, capsys):
+    """--window zooms every panel; a jump (the task re-placing the robot) is not drawn as driving."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from stack.figures import _paths
+
+    jumped = dict(_trial("decision", "campus", False), path=[[0, 0], [0.1, 0], [0.2, 0], [5, 5], [5.1, 5]])
+    fig, ax = plt.subplots()
+    _paths(ax, [jumped], "t", 20, window=(-1.0, 6.0, -2.0, 7.0))
+    solid = [ln for ln in ax.lines if ln.get_linestyle() == "-"]
+    dotted = [ln for ln in ax.lines if ln.get_linestyle() == ":"]
+    assert [len(ln.get_xdata()) for ln in solid] == [3, 2]  # driven before and after the jump
+    assert len(dotted) == 1 and list(dotted[0].get_xdata()) == [0.2, 5.0]
+    assert ax.get_xlim() == (-1.0, 6.0) and ax.get_ylim() == (-2.0, 7.0)
+    plt.close(fig)
+    d = tmp_path / "run"
+    d.mkdir()
+    _write(d / "trials.jsonl", [jumped])
+    assert main(["figures", "trajectories", "--run", f"r={d}", "--task", "campus", "--window=-1,6,-2,7",
+                 "--out", str(tmp_path / "z.png")]) == 0
+    assert (tmp_path / "z.png").stat().st_size > 1000
+    with pytest.raises(SystemExit):
+        main(["figures", "trajectories", "--run", f"r={d}", "--task", "campus", "--window=6,-1,0,1",
+              "--out", str(tmp_path / "y.png")])
+    assert "expected X0 < X1 and Y0 < Y1" in capsys.readouterr().err
