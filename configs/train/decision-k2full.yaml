@@ -4,14 +4,15 @@
 # before the junction's centre); then only a sliver of it is left at the image's edge. TBPTT(5, 10)
 # backpropagates each loss 10 steps (1.3 s at 7.5 Hz).
 # Same as decision-elevturn.yaml (HG-DAgger round 3: data, seed, learning rate) except k2 = 35, the
-# whole window (about 2.1x the compute per sequence), and 3 epochs instead of 4. Run:
+# whole window (about 2.1x the compute per sequence), and 3 epochs instead of 4. The LR rule is
+# base_lr x batch_size x k2, so base_lr is 10/35 of round 3's for the same LR (5.76e-4). Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-elevturn --config configs/train/decision-k2full.yaml \
 #     --init controller/checkpoints/decision --out runs/decision-k2full
 train:
   epochs: 3
   batch_size: 36
-  base_lr: 1.6e-6
+  base_lr: 4.5714286e-7     # 1.6e-6 x 10 / 35
   lr_milestones: [0.7, 0.9]
   seed: 5
   threads: 1
