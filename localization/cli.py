@@ -62,11 +62,11 @@ def config_with(overrides: list[str]) -> LocalizerConfig:
             raise LocalizationError(
                 f"--set {item!r}: expected FIELD=VALUE with FIELD one of {', '.join(sorted(fields))}"
             )
-        default = getattr(LocalizerConfig(), name)
+        kind = type(fields[name].default)  # every field is an int or a float
         try:
-            changes[name] = type(default)(float(value) if isinstance(default, float) else int(value))
+            changes[name] = kind(value)
         except ValueError:
-            raise LocalizationError(f"--set {item!r}: {value!r} is not a valid {type(default).__name__}") from None
+            raise LocalizationError(f"--set {item!r}: {value!r} is not a valid {kind.__name__}") from None
     return LocalizerConfig(**changes)
 
 

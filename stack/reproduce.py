@@ -174,12 +174,12 @@ def stage_dagger(run: Run, recipe: Recipe) -> None:
     run.mark("dagger", {"wall_s": round(time.monotonic() - t0, 1), "episodes": n})
 
 
-def collect_dagger(checkpoint: Path, out: Path, task: str | None, episodes: int, seed: int,
+def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: int,
                    scenario: str | None = None) -> int:
     """Learner-driven episodes with expert takeover (sim.collect.run_episode), appended to `out`.
 
-    `scenario` is a scenario name or YAML path of `task` (default: the task's own); with a
-    scenario, `task` may be None (the scenario's). Returns the number of episodes in `out`.
+    `scenario` is a scenario name or YAML path of `task` (default: the task's own). Returns the
+    number of episodes in `out`.
     """
     from tqdm import tqdm
 
@@ -191,7 +191,6 @@ def collect_dagger(checkpoint: Path, out: Path, task: str | None, episodes: int,
     from stack.evaluate import _PolicyAgent
 
     env = make_env(task, scenario=scenario, render=True)
-    task = env.task_name
     agent = _PolicyAgent(Policy.load(checkpoint, runtime="torch"), env_hz=1.0 / env.config.dt_s)
     cam = env.config.camera  # the writer creates `out`: only after the task and checkpoint are known good
     writer = DatasetWriter(out, fps=1.0 / env.config.dt_s, image_size=(cam.height, cam.width),

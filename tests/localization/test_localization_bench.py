@@ -49,6 +49,9 @@ def test_config_overrides_change_only_the_named_fields():
     assert (cfg.surprise_weight, cfg.num_particles) == (0.03, 500)
     assert cfg.inject_weight == LocalizerConfig().inject_weight
     assert config_with([]) == LocalizerConfig()
+    import dataclasses  # config_with parses by the default's type: a bool or str field would need more
+
+    assert {type(f.default) for f in dataclasses.fields(LocalizerConfig)} <= {int, float}
 
 
 @pytest.mark.slow
