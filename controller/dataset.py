@@ -112,7 +112,8 @@ class DatasetConfig:
 class Sequences:
     """Sequences as global frame indices: idx (N, Lmax) int64 padded with the last index, length (N,),
     mode (N,), straight (N,) bool (all |yaw rate| below the threshold), task (N,) int64 indices into
-    `task_names` (the episodes' manifest tasks)."""
+    `task_names` (the episodes' manifest tasks); `run_lengths` maps each mode to the lengths (steps)
+    of its constant-mode runs, before they were cut into windows."""
 
     idx: np.ndarray
     length: np.ndarray
@@ -120,6 +121,7 @@ class Sequences:
     straight: np.ndarray
     task: np.ndarray
     task_names: tuple[str, ...]
+    run_lengths: dict[int, np.ndarray] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.length)
@@ -192,6 +194,7 @@ def build_sequences(
     windows: list[np.ndarray] = []
     wmodes: list[int] = []
     wtasks: list[int] = []
+    runs: dict[int, list[int]] = {}
     for (start, n), task in zip(offsets, tasks):
         tid = names.index(task)
         for phase in range(min(cfg.stride, n)):
@@ -199,6 +202,8 @@ def build_sequences(
             m = modes[idx]
             cuts = np.flatnonzero(np.diff(m)) + 1
             for seg in np.split(idx, cuts):
+                if phase == 0:
+                    runs.setdefault(int(modes[seg[0]]), []).append(len(seg))
                 for w in _cut(seg, int(modes[seg[0]]), cfg):
                     windows.append(w)
                     wmodes.append(int(modes[seg[0]]))
@@ -212,7 +217,15 @@ def build_sequences(
         arr[i, len(w) :] = w[-1]
         length[i] = len(w)
         straight[i] = bool(np.all(np.abs(actions[w, 1]) < cfg.straight_yaw_threshold))
-    return Sequences(arr, length, np.asarray(wmodes, np.int64), straight, np.asarray(wtasks, np.int64), names)
+    return Sequences(
+        arr,
+        length,
+        np.asarray(wmodes, np.int64),
+        straight,
+        np.asarray(wtasks, np.int64),
+        names,
+        {m: np.asarray(v, np.int64) for m, v in runs.items()},
+    )
 
 
 def load_split(

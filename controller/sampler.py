@@ -67,6 +67,41 @@ def mix_report(seqs: Sequences, probs: np.ndarray) -> dict[str, Any]:
     return out
 
 
+def run_report(seqs: Sequences, cfg: DatasetConfig) -> dict[str, Any]:
+    """Per mode: its constant-mode runs (steps after the stride), and the share of them longer than
+    the mode's window. Such a run is cut, and every window after its first starts from the zero
+    state, while the policy at run time resets only at a mode switch."""
+    out: dict[str, Any] = {}
+    for m in Mode:
+        r = seqs.run_lengths.get(int(m))
+        if r is None or not len(r):
+            continue
+        out[m.label] = {
+            "runs": len(r),
+            "median_steps": float(np.median(r)),
+            "p90_steps": float(np.percentile(r, 90)),
+            "window_steps": cfg.window(int(m))[0],
+            "cut_share": round(float((r > cfg.window(int(m))[0]).mean()), 4),
+        }
+    return out
+
+
+def run_warnings(report: dict[str, Any], threshold: float = 0.25) -> list[str]:
+    """Warnings for the turn modes whose runs are mostly cut into windows (see `run_report`)."""
+    out = []
+    for label in (Mode.TURN_LEFT.label, Mode.TURN_RIGHT.label):
+        r = report.get(label)
+        if r and r["cut_share"] > threshold:
+            out.append(
+                f"{r['cut_share']:.0%} of the {r['runs']} {label} runs are longer than the window "
+                f"(seq_len={r['window_steps']} steps; the runs' median is {r['median_steps']:.0f}, p90 "
+                f"{r['p90_steps']:.0f}): their later windows start from the zero state part-way into the "
+                "turn, which the policy never does at run time (it resets at a mode switch). "
+                f"Set dataset.seq_len >= {r['p90_steps']:.0f} to train each turn from its announcement"
+            )
+    return out
+
+
 def epoch_batches(
     seqs: Sequences, cfg: DatasetConfig, batch_size: int, seed: int, epoch: int, rank: int = 0, world: int = 1
 ) -> list[np.ndarray]:

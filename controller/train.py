@@ -29,7 +29,7 @@ from controller.config import CommandLimits, ModelConfig, _check, cpu_has_amx
 from controller.dataset import DatasetConfig, FrameStore, load_split
 from controller.errors import CheckpointError, ConfigError
 from controller.registry import get_spec, model_config
-from controller.sampler import assemble, epoch_batches, mix_report, sequence_weights
+from controller.sampler import assemble, epoch_batches, mix_report, run_report, run_warnings, sequence_weights
 from controller.tbptt import sequence_loss, tbptt_batch
 
 log = logging.getLogger(__name__)
@@ -275,6 +275,10 @@ def train(
     train_store, val_store, meta = load_split(data, mcfg, cfg.dataset)
     probs = sequence_weights(train_store.sequences, cfg.dataset)
     mix = mix_report(train_store.sequences, probs)
+    mix["runs"] = run_report(train_store.sequences, cfg.dataset)
+    if dist.rank == 0:
+        for w in run_warnings(mix["runs"]):
+            log.warning(w)
     torch.manual_seed(cfg.seed)
     model = get_spec(model_name).cls(mcfg)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)

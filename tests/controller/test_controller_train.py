@@ -12,7 +12,7 @@ import torch
 from controller import build_model
 from controller.dataset import DatasetConfig, load_split
 from controller.errors import CheckpointError, ConfigError, DatasetError
-from controller.sampler import assemble, epoch_batches, sequence_weights
+from controller.sampler import assemble, epoch_batches, run_report, run_warnings, sequence_weights
 from controller.tbptt import tbptt_batch
 from controller.train import TrainConfig, train
 from stack.modes import Mode
@@ -75,6 +75,25 @@ def test_sequences_split_at_mode_changes_and_elevator_is_tripled(make_dataset, t
     assert set(seqs.length[seqs.mode == Mode.GO_FORWARD].tolist()) == {6}
     assert len(fwd) == 2 * 2 * 2  # 2 episodes x 2 stride phases x 2 windows (the last aligned to the end)
     assert cfg.window(Mode.TAKE_ELEVATOR) == (12, 4, 8)
+
+
+def test_run_report_counts_turn_runs_cut_into_windows_and_warns(make_dataset, tmp_path):
+    """A turn run longer than the window is cut, its later windows start from the zero state: reported
+    per mode and warned about with the seq_len that would keep it whole."""
+    data = make_dataset(tmp_path / "d", episodes=2, frames=80)  # runs of 20 frames = 10 at stride 2
+    model_cfg = build_model("decision", **TINY).config
+    short = DatasetConfig(seq_len=6, k1=2, k2=4, min_seq_len=3, elevator_factor=2, val_fraction=0)
+    store, _, _ = load_split(data, model_cfg, short)
+    rep = run_report(store.sequences, short)
+    assert rep["turn-left"] == {"runs": 2, "median_steps": 10.0, "p90_steps": 10.0, "window_steps": 6,
+                                "cut_share": 1.0}
+    assert rep["take-elevator"]["window_steps"] == 12 and rep["take-elevator"]["cut_share"] == 0.0
+    (left, right) = run_warnings(rep)
+    assert "turn-left" in left and "seq_len=6" in left and "seq_len >= 10" in left and "turn-right" in right
+    whole = DatasetConfig(**{**short.to_dict(), "seq_len": 10})
+    store, _, _ = load_split(data, model_cfg, whole)
+    rep = run_report(store.sequences, whole)
+    assert rep["turn-right"]["cut_share"] == 0.0 and run_warnings(rep) == []
 
 
 def test_task_weights_weigh_a_tasks_sequences_inside_each_mode(synthetic_dataset):
