@@ -79,6 +79,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     i = csub.add_parser("info", help="show a checkpoint's model, config, limits and data facts")
     i.add_argument("checkpoint", type=Path)
     i.set_defaults(func=_info)
+    r = csub.add_parser(
+        "runs",
+        help="how a dataset's constant-mode runs are cut into training windows (and where turns start)",
+        description="Per mode: the runs' lengths, the share longer than the window (cut; every window after "
+        "the first starts from the zero state), and for turning runs the step of the turn's onset and the "
+        "context the window holding it has before it. Reads modes and actions only (no frames).",
+    )
+    r.add_argument("data", type=Path, help="dataset directory")
+    r.add_argument("--config", type=Path, help="training config file (its `train.dataset` section)")
+    r.add_argument(
+        "--set", action="append", default=[], metavar="FIELD=VALUE",
+        help="dataset config override, e.g. --set seq_len=95 (repeatable)",
+    )
+    r.set_defaults(func=_runs)
 
 
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
@@ -174,6 +188,32 @@ def _info(args: argparse.Namespace) -> int:
     from controller.checkpoint import read_meta
 
     print(json.dumps(read_meta(args.checkpoint), indent=2))
+    return 0
+
+
+def _runs(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from controller.dataset import DatasetConfig, scan_sequences
+    from controller.sampler import run_report, run_warnings
+    from controller.train import TrainConfig, load_config_file
+
+    ds = (load_config_file(args.config)[0] if args.config else TrainConfig()).dataset
+    changes = {}
+    for kv in args.set:
+        if "=" not in kv:
+            raise ControllerError(f"--set {kv!r}: expected FIELD=VALUE")
+        k, v = (x.strip() for x in kv.split("=", 1))
+        if k not in {f.name for f in dataclasses.fields(DatasetConfig)}:
+            raise ControllerError(
+                f"--set {k}: not a dataset field; valid: {sorted(f.name for f in dataclasses.fields(DatasetConfig))}"
+            )
+        changes[k] = _parse_value(v)
+    ds = dataclasses.replace(ds, **changes)
+    rep = run_report(scan_sequences(args.data, ds), ds)
+    print(json.dumps(rep, indent=2))
+    for w in run_warnings(rep):
+        print(f"warning: {w}")
     return 0
 
 

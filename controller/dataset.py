@@ -113,7 +113,8 @@ class Sequences:
     """Sequences as global frame indices: idx (N, Lmax) int64 padded with the last index, length (N,),
     mode (N,), straight (N,) bool (all |yaw rate| below the threshold), task (N,) int64 indices into
     `task_names` (the episodes' manifest tasks); `run_lengths` maps each mode to the lengths (steps)
-    of its constant-mode runs, before they were cut into windows."""
+    of its constant-mode runs, before they were cut into windows, and `run_onsets` to the step of
+    each run where |yaw rate| first reaches `straight_yaw_threshold` (-1: never)."""
 
     idx: np.ndarray
     length: np.ndarray
@@ -122,6 +123,7 @@ class Sequences:
     task: np.ndarray
     task_names: tuple[str, ...]
     run_lengths: dict[int, np.ndarray] = field(default_factory=dict)
+    run_onsets: dict[int, np.ndarray] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.length)
@@ -166,18 +168,23 @@ def read_meta(root: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     return meta, entries
 
 
+def window_starts(n: int, length: int) -> list[int]:
+    """Start steps of the windows a run of n steps is cut into (windows of `length`, the last
+    aligned to the run's end; one window when n <= length)."""
+    if n <= length:
+        return [0]
+    starts = list(range(0, n - length + 1, length))
+    if starts[-1] + length < n:
+        starts.append(n - length)
+    return starts
+
+
 def _cut(seg_idx: np.ndarray, mode: int, cfg: DatasetConfig) -> list[np.ndarray]:
     """Windows of one constant-mode run (global indices, already strided)."""
     L = cfg.window(mode)[0]
-    n = len(seg_idx)
-    if n < cfg.min_seq_len:
+    if len(seg_idx) < cfg.min_seq_len:
         return []
-    if n <= L:
-        return [seg_idx]
-    starts = list(range(0, n - L + 1, L))
-    if starts[-1] + L < n:
-        starts.append(n - L)  # the last window is aligned to the end of the run
-    return [seg_idx[s : s + L] for s in starts]
+    return [seg_idx[s : s + L] for s in window_starts(len(seg_idx), L)]
 
 
 def build_sequences(
@@ -195,6 +202,7 @@ def build_sequences(
     wmodes: list[int] = []
     wtasks: list[int] = []
     runs: dict[int, list[int]] = {}
+    onsets: dict[int, list[int]] = {}
     for (start, n), task in zip(offsets, tasks):
         tid = names.index(task)
         for phase in range(min(cfg.stride, n)):
@@ -203,7 +211,9 @@ def build_sequences(
             cuts = np.flatnonzero(np.diff(m)) + 1
             for seg in np.split(idx, cuts):
                 if phase == 0:
+                    turning = np.flatnonzero(np.abs(actions[seg, 1]) >= cfg.straight_yaw_threshold)
                     runs.setdefault(int(modes[seg[0]]), []).append(len(seg))
+                    onsets.setdefault(int(modes[seg[0]]), []).append(int(turning[0]) if len(turning) else -1)
                 for w in _cut(seg, int(modes[seg[0]]), cfg):
                     windows.append(w)
                     wmodes.append(int(modes[seg[0]]))
@@ -225,6 +235,7 @@ def build_sequences(
         np.asarray(wtasks, np.int64),
         names,
         {m: np.asarray(v, np.int64) for m, v in runs.items()},
+        {m: np.asarray(v, np.int64) for m, v in onsets.items()},
     )
 
 
@@ -353,3 +364,28 @@ def _store(eps: list[tuple[str, np.ndarray, np.ndarray, np.ndarray, str]], cfg: 
         s += len(e[1])
     seqs = build_sequences(modes, actions, offsets, cfg, [e[4] for e in eps])
     return FrameStore(frames, actions, modes, seqs, [e[0] for e in eps])
+
+
+def scan_sequences(root: str | Path, cfg: DatasetConfig) -> Sequences:
+    """The sequences of a whole dataset (train and validation episodes) from its modes and actions
+    only, without loading frames: for `decision-nav controller runs`."""
+    root = Path(root)
+    _, entries = read_meta(root)
+    modes, actions, offsets, tasks = [], [], [], []
+    start = 0
+    for e in tqdm(entries, desc="scanning episodes", unit="ep", leave=False):
+        path = root / e.get("file", "")
+        if not path.is_file():
+            raise DatasetError(f"{root}: manifest lists {e.get('file')!r}, which does not exist")
+        with np.load(path) as z:
+            if "modes" not in z or "actions" not in z:
+                raise DatasetError(f"{path}: missing arrays modes/actions")
+            m, a = z["modes"].astype(np.int64), z["actions"].astype(np.float32)
+        if a.shape != (len(m), 2):
+            raise DatasetError(f"{path}: modes {m.shape} / actions {a.shape} do not match")
+        modes.append(m)
+        actions.append(a)
+        offsets.append((start, len(m)))
+        tasks.append(str(e.get("task", "")))
+        start += len(m)
+    return build_sequences(np.concatenate(modes), np.concatenate(actions), offsets, cfg, tasks)

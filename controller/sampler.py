@@ -8,6 +8,7 @@ batch holds one mode. Horizontal flips negate the yaw rate and swap turn-left/tu
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,7 +16,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from controller.dataset import DatasetConfig, FrameStore, Sequences
+from controller.dataset import DatasetConfig, FrameStore, Sequences, window_starts
 from controller.preprocess import color_matrix, prepare_batch
 from stack.modes import Mode
 
@@ -70,34 +71,58 @@ def mix_report(seqs: Sequences, probs: np.ndarray) -> dict[str, Any]:
 def run_report(seqs: Sequences, cfg: DatasetConfig) -> dict[str, Any]:
     """Per mode: its constant-mode runs (steps after the stride), and the share of them longer than
     the mode's window. Such a run is cut, and every window after its first starts from the zero
-    state, while the policy at run time resets only at a mode switch."""
+    state, while the policy at run time resets only at a mode switch. For the runs that turn
+    (|yaw rate| >= straight_yaw_threshold somewhere): the median step of the turn's onset, and
+    the median number of steps the window holding the onset has before it (the most of any
+    window holding it), which is the context the model is trained to turn from."""
     out: dict[str, Any] = {}
     for m in Mode:
         r = seqs.run_lengths.get(int(m))
         if r is None or not len(r):
             continue
-        out[m.label] = {
+        win = cfg.window(int(m))[0]
+        rep: dict[str, Any] = {
             "runs": len(r),
             "median_steps": float(np.median(r)),
-            "p90_steps": float(np.percentile(r, 90)),
-            "window_steps": cfg.window(int(m))[0],
-            "cut_share": round(float((r > cfg.window(int(m))[0]).mean()), 4),
+            "p90_steps": round(float(np.percentile(r, 90)), 1),
+            "window_steps": win,
+            "cut_share": round(float((r > win).mean()), 4),
+            "seq_len_for_p90": math.ceil(float(np.percentile(r, 90)) * cfg.seq_len / win),
         }
+        onsets = seqs.run_onsets.get(int(m), np.full(len(r), -1))
+        ctx = [
+            max(o - s for s in window_starts(int(n), win) if s <= o < s + win)
+            for n, o in zip(r, onsets)
+            if o >= 0
+        ]
+        if ctx:
+            rep["turning_runs"] = len(ctx)
+            rep["onset_median_step"] = float(np.median(onsets[onsets >= 0]))
+            rep["onset_context_median_steps"] = float(np.median(ctx))
+        out[m.label] = rep
     return out
 
 
 def run_warnings(report: dict[str, Any], threshold: float = 0.25) -> list[str]:
-    """Warnings for the turn modes whose runs are mostly cut into windows (see `run_report`)."""
+    """Warnings for the modes other than go-forward whose runs are mostly cut into windows (see
+    `run_report`): a turn, or an elevator ride, is then trained from a state it never has at run time."""
     out = []
-    for label in (Mode.TURN_LEFT.label, Mode.TURN_RIGHT.label):
+    for label in (Mode.TURN_LEFT.label, Mode.TURN_RIGHT.label, Mode.TAKE_ELEVATOR.label):
         r = report.get(label)
         if r and r["cut_share"] > threshold:
             out.append(
                 f"{r['cut_share']:.0%} of the {r['runs']} {label} runs are longer than the window "
-                f"(seq_len={r['window_steps']} steps; the runs' median is {r['median_steps']:.0f}, p90 "
+                f"({r['window_steps']} steps; the runs' median is {r['median_steps']:.0f}, p90 "
                 f"{r['p90_steps']:.0f}): their later windows start from the zero state part-way into the "
-                "turn, which the policy never does at run time (it resets at a mode switch). "
-                f"Set dataset.seq_len >= {r['p90_steps']:.0f} to train each turn from its announcement"
+                "run, which the policy never does at run time (it resets at a mode switch)"
+                + (
+                    f"; the turn starts at step {r['onset_median_step']:.0f} (median), "
+                    f"{r['onset_context_median_steps']:.0f} steps into the window that holds it"
+                    if "onset_median_step" in r and label != Mode.TAKE_ELEVATOR.label
+                    else ""
+                )
+                + ". "
+                f"Set dataset.seq_len >= {r['seq_len_for_p90']} to train 90 % of them whole"
             )
     return out
 

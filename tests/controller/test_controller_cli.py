@@ -155,3 +155,18 @@ def test_bench_quick_json(tmp_path, capsys, monkeypatch):
     assert main(["bench", "controller", "--quick", "--json", "--out", str(tmp_path / "b")]) == 0
     assert json.loads(capsys.readouterr().out) == recs
     assert json.loads((tmp_path / "b" / "controller.json").read_text()) == recs
+
+
+def test_runs_command_reports_cut_runs_and_rejects_unknown_fields(make_dataset, tmp_path, capsys):
+    data = make_dataset(tmp_path / "data", episodes=2, frames=80, size=32)  # runs of 10 steps at stride 2
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text(CONFIG)  # seq_len 10: nothing cut
+    assert main(["controller", "runs", str(data), "--config", str(cfg)]) == 0
+    out = capsys.readouterr().out
+    assert json.loads(out)["turn-left"]["cut_share"] == 0.0 and "warning" not in out
+    assert main(["controller", "runs", str(data), "--config", str(cfg), "--set", "seq_len=6"]) == 0
+    out = capsys.readouterr().out
+    report = json.loads(out[: out.index("warning:")])
+    assert report["turn-left"]["cut_share"] == 1.0 and "seq_len >= 10" in out
+    assert main(["controller", "runs", str(data), "--set", "seqlen=6"]) != 0
+    assert "not a dataset field; valid:" in capsys.readouterr().err

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from controller import build_model
-from controller.dataset import DatasetConfig, load_split
+from controller.dataset import DatasetConfig, build_sequences, load_split
 from controller.errors import CheckpointError, ConfigError, DatasetError
 from controller.sampler import assemble, epoch_batches, run_report, run_warnings, sequence_weights
 from controller.tbptt import tbptt_batch
@@ -85,15 +85,30 @@ def test_run_report_counts_turn_runs_cut_into_windows_and_warns(make_dataset, tm
     short = DatasetConfig(seq_len=6, k1=2, k2=4, min_seq_len=3, elevator_factor=2, val_fraction=0)
     store, _, _ = load_split(data, model_cfg, short)
     rep = run_report(store.sequences, short)
-    assert rep["turn-left"] == {"runs": 2, "median_steps": 10.0, "p90_steps": 10.0, "window_steps": 6,
-                                "cut_share": 1.0}
+    assert {k: rep["turn-left"][k] for k in ("runs", "median_steps", "p90_steps", "window_steps", "cut_share")} == {
+        "runs": 2, "median_steps": 10.0, "p90_steps": 10.0, "window_steps": 6, "cut_share": 1.0}
     assert rep["take-elevator"]["window_steps"] == 12 and rep["take-elevator"]["cut_share"] == 0.0
     (left, right) = run_warnings(rep)
-    assert "turn-left" in left and "seq_len=6" in left and "seq_len >= 10" in left and "turn-right" in right
+    assert "turn-left" in left and "(6 steps" in left and "seq_len >= 10" in left and "turn-right" in right
+    assert rep["take-elevator"]["seq_len_for_p90"] == 5  # 10 steps at elevator_factor 2
     whole = DatasetConfig(**{**short.to_dict(), "seq_len": 10})
     store, _, _ = load_split(data, model_cfg, whole)
     rep = run_report(store.sequences, whole)
     assert rep["turn-right"]["cut_share"] == 0.0 and run_warnings(rep) == []
+
+
+def test_run_report_gives_the_context_before_a_turns_onset():
+    """A 20-step turn-left run turning from step 12, windows of 8 (starts 0, 8, 12): the window at 8
+    holds the onset 4 steps in; with windows of 20 the whole run is one, 12 steps of context."""
+    modes = np.array([0] * 10 + [1] * 20 + [0] * 10)
+    actions = np.zeros((40, 2), np.float32)
+    actions[10 + 12 : 10 + 16, 1] = 0.5
+    for seq_len, ctx, cut in ((8, 4.0, 1.0), (20, 12.0, 0.0)):
+        cfg = DatasetConfig(stride=1, seq_len=seq_len, k1=2, k2=4, min_seq_len=3)
+        rep = run_report(build_sequences(modes, actions, [(0, 40)], cfg), cfg)["turn-left"]
+        assert (rep["turning_runs"], rep["onset_median_step"], rep["onset_context_median_steps"]) == (1, 12.0, ctx)
+        assert rep["cut_share"] == cut
+        assert "turning_runs" not in run_report(build_sequences(modes, actions, [(0, 40)], cfg), cfg)["go-forward"]
 
 
 def test_task_weights_weigh_a_tasks_sequences_inside_each_mode(synthetic_dataset):
