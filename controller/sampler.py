@@ -127,6 +127,15 @@ def run_warnings(report: dict[str, Any], threshold: float = 0.25) -> list[str]:
     return out
 
 
+def global_batch_lengths(
+    seqs: Sequences, cfg: DatasetConfig, batch_size: int, seed: int, epoch: int, world: int
+) -> list[int]:
+    """The longest sequence of each batch of `epoch_batches` over all `world` ranks: the length every
+    rank pads that batch to, so that all run the same number of TBPTT iterations (DDP collectives)."""
+    per_rank = [epoch_batches(seqs, cfg, batch_size, seed, epoch, r, world) for r in range(world)]
+    return [max(int(seqs.length[rb[i]].max()) for rb in per_rank) for i in range(len(per_rank[0]))]
+
+
 def epoch_batches(
     seqs: Sequences, cfg: DatasetConfig, batch_size: int, seed: int, epoch: int, rank: int = 0, world: int = 1
 ) -> list[np.ndarray]:
@@ -171,10 +180,12 @@ def assemble(
     scale: tuple[float, float],
     gen: torch.Generator | None,
     augment: bool,
+    pad_to: int | None = None,
 ) -> Batch:
-    """Gather the frames of sequences `ids` into a training batch (augmented when `augment`)."""
+    """Gather the frames of sequences `ids` into a training batch (augmented when `augment`), padded to
+    `pad_to` steps when given (DDP: every rank must run as many TBPTT iterations as the others)."""
     seqs = store.sequences
-    lmax = int(seqs.length[ids].max())
+    lmax = max(int(seqs.length[ids].max()), pad_to or 0)
     idx = seqs.idx[ids, :lmax]
     frames = torch.from_numpy(store.frames[idx])  # (B, T, S, S, 3) uint8
     modes = torch.from_numpy(store.modes[idx])

@@ -29,7 +29,15 @@ from controller.config import CommandLimits, ModelConfig, _check, cpu_has_amx
 from controller.dataset import DatasetConfig, FrameStore, load_split
 from controller.errors import CheckpointError, ConfigError
 from controller.registry import get_spec, model_config
-from controller.sampler import assemble, epoch_batches, mix_report, run_report, run_warnings, sequence_weights
+from controller.sampler import (
+    assemble,
+    epoch_batches,
+    global_batch_lengths,
+    mix_report,
+    run_report,
+    run_warnings,
+    sequence_weights,
+)
 from controller.tbptt import sequence_loss, tbptt_batch
 
 log = logging.getLogger(__name__)
@@ -338,6 +346,7 @@ def train(
         batches = epoch_batches(
             train_store.sequences, cfg.dataset, cfg.batch_size, cfg.seed, epoch, dist.rank, dist.world
         )
+        pad = global_batch_lengths(train_store.sequences, cfg.dataset, cfg.batch_size, cfg.seed, epoch, dist.world)
         model.train()
         s = n = 0.0
         t0 = time.monotonic()
@@ -355,8 +364,8 @@ def train(
             leave=False,
         )
 
-        def load(i: int, gen: torch.Generator = gen, batches: list = batches) -> Any:
-            return assemble(train_store, batches[i], cfg.dataset, _scale(cfg), gen, augment=True)
+        def load(i: int, gen: torch.Generator = gen, batches: list = batches, pad: list = pad) -> Any:
+            return assemble(train_store, batches[i], cfg.dataset, _scale(cfg), gen, augment=True, pad_to=pad[i])
 
         # One batch is assembled ahead in a thread (torch releases the GIL); the generator is used
         # by that thread alone and in batch order, so the augmentation stays reproducible.

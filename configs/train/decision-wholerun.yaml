@@ -12,7 +12,7 @@
 #     --data runs/repro-small/data/all-elevturn --config configs/train/decision-wholerun.yaml \
 #     --init controller/checkpoints/decision --out runs/decision-wholerun
 train:
-  epochs: 4
+  epochs: 3
   batch_size: 36
   base_lr: 1.28e-7
   lr_milestones: [0.7, 0.9]

@@ -10,9 +10,9 @@ import pytest
 import torch
 
 from controller import build_model
-from controller.dataset import DatasetConfig, build_sequences, load_split
+from controller.dataset import DatasetConfig, FrameStore, build_sequences, load_split
 from controller.errors import CheckpointError, ConfigError, DatasetError
-from controller.sampler import assemble, epoch_batches, run_report, run_warnings, sequence_weights
+from controller.sampler import assemble, epoch_batches, global_batch_lengths, run_report, run_warnings, sequence_weights
 from controller.tbptt import tbptt_batch
 from controller.train import TrainConfig, train
 from stack.modes import Mode
@@ -109,6 +109,33 @@ def test_run_report_gives_the_context_before_a_turns_onset():
         assert (rep["turning_runs"], rep["onset_median_step"], rep["onset_context_median_steps"]) == (1, 12.0, ctx)
         assert rep["cut_share"] == cut
         assert "turning_runs" not in run_report(build_sequences(modes, actions, [(0, 40)], cfg), cfg)["go-forward"]
+
+
+def test_ranks_pad_each_batch_to_its_global_length():
+    """Under DDP every rank must run as many TBPTT iterations per batch as the others (a rank with
+    shorter sequences would wait in a collective forever): each batch is padded to its longest
+    sequence over all ranks."""
+    cfg = DatasetConfig(stride=1, seq_len=12, k1=2, k2=4, min_seq_len=3, val_fraction=0, group_by_mode=False)
+    rng = np.random.default_rng(0)
+    lengths = rng.integers(3, 13, 40)  # one single-mode run per episode, 3 to 12 steps
+    modes = np.concatenate([np.full(n, i % 3) for i, n in enumerate(lengths)])
+    offsets = list(zip(np.cumsum(lengths) - lengths, lengths))
+    seqs = build_sequences(modes, np.zeros((len(modes), 2), np.float32), offsets, cfg)
+    frames = rng.integers(0, 255, (len(modes), 8, 8, 3), dtype=np.uint8)
+    store = FrameStore(frames, np.zeros((len(modes), 2), np.float32), modes, seqs, [])
+    assert len(set(seqs.length.tolist())) > 1  # sequences of several lengths
+    pad = global_batch_lengths(seqs, cfg, 6, seed=0, epoch=0, world=2)
+    ranks = [epoch_batches(seqs, cfg, 6, seed=0, epoch=0, rank=r, world=2) for r in range(2)]
+    assert len(pad) == len(ranks[0]) == len(ranks[1])
+    uneven = 0
+    for i, p in enumerate(pad):
+        lengths = [int(seqs.length[rb[i]].max()) for rb in ranks]
+        assert p == max(lengths)
+        uneven += lengths[0] != lengths[1]
+        for rb in ranks:
+            b = assemble(store, rb[i], cfg, (1.0, 1.0), None, augment=False, pad_to=p)
+            assert b.frames.shape[1] == p and float(b.weights.sum()) == float(seqs.length[rb[i]].sum())
+    assert uneven  # the case the padding exists for
 
 
 def test_task_weights_weigh_a_tasks_sequences_inside_each_mode(synthetic_dataset):
