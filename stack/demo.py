@@ -38,6 +38,7 @@ from stack.robots import StairFreePlanner
 log = logging.getLogger(__name__)
 DEFAULT_START = "COM1"
 DEFAULT_GOAL = "Vision Lab"
+TEXTURES = ("fixed", "random")
 
 
 class DemoError(UserError):
@@ -47,7 +48,9 @@ class DemoError(UserError):
 @dataclass(frozen=True)
 class DemoConfig:
     """Options of `decision-nav demo` (see the module docstring). `strip_frames`: frames in frames.png;
-    `keep_frame_s`: how often a camera frame is kept for the strip."""
+    `keep_frame_s`: how often a camera frame is kept for the strip; `textures`: the world's materials,
+    "fixed" (the simulator's default ones, which no training task draws) or "random" (one draw, from
+    `seed`, of the families the training tasks draw from)."""
 
     start: str = DEFAULT_START
     goal: str = DEFAULT_GOAL
@@ -62,8 +65,11 @@ class DemoConfig:
     strip_frames: int = 10
     keep_frame_s: float = 0.5
     record: bool = True
+    textures: str = "fixed"
 
     def __post_init__(self) -> None:
+        if self.textures not in TEXTURES:
+            raise DemoError(f"DemoConfig.textures must be one of {', '.join(TEXTURES)}, got {self.textures!r}")
         if not (isinstance(self.timeout_s, int | float) and math.isfinite(self.timeout_s) and self.timeout_s > 0):
             raise DemoError(f"DemoConfig.timeout_s must be > 0, got {self.timeout_s!r}")
         if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 50.0):
@@ -175,7 +181,8 @@ def setup(cfg: DemoConfig, policy: Any = None) -> Setup:
     if policy is None:
         policy, name = load_policy(cfg.checkpoint)
     scene = place_scene(campus_map, route.polyline, cfg.scene, seed=cfg.seed)
-    session = map_session(campus_map, node, heading=pose[2], seed=cfg.seed, obstacles=scene.obstacles)
+    session = map_session(campus_map, node, heading=pose[2], seed=cfg.seed, obstacles=scene.obstacles,
+                          appearance=_appearance(cfg))
     world = DemoWorld(session, scene, release_gl=cfg.realtime)
     backend = create_backend("sim", world=world, config=SimBackendConfig(realtime=cfg.realtime,
                                                                           camera_rate_hz=cfg.rate_hz))
@@ -270,6 +277,17 @@ def format_summary(r: DemoResult) -> str:
     return "\n".join(lines)
 
 
+def _appearance(cfg: DemoConfig):
+    """The world's materials for `cfg.textures` (None: the simulator's default)."""
+    if cfg.textures == "fixed":
+        return None
+    import numpy as np
+
+    from sim.tasks.base import random_appearance
+
+    return random_appearance(np.random.default_rng([cfg.seed, 7]))
+
+
 def register(sub) -> None:
     """Add `decision-nav demo`."""
     p = sub.add_parser(
@@ -297,6 +315,9 @@ def register(sub) -> None:
                        help="the node adapters over the zenoh bus, the simulator in wall-clock time")
     p.add_argument("--clutter", type=int, default=1, help="clutter objects per 8 m of each long straight (default 1)")
     p.add_argument("--pedestrians", type=int, default=1, help="walking pedestrians (default 1)")
+    p.add_argument("--textures", choices=TEXTURES, default="fixed",
+                   help="the world's materials: fixed (default; the simulator's own, which no training task "
+                        "draws) or random (one draw from --seed of the families the training tasks draw from)")
     p.add_argument("--no-record", dest="record", action="store_false", help="do not record the bag")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=handler, realtime=False)
@@ -312,7 +333,7 @@ def handler(args) -> int:
         raise DemoError(str(err)) from None
     cfg = DemoConfig(start=args.start, goal=args.goal, checkpoint=args.checkpoint, timeout_s=args.timeout,
                      seed=args.seed, out=args.out, realtime=args.realtime, map_path=args.map_path, scene=scene,
-                     record=args.record)
+                     record=args.record, textures=args.textures)
     with _sigint_event() as stop:
         result = run_demo(cfg, stop=stop)
     print(json.dumps(result.to_dict(), indent=1) if args.json else format_summary(result))

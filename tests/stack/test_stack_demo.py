@@ -103,6 +103,18 @@ def test_demo_refuses_unknown_places_and_missing_checkpoints(tmp_path):
         DemoConfig(timeout_s=0)
 
 
+def test_demo_textures_fixed_by_default_or_one_seeded_draw_of_the_training_families():
+    from sim.world import Appearance
+    from stack.demo import DemoConfig, DemoError, _appearance
+
+    assert _appearance(DemoConfig()) is None  # the simulator's default materials
+    a, b = (_appearance(DemoConfig(textures="random", seed=s)) for s in (1, 2))
+    assert isinstance(a, Appearance) and a != Appearance() and a != b
+    assert _appearance(DemoConfig(textures="random", seed=1)) == a  # the seed fixes the draw
+    with pytest.raises(DemoError, match=r"textures.*fixed, random.*'wood'"):
+        DemoConfig(textures="wood")
+
+
 @pytest.mark.slow
 def test_demo_realtime_over_the_bus_reaches_the_goal(tmp_path):
     """The same route with the node adapters on the zenoh bus and the simulator in real time (~80 s)."""
