@@ -11,6 +11,12 @@ a change of heading of at least `turn_min_deg`. Steps: every turn (as in `corrid
 With `destination: elevator` (scenario `campus_elevator`) every route ends at the door of one of the
 level's elevators, so the last turn is the one into the elevator's side branch that a route through
 an elevator takes (the ride itself is the `elevator` task).
+
+The world is the map cropped `margin_m` around the route. A crop closes every corridor it cuts with
+a wall, so a small margin puts a dead end a few metres past the route's last junction, a cue the
+map's building does not have: a model trained with the margin at 8 m learned to turn where that wall
+was and missed the same junction in the uncropped world of `decision-nav demo`
+(results/decision-fullworld/). The default keeps the crop 60 m out, beyond where the camera resolves a wall.
 """
 
 from __future__ import annotations
@@ -86,7 +92,9 @@ class CampusTask(RouteTask):
         "min_turns": Param("int", 1, 0, 10, help="fewest turns on a route"),
         "turn_min_deg": Param("float", 35.0, 5.0, 120.0, help="a heading change at least this large is a turn"),
         "min_segment_m": Param("float", 4.0, 2.0, 20.0, help="shortest straight between two turns"),
-        "margin_m": Param("float", 8.0, 2.0, 50.0, help="map area kept around the route (the rest is cropped)"),
+        "margin_m": Param("float", 60.0, 2.0, 500.0,
+                          help="map area kept around the route (the rest is cropped; a crop closes the corridors "
+                               "with a wall, which looks like a dead end, so keep it far beyond the route)"),
         "turn_announce_m": Param("float", 3.0, 0.5, 10.0, help="the turn mode starts this far before a junction"),
         "destination": Param("choice", "any", choices=("any", "elevator"),
                              help="where routes end: any node, or the door of one of the level's elevators"),

@@ -54,6 +54,27 @@ def test_elevator_destination_routes_end_at_an_elevator_door():
         env.close()
 
 
+@pytest.mark.parametrize(("margin", "cropped"), [(None, False), (8.0, True)])
+def test_the_world_keeps_the_map_corridors_around_the_route(margin, cropped):
+    # A crop closes the corridors it cuts with a wall; near the route that wall looks like a dead end
+    # past the last junction (a model learned to turn there). By default the world within 30 m of the
+    # route is the map's; a margin of 8 m (the old default) cuts it.
+    params = {"destination": "elevator"} | ({} if margin is None else {"margin_m": margin})
+    env = make_env("campus", scenario={"task": "campus", "params": params}, render=False)
+    try:
+        for seed in range(2):
+            env.reset(seed=seed)
+            t = env.task
+            near = LineString([tuple(p) for p in t.pts]).buffer(30.0)
+            world = env.session.world.walkable[t.level].intersection(near).area
+            mapped = _bundled_map().corridors(t.level).intersection(near).area
+            assert (world < 0.9 * mapped) == cropped, (seed, world, mapped)
+            if not cropped:
+                assert world >= 0.98 * mapped
+    finally:
+        env.close()
+
+
 def test_the_expert_drives_campus_routes_to_the_end():
     results = evaluate_expert("campus", 3, seed=20)
     assert all(r.steps_done == r.n_steps and r.n_steps >= 1 for r in results), results
