@@ -99,8 +99,15 @@ def other_table(cells: list[Cell]) -> str:
     return "\n".join(lines) + "\n\nSR and CR in percent; these tasks are not in the paper.\n"
 
 
+HELDOUT_NOTE = (
+    "\n`unseen-textures` is held out: a texture family the tasks' `random` materials never produce. "
+    "`night` is not: the recipe's collection draws day, dim and night lighting per episode, so a night "
+    "cell is every trial in the darkest of the training lightings.\n"
+)
+
+
 def write_tables(out: Path, cells: list[Cell], bench_json: Path | None = None) -> Path:
-    """tables.md with Table I, Table II, other tasks and the held-out conditions (the ones with cells)."""
+    """tables.md with Table I, Table II, other tasks and the other conditions (the ones with cells)."""
     hz = throughput(bench_json)
     parts = ["# Results\n"]
     if any(c.task in TABLE1_TASKS for c in cells):
@@ -112,7 +119,7 @@ def write_tables(out: Path, cells: list[Cell], bench_json: Path | None = None) -
         parts += ["\n## Other tasks\n", other]
     held = heldout_table(cells)
     if held:
-        parts += ["\n## Held-out conditions (not in the training data)\n", held]
+        parts += ["\n## Other conditions\n", held, HELDOUT_NOTE]
     path = Path(out) / "tables.md"
     path.write_text("".join(parts))
     return path

@@ -1,0 +1,21 @@
+# Step 5 (session of 2026-12-17): the `campus` task cropped its map world 8 m around the route, and
+# the crop closes every corridor it cuts with a wall. Past a route's last junction that wall is a
+# dead end a few metres ahead, which the building does not have; step 4 (decision-wholerun.yaml)
+# learned to turn where it was and drove past the same junction in the uncropped world of
+# `decision-nav demo` (campus_elevator SR 80 % with the 8 m crop, 35 % with 50 m). The task now
+# keeps 60 m (sim/tasks/campus.py). This step fine-tunes step 4 on the same recipe with the campus
+# parts of its data re-collected in the new worlds: 90 campus routes (seeds 7000, 7500 noisy) and
+# HG-DAgger driven by step 4's checkpoint (120 campus_elevator, 30 campus, 50 elevator episodes);
+# the expert data of the small budget are unchanged. Settings as decision-wholerun.yaml. Run:
+#   bash runs/fullworld-collect.sh   # the commands are in results/decision-fullworld/README.md
+#   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
+#     --data runs/repro-small/data/all-fullworld --config configs/train/decision-fullworld.yaml \
+#     --init controller/checkpoints/decision --out runs/decision-fullworld
+train:
+  epochs: 3
+  batch_size: 36
+  base_lr: 1.28e-7
+  lr_milestones: [0.7, 0.9]
+  seed: 5
+  threads: 1
+  dataset: {sequences_per_epoch: 400, task_weights: {campus: 2.0}, seq_len: 95, k2: 25}
