@@ -14,7 +14,10 @@ Two ways to run (`DemoConfig.realtime`):
   the simulator advancing in wall-clock time (as `decision-nav run --robot sim`).
 
 It stops on arrival, after `timeout_s`, or on SIGINT (the robot is stopped first), prints a summary
-and writes into `out`: `summary.json`, `map.png` (route, true path, localization estimate,
+and writes into `out`. The stack's arrival is its own belief (the planner on the localization
+estimate); the summary's `reached` also asks the simulator's truth: the robot on the goal's level
+within `GOAL_TOLERANCE_M` of it (a robot that left the elevator cabin before the ride, while the
+estimate took the ride, "arrives" on the wrong floor). Files in `out`: `summary.json`, `map.png` (route, true path, localization estimate,
 clutter, pedestrian), `frames.png` (camera strip with the intention) and `bag/` (the recording).
 """
 
@@ -38,6 +41,8 @@ from stack.robots import StairFreePlanner
 log = logging.getLogger(__name__)
 DEFAULT_START = "COM1"
 DEFAULT_GOAL = "Vision Lab"
+GOAL_TOLERANCE_M = 3.0
+"""The true position must be this close to the goal (on its level) for `reached`."""
 TEXTURES = ("fixed", "random")
 
 
@@ -101,6 +106,7 @@ class DemoResult:
     """The summary of one demo run (`to_dict` is the `--json` output)."""
 
     reached: bool
+    """The stack arrived and the true pose is on the goal's level within GOAL_TOLERANCE_M of it."""
     time_s: float
     distance_m: float
     collisions: int
@@ -118,6 +124,12 @@ class DemoResult:
     elevator_rides: int = 0
     recorded_messages: int = 0
     scene: dict = field(default_factory=dict)
+    stack_arrived: bool = False
+    """The planner declared arrival (on the localization estimate)."""
+    goal_error_m: float | None = None
+    """True horizontal distance to the goal at the end (None without a true pose)."""
+    goal_level_ok: bool | None = None
+    """Whether the true level at the end is the goal's."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -229,8 +241,12 @@ def run_demo(cfg: DemoConfig, policy: Any = None, stop: threading.Event | None =
             if recorder is not None:
                 time.sleep(0.2)  # let the last samples reach the recorder
                 recorder.close()
+    arrived = bool(summary["reached"])
+    error_m, level_ok = _goal_check(su.route, trace)
     result = DemoResult(
-        reached=summary["reached"], time_s=round(summary["time_s"], 2), distance_m=round(_distance(trace), 2),
+        reached=arrived and bool(level_ok) and error_m is not None and error_m <= GOAL_TOLERANCE_M,
+        stack_arrived=arrived, goal_error_m=None if error_m is None else round(error_m, 2), goal_level_ok=level_ok,
+        time_s=round(summary["time_s"], 2), distance_m=round(_distance(trace), 2),
         collisions=len(trace.collisions), interventions=len(trace.interventions),
         intentions=[{"t_s": round(t, 2), "mode": label} for t, label in trace.intentions],
         route_length_m=round(float(su.route.length_m), 2), start=cfg.start, goal=cfg.goal,
@@ -249,6 +265,15 @@ def run_demo(cfg: DemoConfig, policy: Any = None, stop: threading.Event | None =
     return result
 
 
+def _goal_check(route, trace: Trace) -> tuple[float | None, bool | None]:
+    """(true horizontal distance to the route's goal, whether the true level is the goal's) at the end."""
+    if not trace.truth:
+        return None, None
+    gx, gy, glevel = route.polyline[-1]
+    _, x, y, _, level = trace.truth[-1]
+    return math.hypot(x - gx, y - gy), abs(level - glevel) < 0.5
+
+
 def _distance(trace: Trace) -> float:
     return sum(math.hypot(b[1] - a[1], b[2] - a[2]) for a, b in zip(trace.truth, trace.truth[1:], strict=False)
                if a[4] == b[4])
@@ -262,7 +287,7 @@ def format_summary(r: DemoResult) -> str:
     """The human-readable summary printed by `decision-nav demo`."""
     lines = [
         f"demo {r.start} -> {r.goal} ({r.mode}, {r.controller})",
-        f"  reached:       {'yes' if r.reached else 'NO'} ({r.stopped_by})",
+        f"  reached:       {'yes' if r.reached else 'NO'} ({r.stopped_by}{_truth_note(r)})",
         f"  time:          {r.time_s:.1f} s {'simulated' if r.mode == 'fast' else 'in real time'} ({r.wall_s:.1f} s wall)",
         f"  distance:      {r.distance_m:.1f} m driven (route {r.route_length_m:.1f} m), "
         f"{r.elevator_rides} level change(s)",
@@ -275,6 +300,14 @@ def format_summary(r: DemoResult) -> str:
         "  wrote:         " + ", ".join(r.out_files),
     ]
     return "\n".join(lines)
+
+
+def _truth_note(r: DemoResult) -> str:
+    """Why a run the stack thinks arrived is not reached (empty otherwise)."""
+    if not r.stack_arrived or r.reached or r.goal_error_m is None:
+        return ""
+    where = "on another level" if not r.goal_level_ok else f"{r.goal_error_m:.1f} m from the goal"
+    return f"; the stack believed it arrived, but the robot is {where}"
 
 
 def _appearance(cfg: DemoConfig):

@@ -46,6 +46,7 @@ def test_demo_route_reaches_the_goal_with_turns_elevator_and_pedestrian(tmp_path
     assert modes.index("turn-right") < modes.index("take-elevator")
     assert {Mode.TURN_LEFT, Mode.TURN_RIGHT, Mode.TAKE_ELEVATOR} <= set(oracle.modes)  # the controller saw them
     assert result.elevator_rides == 1
+    assert result.stack_arrived and result.goal_level_ok and result.goal_error_m <= 2.5, d  # estimate error + arrive radius
     assert result.scene["pedestrians"] >= 1 and result.scene["clutter"] >= 2
     assert result.collisions == 0
     assert 0.9 * result.route_length_m < result.distance_m < 1.3 * result.route_length_m
@@ -191,3 +192,23 @@ def test_demo_stops_on_sigint_with_the_robot_stopped(tmp_path, capsys):
     assert rc == 1 and summary["stopped_by"] == "interrupted" and summary["time_s"] < 100, summary
     assert stopped["cmd"] == (0.0, 0.0)
     assert signal.getsignal(signal.SIGINT) is original
+
+
+def test_an_arrival_on_the_wrong_floor_is_not_reached():
+    # The stack's arrival is judged on the localization estimate; a robot that left the cabin before
+    # the ride while the estimate took it "arrives" under the goal, one floor down.
+    from types import SimpleNamespace
+
+    from stack.demo import DemoResult, Trace, _goal_check, format_summary
+
+    route = SimpleNamespace(polyline=[(-47.5, -31.0, 1.0), (-37.5, -16.0, 1.0), (-19.5, -21.3, 2.0)])
+    trace = Trace(truth=[(0.0, -47.5, -31.0, 1.57, 1.0), (113.0, -20.0, -21.3, 0.0, 1.0)])
+    error, level_ok = _goal_check(route, trace)
+    assert error == pytest.approx(0.5) and level_ok is False
+    trace.truth.append((114.0, -19.0, -21.0, 0.0, 2.0))
+    assert _goal_check(route, trace)[1] is True
+    assert _goal_check(route, Trace()) == (None, None)
+    r = DemoResult(reached=False, time_s=113.0, distance_m=51.0, collisions=0, interventions=0, intentions=[],
+                   route_length_m=49.9, start="COM1", goal="Vision Lab", mode="fast", controller="c",
+                   stopped_by="arrived", wall_s=30.0, stack_arrived=True, goal_error_m=0.5, goal_level_ok=False)
+    assert "the stack believed it arrived, but the robot is on another level" in format_summary(r)
