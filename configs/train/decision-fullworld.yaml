@@ -6,16 +6,19 @@
 # keeps 60 m (sim/tasks/campus.py). This step fine-tunes step 4 on the same recipe with the campus
 # parts of its data re-collected in the new worlds: 90 campus routes (seeds 7000, 7500 noisy) and
 # HG-DAgger driven by step 4's checkpoint (120 campus_elevator, 30 campus, 50 elevator episodes);
-# the expert data of the small budget are unchanged. Settings as decision-wholerun.yaml. Run:
-#   bash runs/fullworld-collect.sh   # the commands are in results/decision-fullworld/README.md
+# the expert data of the small budget are unchanged. Settings as decision-wholerun.yaml, but one
+# epoch: the run was started for 3 and stopped after the first for the session's time (the LR
+# decays only after epoch 2 of 3, so epoch 1 ran at the base LR, as `epochs: 1` with the milestone
+# at the end does). Run:
+#   (the data: the commands in results/decision-fullworld/README.md)
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-fullworld --config configs/train/decision-fullworld.yaml \
 #     --init controller/checkpoints/decision --out runs/decision-fullworld
 train:
-  epochs: 3
+  epochs: 1
   batch_size: 36
   base_lr: 1.28e-7
-  lr_milestones: [0.7, 0.9]
+  lr_milestones: [0.99]
   seed: 5
   threads: 1
   dataset: {sequences_per_epoch: 400, task_weights: {campus: 2.0}, seq_len: 95, k2: 25}

@@ -1,9 +1,9 @@
 """The shipped `decision` checkpoint drives seeded trials of the tasks it solves, as the README reports.
 
-The seeds are trial seeds of the committed evaluation (results/decision-wholerun/trials.jsonl.gz and
-campus/) that the shipped checkpoint completed there; the runtime is the one `decision-nav demo` uses
-("auto"). The elevator, which it completed in 4 of 20 trials (SR 20 %), runs as the evaluation did
-(runtime torch) and is marked slow: a task it fails 4 times in 5 is not a robust CI check (a
+The seeds are trial seeds of the committed evaluation (results/decision-fullworld/step5/trials.jsonl.gz
+and campus/) that the shipped checkpoint completed there; the runtime is the one `decision-nav demo` uses
+("auto"). The elevator, which it completed in 9 of 20 trials (SR 45 %), runs as the evaluation did
+(runtime torch) and is marked slow: a task it fails more often than not is not a robust CI check (a
 closed-loop trial can drift apart on another CPU's float rounding). Pedestrian and blindspot (SR 0)
 have no trial here: see the README's analysis.
 """
@@ -23,12 +23,12 @@ ROOT = Path(__file__).resolve().parents[2]
 # task -> trial seeds the shipped checkpoint completed in the committed evaluation (tried in order; the
 # first success passes: a closed-loop trial can drift apart on another CPU's float rounding).
 SOLVED = {"loop": (10000, 10001, 10002), "campus": (20000, 20003, 20004)}
-RARE = {"elevator": 10009}  # the first of its 4 completed trials of 20
+RARE = {"elevator": 10009}  # one of its 9 completed trials of 20
 
 
 def test_the_seeds_are_successes_of_the_committed_evaluation():
-    rows = load_trials(ROOT / "results" / "decision-wholerun") + load_trials(
-        ROOT / "results" / "decision-wholerun" / "campus")
+    evaluated = ROOT / "results" / "decision-fullworld" / "step5"
+    rows = load_trials(evaluated) + load_trials(evaluated / "campus")
     ok = {(r["task"], r["seed"]) for r in rows
           if r["model"] == "decision" and r["condition"] == "default" and r["steps_done"] == r["n_steps"]}
     assert {(t, s) for t, seeds in SOLVED.items() for s in seeds} <= ok
