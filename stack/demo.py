@@ -134,6 +134,12 @@ class DemoResult:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    def shortfall(self) -> str | None:
+        """Where the robot is when the stack believed it arrived but it did not (None otherwise)."""
+        if not self.stack_arrived or self.reached or self.goal_error_m is None:
+            return None
+        return "on another level" if not self.goal_level_ok else f"{self.goal_error_m:.1f} m from the goal"
+
 
 @dataclass
 class Setup:
@@ -242,11 +248,10 @@ def run_demo(cfg: DemoConfig, policy: Any = None, stop: threading.Event | None =
                 time.sleep(0.2)  # let the last samples reach the recorder
                 recorder.close()
     arrived = bool(summary["reached"])
-    error_m, level_ok = _goal_check(su.route, trace)
+    reached, error_m, level_ok = _goal_check(su.route, trace, arrived)
     result = DemoResult(
-        reached=arrived and bool(level_ok) and error_m is not None and error_m <= GOAL_TOLERANCE_M,
-        stack_arrived=arrived, goal_error_m=None if error_m is None else round(error_m, 2), goal_level_ok=level_ok,
-        time_s=round(summary["time_s"], 2), distance_m=round(_distance(trace), 2),
+        reached=reached, stack_arrived=arrived, goal_error_m=None if error_m is None else round(error_m, 2),
+        goal_level_ok=level_ok, time_s=round(summary["time_s"], 2), distance_m=round(_distance(trace), 2),
         collisions=len(trace.collisions), interventions=len(trace.interventions),
         intentions=[{"t_s": round(t, 2), "mode": label} for t, label in trace.intentions],
         route_length_m=round(float(su.route.length_m), 2), start=cfg.start, goal=cfg.goal,
@@ -265,13 +270,16 @@ def run_demo(cfg: DemoConfig, policy: Any = None, stop: threading.Event | None =
     return result
 
 
-def _goal_check(route, trace: Trace) -> tuple[float | None, bool | None]:
-    """(true horizontal distance to the route's goal, whether the true level is the goal's) at the end."""
+def _goal_check(route, trace: Trace, arrived: bool) -> tuple[bool, float | None, bool | None]:
+    """(reached, true horizontal distance to the route's goal, whether the true level is the goal's) at
+    the end; reached: `arrived` (the stack's belief) and the truth on the goal's level within
+    GOAL_TOLERANCE_M. Without a true pose: (False, None, None)."""
     if not trace.truth:
-        return None, None
+        return False, None, None
     gx, gy, glevel = route.polyline[-1]
     _, x, y, _, level = trace.truth[-1]
-    return math.hypot(x - gx, y - gy), abs(level - glevel) < 0.5
+    error_m, level_ok = math.hypot(x - gx, y - gy), abs(level - glevel) < 0.5
+    return arrived and level_ok and error_m <= GOAL_TOLERANCE_M, error_m, level_ok
 
 
 def _distance(trace: Trace) -> float:
@@ -304,10 +312,8 @@ def format_summary(r: DemoResult) -> str:
 
 def _truth_note(r: DemoResult) -> str:
     """Why a run the stack thinks arrived is not reached (empty otherwise)."""
-    if not r.stack_arrived or r.reached or r.goal_error_m is None:
-        return ""
-    where = "on another level" if not r.goal_level_ok else f"{r.goal_error_m:.1f} m from the goal"
-    return f"; the stack believed it arrived, but the robot is {where}"
+    where = r.shortfall()
+    return f"; the stack believed it arrived, but the robot is {where}" if where else ""
 
 
 def _appearance(cfg: DemoConfig):

@@ -101,10 +101,9 @@ def draw_map(path: Path, su, trace, result) -> Path:
         for h in leg.legend_handles:
             if hasattr(h, "set_sizes"):
                 h.set_sizes([25])
-    status = "reached" if result.reached else f"NOT reached ({result.stopped_by})"
-    if result.stack_arrived and not result.reached:
-        where = "on another level" if not result.goal_level_ok else f"{result.goal_error_m:.1f} m from the goal"
-        status = f"NOT reached (the stack believed it arrived; the robot is {where})"
+    where = result.shortfall()
+    status = ("reached" if result.reached else f"NOT reached ({result.stopped_by})") if where is None else (
+        f"NOT reached (the stack believed it arrived; the robot is {where})")
     fig.suptitle(f"{result.start} -> {result.goal}: {status}, {result.time_s:.0f} s, {result.distance_m:.0f} m, "
                  f"{result.collisions} collision(s), {result.interventions} intervention(s) [{result.controller}]",
                  fontsize=10)

@@ -2,7 +2,7 @@
 # the crop closes every corridor it cuts with a wall. Past a route's last junction that wall is a
 # dead end a few metres ahead, which the building does not have; step 4 (decision-wholerun.yaml)
 # learned to turn where it was and drove past the same junction in the uncropped world of
-# `decision-nav demo` (campus_elevator SR 80 % with the 8 m crop, 35 % with 50 m). The task now
+# `decision-nav demo` (campus_elevator SR 80 % with the 8 m crop, 35 % with 60 m). The task now
 # keeps 60 m (sim/tasks/campus.py). This step fine-tunes step 4 on the same recipe with the campus
 # parts of its data re-collected in the new worlds: 90 campus routes (seeds 7000, 7500 noisy) and
 # HG-DAgger driven by step 4's checkpoint (120 campus_elevator, 30 campus, 50 elevator episodes);

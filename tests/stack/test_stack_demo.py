@@ -203,12 +203,14 @@ def test_an_arrival_on_the_wrong_floor_is_not_reached():
 
     route = SimpleNamespace(polyline=[(-47.5, -31.0, 1.0), (-37.5, -16.0, 1.0), (-19.5, -21.3, 2.0)])
     trace = Trace(truth=[(0.0, -47.5, -31.0, 1.57, 1.0), (113.0, -20.0, -21.3, 0.0, 1.0)])
-    error, level_ok = _goal_check(route, trace)
-    assert error == pytest.approx(0.5) and level_ok is False
+    reached, error, level_ok = _goal_check(route, trace, arrived=True)
+    assert error == pytest.approx(0.5) and level_ok is False and reached is False
     trace.truth.append((114.0, -19.0, -21.0, 0.0, 2.0))
-    assert _goal_check(route, trace)[1] is True
-    assert _goal_check(route, Trace()) == (None, None)
+    assert _goal_check(route, trace, arrived=True)[::2] == (True, True)
+    assert _goal_check(route, trace, arrived=False)[0] is False  # the stack must have arrived too
+    assert _goal_check(route, Trace(), arrived=True) == (False, None, None)
     r = DemoResult(reached=False, time_s=113.0, distance_m=51.0, collisions=0, interventions=0, intentions=[],
                    route_length_m=49.9, start="COM1", goal="Vision Lab", mode="fast", controller="c",
                    stopped_by="arrived", wall_s=30.0, stack_arrived=True, goal_error_m=0.5, goal_level_ok=False)
     assert "the stack believed it arrived, but the robot is on another level" in format_summary(r)
+    assert r.shortfall() == "on another level"
