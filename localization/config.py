@@ -79,6 +79,11 @@ class LocalizerConfig:
     inject_fraction: float = 0.25
     inject_weight: float = 0.1
     surprise_weight: float = 0.1  # weight of the group an accepted but surprising fix injects
+    # an accepted fix while the cloud sits off the corridors (map likelihood below offmap_consistency)
+    # re-seeds part of it around the fix and weighs the cloud against the map at once: a tight cloud
+    # that drifted off a corridor is moved back by fixes even while the robot stands still
+    offmap_consistency: float = 0.3
+    offmap_weight: float = 0.5
     reseed_sigma_factor: float = 1.2
     reseed_uniform_yaw: float = 0.2
     cluster_radius_m: float = 8.0
@@ -145,6 +150,8 @@ class LocalizerConfig:
         _fraction("inject_fraction", self.inject_fraction, closed_low=False)
         _fraction("inject_weight", self.inject_weight, closed_low=False)
         _fraction("surprise_weight", self.surprise_weight, closed_low=False)
+        _fraction("offmap_consistency", self.offmap_consistency)
+        _fraction("offmap_weight", self.offmap_weight, closed_low=False)
         _fraction("reseed_uniform_yaw", self.reseed_uniform_yaw)
         if self.grid_resolution_m > 2.0:
             raise LocalizationError(

@@ -74,6 +74,7 @@ class Localizer:
                 "odom_rejected",
                 "fix_accepted",
                 "fix_gated",
+                "fix_offmap_reseeds",
                 "fix_rejected",
                 "resamples",
                 "reseeds",
@@ -303,7 +304,11 @@ class Localizer:
             return False
         eps = c.fix_outlier_prob
         self._reweight((1.0 - eps) * np.exp(-0.5 * d2) + eps * math.exp(-0.5 * c.gate_chi2))
-        if support < c.surprise_support:  # accepted by a tail of the cloud only: hedge with a new group
+        if self._consistency < c.offmap_consistency:  # the cloud is off the corridors: re-seed part of it
+            self.stats["fix_offmap_reseeds"] += 1
+            self._inject(x, y, sigma_m, c.inject_fraction, c.offmap_weight, "fix while off the corridors")
+            self._apply_map_prior(1.0)
+        elif support < c.surprise_support:  # accepted by a tail of the cloud only: hedge with a new group
             self._inject(x, y, sigma_m, c.inject_fraction, c.surprise_weight, "surprising fix")
         self._last_fix = (float(x), float(y), float(sigma_m), float(stamp), self._travel)
         self.stats["fix_accepted"] += 1

@@ -15,6 +15,7 @@ from shapely.geometry import Point, Polygon, box
 from shapely.ops import unary_union
 
 from sim.errors import SimError
+from sim.geometry import footprint
 from sim.world import Appearance, ElevatorDesc, Lighting, Obstacle, World
 
 
@@ -97,18 +98,29 @@ def world_from_map(
 class AutoElevators:
     """Runs a session's elevators on their own: a car comes and opens when the robot waits at its door,
     and rides to `targets[name]` (default: the next level served) once the robot is inside and the
-    doors have closed. Call `update()` after every `session.advance()`."""
+    doors have closed. Call `update()` after every `session.advance()`.
 
-    def __init__(self, session, hold_s: float = 8.0, call_radius_m: float = 2.5) -> None:
+    The doors behave like a real car's with a light curtain: they close once they have been open
+    `hold_s` and the doorway has been clear for `clear_s` (clear: no part of the robot's footprint
+    within `curtain_m` of it), so a robot standing wholly in the cabin does not hold them open (the
+    default `clear_s` is the `elevator` task's shortest close delay after entering)."""
+
+    def __init__(self, session, hold_s: float = 8.0, call_radius_m: float = 2.5, curtain_m: float = 0.05,
+                 clear_s: float = 5.0) -> None:
         self.session = session
         self.hold_s = hold_s
         self.call_radius_m = call_radius_m
+        self.curtain_m = curtain_m
+        self.clear_s = clear_s
         self.targets: dict[str, float] = {}
         self._open_since: dict[str, float] = {}
+        self._occupied_at: dict[str, float] = {}
 
     def update(self) -> None:
         s = self.session
-        x, y, _, level = s.pose()
+        x, y, yaw, level = s.pose()
+        spot = s.config.spot
+        foot = footprint(x, y, yaw, spot.length_m, spot.width_m)
         for name, car in s.cars.items():
             e = car.desc
             hall = e.to_world(e.inner_m / 2 + e.wall_m + 1.2, 0.0)
@@ -122,14 +134,19 @@ class AutoElevators:
             if (near or inside) and car.level == level and car.door_target == 0.0 and name not in self._open_since:
                 car.open()
                 self._open_since[name] = s.time_s
-            if name in self._open_since and s.time_s - self._open_since[name] > self.hold_s:
-                in_door = e.doorway().buffer(0.3).intersects(Point(x, y).buffer(0.6))
-                if not in_door:
-                    car.close()
-                    del self._open_since[name]
-                    if inside:
-                        i = e.levels.index(car.level)
-                        car.go_to(self.targets.get(name, e.levels[(i + 1) % len(e.levels)]))
+            if name not in self._open_since:
+                continue
+            if car.level == level and e.doorway().buffer(self.curtain_m).intersects(foot):
+                self._occupied_at[name] = s.time_s  # the light curtain is broken
+                continue
+            clear_since = self._occupied_at.get(name, -math.inf)
+            if s.time_s - self._open_since[name] > self.hold_s and s.time_s - clear_since > self.clear_s:
+                car.close()
+                del self._open_since[name]
+                self._occupied_at.pop(name, None)
+                if inside:
+                    i = e.levels.index(car.level)
+                    car.go_to(self.targets.get(name, e.levels[(i + 1) % len(e.levels)]))
 
 
 def node_pose(campus_map, node) -> tuple[float, float, float, float]:

@@ -163,6 +163,12 @@ class SimSession:
         """Drifting odometry (x, y, yaw) in the world frame (equal to the truth at the start)."""
         return (self.odom.x, self.odom.y, self.odom.yaw)
 
+    def altitude(self) -> float:
+        """Height of the robot's floor (m, world frame): its level's, or the cabin's while it rides one.
+        An altimeter's reading (a barometer's, say): exact here, as the simulator has no weather."""
+        lz = self.world.level_z
+        return float(self.cars[self._riding].z(lz)) if self._riding is not None else float(lz(self.level))
+
     def velocity(self) -> tuple[float, float]:
         """Actual body velocities (m/s, rad/s)."""
         return (self.spot.v, self.spot.w)

@@ -178,7 +178,9 @@ class Frame:
 
 @dataclass(frozen=True)
 class Odometry:
-    """Odometry of the robot in its odom frame: pose (x, y, yaw) and body velocities."""
+    """Odometry of the robot in its odom frame: pose (x, y, yaw), body velocities and, where the robot
+    has an altimeter, the height z (m; NaN: unknown). On the wire an unknown z is position.z = 0 with
+    the z variance (pose covariance [2, 2]) set to -1, the ROS convention for "not measured"."""
 
     stamp: float
     seq: int
@@ -188,28 +190,35 @@ class Odometry:
     velocity: float = 0.0
     yaw_rate: float = 0.0
     frame_id: str = "odom"
+    z: float = math.nan
     ros_type: ClassVar[str] = "nav_msgs/msg/Odometry"
 
     def to_ros(self):
         t = typestore().types
+        known = math.isfinite(self.z)
         pose = t["geometry_msgs/msg/Pose"](
-            position=t["geometry_msgs/msg/Point"](x=float(self.x), y=float(self.y), z=0.0),
+            position=t["geometry_msgs/msg/Point"](x=float(self.x), y=float(self.y), z=float(self.z) if known else 0.0),
             orientation=_yaw_to_quat(self.yaw),
         )
         twist = t["geometry_msgs/msg/Twist"](linear=_vec3(self.velocity), angular=_vec3(z=self.yaw_rate))
+        cov = np.zeros(36)
+        cov[14] = 0.0 if known else -1.0
         return t[self.ros_type](
             header=_header(self.stamp, self.frame_id), child_frame_id="body",
-            pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=np.zeros(36)),
+            pose=t["geometry_msgs/msg/PoseWithCovariance"](pose=pose, covariance=cov),
             twist=t["geometry_msgs/msg/TwistWithCovariance"](twist=twist, covariance=np.zeros(36)),
         )
 
     @classmethod
     def from_ros(cls, msg, seq: int) -> Odometry:
         p = msg.pose.pose
+        cov = msg.pose.covariance
+        z_var = float(cov[14]) if len(cov) == 36 else -1.0
+        z = _finite("z", p.position.z) if z_var >= 0 else math.nan  # a NaN variance is unknown too
         return cls(
             _stamp(msg.header), seq, _finite("x", p.position.x), _finite("y", p.position.y),
             _finite("yaw", _quat_to_yaw(p.orientation)), _finite("velocity", msg.twist.twist.linear.x),
-            _finite("yaw_rate", msg.twist.twist.angular.z), msg.header.frame_id,
+            _finite("yaw_rate", msg.twist.twist.angular.z), msg.header.frame_id, z,
         )
 
 

@@ -59,6 +59,9 @@ class MapWorld:
     def odometry(self):
         return self.session.odometry()
 
+    def altitude(self) -> float:
+        return self.session.altitude()
+
     def velocity(self):
         return self.session.velocity()
 

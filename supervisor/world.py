@@ -3,7 +3,9 @@
 Only these four calls are used, so any world with them can stand behind the emulator:
 `apply_command(velocity, yaw_rate)`, `advance(dt)`, `render() -> (H, W, 3) uint8` and
 `odometry()` (a pose: an object with `x`, `y`, `yaw` attributes, a mapping with those keys, or
-a sequence `(x, y, yaw, ...)`).
+a sequence `(x, y, yaw, ...)`). A world may also have `altitude()` (the height of the robot's floor,
+m): the sim backend reports it as the odometry's z (the localizer's check that an elevator ride
+happened); without it z is unknown (NaN).
 """
 
 from __future__ import annotations

@@ -47,17 +47,21 @@ def as_image(frame: Any) -> np.ndarray | None:
     return image if isinstance(image, np.ndarray) else None
 
 
-def as_odometry(odo: Any) -> tuple[float, float, float, float, float] | None:
-    """(x, y, yaw, velocity, yaw_rate) from a backend odometry value (tuple or object), None if unusable."""
+def as_odometry(odo: Any) -> tuple[float, float, float, float, float, float] | None:
+    """(x, y, yaw, velocity, yaw_rate, z) from a backend odometry value (a tuple in that order or an
+    object with those attributes), None if unusable; z is NaN (unknown) when the value has none."""
     if odo is None:
         return None
     if isinstance(odo, (tuple, list, np.ndarray)):
-        vals = [float(v) for v in odo][:5]
+        vals = [float(v) for v in odo][:6]
     else:
         vals = [float(getattr(odo, k, 0.0)) for k in ("x", "y", "yaw", "velocity", "yaw_rate")]
+        vals.append(float(getattr(odo, "z", math.nan)))
     if len(vals) < 3:
         return None
     vals += [0.0] * (5 - len(vals))
+    if len(vals) < 6:
+        vals.append(math.nan)
     return tuple(vals)  # type: ignore[return-value]
 
 
@@ -98,10 +102,11 @@ class CameraCore:
             return None
         if vals is None:
             return None
-        if not all(math.isfinite(v) for v in vals):
+        if not all(math.isfinite(v) for v in vals[:5]) or math.isinf(vals[5]):
             self.drops.drop("odometry", f"non-finite odometry {vals}")
             return None
-        return m.Odometry(stamp, 0, *vals)
+        x, y, yaw, v, w, z = vals
+        return m.Odometry(stamp, 0, x, y, yaw, v, w, z=z)
 
     def fix(self, stamp: float) -> m.Fix | None:
         if self.read_fix is None:

@@ -4,12 +4,24 @@ Odometry arrives as poses in the robot's odom frame; the core turns two
 consecutive ones into the robot-frame delta the localizer expects. Fixes arrive
 in WGS84 and are projected with the map. Level changes follow the planner's
 intention: `take-elevator` begins one (target: the level of the intention's
-next node when it differs from the current level), leaving it ends it on the
-level of the node the robot is at; so does walking out of the cabin (the
-estimate leaving `CABIN_RADIUS_M` of the elevator's node) after standing in it
-for `RIDE_DWELL_S`, which ends the ride on its target level first: the tracker
-leaves `take-elevator` only once the estimate is on the target level, so a goal
-right at the exit is otherwise never reached. Stairs get the same (the planner emits
+next node when it differs from the current level). How it ends depends on what
+the odometry says about height:
+
+- with an altimeter (odometry z finite, as the simulator's): the ride is the
+  height changing by `RIDE_DZ_M` or more towards the target; it ends on the
+  target once the height has settled for `RIDE_SETTLE_S` (the cabin arrived).
+  Without that change nothing moves the estimate off its level: leaving the
+  leg (the controller walked out before the doors closed) cancels the change,
+  and the tracker keeps `take-elevator`, so the robot is sent back in.
+- without one (z NaN, as on a Spot, whose leg odometry does not see the cabin
+  move): leaving the leg ends the change on the level of the node the robot is
+  at; so does walking out of the cabin (the estimate leaving `CABIN_RADIUS_M`
+  of the elevator's node) after standing in it for `RIDE_DWELL_S`, which ends
+  the ride on its target level first: the tracker leaves `take-elevator` only
+  once the estimate is on the target level, so a goal right at the exit is
+  otherwise never reached. A robot that stood that long in an open cabin and
+  walked out without riding is then placed one floor off.
+ Stairs get the same (the planner emits
 `go-forward` on them): an intention whose `edge` is a map edge of kind "stairs"
 begins a level change to the level of its far node, and the climb ends on that
 level once the estimate is within `STAIRS_END_M` of the far node along the
@@ -40,6 +52,10 @@ RIDE_DWELL_S = 4.0
 """Standing in a cabin this long (odometry still) during `take-elevator` counts as the ride."""
 STILL_MPS = 0.1
 """Odometry slower than this is standing still (turning in place included)."""
+RIDE_DZ_M = 1.0
+"""With an altimeter: a height change this large (towards the target level) is the ride."""
+RIDE_SETTLE_S = 1.0
+"""With an altimeter: the ride ends once the height has changed by less than 5 cm for this long."""
 
 
 def odom_delta(prev: m.Odometry, cur: m.Odometry) -> tuple[float, float, float]:
@@ -63,18 +79,43 @@ class LocalizationCore:
         self._still_s = 0.0  # time stood still in a cabin during the ride
         self._cabin: tuple[float, float] | None = None  # the cabin stood in (x, y), once RIDE_DWELL_S was reached
         self._cabins: list[tuple[float, float]] | None = None
+        self._z: float | None = None  # the latest height from the odometry (None: no altimeter)
+        self._z0: float | None = None  # the height when the ride began
+        self._ride_dir = 0.0  # +1 up, -1 down: the sign of the target level minus the current one
+        self._rode = False  # the height changed by RIDE_DZ_M towards the target since the ride began
+        self._z_ref: tuple[float, float] | None = None  # (stamp, z) the height last moved from
 
     def on_odom(self, msg: m.Odometry) -> bool:
         prev, self._prev = self._prev, msg
+        self._z = float(msg.z) if math.isfinite(msg.z) else None
         if prev is None:
             return False
         dx, dy, dyaw = odom_delta(prev, msg)
         ok = bool(self.localizer.predict(dx, dy, dyaw, msg.stamp))
         if not ok:
             self.drops.drop("odom", f"localizer rejected odometry seq {msg.seq}")
+        elif self._riding_from is not None and self._z0 is not None and self._z is not None:
+            self._watch_height(self._z, msg.stamp)
         elif self._riding_from is not None:
             self._watch_ride(math.hypot(dx, dy), msg.stamp - prev.stamp)
         return ok
+
+    def _watch_height(self, z: float, stamp: float) -> None:
+        """With an altimeter: the ride happened once z moved RIDE_DZ_M towards the target; it is over once
+        z has settled for RIDE_SETTLE_S."""
+        if self._z_ref is None or abs(z - self._z_ref[1]) > 0.05:
+            self._z_ref = (stamp, z)
+        if not self._rode and (z - self._z0) * self._ride_dir >= RIDE_DZ_M:
+            self._rode = True
+            log.info("localization: the height changed %.1f m: riding", z - self._z0)
+        if self._rode and stamp - self._z_ref[0] >= RIDE_SETTLE_S:
+            log.info("localization: the cabin arrived (height %+.1f m): the ride is over", z - self._z0)
+            self.localizer.end_level_change(None)
+            self._end_ride()
+
+    def _end_ride(self) -> None:
+        self._riding_from, self._cabin, self._still_s = None, None, 0.0
+        self._z0, self._rode, self._z_ref = None, False, None
 
     def _cabin_near(self, x: float, y: float) -> tuple[float, float] | None:
         """The (x, y) of the elevator node within CABIN_RADIUS_M of (x, y), if any."""
@@ -92,7 +133,7 @@ class LocalizationCore:
             if math.hypot(est.x - self._cabin[0], est.y - self._cabin[1]) > CABIN_RADIUS_M:
                 log.info("localization: walked out of the elevator: the ride is over")
                 self.localizer.end_level_change(None)
-                self._riding_from, self._cabin, self._still_s = None, None, 0.0
+                self._end_ride()
             return
         cabin = self._cabin_near(float(est.x), float(est.y))
         if cabin is None or dt <= 0 or moved_m / dt >= STILL_MPS:
@@ -191,13 +232,21 @@ class LocalizationCore:
             target = self._ride_target(msg.next_node, current)
             if target is not None and math.isfinite(target) and target != current:
                 self.localizer.begin_level_change(target)
-                self._riding_from, self._cabin, self._still_s = current, None, 0.0
+                self._end_ride()
+                self._riding_from, self._z0 = current, self._z
+                self._ride_dir = 1.0 if target > current else -1.0
         elif before == Mode.TAKE_ELEVATOR and mode != Mode.TAKE_ELEVATOR and self._riding_from is not None:
+            if self._z0 is not None:  # with an altimeter, and the height did not change: no ride
+                log.warning("localization: take-elevator ended without a ride (height unchanged): "
+                            "staying on level %s", self._riding_from)
+                self.localizer.end_level_change(self._riding_from)
+                self._end_ride()
+                return
             level = self._node_level(msg.last_node)
             if level == self._riding_from and not msg.replanned:
                 level = None  # the tracker still places us before the ride (it follows our estimate): the target
             self.localizer.end_level_change(level if level is not None and math.isfinite(level) else None)
-            self._riding_from, self._cabin = None, None
+            self._end_ride()
 
     def estimate(self, stamp: float) -> m.PoseEstimate:
         est = self.localizer.estimate()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+import math
 import threading
 from dataclasses import dataclass
 
@@ -19,6 +20,7 @@ class Odometry:
     velocity: float = 0.0
     yaw_rate: float = 0.0
     stamp: float = 0.0
+    z: float = math.nan  # height (m) where the robot has an altimeter; NaN: unknown
 
 
 @dataclass(frozen=True)

@@ -196,7 +196,9 @@ class SimBackend(RobotBackend):
             pose = read_pose(self.world.odometry())
             vel = getattr(self.world, "velocity", None)
             v, w = vel() if callable(vel) else (self._cmd if self.time_s < self._deadline else (0.0, 0.0))
-        return Odometry(pose.x, pose.y, pose.yaw, float(v), float(w), time.monotonic())
+            alt = getattr(self.world, "altitude", None)
+            z = float(alt()) if callable(alt) else math.nan
+        return Odometry(pose.x, pose.y, pose.yaw, float(v), float(w), time.monotonic(), z)
 
     def close(self) -> None:
         self._stop_evt.set()

@@ -185,3 +185,33 @@ def test_lost_without_route_reseeds_around_the_last_fix(fake_map):
     assert np.median(np.hypot(p["x"] - 0.0, p["y"] - 5.5)) < 8.0  # around the fix, grown by the travel
     est = lz.estimate()
     assert fake_map.nearest_walkable(est.x, est.y, 1.0).distance_m < 2.0
+
+
+def _off_corridor_then_fixes(fake_map, cfg):
+    """A tight cloud 1.5 m beside the 2.5 m corridor x = 0 (a drifted estimate), the robot standing at
+    (0, 20) and a 3 m fix there every 2 s: the errors (m) after each fix and the last confidence."""
+    lz = Localizer(fake_map, cfg, seed=5)
+    lz.reset(2.75, 20.0, math.pi / 2, 1.0, sigma_xy=0.15, sigma_yaw=0.02, stamp=0.0)
+    t = drive(lz, 3, step=0.02)  # a few centimetres: the map prior sees the cloud off the corridor
+    errors = []
+    rng = np.random.default_rng(0)
+    for _ in range(4):
+        for _ in range(20):  # standing still
+            t += 0.1
+            assert lz.predict(0.0, 0.0, 0.0, t)
+        fx, fy = rng.normal(0.0, 1.0), 20.0 + rng.normal(0.0, 1.0)
+        assert lz.update_fix(fx, fy, 3.0, t)
+        est = lz.estimate()
+        errors.append(math.hypot(est.x, est.y - 20.0))
+    return errors, lz.estimate().confidence
+
+
+def test_fixes_move_a_cloud_stuck_off_the_corridor_while_standing(fake_map):
+    """Accepted fixes while the cloud sits off the corridors re-seed part of it on the corridor around
+    the fix: back on the corridor by the 2nd fix, without any motion; with that switched off
+    (offmap_consistency 0) the fixes cannot move the collapsed cloud."""
+    errors, conf = _off_corridor_then_fixes(fake_map, CFG)
+    assert max(errors[1:]) < 1.5, errors
+    assert conf > 0.3
+    stuck, _ = _off_corridor_then_fixes(fake_map, LocalizerConfig(num_particles=300, offmap_consistency=0.0))
+    assert min(stuck) > 2.0, stuck

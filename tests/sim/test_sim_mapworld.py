@@ -92,3 +92,51 @@ def test_map_session_drives_and_elevator_comes(campus):
             break
     assert s.pose()[3] == e.levels[1]
     _ = np
+
+
+def _cabin_session(campus):
+    from sim.mapworld import map_session
+
+    e = campus.elevators[0]
+    lv = e.levels[0]
+    s = map_session(campus, e.nodes[lv], render=False, seed=0)
+    car = next(iter(s.cars.values()))
+    return s, car, car.desc, lv
+
+
+def _stand(s, steps):
+    for _ in range(steps):
+        s.apply_command(0.0, 0.0)
+        s.advance()
+        s.auto_elevators.update()
+
+
+def test_a_robot_just_inside_the_cabin_does_not_hold_the_doors_open(campus):
+    """Wholly on the cabin floor, facing the door 10 cm behind the doorway: the light curtain is clear,
+    so the doors close (hold_s after opening, clear_s after the robot cleared it) and the car rides."""
+    from sim.config import SpotConfig
+
+    s, car, d, lv = _cabin_session(campus)
+    half = SpotConfig().length_m / 2
+    u = d.inner_m / 2 - half - 0.1  # the robot's nose 10 cm inside the cabin's front edge
+    x, y = d.to_world(u, 0.0)
+    s.teleport(x, y, d.yaw, lv)
+    assert s.inside_cabin(d.name)
+    _stand(s, 20)
+    assert car.door > 0.0, "the car opens for a robot inside"
+    _stand(s, int(15 * (s.auto_elevators.hold_s + 2)))
+    assert car.door < 1.0 or car.moving or car.level != lv, "the doors stayed open for a robot wholly inside"
+    for _ in range(15 * 20):
+        _stand(s, 1)
+        if s.pose()[3] != lv:
+            break
+    assert s.pose()[3] == d.levels[1], "the car did not ride with the robot inside"
+
+
+def test_a_robot_in_the_doorway_holds_the_doors_open(campus):
+    """A footprint across the door line breaks the light curtain: the doors never close on it."""
+    s, car, d, lv = _cabin_session(campus)
+    x, y = d.to_world(d.inner_m / 2, 0.0)  # centred on the cabin's front edge, half in, half out
+    s.teleport(x, y, d.yaw, lv)
+    _stand(s, 15 * 30)
+    assert car.door == 1.0 and car.level == lv

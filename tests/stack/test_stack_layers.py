@@ -108,9 +108,26 @@ def test_elevator_intentions_drive_the_localizers_level_change(campus, fakes):
     assert loc.level == 2.0, "the ride never ended on level 2"
 
 
-def _drive_synthetic_route(campus, start_node, goal):
+def _ride_heights(trace, rides: bool = True) -> np.ndarray:
+    """An altimeter's z (m, 3.5 m a level) along a synthetic trace: the cabin moves in the middle third
+    of each elevator dwell; with rides=False the robot stands the dwell out but the cabin never moves."""
+    z = np.full(trace.t.size, 3.5 * (trace.level[0] - 1.0))
+    begins = [k for k, kind, _ in trace.events if kind == "begin"]
+    ends = [(k, lv) for k, kind, lv in trace.events if kind == "end"]
+    for k0, (k1, to) in zip(begins, ends, strict=True):
+        z0 = z[k0]
+        a, b = k0 + (k1 - k0) // 3, k0 + 2 * (k1 - k0) // 3
+        z1 = 3.5 * (to - 1.0) if rides else z0
+        z[k0:a] = z0
+        z[a:b] = np.linspace(z0, z1, b - a)
+        z[b:] = z1
+    return z
+
+
+def _drive_synthetic_route(campus, start_node, goal, altimeter=None):
     """Odometry from a synthetic trace along the planned route, through the real Localizer, the
-    localization core and the planner core (tracker) in a loop; (last intention, localizer, levels seen)."""
+    localization core and the planner core (tracker) in a loop; (last intention, localizer, levels seen).
+    altimeter: None (odometry z unknown) or a function of the trace giving z per step."""
     loc_mod = pytest.importorskip("localization")
     from localization import synth
 
@@ -125,6 +142,7 @@ def _drive_synthetic_route(campus, start_node, goal):
     noise = synth.TraceNoise(fix_period_s=1e6, lateral_wander_m=0.0)
     trace = synth.simulate(core.route.polyline, noise, np.random.default_rng(1))
     x, y, yaw, out, levels = trace.x[0], trace.y[0], trace.yaw[0], None, set()
+    z = altimeter(trace) if altimeter is not None else np.full(trace.t.size, math.nan)
     for k in range(trace.t.size):
         if k:
             dx, dy, dyaw = trace.odom[k]
@@ -134,7 +152,7 @@ def _drive_synthetic_route(campus, start_node, goal):
                 yaw + dyaw,
             )
         t = t0 + float(trace.t[k])
-        lcore.on_odom(m.Odometry(t, k, x, y, yaw))
+        lcore.on_odom(m.Odometry(t, k, x, y, yaw, z=float(z[k])))
         out = core.on_pose(lcore.estimate(t))
         lcore.on_intention(out)
         levels.add(loc.estimate().level)
@@ -166,6 +184,28 @@ def test_a_goal_at_the_elevator_exit_is_reached(campus):
     assert Mode.TAKE_ELEVATOR.label in [mode for _, mode in core.mode_changes]
     assert out.arrived and out.replans == 0, out.reason
     assert loc.estimate().level == 2.0
+
+
+def test_with_an_altimeter_the_ride_ends_when_the_cabin_arrives(campus):
+    """Odometry with z: the height rising 3.5 m in the cabin is the ride; the estimate is on level 2
+    and the goal at the exit is reached."""
+    lobby = next(p for p in campus.places if p.name == "COM1 Lobby")
+    core, out, loc, _ = _drive_synthetic_route(campus, lobby.node, "COM1 Elevator Hall L2", _ride_heights)
+    assert out.arrived and out.replans == 0, out.reason
+    assert loc.estimate().level == 2.0
+
+
+def test_with_an_altimeter_a_cabin_that_never_moved_is_no_ride(campus):
+    """The robot stands its time in the cabin and walks out, but the height never changed (the doors did
+    not close): with an altimeter the estimate stays on level 1 and the tracker does not declare the
+    level-2 goal reached; without one (z unknown) the dwell is taken for the ride, the documented limit."""
+    lobby = next(p for p in campus.places if p.name == "COM1 Lobby")
+    core, out, loc, levels = _drive_synthetic_route(campus, lobby.node, "COM1 Elevator Hall L2",
+                                                    lambda tr: _ride_heights(tr, rides=False))
+    assert levels == {1.0} and loc.estimate().level == 1.0
+    assert not out.arrived and out.mode == Mode.TAKE_ELEVATOR
+    _, blind, blind_loc, _ = _drive_synthetic_route(campus, lobby.node, "COM1 Elevator Hall L2")
+    assert blind.arrived and blind_loc.estimate().level == 2.0
 
 
 def test_run_plans_stair_free_routes_for_the_sim_robot_only(campus):

@@ -44,6 +44,8 @@ def _equal(a, b):
         x, y = getattr(a, name), getattr(b, name)
         if isinstance(x, np.ndarray):
             np.testing.assert_array_equal(x, y)
+        elif isinstance(x, float) and math.isnan(x):
+            assert math.isnan(y), name
         elif isinstance(x, float):
             assert math.isclose(x, y, rel_tol=1e-9, abs_tol=1e-9), name
         else:
@@ -80,6 +82,20 @@ def test_wrong_type_and_bad_values_are_rejected():
         m.decode_attachment(b"123")
     with pytest.raises(m.MessageError, match=r"\(H, W, 3\) uint8"):
         m.Frame(0.0, 0, np.zeros((4, 4), dtype=np.uint8))
+
+
+def test_odometry_height_travels_and_unknown_stays_unknown():
+    """z rides in position.z; an unknown z (NaN) travels as variance -1 and comes back NaN, not 0."""
+    known = m.decode(m.Odometry, *_wire(m.Odometry(1.0, 1, 2.0, 3.0, 0.1, z=3.5)))
+    assert known.z == 3.5
+    ros = m.Odometry(1.0, 1, 2.0, 3.0, 0.1).to_ros()
+    assert ros.pose.pose.position.z == 0.0 and ros.pose.covariance[14] == -1.0
+    assert math.isnan(m.decode(m.Odometry, *_wire(m.Odometry(1.0, 1, 2.0, 3.0, 0.1))).z)
+
+
+def _wire(msg):
+    enc = m.encode(msg)
+    return enc.payload, enc.attachment
 
 
 def test_missing_attachment_gives_unknown_seq():
