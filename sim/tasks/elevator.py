@@ -34,6 +34,9 @@ class ElevatorTask(Task):
         "step_timeout_s": Param("float", 10.0, 2.0, 60.0, help="time allowed for steps a (after opening), b, d"),
         "hall_depth_m": Param("float", 6.0, 4.0, 20.0, help="hall depth in front of the door"),
         "start_distance_m": Param("range", [2.5, 3.5], 1.8, 8.0, help="robot centre to the door at the start"),
+        "start_lateral_m": Param("range", [-0.25, 0.25], -1.5, 1.5,
+                                 help="robot centre beside the door's axis at the start (an approach off centre)"),
+        "start_heading_rad": Param("range", [-0.1, 0.1], -1.0, 1.0, help="start heading off facing the door"),
         "turn_tolerance_deg": Param("float", 15.0, 2.0, 45.0, help="b) heading tolerance facing the door"),
     }
 
@@ -68,8 +71,8 @@ class ElevatorTask(Task):
         self.tracker.n_steps = 4
         self._done = False
         dist = self.sample("start_distance_m")
-        y0 = float(self.rng.uniform(-0.25, 0.25))
-        return world, (x0 + dist, y0, math.pi + float(self.rng.uniform(-0.1, 0.1)), 1.0)
+        y0 = float(self.sample("start_lateral_m"))
+        return world, (x0 + dist, y0, math.pi + float(self.sample("start_heading_rad")), 1.0)
 
     @property
     def car(self):

@@ -54,3 +54,26 @@ def test_overrides_and_seeds_reproduce():
     assert env.action_space.contains(np.array([1.2, -1.0], np.float32))
     assert not env.action_space.contains(np.array([1.5, 0.0], np.float32))
     assert env.observation_space["rgb"].shape == (64, 64, 3)
+
+
+def test_elevator_approach_starts_off_the_doors_axis():
+    """`elevator_approach` widens the start to 1 m beside the door's axis and 0.35 rad off facing it;
+    the default `elevator` keeps the paper-like 0.25 m / 0.1 rad."""
+    import math
+
+    from sim.env import make_env
+
+    def starts(scenario):
+        out = []
+        for seed in range(12):
+            env = make_env("elevator", scenario=scenario, seed=seed, render=False)
+            env.reset(seed=seed)
+            _, y, yaw, _ = env.session.pose()
+            out.append((abs(y), abs(math.remainder(yaw - math.pi, 2 * math.pi))))
+            env.close()
+        return out
+
+    wide, default = starts("elevator_approach"), starts(None)
+    assert max(y for y, _ in default) <= 0.25 and max(a for _, a in default) <= 0.1
+    assert max(y for y, _ in wide) > 0.5 and max(a for _, a in wide) > 0.2
+    assert max(y for y, _ in wide) <= 1.0 and max(a for _, a in wide) <= 0.35
