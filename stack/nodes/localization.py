@@ -12,7 +12,12 @@ the odometry says about height:
   target once the height has settled for `RIDE_SETTLE_S` (the cabin arrived).
   Without that change nothing moves the estimate off its level: leaving the
   leg (the controller walked out before the doors closed) cancels the change,
-  and the tracker keeps `take-elevator`, so the robot is sent back in.
+  and the tracker keeps `take-elevator`, so the robot is sent back in. A ride
+  nobody began (the robot stayed in the cabin and it rode on) is taken as one
+  too: the height settling `RIDE_DZ_M` or more away from where it rested, with
+  the estimate within `UNPLANNED_RIDE_M` of an elevator, moves the estimate to
+  the next level that elevator serves in that direction (one floor: the map
+  has no floor heights).
 - without one (z NaN, as on a Spot, whose leg odometry does not see the cabin
   move): leaving the leg ends the change on the level of the node the robot is
   at; so does walking out of the cabin (the estimate leaving `CABIN_RADIUS_M`
@@ -56,6 +61,8 @@ RIDE_DZ_M = 1.0
 """With an altimeter: a height change this large (towards the target level) is the ride."""
 RIDE_SETTLE_S = 1.0
 """With an altimeter: the ride ends once the height has changed by less than 5 cm for this long."""
+UNPLANNED_RIDE_M = 4.0
+"""With an altimeter: a height change outside a ride counts as one when an elevator is this close."""
 
 
 def odom_delta(prev: m.Odometry, cur: m.Odometry) -> tuple[float, float, float]:
@@ -84,6 +91,7 @@ class LocalizationCore:
         self._ride_dir = 0.0  # +1 up, -1 down: the sign of the target level minus the current one
         self._rode = False  # the height changed by RIDE_DZ_M towards the target since the ride began
         self._z_ref: tuple[float, float] | None = None  # (stamp, z) the height last moved from
+        self._z_rest: float | None = None  # the height outside rides and climbs (where the level was set)
 
     def on_odom(self, msg: m.Odometry) -> bool:
         prev, self._prev = self._prev, msg
@@ -98,7 +106,47 @@ class LocalizationCore:
             self._watch_height(self._z, msg.stamp)
         elif self._riding_from is not None:
             self._watch_ride(math.hypot(dx, dy), msg.stamp - prev.stamp)
+        elif self._z is not None and self._climb is None:
+            self._watch_unplanned(self._z, msg.stamp)
         return ok
+
+    def _watch_unplanned(self, z: float, stamp: float) -> None:
+        """Outside a ride: a height that settled RIDE_DZ_M away from its rest near an elevator is a ride."""
+        if self._z_rest is None:
+            self._z_rest = z
+            return
+        if self._z_ref is None or abs(z - self._z_ref[1]) > 0.05:
+            self._z_ref = (stamp, z)
+        dz = z - self._z_rest
+        if abs(dz) < RIDE_DZ_M or stamp - self._z_ref[0] < RIDE_SETTLE_S:
+            return
+        est = self.localizer.estimate()
+        target = self._next_level_served(float(est.x), float(est.y), float(est.level), dz)
+        self._z_rest, self._z_ref = z, None
+        if target is None:
+            log.warning("localization: the height changed %+.1f m away from any elevator: level kept", dz)
+            return
+        log.warning("localization: an elevator ride nobody began (height %+.1f m): now on level %s", dz, target)
+        self.localizer.begin_level_change(target)
+        self.localizer.end_level_change(target)
+
+    def _next_level_served(self, x: float, y: float, level: float, dz: float) -> float | None:
+        """The level next to `level` in the direction of dz that the elevator nearest (x, y) serves, if
+        one is within UNPLANNED_RIDE_M."""
+        elevators = getattr(self.map, "elevators", None) or ()
+        g = self.map.graph if self.map is not None else None
+        best, best_d = None, UNPLANNED_RIDE_M
+        for e in elevators:
+            node = e.nodes.get(level)
+            if g is None or node not in g.nodes:
+                continue
+            d = math.hypot(float(g.nodes[node]["x"]) - x, float(g.nodes[node]["y"]) - y)
+            if d <= best_d:
+                best, best_d = e, d
+        if best is None:
+            return None
+        served = [lv for lv in best.levels if (lv - level) * dz > 0]
+        return min(served, key=lambda lv: abs(lv - level)) if served else None
 
     def _watch_height(self, z: float, stamp: float) -> None:
         """With an altimeter: the ride happened once z moved RIDE_DZ_M towards the target; it is over once
@@ -116,6 +164,7 @@ class LocalizationCore:
     def _end_ride(self) -> None:
         self._riding_from, self._cabin, self._still_s = None, None, 0.0
         self._z0, self._rode, self._z_ref = None, False, None
+        self._z_rest = self._z
 
     def _cabin_near(self, x: float, y: float) -> tuple[float, float] | None:
         """The (x, y) of the elevator node within CABIN_RADIUS_M of (x, y), if any."""
@@ -210,11 +259,11 @@ class LocalizationCore:
             if (u, v) == (cu, cv) and not msg.replanned:
                 if self._near_flight_end(cu, cv):
                     self.localizer.end_level_change(target)
-                    self._climb = None
+                    self._climb, self._z_rest = None, self._z
                 return
             level = self._node_level(msg.last_node)  # left the flight first: where the tracker puts us
             self.localizer.end_level_change(level if level is not None and math.isfinite(level) else None)
-            self._climb = None
+            self._climb, self._z_rest = None, self._z
         if self._is_stairs(u, v):
             current = float(self.localizer.estimate().level)
             target = self._node_level(v)
