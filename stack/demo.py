@@ -359,6 +359,9 @@ def register(sub) -> None:
                         "draws) or random (one draw from --seed of the families the training tasks draw from)")
     p.add_argument("--no-record", dest="record", action="store_false", help="do not record the bag")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--runs", type=int, default=1, metavar="N",
+                   help="run N times, on seeds --seed .. --seed+N-1, each into OUT/seed-<seed>/, and write "
+                        "OUT/sweep.jsonl and OUT/sweep.md: how often the demo reaches the goal (default 1)")
     p.set_defaults(func=handler, realtime=False)
 
 
@@ -373,6 +376,16 @@ def handler(args) -> int:
     cfg = DemoConfig(start=args.start, goal=args.goal, checkpoint=args.checkpoint, timeout_s=args.timeout,
                      seed=args.seed, out=args.out, realtime=args.realtime, map_path=args.map_path, scene=scene,
                      record=args.record, textures=args.textures)
+    if args.runs < 1:
+        raise DemoError(f"--runs must be >= 1, got {args.runs}")
+    if args.runs > 1:
+        from stack.demo_sweep import format_sweep, run_sweep
+
+        with _sigint_event() as stop:
+            done = run_sweep(cfg, args.runs, stop=stop)
+        rows = [{"seed": s, **r.to_dict()} for s, r in done]
+        print(json.dumps(rows, indent=1) if args.json else format_sweep(cfg, done))
+        return 0 if done and all(r.reached for _, r in done) else 1
     with _sigint_event() as stop:
         result = run_demo(cfg, stop=stop)
     print(json.dumps(result.to_dict(), indent=1) if args.json else format_summary(result))

@@ -214,3 +214,22 @@ def test_an_arrival_on_the_wrong_floor_is_not_reached():
                    stopped_by="arrived", wall_s=30.0, stack_arrived=True, goal_error_m=0.5, goal_level_ok=False)
     assert "the stack believed it arrived, but the robot is on another level" in format_summary(r)
     assert r.shortfall() == "on another level"
+
+
+def test_demo_runs_sweeps_seeds_and_tabulates_them(tmp_path, monkeypatch):
+    """`decision-nav demo --runs 2`: two seeds, a folder each, one sweep.jsonl line per finished run and
+    a sweep.md with the count; the oracle reaches the goal on both."""
+    import stack.demo_sweep as sweep
+    from stack.demo import DemoConfig
+    from stack.demo_sweep import run_sweep
+
+    oracle = _oracle()
+    cfg = DemoConfig(out=str(tmp_path / "sweep"), timeout_s=150.0, seed=3, record=False)
+    real = sweep.run_demo
+    monkeypatch.setattr(sweep, "run_demo", lambda c, stop=None: real(c, policy=oracle, stop=stop))
+    done = run_sweep(cfg, 2, progress=False)
+    assert [s for s, _ in done] == [3, 4] and all(r.reached for _, r in done)
+    lines = [json.loads(x) for x in (tmp_path / "sweep" / "sweep.jsonl").read_text().splitlines()]
+    assert [d["seed"] for d in lines] == [3, 4] and all(d["reached"] for d in lines)
+    assert "reached in 2 of 2 runs" in (tmp_path / "sweep" / "sweep.md").read_text()
+    assert (tmp_path / "sweep" / "seed-4" / "map.png").is_file()

@@ -190,7 +190,7 @@ def test_with_an_altimeter_the_ride_ends_when_the_cabin_arrives(campus):
     """Odometry with z: the height rising 3.5 m in the cabin is the ride; the estimate is on level 2
     and the goal at the exit is reached."""
     lobby = next(p for p in campus.places if p.name == "COM1 Lobby")
-    core, out, loc, _ = _drive_synthetic_route(campus, lobby.node, "COM1 Elevator Hall L2", _ride_heights)
+    _, out, loc, _ = _drive_synthetic_route(campus, lobby.node, "COM1 Elevator Hall L2", _ride_heights)
     assert out.arrived and out.replans == 0, out.reason
     assert loc.estimate().level == 2.0
 
@@ -200,7 +200,7 @@ def test_with_an_altimeter_a_cabin_that_never_moved_is_no_ride(campus):
     not close): with an altimeter the estimate stays on level 1 and the tracker does not declare the
     level-2 goal reached; without one (z unknown) the dwell is taken for the ride, the documented limit."""
     lobby = next(p for p in campus.places if p.name == "COM1 Lobby")
-    core, out, loc, levels = _drive_synthetic_route(campus, lobby.node, "COM1 Elevator Hall L2",
+    _, out, loc, levels = _drive_synthetic_route(campus, lobby.node, "COM1 Elevator Hall L2",
                                                     lambda tr: _ride_heights(tr, rides=False))
     assert levels == {1.0} and loc.estimate().level == 1.0
     assert not out.arrived and out.mode == Mode.TAKE_ELEVATOR
