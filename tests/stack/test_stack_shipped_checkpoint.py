@@ -5,7 +5,8 @@ and campus/) that the shipped checkpoint completed there; the runtime is the one
 ("auto"). The elevator, which it completed in 9 of 20 trials (SR 45 %), runs as the evaluation did
 (runtime torch) and is marked slow: a task it fails more often than not is not a robust CI check (a
 closed-loop trial can drift apart on another CPU's float rounding). Pedestrian and blindspot (SR 0)
-have no trial here: see the README's analysis.
+have no trial here: see the README's analysis. The demo (`decision-nav demo`, 6 of 20 seeds reached in
+results/demo-sweep/) runs on the seeds it reached there, also marked slow (about 40 s a run).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ ROOT = Path(__file__).resolve().parents[2]
 # first success passes: a closed-loop trial can drift apart on another CPU's float rounding).
 SOLVED = {"loop": (10000, 10001, 10002), "campus": (20000, 20003, 20004)}
 RARE = {"elevator": 10009}  # one of its 9 completed trials of 20
+DEMO_SEEDS = (3, 4, 5)  # demo seeds it reached the goal on in results/demo-sweep/ (tried in order)
 
 
 def test_the_seeds_are_successes_of_the_committed_evaluation():
@@ -55,3 +57,26 @@ def test_shipped_checkpoint_repeats_its_rare_successes(task):
     agent = _PolicyAgent(Policy.load(shipped_checkpoint(), runtime="torch"))
     trial = run_trial(agent, task, RARE[task], model="decision", record_path=False)
     assert trial.steps_done == trial.n_steps, (trial.steps_done, trial.n_steps, trial.events)
+
+
+def test_the_demo_seeds_reached_the_goal_in_the_committed_sweep():
+    import json
+
+    rows = [json.loads(x) for x in (ROOT / "results" / "demo-sweep" / "sweep.jsonl").read_text().splitlines()]
+    reached = {d["seed"] for d in rows if d["reached"]}
+    assert set(DEMO_SEEDS) <= reached
+
+
+@pytest.mark.slow
+def test_shipped_checkpoint_reaches_the_demo_goal(tmp_path):
+    """The main job with the shipped checkpoint: the goal one floor up, reached (the truth on its level)."""
+    from stack.demo import DemoConfig, run_demo
+
+    tried = []
+    for seed in DEMO_SEEDS:
+        r = run_demo(DemoConfig(out=str(tmp_path / f"s{seed}"), timeout_s=240.0, seed=seed, record=False))
+        if r.reached:
+            assert r.elevator_rides >= 1 and r.goal_level_ok
+            return
+        tried.append((seed, r.stopped_by, r.elevator_rides, r.goal_error_m))
+    pytest.fail(f"the shipped checkpoint reached the demo goal on none of its seeds: {tried}")
