@@ -130,6 +130,8 @@ class DemoResult:
     """True horizontal distance to the goal at the end (None without a true pose)."""
     goal_level_ok: bool | None = None
     """Whether the true level at the end is the goal's."""
+    collision_events: list[dict] = field(default_factory=list)
+    """Each collision's start: {"t_s", "with"} ("wall", or the object's name)."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -259,6 +261,7 @@ def run_demo(cfg: DemoConfig, policy: Any = None, stop: threading.Event | None =
         wall_s=round(time.monotonic() - wall0, 1), elevator_rides=_rides(trace),
         recorded_messages=recorder.count if recorder is not None else 0,
         scene={"clutter": len(su.scene.clutter()), "pedestrians": len(su.scene.walkers)},
+        collision_events=[{"t_s": round(t, 2), "with": name} for t, name in trace.collisions],
     )
     for _, reason in trace.interventions:
         key = reason.split(" (")[0] or "stopped"
@@ -299,7 +302,8 @@ def format_summary(r: DemoResult) -> str:
         f"  time:          {r.time_s:.1f} s {'simulated' if r.mode == 'fast' else 'in real time'} ({r.wall_s:.1f} s wall)",
         f"  distance:      {r.distance_m:.1f} m driven (route {r.route_length_m:.1f} m), "
         f"{r.elevator_rides} level change(s)",
-        f"  collisions:    {r.collisions}",
+        f"  collisions:    {r.collisions}"
+        + (f" ({_collision_list(r.collision_events)})" if r.collision_events else ""),
         f"  interventions: {r.interventions}"
         + (f" ({', '.join(f'{k}: {v}' for k, v in r.intervention_reasons.items())})" if r.interventions else ""),
         f"  scene:         {r.scene.get('clutter', 0)} clutter object(s), {r.scene.get('pedestrians', 0)} pedestrian(s)",
@@ -308,6 +312,10 @@ def format_summary(r: DemoResult) -> str:
         "  wrote:         " + ", ".join(r.out_files),
     ]
     return "\n".join(lines)
+
+
+def _collision_list(events: list[dict]) -> str:
+    return ", ".join(f"{c['with']}@{c['t_s']:.1f}s" for c in events)
 
 
 def _truth_note(r: DemoResult) -> str:

@@ -48,7 +48,7 @@ def test_demo_route_reaches_the_goal_with_turns_elevator_and_pedestrian(tmp_path
     assert result.elevator_rides == 1
     assert result.stack_arrived and result.goal_level_ok and result.goal_error_m <= 2.5, d  # estimate error + arrive radius
     assert result.scene["pedestrians"] >= 1 and result.scene["clutter"] >= 2
-    assert result.collisions == 0
+    assert result.collisions == 0 and result.collision_events == []
     assert 0.9 * result.route_length_m < result.distance_m < 1.3 * result.route_length_m
     assert result.time_s < 150.0
     out = tmp_path / "demo"
@@ -82,6 +82,7 @@ def test_demo_cli_with_an_untrained_checkpoint_writes_summary_and_pictures(tmp_p
                 "out_files"):
         assert key in summary
     assert summary["intentions"][0]["mode"] == "go-forward"
+    assert len(summary["collision_events"]) == summary["collisions"]
     assert 3.9 < summary["time_s"] < 4.3
     assert summary["controller"].startswith("checkpoint")
     for name in ("map.png", "frames.png", "summary.json"):
@@ -233,3 +234,12 @@ def test_demo_runs_sweeps_seeds_and_tabulates_them(tmp_path, monkeypatch):
     assert [d["seed"] for d in lines] == [3, 4] and all(d["reached"] for d in lines)
     assert "reached in 2 of 2 runs" in (tmp_path / "sweep" / "sweep.md").read_text()
     assert (tmp_path / "sweep" / "seed-4" / "map.png").is_file()
+
+
+def test_the_summary_names_what_each_collision_hit():
+    from stack.demo import DemoResult, format_summary
+
+    r = DemoResult(reached=False, time_s=10.0, distance_m=5.0, collisions=2, interventions=0, intentions=[],
+                   route_length_m=50.0, start="A", goal="B", mode="fast", controller="c", stopped_by="timeout",
+                   wall_s=1.0, collision_events=[{"t_s": 3.5, "with": "wall"}, {"t_s": 7.25, "with": "clutter_2"}])
+    assert "collisions:    2 (wall@3.5s, clutter_2@7.2s)" in format_summary(r)
