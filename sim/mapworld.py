@@ -113,14 +113,13 @@ class AutoElevators:
         self.curtain_m = curtain_m
         self.clear_s = clear_s
         self.targets: dict[str, float] = {}
-        self._open_since: dict[str, float] = {}
-        self._occupied_at: dict[str, float] = {}
+        self._close_at: dict[str, float] = {}  # open cars: when their doors may close
+        self._curtains = {name: car.desc.doorway().buffer(curtain_m) for name, car in session.cars.items()}
 
     def update(self) -> None:
         s = self.session
         x, y, yaw, level = s.pose()
-        spot = s.config.spot
-        foot = footprint(x, y, yaw, spot.length_m, spot.width_m)
+        foot = None  # the robot's footprint, made once an open car needs it
         for name, car in s.cars.items():
             e = car.desc
             hall = e.to_world(e.inner_m / 2 + e.wall_m + 1.2, 0.0)
@@ -131,19 +130,20 @@ class AutoElevators:
             if near and car.level != level and car.door == 0.0:
                 car.go_to(level)
                 continue
-            if (near or inside) and car.level == level and car.door_target == 0.0 and name not in self._open_since:
+            if (near or inside) and car.level == level and car.door_target == 0.0 and name not in self._close_at:
                 car.open()
-                self._open_since[name] = s.time_s
-            if name not in self._open_since:
+                self._close_at[name] = s.time_s + self.hold_s
+            if name not in self._close_at:
                 continue
-            if car.level == level and e.doorway().buffer(self.curtain_m).intersects(foot):
-                self._occupied_at[name] = s.time_s  # the light curtain is broken
-                continue
-            clear_since = self._occupied_at.get(name, -math.inf)
-            if s.time_s - self._open_since[name] > self.hold_s and s.time_s - clear_since > self.clear_s:
+            if car.level == level:
+                if foot is None:
+                    foot = footprint(x, y, yaw, s.config.spot.length_m, s.config.spot.width_m)
+                if self._curtains[name].intersects(foot):  # the light curtain is broken
+                    self._close_at[name] = max(self._close_at[name], s.time_s + self.clear_s)
+                    continue
+            if s.time_s > self._close_at[name]:
                 car.close()
-                del self._open_since[name]
-                self._occupied_at.pop(name, None)
+                del self._close_at[name]
                 if inside:
                     i = e.levels.index(car.level)
                     car.go_to(self.targets.get(name, e.levels[(i + 1) % len(e.levels)]))

@@ -17,8 +17,9 @@ It stops on arrival, after `timeout_s`, or on SIGINT (the robot is stopped first
 and writes into `out`. The stack's arrival is its own belief (the planner on the localization
 estimate); the summary's `reached` also asks the simulator's truth: the robot on the goal's level
 within `GOAL_TOLERANCE_M` of it (a robot that left the elevator cabin before the ride, while the
-estimate took the ride, "arrives" on the wrong floor). Files in `out`: `summary.json`, `map.png` (route, true path, localization estimate,
-clutter, pedestrian), `frames.png` (camera strip with the intention) and `bag/` (the recording).
+estimate took the ride, "arrives" on the wrong floor). Files in `out`: `summary.json`, `map.png`
+(route, true path, localization estimate, clutter, pedestrian), `frames.png` (camera strip with the
+intention) and `bag/` (the recording).
 """
 
 from __future__ import annotations

@@ -212,9 +212,8 @@ class Odometry:
     @classmethod
     def from_ros(cls, msg, seq: int) -> Odometry:
         p = msg.pose.pose
-        cov = msg.pose.covariance
-        z_var = float(cov[14]) if len(cov) == 36 else -1.0
-        z = _finite("z", p.position.z) if z_var >= 0 else math.nan  # a NaN variance is unknown too
+        z_var = float(msg.pose.covariance[14])  # -1 (or NaN): not measured
+        z = _finite("z", p.position.z) if z_var >= 0 else math.nan
         return cls(
             _stamp(msg.header), seq, _finite("x", p.position.x), _finite("y", p.position.y),
             _finite("yaw", _quat_to_yaw(p.orientation)), _finite("velocity", msg.twist.twist.linear.x),

@@ -55,13 +55,11 @@ def as_odometry(odo: Any) -> tuple[float, float, float, float, float, float] | N
     if isinstance(odo, (tuple, list, np.ndarray)):
         vals = [float(v) for v in odo][:6]
     else:
-        vals = [float(getattr(odo, k, 0.0)) for k in ("x", "y", "yaw", "velocity", "yaw_rate")]
-        vals.append(float(getattr(odo, "z", math.nan)))
+        vals = [float(getattr(odo, k, d)) for k, d in zip(("x", "y", "yaw", "velocity", "yaw_rate", "z"),
+                                                           (0.0,) * 5 + (math.nan,), strict=True)]
     if len(vals) < 3:
         return None
-    vals += [0.0] * (5 - len(vals))
-    if len(vals) < 6:
-        vals.append(math.nan)
+    vals += [0.0, 0.0, math.nan][len(vals) - 3:]  # pad: velocity and yaw rate 0, z unknown
     return tuple(vals)  # type: ignore[return-value]
 
 

@@ -26,8 +26,8 @@ the odometry says about height:
   once the estimate is on the target level, so a goal right at the exit is
   otherwise never reached. A robot that stood that long in an open cabin and
   walked out without riding is then placed one floor off.
- Stairs get the same (the planner emits
-`go-forward` on them): an intention whose `edge` is a map edge of kind "stairs"
+
+Stairs get the same (the planner emits `go-forward` on them): an intention whose `edge` is a map edge of kind "stairs"
 begins a level change to the level of its far node, and the climb ends on that
 level once the estimate is within `STAIRS_END_M` of the far node along the
 flight (the tracker keeps a climbing robot on the stairs edge until then: the
@@ -110,15 +110,19 @@ class LocalizationCore:
             self._watch_unplanned(self._z, msg.stamp)
         return ok
 
+    def _settled(self, z: float, stamp: float) -> bool:
+        """Whether the height has stayed within 5 cm for RIDE_SETTLE_S (tracked in `_z_ref`)."""
+        if self._z_ref is None or abs(z - self._z_ref[1]) > 0.05:
+            self._z_ref = (stamp, z)
+        return stamp - self._z_ref[0] >= RIDE_SETTLE_S
+
     def _watch_unplanned(self, z: float, stamp: float) -> None:
         """Outside a ride: a height that settled RIDE_DZ_M away from its rest near an elevator is a ride."""
         if self._z_rest is None:
             self._z_rest = z
             return
-        if self._z_ref is None or abs(z - self._z_ref[1]) > 0.05:
-            self._z_ref = (stamp, z)
         dz = z - self._z_rest
-        if abs(dz) < RIDE_DZ_M or stamp - self._z_ref[0] < RIDE_SETTLE_S:
+        if not self._settled(z, stamp) or abs(dz) < RIDE_DZ_M:
             return
         est = self.localizer.estimate()
         target = self._next_level_served(float(est.x), float(est.y), float(est.level), dz)
@@ -151,17 +155,17 @@ class LocalizationCore:
     def _watch_height(self, z: float, stamp: float) -> None:
         """With an altimeter: the ride happened once z moved RIDE_DZ_M towards the target; it is over once
         z has settled for RIDE_SETTLE_S."""
-        if self._z_ref is None or abs(z - self._z_ref[1]) > 0.05:
-            self._z_ref = (stamp, z)
+        settled = self._settled(z, stamp)
         if not self._rode and (z - self._z0) * self._ride_dir >= RIDE_DZ_M:
             self._rode = True
             log.info("localization: the height changed %.1f m: riding", z - self._z0)
-        if self._rode and stamp - self._z_ref[0] >= RIDE_SETTLE_S:
+        if self._rode and settled:
             log.info("localization: the cabin arrived (height %+.1f m): the ride is over", z - self._z0)
             self.localizer.end_level_change(None)
-            self._end_ride()
+            self._reset_ride()
 
-    def _end_ride(self) -> None:
+    def _reset_ride(self) -> None:
+        """No ride in progress; the height now is where the robot rests."""
         self._riding_from, self._cabin, self._still_s = None, None, 0.0
         self._z0, self._rode, self._z_ref = None, False, None
         self._z_rest = self._z
@@ -182,7 +186,7 @@ class LocalizationCore:
             if math.hypot(est.x - self._cabin[0], est.y - self._cabin[1]) > CABIN_RADIUS_M:
                 log.info("localization: walked out of the elevator: the ride is over")
                 self.localizer.end_level_change(None)
-                self._end_ride()
+                self._reset_ride()
             return
         cabin = self._cabin_near(float(est.x), float(est.y))
         if cabin is None or dt <= 0 or moved_m / dt >= STILL_MPS:
@@ -281,7 +285,7 @@ class LocalizationCore:
             target = self._ride_target(msg.next_node, current)
             if target is not None and math.isfinite(target) and target != current:
                 self.localizer.begin_level_change(target)
-                self._end_ride()
+                self._reset_ride()
                 self._riding_from, self._z0 = current, self._z
                 self._ride_dir = 1.0 if target > current else -1.0
         elif before == Mode.TAKE_ELEVATOR and mode != Mode.TAKE_ELEVATOR and self._riding_from is not None:
@@ -289,13 +293,13 @@ class LocalizationCore:
                 log.warning("localization: take-elevator ended without a ride (height unchanged): "
                             "staying on level %s", self._riding_from)
                 self.localizer.end_level_change(self._riding_from)
-                self._end_ride()
+                self._reset_ride()
                 return
             level = self._node_level(msg.last_node)
             if level == self._riding_from and not msg.replanned:
                 level = None  # the tracker still places us before the ride (it follows our estimate): the target
             self.localizer.end_level_change(level if level is not None and math.isfinite(level) else None)
-            self._end_ride()
+            self._reset_ride()
 
     def estimate(self, stamp: float) -> m.PoseEstimate:
         est = self.localizer.estimate()
