@@ -1,6 +1,8 @@
 """The sequence dataset over recorded episodes (the simulator's format, docs/sim.md).
 
-Frames are read once, resized to the model input and held as uint8 in memory. Sequences
+Frames are read once, resized to the model input and cached beside each episode as uint8; the
+caches are memory-mapped (`EpisodeFrames`), so DDP processes on one machine share one copy in
+the page cache instead of holding one each. Sequences
 take every `stride`-th frame (every phase of the stride gives its own sequences), are split
 at mode changes and cut into windows of `seq_len` frames (times `elevator_factor` for
 take-elevator); runs shorter than a window become one shorter, padded sequence when they
@@ -129,11 +131,48 @@ class Sequences:
         return len(self.length)
 
 
+class EpisodeFrames:
+    """The frames of many episodes as one (N, S, S, 3) uint8 array without concatenating them.
+
+    Each part is an episode's array (a read-only memory map of its resize cache, or an in-memory
+    array where no cache could be written); indexing with an int array of global frame indices of
+    any shape gathers (*idx.shape, S, S, 3) from the parts.
+    """
+
+    def __init__(self, parts: list[np.ndarray]) -> None:
+        if not parts:
+            raise DatasetError("EpisodeFrames needs at least one episode")
+        tail = parts[0].shape[1:]
+        for a in parts:
+            if a.ndim != 4 or a.shape[1:] != tail or a.dtype != np.uint8:
+                raise DatasetError(f"episode frames must all be (T, {', '.join(map(str, tail))}) uint8, got "
+                                   f"{a.shape} {a.dtype}")
+        self._parts = parts
+        self._starts = np.cumsum([0] + [len(a) for a in parts])
+        self.shape = (int(self._starts[-1]), *tail)
+        self.dtype = np.dtype(np.uint8)
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __getitem__(self, idx) -> np.ndarray:
+        flat = np.asarray(idx, np.int64).reshape(-1)
+        if flat.size and (flat.min() < 0 or flat.max() >= len(self)):
+            raise IndexError(f"frame index out of range 0..{len(self) - 1}")
+        out = np.empty((flat.size, *self.shape[1:]), np.uint8)
+        ep = np.searchsorted(self._starts, flat, side="right") - 1
+        for e in np.unique(ep):
+            sel = ep == e
+            out[sel] = self._parts[e][flat[sel] - self._starts[e]]
+        return out.reshape(*np.shape(idx), *self.shape[1:])
+
+
 @dataclass
 class FrameStore:
-    """All frames of a split in memory: frames (N, S, S, 3) uint8, actions (N, 2) float32, modes (N,) int64."""
+    """All frames of a split: frames (N, S, S, 3) uint8 (an array or EpisodeFrames), actions (N, 2)
+    float32, modes (N,) int64."""
 
-    frames: np.ndarray
+    frames: np.ndarray | EpisodeFrames
     actions: np.ndarray
     modes: np.ndarray
     sequences: Sequences
@@ -340,7 +379,7 @@ def _resized(path: Path, frames: np.ndarray, size: int) -> np.ndarray:
         try:
             cached = np.load(cache, mmap_mode="r")
             if cached.shape == (len(frames), size, size, 3) and cached.dtype == np.uint8:
-                return np.ascontiguousarray(cached)
+                return cached
         except (OSError, ValueError):
             pass
     out = resize_uint8(frames, size)
@@ -349,13 +388,14 @@ def _resized(path: Path, frames: np.ndarray, size: int) -> np.ndarray:
         with open(tmp, "wb") as f:
             np.save(f, out)
         os.replace(tmp, cache)
+        return np.load(cache, mmap_mode="r")
     except OSError as err:
         log.debug("no frame cache for %s: %s", path, err)
     return out
 
 
 def _store(eps: list[tuple[str, np.ndarray, np.ndarray, np.ndarray, str]], cfg: DatasetConfig) -> FrameStore:
-    frames = np.concatenate([e[1] for e in eps])
+    frames = EpisodeFrames([e[1] for e in eps])
     modes = np.concatenate([e[2] for e in eps])
     actions = np.concatenate([e[3] for e in eps])
     offsets, s = [], 0

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from controller import build_model
-from controller.dataset import DatasetConfig, FrameStore, build_sequences, load_split
+from controller.dataset import DatasetConfig, EpisodeFrames, FrameStore, build_sequences, load_split
 from controller.errors import CheckpointError, ConfigError, DatasetError
 from controller.sampler import assemble, epoch_batches, global_batch_lengths, run_report, run_warnings, sequence_weights
 from controller.tbptt import tbptt_batch
@@ -75,6 +75,22 @@ def test_sequences_split_at_mode_changes_and_elevator_is_tripled(make_dataset, t
     assert set(seqs.length[seqs.mode == Mode.GO_FORWARD].tolist()) == {6}
     assert len(fwd) == 2 * 2 * 2  # 2 episodes x 2 stride phases x 2 windows (the last aligned to the end)
     assert cfg.window(Mode.TAKE_ELEVATOR) == (12, 4, 8)
+
+
+def test_episode_frames_gather_like_one_array_from_memory_mapped_caches(make_dataset, tmp_path):
+    data = make_dataset(tmp_path / "d", episodes=3, frames=40)
+    cfg = DatasetConfig(seq_len=6, k1=2, k2=4, min_seq_len=3, val_fraction=0)
+    store, _, _ = load_split(data, build_model("decision", **TINY).config, cfg)
+    parts = store.frames._parts
+    assert len(parts) == 3 and all(isinstance(a, np.memmap) for a in parts)  # shared through the page cache
+    whole = np.concatenate(parts)
+    assert store.frames.shape == whole.shape and len(store.frames) == len(whole)
+    idx = np.array([[0, 39, 40, 41], [119, 80, 1, 79]])  # across episode boundaries, any order
+    np.testing.assert_array_equal(store.frames[idx], whole[idx])
+    with pytest.raises(IndexError, match="out of range"):
+        store.frames[np.array([len(whole)])]
+    with pytest.raises(DatasetError, match="uint8"):
+        EpisodeFrames([np.zeros((2, 4, 4, 3), np.uint8), np.zeros((2, 4, 4, 3), np.float32)])
 
 
 def test_run_report_counts_turn_runs_cut_into_windows_and_warns(make_dataset, tmp_path):
