@@ -380,17 +380,22 @@ def _resized(path: Path, frames: np.ndarray, size: int) -> np.ndarray:
             cached = np.load(cache, mmap_mode="r")
             if cached.shape == (len(frames), size, size, 3) and cached.dtype == np.uint8:
                 return cached
-        except (OSError, ValueError):
+        except (OSError, ValueError, EOFError):
             pass
     out = resize_uint8(frames, size)
     try:
-        tmp = cache.with_name(cache.name + ".tmp")
+        # one temporary file per process: DDP ranks reading a new dataset write the same caches
+        tmp = cache.with_name(f"{cache.name}.{os.getpid()}.tmp")
         with open(tmp, "wb") as f:
             np.save(f, out)
         os.replace(tmp, cache)
-        return np.load(cache, mmap_mode="r")
-    except OSError as err:
+        mapped = np.load(cache, mmap_mode="r")
+        if mapped.shape == out.shape:
+            return mapped
+    except (OSError, ValueError) as err:
         log.debug("no frame cache for %s: %s", path, err)
+    except EOFError as err:  # another process replaced the cache mid-read
+        log.debug("frame cache of %s changed while read: %s", path, err)
     return out
 
 
