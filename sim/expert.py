@@ -24,6 +24,12 @@ class ExpertConfig:
     turn_mps: float = 0.45  # near junctions
     lookahead_m: float = 1.2
     heading_gain: float = 2.0
+    # where the swerve around a basket ramps in: the pursuit target's distance before the basket at
+    # which the offset starts, and where it is full (the robot itself is lookahead_m further back).
+    # Until 2026-12-17 3.6 and 1.6: the swerve began 4.8 m out, where a 26 cm basket is 2-3 px wide
+    # in the controller's 64 x 64 input, so the cue of the demonstrated swerve was barely visible.
+    swerve_start_m: float = 2.0
+    swerve_full_m: float = 0.6
     noise_rate_per_s: float = 0.0  # expected perturbation bursts per second (0: none)
     noise_duration_s: tuple[float, float] = (0.4, 1.2)
     noise_yaw_rate: float = 0.6  # rad/s, std of a burst's yaw-rate offset
@@ -37,6 +43,11 @@ class ExpertConfig:
                 raise SimError(f"expert.{name} = {v!r}: must be > 0")
         if self.noise_rate_per_s < 0:
             raise SimError(f"expert.noise_rate_per_s = {self.noise_rate_per_s!r}: must be >= 0")
+        if not 0 < self.swerve_full_m < self.swerve_start_m:
+            raise SimError(
+                f"expert.swerve_start_m = {self.swerve_start_m!r}, swerve_full_m = {self.swerve_full_m!r}: "
+                "need 0 < swerve_full_m < swerve_start_m"
+            )
         lo, hi = self.noise_duration_s
         if not 0 < lo <= hi:
             raise SimError(f"expert.noise_duration_s = {self.noise_duration_s!r}: need 0 < lo <= hi")
@@ -145,12 +156,12 @@ class RouteExpert(Expert):
         if seg < len(task.dirs) - 1 and target_s > task.lens[seg]:
             extra = target_s - task.lens[seg]
             d = task.dirs[seg + 1]
-            p = task.pts[seg + 1] + d * extra + _normal(d) * self._lateral(task, seg + 1, extra, w)
+            p = task.pts[seg + 1] + d * extra + _normal(d) * self._lateral(task, seg + 1, extra, w, self.config)
         else:
             p = (
                 task.pts[seg]
                 + task.dirs[seg] * target_s
-                + _normal(task.dirs[seg]) * self._lateral(task, seg, target_s, w)
+                + _normal(task.dirs[seg]) * self._lateral(task, seg, target_s, w, self.config)
             )
         near_turn = k < len(task.dirs) - 1 and task.lens[k] - along < 2.5
         just_turned = k > 0 and along < w / 2 + 0.8
@@ -160,7 +171,7 @@ class RouteExpert(Expert):
         return self.pursue(pose, p, v)
 
     @staticmethod
-    def _lateral(task, k: int, s: float, width: float) -> float:
+    def _lateral(task, k: int, s: float, width: float, cfg: ExpertConfig) -> float:
         """The lateral offset of the expert's line at along-position s of segment k (swerves around baskets)."""
         best, weight = 0.0, 0.0
         clear = 0.13 + 0.25 + 0.32
@@ -173,10 +184,10 @@ class RouteExpert(Expert):
                 o = b.lateral + clear if b.lateral >= 0 else b.lateral - clear
             o = float(np.clip(o, -limit, limit))
             d = s - b.along
-            if -1.6 <= d <= 1.2:
+            if -cfg.swerve_full_m <= d <= 1.2:
                 wgt = 1.0
-            elif -3.6 < d < -1.6:
-                wgt = (d + 3.6) / 2.0
+            elif -cfg.swerve_start_m < d < -cfg.swerve_full_m:
+                wgt = (d + cfg.swerve_start_m) / (cfg.swerve_start_m - cfg.swerve_full_m)
             elif 1.2 < d < 2.8:
                 wgt = (2.8 - d) / 1.6
             else:
