@@ -1,0 +1,20 @@
+# Step 8 (session of 2026-12-17, third): after step 7 (decision-step7.yaml) blindspot was still at
+# SR 0 / CR 2 % (10 trials): the model did not swerve at all, also where the basket filled the view.
+# The route expert began its swerve 4.8 m before a basket, where the basket is 2-3 px wide in the
+# 64 x 64 input (night: barely there), so the demonstrated swerves had almost no visible cause. The
+# expert now swerves from 3.2 m (sim.expert.ExpertConfig.swerve_start_m; 4.6 px). This step
+# fine-tunes step 7's best checkpoint (its epoch 1) on step 5's data without the blindspot and
+# corridor episodes of the old swerve, plus step 7's pedestrian episodes and blindspot and corridor
+# re-recorded with the new swerve (runs/collect8.sh's commands, in results/decision-step7/README.md).
+# Settings as step 7. Run:
+#   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
+#     --data runs/repro-small/data/all-step8 --config configs/train/decision-step8.yaml \
+#     --init runs/decision-step7/best --out runs/decision-step8
+train:
+  epochs: 2
+  batch_size: 36
+  base_lr: 1.28e-7
+  lr_milestones: [0.5]
+  seed: 8
+  threads: 1
+  dataset: {sequences_per_epoch: 360, task_weights: {campus: 2.0, blindspot: 6.0, pedestrian: 4.0}, seq_len: 95, k2: 25}
