@@ -1,12 +1,13 @@
 """The shipped `decision` checkpoint drives seeded trials of the tasks it solves, as the README reports.
 
-The seeds are trial seeds of the committed evaluation (results/decision-fullworld/step5/trials.jsonl.gz
-and campus/) that the shipped checkpoint completed there; the runtime is the one `decision-nav demo` uses
-("auto"). The elevator, which it completed in 9 of 20 trials (SR 45 %), runs as the evaluation did
-(runtime torch) and is marked slow: a task it fails more often than not is not a robust CI check (a
-closed-loop trial can drift apart on another CPU's float rounding). Pedestrian and blindspot (SR 0)
-have no trial here: see the README's analysis. The demo (`decision-nav demo`, 6 of 20 seeds reached in
-results/demo-sweep/) runs on the seeds it reached there, also marked slow (about 40 s a run).
+The seeds are trial seeds of the committed evaluation (results/decision-step7/step8/default/
+and campus/: step 8, the shipped checkpoint) that it completed there; the runtime is the one
+`decision-nav demo` uses ("auto"). The elevator (6 of 20 trials, SR 30 %) and pedestrian (2 of 20,
+SR 10 %) run as the evaluation did (runtime torch) and are marked slow: a task it fails more often
+than not is not a robust CI check (a closed-loop trial can drift apart on another CPU's float
+rounding). Blindspot (SR 0) has no trial here: see the README's analysis. The demo (`decision-nav
+demo`, reached in results/demo-sweep/) runs on seeds it reached there, also marked slow (about 40 s
+a run).
 """
 
 from __future__ import annotations
@@ -24,13 +25,13 @@ ROOT = Path(__file__).resolve().parents[2]
 # task -> trial seeds the shipped checkpoint completed in the committed evaluation (tried in order; the
 # first success passes: a closed-loop trial can drift apart on another CPU's float rounding).
 SOLVED = {"loop": (10000, 10001, 10002), "campus": (20000, 20003, 20004)}
-RARE = {"elevator": 10009}  # one of its 9 completed trials of 20
-DEMO_SEEDS = (3, 4, 5)  # demo seeds it reached the goal on in results/demo-sweep/ (tried in order)
+RARE = {"elevator": 10002, "pedestrian": 10002}  # one of its completed trials of 20 (6 and 2)
+DEMO_SEEDS = (2, 3, 4)  # demo seeds it reached the goal on in results/demo-sweep/ (tried in order)
 
 
 def test_the_seeds_are_successes_of_the_committed_evaluation():
-    evaluated = ROOT / "results" / "decision-fullworld" / "step5"
-    rows = load_trials(evaluated) + load_trials(evaluated / "campus")
+    evaluated = ROOT / "results" / "decision-step7" / "step8"
+    rows = load_trials(evaluated / "default") + load_trials(evaluated / "campus")
     ok = {(r["task"], r["seed"]) for r in rows
           if r["model"] == "decision" and r["condition"] == "default" and r["steps_done"] == r["n_steps"]}
     assert {(t, s) for t, seeds in SOLVED.items() for s in seeds} <= ok
