@@ -150,7 +150,6 @@ class EpisodeFrames:
         self._parts = parts
         self._starts = np.cumsum([0] + [len(a) for a in parts])
         self.shape = (int(self._starts[-1]), *tail)
-        self.dtype = np.dtype(np.uint8)
 
     def __len__(self) -> int:
         return self.shape[0]
@@ -334,6 +333,16 @@ def load_split(
     return train, stores["val"], meta
 
 
+def _npz_header(z: Any, name: str) -> tuple[tuple[int, ...], np.dtype]:
+    """(shape, dtype) of array `name` of an open .npz, read from its .npy header (nothing decompressed
+    beyond it)."""
+    with z.zip.open(f"{name}.npy") as f:
+        version = np.lib.format.read_magic(f)
+        read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+        shape, _, dtype = read(f)
+    return tuple(shape), np.dtype(dtype)
+
+
 def _read_episode(
     root: Path, entry: dict[str, Any], size: list[int] | None, model_cfg: ModelConfig
 ) -> tuple[str, np.ndarray, np.ndarray, np.ndarray, str]:
@@ -344,18 +353,16 @@ def _read_episode(
         missing = [k for k in ("frames", "modes", "actions") if k not in z]
         if missing:
             raise DatasetError(f"{path}: missing arrays {missing}")
-        frames, modes, actions = z["frames"], z["modes"], z["actions"]
-    t = len(frames)
-    if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
-        raise DatasetError(f"{path}: frames must be (T, H, W, 3) uint8, got {frames.shape} {frames.dtype}")
-    if size and list(frames.shape[1:3]) != list(size):
+        shape, dtype = _npz_header(z, "frames")  # the frames are decoded only if the cache needs them
+        modes, actions = z["modes"], z["actions"]
+    t = shape[0] if shape else 0
+    if len(shape) != 4 or shape[-1] != 3 or dtype != np.uint8:
+        raise DatasetError(f"{path}: frames must be (T, H, W, 3) uint8, got {shape} {dtype}")
+    if size and list(shape[1:3]) != list(size):
+        raise DatasetError(f"{path}: frames are {shape[1]}x{shape[2]} but dataset.json says image_size {size}")
+    if min(shape[1:3]) < model_cfg.image_size:
         raise DatasetError(
-            f"{path}: frames are {frames.shape[1]}x{frames.shape[2]} but dataset.json says image_size {size}"
-        )
-    if min(frames.shape[1:3]) < model_cfg.image_size:
-        raise DatasetError(
-            f"{path}: frames {frames.shape[1]}x{frames.shape[2]} are smaller than the model "
-            f"input {model_cfg.image_size}"
+            f"{path}: frames {shape[1]}x{shape[2]} are smaller than the model input {model_cfg.image_size}"
         )
     if modes.shape != (t,) or actions.shape != (t, 2):
         raise DatasetError(f"{path}: modes {modes.shape} / actions {actions.shape} do not match {t} frames")
@@ -363,39 +370,39 @@ def _read_episode(
         raise DatasetError(f"{path}: actions hold NaN or inf")
     if modes.min(initial=0) < 0 or modes.max(initial=0) >= len(Mode):
         raise DatasetError(f"{path}: unknown mode values {sorted(set(modes.tolist()) - set(range(len(Mode))))}")
-    return (str(path), _resized(path, frames, model_cfg.image_size), modes.astype(np.int64),
+    return (str(path), _resized(path, t, model_cfg.image_size), modes.astype(np.int64),
             actions.astype(np.float32), str(entry.get("task", "")))
 
 
-def _resized(path: Path, frames: np.ndarray, size: int) -> np.ndarray:
-    """Frames resized to the model input, cached beside the episode as `<name>.s<size>.npy`.
+def _resized(path: Path, n: int, size: int) -> np.ndarray:
+    """The n frames of episode `path` resized to the model input, cached beside it as `<name>.s<size>.npy`.
 
-    Resizing (and decompressing) dominates loading; the cache makes every later training run
-    on the same data start in seconds. It is written atomically, rebuilt when older than the
-    episode or of the wrong shape, and skipped where the dataset is read-only.
+    Decompressing and resizing dominate loading; the cache makes every later training run on the
+    same data start in seconds (the episode's frames are not decoded when it is valid). It is
+    written atomically, rebuilt when older than the episode or of the wrong shape, and skipped where
+    the dataset is read-only. The cache is returned memory-mapped.
     """
     cache = path.with_name(f"{path.stem}.s{size}.npy")
     if cache.is_file() and cache.stat().st_mtime >= path.stat().st_mtime:
         try:
             cached = np.load(cache, mmap_mode="r")
-            if cached.shape == (len(frames), size, size, 3) and cached.dtype == np.uint8:
+            if cached.shape == (n, size, size, 3) and cached.dtype == np.uint8:
                 return cached
         except (OSError, ValueError, EOFError):
             pass
-    out = resize_uint8(frames, size)
+    with np.load(path) as z:
+        out = resize_uint8(z["frames"], size)
     try:
         # one temporary file per process: DDP ranks reading a new dataset write the same caches
         tmp = cache.with_name(f"{cache.name}.{os.getpid()}.tmp")
         with open(tmp, "wb") as f:
             np.save(f, out)
         os.replace(tmp, cache)
-        mapped = np.load(cache, mmap_mode="r")
+        mapped = np.load(cache, mmap_mode="r")  # EOFError: another process replaced it mid-read
         if mapped.shape == out.shape:
             return mapped
-    except (OSError, ValueError) as err:
+    except (OSError, ValueError, EOFError) as err:
         log.debug("no frame cache for %s: %s", path, err)
-    except EOFError as err:  # another process replaced the cache mid-read
-        log.debug("frame cache of %s changed while read: %s", path, err)
     return out
 
 

@@ -156,12 +156,12 @@ class RouteExpert(Expert):
         if seg < len(task.dirs) - 1 and target_s > task.lens[seg]:
             extra = target_s - task.lens[seg]
             d = task.dirs[seg + 1]
-            p = task.pts[seg + 1] + d * extra + _normal(d) * self._lateral(task, seg + 1, extra, w, self.config)
+            p = task.pts[seg + 1] + d * extra + _normal(d) * self._lateral(task, seg + 1, extra, w)
         else:
             p = (
                 task.pts[seg]
                 + task.dirs[seg] * target_s
-                + _normal(task.dirs[seg]) * self._lateral(task, seg, target_s, w, self.config)
+                + _normal(task.dirs[seg]) * self._lateral(task, seg, target_s, w)
             )
         near_turn = k < len(task.dirs) - 1 and task.lens[k] - along < 2.5
         just_turned = k > 0 and along < w / 2 + 0.8
@@ -170,9 +170,9 @@ class RouteExpert(Expert):
             v = min(v, 0.55)
         return self.pursue(pose, p, v)
 
-    @staticmethod
-    def _lateral(task, k: int, s: float, width: float, cfg: ExpertConfig) -> float:
+    def _lateral(self, task, k: int, s: float, width: float) -> float:
         """The lateral offset of the expert's line at along-position s of segment k (swerves around baskets)."""
+        cfg = self.config
         best, weight = 0.0, 0.0
         clear = 0.13 + 0.25 + 0.32
         limit = width / 2 - 0.25 - 0.12

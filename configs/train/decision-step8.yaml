@@ -1,5 +1,5 @@
 # Step 8 (session of 2026-12-17, third): after step 7 (decision-step7.yaml) blindspot was still at
-# SR 0 / CR 2 % (10 trials): the model did not swerve at all, also where the basket filled the view.
+# SR 0 / CR 2 % (results/decision-step7/default/): the model did not swerve at all, also where the basket was near.
 # The route expert began its swerve 4.8 m before a basket, where the basket is 2-3 px wide in the
 # 64 x 64 input (night: barely there), so the demonstrated swerves had almost no visible cause. The
 # expert now swerves from 3.2 m (sim.expert.ExpertConfig.swerve_start_m; 4.6 px). This step

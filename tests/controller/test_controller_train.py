@@ -93,6 +93,26 @@ def test_episode_frames_gather_like_one_array_from_memory_mapped_caches(make_dat
         EpisodeFrames([np.zeros((2, 4, 4, 3), np.uint8), np.zeros((2, 4, 4, 3), np.float32)])
 
 
+
+def test_a_valid_frame_cache_is_read_without_decoding_the_episode(make_dataset, tmp_path, monkeypatch):
+    data = make_dataset(tmp_path / "d", episodes=2, frames=40)
+    cfg = DatasetConfig(seq_len=6, k1=2, k2=4, min_seq_len=3, val_fraction=0)
+    mcfg = build_model("decision", **TINY).config
+    first, _, _ = load_split(data, mcfg, cfg)  # writes the caches
+    npz = np.lib.npyio.NpzFile
+    real = npz.__getitem__
+
+    def guarded(self, key):
+        if key == "frames":
+            raise AssertionError("the episode's frames were decoded although its cache is valid")
+        return real(self, key)
+
+    monkeypatch.setattr(npz, "__getitem__", guarded)
+    again, _, _ = load_split(data, mcfg, cfg)
+    idx = np.arange(len(first.frames))
+    np.testing.assert_array_equal(again.frames[idx], first.frames[idx])
+
+
 def test_run_report_counts_turn_runs_cut_into_windows_and_warns(make_dataset, tmp_path):
     """A turn run longer than the window is cut, its later windows start from the zero state: reported
     per mode and warned about with the seq_len that would keep it whole."""
