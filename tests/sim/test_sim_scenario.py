@@ -77,3 +77,33 @@ def test_elevator_approach_starts_off_the_doors_axis():
     assert max(y for y, _ in default) <= 0.25 and max(a for _, a in default) <= 0.1
     assert max(y for y, _ in wide) > 0.5 and max(a for _, a in wide) > 0.2
     assert max(y for y, _ in wide) <= 1.0 and max(a for _, a in wide) <= 0.35
+
+
+def test_elevator_branch_is_a_narrow_hall_like_the_maps_elevator_branches():
+    """`elevator_branch` puts the door at the end of a 2.2-3 m hall (the campus map's elevator branches
+    are 2.4 m wide), where the default `elevator` hall is 6 m across; the expert still rides."""
+    from sim.env import make_env
+    from sim.expert import make_expert
+
+    widths = {}
+    for scenario in ("elevator_branch", None):
+        out = []
+        for seed in range(6):
+            env = make_env("elevator", scenario=scenario, seed=seed, render=False)
+            env.reset(seed=seed)
+            _, miny, _, maxy = env.session.world.walkable[1.0].bounds
+            out.append(maxy - miny)
+            env.close()
+        widths[scenario] = out
+    assert all(2.2 <= w <= 3.0 for w in widths["elevator_branch"]), widths
+    assert all(w >= 5.9 for w in widths[None]), widths
+    env = make_env("elevator", scenario="elevator_branch", seed=3, render=False)
+    try:
+        env.reset(seed=3)
+        expert = make_expert(env)
+        term = trunc = False
+        while not (term or trunc):
+            _, _, term, trunc, info = env.step(expert.act(env))
+        assert info["steps_done"] == info["n_steps"] == 4, info["events"]
+    finally:
+        env.close()
