@@ -1,0 +1,55 @@
+"""Closed loop on `elevator_branch`: a checkpoint drives seeded trials while the privileged expert is
+asked, in the same states, what it would command (it does not drive). Over the approach (step a,
+the door open, the robot in the hall) it prints how the policy's yaw rate follows the expert's:
+the regression slope (1 = the expert's steering, 0 = none), their correlation and mean magnitudes,
+and the robot's mean distance from the door's axis when it reaches the door (x < 2 m, 0.9 m before the door).
+
+    python results/decision-step9/approach_response.py CHECKPOINT [SEED0] [TRIALS]
+"""
+
+import sys
+
+import numpy as np
+
+from controller import Policy
+from sim import make_env
+from sim.expert import make_expert
+
+
+def main(ck: str, seed0: int = 41000, trials: int = 10) -> None:
+    pol = Policy.load(ck, runtime="torch", threads=1)
+    every = max(1, round(15 / pol.step_hz))
+    P, E, at_door = [], [], []
+    for seed in range(seed0, seed0 + trials):
+        env = make_env("elevator", scenario="elevator_branch", seed=seed)
+        obs, _ = env.reset(seed=seed)
+        expert = make_expert(env)
+        expert.reset()
+        pol.reset()
+        t, a, door_y = 0, np.zeros(2), None
+        while True:
+            e = expert.act(env)
+            if t % every == 0:
+                c = pol.step(obs["rgb"], int(obs["mode"]))
+                a = np.array([c.velocity, c.yaw_rate])
+            x, y, _, level = env.session.pose()
+            p = env.task.privileged()
+            if p.get("phase") == "enter" and p.get("door", 0.0) > 0.5 and x > 1.6 and level == 1.0:
+                P.append(a[1])
+                E.append(e[1])
+            if door_y is None and x < 2.0:
+                door_y = abs(y)
+            obs, _, term, trunc, _ = env.step(a)
+            t += 1
+            if term or trunc:
+                break
+        at_door.append(np.nan if door_y is None else door_y)
+        env.close()
+    P, E = np.array(P), np.array(E)
+    print(f"{ck}: approach steps {P.size}, slope {np.polyfit(E, P, 1)[0]:.2f}, correlation "
+          f"{np.corrcoef(E, P)[0, 1]:.2f}, mean |yaw rate| policy {np.abs(P).mean():.3f} expert {np.abs(E).mean():.3f}; "
+          f"|y| at the door {np.nanmean(at_door):.2f} m ({int(np.isfinite(at_door).sum())} of {trials} reached it)")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], *(int(s) for s in sys.argv[2:4]))
