@@ -1,5 +1,6 @@
 import sys, glob, numpy as np
 from controller import Policy
+
 for ck in sys.argv[1:]:
     pol = Policy.load(ck, runtime="torch", threads=1)
     every = max(1, round(15 / pol.step_hz))
@@ -11,7 +12,12 @@ for ck in sys.argv[1:]:
         for i in range(0, len(frames), every):
             a = pol.step(frames[i], int(modes[i]))
             if poses[i, 0] > 1.4 and poses[i, 3] == 1.0 and i < 200:  # approach: in the hall, before the door
-                L.append(actions[i, 1]); P.append(a.yaw_rate); Y.append(poses[i, 1])
+                L.append(actions[i, 1])
+                P.append(a.yaw_rate)
+                Y.append(poses[i, 1])
     L, P, Y = map(np.array, (L, P, Y))
-    print(ck, f"approach n={L.size} |label| {np.abs(L).mean():.3f} |pred| {np.abs(P).mean():.3f} corr {np.corrcoef(L, P)[0,1]:.2f} "
-          f"slope(pred~label) {np.polyfit(L, P, 1)[0]:.2f}")
+    print(
+        ck,
+        f"approach n={L.size} |label| {np.abs(L).mean():.3f} |pred| {np.abs(P).mean():.3f} corr {np.corrcoef(L, P)[0, 1]:.2f} "
+        f"slope(pred~label) {np.polyfit(L, P, 1)[0]:.2f}",
+    )

@@ -46,9 +46,11 @@ def main(ck: str, seed0: int = 41000, trials: int = 10) -> None:
         at_door.append(np.nan if door_y is None else door_y)
         env.close()
     P, E = np.array(P), np.array(E)
-    print(f"{ck}: approach steps {P.size}, slope {np.polyfit(E, P, 1)[0]:.2f}, correlation "
-          f"{np.corrcoef(E, P)[0, 1]:.2f}, mean |yaw rate| policy {np.abs(P).mean():.3f} expert {np.abs(E).mean():.3f}; "
-          f"|y| at the door {np.nanmean(at_door):.2f} m ({int(np.isfinite(at_door).sum())} of {trials} reached it)")
+    print(
+        f"{ck}: approach steps {P.size}, slope {np.polyfit(E, P, 1)[0]:.2f}, correlation "
+        f"{np.corrcoef(E, P)[0, 1]:.2f}, mean |yaw rate| policy {np.abs(P).mean():.3f} expert {np.abs(E).mean():.3f}; "
+        f"|y| at the door {np.nanmean(at_door):.2f} m ({int(np.isfinite(at_door).sum())} of {trials} reached it)"
+    )
 
 
 if __name__ == "__main__":
