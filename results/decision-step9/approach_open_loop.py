@@ -1,4 +1,16 @@
-import sys, glob, numpy as np
+"""Open loop on recorded `elevator_branch` expert episodes (the first 8 of
+runs/repro-small/data/s9-elevator-branch, from the collection command in README.md): feed each
+episode's frames in order (memory carried along) and compare the yaw rate with the expert's labels
+over the approach (in the hall, before the door, the first 200 frames).
+
+    python results/decision-step9/approach_open_loop.py CHECKPOINT [CHECKPOINT ...]
+"""
+
+import glob
+import sys
+
+import numpy as np
+
 from controller import Policy
 
 for ck in sys.argv[1:]:
