@@ -77,7 +77,7 @@ class LocalizerConfig:
     regularize_max_m: float = 1.0
     # recovery: a gated fix injects a small group of hypotheses around itself
     inject_fraction: float = 0.25
-    inject_weight: float = 0.1
+    inject_weight: float = 0.2  # 0.1 until 2026-12-17 (results/bench/localization-ab/README.md)
     surprise_weight: float = 0.1  # weight of the group an accepted but surprising fix injects
     # an accepted fix while the cloud sits off the corridors (map likelihood below offmap_consistency)
     # re-seeds part of it around the fix and weighs the cloud against the map at once: a tight cloud
