@@ -355,9 +355,9 @@ def _read_episode(
             raise DatasetError(f"{path}: missing arrays {missing}")
         shape, dtype = _npz_header(z, "frames")  # the frames are decoded only if the cache needs them
         modes, actions = z["modes"], z["actions"]
-    t = shape[0] if shape else 0
     if len(shape) != 4 or shape[-1] != 3 or dtype != np.uint8:
         raise DatasetError(f"{path}: frames must be (T, H, W, 3) uint8, got {shape} {dtype}")
+    t = shape[0]
     if size and list(shape[1:3]) != list(size):
         raise DatasetError(f"{path}: frames are {shape[1]}x{shape[2]} but dataset.json says image_size {size}")
     if min(shape[1:3]) < model_cfg.image_size:

@@ -12,36 +12,25 @@ import numpy as np
 
 from controller import Policy
 from sim import make_env
+from sim.collect import run_episode
 from sim.expert import make_expert
+from stack.evaluate import _PolicyAgent
 
 
 def main(ck: str, task: str = "blindspot", seed: int = 10000) -> None:
-    pol = Policy.load(ck, runtime="torch", threads=1)
+    agent = _PolicyAgent(Policy.load(ck, runtime="torch", threads=1))
     env = make_env(task, seed=seed)
-    obs, _ = env.reset(seed=seed)
-    expert = make_expert(env)
-    expert.reset()
-    pol.reset()
-    every = max(1, round(15 / pol.step_hz))
-    t, a, rows = 0, np.zeros(2), []
-    while True:
-        e = expert.act(env)
-        if t % every == 0:
-            c = pol.step(obs["rgb"], int(obs["mode"]))
-            a = np.array([c.velocity, c.yaw_rate])
-        x, y, yaw, _ = env.session.pose()
-        rows.append((env.session.time_s, x, y, yaw, a[0], a[1], e[0], e[1]))
-        obs, _, term, trunc, info = env.step(a)
-        for ev in info["events"]:
-            print(ev)
-        t += 1
-        if term or trunc:
-            break
+    agent.reset()
+    buf, res, _ = run_episode(env, make_expert(env), seed=seed, learner=lambda obs: agent.act(obs, env),
+                              takeover=lambda *_: False)  # fmt: skip
+    for ev in res.events:
+        print(ev)
     print("baskets (x, y, r):", env.task.privileged().get("baskets"))
+    a = buf.arrays()
+    rows = np.column_stack([a["time"], a["poses"][:, :3], a["executed"], a["actions"]])
     for r in rows[::8]:
         print(" ".join(f"{v:6.2f}" for v in r))
-    r = np.array(rows)
-    print(f"mean |yaw rate|: policy {np.abs(r[:, 5]).mean():.3f}, expert {np.abs(r[:, 7]).mean():.3f}")
+    print(f"mean |yaw rate|: policy {np.abs(rows[:, 5]).mean():.3f}, expert {np.abs(rows[:, 7]).mean():.3f}")
 
 
 if __name__ == "__main__":

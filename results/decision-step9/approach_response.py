@@ -13,37 +13,33 @@ import numpy as np
 
 from controller import Policy
 from sim import make_env
+from sim.collect import run_episode
 from sim.expert import make_expert
+from stack.evaluate import _PolicyAgent
 
 
 def main(ck: str, seed0: int = 41000, trials: int = 10) -> None:
-    pol = Policy.load(ck, runtime="torch", threads=1)
-    every = max(1, round(15 / pol.step_hz))
+    agent = _PolicyAgent(Policy.load(ck, runtime="torch", threads=1))
     P, E, at_door = [], [], []
     for seed in range(seed0, seed0 + trials):
         env = make_env("elevator", scenario="elevator_branch", seed=seed)
-        obs, _ = env.reset(seed=seed)
-        expert = make_expert(env)
-        expert.reset()
-        pol.reset()
-        t, a, door_y = 0, np.zeros(2), None
-        while True:
-            e = expert.act(env)
-            if t % every == 0:
-                c = pol.step(obs["rgb"], int(obs["mode"]))
-                a = np.array([c.velocity, c.yaw_rate])
-            x, y, _, level = env.session.pose()
+        approach = []  # per step: is the robot approaching the open door
+
+        def learner(obs, env=env, approach=approach):
+            action = agent.act(obs, env)
+            x, _, _, level = env.session.pose()
             p = env.task.privileged()
-            if p.get("phase") == "enter" and p.get("door", 0.0) > 0.5 and x > 1.6 and level == 1.0:
-                P.append(a[1])
-                E.append(e[1])
-            if door_y is None and x < 2.0:
-                door_y = abs(y)
-            obs, _, term, trunc, _ = env.step(a)
-            t += 1
-            if term or trunc:
-                break
-        at_door.append(np.nan if door_y is None else door_y)
+            approach.append(p.get("phase") == "enter" and p.get("door", 0.0) > 0.5 and x > 1.6 and level == 1.0)
+            return action
+
+        agent.reset()
+        buf, _, _ = run_episode(env, make_expert(env), seed=seed, learner=learner, takeover=lambda *_: False)
+        a = buf.arrays()
+        keep = np.array(approach)
+        P.extend(a["executed"][keep, 1])
+        E.extend(a["actions"][keep, 1])
+        near = np.nonzero(a["poses"][:, 0] < 2.0)[0]
+        at_door.append(abs(a["poses"][near[0], 1]) if near.size else np.nan)
         env.close()
     P, E = np.array(P), np.array(E)
     print(

@@ -7,8 +7,8 @@ sees answers a mirrored frame with the opposite yaw rate, so the correlation of 
 
 Prints, over the frames of MODE (a mode label, default take-elevator; `approach`: take-elevator
 frames in the elevator task's hall before the door, x > 1.4 m on level 1) in the first EPISODES (8)
-episodes: the mean |yaw rate| of the labels and both predictions, corr(recorded, -mirrored) and
-corr(recorded, label).
+episodes: the mean |yaw rate| of the labels and both predictions, corr(recorded, -mirrored),
+corr(recorded, label) and the regression slope of recorded on label.
 """
 
 import glob
@@ -22,7 +22,7 @@ from stack.modes import Mode
 
 def main(ck: str, root: str, episodes: int = 8, mode: str = "take-elevator") -> None:
     approach = mode == "approach"
-    want = next(m for m in Mode if m.label == ("take-elevator" if approach else mode))
+    want = Mode.parse("take-elevator" if approach else mode)
     pol = Policy.load(ck, runtime="torch", threads=1)
     every = max(1, round(15 / pol.step_hz))
     rec, mir, lab = [], [], []
@@ -43,7 +43,8 @@ def main(ck: str, root: str, episodes: int = 8, mode: str = "take-elevator") -> 
     print(
         f"{ck} on {root} ({mode}, {rec.size} steps): mean |yaw| label {np.abs(lab).mean():.3f}, recorded "
         f"{np.abs(rec).mean():.3f}, mirrored {np.abs(mir).mean():.3f}; corr(recorded, -mirrored) "
-        f"{np.corrcoef(rec, -mir)[0, 1]:.2f}, corr(recorded, label) {np.corrcoef(rec, lab)[0, 1]:.2f}"
+        f"{np.corrcoef(rec, -mir)[0, 1]:.2f}, corr(recorded, label) {np.corrcoef(rec, lab)[0, 1]:.2f}, "
+        f"slope(recorded ~ label) {np.polyfit(lab, rec, 1)[0]:.2f}"
     )
 
 

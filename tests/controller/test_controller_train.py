@@ -93,7 +93,6 @@ def test_episode_frames_gather_like_one_array_from_memory_mapped_caches(make_dat
         EpisodeFrames([np.zeros((2, 4, 4, 3), np.uint8), np.zeros((2, 4, 4, 3), np.float32)])
 
 
-
 def test_a_valid_frame_cache_is_read_without_decoding_the_episode(make_dataset, tmp_path, monkeypatch):
     data = make_dataset(tmp_path / "d", episodes=2, frames=40)
     cfg = DatasetConfig(seq_len=6, k1=2, k2=4, min_seq_len=3, val_fraction=0)
