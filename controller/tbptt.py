@@ -59,7 +59,11 @@ def tbptt_batch(
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
             out, _, captured = net(frames[:, ws:e], modes[:, ws:e], state, capture=next_ws - ws)
         s, n = masked_mse(out[:, prev_e - ws :], targets[:, prev_e:e], weights[:, prev_e:e])
-        (s / n.clamp(min=1.0)).backward()
+        loss = s / n.clamp(min=1.0)
+        if not loss.requires_grad:  # no trainable weight in this window's path (controller.partial): a zero
+            # gradient still, so that DDP ranks stay in step
+            loss = loss + sum((p * 0.0).sum() for p in net.parameters() if p.requires_grad)
+        loss.backward()
         step()
         total += float(s.detach())
         count += float(n)

@@ -28,6 +28,7 @@ from controller.checkpoint import load_checkpoint, save_checkpoint
 from controller.config import CommandLimits, ModelConfig, _check, cpu_has_amx
 from controller.dataset import DatasetConfig, FrameStore, load_split
 from controller.errors import CheckpointError, ConfigError
+from controller.partial import freeze_except_modes, freeze_norm_stats, mode_indices, mode_mask
 from controller.registry import get_spec, model_config
 from controller.sampler import (
     assemble,
@@ -52,6 +53,9 @@ class TrainConfig:
     init_from: a checkpoint directory of the same model and config whose weights start the run
     (warm start: fine-tune the shipped checkpoint on new data, or continue a short run longer);
     the optimizer and the schedule start fresh.
+    trainable_modes: mode labels whose memory cells (and head branches) alone are trained, every
+    other weight and the BatchNorm statistics frozen, the loss over those modes' frames only
+    (controller.partial; None = the whole model).
 
     batch_size is the global batch (split over DDP processes); the learning rate is
     base_lr * batch_size * dataset.k2; it decays by lr_gamma at the lr_milestones fractions of
@@ -69,6 +73,7 @@ class TrainConfig:
     seed: int = 0
     threads: int | None = 1
     init_from: str | None = None
+    trainable_modes: tuple[str, ...] | None = None
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
     limits: CommandLimits = field(default_factory=CommandLimits)
 
@@ -78,6 +83,15 @@ class TrainConfig:
         _check(self.base_lr > 0, "base_lr", self.base_lr, "expected > 0")
         _check(self.weight_decay >= 0, "weight_decay", self.weight_decay, "expected >= 0")
         object.__setattr__(self, "lr_milestones", tuple(self.lr_milestones))
+        if self.trainable_modes is not None:
+            _check(
+                isinstance(self.trainable_modes, (list, tuple)) and len(self.trainable_modes) > 0,
+                "trainable_modes",
+                self.trainable_modes,
+                "expected a non-empty list of mode labels or null",
+            )
+            object.__setattr__(self, "trainable_modes", tuple(self.trainable_modes))
+            mode_indices(self.trainable_modes)
         _check(
             all(0 < m < 1 for m in self.lr_milestones),
             "lr_milestones",
@@ -112,6 +126,8 @@ class TrainConfig:
         """JSON-ready dict."""
         d = dataclasses.asdict(self)
         d["lr_milestones"] = list(self.lr_milestones)
+        if self.trainable_modes is not None:
+            d["trainable_modes"] = list(self.trainable_modes)
         return d
 
     @classmethod
@@ -212,7 +228,9 @@ def _validate(model: nn.Module, store: FrameStore | None, cfg: TrainConfig, dist
         sel = ids[seqs.mode == m][dist.rank :: dist.world]
         for i in range(0, len(sel), cfg.batch_size):
             b = assemble(store, sel[i : i + cfg.batch_size], cfg.dataset, _scale(cfg), None, augment=False)
-            ds, dn = sequence_loss(model, b.frames, b.modes, b.targets, b.weights, bf16)
+            only = mode_indices(cfg.trainable_modes) if cfg.trainable_modes else None
+            w = mode_mask(b.weights, b.modes, only) if only else b.weights
+            ds, dn = sequence_loss(model, b.frames, b.modes, b.targets, w, bf16)
             s, n = s + ds, n + dn
     s, n = dist.all_sum([s, n])
     return s / max(n, 1.0)
@@ -289,7 +307,9 @@ def train(
             log.warning(w)
     torch.manual_seed(cfg.seed)
     model = get_spec(model_name).cls(mcfg)
-    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    only = mode_indices(cfg.trainable_modes) if cfg.trainable_modes else None
+    params = freeze_except_modes(model, only) if only else list(model.parameters())
+    opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.MultiStepLR(opt, cfg.milestones(), cfg.lr_gamma)
     start_epoch, best = 0, float("inf")
     if cfg.init_from and not resume:
@@ -348,11 +368,13 @@ def train(
         )
         pad = global_batch_lengths(train_store.sequences, cfg.dataset, cfg.batch_size, cfg.seed, epoch, dist.world)
         model.train()
+        if only:
+            freeze_norm_stats(model)
         s = n = 0.0
         t0 = time.monotonic()
 
         def step() -> None:
-            nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            nn.utils.clip_grad_norm_(params, cfg.grad_clip)
             opt.step()
             opt.zero_grad(set_to_none=True)
 
@@ -375,7 +397,8 @@ def train(
                 b = fut.result()
                 if i + 1 < len(batches):
                     fut = pool.submit(load, i + 1)
-                ds, dn = tbptt_batch(net, b.frames, b.modes, b.targets, b.weights, b.k1, b.k2, step, bf16)
+                w = mode_mask(b.weights, b.modes, only) if only else b.weights
+                ds, dn = tbptt_batch(net, b.frames, b.modes, b.targets, w, b.k1, b.k2, step, bf16)
                 s, n = s + ds, n + dn
                 bar.update(1)
                 bar.set_postfix(loss=f"{ds / max(dn, 1):.4f}", fps=f"{n / max(time.monotonic() - t0, 1e-9):.0f}")

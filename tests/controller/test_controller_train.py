@@ -322,3 +322,41 @@ def test_batch_preparation_matches_plain_normalization_and_jitter_is_bounded():
     torch.testing.assert_close(unit[..., 0, :, :], unit[..., 1, :, :], rtol=1e-4, atol=1e-4)  # grayscale
     jit = prepare_batch(frames, color_matrix(3, gen, 0.4, 0.4, 0.4, 0.1, 0.0))
     assert not torch.allclose(jit, normalize(to_unit(frames)), atol=1e-2)
+
+
+def test_trainable_modes_moves_only_that_modes_cells(make_dataset, tmp_path):
+    data = make_dataset(tmp_path / "data", episodes=3, frames=40, size=32)
+    cfg = TrainConfig(epochs=1, batch_size=8, threads=1, dataset=SMALL_DS, base_lr=1e-5)
+    train("decision", data, tmp_path / "a", cfg, model_overrides=TINY, progress=False)
+    src = tmp_path / "a" / "best"
+    part = TrainConfig(**{**cfg.__dict__, "init_from": str(src), "trainable_modes": ("take-elevator",)})
+    train("decision", data, tmp_path / "b", part, model_overrides=TINY, progress=False)
+    a = torch.load(src / "model.pt", weights_only=True)
+    b = torch.load(tmp_path / "b" / "last" / "model.pt", weights_only=True)
+    cell = f".cells.{int(Mode.TAKE_ELEVATOR)}."
+    moved = {k for k in a if not torch.equal(a[k], b[k])}
+    assert moved and all(cell in k for k in moved), sorted(moved)[:5]  # BatchNorm statistics stay too
+    # the other modes compute what they computed: same outputs on a go-forward / turn-left sequence
+    na, nb = build_model("decision", **TINY), build_model("decision", **TINY)
+    na.load_state_dict(a)
+    nb.load_state_dict(b)
+    frames = torch.rand(1, 6, 1, 3, 32, 32)
+    for mode in (Mode.GO_FORWARD, Mode.TURN_LEFT):
+        modes = torch.full((1, 6), int(mode))
+        outs = [n.eval()(frames, modes, n.init_state(1))[0] for n in (na, nb)]
+        assert torch.equal(outs[0], outs[1])
+    modes = torch.full((1, 6), int(Mode.TAKE_ELEVATOR))
+    outs = [n.eval()(frames, modes, n.init_state(1))[0] for n in (na, nb)]
+    assert not torch.equal(outs[0], outs[1])
+
+
+def test_trainable_modes_errors_name_the_problem(make_dataset, tmp_path):
+    with pytest.raises(ConfigError, match=r"trainable_modes.*fly"):
+        TrainConfig(trainable_modes=("fly",))
+    with pytest.raises(ConfigError, match="trainable_modes"):
+        TrainConfig(trainable_modes=())
+    data = make_dataset(tmp_path / "data", episodes=3, frames=40, size=32)
+    cfg = TrainConfig(epochs=1, batch_size=8, threads=1, dataset=SMALL_DS, trainable_modes=("take-elevator",))
+    with pytest.raises(ConfigError, match="no per-mode weights"):
+        train("decision-shared-memory", data, tmp_path / "c", cfg, model_overrides={**TINY, "head_branched": False},
+              progress=False)
