@@ -224,11 +224,13 @@ def _validate(model: nn.Module, store: FrameStore | None, cfg: TrainConfig, dist
     ids = np.arange(len(store.sequences))
     s = n = 0.0
     seqs = store.sequences
+    only = mode_indices(cfg.trainable_modes) if cfg.trainable_modes else None
     for m in np.unique(seqs.mode):
+        if only and int(m) not in only:  # its frames would count 0 (sequences hold one mode)
+            continue
         sel = ids[seqs.mode == m][dist.rank :: dist.world]
         for i in range(0, len(sel), cfg.batch_size):
             b = assemble(store, sel[i : i + cfg.batch_size], cfg.dataset, _scale(cfg), None, augment=False)
-            only = mode_indices(cfg.trainable_modes) if cfg.trainable_modes else None
             w = mode_mask(b.weights, b.modes, only) if only else b.weights
             ds, dn = sequence_loss(model, b.frames, b.modes, b.targets, w, bf16)
             s, n = s + ds, n + dn
