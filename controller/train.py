@@ -56,6 +56,9 @@ class TrainConfig:
     trainable_modes: mode labels whose memory cells (and head branches) alone are trained, every
     other weight and the BatchNorm statistics frozen, the loss over those modes' frames only
     (controller.partial; None = the whole model).
+    yaw_emphasis: each training frame's loss weight is multiplied by 1 + yaw_emphasis * |yaw-rate
+    label| (scaled), so that steering frames (turns, swerves, corrections onto a door's axis) count
+    more against the straight driving around them (0 = off; validation stays unweighted).
 
     batch_size is the global batch (split over DDP processes); the learning rate is
     base_lr * batch_size * dataset.k2; it decays by lr_gamma at the lr_milestones fractions of
@@ -74,6 +77,7 @@ class TrainConfig:
     threads: int | None = 1
     init_from: str | None = None
     trainable_modes: tuple[str, ...] | None = None
+    yaw_emphasis: float = 0.0
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
     limits: CommandLimits = field(default_factory=CommandLimits)
 
@@ -100,6 +104,7 @@ class TrainConfig:
         )
         _check(0 < self.lr_gamma <= 1, "lr_gamma", self.lr_gamma, "expected 0 < gamma <= 1")
         _check(self.grad_clip > 0, "grad_clip", self.grad_clip, "expected > 0")
+        _check(self.yaw_emphasis >= 0, "yaw_emphasis", self.yaw_emphasis, "expected >= 0 (0 = off)")
         _check(self.bf16 in ("auto", "on", "off"), "bf16", self.bf16, "expected auto, on or off")
         _check(self.threads is None or self.threads >= 1, "threads", self.threads, "expected None or >= 1")
         _check(
@@ -400,6 +405,8 @@ def train(
                 if i + 1 < len(batches):
                     fut = pool.submit(load, i + 1)
                 w = mode_mask(b.weights, b.modes, only) if only else b.weights
+                if cfg.yaw_emphasis > 0:
+                    w = w * (1.0 + cfg.yaw_emphasis * b.targets[..., 1].abs())
                 ds, dn = tbptt_batch(net, b.frames, b.modes, b.targets, w, b.k1, b.k2, step, bf16)
                 s, n = s + ds, n + dn
                 bar.update(1)

@@ -360,3 +360,18 @@ def test_trainable_modes_errors_name_the_problem(make_dataset, tmp_path):
     with pytest.raises(ConfigError, match="no per-mode weights"):
         train("decision-shared-memory", data, tmp_path / "c", cfg, model_overrides={**TINY, "head_branched": False},
               progress=False)
+
+
+def test_yaw_emphasis_weighs_steering_frames_up(make_dataset, tmp_path):
+    with pytest.raises(ConfigError, match="yaw_emphasis"):
+        TrainConfig(yaw_emphasis=-1.0)
+    data = make_dataset(tmp_path / "data", episodes=3, frames=40, size=32)
+    cfg = TrainConfig(epochs=1, batch_size=8, threads=1, dataset=SMALL_DS, base_lr=1e-5)
+    plain = train("decision", data, tmp_path / "a", cfg, model_overrides=TINY, progress=False)
+    steer = TrainConfig(**{**cfg.__dict__, "yaw_emphasis": 4.0})
+    heavy = train("decision", data, tmp_path / "b", steer, model_overrides=TINY, progress=False)
+    # the same batches, weighted otherwise: another training loss and other weights
+    assert heavy.train_loss != plain.train_loss
+    a = torch.load(tmp_path / "a" / "last" / "model.pt", weights_only=True)
+    b = torch.load(tmp_path / "b" / "last" / "model.pt", weights_only=True)
+    assert any(not torch.equal(a[k], b[k]) for k in a)
