@@ -11,6 +11,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
+from controller.base import Head
 from controller.cell import MemoryLayer
 from controller.errors import ConfigError
 from stack.modes import Mode
@@ -37,10 +38,9 @@ def freeze_except_modes(model: nn.Module, modes: list[int]) -> list[nn.Parameter
         if isinstance(mod, MemoryLayer) and len(mod.cells) > 1:
             for m in modes:
                 keep += list(mod.cells[m].parameters())
-        fc2 = getattr(mod, "fc2", None)
-        if isinstance(fc2, nn.ModuleList) and getattr(mod, "branches", 1) > 1:
+        if isinstance(mod, Head) and mod.branches > 1:
             for m in modes:
-                keep += list(fc2[m].parameters())
+                keep += list(mod.fc2[m].parameters())
     if not keep:
         raise ConfigError(
             f"trainable_modes: {type(model).__name__} has no per-mode weights (no per-mode memory cells or head "
@@ -60,10 +60,7 @@ def freeze_norm_stats(model: nn.Module) -> None:
 
 def mode_mask(weights: Tensor, modes: Tensor, keep: list[int]) -> Tensor:
     """weights (B, T) with the frames of other modes than `keep` set to 0; modes (B, T) int."""
-    sel = torch.zeros_like(weights, dtype=torch.bool)
-    for m in keep:
-        sel |= modes == m
-    return weights * sel.to(weights.dtype)
+    return weights * torch.isin(modes, torch.tensor(keep, dtype=modes.dtype)).to(weights.dtype)
 
 
 __all__ = ["freeze_except_modes", "freeze_norm_stats", "mode_indices", "mode_mask"]

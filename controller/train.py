@@ -114,6 +114,10 @@ class TrainConfig:
             "expected a checkpoint directory holding model.pt (e.g. RUN/best)",
         )
 
+    def trainable_mode_indices(self) -> list[int] | None:
+        """The integer codes of `trainable_modes` (None: the whole model is trained)."""
+        return mode_indices(self.trainable_modes) if self.trainable_modes else None
+
     @property
     def lr(self) -> float:
         """LR = BaseLR x BS x k2."""
@@ -229,15 +233,14 @@ def _validate(model: nn.Module, store: FrameStore | None, cfg: TrainConfig, dist
     ids = np.arange(len(store.sequences))
     s = n = 0.0
     seqs = store.sequences
-    only = mode_indices(cfg.trainable_modes) if cfg.trainable_modes else None
+    only = cfg.trainable_mode_indices()
     for m in np.unique(seqs.mode):
-        if only and int(m) not in only:  # its frames would count 0 (sequences hold one mode)
+        if only and int(m) not in only:  # a sequence holds one mode: the others' frames would count 0
             continue
         sel = ids[seqs.mode == m][dist.rank :: dist.world]
         for i in range(0, len(sel), cfg.batch_size):
             b = assemble(store, sel[i : i + cfg.batch_size], cfg.dataset, _scale(cfg), None, augment=False)
-            w = mode_mask(b.weights, b.modes, only) if only else b.weights
-            ds, dn = sequence_loss(model, b.frames, b.modes, b.targets, w, bf16)
+            ds, dn = sequence_loss(model, b.frames, b.modes, b.targets, b.weights, bf16)
             s, n = s + ds, n + dn
     s, n = dist.all_sum([s, n])
     return s / max(n, 1.0)
@@ -314,7 +317,7 @@ def train(
             log.warning(w)
     torch.manual_seed(cfg.seed)
     model = get_spec(model_name).cls(mcfg)
-    only = mode_indices(cfg.trainable_modes) if cfg.trainable_modes else None
+    only = cfg.trainable_mode_indices()
     params = freeze_except_modes(model, only) if only else list(model.parameters())
     opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.MultiStepLR(opt, cfg.milestones(), cfg.lr_gamma)
