@@ -196,6 +196,13 @@ class Dist:
         dist.all_reduce(t)
         return t.tolist()
 
+    def barrier(self) -> None:
+        """Wait for every process (nothing when alone)."""
+        if self.world > 1:
+            import torch.distributed as dist
+
+            dist.barrier()
+
     def check_in_sync(self, model: nn.Module) -> None:
         """Raise when the processes' weights differ (DDP keeps them identical)."""
         if self.world == 1:
@@ -269,15 +276,25 @@ def _plot(csv_path: Path, png: Path) -> None:
 
 
 def _warm_start(model: nn.Module, model_name: str, mcfg: ModelConfig, src: Path) -> None:
-    """Copy the weights of checkpoint `src` into `model` after checking it is the same model and config."""
+    """Copy the weights of checkpoint `src` into `model` after checking it is the same model and config.
+
+    The configs may differ in `image_size` only: every layer is convolutional up to the adaptive
+    pooling, so the weights fit any input size (objects then appear at another scale in pixels,
+    which the run has to learn)."""
     init, meta = load_checkpoint(src)
-    if meta.get("model") != model_name or init.config.to_dict() != mcfg.to_dict():
+    theirs, ours = init.config.to_dict(), mcfg.to_dict()
+    theirs.pop("image_size")
+    ours.pop("image_size")
+    if meta.get("model") != model_name or theirs != ours:
         raise CheckpointError(
             f"init_from={src}: holds {meta.get('model')!r} with another config than {model_name!r} "
-            "with the one asked for; warm start needs the same model and model config"
+            "with the one asked for; warm start needs the same model and model config (image_size may differ)"
         )
     model.load_state_dict(init.state_dict())
-    log.info("warm start from %s", src)
+    if init.config.image_size != mcfg.image_size:
+        log.warning("warm start from %s at image_size %d -> %d", src, init.config.image_size, mcfg.image_size)
+    else:
+        log.info("warm start from %s", src)
 
 
 def train(
@@ -308,7 +325,16 @@ def train(
         raise CheckpointError(
             f"{out} already holds a training run; pass --resume to continue it or choose another --out"
         )
-    train_store, val_store, meta = load_split(data, mcfg, cfg.dataset)
+    # rank 0 writes the resize caches of a new dataset first and the others then map them: ranks
+    # writing them side by side each keep their own copy mapped (twice the disk, 58 GB at 112 x 112)
+    # (a failure on rank 0 still releases the others, which then meet it themselves)
+    if dist.rank != 0:
+        dist.barrier()
+    try:
+        train_store, val_store, meta = load_split(data, mcfg, cfg.dataset)
+    finally:
+        if dist.rank == 0:
+            dist.barrier()
     probs = sequence_weights(train_store.sequences, cfg.dataset)
     mix = mix_report(train_store.sequences, probs)
     mix["runs"] = run_report(train_store.sequences, cfg.dataset)

@@ -114,6 +114,9 @@ def test_train_under_torchrun_with_two_processes(make_dataset, tmp_path):
     rows = (out / "losses.csv").read_text().splitlines()
     assert len(rows) == 3
     assert proc.stdout.count("trained decision") == 1  # only rank 0 reports
+    # rank 0 wrote the resize caches before the other rank mapped them: one per episode, no leftovers
+    assert len(list(data.rglob("*.s32.npy"))) == 4
+    assert not list(data.rglob("*.tmp"))
 
 
 def test_models_and_export_commands(tmp_path, capsys):

@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from controller import build_model
+from controller.checkpoint import load_checkpoint
 from controller.dataset import DatasetConfig, EpisodeFrames, FrameStore, build_sequences, load_split
 from controller.errors import CheckpointError, ConfigError, DatasetError
 from controller.sampler import assemble, epoch_batches, global_batch_lengths, run_report, run_warnings, sequence_weights
@@ -277,6 +278,23 @@ def test_warm_start_begins_from_the_checkpoint_and_rejects_another_model(make_da
         assert torch.allclose(a[k].float(), b[k].float(), atol=1e-6), k
     with pytest.raises(CheckpointError, match="same model"):
         train("decision-l1", data, tmp_path / "c", warm, model_overrides=TINY, progress=False)
+    with pytest.raises(CheckpointError, match="same model"):  # another width: the weights do not fit
+        train("decision", data, tmp_path / "d", warm, model_overrides={**TINY, "width": 0.5}, progress=False)
+
+
+def test_warm_start_across_input_sizes_keeps_the_weights(make_dataset, tmp_path):
+    data = make_dataset(tmp_path / "data", episodes=3, frames=40, size=32)
+    cfg = TrainConfig(epochs=1, batch_size=8, threads=1, dataset=SMALL_DS)
+    small = {**TINY, "image_size": 24}
+    train("decision", data, tmp_path / "a", cfg, model_overrides=small, progress=False)
+    src = tmp_path / "a" / "best"
+    warm = TrainConfig(**{**cfg.__dict__, "init_from": str(src), "base_lr": 1e-30})
+    train("decision", data, tmp_path / "b", warm, model_overrides={**TINY, "image_size": 32}, progress=False)
+    a = torch.load(src / "model.pt", weights_only=True)
+    b = torch.load(tmp_path / "b" / "last" / "model.pt", weights_only=True)
+    assert load_checkpoint(tmp_path / "b" / "last")[0].config.image_size == 32
+    for k in (k for k in a if "running_" not in k and "num_batches" not in k):
+        assert torch.allclose(a[k].float(), b[k].float(), atol=1e-6), k
 
 
 def test_dataset_errors_are_clear(make_dataset, tmp_path):

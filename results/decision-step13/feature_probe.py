@@ -1,0 +1,112 @@
+"""Does a checkpoint's pooled feature (the MLP head's input) encode where the robot is against the
+elevator door? Linear probes on the approach frames of recorded `elevator_branch` episodes.
+
+    python results/decision-step13/feature_probe.py CHECKPOINT [DATASET] [EPISODES]
+
+The checkpoint is stepped through each whole episode at its training stride (memory carried, as at
+run time); the approach frames are those in the hall before the door (take-elevator, first level,
+x > 0.6 m; the door's axis is y = 0, facing -x). Ridge regressions (strength chosen on training episodes held out from the fit), fitted on
+70 % of the episodes and scored (R^2) on the other 30 %, predict from
+  - the pooled feature (what the head sees),
+  - the frame itself, grey and average-pooled to as many numbers as the feature has (a baseline
+    that keeps where things are in the picture),
+three targets: the lateral offset y, the heading error (yaw - pi), and the expert's yaw-rate label.
+Also printed: the R^2 of the head's own yaw-rate output on the label over the same test frames.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from controller.base import Head
+from controller.checkpoint import load_checkpoint
+from controller.preprocess import normalize, resize_uint8, to_unit
+from sim.recorder import iter_episodes
+
+
+def collect(checkpoint: str, dataset: str, episodes: int) -> dict[str, np.ndarray]:
+    model, meta = load_checkpoint(checkpoint)
+    model.eval()
+    stride = int(meta.get("data", {}).get("stride", 1))
+    head = next(m for m in model.modules() if isinstance(m, Head))
+    captured: list[np.ndarray] = []
+    hook = head.register_forward_pre_hook(lambda _m, args: captured.append(args[0].detach().float().numpy()))
+    rows: dict[str, list] = {k: [] for k in ("feat", "pix", "y", "heading", "head", "label", "episode")}
+    try:
+        with torch.inference_mode():
+            for e, ep in enumerate(iter_episodes(dataset)):
+                if e >= episodes:
+                    break
+                state = model.init_state(1)
+                model.begin_sequence()
+                frames = resize_uint8(ep.frames[::stride], model.config.image_size)
+                poses, modes, acts = ep.poses[::stride], ep.modes[::stride], ep.actions[::stride]
+                for frame, mode, pose, act in zip(frames, modes, poses, acts):
+                    x = normalize(to_unit(torch.from_numpy(frame))).view(1, 1, 3, *frame.shape[:2])
+                    captured.clear()
+                    out, state = model.step(x, int(mode), state)
+                    if int(mode) == 3 and pose[3] < 1.5 and pose[0] > 0.6:
+                        feat = captured[-1][0]
+                        rows["feat"].append(feat)
+                        grey = frame.astype(np.float32).mean(axis=2)
+                        rows["pix"].append(_pool_to(grey, feat.size))
+                        rows["y"].append(pose[1])
+                        rows["head"].append(float(out[0, 1]))
+                        rows["label"].append(float(act[1]))
+                        rows["heading"].append(np.angle(np.exp(1j * (pose[2] - np.pi))))
+                        rows["episode"].append(e)
+    finally:
+        hook.remove()
+    return {k: np.asarray(v, dtype=np.float64) for k, v in rows.items()}
+
+
+def _pool_to(img: np.ndarray, n: int) -> np.ndarray:
+    """Average-pool a square image to about n numbers (side sqrt(n))."""
+    side = max(1, int(round(np.sqrt(n))))
+    h = img.shape[0] // side * side
+    return img[:h, :h].reshape(side, h // side, side, h // side).mean(axis=(1, 3)).ravel()
+
+
+def ridge_r2(X: np.ndarray, y: np.ndarray, fit: np.ndarray, score: np.ndarray, lam: float) -> float:
+    """R^2 on the `score` rows of a ridge regression fitted on the `fit` rows (features standardized)."""
+    mu, sd = X[fit].mean(0), X[fit].std(0) + 1e-6
+    Z = (X - mu) / sd
+    Zf, yf = Z[fit], y[fit]
+    w = np.linalg.solve(Zf.T @ Zf + lam * np.eye(Z.shape[1]), Zf.T @ (yf - yf.mean()))
+    res = y[score] - (Z[score] @ w + yf.mean())
+    return 1.0 - float(res @ res) / float(((y[score] - y[score].mean()) ** 2).sum())
+
+
+def probe(X: np.ndarray, y: np.ndarray, episode: np.ndarray, train: np.ndarray) -> float:
+    """Test R^2, the ridge strength chosen on a fifth of the training episodes held out from the fit."""
+    tr_eps = np.unique(episode[train])
+    inner = np.isin(episode, np.random.default_rng(1).choice(tr_eps, max(1, len(tr_eps) // 5), replace=False))
+    lam = max((1.0, 10.0, 100.0, 1000.0), key=lambda a: ridge_r2(X, y, train & ~inner, train & inner, a))
+    return ridge_r2(X, y, train, ~train, lam)
+
+
+def main(checkpoint: str, dataset: str = "runs/repro-small/data/s9-elevator-branch", episodes: int = 100) -> None:
+    d = collect(checkpoint, dataset, episodes)
+    eps = np.unique(d["episode"])
+    rng = np.random.default_rng(0)
+    held = rng.choice(eps, size=max(1, int(round(0.3 * len(eps)))), replace=False)
+    train = ~np.isin(d["episode"], held)
+    print(f"{checkpoint}: {len(d['y'])} approach frames of {len(eps)} episodes "
+          f"({train.sum()} fit, {(~train).sum()} scored); feature {d['feat'].shape[1]}-d")
+    print(f"  std: y {d['y'].std():.3f} m, heading {d['heading'].std():.3f} rad, label {d['label'].std():.3f} rad/s")
+    for target in ("y", "heading", "label"):
+        scores = []
+        for name in ("feat", "pix"):
+            scores.append(f"{name} R^2 {probe(d[name], d[target], d['episode'], train):.2f}")
+        print(f"  {target:8s} " + ", ".join(scores))
+    y, h = d["label"][~train], d["head"][~train]
+    r2 = 1.0 - float(((y - h) ** 2).sum()) / float(((y - y.mean()) ** 2).sum())
+    print(f"  the head's own yaw rate on the label: R^2 {r2:.2f}, correlation {np.corrcoef(y, h)[0, 1]:.2f}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], *sys.argv[2:3], *(int(a) for a in sys.argv[3:4]))
