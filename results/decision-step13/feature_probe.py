@@ -8,6 +8,8 @@ run time); the approach frames are those in the hall before the door (take-eleva
 x > 0.6 m; the door's axis is y = 0, facing -x). Ridge regressions (strength chosen on training episodes held out from the fit), fitted on
 70 % of the episodes and scored (R^2) on the other 30 %, predict from
   - the pooled feature (what the head sees),
+  - the outputs h of memory layers #1-#3, each average-pooled to a 4 x 4 grid (where in the picture
+    is kept at that grid; the head's feature is layer #3's pooled to 2 x 2),
   - the frame itself, grey and average-pooled to as many numbers as the feature has (a baseline
     that keeps where things are in the picture),
 three targets: the lateral offset y, the heading error (yaw - pi), and the expert's yaw-rate label.
@@ -17,7 +19,6 @@ Also printed: the R^2 of the head's own yaw-rate output on the label over the sa
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -35,7 +36,7 @@ def collect(checkpoint: str, dataset: str, episodes: int) -> dict[str, np.ndarra
     head = next(m for m in model.modules() if isinstance(m, Head))
     captured: list[np.ndarray] = []
     hook = head.register_forward_pre_hook(lambda _m, args: captured.append(args[0].detach().float().numpy()))
-    rows: dict[str, list] = {k: [] for k in ("feat", "pix", "y", "heading", "head", "label", "episode")}
+    rows: dict[str, list] = {k: [] for k in ("feat", "h1", "h2", "h3", "pix", "y", "heading", "head", "label", "episode")}
     try:
         with torch.inference_mode():
             for e, ep in enumerate(iter_episodes(dataset)):
@@ -52,6 +53,9 @@ def collect(checkpoint: str, dataset: str, episodes: int) -> dict[str, np.ndarra
                     if int(mode) == 3 and pose[3] < 1.5 and pose[0] > 0.6:
                         feat = captured[-1][0]
                         rows["feat"].append(feat)
+                        for j in range(3):  # the memory layers' outputs h, average-pooled to 4 x 4 cells
+                            h = state[2 * j]
+                            rows[f"h{j + 1}"].append(torch.nn.functional.adaptive_avg_pool2d(h, 4).flatten().numpy())
                         grey = frame.astype(np.float32).mean(axis=2)
                         rows["pix"].append(_pool_to(grey, feat.size))
                         rows["y"].append(pose[1])
@@ -66,7 +70,7 @@ def collect(checkpoint: str, dataset: str, episodes: int) -> dict[str, np.ndarra
 
 def _pool_to(img: np.ndarray, n: int) -> np.ndarray:
     """Average-pool a square image to about n numbers (side sqrt(n))."""
-    side = max(1, int(round(np.sqrt(n))))
+    side = max(1, round(np.sqrt(n)))
     h = img.shape[0] // side * side
     return img[:h, :h].reshape(side, h // side, side, h // side).mean(axis=(1, 3)).ravel()
 
@@ -93,14 +97,14 @@ def main(checkpoint: str, dataset: str = "runs/repro-small/data/s9-elevator-bran
     d = collect(checkpoint, dataset, episodes)
     eps = np.unique(d["episode"])
     rng = np.random.default_rng(0)
-    held = rng.choice(eps, size=max(1, int(round(0.3 * len(eps)))), replace=False)
+    held = rng.choice(eps, size=max(1, round(0.3 * len(eps))), replace=False)
     train = ~np.isin(d["episode"], held)
     print(f"{checkpoint}: {len(d['y'])} approach frames of {len(eps)} episodes "
           f"({train.sum()} fit, {(~train).sum()} scored); feature {d['feat'].shape[1]}-d")
     print(f"  std: y {d['y'].std():.3f} m, heading {d['heading'].std():.3f} rad, label {d['label'].std():.3f} rad/s")
     for target in ("y", "heading", "label"):
         scores = []
-        for name in ("feat", "pix"):
+        for name in ("feat", "h1", "h2", "h3", "pix"):
             scores.append(f"{name} R^2 {probe(d[name], d[target], d['episode'], train):.2f}")
         print(f"  {target:8s} " + ", ".join(scores))
     y, h = d["label"][~train], d["head"][~train]
