@@ -398,6 +398,7 @@ def _resized(path: Path, n: int, size: int) -> np.ndarray:
         with open(tmp, "wb") as f:
             np.save(f, out)
         os.replace(tmp, cache)
+        log.debug("wrote frame cache %s", cache.name)
         mapped = np.load(cache, mmap_mode="r")  # EOFError: another process replaced it mid-read
         if mapped.shape == out.shape:
             return mapped

@@ -29,6 +29,23 @@ from controller.preprocess import normalize, resize_uint8, to_unit
 from sim.recorder import iter_episodes
 
 
+def approach_mask(modes: np.ndarray, poses: np.ndarray, x_max: float = np.inf) -> np.ndarray:
+    """Frames of the approach: take-elevator, first level, 0.6 m < x < x_max (the door at x = 0)."""
+    return (modes == 3) & (poses[:, 3] < 1.5) & (poses[:, 0] > 0.6) & (poses[:, 0] < x_max)
+
+
+def heading_error(yaw: np.ndarray) -> np.ndarray:
+    """Yaw against facing the door (-x), wrapped to (-pi, pi]."""
+    return np.angle(np.exp(1j * (yaw - np.pi)))
+
+
+def held_out(episode: np.ndarray) -> np.ndarray:
+    """True for the frames of the 30 % of episodes (seeded) that are scored, not fitted."""
+    eps = np.unique(episode)
+    held = np.random.default_rng(0).choice(eps, size=max(1, round(0.3 * len(eps))), replace=False)
+    return np.isin(episode, held)
+
+
 def collect(checkpoint: str, dataset: str, episodes: int) -> dict[str, np.ndarray]:
     model, meta = load_checkpoint(checkpoint)
     model.eval()
@@ -46,11 +63,12 @@ def collect(checkpoint: str, dataset: str, episodes: int) -> dict[str, np.ndarra
                 model.begin_sequence()
                 frames = resize_uint8(ep.frames[::stride], model.config.image_size)
                 poses, modes, acts = ep.poses[::stride], ep.modes[::stride], ep.actions[::stride]
-                for frame, mode, pose, act in zip(frames, modes, poses, acts):
+                keep = approach_mask(modes, poses)
+                for frame, mode, pose, act, k in zip(frames, modes, poses, acts, keep):
                     x = normalize(to_unit(torch.from_numpy(frame))).view(1, 1, 3, *frame.shape[:2])
                     captured.clear()
                     out, state = model.step(x, int(mode), state)
-                    if int(mode) == 3 and pose[3] < 1.5 and pose[0] > 0.6:
+                    if k:
                         feat = captured[-1][0]
                         rows["feat"].append(feat)
                         for j in range(3):  # the memory layers' outputs h, average-pooled to 4 x 4 cells
@@ -61,7 +79,7 @@ def collect(checkpoint: str, dataset: str, episodes: int) -> dict[str, np.ndarra
                         rows["y"].append(pose[1])
                         rows["head"].append(float(out[0, 1]))
                         rows["label"].append(float(act[1]))
-                        rows["heading"].append(np.angle(np.exp(1j * (pose[2] - np.pi))))
+                        rows["heading"].append(heading_error(pose[2]))
                         rows["episode"].append(e)
     finally:
         hook.remove()
@@ -96,9 +114,7 @@ def probe(X: np.ndarray, y: np.ndarray, episode: np.ndarray, train: np.ndarray) 
 def main(checkpoint: str, dataset: str = "runs/repro-small/data/s9-elevator-branch", episodes: int = 100) -> None:
     d = collect(checkpoint, dataset, episodes)
     eps = np.unique(d["episode"])
-    rng = np.random.default_rng(0)
-    held = rng.choice(eps, size=max(1, round(0.3 * len(eps))), replace=False)
-    train = ~np.isin(d["episode"], held)
+    train = ~held_out(d["episode"])
     print(f"{checkpoint}: {len(d['y'])} approach frames of {len(eps)} episodes "
           f"({train.sum()} fit, {(~train).sum()} scored); feature {d['feat'].shape[1]}-d")
     print(f"  std: y {d['y'].std():.3f} m, heading {d['heading'].std():.3f} rad, label {d['label'].std():.3f} rad/s")

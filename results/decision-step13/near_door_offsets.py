@@ -8,6 +8,7 @@ farther than 0.15 m off the axis (step 8 arrives 0.25 m off it).
 import sys
 
 import numpy as np
+from feature_probe import approach_mask  # this folder's script, beside it
 
 from sim.recorder import iter_episodes
 
@@ -16,9 +17,7 @@ def main(parts: list[str]) -> None:
     for part in parts:
         ys = []
         for ep in iter_episodes(part):
-            p, m = ep.poses, ep.modes
-            near = (m == 3) & (p[:, 3] < 1.5) & (p[:, 0] > 0.6) & (p[:, 0] < 2.5)
-            ys.append(p[near, 1])
+            ys.append(ep.poses[approach_mask(ep.modes, ep.poses, x_max=2.5), 1])
         y = np.concatenate(ys)
         print(f"{part}: {len(y)} frames, RMS y {np.sqrt((y**2).mean()):.3f} m, "
               f"|y| > 0.15 m {100 * (np.abs(y) > 0.15).mean():.1f} % ({int((np.abs(y) > 0.15).sum())} frames)")

@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 import torch
+from feature_probe import approach_mask, heading_error, held_out  # this folder's script, beside it
 from torch import nn
 
 from controller.config import ModelConfig
@@ -30,27 +31,26 @@ def approach_frames(dataset: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     frames, targets, eps, xs = [], [], [], []
     for e, ep in enumerate(iter_episodes(dataset)):
         f, m, p = ep.frames[::2], ep.modes[::2], ep.poses[::2]
-        keep = (m == 3) & (p[:, 3] < 1.5) & (p[:, 0] > 0.6)
+        keep = approach_mask(m, p)
         frames.append(f[keep])
-        targets.append(np.stack([p[keep, 1], np.angle(np.exp(1j * (p[keep, 2] - np.pi)))], axis=1))
+        targets.append(np.stack([p[keep, 1], heading_error(p[keep, 2])], axis=1))
         eps.append(np.full(int(keep.sum()), e))
         xs.append(p[keep, 0])
     return np.concatenate(frames), np.concatenate(targets).astype(np.float32), np.concatenate(eps), np.concatenate(xs)
 
 
-def run(frames: np.ndarray, targets: np.ndarray, near: np.ndarray, train: np.ndarray, size: int,
-        epochs: int) -> list[np.ndarray]:
-    """Train one regressor at `size`; `near` marks the frames within 2.5 m of the door."""
+def run(frames: np.ndarray, targets: np.ndarray, near: np.ndarray, train: np.ndarray, size: int, epochs: int) -> None:
+    """Train one regressor at `size` and print its scores per epoch; `near` marks the frames within
+    2.5 m of the door."""
     torch.manual_seed(0)
     x = normalize(to_unit(torch.from_numpy(resize_uint8(frames, size)))).float()
     mu, sd = targets[train].mean(0), targets[train].std(0)
     t = torch.from_numpy((targets - mu) / sd)
     backbone = DecisionBackbone(ModelConfig(image_size=size, memory_layers=()))
-    net = nn.Sequential(backbone_forward(backbone), nn.Linear(backbone.features, 2))
+    net = nn.Sequential(PooledBackbone(backbone), nn.Linear(backbone.features, 2))
     opt = torch.optim.AdamW(net.parameters(), lr=1e-3, weight_decay=1e-4)
     tr, te = np.flatnonzero(train), np.flatnonzero(~train)
     rng = np.random.default_rng(0)
-    scores = []
     for epoch in range(epochs):
         net.train()
         t0 = time.perf_counter()
@@ -63,7 +63,6 @@ def run(frames: np.ndarray, targets: np.ndarray, near: np.ndarray, train: np.nda
             opt.step()
         net.eval()
         r2 = {name: _r2(net, x, t, idx) for name, idx in (("train", tr), ("test", te))}
-        scores.append(r2["test"])
         near_te = te[near[te]]
         rmse = _rmse(net, x, t, near_te) * sd
         base = np.sqrt((targets[near_te] ** 2).mean(0))  # predicting the axis, heading 0
@@ -71,7 +70,6 @@ def run(frames: np.ndarray, targets: np.ndarray, near: np.ndarray, train: np.nda
               + ", ".join(f"{k} {v[0]:.2f} / {v[1]:.2f}" for k, v in r2.items())
               + f"; within 2.5 m of the door, RMSE y {rmse[0]:.3f} m (predicting 0: {base[0]:.3f}),"
               f" heading {rmse[1]:.3f} rad ({base[1]:.3f}) ({time.perf_counter() - t0:.0f} s)", flush=True)
-    return scores
 
 
 def _predict(net: nn.Module, x: torch.Tensor, idx: np.ndarray) -> np.ndarray:
@@ -89,7 +87,7 @@ def _rmse(net: nn.Module, x: torch.Tensor, t: torch.Tensor, idx: np.ndarray) -> 
     return np.sqrt(((t[idx].numpy() - _predict(net, x, idx)) ** 2).mean(0))
 
 
-class backbone_forward(nn.Module):  # noqa: N801 - a wrapper used like a layer
+class PooledBackbone(nn.Module):
     """(N, 3, H, W) -> pooled features (N, F) through the backbone's stages (no memory layers)."""
 
     def __init__(self, backbone: DecisionBackbone) -> None:
@@ -104,8 +102,7 @@ class backbone_forward(nn.Module):  # noqa: N801 - a wrapper used like a layer
 def main(dataset: str = "runs/repro-small/data/s9-elevator-branch", epochs: int = 8, sizes: str = "64,112") -> None:
     torch.set_num_threads(2)
     frames, targets, eps, xs = approach_frames(dataset)
-    held = np.random.default_rng(0).choice(np.unique(eps), size=round(0.3 * len(np.unique(eps))), replace=False)
-    train = ~np.isin(eps, held)
+    train = ~held_out(eps)
     print(f"{len(frames)} approach frames of {len(np.unique(eps))} episodes ({train.sum()} train, {(~train).sum()} test); "
           f"std y {targets[:, 0].std():.3f} m, heading {targets[:, 1].std():.3f} rad")
     for size in (int(s) for s in sizes.split(",")):

@@ -91,6 +91,7 @@ def test_train_under_torchrun_with_two_processes(make_dataset, tmp_path):
             "2",
             "-m",
             "stack.cli",
+            "-vv",
             "train",
             "--model",
             "decision",
@@ -114,7 +115,9 @@ def test_train_under_torchrun_with_two_processes(make_dataset, tmp_path):
     rows = (out / "losses.csv").read_text().splitlines()
     assert len(rows) == 3
     assert proc.stdout.count("trained decision") == 1  # only rank 0 reports
-    # rank 0 wrote the resize caches before the other rank mapped them: one per episode, no leftovers
+    # rank 0 wrote the resize caches before the other rank mapped them: each written once (two ranks
+    # writing side by side kept a copy each), one per episode, no leftovers
+    assert proc.stderr.count("wrote frame cache") == 4
     assert len(list(data.rglob("*.s32.npy"))) == 4
     assert not list(data.rglob("*.tmp"))
 
