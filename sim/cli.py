@@ -40,6 +40,13 @@ def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
         default=0.0,
         help="noise injection: perturbation bursts per second for recovery data (default 0)",
     )
+    c.add_argument(
+        "--noise-phases",
+        default="",
+        metavar="PHASES",
+        help="comma-separated task phases in which noise bursts start (default: all); the elevator's are "
+        "enter, turn, wait_close, exit (enter: noise on the approach only)",
+    )
     c.add_argument("--resume", action="store_true", help="append to an existing dataset after its last episode")
     c.add_argument(
         "--learner",
@@ -131,6 +138,7 @@ def _collect(args) -> int:
         noise_rate=args.noise,
         resume=args.resume,
         learner=args.learner,
+        noise_phases=tuple(p.strip() for p in args.noise_phases.split(",") if p.strip()),
     )
     frames = sum(e["n_frames"] for e in entries)
     ok = sum(e["success"] for e in entries)

@@ -91,6 +91,7 @@ class CollectJob:
     noise_rate: float
     compress: bool = True
     learner: str | None = None  # "package.module:factory" (HG-DAgger), factory() -> callable obs -> action
+    noise_phases: tuple[str, ...] = ()
 
 
 _worker_env = {}
@@ -122,7 +123,8 @@ def _work(job: CollectJob) -> dict:
         _worker_env.clear()
         _worker_env[key] = make_env(job.task, scenario=job.scenario, render=True)
     env = _worker_env[key]
-    expert = make_expert(env, ExpertConfig(noise_rate_per_s=job.noise_rate, seed=job.seed))
+    cfg = ExpertConfig(noise_rate_per_s=job.noise_rate, noise_phases=job.noise_phases, seed=job.seed)
+    expert = make_expert(env, cfg)
     learner = None
     if job.learner:
         if job.learner not in _worker_learner:
@@ -144,6 +146,7 @@ def _work(job: CollectJob) -> dict:
         "events": list(res.events),
         "scenario": job.scenario or job.task,
         "expert_noise": job.noise_rate,
+        "noise_phases": list(job.noise_phases),
         "takeover": learner is not None,
         "learner": job.learner,
         "expert_frames": int(arrays["expert_driving"].sum()),
@@ -170,11 +173,13 @@ def collect(
     progress: bool = True,
     compress: bool = True,
     learner: str | None = None,
+    noise_phases: tuple[str, ...] = (),
 ) -> list[dict]:
     """Collect `episodes` episodes into dataset `out`; episode i uses seed + i and task i mod len(tasks).
 
     task: one task or a comma-separated list (mixed datasets). learner: "package.module:factory" for
     HG-DAgger collection (the learner drives, the expert takes over; labels are the expert's).
+    noise_phases: the task phases in which noise bursts start (empty: all; see ExpertConfig).
     """
     from sim.env import load_scenario
     from sim.errors import SimError
@@ -187,12 +192,14 @@ def collect(
     for t, c in zip(tasks, configs, strict=True):
         if (c.camera.height, c.camera.width, c.dt_s) != (cam.height, cam.width, dt):
             raise SimError(f"task {t}: its camera/dt differ from {tasks[0]}'s; one dataset has one image size and rate")
+    ExpertConfig(noise_rate_per_s=noise_rate, noise_phases=tuple(noise_phases))  # fail early on a bad value
     if learner is not None:
         load_learner(learner)  # fail early, in the parent, with a clear message
     writer = DatasetWriter(out, fps=1.0 / dt, image_size=(cam.height, cam.width), resume=resume)
     start = writer.next_index()
     jobs = [
-        CollectJob(tasks[i % len(tasks)], scenario, i, seed + i, str(writer.root), noise_rate, compress, learner)
+        CollectJob(tasks[i % len(tasks)], scenario, i, seed + i, str(writer.root), noise_rate, compress, learner,
+                   tuple(noise_phases))
         for i in range(start, start + episodes)
     ]
     entries = []

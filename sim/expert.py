@@ -34,6 +34,9 @@ class ExpertConfig:
     noise_duration_s: tuple[float, float] = (0.4, 1.2)
     noise_yaw_rate: float = 0.6  # rad/s, std of a burst's yaw-rate offset
     noise_velocity: float = 0.15  # m/s, std of a burst's velocity offset
+    # the task steps in which bursts start (empty: all); the elevator's are sim.tasks.elevator.STEPS
+    # ("enter" perturbs only the approach: noise in the cabin pushes the robot out of it)
+    noise_phases: tuple[str, ...] = ()
     seed: int | None = None
 
     def __post_init__(self) -> None:
@@ -51,6 +54,11 @@ class ExpertConfig:
         lo, hi = self.noise_duration_s
         if not 0 < lo <= hi:
             raise SimError(f"expert.noise_duration_s = {self.noise_duration_s!r}: need 0 < lo <= hi")
+        from sim.tasks.elevator import STEPS
+
+        bad = [p for p in self.noise_phases if p not in STEPS]
+        if bad:
+            raise SimError(f"expert.noise_phases = {self.noise_phases!r}: unknown {bad}; the phases are {list(STEPS)}")
 
 
 class Expert:
@@ -73,13 +81,21 @@ class Expert:
         """The action to execute: `action` plus a noise burst when one is active (noise injection)."""
         c = self.config
         dt = env.dt
-        if self._burst_left <= 0 and c.noise_rate_per_s > 0 and self.rng.random() < c.noise_rate_per_s * dt:
+        if (self._burst_left <= 0 and c.noise_rate_per_s > 0 and self.rng.random() < c.noise_rate_per_s * dt
+                and self.noise_allowed(env)):
             self._burst_left = float(self.rng.uniform(*c.noise_duration_s))
             self._burst = np.array([self.rng.normal(0, c.noise_velocity), self.rng.normal(0, c.noise_yaw_rate)])
         if self._burst_left > 0:
             self._burst_left -= dt
             return np.asarray(action, float) + self._burst
         return np.asarray(action, float)
+
+    def noise_allowed(self, env) -> bool:
+        """Whether a burst may start now: in every state, or in the task phases of `noise_phases`."""
+        if not self.config.noise_phases:
+            return True
+        phase = env.task.privileged().get("phase")
+        return phase in self.config.noise_phases
 
     @property
     def perturbing(self) -> bool:

@@ -80,3 +80,29 @@ def test_collect_with_a_learner_records_takeovers(tmp_path, monkeypatch):
     assert all(e["takeover"] and 0 < e["expert_frames"] < e["n_frames"] for e in entries)
     eps = list(iter_episodes(tmp_path / "ds"))
     assert [int(ep.expert_driving.sum()) for ep in eps] == [e["expert_frames"] for e in entries]
+
+
+def test_noise_phases_limit_the_bursts_to_the_elevator_approach():
+    """With noise_phases=("enter",) bursts start only before the robot is in the cabin (a burst that
+    started then may run on for at most its longest duration); without it they also start inside."""
+    import pytest
+
+    from sim.errors import SimError
+
+    with pytest.raises(SimError, match=r"noise_phases.*enter"):
+        ExpertConfig(noise_phases=("approach",))
+    env = make_env("elevator", render=True, camera={"width": 32, "height": 32})
+    try:
+        late = {}
+        for phases in ((), ("enter",)):
+            cfg = ExpertConfig(noise_rate_per_s=2.0, noise_phases=phases, seed=5)
+            buf, res, _ = run_episode(env, make_expert(env, cfg), seed=4)
+            a = buf.arrays()
+            entered = [float(e.split(":")[0]) for e in res.events if e.endswith("step_ok:enter")]
+            assert entered, res.events
+            perturbed = np.abs(a["executed"] - a["actions"]).max(axis=1) > 1e-6
+            assert perturbed[a["time"] < entered[0]].any()
+            late[phases] = int(perturbed[a["time"] > entered[0] + cfg.noise_duration_s[1] + 0.1].sum())
+        assert late[("enter",)] == 0 and late[()] > 0, late
+    finally:
+        env.close()

@@ -107,3 +107,31 @@ def test_elevator_branch_is_a_narrow_hall_like_the_maps_elevator_branches():
         assert info["steps_done"] == info["n_steps"] == 4, info["events"]
     finally:
         env.close()
+
+
+def test_elevator_door_starts_close_to_the_door_and_off_its_axis():
+    """`elevator_door` starts 1.8-2.6 m from the door and up to 0.45 m beside its axis (the state the
+    controller arrives in), in halls 2.2-6 m across; the expert (no noise) still rides every seed tried."""
+    from sim.env import make_env
+    from sim.expert import make_expert
+
+    starts, widths = [], []
+    for seed in range(8):
+        env = make_env("elevator", scenario="elevator_door", seed=seed, render=False)
+        try:
+            env.reset(seed=seed)
+            x, y, _, _ = env.session.pose()
+            starts.append((x - env.task.door_x, abs(y)))
+            _, miny, _, maxy = env.session.world.walkable[1.0].bounds
+            widths.append(maxy - miny)
+            if seed < 4:
+                expert = make_expert(env)
+                term = trunc = False
+                while not (term or trunc):
+                    _, _, term, trunc, info = env.step(expert.act(env))
+                assert info["steps_done"] == info["n_steps"] == 4, (seed, info["events"])
+        finally:
+            env.close()
+    assert all(1.8 <= d <= 2.6 and y <= 0.45 for d, y in starts), starts
+    assert max(y for _, y in starts) > 0.2, starts
+    assert all(2.2 <= w <= 6.0 for w in widths) and max(widths) - min(widths) > 1.0, widths
