@@ -11,6 +11,7 @@
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-step14 --config configs/train/decision-step14.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step14
+# Result (not shipped): results/decision-step14/README.md.
 train:
   epochs: 2
   batch_size: 36
