@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
         "--noise-phases",
         default="",
         metavar="PHASES",
-        help="comma-separated task phases in which noise bursts start (default: all); the elevator's are "
+        help="elevator task only: comma-separated phases in which noise bursts start (default: all): "
         "enter, turn, wait_close, exit (enter: noise on the approach only)",
     )
     c.add_argument("--resume", action="store_true", help="append to an existing dataset after its last episode")

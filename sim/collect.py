@@ -193,6 +193,9 @@ def collect(
         if (c.camera.height, c.camera.width, c.dt_s) != (cam.height, cam.width, dt):
             raise SimError(f"task {t}: its camera/dt differ from {tasks[0]}'s; one dataset has one image size and rate")
     ExpertConfig(noise_rate_per_s=noise_rate, noise_phases=tuple(noise_phases))  # fail early on a bad value
+    if noise_phases and any(t != "elevator" for t in tasks):
+        raise SimError(f"--noise-phases {','.join(noise_phases)}: only the elevator task has phases; "
+                       f"drop the option for {[t for t in tasks if t != 'elevator']}")
     if learner is not None:
         load_learner(learner)  # fail early, in the parent, with a clear message
     writer = DatasetWriter(out, fps=1.0 / dt, image_size=(cam.height, cam.width), resume=resume)

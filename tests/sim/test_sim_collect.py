@@ -1,9 +1,11 @@
 """Noise injection and HG-DAgger takeover in the collection loop."""
 
 import numpy as np
+import pytest
 
-from sim.collect import DeviationTakeover, run_episode
+from sim.collect import DeviationTakeover, collect, run_episode
 from sim.env import make_env
+from sim.errors import SimError
 from sim.expert import ExpertConfig, make_expert
 
 
@@ -82,15 +84,14 @@ def test_collect_with_a_learner_records_takeovers(tmp_path, monkeypatch):
     assert [int(ep.expert_driving.sum()) for ep in eps] == [e["expert_frames"] for e in entries]
 
 
-def test_noise_phases_limit_the_bursts_to_the_elevator_approach():
+def test_noise_phases_limit_the_bursts_to_the_elevator_approach(tmp_path):
     """With noise_phases=("enter",) bursts start only before the robot is in the cabin (a burst that
     started then may run on for at most its longest duration); without it they also start inside."""
-    import pytest
-
-    from sim.errors import SimError
-
     with pytest.raises(SimError, match=r"noise_phases.*enter"):
         ExpertConfig(noise_phases=("approach",))
+    with pytest.raises(SimError, match="only the elevator task has phases"):
+        collect("blindspot", 1, tmp_path / "d", noise_rate=1.0, noise_phases=("enter",), progress=False)
+    assert not (tmp_path / "d").exists()
     env = make_env("elevator", render=True, camera={"width": 32, "height": 32})
     try:
         late = {}
