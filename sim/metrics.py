@@ -7,6 +7,7 @@ completed error-free. SR = (1/N) sum 1[s_i = n];  CR = (1/N) sum s_i / n.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -42,6 +43,18 @@ def success_rate(trials: Iterable[TrialResult]) -> float:
     if not trials:
         raise ValueError("success_rate of no trials")
     return sum(t.success for t in trials) / len(trials)
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a success fraction (z = 1.96: 95 %). At N = 20 it is 20-40 points
+    wide, so two SR cells of 20 trials that differ by 15-20 points are not told apart by it."""
+    if n < 1 or not 0 <= successes <= n:
+        raise ValueError(f"wilson_interval: successes = {successes}, n = {n}; need n >= 1 and 0 <= successes <= n")
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def completion_rate(trials: Iterable[TrialResult]) -> float:

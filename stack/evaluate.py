@@ -95,6 +95,7 @@ class Cell:
     trials: int
     sr: float
     cr: float
+    sr_ci95: tuple[float, float] = (0.0, 1.0)  # Wilson 95 % interval of sr (aggregate fills it in)
 
 
 def checkpoint_path(checkpoints: Path, model: str) -> Path:
@@ -257,13 +258,15 @@ def evaluate(cfg: EvalConfig, progress: Callable[[Iterable], Iterable] | None = 
 
 def aggregate(trials: list[Trial]) -> list[Cell]:
     """SR/CR per (model, task, condition), in first-seen order."""
-    from sim.metrics import TrialResult, completion_rate, success_rate
+    from sim.metrics import TrialResult, completion_rate, success_rate, wilson_interval
 
     groups: dict[tuple[str, str, str], list[TrialResult]] = {}
     for t in trials:
         groups.setdefault((t.model, t.task, t.condition), []).append(
             TrialResult(t.task, t.n_steps, t.steps_done, t.seed, tuple(t.events)))
-    return [Cell(m, task, c, len(rs), success_rate(rs), completion_rate(rs)) for (m, task, c), rs in groups.items()]
+    return [Cell(m, task, c, len(rs), success_rate(rs), completion_rate(rs),
+                 tuple(round(x, 4) for x in wilson_interval(sum(r.success for r in rs), len(rs))))
+            for (m, task, c), rs in groups.items()]
 
 
 def write_results(out: Path, cells: list[Cell], trials: list[Trial], meta: dict | None = None) -> Path:

@@ -22,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "eval", help="seeded trials of models on tasks -> results.json, CSV, Markdown tables",
         description="Run N seeded trials of every model on every task (and condition) in simulation, "
-        "and write DIR/results.json ({'cells': [{model, task, condition, trials, sr, cr}]}), "
+        "and write DIR/results.json ({'cells': [{model, task, condition, trials, sr, cr, sr_ci95}]}; "
+        "sr_ci95: the Wilson 95 % interval of sr, 20-40 points wide at N = 20), "
         "results.csv, trials.jsonl and tables.md (the paper's Tables I and II beside ours). "
         "Model names are controller registry names or `expert`; checkpoints are looked up as "
         "CHECKPOINTS/<model>/best (the output of decision-nav train).",
@@ -171,7 +172,9 @@ def _eval(args: argparse.Namespace) -> int:
     write_results(args.out, cells, trials, meta)
     write_tables(args.out, cells, args.bench)
     for c in cells:
-        print(f"{c.model:24s} {c.task:12s} {c.condition:16s} SR {100 * c.sr:5.1f}%  CR {100 * c.cr:5.1f}%  (N={c.trials})")
+        lo, hi = c.sr_ci95
+        print(f"{c.model:24s} {c.task:12s} {c.condition:16s} SR {100 * c.sr:5.1f}% [95 %: {100 * lo:.0f}-{100 * hi:.0f}]  "
+              f"CR {100 * c.cr:5.1f}%  (N={c.trials})")
     print(f"wrote {args.out / 'results.json'}")
     return 0
 

@@ -141,3 +141,15 @@ def test_a_robot_placed_in_a_wall_can_back_out_but_not_go_further():
     for _ in range(30):
         s.advance()
     assert s.pose()[1] < 1.25 - 0.55
+
+
+def test_wilson_interval_matches_known_values_and_rejects_bad_counts():
+    from sim.metrics import wilson_interval
+
+    assert wilson_interval(0, 20) == pytest.approx((0.0, 0.1611), abs=1e-4)
+    assert wilson_interval(10, 20) == pytest.approx((0.2993, 0.7007), abs=1e-4)
+    lo, hi = wilson_interval(5, 20)
+    assert lo < 0.25 < hi and hi - lo > 0.3  # N = 20: a 15-point difference is inside the interval
+    assert wilson_interval(60, 60) == pytest.approx((0.9398, 1.0), abs=1e-4)
+    with pytest.raises(ValueError, match="successes = 3, n = 2"):
+        wilson_interval(3, 2)

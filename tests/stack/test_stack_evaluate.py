@@ -20,6 +20,8 @@ def test_aggregate_computes_sr_and_cr_per_cell():
     cells = {(c.model, c.task): c for c in aggregate(trials)}
     d = cells[("decision", "blindspot")]
     assert d.trials == 3 and d.sr == pytest.approx(1 / 3) and d.cr == pytest.approx(9 / 15)
+    lo, hi = d.sr_ci95
+    assert 0.0 < lo < d.sr < hi < 1.0 and cells[("expert", "blindspot")].sr_ci95[1] == pytest.approx(1.0)
     assert cells[("expert", "blindspot")].sr == 1.0
 
 
@@ -29,7 +31,7 @@ def test_results_json_schema_and_tables(tmp_path):
     cells = aggregate(trials)
     write_results(tmp_path, cells, trials, {"commit": "abc"})
     doc = json.loads((tmp_path / "results.json").read_text())
-    assert {"model", "task", "condition", "trials", "sr", "cr"} <= set(doc["cells"][0])
+    assert {"model", "task", "condition", "trials", "sr", "cr", "sr_ci95"} <= set(doc["cells"][0])
     assert len((tmp_path / "trials.jsonl").read_text().splitlines()) == 4
     t1 = table1(cells)
     assert "| decision | 100 (90) | 100 (98.8) |" in t1
