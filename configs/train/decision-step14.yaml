@@ -4,7 +4,7 @@
 # (arriving 0.2-0.5 m beside the axis) with the expert's correction. New data: the elevator_door
 # scenario (started 1.8-2.6 m from the door, up to 0.45 m beside its axis, halls 2.2-6 m) and
 # elevator_branch, both with noise bursts on the approach only (--noise 1.0 --noise-phases enter;
-# runs/collect14.sh's commands are in results/decision-step14/README.md), plus the 400 expert
+# the commands are in results/decision-step14/README.md), plus the 400 expert
 # elevator_branch episodes of step 13's probes. Fine-tunes step 8's best checkpoint (shipped) at 64 x 64
 # on step 9's data plus those 1200 episodes, take-elevator drawn 0.3 of the time (default 0.2; step
 # 10's 0.5 cost pedestrian CR). Settings otherwise as step 9. Run:
