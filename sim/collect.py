@@ -183,6 +183,7 @@ def collect(
     """
     from sim.env import load_scenario
     from sim.errors import SimError
+    from sim.tasks import get_task
 
     tasks = [t.strip() for t in task.split(",") if t.strip()]
     if scenario is not None and len(tasks) > 1:
@@ -192,17 +193,20 @@ def collect(
     for t, c in zip(tasks, configs, strict=True):
         if (c.camera.height, c.camera.width, c.dt_s) != (cam.height, cam.width, dt):
             raise SimError(f"task {t}: its camera/dt differ from {tasks[0]}'s; one dataset has one image size and rate")
-    ExpertConfig(noise_rate_per_s=noise_rate, noise_phases=tuple(noise_phases))  # fail early on a bad value
-    if noise_phases and any(t != "elevator" for t in tasks):
-        raise SimError(f"--noise-phases {','.join(noise_phases)}: only the elevator task has phases; "
-                       f"drop the option for {[t for t in tasks if t != 'elevator']}")
+    noise_phases = tuple(noise_phases)
+    ExpertConfig(noise_rate_per_s=noise_rate, noise_phases=noise_phases)  # fail early on a bad value
+    for t in tasks:
+        have = get_task(t).PHASES
+        if set(noise_phases) - set(have):
+            raise SimError(f"--noise-phases {','.join(noise_phases)}: task {t} has no such phases "
+                           f"(its phases: {', '.join(have) or 'none'})")
     if learner is not None:
         load_learner(learner)  # fail early, in the parent, with a clear message
     writer = DatasetWriter(out, fps=1.0 / dt, image_size=(cam.height, cam.width), resume=resume)
     start = writer.next_index()
     jobs = [
         CollectJob(tasks[i % len(tasks)], scenario, i, seed + i, str(writer.root), noise_rate, compress, learner,
-                   tuple(noise_phases))
+                   noise_phases)
         for i in range(start, start + episodes)
     ]
     entries = []

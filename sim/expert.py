@@ -34,8 +34,8 @@ class ExpertConfig:
     noise_duration_s: tuple[float, float] = (0.4, 1.2)
     noise_yaw_rate: float = 0.6  # rad/s, std of a burst's yaw-rate offset
     noise_velocity: float = 0.15  # m/s, std of a burst's velocity offset
-    # the task steps in which bursts start (empty: all); the elevator's are sim.tasks.elevator.STEPS
-    # ("enter" perturbs only the approach: noise in the cabin pushes the robot out of it)
+    # the task phases in which bursts start (empty: all); a task lists its own in `Task.PHASES`
+    # (the elevator's "enter" perturbs only the approach: noise in the cabin pushes the robot out of it)
     noise_phases: tuple[str, ...] = ()
     seed: int | None = None
 
@@ -54,11 +54,13 @@ class ExpertConfig:
         lo, hi = self.noise_duration_s
         if not 0 < lo <= hi:
             raise SimError(f"expert.noise_duration_s = {self.noise_duration_s!r}: need 0 < lo <= hi")
-        from sim.tasks.elevator import STEPS
+        from sim.tasks import TASKS
 
-        bad = [p for p in self.noise_phases if p not in STEPS]
+        known = {p: name for name, t in TASKS.items() for p in t.PHASES}
+        bad = [p for p in self.noise_phases if p not in known]
         if bad:
-            raise SimError(f"expert.noise_phases = {self.noise_phases!r}: unknown {bad}; the phases are {list(STEPS)}")
+            raise SimError(f"expert.noise_phases = {self.noise_phases!r}: unknown {bad}; the tasks' phases are "
+                           + ", ".join(f"{p} ({t})" for p, t in known.items()))
 
 
 class Expert:

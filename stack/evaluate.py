@@ -95,7 +95,17 @@ class Cell:
     trials: int
     sr: float
     cr: float
-    sr_ci95: tuple[float, float] = (0.0, 1.0)  # Wilson 95 % interval of sr (aggregate fills it in)
+
+    @property
+    def sr_ci95(self) -> tuple[float, float]:
+        """The Wilson 95 % interval of `sr` (results.json carries it beside sr)."""
+        from sim.metrics import wilson_interval
+
+        lo, hi = wilson_interval(round(self.sr * self.trials), self.trials)
+        return round(lo, 4), round(hi, 4)
+
+    def to_dict(self) -> dict:
+        return {**asdict(self), "sr_ci95": list(self.sr_ci95)}
 
 
 def checkpoint_path(checkpoints: Path, model: str) -> Path:
@@ -258,22 +268,20 @@ def evaluate(cfg: EvalConfig, progress: Callable[[Iterable], Iterable] | None = 
 
 def aggregate(trials: list[Trial]) -> list[Cell]:
     """SR/CR per (model, task, condition), in first-seen order."""
-    from sim.metrics import TrialResult, completion_rate, success_rate, wilson_interval
+    from sim.metrics import TrialResult, completion_rate, success_rate
 
     groups: dict[tuple[str, str, str], list[TrialResult]] = {}
     for t in trials:
         groups.setdefault((t.model, t.task, t.condition), []).append(
             TrialResult(t.task, t.n_steps, t.steps_done, t.seed, tuple(t.events)))
-    return [Cell(m, task, c, len(rs), success_rate(rs), completion_rate(rs),
-                 tuple(round(x, 4) for x in wilson_interval(sum(r.success for r in rs), len(rs))))
-            for (m, task, c), rs in groups.items()]
+    return [Cell(m, task, c, len(rs), success_rate(rs), completion_rate(rs)) for (m, task, c), rs in groups.items()]
 
 
 def write_results(out: Path, cells: list[Cell], trials: list[Trial], meta: dict | None = None) -> Path:
     """results.json (`{"cells": [...]}` plus metadata), results.csv, and trials.jsonl under `out`."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    doc = {"cells": [asdict(c) for c in cells], **(meta or {})}
+    doc = {"cells": [c.to_dict() for c in cells], **(meta or {})}
     path = out / "results.json"
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(doc, indent=2))

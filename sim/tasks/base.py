@@ -52,6 +52,7 @@ class Task:
     name = "task"
     PARAMS: ClassVar[dict[str, Param]] = {}
     DEFAULTS: ClassVar[dict[str, object]] = {}  # overrides of COMMON_PARAMS defaults for this task
+    PHASES: ClassVar[tuple[str, ...]] = ()  # the values of privileged()["phase"] (ExpertConfig.noise_phases)
 
     def __init__(self, scenario: Scenario, rng: np.random.Generator) -> None:
         self.scenario = scenario

@@ -26,6 +26,7 @@ STEPS = ("enter", "turn", "wait_close", "exit")
 class ElevatorTask(Task):
     name = "elevator"
     DEFAULTS: ClassVar[dict[str, object]] = {"time_limit_s": 90.0, "corridor_width_m": 6.0}
+    PHASES: ClassVar[tuple[str, ...]] = STEPS
     PARAMS: ClassVar[dict[str, Param]] = {
         "door_open_delay_s": Param("range", [5.0, 10.0], 0.5, 60.0, help="a) time until the door opens"),
         "door_close_delay_s": Param("range", [5.0, 10.0], 1.0, 60.0, help="c) time from entering to closing"),

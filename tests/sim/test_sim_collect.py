@@ -89,7 +89,7 @@ def test_noise_phases_limit_the_bursts_to_the_elevator_approach(tmp_path):
     started then may run on for at most its longest duration); without it they also start inside."""
     with pytest.raises(SimError, match=r"noise_phases.*enter"):
         ExpertConfig(noise_phases=("approach",))
-    with pytest.raises(SimError, match="only the elevator task has phases"):
+    with pytest.raises(SimError, match="task blindspot has no such phases"):
         collect("blindspot", 1, tmp_path / "d", noise_rate=1.0, noise_phases=("enter",), progress=False)
     assert not (tmp_path / "d").exists()
     env = make_env("elevator", render=True, camera={"width": 32, "height": 32})
