@@ -4,7 +4,8 @@ For every (model, config in paper/default, runtime in torch/torch-bf16/onnx): st
 and p99 latency over `steps` steps in one mode, at `threads` torch / ONNX Runtime threads.
 "torch" is fp32 eager, "torch-bf16" bf16 weights + channels-last (the policy's torch runtime on
 a CPU with AMX), "onnx" ONNX Runtime over the exported mode-0 graph. Then the TBPTT training
-throughput of the default `decision` (batch 36, L=35, one mode per batch).
+throughput of the default `decision` (batch 36, L=35, one mode per batch) at each (k1, k2) asked
+for, with its ratio to the first: exact TBPTT(k1, k2) re-runs each step about k2 / k1 times.
 """
 
 from __future__ import annotations
@@ -124,8 +125,13 @@ def bench_training(
     batches: int = 1,
     bf16: bool | None = None,
     overrides: dict[str, Any] | None = None,
+    k1: int = 5,
+    k2: int = 10,
 ) -> dict[str, Any]:
-    """TBPTT(5, 10) training frames/s of the default `decision` on synthetic one-mode batches."""
+    """TBPTT(k1, k2) training frames/s of the default `decision` on synthetic one-mode batches.
+
+    Exact TBPTT re-runs every step about k2 / k1 times, so the cost per frame grows with that ratio.
+    """
     from controller.tbptt import tbptt_batch
 
     torch.set_num_threads(threads)
@@ -146,7 +152,7 @@ def bench_training(
         targets = torch.randn(batch_size, t, 2)
         w = torch.ones(batch_size, t)
         t0 = time.perf_counter()
-        tbptt_batch(model, frames, modes, targets, w, 5, 10, step, use_bf16)
+        tbptt_batch(model, frames, modes, targets, w, k1, k2, step, use_bf16)
         return time.perf_counter() - t0
 
     batch(min(seq_len, 10))  # warm-up
@@ -159,8 +165,8 @@ def bench_training(
         "seq_len": seq_len,
         "bf16_autocast": use_bf16,
         "threads": threads,
-        "k1": 5,
-        "k2": 10,
+        "k1": k1,
+        "k2": k2,
     }
 
 
@@ -174,8 +180,10 @@ def run_bench(
     train_kwargs: dict[str, Any] | None = None,
     overrides: dict[str, Any] | None = None,
     progress: bool = True,
+    tbptt: Iterable[tuple[int, int]] = ((5, 10),),
 ) -> list[dict[str, Any]]:
-    """All records: streaming for every (model, config, runtime), then one training record."""
+    """All records: streaming for every (model, config, runtime), then one training record per
+    (k1, k2) of `tbptt`."""
     steps = steps or {"paper": 50, "default": 200}
     load0 = os.getloadavg()[0]
     jobs = [(m, c, r) for m in (models or MODELS) for c in configs for r in runtimes]
@@ -185,9 +193,10 @@ def run_bench(
         rec["load_avg_1min"] = round(os.getloadavg()[0], 2)
         records.append(rec)
     if train:
-        rec = bench_training(threads, overrides=overrides, **(train_kwargs or {}))
-        rec["load_avg_1min"] = round(os.getloadavg()[0], 2)
-        records.append(rec)
+        for k1, k2 in tbptt:
+            rec = bench_training(threads, overrides=overrides, k1=k1, k2=k2, **(train_kwargs or {}))
+            rec["load_avg_1min"] = round(os.getloadavg()[0], 2)
+            records.append(rec)
     log.info("load average %.2f at start, %.2f at end", load0, os.getloadavg()[0])
     torch.set_num_threads(threads)
     return records
@@ -206,6 +215,14 @@ def ratios(records: list[dict[str, Any]]) -> list[str]:
                     f"{c}/{rt}: decision {v:.1f} Hz = {v / hz[(other, c, rt)]:.2f} x {other} "
                     f"({hz[(other, c, rt)]:.1f} Hz)"
                 )
+    train = [r for r in records if "train_frames_per_s" in r]
+    for r in train[1:]:
+        b = train[0]
+        lines.append(
+            f"training TBPTT({r['k1']}, {r['k2']}) {r['train_frames_per_s']} frames/s = "
+            f"{r['train_frames_per_s'] / b['train_frames_per_s']:.2f} x TBPTT({b['k1']}, {b['k2']}) "
+            f"({b['train_frames_per_s']} frames/s)"
+        )
     return lines
 
 
@@ -244,7 +261,7 @@ def render_markdown(records: list[dict[str, Any]], command: str) -> str:
         if "train_frames_per_s" in r:
             out += [
                 "",
-                f"Training (default decision, TBPTT(5, 10), batch {r['batch_size']}, L={r['seq_len']}, "
+                f"Training (default decision, TBPTT({r['k1']}, {r['k2']}), batch {r['batch_size']}, L={r['seq_len']}, "
                 f"bf16 autocast {r['bf16_autocast']}, {r['threads']} thread(s), load average "
                 f"{r.get('load_avg_1min', '?')}): "
                 f"{r['train_frames_per_s']} frames/s",

@@ -111,8 +111,26 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     b.add_argument("--runtimes", nargs="+", choices=["torch", "torch-bf16", "onnx"], help="only these runtimes")
     b.add_argument("--threads", type=int, default=1, help="torch / ONNX Runtime threads (default 1)")
     b.add_argument("--no-train", action="store_true", help="skip the training measurement")
+    b.add_argument(
+        "--tbptt",
+        nargs="+",
+        type=_k1k2,
+        default=[(5, 10), (5, 25), (25, 25)],
+        metavar="K1,K2",
+        help="TBPTT settings to time, each K1,K2 (default: 5,10 5,25 25,25; ratios against the first)",
+    )
     b.add_argument("--out", type=Path, help="write the JSON (and a .md table) to this file or directory")
     b.set_defaults(func=_bench)
+
+
+def _k1k2(text: str) -> tuple[int, int]:
+    try:
+        k1, k2 = (int(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected K1,K2, two integers, e.g. 5,25") from None
+    if not 1 <= k1 <= k2:
+        raise argparse.ArgumentTypeError(f"{text!r}: need 1 <= K1 <= K2")
+    return k1, k2
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -232,6 +250,7 @@ def _bench(args: argparse.Namespace) -> int:
         train=not args.no_train,
         train_kwargs=train_kwargs,
         progress=not args.json,
+        tbptt=args.tbptt,
     )
     command = (
         "decision-nav " + " ".join(sys.argv[1:])

@@ -148,19 +148,25 @@ def test_bench_quick_json(tmp_path, capsys, monkeypatch):
         overrides={"image_size": 32, "width": 0.125},
         train_kwargs={"batch_size": 2, "seq_len": 10},
         progress=False,
+        tbptt=[(2, 4), (4, 4)],
     )
     keys = {"model", "config", "runtime", "hz", "p50_ms", "p99_ms"}
     stream = [r for r in recs if "hz" in r]
     assert len(stream) == 3 * 3 and all(keys <= set(r) and r["hz"] > 0 for r in stream)
     assert {r["runtime"] for r in stream} == {"torch", "torch-bf16", "onnx"}
-    assert recs[-1]["train_frames_per_s"] > 0
+    train = [r for r in recs if "train_frames_per_s" in r]
+    assert [(r["k1"], r["k2"]) for r in train] == [(2, 4), (4, 4)] and all(r["train_frames_per_s"] > 0 for r in train)
     assert any("x cnn-lstm" in x for x in bench.ratios(recs))
+    assert any(x.startswith("training TBPTT(4, 4)") and "x TBPTT(2, 4)" in x for x in bench.ratios(recs))
     md = bench.render_markdown(recs, "cmd")
     assert "| decision | default | onnx |" in md
     monkeypatch.setattr(bench, "run_bench", lambda *a, **k: recs)
     assert main(["bench", "controller", "--quick", "--json", "--out", str(tmp_path / "b")]) == 0
     assert json.loads(capsys.readouterr().out) == recs
     assert json.loads((tmp_path / "b" / "controller.json").read_text()) == recs
+    with pytest.raises(SystemExit):
+        main(["bench", "controller", "--tbptt", "5"])
+    assert "expected K1,K2" in capsys.readouterr().err
 
 
 def test_runs_command_reports_cut_runs_and_rejects_unknown_fields(make_dataset, tmp_path, capsys):
