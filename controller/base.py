@@ -12,6 +12,7 @@ from torch import Tensor, nn
 from torch.nn import functional as F
 
 from controller.config import ModelConfig
+from controller.errors import ConfigError
 
 State = list[Tensor]
 
@@ -25,9 +26,16 @@ class ControllerNet(nn.Module):
     """Base class: `step` one frame per sample; `forward` a sequence (used by training)."""
 
     config: ModelConfig
+    # whether the class has the auxiliary head of `ModelConfig.aux_outputs`
+    SUPPORTS_AUX = False
 
     def __init__(self, config: ModelConfig) -> None:
         super().__init__()
+        if config.aux_outputs and not self.SUPPORTS_AUX:
+            raise ConfigError(
+                f"aux_outputs={config.aux_outputs}: {type(self).__name__} has no auxiliary head; "
+                "use a decision model (decision, its ablations) or aux_outputs=0"
+            )
         self.config = config
 
     # --- state -------------------------------------------------------------------------------
@@ -61,7 +69,8 @@ class ControllerNet(nn.Module):
     def forward(
         self, frames: Tensor, modes: Tensor, state: State, capture: int | None = None
     ) -> tuple[Tensor, State, State | None]:
-        """frames (B, T, V, 3, H, W), modes (B, T) -> (out (B, T, 2), state after T, state after `capture`).
+        """frames (B, T, V, 3, H, W), modes (B, T) -> (out (B, T, 2 + aux_outputs), state after T, state
+        after `capture`). Columns 2.. are the auxiliary head's outputs (models that have one).
 
         `capture` (0..T) asks for the state after that many steps as well (None: not wanted);
         TBPTT uses it to start the next window without another pass.

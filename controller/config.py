@@ -31,6 +31,8 @@ class ModelConfig:
     layers #1-#3 exist; multimodal: one memory cell per mode (False: one shared cell);
     head_branched: one MLP head per mode (the mode's only way in when no cell takes it);
     frames: frames stacked by `mf-cnn`; lstm_layers/lstm_hidden: the LSTM of `cnn-lstm`.
+    aux_outputs: outputs of a linear auxiliary head on the pooled features, trained on privileged
+    labels (`TrainConfig.aux_targets`) and unused at run time (0: none; `decision` models only).
     """
 
     backbone: str = "decision"
@@ -50,6 +52,7 @@ class ModelConfig:
     frames: int = 1
     lstm_layers: int = 0
     lstm_hidden: int = 256
+    aux_outputs: int = 0
 
     def __post_init__(self) -> None:
         _check(self.backbone in BACKBONES, "backbone", self.backbone, f"expected one of {BACKBONES}")
@@ -81,6 +84,12 @@ class ModelConfig:
         _check(1 <= self.frames <= 16, "frames", self.frames, "expected 1..16")
         _check(0 <= self.lstm_layers <= 8, "lstm_layers", self.lstm_layers, "expected 0..8")
         _check(self.lstm_hidden >= 1, "lstm_hidden", self.lstm_hidden, "expected >= 1")
+        _check(
+            isinstance(self.aux_outputs, int) and 0 <= self.aux_outputs <= 16,
+            "aux_outputs",
+            self.aux_outputs,
+            "expected an int 0..16",
+        )
         if self.backbone == "resnet50":
             _check(
                 not self.memory_layers,

@@ -169,13 +169,53 @@ class EpisodeFrames:
 @dataclass
 class FrameStore:
     """All frames of a split: frames (N, S, S, 3) uint8 (an array or EpisodeFrames), actions (N, 2)
-    float32, modes (N,) int64."""
+    float32, modes (N,) int64; aux (N, A) float32 privileged labels (NaN: unlabelled) and aux_flip
+    (A,) their signs under a left-right flip, when the training names `aux_targets` (else None)."""
 
     frames: np.ndarray | EpisodeFrames
     actions: np.ndarray
     modes: np.ndarray
     sequences: Sequences
     episodes: list[str]
+    aux: np.ndarray | None = None
+    aux_flip: np.ndarray | None = None
+
+
+def aux_label_path(episode: str | Path) -> Path:
+    """The labels file beside an episode (`decision-nav sim label` writes it: sim.aux_labels)."""
+    p = Path(episode)
+    return p.with_name(f"{p.stem}.aux.npz")
+
+
+def read_aux_labels(
+    root: Path, episodes: list[str], lengths: list[int], names: tuple[str, ...]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The labels `names` of every episode, concatenated -> ((sum T, A) float32 with NaN where an episode
+    or frame has none, (A,) flip signs). Raises DatasetError when no episode carries one of the names."""
+    cols = np.full((sum(lengths), len(names)), np.nan, np.float32)
+    signs: dict[str, float] = {}
+    start = 0
+    for ep, n in zip(episodes, lengths):
+        f = aux_label_path(ep)
+        if f.is_file():
+            with np.load(f) as z:
+                values, file_names, flip = z["values"], [str(x) for x in z["names"]], z["flip_sign"]
+            if values.shape != (n, len(file_names)):
+                raise DatasetError(f"{f}: values {values.shape} do not match {n} frames x {len(file_names)} labels; "
+                                   "re-run `decision-nav sim label --force`")
+            for j, name in enumerate(names):
+                if name in file_names:
+                    k = file_names.index(name)
+                    cols[start : start + n, j] = values[:, k]
+                    signs.setdefault(name, float(flip[k]))
+        start += n
+    missing = [x for x in names if x not in signs]
+    if missing:
+        raise DatasetError(
+            f"{root}: no episode carries the aux_targets {missing}; write the labels with "
+            f"`decision-nav sim label {root}` (labels: sim.aux_labels.LABELS)"
+        )
+    return cols, np.array([signs[x] for x in names], np.float32)
 
 
 def read_meta(root: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
@@ -278,12 +318,13 @@ def build_sequences(
 
 
 def load_split(
-    root: str | Path, model_cfg: ModelConfig, cfg: DatasetConfig
+    root: str | Path, model_cfg: ModelConfig, cfg: DatasetConfig, aux_targets: tuple[str, ...] = ()
 ) -> tuple[FrameStore, FrameStore | None, dict[str, Any]]:
     """Read a dataset directory -> (train store, validation store or None, dataset.json).
 
     Every `round(1 / val_fraction)`-th episode is held out for validation (none when fewer than
-    two episodes). Raises DatasetError for an empty dataset, missing modes, bad arrays or a
+    two episodes). With `aux_targets`, the training store carries those labels (`aux`).
+    Raises DatasetError for an empty dataset, missing modes, bad arrays, labels no episode has or a
     mismatch with the model's input.
     """
     root = Path(root)
@@ -306,6 +347,10 @@ def load_split(
         parts["val" if i in val_ids else "train"].append(_read_episode(root, e, size, model_cfg))
     stores = {k: _store(v, cfg) if v else None for k, v in parts.items()}
     train = stores["train"]
+    if aux_targets:  # the training store only: the validation loss is the command loss alone
+        train.aux, train.aux_flip = read_aux_labels(
+            root, train.episodes, [len(e[1]) for e in parts["train"]], aux_targets
+        )
     present = set(np.unique(train.modes).tolist())
     if max(present) >= model_cfg.num_modes:
         raise DatasetError(

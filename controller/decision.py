@@ -83,13 +83,21 @@ class DecisionBackbone(nn.Module):
 
 
 class DecisionNet(ControllerNet):
-    """DECISION and its memory ablations. State: (h, c) of every present memory layer, views folded in B."""
+    """DECISION and its memory ablations. State: (h, c) of every present memory layer, views folded in B.
+
+    With `aux_outputs` > 0 a linear head on the pooled features (the MLP head's input) predicts
+    privileged labels in training (`forward` appends them after the 2 command columns); `step`, the
+    run-time path, and the ONNX export do not compute it.
+    """
+
+    SUPPORTS_AUX = True
 
     def __init__(self, cfg: ModelConfig) -> None:
         super().__init__(cfg)
         self.backbone = DecisionBackbone(cfg)
         branches = cfg.num_modes if cfg.head_branched else 1
         self.head = Head(self.backbone.features * cfg.views, cfg.head_hidden, cfg.head_dropout, branches)
+        self.aux_head = nn.Linear(self.backbone.features * cfg.views, cfg.aux_outputs) if cfg.aux_outputs else None
 
     def state_shapes(self, batch: int) -> list[tuple[int, ...]]:
         shapes = []
@@ -121,7 +129,11 @@ class DecisionNet(ControllerNet):
         for k in range(t):
             x = pre[:, k].flatten(0, 1)
             feat, state = self.backbone.suffix(x, start, self._view_modes(modes[:, k]), state)
-            outs.append(self.head(feat.reshape(b, -1), modes[:, k]))
+            feat = feat.reshape(b, -1)
+            y = self.head(feat, modes[:, k])
+            if self.aux_head is not None:
+                y = torch.cat([y, self.aux_head(feat).to(y.dtype)], dim=1)
+            outs.append(y)
             if capture is not None and k + 1 == capture:
                 captured = state
         return torch.stack(outs, dim=1), state, captured

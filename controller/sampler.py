@@ -163,7 +163,8 @@ def epoch_batches(
 @dataclass
 class Batch:
     """frames (B, T, 1, 3, S, S) normalized float; modes (B, T) int64; targets (B, T, 2) scaled;
-    weights (B, T) float (0 on padding); k1, k2 of this batch's TBPTT."""
+    weights (B, T) float (0 on padding); k1, k2 of this batch's TBPTT; aux (B, T, A) the store's
+    privileged labels (NaN: unlabelled; sign-flipped with the frames) or None."""
 
     frames: Tensor
     modes: Tensor
@@ -171,6 +172,7 @@ class Batch:
     weights: Tensor
     k1: int
     k2: int
+    aux: Tensor | None = None
 
 
 def assemble(
@@ -191,6 +193,7 @@ def assemble(
     modes = torch.from_numpy(store.modes[idx])
     act = torch.from_numpy(store.actions[idx]).clone()
     weights = (torch.arange(lmax)[None, :] < torch.from_numpy(seqs.length[ids])[:, None]).float()
+    aux = torch.from_numpy(store.aux[idx]) if store.aux is not None else None
     jitter = None
     if augment:
         jitter = color_matrix(len(ids), gen, cfg.brightness, cfg.contrast, cfg.saturation, cfg.hue, cfg.grayscale_p)
@@ -201,6 +204,8 @@ def assemble(
         if flip.any():
             frames[flip] = frames[flip].flip(-2)  # (B, T, H, W, 3): W is dim -2
             act[flip, :, 1] = -act[flip, :, 1]
+            if aux is not None:
+                aux[flip] = aux[flip] * torch.from_numpy(store.aux_flip)
             m = modes[flip]
             modes[flip] = torch.where(
                 m == Mode.TURN_LEFT, int(Mode.TURN_RIGHT), torch.where(m == Mode.TURN_RIGHT, int(Mode.TURN_LEFT), m)
@@ -209,4 +214,4 @@ def assemble(
     act[..., 0] /= scale[0]
     act[..., 1] /= scale[1]
     k1, k2 = cfg.window(int(seqs.mode[ids[0]]))[1:]
-    return Batch(x.unsqueeze(2), modes, act, weights, k1, k2)
+    return Batch(x.unsqueeze(2), modes, act, weights, k1, k2, aux)

@@ -23,10 +23,21 @@ from controller.base import ControllerNet
 
 
 def masked_mse(pred: Tensor, target: Tensor, weights: Tensor) -> tuple[Tensor, Tensor]:
-    """pred, target (B, T, 2), weights (B, T) -> (sum of weighted squared errors averaged over the
-    2 outputs, sum of weights)."""
-    err = (pred.float() - target).pow(2).mean(-1)
+    """pred (B, T, 2 + A), target (B, T, 2), weights (B, T) -> (sum of weighted squared errors of the
+    2 command outputs averaged over them, sum of weights); auxiliary columns of `pred` are ignored."""
+    err = (pred[..., : target.shape[-1]].float() - target).pow(2).mean(-1)
     return (err * weights).sum(), weights.sum()
+
+
+def aux_sse(pred: Tensor, labels: Tensor, weights: Tensor) -> tuple[Tensor, Tensor]:
+    """pred (B, T, 2 + A), labels (B, T, A) with NaN where unlabelled, weights (B, T) (0 on padding)
+    -> (sum over labelled frames of the squared error averaged over that frame's labels, labelled frames)."""
+    aux = pred[..., 2:].float()
+    ok = torch.isfinite(labels) & (weights > 0).unsqueeze(-1)
+    sq = torch.where(ok, aux - torch.nan_to_num(labels), torch.zeros_like(aux)).pow(2)
+    k = ok.sum(-1)
+    frame = sq.sum(-1) / k.clamp(min=1)
+    return frame.sum(), (k > 0).sum().float()
 
 
 def tbptt_batch(
@@ -39,12 +50,18 @@ def tbptt_batch(
     k2: int,
     step: Callable[[], None],
     bf16: bool = False,
+    aux: tuple[Tensor, float] | None = None,
+    aux_sums: list[float] | None = None,
 ) -> tuple[float, float]:
     """Train on one batch of sequences with exact TBPTT(k1, k2).
 
     net: the model or its DistributedDataParallel wrapper; frames (B, T, V, 3, H, W), modes (B, T),
     targets (B, T, 2), weights (B, T). `step()` is called after every backward (clip + optimizer
-    step + zero_grad). Returns (sum of weighted squared errors, sum of weights) for logging.
+    step + zero_grad). aux: (labels (B, T, A) with NaN where unlabelled, weight) for a model with an
+    auxiliary head: each labelled frame adds weight x its squared error (averaged over its labels)
+    to the command loss's sum, both divided by the window's weight sum; `aux_sums` (a 2-list) then
+    accumulates the auxiliary squared errors and labelled frames. Returns (sum of weighted squared
+    errors of the commands, sum of weights) for logging.
     """
     model: ControllerNet = net.module if hasattr(net, "module") else net
     b, t = modes.shape
@@ -60,6 +77,12 @@ def tbptt_batch(
             out, _, captured = net(frames[:, ws:e], modes[:, ws:e], state, capture=next_ws - ws)
         s, n = masked_mse(out[:, prev_e - ws :], targets[:, prev_e:e], weights[:, prev_e:e])
         loss = s / n.clamp(min=1.0)
+        if aux is not None:
+            a_s, a_n = aux_sse(out[:, prev_e - ws :], aux[0][:, prev_e:e], weights[:, prev_e:e])
+            loss = loss + aux[1] * a_s / n.clamp(min=1.0)
+            if aux_sums is not None:
+                aux_sums[0] += float(a_s.detach())
+                aux_sums[1] += float(a_n)
         if not loss.requires_grad:  # no trainable weight in this window's path (controller.partial): a zero
             # gradient still, so that DDP ranks stay in step
             loss = loss + sum((p * 0.0).sum() for p in net.parameters() if p.requires_grad)

@@ -59,6 +59,11 @@ class TrainConfig:
     yaw_emphasis: each training frame's loss weight is multiplied by 1 + yaw_emphasis * |yaw-rate
     label| (scaled), so that steering frames (turns, swerves, corrections onto a door's axis) count
     more against the straight driving around them (0 = off; validation stays unweighted).
+    aux_targets / aux_weight: privileged per-frame labels (by name, from the `<episode>.aux.npz`
+    files that `decision-nav sim label` writes) that an auxiliary linear head on the pooled features
+    learns to predict, its mean squared error over the labelled frames added with this weight, so
+    that the features must encode them (the model's `aux_outputs` is set to their number; the head
+    is not used at run time; the validation loss stays the command loss alone).
 
     batch_size is the global batch (split over DDP processes); the learning rate is
     base_lr * batch_size * dataset.k2; it decays by lr_gamma at the lr_milestones fractions of
@@ -78,6 +83,8 @@ class TrainConfig:
     init_from: str | None = None
     trainable_modes: tuple[str, ...] | None = None
     yaw_emphasis: float = 0.0
+    aux_targets: tuple[str, ...] = ()
+    aux_weight: float = 0.0
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
     limits: CommandLimits = field(default_factory=CommandLimits)
 
@@ -105,6 +112,20 @@ class TrainConfig:
         _check(0 < self.lr_gamma <= 1, "lr_gamma", self.lr_gamma, "expected 0 < gamma <= 1")
         _check(self.grad_clip > 0, "grad_clip", self.grad_clip, "expected > 0")
         _check(self.yaw_emphasis >= 0, "yaw_emphasis", self.yaw_emphasis, "expected >= 0 (0 = off)")
+        object.__setattr__(self, "aux_targets", tuple(self.aux_targets or ()))
+        _check(
+            all(isinstance(t, str) and t for t in self.aux_targets) and len(set(self.aux_targets)) == len(self.aux_targets),
+            "aux_targets",
+            self.aux_targets,
+            "expected distinct label names (sim.aux_labels.LABELS, e.g. door_lateral)",
+        )
+        _check(self.aux_weight >= 0, "aux_weight", self.aux_weight, "expected >= 0")
+        _check(
+            (self.aux_weight > 0) == bool(self.aux_targets),
+            "aux_weight",
+            self.aux_weight,
+            f"must be > 0 exactly when aux_targets are named (aux_targets={list(self.aux_targets)})",
+        )
         _check(self.bf16 in ("auto", "on", "off"), "bf16", self.bf16, "expected auto, on or off")
         _check(self.threads is None or self.threads >= 1, "threads", self.threads, "expected None or >= 1")
         _check(
@@ -137,6 +158,7 @@ class TrainConfig:
         d["lr_milestones"] = list(self.lr_milestones)
         if self.trainable_modes is not None:
             d["trainable_modes"] = list(self.trainable_modes)
+        d["aux_targets"] = list(self.aux_targets)
         return d
 
     @classmethod
@@ -278,19 +300,30 @@ def _plot(csv_path: Path, png: Path) -> None:
 def _warm_start(model: nn.Module, model_name: str, mcfg: ModelConfig, src: Path) -> None:
     """Copy the weights of checkpoint `src` into `model` after checking it is the same model and config.
 
-    The configs may differ in `image_size` only: every layer is convolutional up to the adaptive
+    The configs may differ in `image_size`: every layer is convolutional up to the adaptive
     pooling, so the weights fit any input size (objects then appear at another scale in pixels,
-    which the run has to learn)."""
+    which the run has to learn); and in `aux_outputs`: the auxiliary head starts fresh when the
+    sizes differ (it is not used at run time)."""
     init, meta = load_checkpoint(src)
     theirs, ours = init.config.to_dict(), mcfg.to_dict()
-    theirs.pop("image_size")
-    ours.pop("image_size")
+    for k in ("image_size", "aux_outputs"):
+        theirs.pop(k)
+        ours.pop(k)
     if meta.get("model") != model_name or theirs != ours:
         raise CheckpointError(
             f"init_from={src}: holds {meta.get('model')!r} with another config than {model_name!r} "
-            "with the one asked for; warm start needs the same model and model config (image_size may differ)"
+            "with the one asked for; warm start needs the same model and model config (image_size and "
+            "aux_outputs may differ)"
         )
-    model.load_state_dict(init.state_dict())
+    state = init.state_dict()
+    if init.config.aux_outputs != mcfg.aux_outputs:
+        state = {k: v for k, v in state.items() if not k.startswith("aux_head.")}
+        missing, unexpected = model.load_state_dict(state, strict=False)
+        if unexpected or any(not k.startswith("aux_head.") for k in missing):
+            raise CheckpointError(f"init_from={src}: weights do not fit: missing {missing}, unexpected {unexpected}")
+        log.info("warm start: a fresh auxiliary head (%d outputs)", mcfg.aux_outputs)
+    else:
+        model.load_state_dict(state)
     if init.config.image_size != mcfg.image_size:
         log.warning("warm start from %s at image_size %d -> %d", src, init.config.image_size, mcfg.image_size)
     else:
@@ -318,6 +351,16 @@ def train(
     threads = cfg.threads or max(1, (os.cpu_count() or 1) // dist.world)
     torch.set_num_threads(threads)
     mcfg = model_config(model_name, model_cfg, **(model_overrides or {}))
+    if cfg.aux_targets:
+        if mcfg.aux_outputs not in (0, len(cfg.aux_targets)):
+            raise ConfigError(
+                f"model aux_outputs={mcfg.aux_outputs} but train.aux_targets names {len(cfg.aux_targets)} "
+                f"labels {list(cfg.aux_targets)}; drop model.aux_outputs (it follows aux_targets)"
+            )
+        mcfg = mcfg.replace(aux_outputs=len(cfg.aux_targets))
+    elif mcfg.aux_outputs:
+        raise ConfigError(f"model aux_outputs={mcfg.aux_outputs} with no train.aux_targets to train it on")
+    get_spec(model_name).cls(mcfg)  # a model without an auxiliary head fails here, before loading data
     last = out / "last"
     if resume and not (last / "train_state.pt").is_file():
         raise CheckpointError(f"{out}: nothing to resume (no last/train_state.pt)")
@@ -331,7 +374,7 @@ def train(
     if dist.rank != 0:
         dist.barrier()
     try:
-        train_store, val_store, meta = load_split(data, mcfg, cfg.dataset)
+        train_store, val_store, meta = load_split(data, mcfg, cfg.dataset, cfg.aux_targets)
     finally:
         if dist.rank == 0:
             dist.barrier()
@@ -407,6 +450,7 @@ def train(
         if only:
             freeze_norm_stats(model)
         s = n = 0.0
+        aux_sums = [0.0, 0.0]  # the auxiliary loss's squared errors and labelled frames of this epoch
         t0 = time.monotonic()
 
         def step() -> None:
@@ -436,12 +480,13 @@ def train(
                 w = mode_mask(b.weights, b.modes, only) if only else b.weights
                 if cfg.yaw_emphasis > 0:
                     w = w * (1.0 + cfg.yaw_emphasis * b.targets[..., 1].abs())
-                ds, dn = tbptt_batch(net, b.frames, b.modes, b.targets, w, b.k1, b.k2, step, bf16)
+                aux = (b.aux, cfg.aux_weight) if cfg.aux_targets else None
+                ds, dn = tbptt_batch(net, b.frames, b.modes, b.targets, w, b.k1, b.k2, step, bf16, aux, aux_sums)
                 s, n = s + ds, n + dn
                 bar.update(1)
                 bar.set_postfix(loss=f"{ds / max(dn, 1):.4f}", fps=f"{n / max(time.monotonic() - t0, 1e-9):.0f}")
         bar.close()
-        s, n = dist.all_sum([s, n])
+        s, n, aux_s, aux_n = dist.all_sum([s, n, *aux_sums])
         dist.check_in_sync(model)
         secs = time.monotonic() - t0
         fps = n / max(secs, 1e-9)
@@ -454,7 +499,7 @@ def train(
             with csv_path.open("w" if new else "a", newline="") as f:
                 w = csv.writer(f)
                 if new:
-                    w.writerow(["epoch", "train_loss", "val_loss", "lr", "frames", "frames_per_s", "seconds"])
+                    w.writerow(["epoch", "train_loss", "val_loss", "lr", "frames", "frames_per_s", "seconds", "aux_loss"])
                 w.writerow(
                     [
                         epoch + 1,
@@ -464,6 +509,7 @@ def train(
                         int(n),
                         f"{fps:.1f}",
                         f"{secs:.1f}",
+                        f"{aux_s / aux_n:.6g}" if aux_n else "",
                     ]
                 )
             _plot(csv_path, out / "losses.png")

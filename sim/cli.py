@@ -67,6 +67,19 @@ def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
     mg.add_argument("--out", required=True, help="merged dataset directory (created)")
     mg.set_defaults(func=_merge)
 
+    lb = sim_sub.add_parser(
+        "label",
+        help="write privileged per-frame labels beside a dataset's episodes (auxiliary losses)",
+        description="For every episode of DATA (a recorded or merged dataset), compute labels the "
+        "expert knows from the true state (sim.aux_labels.LABELS: the elevator door's lateral offset, "
+        "heading and distance on the approach, NaN elsewhere) from the recorded poses, and write them "
+        "to <episode>.aux.npz beside it. A training config that names aux_targets reads them. Episodes "
+        "whose labels are newer than the episode are skipped unless --force.",
+    )
+    lb.add_argument("data", help="dataset directory")
+    lb.add_argument("--force", action="store_true", help="rewrite labels that are up to date")
+    lb.set_defaults(func=_label)
+
     e = sim_sub.add_parser(
         "expert",
         help="run the expert and print SR and CR",
@@ -111,6 +124,15 @@ def _check_task(name: str) -> None:
     from sim.tasks import get_task
 
     get_task(name)
+
+
+def _label(args) -> int:
+    from sim.aux_labels import label_dataset
+
+    c = label_dataset(args.data, force=args.force)
+    print(f"{args.data}: {c['written']} episodes labelled, {c['skipped']} up to date; "
+          f"{c['labelled_frames']} of {c['frames']} frames carry a label")
+    return 0
 
 
 def _merge(args) -> int:
