@@ -169,8 +169,10 @@ class EpisodeFrames:
 @dataclass
 class FrameStore:
     """All frames of a split: frames (N, S, S, 3) uint8 (an array or EpisodeFrames), actions (N, 2)
-    float32, modes (N,) int64; aux (N, A) float32 privileged labels (NaN: unlabelled) and aux_flip
-    (A,) their signs under a left-right flip, when the training names `aux_targets` (else None)."""
+    float32, modes (N,) int64; aux (N, A) float32 privileged labels (NaN: unlabelled) divided by
+    aux_scale (A,), their standard deviation over the labelled frames (so an auxiliary MSE of 1 is a
+    head that knows nothing, 0 a perfect one), and aux_flip (A,) their signs under a left-right
+    flip, when the training names `aux_targets` (else None)."""
 
     frames: np.ndarray | EpisodeFrames
     actions: np.ndarray
@@ -179,6 +181,7 @@ class FrameStore:
     episodes: list[str]
     aux: np.ndarray | None = None
     aux_flip: np.ndarray | None = None
+    aux_scale: np.ndarray | None = None
 
 
 def aux_label_path(episode: str | Path) -> Path:
@@ -348,9 +351,11 @@ def load_split(
     stores = {k: _store(v, cfg) if v else None for k, v in parts.items()}
     train = stores["train"]
     if aux_targets:  # the training store only: the validation loss is the command loss alone
-        train.aux, train.aux_flip = read_aux_labels(
-            root, train.episodes, [len(e[1]) for e in parts["train"]], aux_targets
-        )
+        aux, train.aux_flip = read_aux_labels(root, train.episodes, [len(e[1]) for e in parts["train"]], aux_targets)
+        scale = np.array([np.nanstd(aux[:, j]) if np.isfinite(aux[:, j]).sum() > 1 else 1.0
+                          for j in range(aux.shape[1])], np.float32)
+        train.aux_scale = np.where(scale > 1e-6, scale, 1.0).astype(np.float32)
+        train.aux = aux / train.aux_scale
     present = set(np.unique(train.modes).tolist())
     if max(present) >= model_cfg.num_modes:
         raise DatasetError(

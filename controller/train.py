@@ -61,9 +61,10 @@ class TrainConfig:
     more against the straight driving around them (0 = off; validation stays unweighted).
     aux_targets / aux_weight: privileged per-frame labels (by name, from the `<episode>.aux.npz`
     files that `decision-nav sim label` writes) that an auxiliary linear head on the pooled features
-    learns to predict, its mean squared error over the labelled frames added with this weight, so
-    that the features must encode them (the model's `aux_outputs` is set to their number; the head
-    is not used at run time; the validation loss stays the command loss alone).
+    learns to predict, each label divided by its standard deviation over the labelled training
+    frames; their mean squared error over the labelled frames (1 = the head knows nothing) is added
+    with this weight, so that the features must encode them (the model's `aux_outputs` is set to
+    their number; the head is not used at run time; the validation loss stays the command loss).
 
     batch_size is the global batch (split over DDP processes); the learning rate is
     base_lr * batch_size * dataset.k2; it decays by lr_gamma at the lr_milestones fractions of
@@ -381,6 +382,11 @@ def train(
     probs = sequence_weights(train_store.sequences, cfg.dataset)
     mix = mix_report(train_store.sequences, probs)
     mix["runs"] = run_report(train_store.sequences, cfg.dataset)
+    if train_store.aux is not None:
+        mix["aux"] = {
+            name: {"scale": float(train_store.aux_scale[j]), "labelled_frames": int(np.isfinite(train_store.aux[:, j]).sum())}
+            for j, name in enumerate(cfg.aux_targets)
+        }
     if dist.rank == 0:
         for w in run_warnings(mix["runs"]):
             log.warning(w)

@@ -72,7 +72,8 @@ def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
         help="write privileged per-frame labels beside a dataset's episodes (auxiliary losses)",
         description="For every episode of DATA (a recorded or merged dataset), compute labels the "
         "expert knows from the true state (sim.aux_labels.LABELS: the elevator door's lateral offset, "
-        "heading and distance on the approach, NaN elsewhere) from the recorded poses, and write them "
+        "heading and distance on the approach; the next basket's offset in the route tasks, their "
+        "baskets rebuilt from the episode's seed; NaN elsewhere) from the recorded poses, and write them "
         "to <episode>.aux.npz beside it. A training config that names aux_targets reads them. Episodes "
         "whose labels are newer than the episode are skipped unless --force.",
     )

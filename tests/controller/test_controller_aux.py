@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 
 import numpy as np
 import pytest
@@ -53,7 +54,9 @@ def test_labels_load_beside_the_episodes_and_flip_with_the_frames(make_dataset, 
     store, _, _ = load_split(data, build_model("decision", **TINY).config, cfg, ("distance", "lateral"))
     assert store.aux.shape == (3 * 40, 2) and store.aux_flip.tolist() == [1.0, -1.0]  # in the asked order
     assert np.isnan(store.aux[40:80]).all() and np.isnan(store.aux[:5]).all()
-    assert store.aux[5:40, 0].tolist() == list(range(5, 40))
+    d = np.r_[5:40, 85:120] % 40  # the labelled frames' indices: episodes 0 and 2
+    assert store.aux_scale[0] == pytest.approx(np.std(d))  # each label divided by its std
+    np.testing.assert_allclose(store.aux[5:40, 0] * store.aux_scale[0], np.arange(5, 40), rtol=1e-5)
     ids = np.arange(4)
     plain = assemble(store, ids, cfg, (1.0, 1.0), torch.Generator().manual_seed(0), augment=False)
     flip = DatasetConfig(**{**cfg.to_dict(), "flip_p": 1.0})
@@ -77,6 +80,8 @@ def test_training_with_labels_learns_them_and_warm_starts_without_a_head(make_da
     )
     res = train("decision", data, tmp_path / "aux", cfg, model_overrides=TINY, progress=False)
     assert np.isfinite(res.train_loss)
+    mix = json.loads((tmp_path / "aux" / "data_mix.json").read_text())
+    assert mix["aux"]["lateral"]["labelled_frames"] == 2 * 35  # 2 training episodes x 35 labelled frames
     rows = list(csv.DictReader((tmp_path / "aux" / "losses.csv").open()))
     aux = [float(r["aux_loss"]) for r in rows]
     assert len(aux) == 4 and aux[-1] < aux[0]  # the head learns the label the frames encode

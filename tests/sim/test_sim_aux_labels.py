@@ -9,7 +9,15 @@ import os
 import numpy as np
 import pytest
 
-from sim.aux_labels import LABELS, aux_path, elevator_door_labels, episode_labels, label_dataset
+from sim.aux_labels import (
+    LABELS,
+    aux_path,
+    basket_labels,
+    elevator_door_labels,
+    episode_labels,
+    label_dataset,
+    task_baskets,
+)
 from sim.errors import DatasetError
 from sim.world import ElevatorDesc
 from stack.cli import main
@@ -56,14 +64,42 @@ def test_door_labels_on_the_approach_only():
         episode_labels("elevator", np.zeros(5))
 
 
+def test_basket_labels_follow_the_next_basket_into_the_blind_spot():
+    baskets = np.array([[3.0, 0.3], [8.0, -0.2]])
+    poses = np.array(
+        [
+            [0.0, 0.0, 0.0],  # 3 m before the first, which is 0.3 m to the left
+            [2.7, 0.0, 0.0],  # beside it, 0.3 m ahead of the centre: in the blind spot
+            [3.5, 0.0, 0.0],  # 0.5 m past it: still labelled (beside the body)
+            [3.7, 0.0, 0.0],  # 0.7 m past: the next one is 4.3 m ahead, beyond the window
+            [8.0, 1.0, -math.pi / 2],  # facing -y, the second basket 1.2 m ahead
+        ]
+    )
+    lab = basket_labels(poses, baskets)
+    np.testing.assert_allclose(lab[:3], [[0.3, 3.0], [0.3, 0.3], [0.3, -0.5]], atol=1e-6)
+    assert np.isnan(lab[3]).all()
+    np.testing.assert_allclose(lab[4], [0.0, 1.2], atol=1e-6)
+    assert np.isnan(basket_labels(poses, np.zeros((0, 2)))).all()
+
+
+def test_route_task_baskets_are_rebuilt_from_the_seed():
+    a = task_baskets("blindspot", 3, "blindspot")
+    assert a.shape == (5, 2)
+    np.testing.assert_allclose(np.diff(np.sort(a[:, 0])), 5.0, atol=1e-6)  # 5 m apart along the corridor
+    np.testing.assert_array_equal(a, task_baskets("blindspot", 3, None))  # the bundled scenario by default
+    assert not np.array_equal(a, task_baskets("blindspot", 4, None))
+    lab = episode_labels("blindspot", np.array([[a[0, 0] - 2.0, a[0, 1], 0.0, 1.0]]), seed=3)
+    np.testing.assert_allclose(lab[0, 3:], [0.0, 2.0], atol=1e-6)
+
+
 def test_label_dataset_writes_skips_and_forces(tmp_path, capsys):
     root = write_dataset(tmp_path / "d", ["elevator", "corridor"])
     c = label_dataset(root, progress=False)
     assert c == {"written": 2, "skipped": 0, "labelled_frames": 5, "frames": 12}  # the doorway frame is not
     with np.load(aux_path(root / "episodes" / "episode_000000.npz")) as z:
         assert [str(x) for x in z["names"]] == list(LABELS)
-        assert z["values"].shape == (6, len(LABELS)) and z["flip_sign"].tolist() == [-1.0, -1.0, 1.0]
-        np.testing.assert_allclose(z["values"][0], [0.4, -0.2, 3.0], atol=1e-6)
+        assert z["values"].shape == (6, len(LABELS)) and z["flip_sign"].tolist() == [-1.0, -1.0, 1.0, -1.0, 1.0]
+        np.testing.assert_allclose(z["values"][0, :3], [0.4, -0.2, 3.0], atol=1e-6)
     assert label_dataset(root, progress=False)["skipped"] == 2
     assert main(["sim", "label", str(root), "--force"]) == 0
     assert "2 episodes labelled, 0 up to date; 5 of 12 frames" in capsys.readouterr().out
