@@ -65,6 +65,9 @@ class TrainConfig:
     frames; their mean squared error over the labelled frames (1 = the head knows nothing) is added
     with this weight, so that the features must encode them (the model's `aux_outputs` is set to
     their number; the head is not used at run time; the validation loss stays the command loss).
+    aux_lr_factor: the auxiliary head's learning rate over the model's (a fine-tune of a few hundred
+    steps leaves a fresh head near its random start at the model's rate, and its gradient into the
+    features is then noise).
 
     batch_size is the global batch (split over DDP processes); the learning rate is
     base_lr * batch_size * dataset.k2; it decays by lr_gamma at the lr_milestones fractions of
@@ -86,6 +89,7 @@ class TrainConfig:
     yaw_emphasis: float = 0.0
     aux_targets: tuple[str, ...] = ()
     aux_weight: float = 0.0
+    aux_lr_factor: float = 1.0
     dataset: DatasetConfig = field(default_factory=DatasetConfig)
     limits: CommandLimits = field(default_factory=CommandLimits)
 
@@ -121,6 +125,7 @@ class TrainConfig:
             "expected distinct label names (sim.aux_labels.LABELS, e.g. door_lateral)",
         )
         _check(self.aux_weight >= 0, "aux_weight", self.aux_weight, "expected >= 0")
+        _check(self.aux_lr_factor > 0, "aux_lr_factor", self.aux_lr_factor, "expected > 0")
         _check(
             (self.aux_weight > 0) == bool(self.aux_targets),
             "aux_weight",
@@ -394,7 +399,11 @@ def train(
     model = get_spec(model_name).cls(mcfg)
     only = cfg.trainable_mode_indices()
     params = freeze_except_modes(model, only) if only else list(model.parameters())
-    opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+    head = {id(q) for q in model.aux_head.parameters()} if getattr(model, "aux_head", None) is not None else set()
+    groups = [{"params": [q for q in params if id(q) not in head]}]
+    if head:  # the auxiliary head at its own rate: a head still near its random start sends noise back
+        groups.append({"params": [q for q in params if id(q) in head], "lr": cfg.lr * cfg.aux_lr_factor})
+    opt = torch.optim.AdamW(groups, lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.MultiStepLR(opt, cfg.milestones(), cfg.lr_gamma)
     start_epoch, best = 0, float("inf")
     if cfg.init_from and not resume:

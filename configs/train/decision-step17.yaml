@@ -7,13 +7,14 @@
 # forward offset in the route tasks, from 4 m out until it is beside the robot's body, in the blind
 # spot. Each label is divided by its std, so an auxiliary MSE of 1 is a head that knows nothing;
 # weight 0.1 puts it near the command loss (~0.035) once half of the variance is explained. The head
-# is not used at run time. Run:
+# is not used at run time. One epoch, the same seed and so the same batches as step 16's first epoch
+# (runs/step16-ep1), which it is compared with. Run:
 #   decision-nav sim label runs/repro-small/data/all-step14
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-step14 --config configs/train/decision-step17.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step17
 train:
-  epochs: 2
+  epochs: 1
   batch_size: 36
   base_lr: 1.28e-7
   lr_milestones: [0.5]

@@ -85,6 +85,10 @@ def test_training_with_labels_learns_them_and_warm_starts_without_a_head(make_da
     rows = list(csv.DictReader((tmp_path / "aux" / "losses.csv").open()))
     aux = [float(r["aux_loss"]) for r in rows]
     assert len(aux) == 4 and aux[-1] < aux[0]  # the head learns the label the frames encode
+    fast = TrainConfig(**{**cfg.__dict__, "aux_lr_factor": 30.0})
+    train("decision", data, tmp_path / "fast", fast, model_overrides=TINY, progress=False)
+    rows = list(csv.DictReader((tmp_path / "fast" / "losses.csv").open()))
+    assert float(rows[-1]["aux_loss"]) < aux[-1]  # the head at 30x the rate fits the label faster
     model, _ = load_checkpoint(tmp_path / "aux" / "best")
     assert model.config.aux_outputs == 1
     # the run-time step gives the two commands only; the sequence forward appends the label
@@ -105,6 +109,8 @@ def test_aux_config_errors_name_the_field(make_dataset, tmp_path):
         TrainConfig(aux_weight=0.5)
     with pytest.raises(ConfigError, match="aux_targets"):
         TrainConfig(aux_targets=("a", "a"), aux_weight=1.0)
+    with pytest.raises(ConfigError, match="aux_lr_factor"):
+        TrainConfig(aux_targets=("a",), aux_weight=1.0, aux_lr_factor=0.0)
     with pytest.raises(ConfigError, match="aux_outputs"):
         build_model("cnn-lstm", **TINY, aux_outputs=2)
     data = make_dataset(tmp_path / "data", episodes=3, frames=40, size=32)
