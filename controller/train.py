@@ -401,8 +401,9 @@ def train(
     params = freeze_except_modes(model, only) if only else list(model.parameters())
     head = {id(q) for q in model.aux_head.parameters()} if getattr(model, "aux_head", None) is not None else set()
     groups = [{"params": [q for q in params if id(q) not in head]}]
-    if head:  # the auxiliary head at its own rate: a head still near its random start sends noise back
-        groups.append({"params": [q for q in params if id(q) in head], "lr": cfg.lr * cfg.aux_lr_factor})
+    aux_params = [q for q in params if id(q) in head]
+    if aux_params:  # the auxiliary head at its own rate: a head still near its random start sends noise back
+        groups.append({"params": aux_params, "lr": cfg.lr * cfg.aux_lr_factor})
     opt = torch.optim.AdamW(groups, lr=cfg.lr, weight_decay=cfg.weight_decay)
     sched = torch.optim.lr_scheduler.MultiStepLR(opt, cfg.milestones(), cfg.lr_gamma)
     start_epoch, best = 0, float("inf")
