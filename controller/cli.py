@@ -119,6 +119,8 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
         metavar="K1,K2",
         help="TBPTT settings to time, each K1,K2 (default: 5,10 5,25 25,25; ratios against the first)",
     )
+    b.add_argument("--train-seq-len", type=int, default=35, metavar="L",
+                   help="steps per training sequence (default 35, the paper's; the recipes since step 9 use 95)")
     b.add_argument("--out", type=Path, help="write the JSON (and a .md table) to this file or directory")
     b.set_defaults(func=_bench)
 
@@ -240,7 +242,9 @@ def _bench(args: argparse.Namespace) -> int:
 
     configs = args.configs or (["default"] if args.quick else ["paper", "default"])
     steps = {"paper": 10, "default": 20} if args.quick else {"paper": 50, "default": 200}
-    train_kwargs = {"batch_size": 8, "seq_len": 10} if args.quick else {}
+    if args.train_seq_len < 1:
+        raise ControllerError(f"--train-seq-len {args.train_seq_len}: expected >= 1")
+    train_kwargs = {"batch_size": 8, "seq_len": 10} if args.quick else {"seq_len": args.train_seq_len}
     recs = run_bench(
         args.models,
         configs,

@@ -1,7 +1,7 @@
 # Step 16 (session of 2026-12-18): the same data and mode mix as step 14, trained with TBPTT(25, 25)
 # (each window of 25 steps run once, its loss backpropagated through the window) instead of the exact
-# TBPTT(5, 25), which re-runs every step 5 times: 4.3x the training frames/s on this machine
-# (bench: 39 -> 169 frames/s per core at batch 18 x 95 steps), spent on 5x the sequences per epoch
+# TBPTT(5, 25), which re-runs every step 5 times: 4.9x the training frames/s on this machine
+# (results/bench/controller_tbptt.md: 28.7 -> 140.0 frames/s, one thread, batch 36 x 95 steps), spent on 5x the sequences per epoch
 # (1800 instead of 360) at the same number of optimizer steps and learning rate (LR = base_lr x BS x k2
 # is unchanged). The question: does seeing 5x the data in the same wall time help where the
 # fine-tunes of steps 9-15 did not (the elevator approach, the blind-spot swerve)? Run:

@@ -167,6 +167,8 @@ def test_bench_quick_json(tmp_path, capsys, monkeypatch):
     with pytest.raises(SystemExit):
         main(["bench", "controller", "--tbptt", "5"])
     assert "expected K1,K2" in capsys.readouterr().err
+    assert main(["bench", "controller", "--train-seq-len", "0"]) != 0
+    assert "--train-seq-len 0" in capsys.readouterr().err
 
 
 def test_runs_command_reports_cut_runs_and_rejects_unknown_fields(make_dataset, tmp_path, capsys):
