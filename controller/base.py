@@ -31,12 +31,17 @@ class ControllerNet(nn.Module):
 
     def __init__(self, config: ModelConfig) -> None:
         super().__init__()
-        if config.aux_outputs and not self.SUPPORTS_AUX:
+        self.check_config(config)
+        self.config = config
+
+    @classmethod
+    def check_config(cls, config: ModelConfig) -> None:
+        """Raise ConfigError when the class cannot build `config` (an auxiliary head it lacks)."""
+        if config.aux_outputs and not cls.SUPPORTS_AUX:
             raise ConfigError(
-                f"aux_outputs={config.aux_outputs}: {type(self).__name__} has no auxiliary head; "
+                f"aux_outputs={config.aux_outputs}: {cls.__name__} has no auxiliary head; "
                 "use a decision model (decision, its ablations) or aux_outputs=0"
             )
-        self.config = config
 
     # --- state -------------------------------------------------------------------------------
     def state_shapes(self, batch: int) -> list[tuple[int, ...]]:

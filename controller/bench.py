@@ -4,7 +4,7 @@ For every (model, config in paper/default, runtime in torch/torch-bf16/onnx): st
 and p99 latency over `steps` steps in one mode, at `threads` torch / ONNX Runtime threads.
 "torch" is fp32 eager, "torch-bf16" bf16 weights + channels-last (the policy's torch runtime on
 a CPU with AMX), "onnx" ONNX Runtime over the exported mode-0 graph. Then the TBPTT training
-throughput of the default `decision` (batch 36, L=35, one mode per batch) at each (k1, k2) asked
+throughput of the default `decision` (batch 36, L=35 unless asked otherwise, one mode per batch) at each (k1, k2) asked
 for, with its ratio to the first: exact TBPTT(k1, k2) re-runs each step about k2 / k1 times.
 """
 

@@ -151,6 +151,11 @@ class EpisodeFrames:
         self._starts = np.cumsum([0] + [len(a) for a in parts])
         self.shape = (int(self._starts[-1]), *tail)
 
+    @property
+    def lengths(self) -> list[int]:
+        """Frames of each episode, in order."""
+        return [len(a) for a in self._parts]
+
     def __len__(self) -> int:
         return self.shape[0]
 
@@ -219,6 +224,21 @@ def read_aux_labels(
             f"`decision-nav sim label {root}` (labels: sim.aux_labels.LABELS)"
         )
     return cols, np.array([signs[x] for x in names], np.float32)
+
+
+def attach_aux_labels(store: FrameStore, root: Path, names: tuple[str, ...], scale: np.ndarray | None = None) -> None:
+    """Give `store` (built by `load_split`) the labels `names` of its episodes, divided by `scale` (A,)
+    (default: their standard deviation over the store's labelled frames; pass the training store's to
+    read another split the same way)."""
+    if not isinstance(store.frames, EpisodeFrames):
+        raise DatasetError("attach_aux_labels needs a store of episodes (from load_split)")
+    aux, store.aux_flip = read_aux_labels(root, store.episodes, store.frames.lengths, names)
+    if scale is None:
+        scale = np.array([np.nanstd(aux[:, j]) if np.isfinite(aux[:, j]).sum() > 1 else 1.0
+                          for j in range(aux.shape[1])], np.float32)
+        scale = np.where(scale > 1e-6, scale, 1.0)
+    store.aux_scale = np.asarray(scale, np.float32)
+    store.aux = aux / store.aux_scale
 
 
 def read_meta(root: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
@@ -351,11 +371,7 @@ def load_split(
     stores = {k: _store(v, cfg) if v else None for k, v in parts.items()}
     train = stores["train"]
     if aux_targets:  # the training store only: the validation loss is the command loss alone
-        aux, train.aux_flip = read_aux_labels(root, train.episodes, [len(e[1]) for e in parts["train"]], aux_targets)
-        scale = np.array([np.nanstd(aux[:, j]) if np.isfinite(aux[:, j]).sum() > 1 else 1.0
-                          for j in range(aux.shape[1])], np.float32)
-        train.aux_scale = np.where(scale > 1e-6, scale, 1.0).astype(np.float32)
-        train.aux = aux / train.aux_scale
+        attach_aux_labels(train, root, aux_targets)
     present = set(np.unique(train.modes).tolist())
     if max(present) >= model_cfg.num_modes:
         raise DatasetError(

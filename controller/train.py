@@ -366,7 +366,7 @@ def train(
         mcfg = mcfg.replace(aux_outputs=len(cfg.aux_targets))
     elif mcfg.aux_outputs:
         raise ConfigError(f"model aux_outputs={mcfg.aux_outputs} with no train.aux_targets to train it on")
-    get_spec(model_name).cls(mcfg)  # a model without an auxiliary head fails here, before loading data
+    get_spec(model_name).cls.check_config(mcfg)  # before loading data
     last = out / "last"
     if resume and not (last / "train_state.pt").is_file():
         raise CheckpointError(f"{out}: nothing to resume (no last/train_state.pt)")

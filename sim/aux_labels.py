@@ -35,7 +35,7 @@ from tqdm import tqdm
 
 from sim.errors import DatasetError
 from sim.recorder import read_dataset
-from sim.world import ElevatorDesc
+from sim.tasks.elevator import task_cabin
 
 log = logging.getLogger(__name__)
 
@@ -60,9 +60,9 @@ def aux_path(episode: str | Path) -> Path:
 def elevator_door_labels(poses: np.ndarray) -> np.ndarray:
     """poses (T, 4) x, y, yaw, level of an `elevator` task episode -> (T, 3) door_lateral,
     door_heading, door_distance (NaN off the approach)."""
-    e = ElevatorDesc("lift", 0.0, 0.0, 0.0)
-    door_x = e.inner_m / 2 + e.wall_m
-    x, y, yaw = poses[:, 0], poses[:, 1], poses[:, 2]
+    e = task_cabin()  # door facing +x
+    door_x = e.x + e.front_u()
+    x, y, yaw = poses[:, 0], poses[:, 1] - e.y, poses[:, 2]
     heading = np.angle(np.exp(1j * (yaw - math.pi)))  # wrapped to (-pi, pi]
     dist = x - door_x
     ok = (dist > OUTSIDE_MARGIN_M) & (np.abs(heading) < APPROACH_MAX_HEADING_RAD)

@@ -171,6 +171,10 @@ class ElevatorDesc:
         """The cabin footprint (floor and ceiling slabs are cut here)."""
         return self.interior()
 
+    def front_u(self) -> float:
+        """Cabin-local u of the front wall's outer face (the door plane seen from the hall)."""
+        return self.inner_m / 2 + self.wall_m
+
     def door_line_u(self) -> float:
         """Cabin-local u of the door panels (middle of the front wall)."""
         return self.inner_m / 2 + self.wall_m / 2

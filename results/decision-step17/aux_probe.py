@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from controller.checkpoint import load_checkpoint
-from controller.dataset import load_split, read_aux_labels
+from controller.dataset import attach_aux_labels, load_split
 from controller.sampler import assemble
 from controller.train import TrainConfig
 
@@ -33,9 +33,7 @@ def main(ck: str, data: str, max_sequences: int = 400) -> None:
     model.eval()
     torch.set_num_threads(1)
     _, val, _ = load_split(data, model.config, cfg.dataset)
-    lengths = np.diff(np.r_[val.frames._starts]).tolist()
-    aux, flip = read_aux_labels(Path(data), val.episodes, lengths, names)
-    val.aux, val.aux_flip, val.aux_scale = aux / scale, flip, scale
+    attach_aux_labels(val, Path(data), names, scale)  # in the training run's units
     labelled = np.flatnonzero([np.isfinite(val.aux[val.sequences.idx[i, : val.sequences.length[i]]]).any()
                                for i in range(len(val.sequences))])
     rng = np.random.default_rng(0)

@@ -23,6 +23,11 @@ from stack.modes import Mode
 STEPS = ("enter", "turn", "wait_close", "exit")
 
 
+def task_cabin() -> ElevatorDesc:
+    """The task's cabin: centred at the origin, its door facing +x (the hall), floors 1 and 2."""
+    return ElevatorDesc("lift", 0.0, 0.0, 0.0, (1.0, 2.0))
+
+
 class ElevatorTask(Task):
     name = "elevator"
     DEFAULTS: ClassVar[dict[str, object]] = {"time_limit_s": 90.0, "corridor_width_m": 6.0}
@@ -43,9 +48,9 @@ class ElevatorTask(Task):
 
     def build(self):
         hall_w = self.sample("corridor_width_m")  # the hall's width across the door
-        e = ElevatorDesc("lift", 0.0, 0.0, 0.0, (1.0, 2.0))
+        e = task_cabin()
         self.e = e
-        x0 = e.inner_m / 2 + e.wall_m
+        x0 = e.x + e.front_u()
         depth = self.p["hall_depth_m"]
         hall = rect(x0, -hall_w / 2, x0 + depth, hall_w / 2)
         self.door_x = x0

@@ -18,11 +18,12 @@ from sim.aux_labels import (
     label_dataset,
     task_baskets,
 )
+from sim.env import load_scenario
 from sim.errors import DatasetError
-from sim.world import ElevatorDesc
+from sim.tasks.elevator import ElevatorTask, task_cabin
 from stack.cli import main
 
-DOOR_X = ElevatorDesc("lift", 0.0, 0.0, 0.0).inner_m / 2 + ElevatorDesc("lift", 0.0, 0.0, 0.0).wall_m
+DOOR_X = task_cabin().front_u()
 
 
 def write_dataset(root, tasks, poses_ok=True):
@@ -59,6 +60,9 @@ def test_door_labels_on_the_approach_only():
     np.testing.assert_allclose(lab[0], [0.3, 0.1, 2.0], atol=1e-6)
     np.testing.assert_allclose(lab[1], [-0.2, 0.05, 2.0], atol=1e-6)
     assert np.isnan(lab[2:]).all()
+    task = ElevatorTask(load_scenario("elevator"), np.random.default_rng(0))
+    task.build()
+    assert task.door_x == DOOR_X and task.e.y == 0.0  # the labels' door is the task's
     assert np.isnan(episode_labels("blindspot", poses)).all()  # no labels for other tasks
     with pytest.raises(DatasetError, match="poses"):
         episode_labels("elevator", np.zeros(5))
