@@ -101,8 +101,9 @@ class AutoElevators:
     doors have closed. Call `update()` after every `session.advance()`.
 
     The doors behave like a real car's with a light curtain: they close once they have been open
-    `hold_s` and the doorway has been clear for `clear_s` (clear: no part of the robot's footprint
-    within `curtain_m` of it), so a robot standing wholly in the cabin does not hold them open (the
+    `hold_s` and the doorway has been clear for `clear_s` (clear: the robot wholly on the cabin floor,
+    or no part of its footprint within `curtain_m` of the doorway), so a robot standing wholly in the
+    cabin, however close to the door, does not hold them open (the
     default `clear_s` is the `elevator` task's shortest close delay after entering)."""
 
     def __init__(self, session, hold_s: float = 8.0, call_radius_m: float = 2.5, curtain_m: float = 0.05,
@@ -138,7 +139,9 @@ class AutoElevators:
             if car.level == level:
                 if foot is None:
                     foot = footprint(x, y, yaw, s.config.spot.length_m, s.config.spot.width_m)
-                if self._curtains[name].intersects(foot):  # the light curtain is broken
+                # the light curtain is broken by a footprint in the doorway; one wholly on the cabin
+                # floor is out of the panels' path even within curtain_m of the door (it never holds them)
+                if not inside and self._curtains[name].intersects(foot):
                     self._close_at[name] = max(self._close_at[name], s.time_s + self.clear_s)
                     continue
             if s.time_s > self._close_at[name]:

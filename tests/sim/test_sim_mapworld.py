@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from sim.geometry import footprint
+
 maps = pytest.importorskip("maps")
 
 
@@ -131,6 +133,26 @@ def test_a_robot_just_inside_the_cabin_does_not_hold_the_doors_open(campus):
         if s.pose()[3] != lv:
             break
     assert s.pose()[3] == d.levels[1], "the car did not ride with the robot inside"
+
+
+def test_a_robot_wholly_inside_within_the_curtain_margin_does_not_hold_the_doors(campus):
+    """Nose 1 cm behind the cabin's front edge (inside `curtain_m` of the doorway, as the shipped
+    controller stops in the demo): wholly on the floor, so out of the panels' path; the car rides."""
+    from sim.config import SpotConfig
+
+    s, _car, d, lv = _cabin_session(campus)
+    u = d.inner_m / 2 - SpotConfig().length_m / 2 - 0.01
+    x, y = d.to_world(u, 0.0)
+    s.teleport(x, y, d.yaw, lv)
+    assert s.inside_cabin(d.name)
+    assert s.auto_elevators._curtains[d.name].intersects(
+        footprint(x, y, d.yaw, SpotConfig().length_m, SpotConfig().width_m)
+    ), "the pose must lie within the curtain's margin, or this test shows nothing"
+    for _ in range(15 * 40):
+        _stand(s, 1)
+        if s.pose()[3] != lv:
+            break
+    assert s.pose()[3] == d.levels[1], "the doors stayed open for a robot wholly inside"
 
 
 def test_a_robot_in_the_doorway_holds_the_doors_open(campus):
