@@ -5,7 +5,7 @@ and campus/: step 8, the shipped checkpoint) that it completed there; the runtim
 `decision-nav demo` uses ("auto"). The elevator (6 of 20 trials, SR 30 %) and pedestrian (2 of 20,
 SR 10 %) run as the evaluation did (runtime torch) and are marked slow: a task it fails more often
 than not is not a robust CI check (a closed-loop trial can drift apart on another CPU's float
-rounding). Blindspot (SR 0) has no trial here: see the README's analysis. The demo (`decision-nav
+rounding). Blindspot (SR 0) has no trial here: it completed none of 220 (results/decision-shipped/blindspot-200/). The demo (`decision-nav
 demo`, reached in results/demo-sweep/) runs on seeds it reached there, also marked slow (about 40 s
 a run).
 """
