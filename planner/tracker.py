@@ -37,7 +37,10 @@ class TrackerConfig:
     off_route_m: distance from the route that triggers a replan; missed_turn_m: overshoot past a
     junction that counts as a missed turn; both grow by sigma_k times the pose's sigma_m.
     replan_after: consecutive updates beyond a threshold before replanning. back_window_m /
-    ahead_window_m: progress search window. arrive_m: arrival radius. level_tol: level matching.
+    ahead_window_m: progress search window. arrive_m: arrival radius, which the pose's sigma widens
+    by at most arrive_sigma_max_m (an uncertain estimate must not declare arrival far short of the
+    goal: a fix that split the cloud once made the demo's stack arrive 4 m short). level_tol: level
+    matching.
     """
 
     turn_lead_m: float = 4.0
@@ -55,12 +58,13 @@ class TrackerConfig:
     back_window_m: float = 6.0
     ahead_window_m: float = 12.0
     arrive_m: float = 1.0
+    arrive_sigma_max_m: float = 1.0
     level_tol: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ("turn_lead_m", "turn_exit_m", "turn_exit_max_m", "hysteresis_m", "elevator_approach_m",
                      "elevator_exit_m", "off_route_m", "missed_turn_m", "sigma_k", "back_window_m",
-                     "ahead_window_m", "arrive_m", "level_tol"):  # fmt: skip
+                     "ahead_window_m", "arrive_m", "arrive_sigma_max_m", "level_tol"):  # fmt: skip
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"TrackerConfig.{name} must be a number >= 0, got {value!r}")
@@ -260,11 +264,8 @@ class RouteTracker:
                     reason = f"{why}; replan failed: {self._replan_error}"
             elif why:
                 return self._replan(p, why)
-        if (
-            not self._arrived
-            and s >= self.route.length_m - cfg.arrive_m - cfg.sigma_k * sigma
-            and (off <= cfg.arrive_m + cfg.sigma_k * sigma + 0.5)
-        ):
+        reach = cfg.arrive_m + min(cfg.sigma_k * sigma, cfg.arrive_sigma_max_m)
+        if not self._arrived and s >= self.route.length_m - reach and off <= reach + 0.5:
             self._arrived = True
             reason = reason or "arrived"
         return self._status(p, s, off, reason, replanned)

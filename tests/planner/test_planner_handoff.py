@@ -253,3 +253,30 @@ def test_replan_from_a_level_between_levels(campus, planner):
     for _ in range(3):  # 8 m off the corridor, level estimate 1.4: replans from level 1
         st = tracker.update(PoseInput(x, y + 8.0, 0.0, 1.4))
     assert st.replans == 1 and tracker.route.origin.level == 1.0
+
+
+def test_an_uncertain_estimate_does_not_arrive_far_short_of_the_goal(campus, planner):
+    """Arrival within arrive_m of the end, widened by the pose's sigma only up to arrive_sigma_max_m:
+    with sigma 3.6 m (a fix had split the cloud) the demo's stack once arrived 4.2 m short."""
+    route = planner.plan("COM1 Lobby", "Bus Stop COM2")
+    cfg = TrackerConfig()
+    end = route.length_m
+
+    def pose(s, sigma):
+        (x0, y0), (x1, y1) = route.point_at(s), route.point_at(min(s + 0.5, end))
+        return PoseInput(x0, y0, math.atan2(y1 - y0, x1 - x0), 1.0, sigma, s)
+
+    def drive_to(stop_m):
+        tracker = RouteTracker(campus, route, cfg, planner=planner)
+        for s in [float(k) for k in range(int(stop_m))] + [stop_m]:
+            st = tracker.update(pose(s, 0.0))
+        return tracker, st
+
+    tracker, st = drive_to(end - 4.0)
+    assert not st.arrived and not tracker.update(pose(end - 4.0, 3.6)).arrived
+    reach = cfg.arrive_m + cfg.arrive_sigma_max_m
+    tracker, _ = drive_to(end - reach + 0.3)
+    assert tracker.update(pose(end - reach + 0.3, 3.6)).arrived  # the capped widening still helps
+    tracker, st = drive_to(end - reach + 0.3)
+    assert not st.arrived  # ... and is not there with sigma 0
+    assert drive_to(end - 0.5)[1].arrived
