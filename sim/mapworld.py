@@ -33,7 +33,7 @@ def _door_yaw(area, x: float, y: float, probe_m: float) -> float:
 
 def door_approach(e: ElevatorDesc, depth_m: float) -> Polygon:
     """The floor in front of a cabin's doorway: door-wide, from the front wall's outer face `depth_m` out."""
-    h, w = e.inner_m / 2 + e.wall_m, e.door_width_m / 2
+    h, w = e.front_u(), e.door_width_m / 2
     return Polygon([e.to_world(u, v) for u, v in ((h, -w), (h + depth_m, -w), (h + depth_m, w), (h, w))])
 
 
@@ -123,7 +123,7 @@ class AutoElevators:
         foot = None  # the robot's footprint, made once an open car needs it
         for name, car in s.cars.items():
             e = car.desc
-            hall = e.to_world(e.inner_m / 2 + e.wall_m + 1.2, 0.0)
+            hall = e.to_world(e.front_u() + 1.2, 0.0)
             near = level in e.levels and math.hypot(x - hall[0], y - hall[1]) < self.call_radius_m
             inside = s.inside_cabin(name) and car.level == level
             if car.moving or car.target_level != car.level:
@@ -136,12 +136,12 @@ class AutoElevators:
                 self._close_at[name] = s.time_s + self.hold_s
             if name not in self._close_at:
                 continue
-            if car.level == level:
+            # the light curtain is broken by a footprint in the doorway; one wholly on the cabin floor
+            # is out of the panels' path even within curtain_m of the door (it never holds them)
+            if car.level == level and not inside:
                 if foot is None:
                     foot = footprint(x, y, yaw, s.config.spot.length_m, s.config.spot.width_m)
-                # the light curtain is broken by a footprint in the doorway; one wholly on the cabin
-                # floor is out of the panels' path even within curtain_m of the door (it never holds them)
-                if not inside and self._curtains[name].intersects(foot):
+                if self._curtains[name].intersects(foot):
                     self._close_at[name] = max(self._close_at[name], s.time_s + self.clear_s)
                     continue
             if s.time_s > self._close_at[name]:

@@ -164,7 +164,7 @@ class ElevatorDesc:
 
     def outer(self) -> Polygon:
         """The cabin with its walls (corridor area overlapping it is cut away)."""
-        h = self.inner_m / 2 + self.wall_m
+        h = self.front_u()
         return Polygon([self.to_world(u, v) for u, v in ((-h, -h), (h, -h), (h, h), (-h, h))])
 
     def shaft(self) -> Polygon:

@@ -275,8 +275,7 @@ def test_an_uncertain_estimate_does_not_arrive_far_short_of_the_goal(campus, pla
     tracker, st = drive_to(end - 4.0)
     assert not st.arrived and not tracker.update(pose(end - 4.0, 3.6)).arrived
     reach = cfg.arrive_m + cfg.arrive_sigma_max_m
-    tracker, _ = drive_to(end - reach + 0.3)
-    assert tracker.update(pose(end - reach + 0.3, 3.6)).arrived  # the capped widening still helps
     tracker, st = drive_to(end - reach + 0.3)
-    assert not st.arrived  # ... and is not there with sigma 0
+    assert not st.arrived  # not there with sigma 0 ...
+    assert tracker.update(pose(end - reach + 0.3, 3.6)).arrived  # ... the capped widening still helps
     assert drive_to(end - 0.5)[1].arrived
