@@ -3,9 +3,10 @@
 For every (model, config in paper/default, runtime in torch/torch-bf16/onnx): steps/s, median
 and p99 latency over `steps` steps in one mode, at `threads` torch / ONNX Runtime threads.
 "torch" is fp32 eager, "torch-bf16" bf16 weights + channels-last (the policy's torch runtime on
-a CPU with AMX), "onnx" ONNX Runtime over the exported mode-0 graph. Then the TBPTT training
-throughput of the default `decision` (batch 36, L=35 unless asked otherwise, one mode per batch) at each (k1, k2) asked
-for, with its ratio to the first: exact TBPTT(k1, k2) re-runs each step about k2 / k1 times.
+a CPU with AMX), "onnx" ONNX Runtime over the exported mode-0 graph. Then the training throughput
+of the default `decision` (L=35 unless asked otherwise, one mode per batch) under each set-up asked
+for (controller.bench_train: TBPTT(k1, k2), batch, threads, processes), with its ratio to the first:
+exact TBPTT(k1, k2) re-runs each step about k2 / k1 times. Every record names the CPU and its flags.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from controller.config import cpu_has_amx
+from controller.bench_train import Setup, bench_setup
 from controller.registry import CONFIG_NAMES, MODELS, build_model
 
 log = logging.getLogger(__name__)
@@ -118,58 +119,6 @@ def _export_one(model: torch.nn.Module, d: Path) -> None:
     )
 
 
-def bench_training(
-    threads: int,
-    batch_size: int = 36,
-    seq_len: int = 35,
-    batches: int = 1,
-    bf16: bool | None = None,
-    overrides: dict[str, Any] | None = None,
-    k1: int = 5,
-    k2: int = 10,
-) -> dict[str, Any]:
-    """TBPTT(k1, k2) training frames/s of the default `decision` on synthetic one-mode batches.
-
-    Exact TBPTT re-runs every step about k2 / k1 times, so the cost per frame grows with that ratio.
-    """
-    from controller.tbptt import tbptt_batch
-
-    torch.set_num_threads(threads)
-    torch.manual_seed(0)
-    use_bf16 = cpu_has_amx() if bf16 is None else bf16
-    model = build_model("decision", "default", **(overrides or {})).train()
-    s = model.config.image_size
-    opt = torch.optim.AdamW(model.parameters(), lr=3.6e-5, weight_decay=5e-4)
-
-    def step() -> None:
-        torch.nn.utils.clip_grad_norm_(model.parameters(), 10.0)
-        opt.step()
-        opt.zero_grad(set_to_none=True)
-
-    def batch(t: int) -> float:
-        frames = torch.randn(batch_size, t, 1, 3, s, s)
-        modes = torch.full((batch_size, t), 1, dtype=torch.long)
-        targets = torch.randn(batch_size, t, 2)
-        w = torch.ones(batch_size, t)
-        t0 = time.perf_counter()
-        tbptt_batch(model, frames, modes, targets, w, k1, k2, step, use_bf16)
-        return time.perf_counter() - t0
-
-    batch(min(seq_len, 10))  # warm-up
-    secs = sum(batch(seq_len) for _ in range(batches))
-    return {
-        "model": "decision",
-        "config": "default",
-        "train_frames_per_s": round(batch_size * seq_len * batches / secs, 1),
-        "batch_size": batch_size,
-        "seq_len": seq_len,
-        "bf16_autocast": use_bf16,
-        "threads": threads,
-        "k1": k1,
-        "k2": k2,
-    }
-
-
 def run_bench(
     models: Iterable[str] | None = None,
     configs: Iterable[str] = CONFIG_NAMES,
@@ -180,10 +129,10 @@ def run_bench(
     train_kwargs: dict[str, Any] | None = None,
     overrides: dict[str, Any] | None = None,
     progress: bool = True,
-    tbptt: Iterable[tuple[int, int]] = ((5, 10),),
+    setups: Iterable[Setup] = (Setup(5, 10),),
 ) -> list[dict[str, Any]]:
     """All records: streaming for every (model, config, runtime), then one training record per
-    (k1, k2) of `tbptt`."""
+    set-up (controller.bench_train; `train_kwargs`: seq_len, batches)."""
     steps = steps or {"paper": 50, "default": 200}
     load0 = os.getloadavg()[0]
     jobs = [(m, c, r) for m in (models or MODELS) for c in configs for r in runtimes]
@@ -193,9 +142,10 @@ def run_bench(
         rec["load_avg_1min"] = round(os.getloadavg()[0], 2)
         records.append(rec)
     if train:
-        for k1, k2 in tbptt:
-            rec = bench_training(threads, overrides=overrides, k1=k1, k2=k2, **(train_kwargs or {}))
+        for setup in setups:
+            rec = bench_setup(setup, overrides=overrides, **(train_kwargs or {}))
             rec["load_avg_1min"] = round(os.getloadavg()[0], 2)
+            rec["cpu"], rec["cpu_flags"] = _cpu_name(), _cpu_flags()
             records.append(rec)
     log.info("load average %.2f at start, %.2f at end", load0, os.getloadavg()[0])
     torch.set_num_threads(threads)
@@ -219,9 +169,10 @@ def ratios(records: list[dict[str, Any]]) -> list[str]:
     for r in train[1:]:
         b = train[0]
         lines.append(
-            f"training TBPTT({r['k1']}, {r['k2']}) {r['train_frames_per_s']} frames/s = "
-            f"{r['train_frames_per_s'] / b['train_frames_per_s']:.2f} x TBPTT({b['k1']}, {b['k2']}) "
-            f"({b['train_frames_per_s']} frames/s)"
+            f"training {r['setup']}: {r['train_frames_per_s']} frames/s = "
+            f"{r['train_frames_per_s'] / b['train_frames_per_s']:.2f} x {b['setup']} "
+            f"({b['train_frames_per_s']} frames/s); updates/s {r['updates_per_s']} = "
+            f"{r['updates_per_s'] / max(b['updates_per_s'], 1e-9):.2f} x"
         )
     return lines
 
@@ -236,6 +187,16 @@ def _cpu_name() -> str:
     return platform.processor() or platform.machine()
 
 
+def _cpu_flags() -> list[str]:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("flags"):
+                return [f for f in line.split(":", 1)[1].split() if f.startswith(("avx", "amx", "fma"))]
+    except OSError:
+        pass
+    return []
+
+
 def render_markdown(records: list[dict[str, Any]], command: str) -> str:
     """A table of the records, the ratios and the conditions."""
     out = [
@@ -243,7 +204,7 @@ def render_markdown(records: list[dict[str, Any]], command: str) -> str:
         "",
         f"Command: `{command}`",
         "",
-        f"Machine: {_cpu_name()}, {os.cpu_count()} cores, shared with other jobs (numbers are noisy; "
+        f"Machine: {_cpu_name()} ({', '.join(_cpu_flags()) or 'no AVX/AMX flags'}), {os.cpu_count()} cores, shared with other jobs (numbers are noisy; "
         "compare ratios from the same run; `load avg` is the 1-minute load average after each run). "
         "torch threads / ONNX Runtime intra-op threads as listed.",
         "",
@@ -257,13 +218,20 @@ def render_markdown(records: list[dict[str, Any]], command: str) -> str:
                 f"{r['p99_ms']} | {r['params_m']} | {r['threads']} | {r.get('load_avg_1min', '')} |"
             )
     out += ["", "Ratios (same run):", ""] + [f"- {x}" for x in ratios(records)]
-    for r in records:
-        if "train_frames_per_s" in r:
-            out += [
-                "",
-                f"Training (default decision, TBPTT({r['k1']}, {r['k2']}), batch {r['batch_size']}, L={r['seq_len']}, "
-                f"bf16 autocast {r['bf16_autocast']}, {r['threads']} thread(s), load average "
-                f"{r.get('load_avg_1min', '?')}): "
-                f"{r['train_frames_per_s']} frames/s",
-            ]
+    train = [r for r in records if "train_frames_per_s" in r]
+    if train:
+        out += [
+            "",
+            f"Training of the default decision (L = {train[0]['seq_len']}, synthetic one-mode batches; frames/s "
+            "and updates/s of the whole job):",
+            "",
+            "| TBPTT (k1, k2) | batch | threads x processes | bf16 | frames/s | updates/s | CPU s | load avg |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for r in train:
+            out.append(
+                f"| ({r['k1']}, {r['k2']}) | {r['batch_size']} | {r['threads']} x {r['processes']} | "
+                f"{r['bf16_autocast']} | {r['train_frames_per_s']} | {r['updates_per_s']} | {r['cpu_s']} | "
+                f"{r.get('load_avg_1min', '?')} |"
+            )
     return "\n".join(out) + "\n"

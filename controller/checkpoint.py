@@ -1,8 +1,9 @@
 """Checkpoints: a directory with `model.pt` (a torch state_dict, loaded with weights_only) and
 `config.json` (model name, model config, command limits, data facts). No pickled configs.
 
-Training adds `train_state.pt` (optimizer, scheduler, RNG states; tensors and plain values)
-and `train_state.json` (epoch, configs, numpy RNG state) to resume exactly.
+Training's `last/` adds `train_state.pt` (the run's progress, the optimizer's param groups, the
+model name and config) and `optimizer_<i>.pt` (the optimizer's per-parameter state in shards under
+20 MB each) to resume exactly (controller.train).
 """
 
 from __future__ import annotations

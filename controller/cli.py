@@ -59,7 +59,46 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     t.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
-    t.set_defaults(func=_train)
+    g = t.add_argument_group("budget and schedule (override the config file)")
+    g.add_argument("--max-updates", type=int, metavar="N", help="stop after N optimizer updates")
+    g.add_argument("--budget-minutes", type=float, metavar="M",
+                   help="stop after M minutes of training wall time (closed-loop evaluations excluded; "
+                   "counted over resumes)")
+    g.add_argument("--lr", type=float, metavar="LR",
+                   help="peak learning rate of the cosine rule (sets lr_rule cosine; needs --max-updates)")
+    g.add_argument("--warmup-updates", type=int, metavar="N", help="linear warmup over N updates")
+    e = t.add_argument_group("learning curve: closed-loop trials while training")
+    e.add_argument("--eval-every", type=int, metavar="N",
+                   help="every N updates (and at the end) drive seeded trials of --eval-tasks with the current "
+                   "weights; writes curve.csv and curve.png")
+    e.add_argument("--eval-tasks", default="pedestrian,blindspot,elevator,loop",
+                   help="comma-separated tasks of the curve (default: the paper's four)")
+    e.add_argument("--eval-trials", type=int, default=5, help="trials per task per evaluation (default 5)")
+    e.add_argument("--eval-seed", type=int, default=20_000,
+                   help="first trial seed (default 20000, apart from the reported trials' 10000-10019)")
+    e.add_argument("--eval-workers", type=int, default=2, help="simulator processes of an evaluation")
+    t.set_defaults(func=_train, evaluator_factory=None)
+
+    lr = sub.add_parser(
+        "lr-range",
+        help="learning-rate range test: a short run with a growing rate; suggests a peak LR for --lr",
+        description="Trains --updates updates from a fresh run (or --init), the learning rate growing "
+        "geometrically from --lr-min to --lr-max, with every other setting from --config (batch, TBPTT "
+        "window, data mix). Writes lr_range.json (rates, losses, suggestion) and lr_range.png to --out. "
+        "The suggestion is a tenth of the rate at the smoothed loss's minimum.",
+    )
+    lr.add_argument("--model", required=True, help="registered model name")
+    lr.add_argument("--data", required=True, type=Path, help="dataset directory")
+    lr.add_argument("--out", required=True, type=Path, help="output directory")
+    lr.add_argument("--config", type=Path, help="training config file (sections train, model)")
+    lr.add_argument("--model-config", default="default", help="named model config: default or paper")
+    lr.add_argument("--init", type=Path, help="warm start from this checkpoint directory")
+    lr.add_argument("--batch-size", type=int, help="global batch size (overrides the config file)")
+    lr.add_argument("--lr-min", type=float, default=1e-6, help="first rate (default 1e-6)")
+    lr.add_argument("--lr-max", type=float, default=1e-1, help="last rate (default 1e-1)")
+    lr.add_argument("--updates", type=int, default=200, help="updates of the test (default 200)")
+    lr.add_argument("--no-progress", action="store_true", help="no progress bar")
+    lr.set_defaults(func=_lr_range)
 
     c = sub.add_parser("controller", help="controller models, checkpoints and ONNX export")
     csub = c.add_subparsers(dest="controller_cmd", metavar="CMD")
@@ -115,14 +154,36 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
         "--tbptt",
         nargs="+",
         type=_k1k2,
-        default=[(5, 10), (5, 25), (25, 25)],
         metavar="K1,K2",
-        help="TBPTT settings to time, each K1,K2 (default: 5,10 5,25 25,25; ratios against the first)",
+        help="TBPTT settings to time at batch 36 in one process of --threads threads, each K1,K2 "
+        "(shorthand for --train-setups K1,K2,36,THREADS,1)",
+    )
+    b.add_argument(
+        "--train-setups",
+        nargs="+",
+        type=_setup,
+        metavar="K1,K2[,BATCH[,THREADS[,PROCESSES]]]",
+        help="training set-ups to time side by side, ratios against the first (default: today's exact "
+        f"{' then '.join(DEFAULT_SETUPS)}; PROCESSES > 1 is DDP)",
     )
     b.add_argument("--train-seq-len", type=int, default=35, metavar="L",
                    help="steps per training sequence (default 35, the paper's; the recipes since step 9 use 95)")
     b.add_argument("--out", type=Path, help="write the JSON (and a .md table) to this file or directory")
     b.set_defaults(func=_bench)
+
+
+DEFAULT_SETUPS = ("5,10,36,1,1", "35,35,8,1,2")
+"""`bench controller`'s training set-ups: the paper's exact TBPTT(5, 10) at batch 36 in one 1-thread
+process (the job before the budget recipe), then the recipe's (configs/train/recipe.yaml)."""
+
+
+def _setup(text: str):
+    from controller.bench_train import Setup
+
+    try:
+        return Setup.parse(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def _k1k2(text: str) -> tuple[int, int]:
@@ -136,7 +197,6 @@ def _k1k2(text: str) -> tuple[int, int]:
 
 
 def _train(args: argparse.Namespace) -> int:
-    import dataclasses
 
     from controller.train import TrainConfig, load_config_file, train
 
@@ -148,13 +208,25 @@ def _train(args: argparse.Namespace) -> int:
         overrides[k.strip()] = _parse_value(v)
     changes = {
         k: v
-        for k, v in (("epochs", args.epochs), ("batch_size", args.batch_size), ("init_from", args.init))
+        for k, v in (
+            ("epochs", args.epochs), ("batch_size", args.batch_size), ("init_from", args.init),
+            ("max_updates", args.max_updates), ("budget_minutes", args.budget_minutes),
+            ("warmup_updates", args.warmup_updates), ("eval_every", args.eval_every),
+        )
         if v is not None
     }
     if "init_from" in changes:
         changes["init_from"] = str(changes["init_from"])
+    if args.lr is not None:
+        changes.update(lr_rule="cosine", peak_lr=args.lr)
     if changes:
-        cfg = dataclasses.replace(cfg, **changes)
+        cfg = _replace(cfg, changes)
+    evaluator = None
+    if cfg.eval_every:
+        if args.evaluator_factory is None:
+            raise ControllerError("--eval-every: no simulator evaluator is wired into this command")
+        tasks = tuple(x for x in args.eval_tasks.split(",") if x)
+        evaluator = args.evaluator_factory(args.model, tasks, args.eval_trials, args.eval_seed, args.eval_workers)
     res = train(
         args.model,
         args.data,
@@ -164,17 +236,50 @@ def _train(args: argparse.Namespace) -> int:
         overrides,
         resume=args.resume,
         progress=not args.no_progress,
+        evaluator=evaluator,
     )
     if os.environ.get("RANK", "0") != "0":
         return 0
     val = "n/a" if res.val_loss is None else f"{res.val_loss:.5f}"
     print(
-        f"trained {args.model} for {res.epochs_done} epochs: train loss {res.train_loss:.5f}, val loss {val}, "
-        f"{res.frames_per_s:.0f} frames/s; checkpoint {res.out / 'best'}"
+        f"trained {args.model}: {res.updates} updates, {res.frames} frames, {res.train_s / 60:.1f} min "
+        f"({res.epochs_done} epochs, stopped by {res.stopped_by}): train loss {res.train_loss:.5f}, val loss {val}, "
+        f"{res.frames_per_s:.0f} frames/s; checkpoint {res.out / 'best'}, resume point {res.out / 'last'}"
     )
     print(
         "data mix (sampled sequence share): "
         + ", ".join(f"{k} {v['sampled_sequence_share']:.2f}" for k, v in res.mix["modes"].items())
+    )
+    return 0
+
+
+def _replace(cfg, changes: dict):
+    """dataclasses.replace with the config's own one-line errors (a field named, its value)."""
+    import dataclasses
+
+    return dataclasses.replace(cfg, **changes)
+
+
+def _lr_range(args: argparse.Namespace) -> int:
+    from controller.lr_range import lr_range_test
+    from controller.train import TrainConfig, load_config_file
+
+    cfg, overrides = load_config_file(args.config) if args.config else (TrainConfig(), {})
+    changes = {k: v for k, v in (("batch_size", args.batch_size),) if v is not None}
+    if args.init is not None:
+        changes["init_from"] = str(args.init)
+    cfg = _replace(cfg, changes) if changes else cfg
+    if not 0 < args.lr_min < args.lr_max:
+        raise ControllerError(f"--lr-min {args.lr_min} / --lr-max {args.lr_max}: need 0 < min < max")
+    if args.updates < 20:
+        raise ControllerError(f"--updates {args.updates}: a range test needs at least 20")
+    rec = lr_range_test(args.model, args.data, args.out, cfg, args.lr_min, args.lr_max, args.updates,
+                        args.model_config, overrides, progress=not args.no_progress)
+    print(
+        f"LR range test of {args.model} (batch {rec['batch_size']}, {rec['updates']} updates"
+        f"{', diverged' if rec['diverged'] else ''}): loss lowest at {rec['lr_at_min']:.3g}, steepest at "
+        f"{rec['lr_steepest']:.3g}; suggested peak LR {rec['suggested_lr']:.3g} "
+        f"(decision-nav train --lr {rec['suggested_lr']:.2g} ...); {args.out / 'lr_range.png'}"
     )
     return 0
 
@@ -237,6 +342,18 @@ def _runs(args: argparse.Namespace) -> int:
     return 0
 
 
+def _setups(args: argparse.Namespace) -> list:
+    from controller.bench_train import Setup
+
+    if args.train_setups:
+        return list(args.train_setups)
+    if args.tbptt:
+        return [Setup(k1, k2, 36, args.threads, 1) for k1, k2 in args.tbptt]
+    if args.quick:
+        return [Setup(5, 10, 8, 1, 1), Setup(10, 10, 8, 1, 1)]
+    return [Setup.parse(x) for x in DEFAULT_SETUPS]
+
+
 def _bench(args: argparse.Namespace) -> int:
     from controller.bench import RUNTIMES, render_markdown, run_bench
 
@@ -244,7 +361,7 @@ def _bench(args: argparse.Namespace) -> int:
     steps = {"paper": 10, "default": 20} if args.quick else {"paper": 50, "default": 200}
     if args.train_seq_len < 1:
         raise ControllerError(f"--train-seq-len {args.train_seq_len}: expected >= 1")
-    train_kwargs = {"batch_size": 8, "seq_len": 10} if args.quick else {"seq_len": args.train_seq_len}
+    train_kwargs = {"seq_len": 10, "batches": 1} if args.quick else {"seq_len": args.train_seq_len}
     recs = run_bench(
         args.models,
         configs,
@@ -254,7 +371,7 @@ def _bench(args: argparse.Namespace) -> int:
         train=not args.no_train,
         train_kwargs=train_kwargs,
         progress=not args.json,
-        tbptt=args.tbptt,
+        setups=_setups(args),
     )
     command = (
         "decision-nav " + " ".join(sys.argv[1:])

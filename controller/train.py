@@ -1,19 +1,28 @@
-"""Training: AdamW, LR = base_lr x batch_size x k2, multi-step decay, clipping, exact resume, DDP.
+"""Training: AdamW, a learning-rate rule, a budget in updates or minutes, exact resume after any stop, DDP.
 
-Output directory: `losses.csv` and `losses.png` (train/validation loss per epoch),
-`data_mix.json` (the mode mix before/after resampling), `last/` (model + `train_state.pt`, the
-exact resume point) and `best/` (the lowest validation loss; the checkpoint to ship).
-Under `torchrun --nproc-per-node N` the same code trains with DistributedDataParallel (gloo).
+Output directory: `losses.csv` and `losses.png` (train/validation loss per epoch, with the updates,
+frames and minutes so far), `curve.csv` / `curve.png` (closed-loop SR / CR against updates, when an
+evaluator is given), `summary.json` (updates, frames, wall and CPU time, why the run stopped, the
+CPU), `data_mix.json` (the mode mix before/after resampling), `last/` (model + the exact resume
+point, saved every `save_every` updates and when the run stops) and `best/` (the lowest validation
+loss). Under `torchrun --nproc-per-node N` the same code trains with DistributedDataParallel (gloo).
+
+Every batch draws its dropout masks and augmentation from a seed of (seed, epoch, batch, rank), so
+a run stopped after any batch and resumed gives the weights the uninterrupted run would have.
 """
 
 from __future__ import annotations
 
 import csv
-import dataclasses
 import json
 import logging
+import math
 import os
+import shutil
+import signal
+import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,10 +34,12 @@ from torch import nn
 from tqdm import tqdm
 
 from controller.checkpoint import load_checkpoint, save_checkpoint
-from controller.config import CommandLimits, ModelConfig, _check, cpu_has_amx
-from controller.dataset import DatasetConfig, FrameStore, load_split
+from controller.config import ModelConfig
+from controller.curve import append_curve, plot_curve, plot_losses, truncate_curve
+from controller.dataset import FrameStore, load_split
+from controller.dist import Dist
 from controller.errors import CheckpointError, ConfigError
-from controller.partial import freeze_except_modes, freeze_norm_stats, mode_indices, mode_mask
+from controller.partial import freeze_except_modes, freeze_norm_stats, mode_mask
 from controller.registry import get_spec, model_config
 from controller.sampler import (
     assemble,
@@ -40,214 +51,23 @@ from controller.sampler import (
     sequence_weights,
 )
 from controller.tbptt import sequence_loss, tbptt_batch
+from controller.train_config import TrainConfig, load_config_file
+
+__all__ = ["Dist", "TrainConfig", "TrainResult", "load_config_file", "train"]
 
 log = logging.getLogger(__name__)
 
+Evaluator = Callable[[Path, int], list[dict[str, Any]]]
+"""(checkpoint directory, updates so far) -> rows of {task, trials, sr, cr} (controller.curve)."""
 
-@dataclass(frozen=True)
-class TrainConfig:
-    """Optimization settings (the paper's values; `bf16` "auto" = bf16 autocast where the CPU has AMX).
-
-    threads: torch threads per process (default 1: on this 2-core machine a 2-thread job beside
-    another busy process collapses; None = all cores divided by the processes).
-    init_from: a checkpoint directory of the same model and config whose weights start the run
-    (warm start: fine-tune the shipped checkpoint on new data, or continue a short run longer);
-    the optimizer and the schedule start fresh.
-    trainable_modes: mode labels whose memory cells (and head branches) alone are trained, every
-    other weight and the BatchNorm statistics frozen, the loss over those modes' frames only
-    (controller.partial; None = the whole model).
-    yaw_emphasis: each training frame's loss weight is multiplied by 1 + yaw_emphasis * |yaw-rate
-    label| (scaled), so that steering frames (turns, swerves, corrections onto a door's axis) count
-    more against the straight driving around them (0 = off; validation stays unweighted).
-    aux_targets / aux_weight: privileged per-frame labels (by name, from the `<episode>.aux.npz`
-    files that `decision-nav sim label` writes) that an auxiliary linear head on the pooled features
-    learns to predict, each label divided by its standard deviation over the labelled training
-    frames; their mean squared error over the labelled frames (1 = the head knows nothing) is added
-    with this weight, so that the features must encode them (the model's `aux_outputs` is set to
-    their number; the head is not used at run time; the validation loss stays the command loss).
-    aux_lr_factor: the auxiliary head's learning rate over the model's (a fine-tune of a few hundred
-    steps leaves a fresh head near its random start at the model's rate, and its gradient into the
-    features is then noise).
-
-    batch_size is the global batch (split over DDP processes); the learning rate is
-    base_lr * batch_size * dataset.k2; it decays by lr_gamma at the lr_milestones fractions of
-    `epochs` (the paper's 70 and 140 of 200).
-    """
-
-    epochs: int = 200
-    batch_size: int = 36
-    base_lr: float = 1e-7
-    weight_decay: float = 5e-4
-    lr_milestones: tuple[float, ...] = (0.35, 0.7)
-    lr_gamma: float = 0.1
-    grad_clip: float = 10.0
-    bf16: str = "auto"
-    seed: int = 0
-    threads: int | None = 1
-    init_from: str | None = None
-    trainable_modes: tuple[str, ...] | None = None
-    yaw_emphasis: float = 0.0
-    aux_targets: tuple[str, ...] = ()
-    aux_weight: float = 0.0
-    aux_lr_factor: float = 1.0
-    dataset: DatasetConfig = field(default_factory=DatasetConfig)
-    limits: CommandLimits = field(default_factory=CommandLimits)
-
-    def __post_init__(self) -> None:
-        _check(self.epochs >= 1, "epochs", self.epochs, "expected >= 1")
-        _check(self.batch_size >= 1, "batch_size", self.batch_size, "expected >= 1")
-        _check(self.base_lr > 0, "base_lr", self.base_lr, "expected > 0")
-        _check(self.weight_decay >= 0, "weight_decay", self.weight_decay, "expected >= 0")
-        object.__setattr__(self, "lr_milestones", tuple(self.lr_milestones))
-        if self.trainable_modes is not None:
-            _check(
-                isinstance(self.trainable_modes, (list, tuple)) and len(self.trainable_modes) > 0,
-                "trainable_modes",
-                self.trainable_modes,
-                "expected a non-empty list of mode labels or null",
-            )
-            object.__setattr__(self, "trainable_modes", tuple(self.trainable_modes))
-            mode_indices(self.trainable_modes)
-        _check(
-            all(0 < m < 1 for m in self.lr_milestones),
-            "lr_milestones",
-            self.lr_milestones,
-            "expected fractions of the epochs in (0, 1)",
-        )
-        _check(0 < self.lr_gamma <= 1, "lr_gamma", self.lr_gamma, "expected 0 < gamma <= 1")
-        _check(self.grad_clip > 0, "grad_clip", self.grad_clip, "expected > 0")
-        _check(self.yaw_emphasis >= 0, "yaw_emphasis", self.yaw_emphasis, "expected >= 0 (0 = off)")
-        object.__setattr__(self, "aux_targets", tuple(self.aux_targets or ()))
-        _check(
-            all(isinstance(t, str) and t for t in self.aux_targets) and len(set(self.aux_targets)) == len(self.aux_targets),
-            "aux_targets",
-            self.aux_targets,
-            "expected distinct label names (sim.aux_labels.LABELS, e.g. door_lateral)",
-        )
-        _check(self.aux_weight >= 0, "aux_weight", self.aux_weight, "expected >= 0")
-        _check(self.aux_lr_factor > 0, "aux_lr_factor", self.aux_lr_factor, "expected > 0")
-        _check(
-            (self.aux_weight > 0) == bool(self.aux_targets),
-            "aux_weight",
-            self.aux_weight,
-            f"must be > 0 exactly when aux_targets are named (aux_targets={list(self.aux_targets)})",
-        )
-        _check(self.bf16 in ("auto", "on", "off"), "bf16", self.bf16, "expected auto, on or off")
-        _check(self.threads is None or self.threads >= 1, "threads", self.threads, "expected None or >= 1")
-        _check(
-            self.init_from is None or (Path(self.init_from) / "model.pt").is_file(),
-            "init_from",
-            self.init_from,
-            "expected a checkpoint directory holding model.pt (e.g. RUN/best)",
-        )
-
-    def trainable_mode_indices(self) -> list[int] | None:
-        """The integer codes of `trainable_modes` (None: the whole model is trained)."""
-        return mode_indices(self.trainable_modes) if self.trainable_modes else None
-
-    @property
-    def lr(self) -> float:
-        """LR = BaseLR x BS x k2."""
-        return self.base_lr * self.batch_size * self.dataset.k2
-
-    def milestones(self) -> list[int]:
-        """Decay epochs (at least 1)."""
-        return sorted({max(1, round(m * self.epochs)) for m in self.lr_milestones})
-
-    def use_bf16(self) -> bool:
-        """Whether training runs under bf16 autocast."""
-        return self.bf16 == "on" or (self.bf16 == "auto" and cpu_has_amx())
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict."""
-        d = dataclasses.asdict(self)
-        d["lr_milestones"] = list(self.lr_milestones)
-        if self.trainable_modes is not None:
-            d["trainable_modes"] = list(self.trainable_modes)
-        d["aux_targets"] = list(self.aux_targets)
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
-        """From a dict with optional `dataset` and `limits` sections; unknown keys are an error."""
-        d = dict(d)
-        ds = d.pop("dataset", {}) or {}
-        lim = d.pop("limits", {}) or {}
-        for c, sub in ((cls, d), (DatasetConfig, ds), (CommandLimits, lim)):
-            names = {f.name for f in dataclasses.fields(c)} - {"dataset", "limits"}
-            bad = sorted(set(sub) - names)
-            if bad:
-                raise ConfigError(f"unknown {c.__name__} field(s) {bad}; valid: {sorted(names)}")
-        return cls(dataset=DatasetConfig(**ds), limits=CommandLimits(**lim), **d)
-
-
-def load_config_file(path: str | Path) -> tuple[TrainConfig, dict[str, Any]]:
-    """A YAML or JSON file with sections `train` (incl. `dataset`, `limits`) and `model` (overrides)."""
-    import yaml
-
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"config file {p} does not exist")
-    d = yaml.safe_load(p.read_text()) or {}
-    bad = sorted(set(d) - {"train", "model"})
-    if bad:
-        raise ConfigError(f"{p}: unknown section(s) {bad}; valid: ['model', 'train']")
-    return TrainConfig.from_dict(d.get("train", {}) or {}), dict(d.get("model", {}) or {})
-
-
-@dataclass
-class Dist:
-    """The process group facts (world 1 when not under torchrun)."""
-
-    rank: int = 0
-    world: int = 1
-
-    @classmethod
-    def from_env(cls) -> Dist:
-        """Initialize gloo when torchrun set WORLD_SIZE > 1."""
-        world = int(os.environ.get("WORLD_SIZE", "1"))
-        if world <= 1:
-            return cls()
-        import torch.distributed as dist
-
-        if not dist.is_initialized():
-            dist.init_process_group("gloo")
-        return cls(dist.get_rank(), dist.get_world_size())
-
-    def all_sum(self, values: list[float]) -> list[float]:
-        """Sum floats over processes."""
-        if self.world == 1:
-            return values
-        import torch.distributed as dist
-
-        t = torch.tensor(values, dtype=torch.float64)
-        dist.all_reduce(t)
-        return t.tolist()
-
-    def barrier(self) -> None:
-        """Wait for every process (nothing when alone)."""
-        if self.world > 1:
-            import torch.distributed as dist
-
-            dist.barrier()
-
-    def check_in_sync(self, model: nn.Module) -> None:
-        """Raise when the processes' weights differ (DDP keeps them identical)."""
-        if self.world == 1:
-            return
-        import torch.distributed as dist
-
-        with torch.no_grad():
-            total = torch.stack([p.double().sum() for p in model.parameters()]).sum().view(1)
-        gathered = [torch.zeros(1, dtype=torch.float64) for _ in range(self.world)]
-        dist.all_gather(gathered, total)
-        if any(abs(float(g) - float(total)) > 1e-9 * max(1.0, abs(float(total))) for g in gathered):
-            raise RuntimeError(f"DDP processes diverged: weight sums {[float(g) for g in gathered]}")
+SHARD_BYTES = 16 * 2**20  # each file of the resume point stays under 20 MB (committable)
+CSV_FIELDS = ["epoch", "train_loss", "val_loss", "lr", "frames", "frames_per_s", "seconds", "aux_loss",
+              "updates", "total_frames", "train_minutes", "cpu_minutes"]
 
 
 @dataclass
 class TrainResult:
-    """Where the run wrote its outputs and its last losses."""
+    """Where the run wrote its outputs, its last losses and its counters."""
 
     out: Path
     epochs_done: int
@@ -255,6 +75,154 @@ class TrainResult:
     val_loss: float | None
     frames_per_s: float
     mix: dict[str, Any]
+    updates: int = 0
+    frames: int = 0
+    train_s: float = 0.0
+    stopped_by: str = "epochs"
+
+
+@dataclass
+class Progress:
+    """Where a run is: saved in the resume point, so a stop after any batch resumes exactly.
+
+    epoch / batch: the next batch to train; s, n, aux: the current epoch's loss sums so far
+    (global over ranks); counters over the whole run: updates, frames, train_s (training wall time,
+    evaluations excluded), cpu_s (process CPU time summed over ranks), eval_s."""
+
+    epoch: int = 0
+    batch: int = 0
+    s: float = 0.0
+    n: float = 0.0
+    aux_s: float = 0.0
+    aux_n: float = 0.0
+    epoch_s: float = 0.0
+    updates: int = 0
+    frames: int = 0
+    train_s: float = 0.0
+    cpu_s: float = 0.0
+    eval_s: float = 0.0
+    best: float = math.inf
+    next_eval: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "extra"}
+
+
+def _save_last(out: Path, model: nn.Module, model_name: str, cfg: TrainConfig, data_info: dict[str, Any],
+               opt: torch.optim.Optimizer, prog: Progress, mcfg: ModelConfig) -> None:
+    """Write the resume point into last.tmp/, then swap it for last/ (a crash leaves one whole copy)."""
+    tmp, last, old = out / "last.tmp", out / "last", out / "last.old"
+    shutil.rmtree(tmp, ignore_errors=True)
+    save_checkpoint(tmp, model, model_name, cfg.limits, {**data_info, "epoch": prog.epoch, "updates": prog.updates})
+    state = opt.state_dict()
+    shards: list[dict[int, Any]] = [{}]
+    size = 0
+    for k, v in state["state"].items():
+        b = sum(t.numel() * t.element_size() for t in v.values() if torch.is_tensor(t))
+        if shards[-1] and size + b > SHARD_BYTES:
+            shards.append({})
+            size = 0
+        shards[-1][k] = v
+        size += b
+    for i, sh in enumerate(shards):
+        torch.save(sh, tmp / f"optimizer_{i}.pt")
+    meta = {
+        "param_groups": state["param_groups"],
+        "optimizer_shards": len(shards),
+        "progress": prog.to_dict(),
+        "model_name": model_name,
+        "model_config": json.dumps(mcfg.to_dict(), sort_keys=True),
+    }
+    torch.save(meta, tmp / "train_state.pt")
+    if last.exists():
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(last, old)
+    os.replace(tmp, last)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _recover_last(out: Path) -> None:
+    """After a crash between the two renames of `_save_last`, put the older whole copy back."""
+    last, old = out / "last", out / "last.old"
+    if not (last / "train_state.pt").is_file() and (old / "train_state.pt").is_file():
+        shutil.rmtree(last, ignore_errors=True)
+        os.replace(old, last)
+
+
+def _load_last(last: Path, model: nn.Module, opt: torch.optim.Optimizer, model_name: str,
+               mcfg: ModelConfig) -> Progress:
+    st = torch.load(last / "train_state.pt", map_location="cpu", weights_only=True)
+    if st["model_name"] != model_name or st["model_config"] != json.dumps(mcfg.to_dict(), sort_keys=True):
+        raise CheckpointError(
+            f"{last}: was trained as {st['model_name']} with another config; resume with the same --model and --config"
+        )
+    if "progress" not in st:
+        raise CheckpointError(f"{last}: a resume point of an older format; start a new run (--init {last})")
+    model.load_state_dict(torch.load(last / "model.pt", map_location="cpu", weights_only=True))
+    state: dict[int, Any] = {}
+    for i in range(int(st["optimizer_shards"])):
+        state.update(torch.load(last / f"optimizer_{i}.pt", map_location="cpu", weights_only=True))
+    opt.load_state_dict({"state": state, "param_groups": st["param_groups"]})
+    return Progress(**st["progress"])
+
+
+class _Stop:
+    """Why the run should stop now (None: go on): SIGINT/SIGTERM, the update or minute budget."""
+
+    def __init__(self, cfg: TrainConfig) -> None:
+        self.cfg = cfg
+        self.signalled = False
+        self._old: dict[int, Any] = {}
+
+    def __enter__(self) -> _Stop:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, h in self._old.items():
+            signal.signal(sig, h)
+
+    def _handle(self, signum: int, frame: object) -> None:
+        if self.signalled:  # a second signal: stop at once
+            raise KeyboardInterrupt
+        self.signalled = True
+        log.warning("stop requested: finishing this batch and saving the resume point (again to quit now)")
+
+    def reason(self, prog: Progress, dist: Dist) -> str | None:
+        cfg = self.cfg
+        flags = [
+            float(self.signalled),
+            float(cfg.max_updates is not None and prog.updates >= cfg.max_updates),
+            float(cfg.budget_minutes is not None and prog.train_s >= 60.0 * cfg.budget_minutes),
+        ]
+        flags = dist.all_sum(flags)  # every rank stops after the same batch
+        for name, f in zip(("signal", "max_updates", "budget_minutes"), flags):
+            if f > 0:
+                return name
+        return None
+
+
+def _batch_seed(cfg: TrainConfig, epoch: int, batch: int, rank: int) -> int:
+    return int(np.random.SeedSequence([cfg.seed, epoch, batch, rank]).generate_state(1)[0])
+
+
+def _cpu_facts() -> dict[str, Any]:
+    from controller.config import cpu_has_amx
+
+    name, flags = "", []
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name") and not name:
+                name = line.split(":", 1)[1].strip()
+            if line.startswith("flags") and not flags:
+                flags = line.split(":", 1)[1].split()
+    except OSError:
+        pass
+    keep = [f for f in flags if f.startswith(("avx", "amx", "fma"))]
+    return {"cpu": name, "cpu_flags": keep, "amx_bf16": cpu_has_amx(), "cores": os.cpu_count()}
 
 
 def _scale(cfg: TrainConfig) -> tuple[float, float]:
@@ -279,28 +247,6 @@ def _validate(model: nn.Module, store: FrameStore | None, cfg: TrainConfig, dist
             s, n = s + ds, n + dn
     s, n = dist.all_sum([s, n])
     return s / max(n, 1.0)
-
-
-def _plot(csv_path: Path, png: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = list(csv.DictReader(csv_path.open()))
-    ep = [int(r["epoch"]) for r in rows]
-    fig, ax = plt.subplots(figsize=(6, 4))
-    ax.plot(ep, [float(r["train_loss"]) for r in rows], label="train")
-    val = [(int(r["epoch"]), float(r["val_loss"])) for r in rows if r["val_loss"]]
-    if val:
-        ax.plot(*zip(*val), label="validation")
-    ax.set_xlabel("epoch")
-    ax.set_ylabel("L2 loss (scaled actions)")
-    ax.set_yscale("log")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(png, dpi=100)
-    plt.close(fig)
 
 
 def _warm_start(model: nn.Module, model_name: str, mcfg: ModelConfig, src: Path) -> None:
@@ -345,14 +291,20 @@ def train(
     model_overrides: dict[str, Any] | None = None,
     resume: bool = False,
     progress: bool = True,
+    evaluator: Evaluator | None = None,
+    on_batch: Callable[[int, float, float], None] | None = None,
 ) -> TrainResult:
     """Train `model_name` on the recorded dataset `data`, writing to `out` (see the module doc).
 
-    Raises DatasetError for unusable data, CheckpointError when `out` holds a run and
-    `resume` is False (or holds none and `resume` is True).
+    `evaluator(checkpoint_dir, updates)` scores the weights every `cfg.eval_every` updates and at the
+    end (rows of the learning curve); `on_batch(updates, lr, loss)` sees every batch's mean loss (the LR
+    range test). Raises DatasetError for unusable data, CheckpointError when
+    `out` holds a run and `resume` is False (or holds none and `resume` is True).
     """
     cfg = cfg or TrainConfig()
     out = Path(out)
+    if cfg.eval_every and evaluator is None:
+        raise ConfigError(f"eval_every={cfg.eval_every}: needs an evaluator (decision-nav train --eval-every)")
     dist = Dist.from_env()
     threads = cfg.threads or max(1, (os.cpu_count() or 1) // dist.world)
     torch.set_num_threads(threads)
@@ -368,6 +320,9 @@ def train(
         raise ConfigError(f"model aux_outputs={mcfg.aux_outputs} with no train.aux_targets to train it on")
     get_spec(model_name).cls.check_config(mcfg)  # before loading data
     last = out / "last"
+    if dist.rank == 0:
+        _recover_last(out)
+    dist.barrier()
     if resume and not (last / "train_state.pt").is_file():
         raise CheckpointError(f"{out}: nothing to resume (no last/train_state.pt)")
     if not resume and (last / "train_state.pt").is_file():
@@ -400,27 +355,18 @@ def train(
     only = cfg.trainable_mode_indices()
     params = freeze_except_modes(model, only) if only else list(model.parameters())
     head = {id(q) for q in model.aux_head.parameters()} if getattr(model, "aux_head", None) is not None else set()
-    groups = [{"params": [q for q in params if id(q) not in head]}]
+    groups = [{"params": [q for q in params if id(q) not in head], "lr_factor": 1.0}]
     aux_params = [q for q in params if id(q) in head]
     if aux_params:  # the auxiliary head at its own rate: a head still near its random start sends noise back
-        groups.append({"params": aux_params, "lr": cfg.lr * cfg.aux_lr_factor})
+        groups.append({"params": aux_params, "lr_factor": cfg.aux_lr_factor})
     opt = torch.optim.AdamW(groups, lr=cfg.lr, weight_decay=cfg.weight_decay)
-    sched = torch.optim.lr_scheduler.MultiStepLR(opt, cfg.milestones(), cfg.lr_gamma)
-    start_epoch, best = 0, float("inf")
+    prog = Progress()
     if cfg.init_from and not resume:
         _warm_start(model, model_name, mcfg, Path(cfg.init_from))
     if resume:
-        st = torch.load(last / "train_state.pt", map_location="cpu", weights_only=True)
-        if st["model_name"] != model_name or st["model_config"] != json.dumps(mcfg.to_dict(), sort_keys=True):
-            raise CheckpointError(
-                f"{last}: was trained as {st['model_name']} with another config; "
-                "resume with the same --model and --config"
-            )
-        model.load_state_dict(torch.load(last / "model.pt", map_location="cpu", weights_only=True))
-        opt.load_state_dict(st["optimizer"])
-        sched.load_state_dict(st["scheduler"])
-        torch.set_rng_state(st["torch_rng"])
-        start_epoch, best = int(st["epoch"]), float(st["best"])
+        prog = _load_last(last, model, opt, model_name, mcfg)
+        if dist.rank != 0:  # the epoch's loss sums so far are global: rank 0 carries them
+            prog.s = prog.n = prog.aux_s = prog.aux_n = 0.0
     net: nn.Module = model
     if dist.world > 1:
         net = nn.parallel.DistributedDataParallel(model, find_unused_parameters=True)
@@ -432,6 +378,7 @@ def train(
         "dataset": str(data),
     }
     main = dist.rank == 0
+    csv_path, curve_path = out / "losses.csv", out / "curve.csv"
     if main:
         out.mkdir(parents=True, exist_ok=True)
         (out / "data_mix.json").write_text(json.dumps(mix, indent=2))
@@ -442,108 +389,200 @@ def train(
                     "model_config": mcfg.to_dict(),
                     "train": cfg.to_dict(),
                     "world_size": dist.world,
-                    "bf16_autocast": cfg.use_bf16(),
+                    "threads": threads,
+                    "bf16_autocast": bf16,
                     "lr": cfg.lr,
                 },
                 indent=2,
             )
         )
-    csv_path = out / "losses.csv"
-    if main and resume and csv_path.is_file():  # drop rows of epochs after the resume point (a crash)
-        rows = csv_path.read_text().splitlines()
-        keep = [rows[0]] + [r for r in rows[1:] if int(r.split(",")[0]) <= start_epoch]
-        csv_path.write_text("\n".join(keep) + "\n")
-    epochs = range(start_epoch, cfg.epochs)
+        if resume:  # drop what came after the resume point (a crash after it)
+            if csv_path.is_file():
+                rows = csv_path.read_text().splitlines()
+                keep = [rows[0]] + [r for r in rows[1:] if int(r.split(",")[0]) <= prog.epoch]
+                csv_path.write_text("\n".join(keep) + "\n")
+            truncate_curve(curve_path, prog.updates)
+    if cfg.eval_every and prog.next_eval == 0:
+        prog.next_eval = cfg.eval_every
+    facts = _cpu_facts()
     train_loss, val_loss, fps = float("nan"), None, 0.0
-    for epoch in epochs:
-        torch.manual_seed(cfg.seed * 100003 + epoch * 101 + dist.rank)
-        gen = torch.Generator().manual_seed(cfg.seed * 7919 + epoch * 13 + dist.rank)
-        batches = epoch_batches(
-            train_store.sequences, cfg.dataset, cfg.batch_size, cfg.seed, epoch, dist.rank, dist.world
-        )
-        pad = global_batch_lengths(train_store.sequences, cfg.dataset, cfg.batch_size, cfg.seed, epoch, dist.world)
-        model.train()
-        if only:
-            freeze_norm_stats(model)
-        s = n = 0.0
-        aux_sums = [0.0, 0.0]  # the auxiliary loss's squared errors and labelled frames of this epoch
-        t0 = time.monotonic()
+    evaluated_at = -1
 
-        def step() -> None:
-            nn.utils.clip_grad_norm_(params, cfg.grad_clip)
-            opt.step()
-            opt.zero_grad(set_to_none=True)
+    def save_summary(stopped_by: str | None) -> None:
+        if not main:
+            return
+        mins = prog.train_s / 60.0
+        summary = {
+            "model": model_name,
+            "updates": prog.updates,
+            "frames": prog.frames,
+            "epochs_done": prog.epoch,
+            "train_minutes": round(mins, 2),
+            "cpu_minutes": round(prog.cpu_s / 60.0, 2),
+            "eval_minutes": round(prog.eval_s / 60.0, 2),
+            "frames_per_s": round(prog.frames / max(prog.train_s, 1e-9), 1),
+            "updates_per_minute": round(prog.updates / max(mins, 1e-9), 1),
+            "stopped_by": stopped_by,
+            "batch_size": cfg.batch_size,
+            "lr_rule": cfg.lr_rule,
+            "peak_lr": cfg.lr,
+            "world_size": dist.world,
+            "threads": threads,
+            "bf16_autocast": bf16,
+            **facts,
+        }
+        tmp = out / "summary.json.tmp"
+        tmp.write_text(json.dumps(summary, indent=2))
+        os.replace(tmp, out / "summary.json")
 
-        bar = tqdm(
-            total=len(batches),
-            desc=f"epoch {epoch + 1}/{cfg.epochs}",
-            unit="batch",
-            disable=not (progress and main),
-            leave=False,
-        )
-
-        def load(i: int, gen: torch.Generator = gen, batches: list = batches, pad: list = pad) -> Any:
-            return assemble(train_store, batches[i], cfg.dataset, _scale(cfg), gen, augment=True, pad_to=pad[i])
-
-        # One batch is assembled ahead in a thread (torch releases the GIL); the generator is used
-        # by that thread alone and in batch order, so the augmentation stays reproducible.
-        with ThreadPoolExecutor(1) as pool:
-            fut = pool.submit(load, 0) if batches else None
-            for i in range(len(batches)):
-                b = fut.result()
-                if i + 1 < len(batches):
-                    fut = pool.submit(load, i + 1)
-                w = mode_mask(b.weights, b.modes, only) if only else b.weights
-                if cfg.yaw_emphasis > 0:
-                    w = w * (1.0 + cfg.yaw_emphasis * b.targets[..., 1].abs())
-                aux = (b.aux, cfg.aux_weight) if cfg.aux_targets else None
-                ds, dn = tbptt_batch(net, b.frames, b.modes, b.targets, w, b.k1, b.k2, step, bf16, aux, aux_sums)
-                s, n = s + ds, n + dn
-                bar.update(1)
-                bar.set_postfix(loss=f"{ds / max(dn, 1):.4f}", fps=f"{n / max(time.monotonic() - t0, 1e-9):.0f}")
-        bar.close()
-        s, n, aux_s, aux_n = dist.all_sum([s, n, *aux_sums])
-        dist.check_in_sync(model)
-        secs = time.monotonic() - t0
-        fps = n / max(secs, 1e-9)
-        train_loss = s / max(n, 1.0)
-        val_loss = _validate(model, val_store, cfg, dist, bf16)
-        lr = opt.param_groups[0]["lr"]
-        sched.step()
+    def checkpoint() -> None:
+        """The resume point (collective: every rank calls it)."""
+        g = dist.all_sum([prog.s, prog.n, prog.aux_s, prog.aux_n])
         if main:
-            new = not csv_path.is_file() or epoch == 0
-            with csv_path.open("w" if new else "a", newline="") as f:
-                w = csv.writer(f)
-                if new:
-                    w.writerow(["epoch", "train_loss", "val_loss", "lr", "frames", "frames_per_s", "seconds", "aux_loss"])
-                w.writerow(
-                    [
-                        epoch + 1,
-                        f"{train_loss:.6g}",
-                        "" if val_loss is None else f"{val_loss:.6g}",
-                        f"{lr:.3g}",
-                        int(n),
-                        f"{fps:.1f}",
-                        f"{secs:.1f}",
-                        f"{aux_s / aux_n:.6g}" if aux_n else "",
-                    ]
-                )
-            _plot(csv_path, out / "losses.png")
+            saved = Progress(**{**prog.to_dict(), "s": g[0], "n": g[1], "aux_s": g[2], "aux_n": g[3]})
+            _save_last(out, model, model_name, cfg, data_info, opt, saved, mcfg)
+            save_summary(None)
+        dist.barrier()
+
+    def evaluate() -> None:
+        nonlocal evaluated_at
+        if evaluator is None or evaluated_at == prog.updates:
+            return
+        t0 = time.monotonic()
+        if main:
+            rows = evaluator(out / "last", prog.updates)
+            for r in rows:
+                r.update(updates=prog.updates, frames=prog.frames, train_minutes=round(prog.train_s / 60.0, 3))
+            append_curve(curve_path, rows)
+            plot_curve(curve_path, out / "curve.png", f"{model_name}: closed-loop SR / CR")
+            log.info("eval at %d updates: %s", prog.updates,
+                     ", ".join(f"{r['task']} SR {100 * r['sr']:.0f}% CR {100 * r['cr']:.0f}%" for r in rows))
+        dist.barrier()
+        evaluated_at = prog.updates
+        prog.eval_s += time.monotonic() - t0
+
+    stopped_by: str | None = None
+    bar = tqdm(total=cfg.max_updates, initial=prog.updates, desc="train", unit="upd",
+               disable=not (progress and main), smoothing=0.05)
+    with _Stop(cfg) as stop:
+        stopped_by = stop.reason(prog, dist)
+        while stopped_by is None and prog.epoch < cfg.epochs:
+            epoch = prog.epoch
+            batches = epoch_batches(
+                train_store.sequences, cfg.dataset, cfg.batch_size, cfg.seed, epoch, dist.rank, dist.world
+            )
+            pad = global_batch_lengths(train_store.sequences, cfg.dataset, cfg.batch_size, cfg.seed, epoch, dist.world)
+            model.train()
+            if only:
+                freeze_norm_stats(model)
+            if cfg.max_updates is None:
+                bar.reset(total=len(batches))
+                bar.update(prog.batch)
+            bar.set_description(f"epoch {epoch + 1}/{cfg.epochs}")
+
+            def step(epoch: int = epoch) -> None:
+                lr = cfg.lr_at(epoch, prog.updates)
+                for g in opt.param_groups:
+                    g["lr"] = lr * g["lr_factor"]
+                nn.utils.clip_grad_norm_(params, cfg.grad_clip)
+                opt.step()
+                opt.zero_grad(set_to_none=True)
+                prog.updates += 1
+                if cfg.max_updates is not None:
+                    bar.update(1)
+
+            def load(i: int, epoch: int = epoch, batches: list = batches, pad: list = pad) -> Any:
+                gen = torch.Generator().manual_seed(_batch_seed(cfg, epoch, i, dist.rank))
+                return assemble(train_store, batches[i], cfg.dataset, _scale(cfg), gen, augment=True, pad_to=pad[i])
+
+            # One batch is assembled ahead in a thread (torch releases the GIL) from its own generator.
+            with ThreadPoolExecutor(1) as pool:
+                fut = pool.submit(load, prog.batch) if prog.batch < len(batches) else None
+                while prog.batch < len(batches):
+                    i = prog.batch
+                    t0, c0 = time.monotonic(), time.process_time()
+                    b = fut.result()
+                    if i + 1 < len(batches):
+                        fut = pool.submit(load, i + 1)
+                    torch.manual_seed(_batch_seed(cfg, epoch, i, dist.rank) + 1)  # this batch's dropout masks
+                    w = mode_mask(b.weights, b.modes, only) if only else b.weights
+                    if cfg.yaw_emphasis > 0:
+                        w = w * (1.0 + cfg.yaw_emphasis * b.targets[..., 1].abs())
+                    aux = (b.aux, cfg.aux_weight) if cfg.aux_targets else None
+                    aux_sums = [0.0, 0.0]
+                    before = prog.updates
+                    ds, dn = tbptt_batch(net, b.frames, b.modes, b.targets, w, b.k1, b.k2, step, bf16, aux, aux_sums)
+                    prog.s, prog.n = prog.s + ds, prog.n + dn
+                    if on_batch is not None:
+                        on_batch(prog.updates, opt.param_groups[0]["lr"], ds / max(dn, 1.0))
+                    prog.aux_s, prog.aux_n = prog.aux_s + aux_sums[0], prog.aux_n + aux_sums[1]
+                    frames = int(b.weights.sum())
+                    prog.batch += 1
+                    dt = time.monotonic() - t0
+                    cpu = dist.all_sum([time.process_time() - c0, float(frames)])
+                    prog.frames += int(cpu[1])
+                    prog.train_s += dt
+                    prog.epoch_s += dt
+                    prog.cpu_s += cpu[0]
+                    if cfg.max_updates is None:
+                        bar.update(1)
+                    bar.set_postfix(loss=f"{ds / max(dn, 1):.4f}", fps=f"{prog.frames / max(prog.train_s, 1e-9):.0f}")
+                    stopped_by = stop.reason(prog, dist)
+                    due_eval = bool(cfg.eval_every) and prog.updates >= prog.next_eval
+                    while cfg.eval_every and prog.next_eval <= prog.updates:
+                        prog.next_eval += cfg.eval_every
+                    if stopped_by or due_eval or prog.updates // cfg.save_every > before // cfg.save_every:
+                        checkpoint()
+                    if due_eval:
+                        evaluate()
+                        model.train()
+                        if only:
+                            freeze_norm_stats(model)
+                        stopped_by = stopped_by or stop.reason(prog, dist)  # a stop asked for during it
+                    if stopped_by:
+                        break
+            if prog.batch < len(batches):
+                break  # stopped inside the epoch: last/ resumes at this batch
+            t0 = time.monotonic()
+            g = dist.all_sum([prog.s, prog.n, prog.aux_s, prog.aux_n])
+            dist.check_in_sync(model)
+            train_loss = g[0] / max(g[1], 1.0)
+            fps = g[1] / max(prog.epoch_s, 1e-9)
+            val_loss = _validate(model, val_store, cfg, dist, bf16)
+            prog.train_s += time.monotonic() - t0
+            epoch_row = [
+                epoch + 1, f"{train_loss:.6g}", "" if val_loss is None else f"{val_loss:.6g}",
+                f"{cfg.lr_at(epoch, max(prog.updates - 1, 0)):.3g}", int(g[1]), f"{fps:.1f}", f"{prog.epoch_s:.1f}",
+                f"{g[2] / g[3]:.6g}" if g[3] else "", prog.updates, prog.frames,
+                f"{prog.train_s / 60:.2f}", f"{prog.cpu_s / 60:.2f}",
+            ]
             score = val_loss if val_loss is not None else train_loss
-            if score < best:
-                best = score
-                save_checkpoint(out / "best", model, model_name, cfg.limits, {**data_info, "epoch": epoch + 1})
-            save_checkpoint(last, model, model_name, cfg.limits, {**data_info, "epoch": epoch + 1})
-            state = {
-                "optimizer": opt.state_dict(),
-                "scheduler": sched.state_dict(),
-                "torch_rng": torch.get_rng_state(),
-                "epoch": epoch + 1,
-                "best": best,
-                "model_name": model_name,
-                "model_config": json.dumps(mcfg.to_dict(), sort_keys=True),
-            }
-            torch.save(state, last / "train_state.pt.tmp")
-            os.replace(last / "train_state.pt.tmp", last / "train_state.pt")
-            log.info("epoch %d: train %.5f val %s, %.0f frames/s", epoch + 1, train_loss, val_loss, fps)
-    return TrainResult(out, cfg.epochs, train_loss, val_loss, fps, mix)
+            if main:
+                new = not csv_path.is_file() or epoch == 0
+                with csv_path.open("w" if new else "a", newline="") as f:
+                    wr = csv.writer(f)
+                    if new:
+                        wr.writerow(CSV_FIELDS)
+                    wr.writerow(epoch_row)
+                plot_losses(csv_path, out / "losses.png")
+                if score < prog.best:
+                    save_checkpoint(out / "best", model, model_name, cfg.limits,
+                                    {**data_info, "epoch": epoch + 1, "updates": prog.updates})
+                log.info("epoch %d: train %.5f val %s, %.0f frames/s, %d updates", epoch + 1, train_loss, val_loss,
+                         fps, prog.updates)
+            prog.best = min(prog.best, score)
+            prog.epoch, prog.batch = epoch + 1, 0
+            prog.s = prog.n = prog.aux_s = prog.aux_n = prog.epoch_s = 0.0
+            checkpoint()
+            if stopped_by is None:
+                stopped_by = stop.reason(prog, dist)
+    bar.close()
+    stopped_by = stopped_by or "epochs"
+    if stopped_by != "signal" and evaluator is not None:
+        evaluate()  # the end of the curve
+    save_summary(stopped_by)
+    if main:
+        log.info("stopped by %s after %d updates, %d frames, %.1f min", stopped_by, prog.updates, prog.frames,
+                 prog.train_s / 60)
+    return TrainResult(out, prog.epoch, train_loss, val_loss, fps, mix, prog.updates, prog.frames, prog.train_s,
+                       stopped_by)

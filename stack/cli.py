@@ -55,6 +55,12 @@ def build_parser() -> argparse.ArgumentParser:
             import supervisor.cli
 
             supervisor.cli.register_sim(layer_sub)
+        if layer.__name__ == "controller.cli":
+            # `decision-nav train --eval-every` drives closed-loop trials in the simulator, which the
+            # controller layer may not import: the evaluator is wired in from here.
+            from stack.train_eval import make_evaluator
+
+            sub.choices["train"].set_defaults(evaluator_factory=make_evaluator)
         register_bench = getattr(layer, "register_bench", None)
         if register_bench is not None:
             register_bench(bench_sub)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from controller.bench_train import Setup
 from stack.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -47,7 +48,8 @@ def test_train_command_and_clear_errors(make_dataset, tmp_path, capsys):
         )
         == 0
     )
-    assert "trained cnn-lstm for 1 epochs" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "trained cnn-lstm:" in printed and "(1 epochs, stopped by epochs)" in printed
     assert (out / "best" / "config.json").is_file() and (out / "losses.csv").is_file()
     assert (
         main(
@@ -146,18 +148,20 @@ def test_bench_quick_json(tmp_path, capsys, monkeypatch):
         ["default"],
         steps={"default": 3},
         overrides={"image_size": 32, "width": 0.125},
-        train_kwargs={"batch_size": 2, "seq_len": 10},
+        train_kwargs={"seq_len": 10, "batches": 1},
         progress=False,
-        tbptt=[(2, 4), (4, 4)],
+        setups=[Setup(2, 4, 2), Setup(4, 4, 2), Setup(4, 4, 2, 1, 2)],
     )
     keys = {"model", "config", "runtime", "hz", "p50_ms", "p99_ms"}
     stream = [r for r in recs if "hz" in r]
     assert len(stream) == 3 * 3 and all(keys <= set(r) and r["hz"] > 0 for r in stream)
     assert {r["runtime"] for r in stream} == {"torch", "torch-bf16", "onnx"}
     train = [r for r in recs if "train_frames_per_s" in r]
-    assert [(r["k1"], r["k2"]) for r in train] == [(2, 4), (4, 4)] and all(r["train_frames_per_s"] > 0 for r in train)
+    assert [(r["k1"], r["k2"], r["processes"]) for r in train] == [(2, 4, 1), (4, 4, 1), (4, 4, 2)]
+    assert all(r["train_frames_per_s"] > 0 and r["updates_per_s"] > 0 and r["cpu"] for r in train)
+    assert train[0]["updates_per_s"] > train[1]["updates_per_s"]  # TBPTT(2, 4): 5 updates a batch, (4, 4): 3
     assert any("x cnn-lstm" in x for x in bench.ratios(recs))
-    assert any(x.startswith("training TBPTT(4, 4)") and "x TBPTT(2, 4)" in x for x in bench.ratios(recs))
+    assert any(x.startswith("training TBPTT(4, 4), batch 2, 1 thread(s) x 2 process(es)") for x in bench.ratios(recs))
     md = bench.render_markdown(recs, "cmd")
     assert "| decision | default | onnx |" in md
     monkeypatch.setattr(bench, "run_bench", lambda *a, **k: recs)
@@ -167,6 +171,9 @@ def test_bench_quick_json(tmp_path, capsys, monkeypatch):
     with pytest.raises(SystemExit):
         main(["bench", "controller", "--tbptt", "5"])
     assert "expected K1,K2" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["bench", "controller", "--train-setups", "5,10,1,1,2"])
+    assert "BATCH >= PROCESSES" in capsys.readouterr().err
     assert main(["bench", "controller", "--train-seq-len", "0"]) != 0
     assert "--train-seq-len 0" in capsys.readouterr().err
 
