@@ -35,7 +35,7 @@ from tqdm import tqdm
 
 from controller.checkpoint import load_checkpoint, save_checkpoint
 from controller.config import ModelConfig
-from controller.curve import append_curve, plot_curve, plot_losses, truncate_curve
+from controller.curve import append_curve, plot_curve, plot_losses, read_curve, truncate_curve
 from controller.dataset import FrameStore, load_split
 from controller.dist import Dist
 from controller.errors import CheckpointError, ConfigError
@@ -195,7 +195,7 @@ class _Stop:
         cfg = self.cfg
         flags = [
             float(self.signalled),
-            float(cfg.max_updates is not None and prog.updates >= cfg.max_updates),
+            float(any(m is not None and prog.updates >= m for m in (cfg.max_updates, cfg.stop_at_updates))),
             float(cfg.budget_minutes is not None and prog.train_s >= 60.0 * cfg.budget_minutes),
         ]
         flags = dist.all_sum(flags)  # every rank stops after the same batch
@@ -406,7 +406,8 @@ def train(
         prog.next_eval = cfg.eval_every
     facts = _cpu_facts()
     train_loss, val_loss, fps = float("nan"), None, 0.0
-    evaluated_at = -1
+    curve_rows = read_curve(curve_path) if resume else []
+    evaluated_at = curve_rows[-1]["updates"] if curve_rows else -1  # not again at a resumed run's end
 
     def save_summary(stopped_by: str | None) -> None:
         if not main:

@@ -54,7 +54,9 @@ class TrainConfig:
     max_updates.
 
     The budget: the run stops after max_updates optimizer updates, after budget_minutes of training
-    wall time (closed-loop evaluations excluded), or after `epochs`, whichever comes first; it saves
+    wall time (closed-loop evaluations excluded), or after `epochs`, whichever comes first
+    (stop_at_updates: an earlier stop that leaves the schedule's horizon at max_updates, for runs
+    trained in rounds); it saves
     its exact resume point every save_every updates and when it stops (SIGINT/SIGTERM included).
     eval_every: every that many updates an evaluator (given by the caller: `decision-nav train
     --eval-every` drives seeded closed-loop trials) scores the current weights (0 = never).
@@ -81,6 +83,7 @@ class TrainConfig:
     warmup_updates: int = 0
     min_lr_ratio: float = 0.05
     max_updates: int | None = None
+    stop_at_updates: int | None = None
     budget_minutes: float | None = None
     save_every: int = 250
     eval_every: int = 0
@@ -140,6 +143,8 @@ class TrainConfig:
                "lr_rule range starts at min_lr_ratio x peak_lr: expected > 0")
         _check(self.max_updates is None or (isinstance(self.max_updates, int) and self.max_updates >= 1),
                "max_updates", self.max_updates, "expected an int >= 1 or null")
+        _check(self.stop_at_updates is None or (isinstance(self.stop_at_updates, int) and self.stop_at_updates >= 1),
+               "stop_at_updates", self.stop_at_updates, "expected an int >= 1 or null")
         _check(self.budget_minutes is None or self.budget_minutes > 0, "budget_minutes", self.budget_minutes,
                "expected > 0 or null")
         _check(isinstance(self.save_every, int) and self.save_every >= 1, "save_every", self.save_every,

@@ -18,7 +18,7 @@ def _csv(text: str) -> tuple[str, ...]:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add `eval`, `reproduce`, `dagger` and `figures` to `decision-nav`."""
+    """Add `eval`, `reproduce`, `dagger`, `ladder` and `figures` to `decision-nav`."""
     p = sub.add_parser(
         "eval", help="seeded trials of models on tasks -> results.json, CSV, Markdown tables",
         description="Run N seeded trials of every model on every task (and condition) in simulation, "
@@ -76,7 +76,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     d.add_argument("--episodes", type=int, required=True, help="number of episodes in --out when done")
     d.add_argument("--seed", type=int, default=6000, help="base seed (default 6000)")
     d.add_argument("--out", type=Path, required=True, help="dataset directory (created; reused to resume)")
+    d.add_argument("--on-policy", action="store_true",
+                   help="DAgger instead of HG-DAgger: the checkpoint drives every step and the expert labels "
+                   "every frame it sees (no takeover)")
     d.set_defaults(func=_dagger)
+
+    la = sub.add_parser(
+        "ladder",
+        help="learnability ladder: train each task alone within a fixed budget, then N trials",
+        description="For each rung of --config (one per task: pedestrian, blindspot, elevator, loop): "
+        "from the config's start checkpoint, collect the task's expert and noise-injected data, train "
+        "with the budget recipe for the rung's minutes (optionally in on-policy DAgger rounds), with a "
+        "learning curve, then drive N trials at seeds 10000-10019. Writes OUT/<task>/ (curve, losses, "
+        "summary, eval, weights) and OUT/results.json + table.md. Re-running resumes every stage.",
+    )
+    la.add_argument("--out", type=Path, default=Path("results/ladder"), help="results (default results/ladder)")
+    la.add_argument("--work", type=Path, default=Path("runs/ladder"),
+                    help="data and training runs (default runs/ladder; large, not committed)")
+    la.add_argument("--config", type=Path, default=None, help="ladder config (default configs/ladder.yaml)")
+    la.add_argument("--tasks", type=_csv, default=None, help="comma-separated rungs (default: every rung)")
+    la.set_defaults(func=_ladder)
 
     f = sub.add_parser(
         "figures", help="compare runs in pictures: driven paths per eval run, chained training curves",
@@ -191,10 +210,23 @@ def _dagger(args: argparse.Namespace) -> int:
         raise UserError(f"dagger: --checkpoint {args.checkpoint} is not a checkpoint directory (no model.pt)")
     try:
         task = args.task or (load_scenario(None, args.scenario).task if args.scenario else "elevator")
-        n = collect_dagger(args.checkpoint, args.out, task, args.episodes, args.seed, scenario=args.scenario)
+        n = collect_dagger(args.checkpoint, args.out, task, args.episodes, args.seed, scenario=args.scenario,
+                           takeover=not args.on_policy)
     except (ControllerError, SimError) as e:
         raise UserError(f"dagger: {e}") from None
-    print(f"{n} HG-DAgger episodes of {task} in {args.out}")
+    print(f"{n} {'DAgger (on-policy)' if args.on_policy else 'HG-DAgger'} episodes of {task} in {args.out}")
+    return 0
+
+
+def _ladder(args: argparse.Namespace) -> int:
+    from stack.ladder import DEFAULT_CONFIG, LadderConfig, run_ladder
+
+    cfg = LadderConfig.load(args.config or DEFAULT_CONFIG)
+    cells = run_ladder(cfg, args.tasks, args.work, args.out)
+    for c in cells:
+        print(f"{c['task']}: SR {100 * c['sr']:.0f} % CR {100 * c['cr']:.0f} % ({c['trials']} trials), "
+              f"{c['updates']} updates in {c['train_minutes']} min")
+    print(f"table: {args.out / 'table.md'}")
     return 0
 
 

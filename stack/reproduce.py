@@ -175,9 +175,11 @@ def stage_dagger(run: Run, recipe: Recipe) -> None:
 
 
 def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: int,
-                   scenario: str | None = None) -> int:
-    """Learner-driven episodes with expert takeover (sim.collect.run_episode), appended to `out`.
+                   scenario: str | None = None, takeover: bool = True) -> int:
+    """Learner-driven episodes labelled by the privileged expert (sim.collect.run_episode), appended to `out`.
 
+    takeover True (HG-DAgger): the expert takes over when the learner deviates; False (DAgger,
+    on-policy): the learner drives every step and the expert labels every frame it sees.
     `scenario` is a scenario name or YAML path of `task` (default: the task's own). Returns the
     number of episodes in `out`.
     """
@@ -196,16 +198,18 @@ def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: 
     writer = DatasetWriter(out, fps=1.0 / env.config.dt_s, image_size=(cam.height, cam.width),
                            resume=out.exists())
     start = writer.next_index()
-    for i in tqdm(range(start, episodes), desc=f"hg-dagger {task}", unit="ep"):
+    for i in tqdm(range(start, episodes), desc=f"{'hg-dagger' if takeover else 'dagger'} {task}", unit="ep"):
         expert = make_expert(env, ExpertConfig(seed=seed + i))
         agent.reset()
-        buf, res, _ = run_episode(env, expert, seed=seed + i, learner=lambda obs: agent.act(obs, env))
+        gate = None if takeover else (lambda *_: False)
+        buf, res, _ = run_episode(env, expert, seed=seed + i, learner=lambda obs: agent.act(obs, env),
+                                  takeover=gate)
         arrays = buf.arrays()
         rel = write_episode_file(out, i, arrays)
         writer.append({"file": rel, "episode": i, "task": task, "seed": seed + i, "n_frames": len(buf),
                        "success": res.success, "sr_steps": res.steps_done, "n_steps": res.n_steps,
                        "steps_done": res.steps_done, "events": list(res.events), "scenario": scenario or task,
-                       "expert_noise": 0.0, "takeover": True,
+                       "expert_noise": 0.0, "takeover": takeover, "on_policy": not takeover,
                        "expert_frames": int(arrays["expert_driving"].sum())})
     return episodes
 

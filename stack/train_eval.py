@@ -19,13 +19,15 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class CurveEvaluator:
-    """Trials per task at the seeds seed .. seed + trials - 1, `workers` processes, torch runtime."""
+    """Trials per task at the seeds seed .. seed + trials - 1, `workers` processes, torch runtime
+    (`scenario`: a scenario YAML file of the task instead of its default world)."""
 
     model: str
     tasks: tuple[str, ...]
     trials: int = 5
     seed: int = 20_000
     workers: int = 2
+    scenario: Path | None = None
 
     def __call__(self, checkpoint: Path, updates: int) -> list[dict[str, Any]]:
         from stack.evaluate import EvalConfig, evaluate
@@ -34,7 +36,7 @@ class CurveEvaluator:
             (Path(d) / self.model).mkdir()
             (Path(d) / self.model / "best").symlink_to(Path(checkpoint).resolve(), target_is_directory=True)
             cfg = EvalConfig(models=(self.model,), tasks=self.tasks, trials=self.trials, seed=self.seed,
-                             checkpoints=Path(d), runtime="torch", workers=self.workers,
+                             checkpoints=Path(d), scenario=self.scenario, runtime="torch", workers=self.workers,
                              record_trajectories=False)
             cells, trials = evaluate(cfg)
         rows = []

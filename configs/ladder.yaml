@@ -1,0 +1,48 @@
+# The learnability ladder: `decision-nav ladder --out results/ladder [--tasks blindspot]`.
+# Each rung trains the default `decision` on one task alone, from the shipped checkpoint (the
+# documented start, controller/checkpoints/decision/README.md), with configs/train/recipe.yaml, for
+# at most budget_minutes of training (evaluations for the curve excluded, recorded apart), then
+# drives `trials` trials at seeds seed .. seed + trials - 1 (disjoint from every collection seed).
+start: controller/checkpoints/decision
+train_config: configs/train/recipe.yaml
+trials: 20
+seed: 10000
+curve_every: 500            # updates between the learning curve's points
+curve_trials: 5             # trials per point, seeds 20000..20004
+curve_seed: 20000
+workers: 1                  # simulator processes (two rungs may run side by side, one core each)
+
+rungs:
+  pedestrian:
+    collect:
+      - {episodes: 120, seed: 2000}
+      - {episodes: 60, seed: 2500, noise: 0.3}
+    budget_minutes: 55
+    max_updates: 3000
+    dagger_rounds: 1        # half the budget on expert data, then 40 on-policy episodes, the rest on all
+    dagger_episodes: 40
+    dagger_seed: 2700
+  blindspot:
+    collect:
+      - {episodes: 120, seed: 3000}
+      - {episodes: 60, seed: 3500, noise: 0.3}
+    budget_minutes: 55
+    max_updates: 3000
+    dagger_rounds: 1
+    dagger_episodes: 40
+    dagger_seed: 3700
+  elevator:
+    collect:
+      - {episodes: 80, seed: 4000}
+      - {episodes: 40, seed: 4500, noise: 0.3}
+    budget_minutes: 55
+    max_updates: 3000
+    dagger_rounds: 1
+    dagger_episodes: 30
+    dagger_seed: 4700
+  loop:
+    collect:
+      - {episodes: 40, seed: 5000}
+      - {episodes: 20, seed: 5500, noise: 0.3}
+    budget_minutes: 30
+    max_updates: 1600

@@ -1,0 +1,74 @@
+"""The learnability ladder: its config's errors, and one tiny rung end to end (collect, train in two
+DAgger rounds with a learning curve, evaluate, results), resumed without redoing a stage."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from stack.cli import main
+from stack.ladder import DEFAULT_CONFIG, LadderConfig, LadderError
+
+SHORT = Path(__file__).resolve().parent.parent / "sim" / "short_blindspot.yaml"
+ROOT = Path(__file__).resolve().parent.parent.parent
+
+
+def test_the_shipped_ladder_config_loads_and_names_every_task():
+    cfg = LadderConfig.load(DEFAULT_CONFIG)
+    assert set(cfg.rungs) == {"pedestrian", "blindspot", "elevator", "loop"}
+    assert cfg.trials == 20 and cfg.seed == 10000
+    seeds = [range(it.seed, it.seed + it.episodes) for r in cfg.rungs.values() for it in r.collect]
+    assert not any(set(s) & set(range(cfg.seed, cfg.seed + cfg.trials)) for s in seeds)
+
+
+def test_ladder_config_errors_name_the_problem(tmp_path):
+    p = tmp_path / "l.yaml"
+    p.write_text(yaml.safe_dump({"start": "x", "train_config": "y", "rungs": {}, "trails": 3}))
+    with pytest.raises(LadderError, match="trails"):
+        LadderConfig.load(p)
+    p.write_text(yaml.safe_dump({"start": "x", "train_config": "y", "rungs": {
+        "loop": {"collect": [{"episodes": 0, "seed": 1}], "budget_minutes": 1, "max_updates": 2}}}))
+    with pytest.raises(LadderError, match="episodes=0"):
+        LadderConfig.load(p)
+    p.write_text(yaml.safe_dump({"start": "x", "train_config": "y", "rungs": {
+        "loop": {"collect": [{"episodes": 1, "seed": 1}], "budget_minutes": 1, "max_updates": 2, "rounds": 1}}}))
+    with pytest.raises(LadderError, match="rounds"):
+        LadderConfig.load(p)
+    assert main(["ladder", "--config", str(tmp_path / "none.yaml")]) == 2
+
+
+@pytest.mark.timeout(600)
+def test_a_tiny_rung_runs_end_to_end_and_resumes(tmp_path, capsys):
+    recipe = tmp_path / "recipe.yaml"
+    recipe.write_text(yaml.safe_dump({"train": {
+        "epochs": 1000, "batch_size": 2, "lr_rule": "cosine", "peak_lr": 1e-4, "max_updates": 4, "threads": 1,
+        "dataset": {"seq_len": 10, "k1": 10, "k2": 10, "min_seq_len": 5, "sequences_per_epoch": 4,
+                    "val_fraction": 0.34}}}))
+    cfg = tmp_path / "ladder.yaml"
+    cfg.write_text(yaml.safe_dump({
+        "start": str(ROOT / "controller" / "checkpoints" / "decision"), "train_config": str(recipe),
+        "trials": 1, "seed": 10000, "curve_every": 2, "curve_trials": 1, "curve_seed": 20000, "workers": 1,
+        "rungs": {"blindspot": {"collect": [{"episodes": 2, "seed": 1}], "budget_minutes": 5, "max_updates": 4,
+                                "dagger_rounds": 1, "dagger_episodes": 1, "dagger_seed": 50,
+                                "scenario": str(SHORT)}}}))
+    out, work = tmp_path / "out", tmp_path / "work"
+    args = ["ladder", "--config", str(cfg), "--out", str(out), "--work", str(work)]
+    assert main(args) == 0
+    assert "blindspot: SR" in capsys.readouterr().out
+    cell = json.loads((out / "results.json").read_text())["cells"][0]
+    assert cell["task"] == "blindspot" and cell["trials"] == 1 and cell["updates"] == 4
+    assert {"sr", "cr", "train_minutes", "updates", "frames", "collect_minutes"} <= set(cell)
+    curve = (out / "blindspot" / "curve.csv").read_text().splitlines()
+    assert [int(r.split(",")[0]) for r in curve[1:]] == [2, 4]  # both DAgger rounds on one curve
+    assert (work / "blindspot" / "data" / "dagger-0" / "manifest.jsonl").is_file()
+    manifest = [json.loads(x) for x in (work / "blindspot" / "data" / "dagger-0" / "manifest.jsonl").read_text().splitlines()]
+    assert manifest[0]["on_policy"] and manifest[0]["expert_frames"] == 0  # the learner drove every step
+    assert (out / "blindspot" / "checkpoint" / "model.pt").is_file()
+    assert not list((out / "blindspot" / "checkpoint").glob("optimizer_*"))
+    assert "| blindspot |" in (out / "table.md").read_text()
+    stamp = (out / "blindspot" / "eval" / "results.json").stat().st_mtime
+    assert main(args) == 0  # every stage done: nothing is redone
+    assert (out / "blindspot" / "eval" / "results.json").stat().st_mtime == stamp
