@@ -127,3 +127,27 @@ def test_a_signal_saves_the_resume_point_and_the_curve_records_every_evaluation(
                                                               "cpu_minutes"]
     assert int(losses[-1].split(",")[8]) == total
     assert not math.isnan(r.train_loss)
+
+
+def test_lr_range_test_grows_the_rate_and_suggests_one_below_the_minimum(make_dataset, tmp_path, capsys):
+    from controller.lr_range import smooth, suggest
+    from stack.cli import main
+
+    lrs = [1e-5 * 1.1**i for i in range(60)]
+    losses = [1.0 / (1 + 50 * lr) if lr < 3e-3 else 1.0 + 100 * lr for lr in lrs]  # falls, then blows up
+    s = suggest(lrs, smooth(losses, beta=0.0))
+    assert 1e-3 < s["lr_at_min"] < 4e-3 and s["suggested_lr"] == pytest.approx(s["lr_at_min"] / 10)
+    data = make_dataset(tmp_path / "data", episodes=3, frames=40, size=32)
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text("train: {batch_size: 4, threads: 1, dataset: {seq_len: 10, k1: 10, k2: 10, min_seq_len: 5, "
+                   "val_fraction: 0.34}}\nmodel: {image_size: 32, width: 0.125}\n")
+    args = ["lr-range", "--model", "decision", "--data", str(data), "--out", str(tmp_path / "lr"), "--config",
+            str(cfg), "--updates", "30", "--no-progress"]
+    assert main(args) == 0
+    assert "suggested peak LR" in capsys.readouterr().out
+    rec = json.loads((tmp_path / "lr" / "lr_range.json").read_text())
+    assert rec["lr"][0] == pytest.approx(1e-6) and all(b > a for a, b in itertools.pairwise(rec["lr"]))
+    assert 1e-6 <= rec["suggested_lr"] <= 1e-2 and (tmp_path / "lr" / "lr_range.png").stat().st_size > 1000
+    assert not (tmp_path / "lr" / "run").exists()
+    assert main([*args[:-3], "--updates", "5"]) == 2
+    assert "--updates 5" in capsys.readouterr().err
