@@ -30,6 +30,16 @@ class ExpertConfig:
     # in the controller's 64 x 64 input, so the cue of the demonstrated swerve was barely visible.
     swerve_start_m: float = 2.0
     swerve_full_m: float = 0.6
+    # How far beyond the collision distances the experts' lines keep (docs/sim.md, "Experts";
+    # results/expert-margin/). RouteExpert: its line passes a basket at basket radius + half the robot's
+    # width + collision distance + basket_margin_m centre to centre (0.88 m; 0.70 m until 2026-12-20,
+    # basket_margin_m 0.12, which left 2-9 cm at the pass), but keeps basket_wall_margin_m beyond the wall
+    # collision distance (0.07 until 2026-12-20), which binds for baskets within 5 cm of the centreline of a
+    # 2.5 m corridor. PedestrianExpert: it aims at adversary radius + half width + collision distance +
+    # pedestrian_margin_m beside the adversary (0.14 until 2026-12-20).
+    basket_margin_m: float = 0.30
+    basket_wall_margin_m: float = 0.12
+    pedestrian_margin_m: float = 0.20
     noise_rate_per_s: float = 0.0  # expected perturbation bursts per second (0: none)
     noise_duration_s: tuple[float, float] = (0.4, 1.2)
     noise_yaw_rate: float = 0.6  # rad/s, std of a burst's yaw-rate offset
@@ -44,6 +54,10 @@ class ExpertConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v > 0):
                 raise SimError(f"expert.{name} = {v!r}: must be > 0")
+        for name in ("basket_margin_m", "basket_wall_margin_m", "pedestrian_margin_m"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0 <= v <= 1.0):
+                raise SimError(f"expert.{name} = {v!r}: must be in [0, 1] (m beyond the collision distance)")
         if self.noise_rate_per_s < 0:
             raise SimError(f"expert.noise_rate_per_s = {self.noise_rate_per_s!r}: must be >= 0")
         if not 0 < self.swerve_full_m < self.swerve_start_m:
@@ -189,18 +203,21 @@ class RouteExpert(Expert):
         return self.pursue(pose, p, v)
 
     def _lateral(self, task, k: int, s: float, width: float) -> float:
-        """The lateral offset of the expert's line at along-position s of segment k (swerves around baskets)."""
+        """The lateral offset of the expert's line at along-position s of segment k (swerves around baskets).
+
+        The line passes a basket at the `basket_line` distance, centre to centre, on the side away from it
+        (the side with more room in a corridor symmetric about its centreline); where the walls' limit
+        (`basket_wall_margin_m`) clamps it, clamped on that side. (Until 2026-12-20 a clamped line
+        switched to the basket's other side, the one nearer the wall, which leaves less room; with the
+        0.70 m pass distance of then it never did in a 2.5 m corridor.)"""
         cfg = self.config
         best, weight = 0.0, 0.0
-        clear = 0.13 + 0.25 + 0.32
-        limit = width / 2 - 0.25 - 0.12
+        clear, limit = self.basket_line(task.session.config, width)
         for b in task.baskets:
             if b.seg != k:
                 continue
-            o = b.lateral - clear if b.lateral >= 0 else b.lateral + clear
-            if abs(o) > limit:
-                o = b.lateral + clear if b.lateral >= 0 else b.lateral - clear
-            o = float(np.clip(o, -limit, limit))
+            away = -1.0 if b.lateral >= 0 else 1.0
+            o = float(np.clip(b.lateral + away * clear, -limit, limit))
             d = s - b.along
             if -cfg.swerve_full_m <= d <= 1.2:
                 wgt = 1.0
@@ -213,6 +230,18 @@ class RouteExpert(Expert):
             if wgt > weight:
                 best, weight = o, wgt
         return best * weight
+
+    def basket_line(self, session_config, width: float) -> tuple[float, float]:
+        """(clear, limit): the centre-to-centre lateral distance of the line past a basket (basket radius
+        + half the robot's width + the collision distance + `basket_margin_m`), and the largest lateral
+        offset of the line in a corridor of `width` (half the robot's width + the wall collision distance
+        + `basket_wall_margin_m` from the wall). Until 2026-12-20: 0.70 m and width / 2 - 0.37 m."""
+        from sim.tasks.route import BASKET_RADIUS_M
+
+        cfg, half_w = self.config, session_config.spot.width_m / 2
+        clear = BASKET_RADIUS_M + half_w + session_config.collision_distance_m + cfg.basket_margin_m
+        limit = width / 2 - half_w - session_config.wall_collision_distance_m - cfg.basket_wall_margin_m
+        return clear, limit
 
 
 def _normal(d: np.ndarray) -> np.ndarray:
@@ -243,7 +272,12 @@ class PedestrianExpert(Expert):
         c, sn = math.cos(yaw), math.sin(yaw)
         u = c * (px - x) + sn * (py - y)
         lat = -sn * (px - x) + c * (py - y)
-        clear = r + half_w + 0.34
+        # the footprint's clearance to keep from the adversary, and the centre-to-centre lateral of the line
+        # beside it (0.34 m and 0.84 m until 2026-12-20). The gate of full speed below (a clearance of 0.3 m on
+        # the current heading) stays: tied to `keep`, the robot turned in place against a wall in 3 of 40
+        # pedestrian_fast trials and never passed.
+        keep = s.config.collision_distance_m + self.config.pedestrian_margin_m
+        clear = r + half_w + keep
         limit = w / 2 - half_w - 0.1
         room_left = w / 2 - (py + r)
         room_right = (py - r) + w / 2
@@ -266,9 +300,21 @@ class PedestrianExpert(Expert):
             else:
                 act = turn_in_place(env, 0.8 * side)  # turn toward the free side
             return act
-        # passing or passed: hold the line, drift back to the centre once clear
+        # passing or passed: while the adversary is beside the footprint, out to the line beside it if short of
+        # it (it stands), else hold the line where the drift back would close on it; then drift back to the
+        # centre. (Until 2026-12-20 the drift back began at once: the last block of 9 of 20 trials ended in a
+        # collision with the person still standing beside the robot, after the block had counted.)
         self.side = 0.0
-        target = (x + 1.5, float(np.clip(y * 0.5, -limit, limit)))
+        beside = u > -(front + r + keep)
+        toward = (py - y) * (0.0 - y) > 0  # the drift to the centre would close on the adversary
+        ahead = 1.5
+        if beside and abs(lat) < clear and priv["standing"]:
+            ty, ahead = py + math.copysign(clear, y - py), 0.8
+        elif beside and toward:
+            ty = y
+        else:
+            ty = y * 0.5
+        target = (x + ahead, float(np.clip(ty, -limit, limit)))
         act = self.pursue((x, y, yaw), target, 0.4)
         return act
 

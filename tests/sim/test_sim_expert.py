@@ -12,6 +12,9 @@ def test_expert_sr_100_over_20_trials(task):
     failed = [(r.seed, r.steps_done, r.n_steps, r.events) for r in results if not r.success]
     assert success_rate(results) == 1.0, failed
     assert completion_rate(results) == 1.0
+    # nor a collision after a step has counted (the pedestrian expert's last block, until 2026-12-20)
+    collided = [(r.seed, e) for r in results for e in r.events if e.split(":", 2)[1] == "collision"]
+    assert not collided, collided
     assert all(
         r.n_steps >= {"pedestrian": 8, "blindspot": 5, "elevator": 4, "loop": 4, "corridor": 1}[task] for r in results
     )
@@ -42,3 +45,114 @@ def test_the_swerve_around_a_basket_starts_where_the_controller_can_see_it():
     # full offset while the basket is still in view (its top leaves the view at (z - 0.2) / tan(vfov / 2))
     leaves = (cam.z_m - 0.2) / math.tan(math.radians(cam.vfov_deg) / 2)
     assert e.swerve_full_m + e.lookahead_m - cam.x_m > leaves  # the camera is at the body's front
+
+
+def _drive(task: str, seed: int, config):
+    """One expert episode (headless, no noise): the env after it, the result, and per step (x, y, yaw,
+    adversary (x, y) or None, adversary standing)."""
+    from sim.collect import run_episode
+    from sim.env import make_env
+    from sim.expert import make_expert
+
+    env = make_env(task, render=False)
+    expert = make_expert(env, config)
+    log = []
+    step = env.step
+
+    def logged(action):
+        out = step(action)
+        x, y, yaw, _ = env.session.pose()
+        priv = env.task.privileged()
+        log.append((x, y, yaw, priv.get("adversary"), priv.get("standing")))
+        return out
+
+    env.step = logged
+    _, res, _ = run_episode(env, expert, seed=seed, record=False)
+    return env, res, log
+
+
+def _basket_separations(config, seeds):
+    """Lateral robot-centre-to-basket-centre separation where the robot passes each basket (blindspot)."""
+    seps = []
+    for seed in seeds:
+        env, res, log = _drive("blindspot", seed, config)
+        assert res.success, (seed, res.events)
+        p = [(r[0], r[1]) for r in log]
+        for b in env.task.baskets:
+            _, y = min(p, key=lambda q, b=b: abs(q[0] - b.x))
+            seps.append(abs(y - b.y))
+        env.close()
+    return seps
+
+
+def test_the_route_expert_passes_every_basket_with_a_margin_a_learner_can_hold():
+    """Side by side, a basket counts as a collision below 0.58 m centre to centre (radius 0.13 + half the
+    robot's width 0.25 + 0.20). The expert's line aims at basket_margin_m = 0.30 beyond that; pursuit lag
+    (the first basket is 2 m ahead of the start) and the wall margin (baskets near the centreline) leave at
+    least 0.12 m at every pass, a median of 0.20 m or more. The margin of 0.12 used until 2026-12-20
+    passed baskets 2-9 cm beyond (results/expert-margin/)."""
+    import numpy as np
+
+    from sim.expert import ExpertConfig
+
+    collide, seeds = 0.13 + 0.25 + 0.2, range(10000, 10005)
+    cfg = ExpertConfig()
+    assert cfg.basket_margin_m == pytest.approx(0.30) and cfg.basket_wall_margin_m == pytest.approx(0.12)
+    seps = np.array(_basket_separations(cfg, seeds))
+    assert seps.size == 25
+    assert seps.min() >= collide + 0.12, np.sort(seps)[:5]
+    assert np.median(seps) >= collide + 0.20, np.median(seps)
+    old = np.array(_basket_separations(ExpertConfig(basket_margin_m=0.12, basket_wall_margin_m=0.07), seeds))
+    assert old.min() < collide + 0.12 and np.median(old) < collide + 0.20  # the test tells the two apart
+
+
+def test_the_basket_line_is_clamped_on_the_side_with_more_room():
+    """In a corridor too narrow for the full pass distance, the line stays on the side away from the
+    basket (the wider one), clamped at the wall margin; it does not switch to the basket's near-wall side."""
+    from types import SimpleNamespace
+
+    from sim.config import SessionConfig
+    from sim.expert import ExpertConfig, RouteExpert
+    from sim.tasks.route import Basket
+
+    e = RouteExpert(ExpertConfig())
+    sc = SessionConfig()
+    width = 2.0
+    clear, limit = e.basket_line(sc, width)
+    assert clear == pytest.approx(0.13 + 0.25 + 0.2 + 0.30) and limit == pytest.approx(1.0 - 0.25 - 0.05 - 0.12)
+    for lateral in (0.05, -0.05, 0.2, -0.2):
+        task = SimpleNamespace(session=SimpleNamespace(config=sc), baskets=[Basket("b", 0, 5.0, lateral, 5.0, lateral)])
+        o = e._lateral(task, 0, 5.0, width)
+        assert o * lateral < 0, (lateral, o)  # away from the basket
+        assert abs(o) == pytest.approx(min(limit, clear - abs(lateral)))
+
+
+def test_the_pedestrian_expert_passes_the_standing_adversary_with_a_margin():
+    """Beside the standing adversary (radius 0.25) a collision is below 0.70 m centre to centre. Until
+    2026-12-20 (margin 0.14 and the drift back to the centre at once) the last block of about half the
+    trials ended in a collision with the person standing beside the robot (after the block had counted)."""
+    import math
+
+    from sim.expert import ExpertConfig
+
+    for seed in range(10000, 10005):
+        env, res, log = _drive("pedestrian", seed, ExpertConfig())
+        assert res.success, (seed, res.events)
+        assert not [e for e in res.events if e.split(":", 2)[1] == "collision"], (seed, res.events)
+        front = env.session.config.spot.length_m / 2
+        for x, y, yaw, adv, standing in log:
+            u = math.cos(yaw) * (adv[0] - x) + math.sin(yaw) * (adv[1] - y)
+            lat = -math.sin(yaw) * (adv[0] - x) + math.cos(yaw) * (adv[1] - y)
+            if standing and -front - 0.25 <= u <= front + 0.05:
+                assert abs(lat) >= 0.70 + 0.06, (seed, x, y, adv, lat)  # 0.774 m at least over seeds 10000-10019
+        env.close()
+
+
+@pytest.mark.parametrize("field", ["basket_margin_m", "basket_wall_margin_m", "pedestrian_margin_m"])
+def test_margin_config_is_validated(field):
+    from sim.errors import SimError
+    from sim.expert import ExpertConfig
+
+    for bad in (-0.05, 1.5, float("nan")):
+        with pytest.raises(SimError, match=field):
+            ExpertConfig(**{field: bad})
