@@ -97,6 +97,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     lr.add_argument("--lr-min", type=float, default=1e-6, help="first rate (default 1e-6)")
     lr.add_argument("--lr-max", type=float, default=1e-1, help="last rate (default 1e-1)")
     lr.add_argument("--updates", type=int, default=200, help="updates of the test (default 200)")
+    lr.add_argument(
+        "--set", action="append", default=[], metavar="FIELD=VALUE",
+        help="dataset config override, e.g. --set 'mode_weights={\"go-forward\": 1}' (repeatable)",
+    )
     lr.add_argument("--no-progress", action="store_true", help="no progress bar")
     lr.set_defaults(func=_lr_range)
 
@@ -150,6 +154,7 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     b.add_argument("--runtimes", nargs="+", choices=["torch", "torch-bf16", "onnx"], help="only these runtimes")
     b.add_argument("--threads", type=int, default=1, help="torch / ONNX Runtime threads (default 1)")
     b.add_argument("--no-train", action="store_true", help="skip the training measurement")
+    b.add_argument("--train-only", action="store_true", help="only the training measurement (no streaming)")
     b.add_argument(
         "--tbptt",
         nargs="+",
@@ -260,6 +265,24 @@ def _replace(cfg, changes: dict):
     return dataclasses.replace(cfg, **changes)
 
 
+def _dataset_overrides(ds, pairs: list[str]):
+    """A DatasetConfig with FIELD=VALUE overrides (JSON values); unknown fields name the valid ones."""
+    import dataclasses
+
+    from controller.dataset import DatasetConfig
+
+    names = sorted(f.name for f in dataclasses.fields(DatasetConfig))
+    changes = {}
+    for kv in pairs:
+        if "=" not in kv:
+            raise ControllerError(f"--set {kv!r}: expected FIELD=VALUE")
+        k, v = (x.strip() for x in kv.split("=", 1))
+        if k not in names:
+            raise ControllerError(f"--set {k}: not a dataset field; valid: {names}")
+        changes[k] = _parse_value(v)
+    return dataclasses.replace(ds, **changes)
+
+
 def _lr_range(args: argparse.Namespace) -> int:
     from controller.lr_range import lr_range_test
     from controller.train import TrainConfig, load_config_file
@@ -269,6 +292,8 @@ def _lr_range(args: argparse.Namespace) -> int:
     if args.init is not None:
         changes["init_from"] = str(args.init)
     cfg = _replace(cfg, changes) if changes else cfg
+    if args.set:
+        cfg = _replace(cfg, {"dataset": _dataset_overrides(cfg.dataset, args.set)})
     if not 0 < args.lr_min < args.lr_max:
         raise ControllerError(f"--lr-min {args.lr_min} / --lr-max {args.lr_max}: need 0 < min < max")
     if args.updates < 20:
@@ -317,24 +342,13 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _runs(args: argparse.Namespace) -> int:
-    import dataclasses
 
-    from controller.dataset import DatasetConfig, scan_sequences
+    from controller.dataset import scan_sequences
     from controller.sampler import run_report, run_warnings
     from controller.train import TrainConfig, load_config_file
 
     ds = (load_config_file(args.config)[0] if args.config else TrainConfig()).dataset
-    changes = {}
-    for kv in args.set:
-        if "=" not in kv:
-            raise ControllerError(f"--set {kv!r}: expected FIELD=VALUE")
-        k, v = (x.strip() for x in kv.split("=", 1))
-        if k not in {f.name for f in dataclasses.fields(DatasetConfig)}:
-            raise ControllerError(
-                f"--set {k}: not a dataset field; valid: {sorted(f.name for f in dataclasses.fields(DatasetConfig))}"
-            )
-        changes[k] = _parse_value(v)
-    ds = dataclasses.replace(ds, **changes)
+    ds = _dataset_overrides(ds, args.set)
     rep = run_report(scan_sequences(args.data, ds), ds)
     print(json.dumps(rep, indent=2))
     for w in run_warnings(rep):
@@ -362,9 +376,11 @@ def _bench(args: argparse.Namespace) -> int:
     if args.train_seq_len < 1:
         raise ControllerError(f"--train-seq-len {args.train_seq_len}: expected >= 1")
     train_kwargs = {"seq_len": 10, "batches": 1} if args.quick else {"seq_len": args.train_seq_len}
+    if args.train_only and args.no_train:
+        raise ControllerError("--train-only and --no-train: choose one")
     recs = run_bench(
         args.models,
-        configs,
+        [] if args.train_only else configs,
         args.runtimes or RUNTIMES,
         steps,
         args.threads,
