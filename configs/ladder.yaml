@@ -10,7 +10,8 @@ seed: 10000
 curve_every: 500            # updates between the learning curve's points
 curve_trials: 5             # trials per point, seeds 20000..20004
 curve_seed: 20000
-workers: 1                  # simulator processes (two rungs may run side by side, one core each)
+workers: 1                  # simulator processes (two rungs may run side by side, one core each;
+                            # then each trains at about 0.6 updates/s: max_updates 2000 in 55 min)
 
 rungs:
   pedestrian:
@@ -18,7 +19,7 @@ rungs:
       - {episodes: 120, seed: 2000}
       - {episodes: 60, seed: 2500, noise: 0.3}
     budget_minutes: 55
-    max_updates: 3000
+    max_updates: 2000
     dagger_rounds: 1        # half the budget on expert data, then 40 on-policy episodes, the rest on all
     dagger_episodes: 40
     dagger_seed: 2700
@@ -27,7 +28,7 @@ rungs:
       - {episodes: 120, seed: 3000}
       - {episodes: 60, seed: 3500, noise: 0.3}
     budget_minutes: 55
-    max_updates: 3000
+    max_updates: 2000
     dagger_rounds: 1
     dagger_episodes: 40
     dagger_seed: 3700
@@ -36,7 +37,7 @@ rungs:
       - {episodes: 80, seed: 4000}
       - {episodes: 40, seed: 4500, noise: 0.3}
     budget_minutes: 55
-    max_updates: 3000
+    max_updates: 2000
     dagger_rounds: 1
     dagger_episodes: 30
     dagger_seed: 4700
@@ -45,4 +46,4 @@ rungs:
       - {episodes: 40, seed: 5000}
       - {episodes: 20, seed: 5500, noise: 0.3}
     budget_minutes: 30
-    max_updates: 1600
+    max_updates: 1100

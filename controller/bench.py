@@ -208,9 +208,12 @@ def render_markdown(records: list[dict[str, Any]], command: str) -> str:
         "compare ratios from the same run; `load avg` is the 1-minute load average after each run). "
         "torch threads / ONNX Runtime intra-op threads as listed.",
         "",
-        "| model | config | runtime | Hz | p50 ms | p99 ms | params M | threads | load avg |",
-        "|---|---|---|---|---|---|---|---|---|",
     ]
+    if any("hz" in r for r in records):
+        out += [
+            "| model | config | runtime | Hz | p50 ms | p99 ms | params M | threads | load avg |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
     for r in records:
         if "hz" in r:
             out.append(

@@ -41,9 +41,11 @@ class DecisionBackbone(nn.Module):
         )
         self.pool = nn.AdaptiveAvgPool2d(cfg.pool)
         self.features = c3 * cfg.pool * cfg.pool
+        # the map sizes, probed with two blank frames: BatchNorm in training mode refuses one value per
+        # channel, which one frame gives when a small input leaves 1 x 1 maps
         with torch.no_grad():
             sizes = []
-            z = self.stem(torch.zeros(1, 3, cfg.image_size, cfg.image_size))
+            z = self.stem(torch.zeros(2, 3, cfg.image_size, cfg.image_size))
             for st in self.stages:
                 z = st(z)
                 sizes.append(tuple(z.shape[1:]))

@@ -217,12 +217,12 @@ def _worker_init() -> None:
     os.environ.setdefault("LP_NUM_THREADS", "0")
 
 
-_AGENTS: dict[tuple[str, str], object] = {}
+_AGENTS: dict[tuple, object] = {}  # a worker's loaded agents, by everything that decides the weights
 
 
 def _run_job(job: tuple) -> Trial:
     model, task, condition, seed, scenario, checkpoints, runtime, record = job
-    key = (model, task)
+    key = (model, task, str(checkpoints), runtime)
     if key not in _AGENTS:
         _AGENTS[key] = make_agent(model, task, checkpoints, runtime)
     return run_trial(_AGENTS[key], task, seed, condition, scenario, model, record)
@@ -257,6 +257,7 @@ def evaluate(cfg: EvalConfig, progress: Callable[[Iterable], Iterable] | None = 
     wrap = progress or (lambda it: it)
     if cfg.workers == 1:
         _worker_init()
+        _AGENTS.clear()  # in this process: the weights under a checkpoint path may have changed since
         trials = [t for t in wrap(map(_run_job, jobs))]
     else:
         import multiprocessing as mp

@@ -202,6 +202,9 @@ def run_rung(rung: Rung, cfg: LadderConfig, work: Path, out: Path) -> dict[str, 
         if not _done(work, step):
             data = _merge(work / "data" / f"all-{r}", parts + dagger)
             res = _train_round(rung, cfg, data, run, (r + 1) / rounds, curve)
+            if res.stopped_by == "signal":  # interrupted: the round is not done; a rerun resumes it
+                raise LadderError(f"rung {rung.task}: interrupted after {res.updates} updates; "
+                                  "run the same command again to resume")
             _mark(work, step, {"updates": res.updates, "train_minutes": round(res.train_s / 60, 2),
                                "stopped_by": res.stopped_by})
         if r + 1 < rounds and not _done(work, f"dagger-{r}"):

@@ -114,3 +114,14 @@ def test_registry_errors_list_names():
         build_model("decision", width=0)
     with pytest.raises(ConfigError, match="valid fields"):
         build_model("decision", widht=1)
+
+
+def test_the_smallest_input_the_config_accepts_builds_and_steps():
+    import torch
+
+    from controller import build_model
+
+    model = build_model("decision", "default", image_size=16).eval()  # 1 x 1 maps at stage 3
+    assert model.backbone.map_shapes[-1][1:] == (1, 1)
+    out, _ = model.step(torch.zeros(1, 1, 3, 16, 16), 0, model.init_state(1))
+    assert out.shape == (1, 2) and torch.isfinite(out).all()

@@ -72,3 +72,26 @@ def test_a_tiny_rung_runs_end_to_end_and_resumes(tmp_path, capsys):
     stamp = (out / "blindspot" / "eval" / "results.json").stat().st_mtime
     assert main(args) == 0  # every stage done: nothing is redone
     assert (out / "blindspot" / "eval" / "results.json").stat().st_mtime == stamp
+
+
+def test_the_curve_evaluator_loads_the_weights_anew_at_every_point(monkeypatch, tmp_path):
+    import shutil
+
+    import stack.evaluate as ev
+    from stack.train_eval import CurveEvaluator
+
+    loads = []
+    real = ev.make_agent
+
+    def counting(model, task, checkpoints, runtime):
+        loads.append(str(checkpoints))
+        return real(model, task, checkpoints, runtime)
+
+    monkeypatch.setattr(ev, "make_agent", counting)
+    last = tmp_path / "run" / "last"  # a training run's last/: rewritten in place between the points
+    shutil.copytree(ROOT / "controller" / "checkpoints" / "decision", last, ignore=shutil.ignore_patterns("onnx"))
+    curve = CurveEvaluator("decision", ("blindspot",), trials=1, workers=1, scenario=SHORT)
+    for updates in (2, 4):
+        rows = curve(last, updates)
+        assert rows[0]["task"] == "blindspot" and rows[0]["trials"] == 1
+    assert len(loads) == 2  # a stale agent from the first point would have judged the old weights again

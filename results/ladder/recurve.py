@@ -1,0 +1,31 @@
+"""Replace a rung's learning curve by one valid point: the final weights, 5 trials at seeds 20000-20004.
+
+The curve points of the 2026-12-20 rungs were judged by an agent cached at the first point (fixed in
+stack/evaluate.py the same day: the in-process agent cache now keys on the checkpoint path and is
+cleared at every evaluation), so only the weights saved at the end can be judged again.
+Usage: python results/ladder/recurve.py blindspot pedestrian   (MUJOCO_GL=egl, from the repository root)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from controller.curve import append_curve, plot_curve
+from stack.train_eval import CurveEvaluator
+
+p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+p.add_argument("tasks", nargs="+")
+p.add_argument("--work", type=Path, default=Path("runs/ladder"))
+args = p.parse_args()
+for task in args.tasks:
+    run = args.work / task / "train"
+    summary = json.loads((run / "summary.json").read_text())
+    rows = CurveEvaluator("decision", (task,), trials=5, seed=20_000, workers=1)(run / "last", summary["updates"])
+    for r in rows:
+        r.update(updates=summary["updates"], frames=summary["frames"], train_minutes=summary["train_minutes"])
+    (run / "curve.csv").unlink(missing_ok=True)
+    append_curve(run / "curve.csv", rows)
+    plot_curve(run / "curve.csv", run / "curve.png", f"decision on {task}: closed-loop SR / CR")
+    print(task, rows)
