@@ -12,9 +12,8 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
-
 import shutil
+from pathlib import Path
 
 from controller.curve import append_curve, plot_curve, read_curve
 from stack.train_eval import CurveEvaluator
