@@ -11,7 +11,7 @@ curve_every: 500            # updates between the learning curve's points
 curve_trials: 5             # trials per point, seeds 20000..20004
 curve_seed: 20000
 workers: 1                  # simulator processes (two rungs may run side by side, one core each;
-                            # then each trains at about 0.6 updates/s: max_updates 2000 in 55 min)
+                            # then each trained at 0.42-0.48 updates/s on a shared machine, results/ladder/)
 
 rungs:
   pedestrian:

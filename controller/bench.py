@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import logging
 import os
-import platform
 import tempfile
 import time
 from collections.abc import Iterable
@@ -25,6 +24,7 @@ import torch
 from tqdm import tqdm
 
 from controller.bench_train import Setup, bench_setup
+from controller.config import cpu_facts
 from controller.registry import CONFIG_NAMES, MODELS, build_model
 
 log = logging.getLogger(__name__)
@@ -145,7 +145,8 @@ def run_bench(
         for setup in setups:
             rec = bench_setup(setup, overrides=overrides, **(train_kwargs or {}))
             rec["load_avg_1min"] = round(os.getloadavg()[0], 2)
-            rec["cpu"], rec["cpu_flags"] = _cpu_name(), _cpu_flags()
+            facts = cpu_facts()
+            rec["cpu"], rec["cpu_flags"] = facts["cpu"], facts["cpu_flags"]
             records.append(rec)
     log.info("load average %.2f at start, %.2f at end", load0, os.getloadavg()[0])
     torch.set_num_threads(threads)
@@ -177,34 +178,15 @@ def ratios(records: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
-def _cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
-def _cpu_flags() -> list[str]:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("flags"):
-                return [f for f in line.split(":", 1)[1].split() if f.startswith(("avx", "amx", "fma"))]
-    except OSError:
-        pass
-    return []
-
-
 def render_markdown(records: list[dict[str, Any]], command: str) -> str:
     """A table of the records, the ratios and the conditions."""
+    facts = cpu_facts()
     out = [
         "# Controller benchmark",
         "",
         f"Command: `{command}`",
         "",
-        f"Machine: {_cpu_name()} ({', '.join(_cpu_flags()) or 'no AVX/AMX flags'}), {os.cpu_count()} cores, shared with other jobs (numbers are noisy; "
+        f"Machine: {facts['cpu']} ({', '.join(facts['cpu_flags']) or 'no AVX/AMX flags'}), {facts['cores']} cores, shared with other jobs (numbers are noisy; "
         "compare ratios from the same run; `load avg` is the 1-minute load average after each run). "
         "torch threads / ONNX Runtime intra-op threads as listed.",
         "",

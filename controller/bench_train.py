@@ -133,6 +133,7 @@ def bench_setup(setup: Setup, seq_len: int = 35, batches: int = 2, bf16: bool | 
         "batches": batches,
         "bf16_autocast": use_bf16,
         "train_frames_per_s": round(frames / secs, 1),
+        "updates": upd,
         "updates_per_s": round(upd / secs, 3),
         "wall_s": round(secs, 2),
         "cpu_s": round(cpu, 2),

@@ -24,6 +24,26 @@ def _parse_value(text: str):
         return text
 
 
+def _run_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments `train` and `lr-range` share: model, data, output, config, warm start, batch."""
+    p.add_argument("--model", required=True, help="registered model name (see `decision-nav controller models`)")
+    p.add_argument("--data", required=True, type=Path, help="dataset directory (dataset.json, manifest.jsonl)")
+    p.add_argument("--out", required=True, type=Path, help="output directory")
+    p.add_argument(
+        "--config",
+        type=Path,
+        help="YAML/JSON file with sections `train` (incl. `dataset`, `limits`) and `model` (model config overrides)",
+    )
+    p.add_argument("--model-config", default="default", help="named model config: default or paper")
+    p.add_argument("--batch-size", type=int, help="global batch size (overrides the config file)")
+    p.add_argument(
+        "--init",
+        type=Path,
+        help="warm start from this checkpoint directory (same model and config; e.g. the shipped one)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this layer's subcommands to `decision-nav`."""
     t = sub.add_parser(
@@ -34,17 +54,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "best/ (the checkpoint to ship) under --out. Run under `torchrun --nproc-per-node N` for "
         "DistributedDataParallel (gloo).",
     )
-    t.add_argument("--model", required=True, help="registered model name (see `decision-nav controller models`)")
-    t.add_argument("--data", required=True, type=Path, help="dataset directory (dataset.json, manifest.jsonl)")
-    t.add_argument("--out", required=True, type=Path, help="output directory")
-    t.add_argument(
-        "--config",
-        type=Path,
-        help="YAML/JSON file with sections `train` (incl. `dataset`, `limits`) and `model` (model config overrides)",
-    )
-    t.add_argument("--model-config", default="default", help="named model config: default or paper")
+    _run_arguments(t)
     t.add_argument("--epochs", type=int, help="number of epochs (overrides the config file)")
-    t.add_argument("--batch-size", type=int, help="global batch size (overrides the config file)")
     t.add_argument(
         "--set",
         action="append",
@@ -52,13 +63,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="FIELD=VALUE",
         help="model config override, e.g. --set image_size=96 (repeatable)",
     )
-    t.add_argument(
-        "--init",
-        type=Path,
-        help="warm start from this checkpoint directory (same model and config; e.g. the shipped one)",
-    )
     t.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
-    t.add_argument("--no-progress", action="store_true", help="no progress bar")
     g = t.add_argument_group("budget and schedule (override the config file)")
     g.add_argument("--max-updates", type=int, metavar="N", help="stop after N optimizer updates")
     g.add_argument("--budget-minutes", type=float, metavar="M",
@@ -87,13 +92,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "window, data mix). Writes lr_range.json (rates, losses, suggestion) and lr_range.png to --out. "
         "The suggestion is a tenth of the rate at the smoothed loss's minimum.",
     )
-    lr.add_argument("--model", required=True, help="registered model name")
-    lr.add_argument("--data", required=True, type=Path, help="dataset directory")
-    lr.add_argument("--out", required=True, type=Path, help="output directory")
-    lr.add_argument("--config", type=Path, help="training config file (sections train, model)")
-    lr.add_argument("--model-config", default="default", help="named model config: default or paper")
-    lr.add_argument("--init", type=Path, help="warm start from this checkpoint directory")
-    lr.add_argument("--batch-size", type=int, help="global batch size (overrides the config file)")
+    _run_arguments(lr)
     lr.add_argument("--lr-min", type=float, default=1e-6, help="first rate (default 1e-6)")
     lr.add_argument("--lr-max", type=float, default=1e-1, help="last rate (default 1e-1)")
     lr.add_argument("--updates", type=int, default=200, help="updates of the test (default 200)")
@@ -101,7 +100,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--set", action="append", default=[], metavar="FIELD=VALUE",
         help="dataset config override, e.g. --set 'mode_weights={\"go-forward\": 1}' (repeatable)",
     )
-    lr.add_argument("--no-progress", action="store_true", help="no progress bar")
     lr.set_defaults(func=_lr_range)
 
     c = sub.add_parser("controller", help="controller models, checkpoints and ONNX export")
@@ -202,6 +200,7 @@ def _k1k2(text: str) -> tuple[int, int]:
 
 
 def _train(args: argparse.Namespace) -> int:
+    import dataclasses
 
     from controller.train import TrainConfig, load_config_file, train
 
@@ -225,7 +224,7 @@ def _train(args: argparse.Namespace) -> int:
     if args.lr is not None:
         changes.update(lr_rule="cosine", peak_lr=args.lr)
     if changes:
-        cfg = _replace(cfg, changes)
+        cfg = dataclasses.replace(cfg, **changes)
     evaluator = None
     if cfg.eval_every:
         if args.evaluator_factory is None:
@@ -258,13 +257,6 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _replace(cfg, changes: dict):
-    """dataclasses.replace with the config's own one-line errors (a field named, its value)."""
-    import dataclasses
-
-    return dataclasses.replace(cfg, **changes)
-
-
 def _dataset_overrides(ds, pairs: list[str]):
     """A DatasetConfig with FIELD=VALUE overrides (JSON values); unknown fields name the valid ones."""
     import dataclasses
@@ -284,6 +276,8 @@ def _dataset_overrides(ds, pairs: list[str]):
 
 
 def _lr_range(args: argparse.Namespace) -> int:
+    import dataclasses
+
     from controller.lr_range import lr_range_test
     from controller.train import TrainConfig, load_config_file
 
@@ -291,9 +285,9 @@ def _lr_range(args: argparse.Namespace) -> int:
     changes = {k: v for k, v in (("batch_size", args.batch_size),) if v is not None}
     if args.init is not None:
         changes["init_from"] = str(args.init)
-    cfg = _replace(cfg, changes) if changes else cfg
+    cfg = dataclasses.replace(cfg, **changes) if changes else cfg
     if args.set:
-        cfg = _replace(cfg, {"dataset": _dataset_overrides(cfg.dataset, args.set)})
+        cfg = dataclasses.replace(cfg, dataset=_dataset_overrides(cfg.dataset, args.set))
     if not 0 < args.lr_min < args.lr_max:
         raise ControllerError(f"--lr-min {args.lr_min} / --lr-max {args.lr_max}: need 0 < min < max")
     if args.updates < 20:
@@ -342,7 +336,6 @@ def _info(args: argparse.Namespace) -> int:
 
 
 def _runs(args: argparse.Namespace) -> int:
-
     from controller.dataset import scan_sequences
     from controller.sampler import run_report, run_warnings
     from controller.train import TrainConfig, load_config_file

@@ -173,3 +173,23 @@ def cpu_has_amx() -> bool:
         return "amx_bf16" in Path("/proc/cpuinfo").read_text()
     except OSError:
         return False
+
+
+def cpu_facts() -> dict[str, Any]:
+    """The CPU a measurement ran on: model name, its AVX/AMX/FMA flags, AMX bf16, core count."""
+    import os
+    import platform
+
+    name, flags = "", []
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name") and not name:
+                name = line.split(":", 1)[1].strip()
+            if line.startswith("flags") and not flags:
+                flags = line.split(":", 1)[1].split()
+    except OSError:
+        pass
+    keep = [f for f in flags if f.startswith(("avx", "amx", "fma"))]
+    return {"cpu": name or platform.processor() or platform.machine(), "cpu_flags": keep,
+            "amx_bf16": "amx_bf16" in flags, "cores": os.cpu_count()}
+

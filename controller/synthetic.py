@@ -28,6 +28,7 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
+from controller.config import _check
 from controller.errors import ConfigError
 from controller.preprocess import normalize
 from controller.registry import build_model
@@ -60,19 +61,13 @@ class CueTask:
     mode: int = 0
 
     def __post_init__(self) -> None:
-        if self.image_size < 16:
-            raise ConfigError(f"image_size={self.image_size!r}: expected >= 16")
-        if self.cue_steps < 1 or self.decision_steps < 1 or self.gap < 1:
-            raise ConfigError(
-                f"steps={self.steps}, cue_steps={self.cue_steps}, decision_steps={self.decision_steps}: "
-                "expected at least one cue step, one gap step and one decision step"
-            )
-        if not 0 <= self.noise <= 0.5:
-            raise ConfigError(f"noise={self.noise!r}: expected 0 <= noise <= 0.5")
-        if not 0 <= self.cue_size <= self.image_size // 2:
-            raise ConfigError(f"cue_size={self.cue_size!r}: expected 0..image_size // 2")
-        if self.rest_weight < 0:
-            raise ConfigError(f"rest_weight={self.rest_weight!r}: expected >= 0")
+        _check(self.image_size >= 16, "image_size", self.image_size, "expected >= 16")
+        _check(self.cue_steps >= 1 and self.decision_steps >= 1 and self.gap >= 1, "steps", self.steps,
+               f"with cue_steps={self.cue_steps} and decision_steps={self.decision_steps}: expected at least "
+               "one cue step, one gap step and one decision step")
+        _check(0 <= self.noise <= 0.5, "noise", self.noise, "expected 0 <= noise <= 0.5")
+        _check(0 <= self.cue_size <= self.image_size // 2, "cue_size", self.cue_size, "expected 0..image_size // 2")
+        _check(self.rest_weight >= 0, "rest_weight", self.rest_weight, "expected >= 0")
 
     @property
     def gap(self) -> int:

@@ -14,6 +14,7 @@ a run stopped after any batch and resumed gives the weights the uninterrupted ru
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import logging
 import math
@@ -24,7 +25,7 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +35,7 @@ from torch import nn
 from tqdm import tqdm
 
 from controller.checkpoint import load_checkpoint, save_checkpoint
-from controller.config import ModelConfig
+from controller.config import ModelConfig, cpu_facts
 from controller.curve import append_curve, plot_curve, plot_losses, read_curve, truncate_curve
 from controller.dataset import FrameStore, load_split
 from controller.dist import Dist
@@ -103,10 +104,9 @@ class Progress:
     eval_s: float = 0.0
     best: float = math.inf
     next_eval: int = 0
-    extra: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        return {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "extra"}
+        return dataclasses.asdict(self)
 
 
 def _save_last(out: Path, model: nn.Module, model_name: str, cfg: TrainConfig, data_info: dict[str, Any],
@@ -191,38 +191,29 @@ class _Stop:
         self.signalled = True
         log.warning("stop requested: finishing this batch and saving the resume point (again to quit now)")
 
-    def reason(self, prog: Progress, dist: Dist) -> str | None:
+    def flags(self, prog: Progress) -> list[float]:
+        """This rank's stop flags: signal, updates, minutes (summed over the ranks by the caller)."""
         cfg = self.cfg
-        flags = [
+        return [
             float(self.signalled),
             float(any(m is not None and prog.updates >= m for m in (cfg.max_updates, cfg.stop_at_updates))),
             float(cfg.budget_minutes is not None and prog.train_s >= 60.0 * cfg.budget_minutes),
         ]
-        flags = dist.all_sum(flags)  # every rank stops after the same batch
-        for name, f in zip(("signal", "max_updates", "budget_minutes"), flags):
+
+    @staticmethod
+    def decide(summed: list[float]) -> str | None:
+        """The reason of the first flag any rank raised (so every rank stops after the same batch)."""
+        for name, f in zip(("signal", "max_updates", "budget_minutes"), summed):
             if f > 0:
                 return name
         return None
 
+    def reason(self, prog: Progress, dist: Dist) -> str | None:
+        return self.decide(dist.all_sum(self.flags(prog)))
+
 
 def _batch_seed(cfg: TrainConfig, epoch: int, batch: int, rank: int) -> int:
     return int(np.random.SeedSequence([cfg.seed, epoch, batch, rank]).generate_state(1)[0])
-
-
-def _cpu_facts() -> dict[str, Any]:
-    from controller.config import cpu_has_amx
-
-    name, flags = "", []
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name") and not name:
-                name = line.split(":", 1)[1].strip()
-            if line.startswith("flags") and not flags:
-                flags = line.split(":", 1)[1].split()
-    except OSError:
-        pass
-    keep = [f for f in flags if f.startswith(("avx", "amx", "fma"))]
-    return {"cpu": name, "cpu_flags": keep, "amx_bf16": cpu_has_amx(), "cores": os.cpu_count()}
 
 
 def _scale(cfg: TrainConfig) -> tuple[float, float]:
@@ -404,7 +395,7 @@ def train(
             truncate_curve(curve_path, prog.updates)
     if cfg.eval_every and prog.next_eval == 0:
         prog.next_eval = cfg.eval_every
-    facts = _cpu_facts()
+    facts = cpu_facts()
     train_loss, val_loss, fps = float("nan"), None, 0.0
     curve_rows = read_curve(curve_path) if resume else []
     evaluated_at = curve_rows[-1]["updates"] if curve_rows else -1  # not again at a resumed run's end
@@ -520,15 +511,16 @@ def train(
                     frames = int(b.weights.sum())
                     prog.batch += 1
                     dt = time.monotonic() - t0
-                    cpu = dist.all_sum([time.process_time() - c0, float(frames)])
-                    prog.frames += int(cpu[1])
                     prog.train_s += dt
                     prog.epoch_s += dt
-                    prog.cpu_s += cpu[0]
+                    # one collective a batch: CPU time and frames over the ranks, and their stop flags
+                    g = dist.all_sum([time.process_time() - c0, float(frames), *stop.flags(prog)])
+                    prog.cpu_s += g[0]
+                    prog.frames += int(g[1])
+                    stopped_by = stop.decide(g[2:])
                     if cfg.max_updates is None:
                         bar.update(1)
                     bar.set_postfix(loss=f"{ds / max(dn, 1):.4f}", fps=f"{prog.frames / max(prog.train_s, 1e-9):.0f}")
-                    stopped_by = stop.reason(prog, dist)
                     due_eval = bool(cfg.eval_every) and prog.updates >= prog.next_eval
                     while cfg.eval_every and prog.next_eval <= prog.updates:
                         prog.next_eval += cfg.eval_every

@@ -267,6 +267,22 @@ def evaluate(cfg: EvalConfig, progress: Callable[[Iterable], Iterable] | None = 
     return aggregate(trials), trials
 
 
+def evaluate_checkpoint(checkpoint: Path, model: str, tasks: tuple[str, ...], trials: int, seed: int, *,
+                        scenario: Path | None = None, workers: int = 1,
+                        record_trajectories: bool = True) -> tuple[list[Cell], list[Trial]]:
+    """`evaluate` one checkpoint directory wherever it lies (a training run's last/, say), through a
+    temporary CHECKPOINTS/<model>/best link, in the torch runtime."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="eval-checkpoint-") as d:
+        (Path(d) / model).mkdir()
+        (Path(d) / model / "best").symlink_to(Path(checkpoint).resolve(), target_is_directory=True)
+        cfg = EvalConfig(models=(model,), tasks=tuple(tasks), trials=trials, seed=seed, checkpoints=Path(d),
+                         scenario=scenario, runtime="torch", workers=workers,
+                         record_trajectories=record_trajectories)
+        return evaluate(cfg)
+
+
 def aggregate(trials: list[Trial]) -> list[Cell]:
     """SR/CR per (model, task, condition), in first-seen order."""
     from sim.metrics import TrialResult, completion_rate, success_rate

@@ -183,7 +183,7 @@ def _train_round(rung: Rung, cfg: LadderConfig, data: Path, run: Path, share: fl
 
 def run_rung(rung: Rung, cfg: LadderConfig, work: Path, out: Path) -> dict[str, Any]:
     """Every stage of one rung (resuming); returns its results.json cell."""
-    from stack.evaluate import EvalConfig, evaluate, write_results
+    from stack.evaluate import evaluate_checkpoint, write_results
     from stack.reproduce import collect_dagger
     from stack.train_eval import CurveEvaluator
 
@@ -216,14 +216,8 @@ def run_rung(rung: Rung, cfg: LadderConfig, work: Path, out: Path) -> dict[str, 
     summary = json.loads((run / "summary.json").read_text())
     ev = out / "eval"
     if not (ev / "results.json").is_file():
-        ck = work / "final"
-        shutil.rmtree(ck, ignore_errors=True)
-        (ck / "decision").mkdir(parents=True)
-        shutil.copytree(run / "last", ck / "decision" / "best",
-                        ignore=shutil.ignore_patterns("optimizer_*.pt", "train_state.pt"))
-        ecfg = EvalConfig(models=("decision",), tasks=(rung.task,), trials=cfg.trials, seed=cfg.seed,
-                          checkpoints=ck, scenario=scenario, runtime="torch", workers=cfg.workers)
-        cells, trials = evaluate(ecfg)
+        cells, trials = evaluate_checkpoint(run / "last", "decision", (rung.task,), cfg.trials, cfg.seed,
+                                            scenario=scenario, workers=cfg.workers)
         write_results(ev, cells, trials, {"seeds": [cfg.seed, cfg.seed + cfg.trials - 1]})
     cell = json.loads((ev / "results.json").read_text())["cells"][0]
     trials = [json.loads(x) for x in (ev / "trials.jsonl").read_text().splitlines() if x]

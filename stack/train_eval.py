@@ -8,7 +8,6 @@ callable; this module lives at the top because it needs the simulator.
 from __future__ import annotations
 
 import logging
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,15 +29,11 @@ class CurveEvaluator:
     scenario: Path | None = None
 
     def __call__(self, checkpoint: Path, updates: int) -> list[dict[str, Any]]:
-        from stack.evaluate import EvalConfig, evaluate
+        from stack.evaluate import evaluate_checkpoint
 
-        with tempfile.TemporaryDirectory(prefix="curve-eval-") as d:
-            (Path(d) / self.model).mkdir()
-            (Path(d) / self.model / "best").symlink_to(Path(checkpoint).resolve(), target_is_directory=True)
-            cfg = EvalConfig(models=(self.model,), tasks=self.tasks, trials=self.trials, seed=self.seed,
-                             checkpoints=Path(d), scenario=self.scenario, runtime="torch", workers=self.workers,
-                             record_trajectories=False)
-            cells, trials = evaluate(cfg)
+        cells, trials = evaluate_checkpoint(checkpoint, self.model, self.tasks, self.trials, self.seed,
+                                            scenario=self.scenario, workers=self.workers,
+                                            record_trajectories=False)
         rows = []
         for c in cells:
             hits = [t.collisions for t in trials if t.task == c.task]

@@ -187,7 +187,9 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{a.task} {rows[-1]['variant']}: {time.time() - t0:.0f} s", flush=True)
     stem = a.out or HERE / a.task
     md = table(rows)
-    cmd = shlex.join(["results/expert-margin/measure.py", *(sys.argv[1:] if argv is None else argv)])
+    root = str(HERE.parent.parent) + "/"  # the command as run from the repository root, on any machine
+    args = [x.replace(root, "") for x in (sys.argv[1:] if argv is None else argv)]
+    cmd = shlex.join(["results/expert-margin/measure.py", *args])
     stem.with_suffix(".md").write_text(
         f"Expert (no learner, no noise), {a.task}, seeds {seeds[0]}-{seeds[-1]}: `{cmd}`\n\n" + md)
     stem.with_suffix(".json").write_text(json.dumps(rows, indent=1) + "\n")

@@ -159,7 +159,7 @@ def test_bench_quick_json(tmp_path, capsys, monkeypatch):
     train = [r for r in recs if "train_frames_per_s" in r]
     assert [(r["k1"], r["k2"], r["processes"]) for r in train] == [(2, 4, 1), (4, 4, 1), (4, 4, 2)]
     assert all(r["train_frames_per_s"] > 0 and r["updates_per_s"] > 0 and r["cpu"] for r in train)
-    assert train[0]["updates_per_s"] > train[1]["updates_per_s"]  # TBPTT(2, 4): 5 updates a batch, (4, 4): 3
+    assert [r["updates"] for r in train] == [5, 3, 3]  # 10 steps: TBPTT(2, 4) 5 updates a batch, (4, 4) 3
     assert any("x cnn-lstm" in x for x in bench.ratios(recs))
     assert any(x.startswith("training TBPTT(4, 4), batch 2, 1 thread(s) x 2 process(es)") for x in bench.ratios(recs))
     md = bench.render_markdown(recs, "cmd")
