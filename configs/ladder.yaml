@@ -7,11 +7,13 @@ start: controller/checkpoints/decision
 train_config: configs/train/recipe.yaml
 trials: 20
 seed: 10000
-curve_every: 500            # updates between the learning curve's points
+curve_every: 400            # updates between the learning curve's points
 curve_trials: 5             # trials per point, seeds 20000..20004
 curve_seed: 20000
-workers: 1                  # simulator processes (two rungs may run side by side, one core each;
-                            # then each trained at 0.42-0.48 updates/s on a shared machine, results/ladder/)
+workers: 2                  # simulator processes of the collections and the trials
+processes: 2                # training ranks (DDP, one core each): 43 updates/min on this machine's two
+                            # cores against 30 in one process (lab/2026-12-20-learning-engine.md); a rung
+                            # owns the machine while it trains
 
 rungs:
   pedestrian:
@@ -19,7 +21,7 @@ rungs:
       - {episodes: 120, seed: 2000}
       - {episodes: 60, seed: 2500, noise: 0.3}
     budget_minutes: 55
-    max_updates: 2000
+    max_updates: 2200
     dagger_rounds: 1        # half the budget on expert data, then 40 on-policy episodes, the rest on all
     dagger_episodes: 40
     dagger_seed: 2700
@@ -28,7 +30,7 @@ rungs:
       - {episodes: 120, seed: 3000}
       - {episodes: 60, seed: 3500, noise: 0.3}
     budget_minutes: 55
-    max_updates: 2000
+    max_updates: 2200
     dagger_rounds: 1
     dagger_episodes: 40
     dagger_seed: 3700
@@ -37,7 +39,7 @@ rungs:
       - {episodes: 80, seed: 4000}
       - {episodes: 40, seed: 4500, noise: 0.3}
     budget_minutes: 55
-    max_updates: 2000
+    max_updates: 2200
     dagger_rounds: 1
     dagger_episodes: 30
     dagger_seed: 4700
@@ -46,4 +48,4 @@ rungs:
       - {episodes: 40, seed: 5000}
       - {episodes: 20, seed: 5500, noise: 0.3}
     budget_minutes: 30
-    max_updates: 1100
+    max_updates: 1200

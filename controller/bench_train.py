@@ -10,7 +10,6 @@ share of the batch. Frames/s and updates/s count the whole job (all processes).
 from __future__ import annotations
 
 import os
-import socket
 import tempfile
 import time
 from dataclasses import dataclass
@@ -20,6 +19,7 @@ from typing import Any
 import torch
 
 from controller.config import cpu_has_amx
+from controller.launch import free_port
 from controller.registry import build_model
 
 
@@ -49,12 +49,6 @@ class Setup:
     @property
     def label(self) -> str:
         return f"TBPTT({self.k1}, {self.k2}), batch {self.batch}, {self.threads} thread(s) x {self.world} process(es)"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _worker(rank: int, setup: Setup, seq_len: int, batches: int, bf16: bool, port: int, out: str,
@@ -108,7 +102,7 @@ def bench_setup(setup: Setup, seq_len: int = 35, batches: int = 2, bf16: bool | 
     """The record of one set-up: frames/s and updates/s of the whole job, wall and CPU seconds."""
     use_bf16 = cpu_has_amx() if bf16 is None else bf16
     with tempfile.TemporaryDirectory() as d:
-        args = (setup, seq_len, batches, use_bf16, _free_port(), d, overrides)
+        args = (setup, seq_len, batches, use_bf16, free_port(), d, overrides)
         if setup.world == 1:
             _worker(0, *args)
         else:

@@ -97,7 +97,14 @@ class LadderConfig:
     curve_trials: int = 5
     curve_seed: int = 20_000
     workers: int = 1
+    processes: int = 1
     source: str = ""
+
+    def __post_init__(self) -> None:
+        for name in ("trials", "curve_trials", "workers", "processes"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 1:
+                raise LadderError(f"ladder {name}={v!r}: expected an int >= 1")
 
     @classmethod
     def load(cls, path: Path) -> LadderConfig:
@@ -162,7 +169,8 @@ def _merge(root: Path, parts: list[Path]) -> Path:
 def _train_round(rung: Rung, cfg: LadderConfig, data: Path, run: Path, share: float, evaluator) -> Any:
     """Train until `share` of the rung's updates and minutes (DAgger rounds split both evenly)."""
     from controller.dataset import scan_sequences
-    from controller.train import load_config_file, train
+    from controller.launch import train_processes
+    from controller.train import load_config_file
     from stack.modes import Mode
 
     tcfg, model_overrides = load_config_file(cfg.train_config)
@@ -178,7 +186,8 @@ def _train_round(rung: Rung, cfg: LadderConfig, data: Path, run: Path, share: fl
         **rung.train,
     )
     resume = (run / "last" / "train_state.pt").is_file()
-    return train("decision", data, run, tcfg, "default", model_overrides, resume=resume, evaluator=evaluator)
+    return train_processes(cfg.processes, "decision", data, run, tcfg, "default", model_overrides, resume=resume,
+                           evaluator=evaluator)
 
 
 def run_rung(rung: Rung, cfg: LadderConfig, work: Path, out: Path) -> dict[str, Any]:
@@ -244,6 +253,7 @@ def run_rung(rung: Rung, cfg: LadderConfig, work: Path, out: Path) -> dict[str, 
         "frames": summary["frames"],
         "stopped_by": summary["stopped_by"],
         "dagger_rounds": rung.dagger_rounds,
+        "processes": summary.get("world_size", 1),
         "cpu": summary.get("cpu"),
     }
 

@@ -41,7 +41,7 @@ def test_ladder_config_errors_name_the_problem(tmp_path):
 
 
 @pytest.mark.timeout(600)
-def test_a_tiny_rung_runs_end_to_end_and_resumes(tmp_path, capsys):
+def test_a_tiny_rung_trains_in_two_processes_end_to_end_and_resumes(tmp_path, capsys):
     recipe = tmp_path / "recipe.yaml"
     recipe.write_text(yaml.safe_dump({"train": {
         "epochs": 1000, "batch_size": 2, "lr_rule": "cosine", "peak_lr": 1e-4, "max_updates": 4, "threads": 1,
@@ -50,7 +50,7 @@ def test_a_tiny_rung_runs_end_to_end_and_resumes(tmp_path, capsys):
     cfg = tmp_path / "ladder.yaml"
     cfg.write_text(yaml.safe_dump({
         "start": str(ROOT / "controller" / "checkpoints" / "decision"), "train_config": str(recipe),
-        "trials": 1, "seed": 10000, "curve_every": 2, "curve_trials": 1, "curve_seed": 20000, "workers": 1,
+        "trials": 1, "seed": 10000, "curve_every": 2, "curve_trials": 1, "curve_seed": 20000, "workers": 1, "processes": 2,
         "rungs": {"blindspot": {"collect": [{"episodes": 2, "seed": 1}], "budget_minutes": 5, "max_updates": 4,
                                 "dagger_rounds": 1, "dagger_episodes": 1, "dagger_seed": 50,
                                 "scenario": str(SHORT)}}}))
@@ -66,6 +66,7 @@ def test_a_tiny_rung_runs_end_to_end_and_resumes(tmp_path, capsys):
     assert (work / "blindspot" / "data" / "dagger-0" / "manifest.jsonl").is_file()
     manifest = [json.loads(x) for x in (work / "blindspot" / "data" / "dagger-0" / "manifest.jsonl").read_text().splitlines()]
     assert manifest[0]["on_policy"] and manifest[0]["expert_frames"] == 0  # the learner drove every step
+    assert json.loads((out / "blindspot" / "train_config.json").read_text())["world_size"] == 2
     assert (out / "blindspot" / "checkpoint" / "model.pt").is_file()
     assert not list((out / "blindspot" / "checkpoint").glob("optimizer_*"))
     assert "| blindspot |" in (out / "table.md").read_text()
