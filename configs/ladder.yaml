@@ -39,7 +39,7 @@ rungs:
       - {episodes: 80, seed: 4000}
       - {episodes: 40, seed: 4500, noise: 0.3}
     budget_minutes: 55
-    max_updates: 2200
+    max_updates: 1000      # elevator windows are 3 x 35 steps (elevator_factor): 19 updates/min
     dagger_rounds: 1
     dagger_episodes: 30
     dagger_seed: 4700

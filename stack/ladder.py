@@ -9,7 +9,7 @@ the first unfinished stage of every rung, and the training itself resumes exactl
 
 Layout: the data and the training runs under `--work` (default runs/ladder/<task>/), the small
 outputs a reader needs under `--out` (default results/ladder/<task>/: curve, losses, summary,
-trials, the final weights), and `--out`/results.json + table.md over every finished rung.
+trials and their driven paths (trajectories.png), the final weights), and `--out`/results.json + table.md over every finished rung.
 """
 
 from __future__ import annotations
@@ -235,6 +235,10 @@ def run_rung(rung: Rung, cfg: LadderConfig, work: Path, out: Path) -> dict[str, 
                  "train_config.json"):
         if (run / name).is_file():
             shutil.copy2(run / name, out / name)
+    if not (out / "trajectories.png").is_file():
+        from stack.figures import trajectories
+
+        trajectories(trials, ("decision",), rung.task, out / "trajectories.png")
     weights = out / "checkpoint"
     shutil.rmtree(weights, ignore_errors=True)
     shutil.copytree(run / "last", weights, ignore=shutil.ignore_patterns("optimizer_*.pt", "train_state.pt"))

@@ -68,6 +68,7 @@ def test_a_tiny_rung_trains_in_two_processes_end_to_end_and_resumes(tmp_path, ca
     assert manifest[0]["on_policy"] and manifest[0]["expert_frames"] == 0  # the learner drove every step
     assert json.loads((out / "blindspot" / "train_config.json").read_text())["world_size"] == 2
     assert (out / "blindspot" / "checkpoint" / "model.pt").is_file()
+    assert (out / "blindspot" / "trajectories.png").stat().st_size > 0
     assert not list((out / "blindspot" / "checkpoint").glob("optimizer_*"))
     assert "| blindspot |" in (out / "table.md").read_text()
     stamp = (out / "blindspot" / "eval" / "results.json").stat().st_mtime
