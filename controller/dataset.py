@@ -51,6 +51,7 @@ class DatasetConfig:
     k1: int = 5
     k2: int = 10
     elevator_factor: int = 3
+    elevator_seq_len: int | None = None  # ours: take-elevator windows this long (None: seq_len x elevator_factor)
     min_seq_len: int = 5
     mode_weights: dict[str, float] = field(default_factory=_default_weights)
     task_weights: dict[str, float] = field(default_factory=dict)  # ours: a task's sequences count this much
@@ -71,6 +72,8 @@ class DatasetConfig:
             v = getattr(self, name)
             _check(isinstance(v, int) and v >= 1, name, v, "expected an int >= 1")
         _check(self.k2 >= self.k1, "k2", self.k2, f"must be >= k1={self.k1}")
+        _check(self.elevator_seq_len is None or (isinstance(self.elevator_seq_len, int) and self.elevator_seq_len >= 1),
+               "elevator_seq_len", self.elevator_seq_len, "expected None or an int >= 1")
         _check(self.min_seq_len <= self.seq_len, "min_seq_len", self.min_seq_len, f"must be <= seq_len={self.seq_len}")
         labels = {m.label for m in Mode}
         for k, v in self.mode_weights.items():
@@ -97,9 +100,12 @@ class DatasetConfig:
         )
 
     def window(self, mode: int) -> tuple[int, int, int]:
-        """(L, k1, k2) for a mode: tripled (elevator_factor) for take-elevator."""
-        f = self.elevator_factor if mode == Mode.TAKE_ELEVATOR else 1
-        return self.seq_len * f, self.k1 * f, self.k2 * f
+        """(L, k1, k2) for a mode: tripled (elevator_factor) for take-elevator, whose L is
+        elevator_seq_len when set (a window longer than k2 is trained in chunks, the state carried)."""
+        if mode != Mode.TAKE_ELEVATOR:
+            return self.seq_len, self.k1, self.k2
+        f = self.elevator_factor
+        return self.elevator_seq_len or self.seq_len * f, self.k1 * f, self.k2 * f
 
     def required_modes(self) -> list[Mode]:
         """The modes training needs frames of: those with a weight above 0."""

@@ -88,6 +88,7 @@ def run_report(seqs: Sequences, cfg: DatasetConfig) -> dict[str, Any]:
             "window_steps": win,
             "cut_share": round(float((r > win).mean()), 4),
             "seq_len_for_p90": math.ceil(float(np.percentile(r, 90)) * cfg.seq_len / win),
+            "window_for_p90": math.ceil(float(np.percentile(r, 90))),
         }
         onsets = seqs.run_onsets.get(int(m), np.full(len(r), -1))
         ctx = [
@@ -122,7 +123,9 @@ def run_warnings(report: dict[str, Any], threshold: float = 0.25) -> list[str]:
                     else ""
                 )
                 + ". "
-                f"Set dataset.seq_len >= {r['seq_len_for_p90']} to train 90 % of them whole"
+                + (f"Set dataset.elevator_seq_len >= {r['window_for_p90']}" if label == Mode.TAKE_ELEVATOR.label
+                   else f"Set dataset.seq_len >= {r['seq_len_for_p90']}")
+                + " to train 90 % of them whole"
             )
     return out
 

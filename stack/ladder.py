@@ -58,7 +58,8 @@ class DataItem:
 
 @dataclass(frozen=True)
 class Rung:
-    """One task's rung: its data, DAgger rounds, budget and training overrides (TrainConfig fields);
+    """One task's rung: its data, DAgger rounds, budget and training overrides (TrainConfig fields,
+    `dataset` a dict of DatasetConfig fields);
     `scenario` (a YAML file of the task) replaces the task's default world in every stage;
     `mode_weights` (default: the recipe's, restricted to the modes the rung's data holds)."""
 
@@ -179,12 +180,16 @@ def _train_round(rung: Rung, cfg: LadderConfig, data: Path, run: Path, share: fl
         present = {int(m) for m in scan_sequences(data, tcfg.dataset).mode}
         weights = {m.label: w for m in Mode if int(m) in present
                    for w in [tcfg.dataset.mode_weights.get(m.label, 0.0)]}
-    tcfg = dataclasses.replace(
-        tcfg, init_from=cfg.start, max_updates=rung.max_updates, budget_minutes=rung.budget_minutes * share,
-        stop_at_updates=max(1, round(rung.max_updates * share)),
-        eval_every=cfg.curve_every, dataset=dataclasses.replace(tcfg.dataset, mode_weights=weights),
-        **rung.train,
-    )
+    overrides = dict(rung.train)
+    dataset = {"mode_weights": weights, **(overrides.pop("dataset", None) or {})}
+    try:
+        tcfg = dataclasses.replace(
+            tcfg, init_from=cfg.start, max_updates=rung.max_updates, budget_minutes=rung.budget_minutes * share,
+            stop_at_updates=max(1, round(rung.max_updates * share)),
+            eval_every=cfg.curve_every, dataset=dataclasses.replace(tcfg.dataset, **dataset), **overrides,
+        )
+    except TypeError as err:
+        raise LadderError(f"rung {rung.task}: train: {err}") from None
     resume = (run / "last" / "train_state.pt").is_file()
     return train_processes(cfg.processes, "decision", data, run, tcfg, "default", model_overrides, resume=resume,
                            evaluator=evaluator)

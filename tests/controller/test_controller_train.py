@@ -133,6 +133,24 @@ def test_run_report_counts_turn_runs_cut_into_windows_and_warns(make_dataset, tm
     assert rep["turn-right"]["cut_share"] == 0.0 and run_warnings(rep) == []
 
 
+def test_elevator_windows_have_their_own_length_and_keep_tripled_chunks(make_dataset, tmp_path):
+    """elevator_seq_len sets the take-elevator window alone (k1, k2 stay x elevator_factor); a cut
+    elevator run is warned about with the elevator_seq_len that keeps it whole."""
+    data = make_dataset(tmp_path / "d", episodes=2, frames=80)  # runs of 10 steps at stride 2
+    model_cfg = build_model("decision", **TINY).config
+    base = dict(seq_len=6, k1=2, k2=4, min_seq_len=3, elevator_factor=1, val_fraction=0)
+    cut = DatasetConfig(**base, elevator_seq_len=4)
+    assert cut.window(Mode.TAKE_ELEVATOR) == (4, 2, 4) and cut.window(Mode.GO_FORWARD) == (6, 2, 4)
+    store, _, _ = load_split(data, model_cfg, cut)
+    warned = [w for w in run_warnings(run_report(store.sequences, cut)) if "take-elevator" in w]
+    assert len(warned) == 1 and "elevator_seq_len >= 10" in warned[0]
+    whole = DatasetConfig(**base, elevator_seq_len=10)
+    store, _, _ = load_split(data, model_cfg, whole)
+    assert run_report(store.sequences, whole)["take-elevator"]["cut_share"] == 0.0
+    with pytest.raises(ConfigError, match="elevator_seq_len"):
+        DatasetConfig(elevator_seq_len=0)
+
+
 def test_run_report_gives_the_context_before_a_turns_onset():
     """A 20-step turn-left run turning from step 12, windows of 8 (starts 0, 8, 12): the window at 8
     holds the onset 4 steps in; with windows of 20 the whole run is one, 12 steps of context."""
