@@ -40,6 +40,7 @@ bench: install
 	MUJOCO_GL=egl $(BIN)/decision-nav bench localization --kidnaps 100 --out results/bench/localization.json
 	MUJOCO_GL=egl $(BIN)/decision-nav bench supervisor --out results/bench/supervisor.json
 	MUJOCO_GL=egl $(BIN)/decision-nav bench stack --out results/bench
+	$(BIN)/decision-nav bench cli --out results/bench
 
 clean:
 	rm -rf $(VENV) build *.egg-info

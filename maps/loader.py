@@ -13,6 +13,7 @@ import threading
 from collections import defaultdict
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 
@@ -25,9 +26,12 @@ from maps.levels import parse_levels
 from maps.model import CampusMap, Elevator
 from maps.osm import OsmData, OsmWay, check_map_path, read_osm
 from maps.places import find_places
+from maps.walk import WalkProfile, get_walk_profile
 
 log = logging.getLogger(__name__)
 
+# The flat walkable set used before `WalkProfile` (every street, sidewalk or not): pass it as
+# `MapConfig(walkable_highways=WALKABLE_HIGHWAYS)` to get the old graphs back.
 WALKABLE_HIGHWAYS: tuple[str, ...] = (
     "footway", "pedestrian", "path", "steps", "corridor", "elevator", "living_street", "residential",
     "service", "track", "unclassified", "tertiary", "tertiary_link", "secondary", "secondary_link",
@@ -50,29 +54,50 @@ class MapConfig:
     """How a map file is turned into a walkable graph.
 
     default_level: level of ways and nodes with no `level` tag.
-    walkable_highways: `highway` values a pedestrian robot may use.
+    walkable_highways: None (default): `walk` decides. A tuple: the old flat rule instead, every
+      way with one of these `highway` values is walkable unless closed to pedestrians.
     elevator_link_m: an elevator node not on any way of a level it serves is linked to the nearest
       walkable node of that level within this distance.
     place_snap_m: a named node or area off the graph becomes a place at the nearest walkable node
       within this distance (farther ones are dropped).
     simplify: merge chains of degree-2 nodes into single edges (keeping doors, places, level changes).
+    walk: the walking profile (`maps.walk`), or the name of one in `WALK_PROFILES` ("spot" default:
+      no carriageways without a sidewalk or foot tag).
     """
 
     default_level: float = 0.0
-    walkable_highways: tuple[str, ...] = WALKABLE_HIGHWAYS
+    walkable_highways: tuple[str, ...] | None = None
     elevator_link_m: float = 20.0
     place_snap_m: float = 30.0
     simplify: bool = True
+    walk: WalkProfile = field(default_factory=WalkProfile)
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.default_level):
             raise ValueError(f"MapConfig.default_level must be finite, got {self.default_level!r}")
-        if not self.walkable_highways:
+        hw = self.walkable_highways
+        if hw is not None and not hw:
             raise ValueError("MapConfig.walkable_highways must not be empty")
+        if hw is not None and (isinstance(hw, str) or not all(isinstance(v, str) and v for v in hw)):
+            raise ValueError(f"MapConfig.walkable_highways must be a tuple of highway values, got {hw!r}")
+        if isinstance(self.walk, str):
+            try:
+                object.__setattr__(self, "walk", get_walk_profile(self.walk))
+            except ValueError as err:
+                raise ValueError(f"MapConfig.walk: {err}") from None
+        elif not isinstance(self.walk, WalkProfile):
+            raise ValueError(f"MapConfig.walk must be a WalkProfile or a profile name, got {self.walk!r}")
         for name in ("elevator_link_m", "place_snap_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"MapConfig.{name} must be >= 0, got {value!r}")
+
+    @property
+    def profile(self) -> WalkProfile:
+        """The walking rule in force: `walk`, or the flat `walkable_highways` set when one is given."""
+        if self.walkable_highways is None:
+            return self.walk
+        return WalkProfile(paths=tuple(self.walkable_highways), foot_only=(), roads=())
 
 
 def bundled_map_path() -> Path:
@@ -147,25 +172,35 @@ class _Builder:
     path: Path
     ways: dict[int, OsmWay] = field(default_factory=dict)
 
+    @cached_property
+    def profile(self) -> WalkProfile:
+        return self.cfg.profile
+
     def walkable(self, way: OsmWay) -> bool:
-        t = way.tags
-        if t.get("highway") not in self.cfg.walkable_highways:
-            return False
-        if t.get("foot") in ("no", "private"):
-            return False
-        return not (t.get("access") in ("no", "private") and t.get("foot") not in ("yes", "designated", "permissive"))
+        return self.profile.walkable(way.tags)
 
     def no_walkable(self) -> None:
         """Raise the MapError for a map without walkable ways, naming the highway values it has."""
         found = sorted({w.tags["highway"] for w in self.osm.ways.values() if "highway" in w.tags})
+        roads = sum(1 for w in self.osm.ways.values() if self.profile.excluded_road(w.tags))
+        hint = (
+            f"; {roads} road/cycleway way(s) without a sidewalk or foot tag left out by the walk profile "
+            "(MapConfig(walk='roads') or --allow-roads walks on them)"
+            if roads
+            else ""
+        )
         raise MapError(
             f"no walkable ways in {self.path}: {len(self.osm.ways)} ways, highway values found: "
-            f"{', '.join(found) if found else 'none'}"
+            f"{', '.join(found) if found else 'none'}{hint}"
         )
 
     def run(self) -> CampusMap:
         g = self.raw
         self.ways = {wid: w for wid, w in self.osm.ways.items() if self.walkable(w)}
+        left_out = sum(1 for w in self.osm.ways.values() if self.profile.excluded_road(w.tags))
+        if left_out:
+            log.info("%s: %d road/cycleway ways without sidewalk or foot tags left out by the walk profile",
+                     self.path.name, left_out)  # fmt: skip
         drop = [(u, v, k) for u, v, k, d in g.edges(keys=True, data=True) if _osmid(d) not in self.ways]
         g.remove_edges_from(drop)
         g.remove_nodes_from([n for n in list(g.nodes) if g.degree(n) == 0])

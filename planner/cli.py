@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from maps import MapError, format_level
+from maps import WALK_PROFILES, MapError, format_level
 from planner.errors import PlanError
 
 USER_ERRORS = (MapError, PlanError)
@@ -20,6 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "what `route --from/--to` accept by name or ref (case-insensitive).",
     )
     p.add_argument("--map", metavar="FILE", help="OSM XML map (.osm or .osm.bz2); default: the bundled campus map")
+    _walk_args(p)
     p.add_argument("--level", type=float, help="only the places of this level")
     p.add_argument("--json", action="store_true", help='print a JSON list of {"name", "ref", "level", "node"}')
     p.set_defaults(func=_places)
@@ -32,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "node id (`node:123`), `lat,lon[,level]`, or local `x,y[,level]` in metres (`xy:` forces it).",
     )
     r.add_argument("--map", metavar="FILE", help="OSM XML map (.osm or .osm.bz2); default: the bundled campus map")
+    _walk_args(r)
     r.add_argument("--from", dest="origin", required=True, metavar="PLACE", help="where the route starts")
     r.add_argument("--to", dest="destination", required=True, metavar="PLACE", help="where the route ends")
     r.add_argument("--avoid-stairs", action="store_true", help="use elevators only to change levels")
@@ -56,14 +58,28 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     b.set_defaults(func=_bench)
 
 
-def _load(path: str | None):
-    from maps import load_map
+def _walk_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--walk-profile", choices=sorted(WALK_PROFILES), default="spot",
+                   help="which ways the robot may walk: spot (default: no roads without a sidewalk or foot "
+                   "tag), streets (also residential streets), roads (every carriageway)")  # fmt: skip
+    p.add_argument("--allow-roads", action="store_true",
+                   help="also walk on carriageways without sidewalk or foot tags (the chosen profile with "
+                   "allow_roads)")  # fmt: skip
 
-    return load_map(path)
+
+def _load(path: str | None, args: argparse.Namespace | None = None):
+    from dataclasses import replace
+
+    from maps import MapConfig, get_walk_profile, load_map
+
+    walk = get_walk_profile(getattr(args, "walk_profile", "spot"))
+    if getattr(args, "allow_roads", False):
+        walk = replace(walk, allow_roads=True)
+    return load_map(path, MapConfig(walk=walk))
 
 
 def _places(args: argparse.Namespace) -> int:
-    m = _load(args.map)
+    m = _load(args.map, args)
     places = list(m.places)
     if args.level is not None:
         lv = m.check_level(args.level)
@@ -81,7 +97,7 @@ def _places(args: argparse.Namespace) -> int:
 def _route(args: argparse.Namespace) -> int:
     from planner.planner import Planner
 
-    m = _load(args.map)
+    m = _load(args.map, args)
     planner = Planner(m)
     route = planner.plan(args.origin, args.destination, avoid_stairs=args.avoid_stairs)
     if args.png:
@@ -113,6 +129,9 @@ def format_route(route) -> str:
     end_note = "arrive" + (f" (route uses stairs over {stairs} segment(s), in go-forward)" if stairs else "")
     lines.append(f"{route.length_m:7.1f}  {'-':<14} {str(route.nodes[-1]) if route.nodes else '-':>12}  "
                  f"{format_level(d.level):>5}  {end_note}")  # fmt: skip
+    by_hw = route.metres_by_highway()
+    if by_hw:
+        lines.append("metres by highway: " + ", ".join(f"{hw} {m:.1f}" for hw, m in by_hw.items()))
     return "\n".join(lines)
 
 

@@ -14,7 +14,7 @@ from shapely.ops import substring
 from maps import CampusMap, format_level
 from planner.errors import UnreachableError
 from planner.places import Endpoint, PlaceResolver
-from planner.route import Maneuver, Route
+from planner.route import Maneuver, Route, merge_close_turns
 from planner.search import SEARCHES, CompiledGraph, CostModel, SearchResult, get_search
 from stack.modes import Mode
 
@@ -31,6 +31,8 @@ class PlannerConfig:
     side. max_snap_m: how far a coordinate may lie from the nearest walkable way. search: "auto"
     (A* up to astar_max_nodes nodes, compiled Dijkstra above), "astar" or "csgraph".
     uturn_penalty_s: added to the direction behind the robot when planning from a heading.
+    merge_turns_m: turns whose junctions are closer than this are merged (`merge_close_turns`): a
+    left-right jog becomes go-forward, a left-left pair one left turn; 0 keeps every turn.
     """
 
     walk_speed_mps: float = 1.0
@@ -43,13 +45,14 @@ class PlannerConfig:
     search: str = "auto"
     astar_max_nodes: int = 2_000
     uturn_penalty_s: float = 10.0
+    merge_turns_m: float = 8.0
 
     def __post_init__(self) -> None:
         for name in ("walk_speed_mps", "stairs_speed_mps", "heading_window_m", "max_snap_m"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"PlannerConfig.{name} must be a positive number, got {value!r}")
-        for name in ("elevator_wait_s", "elevator_s_per_level", "uturn_penalty_s"):
+        for name in ("elevator_wait_s", "elevator_s_per_level", "uturn_penalty_s", "merge_turns_m"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"PlannerConfig.{name} must be >= 0, got {value!r}")
@@ -216,7 +219,9 @@ class Planner:
                     legs.append((_part(geom, length, d.along_m), (q, p, kr), kind, g.nodes[q]["level"], d.level,
                                  (length - d.along_m) * rate, None))  # fmt: skip
         route = _polyline(o, d, legs, avoid_stairs)
-        route.maneuvers = self._maneuvers(route)
+        route.seg_highway = [str(g.edges[e].get("highway", "")) if g.has_edge(*e) else "" for e in route.seg_edge]
+        route.maneuvers = merge_close_turns(self._maneuvers(route), self.config.merge_turns_m,
+                                            self.config.turn_threshold_deg)  # fmt: skip
         return route
 
     def _maneuvers(self, route: Route) -> list[Maneuver]:

@@ -30,9 +30,10 @@ class TrackerConfig:
     """When intentions start and end, and when to replan (metres unless named otherwise).
 
     turn_lead_m: a turn intention starts this far before its junction; it is done once the robot is
-    turn_exit_m past the junction with its yaw within turn_done_deg of the outgoing direction, or
-    turn_exit_max_m past it. hysteresis_m: an active intention falls back to go-forward only when
-    the robot is this far back before the start. elevator_approach_m / elevator_exit_m: take-elevator
+    turn_exit_m past the junction (the last one of a merged turn, `Maneuver.end_m`) with its yaw
+    within turn_done_deg of the outgoing direction, or turn_exit_max_m past it. hysteresis_m: an
+    active intention falls back to go-forward only when the robot is this far back before the
+    start. elevator_approach_m / elevator_exit_m: take-elevator
     from this far before the elevator until this far out of it on the target level.
     off_route_m: distance from the route that triggers a replan; missed_turn_m: overshoot past a
     junction that counts as a missed turn; both grow by sigma_k times the pose's sigma_m.
@@ -283,7 +284,7 @@ class RouteTracker:
                 done = on_target and s >= m.end_m + cfg.elevator_exit_m
             else:
                 start = m.at_m - cfg.turn_lead_m - sigma_lead
-                past = s - m.at_m
+                past = s - m.end_m  # a merged turn ends at its last junction (end_m == at_m otherwise)
                 if p.yaw is None:
                     done = past >= cfg.turn_exit_m + 1.0
                 else:

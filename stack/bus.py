@@ -9,11 +9,12 @@ config file (JSON5) points a session at a router instead.
 
 Subscribers never raise into zenoh: every sample is decoded, checked and
 either handed to the callback or dropped, and each drop is counted by reason
-(`DropCounter`) and logged (rate-limited). A sample is dropped when it is
-oversized, fails to decode (truncated, foreign, NaN where a value must be
-finite), is stale (its stamp older than `max_age_s` on the wall clock, or more
-than `max_future_s` ahead of it), or its sequence number does not increase for
-its publisher (a restarted publisher has a new publisher id, so it is accepted).
+(`DropCounter`) and logged: the first of each reason at once, the rest summarized
+every 10 s. A sample is dropped when it is oversized, fails to decode (truncated,
+foreign, NaN where a value must be finite), is stale (its stamp older than
+`max_age_s` on the wall clock, or more than `max_future_s` ahead of it), or its
+sequence number does not increase for its publisher (a restarted publisher has a
+new publisher id, so it is accepted).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ import socket
 import threading
 import time
 import uuid
-from collections import Counter, OrderedDict
+from collections import OrderedDict
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -36,6 +37,7 @@ from typing import Any
 from stack import messages as m
 from stack.errors import UserError
 from stack.keys import Keys
+from stack.warncount import WarningCounter
 
 log = logging.getLogger(__name__)
 
@@ -119,35 +121,18 @@ def open_session(config: BusConfig) -> Iterator[Any]:
         session.close()
 
 
-class DropCounter:
-    """Counts dropped inputs by reason and logs them, at most once per `log_every_s` per reason."""
+class DropCounter(WarningCounter):
+    """Counts dropped inputs by reason: the first of each reason is logged at once, the rest in one summary
+    line per `log_every_s` (`stack.warncount.WarningCounter`); `flush()` logs what is left. `Bus.close()`
+    flushes the counters of its subscriptions."""
 
-    def __init__(self, name: str, log_every_s: float = 5.0) -> None:
+    def __init__(self, name: str, log_every_s: float = 10.0, clock: Callable[[], float] = time.monotonic) -> None:
+        super().__init__(log, f"{name}: dropped", "input", every_s=log_every_s, clock=clock)
         self.name = name
-        self.counts: Counter[str] = Counter()
-        self._last_log: dict[str, float] = {}
-        self._log_every_s = log_every_s
-        self._lock = threading.Lock()
 
     def drop(self, reason: str, detail: str = "") -> None:
         """Count one drop of `reason` (a short slug: `decode`, `stale`, `seq`, ...)."""
-        now = time.monotonic()
-        with self._lock:
-            self.counts[reason] += 1
-            n = self.counts[reason]
-            last = self._last_log.get(reason)
-            if last is not None and now - last < self._log_every_s:
-                return
-            self._last_log[reason] = now
-        log.warning("%s: dropped input (%s, %d so far): %s", self.name, reason, n, detail[:200])
-
-    def total(self) -> int:
-        with self._lock:
-            return sum(self.counts.values())
-
-    def snapshot(self) -> dict[str, int]:
-        with self._lock:
-            return dict(self.counts)
+        self.count(reason, detail)
 
 
 class Freshness:
@@ -256,6 +241,7 @@ class Bus:
     name: str = "node"
     publisher_id: bytes = field(default_factory=lambda: uuid.uuid4().bytes)
     _declared: list = field(default_factory=list)
+    _drops: list = field(default_factory=list)
     _closed: bool = False
 
     @classmethod
@@ -287,6 +273,8 @@ class Bus:
         (`handler`) and logged, never propagated.
         """
         drops = drops if drops is not None else DropCounter(f"{self.name}:{key}")
+        if all(d is not drops for d in self._drops):
+            self._drops.append(drops)
         inbox = Inbox(kind, drops, Freshness(max_age_s))
 
         def on_sample(sample) -> None:
@@ -358,6 +346,8 @@ class Bus:
             with contextlib.suppress(Exception):
                 entity.undeclare()
         self._declared.clear()
+        for drops in self._drops:  # the drops not summarized yet
+            drops.flush()
 
 
 def _sample_put():

@@ -3,8 +3,9 @@
 Each layer owns the parsers of its own subcommands in its `cli` module
 (`register(subparsers)`), of its benchmark (`register_bench(subparsers)`,
 optional) and the exception types a user can fix (`USER_ERRORS`, optional);
-this module only collects them, so lower layers never import this one. Heavy imports happen inside the handlers so
-that `--help` stays fast.
+this module only collects them, so lower layers never import this one. Heavy imports (torch, MuJoCo)
+happen inside the handlers that need them, so that `--help`, `places`, `route`, `goto` and `status`
+start fast (tests/stack/test_stack_cli.py checks it; `decision-nav bench cli` times it).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Top-level subcommands that span layers: run, goto, status, teleop, replay (and `bench stack`).
+"""Top-level subcommands that span layers: run, goto, status, teleop, replay (and `bench stack|cli`).
 
 Thin wrappers: the work is in `stack.launch`, `stack.teleop`, `stack.replay`, `stack.bench`.
 """
@@ -57,6 +57,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--record", metavar="DIR", help="bag directory to write (default runs/run-DATE-TIME)")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-turn-in-place", action="store_true",
+                   help="never turn in place when the route starts behind the robot (docs/stack.md, Behaviours)")
+    p.add_argument("--no-recovery", action="store_true",
+                   help="no back-up / rotate / give-up when the robot makes no progress")
     _bus_args(p, server=True)
     p.set_defaults(func=_run)
 
@@ -95,7 +99,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
-    """`decision-nav bench stack`."""
+    """`decision-nav bench stack` and `decision-nav bench cli`."""
     p = bench_sub.add_parser("stack", help="frame-to-command latency through the bus and the 15 Hz loop")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file or directory)")
@@ -103,6 +107,13 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", default="decision", help="controller model (default decision)")
     p.add_argument("--config", default="default", help="model config (default default)")
     p.set_defaults(func=_bench)
+    p = bench_sub.add_parser("cli", help="start-up time of `decision-nav --help` and `places` (fresh processes)",
+                             description=__import__("stack.bench_cli", fromlist=["x"]).__doc__,
+                             formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--repeats", type=int, default=5, help="timed runs per command (default 5, after one warm-up)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file, or directory: cli.json)")
+    p.set_defaults(func=_bench_cli)
 
 
 def _run(args) -> int:
@@ -139,19 +150,9 @@ def _status(args) -> int:
     if args.json:
         print(json.dumps(reply, indent=2))
         return 0
-    route = reply.get("route", {})
-    print(f"robot {reply.get('robot')}: destination {route.get('destination') or '-'}"
-          f"{' (arrived)' if route.get('arrived') else ''}")
-    it = route.get("intention")
-    if it:
-        print(f"  intention {it['mode']}, {it['dist_remaining_m']:.1f} m to go, next maneuver in "
-              f"{it['dist_to_maneuver_m']:.1f} m, replans {it['replans']}")
-    pose = route.get("pose")
-    if pose:
-        print(f"  pose x {pose['x']:.1f} y {pose['y']:.1f} level {pose['level']:g} confidence {pose['confidence']:.2f}")
-    sup = reply.get("supervisor")
-    if sup:
-        print(f"  supervisor {sup['state']}: {sup['reason']} (v {sup['velocity']:+.2f}, w {sup['yaw_rate']:+.2f})")
+    from stack.nodes.planner import format_status
+
+    print(format_status(reply))
     return 0
 
 
@@ -191,6 +192,16 @@ def _replay(args) -> int:
         return 0
     with Bus.open(_client_bus(args), args.name, "replay") as bus:
         print(f"sent {play(bus, args.bag, args.speed, args.all)} messages")
+    return 0
+
+
+def _bench_cli(args) -> int:
+    from stack.bench_cli import format_result, run_bench, write_result
+
+    result = run_bench(repeats=args.repeats)
+    if args.out:
+        write_result(result, args.out)
+    print(json.dumps(result, indent=2) if args.json else format_result(result))
     return 0
 
 

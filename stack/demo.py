@@ -13,7 +13,8 @@ Two ways to run (`DemoConfig.realtime`):
 - real time: the node adapters on a local zenoh bus in this process (`stack.launch.start_nodes`),
   the simulator advancing in wall-clock time (as `decision-nav run --robot sim`).
 
-It stops on arrival, after `timeout_s`, or on SIGINT (the robot is stopped first), prints a summary
+It stops on arrival, when the controller's behaviours give up (`stuck`: no progress after the last
+recovery), after `timeout_s`, or on SIGINT (the robot is stopped first), prints a summary
 and writes into `out`. The stack's arrival is its own belief (the planner on the localization
 estimate); the summary's `reached` also asks the simulator's truth: the robot on the goal's level
 within `GOAL_TOLERANCE_M` of it (a robot that left the elevator cabin before the ride, while the
@@ -35,6 +36,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from stack.behaviors import BehaviorConfig
 from stack.demo_scene import SceneConfig
 from stack.errors import UserError
 from stack.robots import StairFreePlanner
@@ -56,7 +58,8 @@ class DemoConfig:
     """Options of `decision-nav demo` (see the module docstring). `strip_frames`: frames in frames.png;
     `keep_frame_s`: how often a camera frame is kept for the strip; `textures`: the world's materials,
     "fixed" (the simulator's default ones, which no training task draws) or "random" (one draw, from
-    `seed`, of the families the training tasks draw from)."""
+    `seed`, of the families the training tasks draw from); `behaviors`: the controller's turn in place
+    and recovery (`stack.behaviors`; `BehaviorConfig.off()`: the policy alone)."""
 
     start: str = DEFAULT_START
     goal: str = DEFAULT_GOAL
@@ -72,8 +75,11 @@ class DemoConfig:
     keep_frame_s: float = 0.5
     record: bool = True
     textures: str = "fixed"
+    behaviors: BehaviorConfig = field(default_factory=BehaviorConfig)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.behaviors, BehaviorConfig):
+            raise DemoError(f"DemoConfig.behaviors must be a BehaviorConfig, got {self.behaviors!r}")
         if self.textures not in TEXTURES:
             raise DemoError(f"DemoConfig.textures must be one of {', '.join(TEXTURES)}, got {self.textures!r}")
         if not (isinstance(self.timeout_s, int | float) and math.isfinite(self.timeout_s) and self.timeout_s > 0):
@@ -133,6 +139,10 @@ class DemoResult:
     """Whether the true level at the end is the goal's."""
     collision_events: list[dict] = field(default_factory=list)
     """Each collision's start: {"t_s", "with"} ("wall", or the object's name)."""
+    behaviors: list[dict] = field(default_factory=list)
+    """Every behaviour that took over from the controller: {"t_s", "kind" (turn, recovery, stuck), "reason"}."""
+    behavior: str = ""
+    """The behaviours' state at the end (`stuck: <reason>` when the stack gave up)."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -263,6 +273,7 @@ def run_demo(cfg: DemoConfig, policy: Any = None, stop: threading.Event | None =
         recorded_messages=recorder.count if recorder is not None else 0,
         scene={"clutter": len(su.scene.clutter()), "pedestrians": len(su.scene.walkers)},
         collision_events=[{"t_s": round(t, 2), "with": name} for t, name in trace.collisions],
+        behaviors=summary.get("behaviors", []), behavior=summary.get("behavior", ""),
     )
     for _, reason in trace.interventions:
         key = reason.split(" (")[0] or "stopped"
@@ -307,6 +318,8 @@ def format_summary(r: DemoResult) -> str:
         + (f" ({_collision_list(r.collision_events)})" if r.collision_events else ""),
         f"  interventions: {r.interventions}"
         + (f" ({', '.join(f'{k}: {v}' for k, v in r.intervention_reasons.items())})" if r.interventions else ""),
+        f"  behaviours:    {len(r.behaviors)}" + (f" ({_behavior_list(r.behaviors)})" if r.behaviors else "")
+        + (f"; {r.behavior}" if r.behavior.startswith("stuck") else ""),
         f"  scene:         {r.scene.get('clutter', 0)} clutter object(s), {r.scene.get('pedestrians', 0)} pedestrian(s)",
         "  intentions:    " + " -> ".join(f"{i['mode']}@{i['t_s']:.1f}s" for i in r.intentions),
         f"  recorded:      {r.recorded_messages} messages",
@@ -317,6 +330,10 @@ def format_summary(r: DemoResult) -> str:
 
 def _collision_list(events: list[dict]) -> str:
     return ", ".join(f"{c['with']}@{c['t_s']:.1f}s" for c in events)
+
+
+def _behavior_list(events: list[dict]) -> str:
+    return ", ".join(f"{e['kind']}@{e['t_s']:.1f}s" for e in events)
 
 
 def _truth_note(r: DemoResult) -> str:
@@ -367,6 +384,10 @@ def register(sub) -> None:
                    help="the world's materials: fixed (default; the simulator's own, which no training task "
                         "draws) or random (one draw from --seed of the families the training tasks draw from)")
     p.add_argument("--no-record", dest="record", action="store_false", help="do not record the bag")
+    p.add_argument("--no-turn-in-place", action="store_true",
+                   help="no turning round in place when a route starts behind the robot")
+    p.add_argument("--no-recovery", action="store_true",
+                   help="no recovery (back up, rotate, retry, give up) when the robot makes no progress")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--runs", type=int, default=1, metavar="N",
                    help="run N times, on seeds --seed .. --seed+N-1, each into OUT/seed-<seed>/, and write "
@@ -384,7 +405,9 @@ def handler(args) -> int:
         raise DemoError(str(err)) from None
     cfg = DemoConfig(start=args.start, goal=args.goal, checkpoint=args.checkpoint, timeout_s=args.timeout,
                      seed=args.seed, out=args.out, realtime=args.realtime, map_path=args.map_path, scene=scene,
-                     record=args.record, textures=args.textures)
+                     record=args.record, textures=args.textures,
+                     behaviors=BehaviorConfig().with_enabled(turn=not getattr(args, "no_turn_in_place", False),
+                                                             recovery=not getattr(args, "no_recovery", False)))
     if args.runs < 1:
         raise DemoError(f"--runs must be >= 1, got {args.runs}")
     if args.runs > 1:

@@ -49,7 +49,8 @@ class Observer:
 
 
 def drive_lockstep(cfg, su, bus, trace, stop: threading.Event) -> dict:
-    """The cores in lockstep with the simulator until arrival, timeout (simulated time) or `stop`."""
+    """The cores in lockstep with the simulator until arrival, a give-up (`stuck`), timeout (simulated
+    time) or `stop`."""
     from localization import Localizer, LocalizerConfig
     from planner import PoseInput, RouteTracker, TrackerConfig
     from stack.launch import stack_supervisor_config
@@ -67,7 +68,7 @@ def drive_lockstep(cfg, su, bus, trace, stop: threading.Event) -> dict:
                           lambda route: RouteTracker(m, route, TrackerConfig()), PoseInput, su.policy,
                           rate_hz=cfg.rate_hz, truth=session.pose, collision=session.collision,
                           fix=session.poll_fix, bus=bus)
-    stack.controller = ControllerCore(su.policy, ControllerNodeConfig(frame_hz=cfg.rate_hz))
+    stack.controller = ControllerCore(su.policy, ControllerNodeConfig(frame_hz=cfg.rate_hz, behaviors=cfg.behaviors))
     stack.session = session
     estimate = stack.localization.estimate
 
@@ -96,13 +97,20 @@ def drive_lockstep(cfg, su, bus, trace, stop: threading.Event) -> dict:
         if stack.planner.arrived:
             stopped_by = "arrived"
             break
+        if stack.controller.behaviors.state == "stuck":
+            stopped_by = "stuck"
+            break
     su.backend.stop()
+    stack.flush_warnings()
     trace.intentions = [(t, label) for t, label in stack.planner.mode_changes]
-    return {"reached": stack.planner.arrived, "time_s": stack.t, "stopped_by": stopped_by}
+    events, end = stack.behavior_summary()
+    return {"reached": stack.planner.arrived, "time_s": stack.t, "stopped_by": stopped_by, "behaviors": events,
+            "behavior": end}
 
 
 def drive_realtime(cfg, su, bus, trace, stop: threading.Event) -> dict:
-    """Run the nodes until arrival, `cfg.timeout_s` (wall-clock) or `stop`; supervisor closed first."""
+    """Run the nodes until arrival, a give-up (`stuck`), `cfg.timeout_s` (wall-clock) or `stop`; supervisor
+    closed first."""
     from localization import Localizer, LocalizerConfig
     from planner import PoseInput, RouteTracker, TrackerConfig
     from stack.bus import BusConfig
@@ -112,7 +120,7 @@ def drive_realtime(cfg, su, bus, trace, stop: threading.Event) -> dict:
 
     m, backend, session = su.campus_map, su.backend, su.session
     backend.connect()
-    wall0 = time.time()  # the simulated clock starts now (it advances in wall-clock time)
+    wall0, mono0 = time.time(), time.monotonic()  # the simulated clock starts now (it advances in wall-clock time)
     x, y, yaw, level = su.start_pose
     loc = Localizer(m, LocalizerConfig(), seed=cfg.seed)
     loc.reset(x, y, yaw, level, 0.5, 0.1, time.time())
@@ -124,9 +132,9 @@ def drive_realtime(cfg, su, bus, trace, stop: threading.Event) -> dict:
                        make_tracker=lambda route: RouteTracker(m, route, TrackerConfig()), make_pose=PoseInput,
                        policy=su.policy, gate=Supervisor(stack_supervisor_config()), start_pose=su.start_pose,
                        fix_source=poll_fix)
-    run_cfg = RunConfig(robot="sim", bus=BusConfig(), seed=cfg.seed, rate_hz=cfg.rate_hz)
+    run_cfg = RunConfig(robot="sim", bus=BusConfig(), seed=cfg.seed, rate_hz=cfg.rate_hz, behaviors=cfg.behaviors)
     started = start_nodes(bus, comps, NODES, run_cfg)
-    planner_core = started["planner"].core
+    planner_core, arbiter = started["planner"].core, started["controller"].core.behaviors
     try:
         attach = getattr(su.policy, "attach", None)
         if callable(attach):
@@ -161,9 +169,15 @@ def drive_realtime(cfg, su, bus, trace, stop: threading.Event) -> dict:
             if planner_core.arrived:
                 stopped_by = "arrived"
                 break
+            if arbiter.state == "stuck":
+                stopped_by = "stuck"
+                break
         with started["planner"].lock:
             trace.intentions = [(max(0.0, ts - wall0), label) for ts, label in planner_core.mode_changes]
-        return {"reached": bool(planner_core.arrived), "time_s": time.monotonic() - t0, "stopped_by": stopped_by}
+        snap = arbiter.snapshot()  # event times are the controller node's monotonic clock
+        events = [{"t_s": round(e.t - mono0, 2), "kind": e.kind, "reason": e.reason} for e in arbiter.history]
+        return {"reached": bool(planner_core.arrived), "time_s": time.monotonic() - t0, "stopped_by": stopped_by,
+                "behaviors": events, "behavior": snap.state + (f": {snap.reason}" if snap.state == "stuck" else "")}
     finally:
         close_nodes(started)  # the supervisor first: the robot stops before anything else goes
 

@@ -10,6 +10,7 @@
 | `decision/<robot>/cmd/<source>`       | `Command` from one source (`controller`, `teleop`) |
 | `decision/<robot>/cmd/safe`           | `SafeCommand` (geometry_msgs/TwistStamped)  |
 | `decision/<robot>/supervisor/state`   | `SupervisorState`                           |
+| `decision/<robot>/controller/state`   | `BehaviorState` (turn in place, recovery)   |
 | `decision/<robot>/goal`               | queryable: set / cancel the destination     |
 | `decision/<robot>/status`             | queryable: route, supervisor state, intention |
 | `decision/<robot>/supervisor/control` | queryable: e-stop, pause, resume            |
@@ -103,6 +104,10 @@ class Keys:
         return f"{self.prefix}/supervisor/state"
 
     @property
+    def controller_state(self) -> str:
+        return f"{self.prefix}/controller/state"
+
+    @property
     def goal(self) -> str:
         return f"{self.prefix}/goal"
 
@@ -128,6 +133,7 @@ class Keys:
         table = {
             self.camera_rgb: m.Frame, self.odom: m.Odometry, self.fix: m.Fix, self.pose: m.PoseEstimate,
             self.intention: m.Intention, self.cmd_safe: m.SafeCommand, self.supervisor_state: m.SupervisorState,
+            self.controller_state: m.BehaviorState,
         }
         if key in table:
             return table[key]

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from stack.behaviors import BehaviorConfig
 from stack.bus import DEFAULT_ENDPOINT, Bus, BusConfig
 from stack.errors import UserError
 from stack.robots import MapWorld, fix_reader, make_backend, planner_for_robot
@@ -52,7 +53,8 @@ class LaunchError(UserError):
 
 @dataclass(frozen=True)
 class RunConfig:
-    """Everything `decision-nav run` needs. `robot` is the backend (`sim`, `spot`); `name` the namespace."""
+    """Everything `decision-nav run` needs. `robot` is the backend (`sim`, `spot`); `name` the namespace;
+    `behaviors`: the controller node's turn in place and recovery (`BehaviorConfig.off()`: none)."""
 
     robot: str = "sim"
     name: str = "spot"
@@ -71,8 +73,11 @@ class RunConfig:
     rate_hz: float = 15.0
     respawn: bool = True
     init_pose: tuple[float, float, float, float] | None = None
+    behaviors: BehaviorConfig = field(default_factory=BehaviorConfig)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.behaviors, BehaviorConfig):
+            raise LaunchError(f"RunConfig.behaviors must be a BehaviorConfig, got {self.behaviors!r}")
         if self.robot not in ROBOTS:
             raise LaunchError(f"RunConfig.robot must be one of {', '.join(ROBOTS)}, got {self.robot!r}")
         if self.robot == "spot" and not self.hostname:
@@ -201,7 +206,7 @@ def _policy(cfg: RunConfig):
 def start_nodes(bus: Bus, comps: Components, nodes: tuple[str, ...], cfg: RunConfig) -> dict[str, Any]:
     """Start the node adapters named in `nodes` (supervisor first, so the robot is gated from the start)."""
     from stack.nodes.camera import CameraConfig, CameraCore, CameraNode
-    from stack.nodes.controller import ControllerCore, ControllerNode
+    from stack.nodes.controller import ControllerCore, ControllerNode, ControllerNodeConfig
     from stack.nodes.localization import LocalizationCore, LocalizationNode
     from stack.nodes.planner import PlannerCore, PlannerNode
     from stack.nodes.supervisor import SupervisorCore, SupervisorNode
@@ -214,7 +219,8 @@ def start_nodes(bus: Bus, comps: Components, nodes: tuple[str, ...], cfg: RunCon
                                      CameraConfig(frame_hz=cfg.rate_hz)),
         "localization": lambda: LocalizationNode(bus, LocalizationCore(comps.localizer, comps.campus_map)),
         "planner": lambda: PlannerNode(bus, PlannerCore(comps.planner, comps.make_tracker, comps.make_pose)),
-        "controller": lambda: ControllerNode(bus, ControllerCore(comps.policy)),
+        "controller": lambda: ControllerNode(bus, ControllerCore(
+            comps.policy, ControllerNodeConfig(frame_hz=cfg.rate_hz, behaviors=cfg.behaviors))),
     }
     for name in ("supervisor", "camera", "localization", "planner", "controller"):
         if name in nodes:
@@ -342,14 +348,17 @@ def _hub(cfg: RunConfig) -> str:
 
 
 def config_from_args(args: argparse.Namespace) -> RunConfig:
-    """A RunConfig from `decision-nav run` arguments."""
+    """A RunConfig from `decision-nav run` arguments (`--no-turn-in-place`, `--no-recovery` switch the
+    controller's behaviours off)."""
     listen = tuple(args.listen) if args.listen else (DEFAULT_ENDPOINT,)
     bus = BusConfig(listen=listen, connect=tuple(args.connect or ()), config_file=args.zenoh_config)
     return RunConfig(robot=args.robot, name=args.name, map_path=args.map, goal=args.goal, start=args.start,
                      split=args.split, bus=bus, hostname=args.hostname, spot_port=args.spot_port,
                      spot_ca=args.spot_ca, checkpoint=args.checkpoint,
                      record=args.record, duration_s=args.duration, seed=args.seed,
-                     respawn=not getattr(args, "no_respawn", False))
+                     respawn=not getattr(args, "no_respawn", False),
+                     behaviors=BehaviorConfig().with_enabled(turn=not getattr(args, "no_turn_in_place", False),
+                                                             recovery=not getattr(args, "no_recovery", False)))
 
 
 __all__ = ["GROUPS", "Components", "LaunchError", "MapWorld", "RunConfig", "build", "close_nodes",

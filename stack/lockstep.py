@@ -6,6 +6,8 @@ one period each time, so a run is deterministic and as fast as the model and
 the renderer allow. Every message can also be published on a bus (and so be
 recorded by a `Recorder`) with `bus=`. Time: the cores see the simulated clock
 as both their wall and monotonic clock (stamps and `now` are the same seconds).
+The controller core gets the pose estimates and the supervisor's state too (its behaviours: turn
+in place, recovery; `stack.arbiter`); `run` ends at arrival, a give-up (`stuck`) or the timeout.
 
 This is what `decision-nav demo` and tests use for whole routes; `decision-nav
 run` is the real-time, threaded form of the same cores over zenoh.
@@ -19,8 +21,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from stack import messages as m
+from stack.behaviors import BehaviorConfig
 from stack.nodes.camera import CameraCore
-from stack.nodes.controller import ControllerCore
+from stack.nodes.controller import ControllerCore, ControllerNodeConfig
 from stack.nodes.localization import LocalizationCore
 from stack.nodes.planner import PlannerCore
 from stack.nodes.supervisor import SupervisorCore
@@ -41,11 +44,16 @@ class LockstepResult:
     steps: int
     stop_reasons: dict[str, int] = field(default_factory=dict)
     path: list[tuple[float, float, float]] = field(default_factory=list)
+    behaviors: list[dict] = field(default_factory=list)
+    """Every turn in place, recovery and give-up: {"t_s", "kind", "reason"} (simulated time)."""
+    behavior: str = ""
+    """The behaviours' state at the end (`stuck: ...` when the stack gave up)."""
 
     def to_dict(self) -> dict:
         return {"reached": self.reached, "time_s": self.time_s, "distance_m": self.distance_m,
                 "collisions": self.collisions, "interventions": self.interventions, "intentions": self.intentions,
-                "steps": self.steps, "stop_reasons": self.stop_reasons}
+                "steps": self.steps, "stop_reasons": self.stop_reasons, "behaviors": self.behaviors,
+                "behavior": self.behavior}
 
 
 class LockstepStack:
@@ -57,14 +65,16 @@ class LockstepStack:
 
     def __init__(self, backend: Any, gate: Any, localizer: Any, campus_map: Any, planner: Any, make_tracker: Any,
                  make_pose: Any, policy: Any, *, rate_hz: float = 15.0, pose_every: int = 1, fix_every_s: float = 1.0,
-                 truth=None, collision=None, fix=None, bus: Any = None) -> None:
+                 truth=None, collision=None, fix=None, bus: Any = None,
+                 behaviors: BehaviorConfig | None = None) -> None:
         if not (math.isfinite(rate_hz) and rate_hz > 0):
             raise ValueError(f"rate_hz must be > 0, got {rate_hz!r}")
         self.backend, self.dt = backend, 1.0 / rate_hz
         self.camera = CameraCore(backend.latest_frame, backend.odometry)
         self.localization = LocalizationCore(localizer, campus_map)
         self.planner = PlannerCore(planner, make_tracker, make_pose)
-        self.controller = ControllerCore(policy)
+        self.controller = ControllerCore(policy, ControllerNodeConfig(frame_hz=rate_hz,
+                                                                      behaviors=behaviors or BehaviorConfig()))
         self.supervisor = SupervisorCore(gate, backend)
         self.map = campus_map
         self.pose_every, self.fix_every_s = max(1, int(pose_every)), fix_every_s
@@ -72,6 +82,7 @@ class LockstepStack:
         self.t = 0.0
         self.steps = 0
         self._next_fix = 0.0
+        self._behavior_sent: tuple[float, str, str, int] | None = None
         self.last_intention: m.Intention | None = None
         self.last_state: m.SupervisorState | None = None
         self._pubs = None
@@ -80,7 +91,7 @@ class LockstepStack:
             self._pubs = {name: bus.publisher(key) for name, key in (
                 ("frame", k.camera_rgb), ("odom", k.odom), ("fix", k.fix), ("pose", k.pose),
                 ("intention", k.intention), ("cmd", k.cmd("controller")), ("safe", k.cmd_safe),
-                ("state", k.supervisor_state))}
+                ("state", k.supervisor_state), ("behavior", k.controller_state))}
 
     def _pub(self, name: str, msg) -> None:
         if self._pubs is not None and msg is not None:
@@ -89,6 +100,11 @@ class LockstepStack:
     def set_goal(self, place: str) -> dict:
         """Set the destination (planned at the next pose if none is known yet)."""
         return self.planner.set_goal(place)
+
+    def flush_warnings(self) -> None:
+        """Log the cores' repeated warnings not summarized yet (call when a run ends)."""
+        for core in (self.camera, self.localization, self.planner, self.controller, self.supervisor):
+            core.drops.flush()
 
     def step(self) -> tuple[m.SafeCommand, m.SupervisorState]:
         """One control period: sense, estimate, plan, decide, gate, act, then advance the world."""
@@ -111,6 +127,7 @@ class LockstepStack:
             pose = self.localization.estimate(t)
             self._pub("pose", pose)
             self.supervisor.on_pose(pose, t, t)
+            self.controller.on_pose(pose, now_wall=t)
             intention = self.planner.on_pose(pose)
             if intention is not None:
                 self.last_intention = intention
@@ -127,13 +144,33 @@ class LockstepStack:
         self._pub("safe", safe)
         self._pub("state", state)
         self.last_state = state
+        self.controller.on_supervisor(state, now_wall=t)
+        self._publish_behavior(t)
         self.backend.step(self.dt)
         self.t += self.dt
         self.steps += 1
         return safe, state
 
+    def _publish_behavior(self, t: float) -> None:
+        """The behaviours' state on the bus when it changed, else once a second."""
+        if self._pubs is None:
+            return
+        snap = self.controller.behaviors.snapshot()
+        key = (snap.state, snap.reason, len(snap.events))
+        last = self._behavior_sent
+        if last is None or last[1:] != key or t - last[0] >= 1.0:
+            self._behavior_sent = (t, *key)
+            self._pub("behavior", self.controller.behavior_state(t, t))
+
+    def behavior_summary(self) -> tuple[list[dict], str]:
+        """([{"t_s", "kind", "reason"}] of every behaviour that took over, the state at the end)."""
+        arb = self.controller.behaviors
+        snap = arb.snapshot()
+        events = [{"t_s": round(e.t, 2), "kind": e.kind, "reason": e.reason} for e in arb.history]
+        return events, snap.state + (f": {snap.reason}" if snap.state == "stuck" else "")
+
     def run(self, place: str, timeout_s: float) -> LockstepResult:
-        """Drive to `place` until arrival or `timeout_s` of simulated time."""
+        """Drive to `place` until arrival, a give-up (`stuck`) or `timeout_s` of simulated time."""
         self.set_goal(place)
         distance, collisions, interventions, colliding, was_active = 0.0, 0, 0, False, False
         reasons: dict[str, int] = {}
@@ -156,15 +193,20 @@ class LockstepStack:
                 now = bool(self.collision())
                 collisions += int(now and not colliding)
                 colliding = now
-            if self.planner.arrived:
+            if self.planner.arrived or self.controller.behaviors.state == "stuck":
                 break
+        self.flush_warnings()
+        events, end = self.behavior_summary()
         return LockstepResult(self.planner.arrived, self.t, distance, collisions, interventions,
-                              [label for _, label in self.planner.mode_changes], self.steps, reasons, path)
+                              [label for _, label in self.planner.mode_changes], self.steps, reasons, path,
+                              events, end)
 
 
 def from_map(campus_map, start: str, policy: Any, *, seed: int = 0, rate_hz: float = 15.0, bus: Any = None,
-             fixes: bool = True, gate_overrides: dict | None = None, **session_kw) -> LockstepStack:
-    """A LockstepStack on the map's simulated world, the robot at place `start` (see `stack.launch`)."""
+             fixes: bool = True, gate_overrides: dict | None = None, behaviors: BehaviorConfig | None = None,
+             **session_kw) -> LockstepStack:
+    """A LockstepStack on the map's simulated world, the robot at place `start` (see `stack.launch`);
+    `behaviors`: the controller's turn in place and recovery (default on)."""
     from localization import Localizer, LocalizerConfig
     from planner import Planner, PlannerConfig, PoseInput, RouteTracker, TrackerConfig
     from sim.mapworld import map_session
@@ -185,6 +227,7 @@ def from_map(campus_map, start: str, policy: Any, *, seed: int = 0, rate_hz: flo
     stack = LockstepStack(
         backend, gate, loc, campus_map, planner_for_robot("sim", Planner(campus_map, PlannerConfig())),
         lambda route: RouteTracker(campus_map, route, TrackerConfig()), PoseInput, policy, rate_hz=rate_hz,
-        truth=session.pose, collision=session.collision, fix=session.poll_fix if fixes else None, bus=bus)
+        truth=session.pose, collision=session.collision, fix=session.poll_fix if fixes else None, bus=bus,
+        behaviors=behaviors)
     stack.session = session
     return stack

@@ -13,6 +13,7 @@ or rmw_zenoh peer sees ordinary ROS 2 topics and recordings open in ROS tools:
 | `Intention`      | decision_msgs/msg/Intention          |
 | `Command`        | decision_msgs/msg/Command            |
 | `SupervisorState`| decision_msgs/msg/SupervisorState    |
+| `BehaviorState`  | decision_msgs/msg/BehaviorState      |
 
 The `decision_msgs` definitions are in `MSG_DEFINITIONS` (ROS .msg syntax).
 Every message carries `stamp` (seconds, float) in its header and a sequence
@@ -70,6 +71,8 @@ bool replanned
 uint32 replans
 float64 off_route_m
 string reason
+float64 route_yaw
+uint32 goal_id
 """,
     "decision_msgs/msg/Command": """
 std_msgs/Header header
@@ -88,6 +91,15 @@ float64 velocity
 float64 yaw_rate
 string[] counter_names
 uint32[] counter_values
+""",
+    "decision_msgs/msg/BehaviorState": """
+std_msgs/Header header
+string state
+string reason
+uint32 attempts
+float64[] event_stamps
+string[] event_kinds
+string[] event_reasons
 """,
 }
 
@@ -295,7 +307,12 @@ class PoseEstimate:
 
 @dataclass(frozen=True)
 class Intention:
-    """The planner's output: the mode for the controller plus the route status."""
+    """The planner's output: the mode for the controller plus the route status.
+
+    `route_yaw`: the route's bearing ahead of the robot (rad, map frame, as `PoseEstimate.yaw`; NaN:
+    unknown), from its progress along the route a couple of metres on; `goal_id`: which goal of the
+    planner this route serves (it changes with every goal set, so a new route is told apart).
+    """
 
     stamp: float
     seq: int
@@ -312,6 +329,8 @@ class Intention:
     replans: int = 0
     off_route_m: float = 0.0
     reason: str = ""
+    route_yaw: float = math.nan
+    goal_id: int = 0
     frame_id: str = "map"
     ros_type: ClassVar[str] = "decision_msgs/msg/Intention"
 
@@ -324,6 +343,7 @@ class Intention:
             next_maneuver_mode=int(nxt), dist_remaining_m=float(self.dist_remaining_m),
             eta_s=float(self.eta_s), arrived=bool(self.arrived), replanned=bool(self.replanned),
             replans=int(self.replans), off_route_m=float(self.off_route_m), reason=self.reason,
+            route_yaw=float(self.route_yaw), goal_id=int(self.goal_id),
         )
 
     @classmethod
@@ -336,7 +356,8 @@ class Intention:
             _stamp(msg.header), seq, mode, int(msg.last_node), int(msg.next_node),
             (int(msg.edge_u), int(msg.edge_v)), float(msg.dist_to_maneuver_m), nxt,
             float(msg.dist_remaining_m), float(msg.eta_s), bool(msg.arrived), bool(msg.replanned),
-            int(msg.replans), float(msg.off_route_m), msg.reason, msg.header.frame_id,
+            int(msg.replans), float(msg.off_route_m), msg.reason, float(msg.route_yaw), int(msg.goal_id),
+            msg.header.frame_id,
         )
 
 
@@ -428,8 +449,41 @@ class SupervisorState:
         )
 
 
+@dataclass(frozen=True)
+class BehaviorState:
+    """What the controller node's behaviours do (`stack.arbiter`): `state` (idle, driving, turning,
+    recovering, stuck), `reason`, `attempts` (recoveries since the robot was last free) and `events`,
+    every behaviour that took over on the current route as (stamp, kind, reason), kind one of
+    `turn`, `recovery`, `stuck`."""
+
+    stamp: float
+    seq: int
+    state: str
+    reason: str = ""
+    attempts: int = 0
+    events: tuple[tuple[float, str, str], ...] = ()
+    frame_id: str = "controller"
+    ros_type: ClassVar[str] = "decision_msgs/msg/BehaviorState"
+
+    def to_ros(self):
+        return typestore().types[self.ros_type](
+            header=_header(self.stamp, self.frame_id), state=self.state, reason=self.reason,
+            attempts=int(self.attempts), event_stamps=np.array([e[0] for e in self.events], dtype=np.float64),
+            event_kinds=[e[1] for e in self.events], event_reasons=[e[2] for e in self.events],
+        )
+
+    @classmethod
+    def from_ros(cls, msg, seq: int) -> BehaviorState:
+        n = len(msg.event_stamps)
+        if len(msg.event_kinds) != n or len(msg.event_reasons) != n:
+            raise MessageError("BehaviorState event stamps, kinds and reasons differ in length")
+        events = tuple((_finite("event stamp", t), k, r)
+                       for t, k, r in zip(msg.event_stamps, msg.event_kinds, msg.event_reasons))
+        return cls(_stamp(msg.header), seq, msg.state, msg.reason, int(msg.attempts), events, msg.header.frame_id)
+
+
 MESSAGE_TYPES: tuple[type, ...] = (
-    Frame, Odometry, Fix, PoseEstimate, Intention, Command, SafeCommand, SupervisorState,
+    Frame, Odometry, Fix, PoseEstimate, Intention, Command, SafeCommand, SupervisorState, BehaviorState,
 )
 M = TypeVar("M")
 

@@ -105,6 +105,7 @@ class Recorder:
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(5.0)
+        self.drops.flush()
         if self._writer is not None:
             self._writer.close()
             self._writer = None

@@ -141,8 +141,9 @@ def through_nodes(path: str | Path, policy=None, robot: str | None = None) -> di
 
     - the supervisor gate (the stack's configuration) sees the recorded commands, frames and poses
       and its output is compared with the recorded `cmd/safe`;
-    - with `policy` (a `controller.Policy`), the controller core sees the recorded intentions and
-      frames and its commands are compared with the recorded `cmd/controller`.
+    - with `policy` (a `controller.Policy`), the controller core sees the recorded intentions, frames,
+      poses and supervisor states (its behaviours too) and its commands are compared with the
+      recorded `cmd/controller`.
     Returns counts and the largest differences.
     """
     from stack.launch import stack_supervisor_config
@@ -172,6 +173,10 @@ def through_nodes(path: str | Path, policy=None, robot: str | None = None) -> di
                     replayed_cmds[round(msg.stamp * 1e6)] = (out.velocity, out.yaw_rate)
         elif isinstance(msg, m.PoseEstimate):
             sup.on_pose(msg, t, t)
+            if ctl is not None:
+                ctl.on_pose(msg, now_wall=t)
+        elif isinstance(msg, m.SupervisorState) and ctl is not None:
+            ctl.on_supervisor(msg, now_wall=t)
         elif isinstance(msg, m.Intention) and ctl is not None:
             ctl.on_intention(msg, now_wall=t)
         elif isinstance(msg, m.SafeCommand):

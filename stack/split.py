@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import logging
 import os
 import signal
 import subprocess
 import sys
 
+from stack.behaviors import BehaviorConfig
 from stack.bus import Bus, BusConfig, free_endpoint
 from stack.errors import UserError
 from stack.launch import GROUPS, ROBOTS, RunConfig, _hub, _sigint_event, build, close_nodes, start_nodes
@@ -32,6 +34,8 @@ def child_argv(cfg: RunConfig, group: str, hub: str, init_pose=None) -> list[str
             argv += [opt, str(value)]
     if init_pose is not None:
         argv += ["--init-pose", ",".join(f"{v:.6f}" for v in init_pose)]
+    if cfg.behaviors != BehaviorConfig():
+        argv += ["--behaviors", json.dumps(cfg.behaviors.to_dict())]
     return argv
 
 
@@ -91,12 +95,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--checkpoint")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--init-pose", help="x,y,yaw,level the localizer starts from (a restarted localization)")
+    p.add_argument("--behaviors", help="the controller's behaviours as JSON (BehaviorConfig.to_dict)")
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format=f"%(levelname)s {a.node} %(name)s: %(message)s")
     bus = BusConfig(listen=(free_endpoint(),), connect=(a.connect,))
     cfg = RunConfig(robot=a.robot, name=a.name, map_path=a.map, start=a.start, bus=bus, hostname=a.hostname,
                     spot_port=a.spot_port, spot_ca=a.spot_ca, checkpoint=a.checkpoint, seed=a.seed,
-                    init_pose=tuple(float(v) for v in a.init_pose.split(",")) if a.init_pose else None)
+                    init_pose=tuple(float(v) for v in a.init_pose.split(",")) if a.init_pose else None,
+                    behaviors=BehaviorConfig.from_dict(json.loads(a.behaviors)) if a.behaviors else BehaviorConfig())
     try:
         return run_group(cfg, a.node)
     except UserError as err:

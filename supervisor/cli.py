@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import shlex
 import sys
 
 from supervisor.config import SupervisorConfigError
@@ -11,6 +13,8 @@ from supervisor.errors import SupervisorError
 
 USER_ERRORS = (SupervisorError, SupervisorConfigError)
 
+DEFAULT_PASSWORD = "password"
+"""The emulator's default password (printed in its `connect:` line; a chosen one is not)."""
 FAULT_HELP = "lease_revoked, estop_tripped, clock_skew[=SECONDS], dropped_link"
 
 
@@ -119,7 +123,7 @@ def register_sim(sim_sub: argparse._SubParsersAction) -> None:
     e.add_argument("--port", type=int, default=0, help="TCP port (default 0: a free port, printed)")
     e.add_argument("--cert-dir", help="write ca.pem / server.pem / server.key here (default: a temp dir)")
     e.add_argument("--username", default="user", help="accepted username (default user)")
-    e.add_argument("--password", default="password", help="accepted password (default password)")
+    e.add_argument("--password", default=DEFAULT_PASSWORD, help=f"accepted password (default {DEFAULT_PASSWORD})")
     e.add_argument(
         "--fault",
         action="append",
@@ -130,6 +134,20 @@ def register_sim(sim_sub: argparse._SubParsersAction) -> None:
     e.add_argument("--duration", type=float, help="exit after this many seconds (default: until Ctrl-C)")
     e.add_argument("--info", help="write {host, port, ca_cert, username} as JSON to this file")
     e.set_defaults(func=_spot_emulator)
+
+
+def connect_command(args: argparse.Namespace, port: int, ca_path) -> str:
+    """The shell command that starts the stack on this emulator: `decision-nav run --robot spot` with its
+    address, port, CA certificate and, with `--map`, the same map and start place (shell-quoted)."""
+    password = args.password if args.password == DEFAULT_PASSWORD else "..."  # a chosen password stays hidden
+    words = ["decision-nav", "run", "--robot", "spot", "--hostname", args.host, "--port", str(port),
+             "--ca-cert", str(ca_path)]
+    if args.map and args.map != "bundled":
+        words += ["--map", os.path.abspath(args.map)]
+    if args.map and args.start:
+        words += ["--start", args.start]
+    env = f"BOSDYN_CLIENT_USERNAME={shlex.quote(args.username)} BOSDYN_CLIENT_PASSWORD={shlex.quote(password)}"
+    return f"{env} {shlex.join(words)}"
 
 
 def _parse_fault(text: str) -> tuple[str, float, float]:
@@ -173,11 +191,10 @@ def _spot_emulator(args: argparse.Namespace) -> int:
                 json.dump(info, f)
         what = f"map {args.map}" if args.map else args.task
         print(f"Spot emulator ({what}) on {args.host}:{emu.port}; CA certificate {emu.ca_path}")
-        print(
-            f"  connect: BOSDYN_CLIENT_USERNAME={args.username} BOSDYN_CLIENT_PASSWORD=... decision-nav run "
-            f"--robot spot --hostname {args.host} --port {emu.port} --ca-cert {emu.ca_path}",
-            flush=True,
-        )
+        print(f"  connect: {connect_command(args, emu.port, emu.ca_path)}", flush=True)
+        if not args.map:
+            print(f"  note: this is the {args.task} task's world; `decision-nav run` plans on a campus map, "
+                  "which the emulator serves with --map", flush=True)
         stop = threading.Event()
         if sys.stdin is not None and sys.stdin.isatty():
             threading.Thread(target=_console, args=(emu, stop), daemon=True).start()

@@ -64,7 +64,8 @@ class NodeAdapter:
     """Base of the zenoh adapters: a bus, a lock around the core, drop counters, tickers.
 
     Subclasses declare their subscriptions in `start()`; `close()` stops the
-    tickers (the bus undeclares the rest when it closes). Usable as a context manager.
+    tickers (the bus undeclares the rest when it closes) and logs the drops not
+    summarized yet. Usable as a context manager.
     """
 
     name = "node"
@@ -90,6 +91,7 @@ class NodeAdapter:
         for t in self._tickers:
             t.stop()
         self.bus.close()
+        self.drops.flush()  # the drops not summarized yet
 
     def __enter__(self):
         return self.start()

@@ -101,7 +101,7 @@ class LocalizationCore:
         dx, dy, dyaw = odom_delta(prev, msg)
         ok = bool(self.localizer.predict(dx, dy, dyaw, msg.stamp))
         if not ok:
-            self.drops.drop("odom", f"localizer rejected odometry seq {msg.seq}")
+            self.drops.drop("odom", self._rejected("odometry", msg.seq))
         elif self._riding_from is not None and self._z0 is not None and self._z is not None:
             self._watch_height(self._z, msg.stamp)
         elif self._riding_from is not None:
@@ -202,8 +202,13 @@ class LocalizationCore:
         x, y = self.map.to_local(msg.latitude, msg.longitude)
         ok = bool(self.localizer.update_fix(float(x), float(y), msg.sigma_m, msg.stamp))
         if not ok:
-            self.drops.drop("fix", f"localizer rejected fix seq {msg.seq}")
+            self.drops.drop("fix", self._rejected("fix", msg.seq))
         return ok
+
+    def _rejected(self, what: str, seq: int) -> str:
+        """The drop detail of an input the localizer rejected: its reason when the localizer gives one."""
+        why = getattr(self.localizer, "last_rejection", None)
+        return f"localizer rejected {what} seq {seq}" + (f": {why}" if why else "")
 
     def _node_level(self, node: int) -> float | None:
         if self.map is None or node < 0 or node not in self.map.graph.nodes:

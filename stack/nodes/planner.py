@@ -2,9 +2,13 @@
 
 The core holds the destination and the route. It plans when a goal is set (or
 at the first pose after a goal arrived before any pose), then turns every pose
-into the tracker's RouteStatus and an `Intention`. Cancelling publishes one
-last `arrived` intention with reason `cancelled` and then nothing, so the
-controller stops driving.
+into the tracker's RouteStatus and an `Intention`, which also carries the
+route's bearing a couple of metres ahead of the robot (`route_yaw`: the
+controller turns round when a route starts behind it) and the goal's number
+(`goal_id`). Cancelling publishes one last `arrived` intention with reason
+`cancelled` and then nothing, so the controller stops driving. `status` adds
+the supervisor's and the controller's behaviours' last states (`format_status`
+is its text).
 """
 
 from __future__ import annotations
@@ -36,11 +40,16 @@ class PlannerCore:
 
     `planner` has `plan(origin, destination, heading=yaw) -> Route`; `make_tracker(route)`
     builds a RouteTracker; `make_pose(x, y, yaw, level, sigma_m, stamp)` builds
-    its PoseInput. `status_extra()` (optional) adds fields to `status()`.
+    its PoseInput. `heading_lookahead_m`: `Intention.route_yaw` is the route's heading from the
+    robot's progress to this far ahead (`Route.heading_between`; NaN for a route without it).
     """
 
     def __init__(self, planner: Any, make_tracker: Callable[[Any], Any], make_pose: Callable[..., Any],
-                 drops: DropCounter | None = None) -> None:
+                 drops: DropCounter | None = None, heading_lookahead_m: float = 2.0) -> None:
+        if not (isinstance(heading_lookahead_m, int | float) and math.isfinite(heading_lookahead_m)
+                and heading_lookahead_m > 0):
+            raise ValueError(f"PlannerCore heading_lookahead_m must be > 0, got {heading_lookahead_m!r}")
+        self.heading_lookahead_m = float(heading_lookahead_m)
         self.planner, self.make_tracker, self.make_pose = planner, make_tracker, make_pose
         self.drops = drops or DropCounter("planner")
         self.destination: str | None = None
@@ -52,21 +61,26 @@ class PlannerCore:
         self.arrived = False
         self.intentions = 0
         self.mode_changes: list[tuple[float, str]] = []
+        self.goals = 0
+        """Goals set so far: the `goal_id` of the intentions."""
         self._cancelled = False
 
     # --------------------------------------------------------------- goal
     def set_goal(self, destination: str) -> dict:
-        """Set the destination (a place name/ref or node id); plans now if a pose is known."""
+        """Set the destination (a place name/ref or node id); plans now if a pose is known, else checks the
+        place (`planner.resolve`, when the planner has one). A destination that cannot be resolved or
+        planned to raises and leaves the current goal and route as they were (the robot drives on)."""
         if not isinstance(destination, str) or not destination.strip():
             raise ValueError(f"destination must be a place name, got {destination!r}")
-        self.destination, self.route, self.tracker, self.arrived = destination.strip(), None, None, False
-        self._cancelled = False
+        destination = destination.strip()
+        route = None
         if self.pose is not None:
-            try:
-                self._plan()
-            except Exception:
-                self.destination = None
-                raise
+            route = self._route_to(destination)
+        elif callable(getattr(self.planner, "resolve", None)):
+            self.planner.resolve(destination)
+        self.destination, self.arrived, self._cancelled = destination, False, False
+        self.route, self.tracker = route, (self.make_tracker(route) if route is not None else None)
+        self.goals += 1
         return self.goal_info()
 
     def cancel(self) -> dict:
@@ -76,14 +90,18 @@ class PlannerCore:
         return {"ok": True, "cancelled": had}
 
     def _plan(self) -> None:
-        p = self.pose
-        if p is None:
+        if self.pose is None:
             return
-        origin = (p.x, p.y, p.level)
-        self.route = self.planner.plan(origin, self.destination, heading=p.yaw)
+        self.route = self._route_to(self.destination)
         self.tracker = self.make_tracker(self.route)
-        log.info("planner: route to %s: %.1f m, %d maneuvers", self.destination,
-                 _f(getattr(self.route, "length_m", math.nan)), len(getattr(self.route, "maneuvers", ())))
+
+    def _route_to(self, destination: str) -> Any:
+        """The route from the current pose to `destination` (raises when there is none); changes nothing."""
+        p = self.pose
+        route = self.planner.plan((p.x, p.y, p.level), destination, heading=p.yaw)
+        log.info("planner: route to %s: %.1f m, %d maneuvers", destination,
+                 _f(getattr(route, "length_m", math.nan)), len(getattr(route, "maneuvers", ())))
+        return route
 
     def goal_info(self) -> dict:
         r = self.route
@@ -102,7 +120,8 @@ class PlannerCore:
         if self.destination is None:
             if self._cancelled:
                 self._cancelled = False
-                return self._emit(m.Intention(msg.stamp, 0, Mode.GO_FORWARD, arrived=True, reason="cancelled"))
+                return self._emit(m.Intention(msg.stamp, 0, Mode.GO_FORWARD, arrived=True, reason="cancelled",
+                                              goal_id=self.goals))
             return None
         if self.tracker is None:
             try:
@@ -123,12 +142,22 @@ class PlannerCore:
             (int(_f(edge[0], -1)), int(_f(edge[1], -1))), _f(st.dist_to_maneuver_m, math.inf),
             Mode.parse(int(st.next_maneuver_mode)) if st.next_maneuver_mode is not None else Mode.GO_FORWARD,
             _f(st.dist_remaining_m), _f(st.eta_s), bool(st.arrived), bool(st.replanned), int(_f(st.replans)),
-            _f(st.off_route_m), str(st.reason or ""),
+            _f(st.off_route_m), str(st.reason or ""), self._route_yaw(st), self.goals,
         )
         if intention.arrived and not self.arrived:
             log.info("planner: arrived at %s", self.destination)
         self.arrived = intention.arrived
         return self._emit(intention)
+
+    def _route_yaw(self, st: Any) -> float:
+        """The route's heading from the robot's progress `heading_lookahead_m` on (rad; NaN: unknown)."""
+        route = getattr(self.tracker, "route", None)
+        heading = getattr(route if route is not None else self.route, "heading_between", None)
+        s = getattr(st, "progress_m", None)
+        if not callable(heading) or not isinstance(s, int | float) or not math.isfinite(s):
+            return math.nan
+        h = heading(float(s), float(s) + self.heading_lookahead_m)
+        return float(h) if isinstance(h, int | float) and math.isfinite(h) else math.nan
 
     def _emit(self, intention: m.Intention) -> m.Intention:
         if self.last is None or self.last.mode != intention.mode:
@@ -148,15 +177,17 @@ class PlannerCore:
             out["intention"] = {"mode": it.mode.label, "next_node": it.next_node, "last_node": it.last_node,
                                 "dist_to_maneuver_m": it.dist_to_maneuver_m, "dist_remaining_m": it.dist_remaining_m,
                                 "eta_s": it.eta_s, "arrived": it.arrived, "replans": it.replans,
-                                "off_route_m": it.off_route_m, "reason": it.reason}
+                                "off_route_m": it.off_route_m, "reason": it.reason,
+                                "route_yaw": it.route_yaw if math.isfinite(it.route_yaw) else None}
         out["intentions_emitted"] = [label for _, label in self.mode_changes]
         return out
 
 
 class PlannerNode(NodeAdapter):
-    """Subscribes pose; publishes intention; serves `goal` ({"place": P} / {"cancel": true}) and `status`.
+    """Subscribes pose, supervisor/state and controller/state; publishes intention; serves `goal`
+    ({"place": P} / {"cancel": true}) and `status`.
 
-    `status_extra()` (given by the launcher) adds e.g. the supervisor's last state to `status`.
+    `status_extra()` (given by the launcher) adds fields to `status`.
     """
 
     name = "planner"
@@ -166,11 +197,13 @@ class PlannerNode(NodeAdapter):
         self.core, self.status_extra = core, status_extra
         self.core.drops = self.drops
         self.supervisor_state: m.SupervisorState | None = None
+        self.behavior_state: m.BehaviorState | None = None
 
     def start(self) -> PlannerNode:
         self.pub = self.bus.publisher(self.keys.intention)
         self.bus.subscribe(self.keys.pose, m.PoseEstimate, self._on_pose, drops=self.drops)
         self.bus.subscribe(self.keys.supervisor_state, m.SupervisorState, self._on_state, drops=self.drops)
+        self.bus.subscribe(self.keys.controller_state, m.BehaviorState, self._on_behavior, drops=self.drops)
         self.bus.queryable(self.keys.goal, self._on_goal)
         self.bus.queryable(self.keys.status, self._on_status)
         return self
@@ -183,6 +216,9 @@ class PlannerNode(NodeAdapter):
 
     def _on_state(self, msg: m.SupervisorState) -> None:
         self.supervisor_state = msg
+
+    def _on_behavior(self, msg: m.BehaviorState) -> None:
+        self.behavior_state = msg
 
     def _on_goal(self, request: dict) -> dict:
         with self.lock:
@@ -201,6 +237,39 @@ class PlannerNode(NodeAdapter):
             out["supervisor"] = {"state": s.state, "reason": s.reason, "active_source": s.active_source,
                                  "velocity": s.velocity, "yaw_rate": s.yaw_rate, "counters": s.counters,
                                  "age_s": time.time() - s.stamp}
+        b = self.behavior_state
+        if b is not None:
+            now = time.time()
+            out["behavior"] = {"state": b.state, "reason": b.reason, "attempts": b.attempts, "age_s": now - b.stamp,
+                               "events": [{"stamp": t, "age_s": now - t, "kind": k, "reason": r}
+                                          for t, k, r in b.events]}
         if self.status_extra is not None:
             out.update(self.status_extra())
         return out
+
+
+def format_status(reply: dict) -> str:
+    """The text of `decision-nav status` for a `status` reply: destination, intention, pose, supervisor
+    and the controller's behaviours (state, reason, and every turn, recovery or give-up of the route)."""
+    route = reply.get("route", {})
+    lines = [f"robot {reply.get('robot')}: destination {route.get('destination') or '-'}"
+             f"{' (arrived)' if route.get('arrived') else ''}"]
+    it = route.get("intention")
+    if it:
+        lines.append(f"  intention {it['mode']}, {_f(it['dist_remaining_m']):.1f} m to go, next maneuver in "
+                     f"{_f(it['dist_to_maneuver_m'], math.inf):.1f} m, replans {it['replans']}")
+    pose = route.get("pose")
+    if pose:
+        lines.append(f"  pose x {pose['x']:.1f} y {pose['y']:.1f} level {pose['level']:g} "
+                     f"confidence {pose['confidence']:.2f}")
+    sup = reply.get("supervisor")
+    if sup:
+        lines.append(f"  supervisor {sup['state']}: {sup['reason']} (v {sup['velocity']:+.2f}, w {sup['yaw_rate']:+.2f})")
+    beh = reply.get("behavior")
+    if beh:
+        lines.append(f"  behaviour {beh['state']}: {beh['reason']}")
+        events = beh.get("events") or []
+        if events:
+            lines.append(f"  behaviours taken over ({len(events)}): " + ", ".join(
+                f"{e['kind']} {_f(e['age_s']):.0f} s ago ({e['reason']})" for e in events))
+    return "\n".join(lines)

@@ -28,12 +28,16 @@ def test_route_table_json_and_png(capsys, tmp_path):
     assert code == 0
     lines = out.splitlines()
     assert lines[0].startswith("route COM1 Lobby (level 1) -> Vision Lab (COM1-02-15) (level 2): 55.9 m")
-    assert [ln.split()[1] for ln in lines[2:-1]] == ["go-forward", "turn-left", "take-elevator", "turn-left"]
+    assert [ln.split()[1] for ln in lines[2:-2]] == ["go-forward", "turn-left", "take-elevator", "turn-left"]
+    assert lines[-2].split()[1] == "-" and "arrive" in lines[-2]
+    assert lines[-1] == "metres by highway: corridor 55.9"  # the elevator ride adds no horizontal metres
     png = tmp_path / "route.png"
     code, out, _ = run(capsys, "route", "--from", "COM1 Lobby", "--to", "Bus Stop COM2", "--json", "--png", str(png))
     j = json.loads(out)
-    assert code == 0 and {"length_m", "eta_s", "maneuvers", "path"} <= set(j)
+    assert code == 0 and {"length_m", "eta_s", "maneuvers", "path", "metres_by_highway"} <= set(j)
     assert [m["mode"] for m in j["maneuvers"]] == ["turn-right", "turn-left", "turn-right"]
+    assert set(j["metres_by_highway"]) <= {"corridor", "footway"}
+    assert sum(j["metres_by_highway"].values()) == pytest.approx(j["length_m"], abs=0.05)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
 
 
@@ -64,6 +68,22 @@ def test_broken_and_empty_maps(capsys, tmp_path):
     empty.write_text("<osm version='0.6'><node id='1' lat='1' lon='2'/></osm>")
     code, _, err = run(capsys, "places", "--map", str(empty))
     assert code == 2 and "decision-nav: error:" in err and "Traceback" not in err
+
+
+def test_walk_profile_flags(capsys, tmp_path):
+    code, out, _ = run(capsys, "places", "--walk-profile", "roads", "--allow-roads")
+    assert code == 0 and out.startswith("34 places on campus")  # the campus has no roads: same map
+    road = tmp_path / "road.osm"
+    road.write_text(
+        "<osm version='0.6'>"
+        "<node id='1' lat='1.0' lon='103.0'><tag k='name' v='Gate A'/></node><node id='2' lat='1.0' lon='103.0001'/>"
+        "<node id='3' lat='1.0' lon='103.0002'><tag k='name' v='Gate B'/></node>"
+        "<way id='10'><nd ref='1'/><nd ref='2'/><nd ref='3'/><tag k='highway' v='primary'/></way></osm>"
+    )
+    code, out, err = run(capsys, "route", "--map", str(road), "--from", "Gate A", "--to", "Gate B")
+    assert code == 2 and "left out by the walk profile" in err and "--allow-roads" in err and err.count("\n") == 1
+    code, out, _ = run(capsys, "route", "--map", str(road), "--from", "Gate A", "--to", "Gate B", "--allow-roads")
+    assert code == 0 and out.splitlines()[-1].startswith("metres by highway: primary 22.")
 
 
 def test_bench_small(capsys, tmp_path):

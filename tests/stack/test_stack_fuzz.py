@@ -35,6 +35,7 @@ def _valid(kind, stamp):
         m.Command: m.Command(stamp, 1, "controller", NAN, 0.0),
         m.SafeCommand: m.SafeCommand(stamp, 1, 0.0, 0.0),
         m.SupervisorState: m.SupervisorState(stamp, 1, "x"),
+        m.BehaviorState: m.BehaviorState(stamp, 1, "stuck", "x", 1, ((stamp, "recovery", "x"),)),
     }[kind]
 
 
@@ -183,6 +184,7 @@ def test_fuzz_every_node_over_the_bus(harness, fakes, data):
         (keys.intention, m.Intention),
         (keys.cmd("controller"), m.Command),
         (keys.cmd("teleop"), m.Command),
+        (keys.controller_state, m.BehaviorState),
     ]
     pub = {k: h.bus.publisher(k) for k, _ in targets}
     # A bit-flipped command can still decode to a well-formed, finite command (CDR has no checksum),

@@ -50,7 +50,7 @@ def test_planner_core_emits_intentions_along_a_real_route(campus):
     assert st["arrived"] and st["intentions_emitted"][0] in ("go-forward", "turn-left", "turn-right")
     with pytest.raises(planner.PlaceError):
         core.set_goal("Atlantis")
-    assert core.destination is None
+    assert core.destination == "AdaComp Lab" and core.route is not None  # a bad destination keeps the goal
 
 
 def _densify(polyline, step):

@@ -57,3 +57,6 @@ def test_lockstep_drives_a_route_with_two_turns():
     assert result.collisions == 0
     assert 40.0 < result.distance_m < 80.0
     assert result.time_s < 150.0
+    # the robot starts at COM1 Lobby facing away from this route (issue 25): the stack turns it round first
+    kinds = [b["kind"] for b in result.behaviors]
+    assert kinds[:1] == ["turn"] and "stuck" not in kinds, result.behaviors

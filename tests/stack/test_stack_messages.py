@@ -32,10 +32,14 @@ def _examples():
             2,
             0.4,
             "missed turn",
+            route_yaw=-2.5,
+            goal_id=3,
         ),
         m.Command(5.0, 12, "controller", 0.8, -0.2, 0.05, 0.01),
         m.SafeCommand(6.0, 13, 0.5, 0.1),
         m.SupervisorState(7.0, 14, "STOPPED", "stale frame", "controller", 0.0, 0.0, {"dropped": 3, "rejected": 1}),
+        m.BehaviorState(8.0, 15, "stuck", "no progress for 6.0 s after 3 recoveries", 3,
+                        ((1.5, "turn", "the route starts behind the robot"), (6.25, "recovery", "attempt 1/3"))),
     ]
 
 

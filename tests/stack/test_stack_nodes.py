@@ -30,6 +30,20 @@ def test_goal_drives_and_status_reports(harness, fakes):
     assert v_sent and max(v_sent) <= 0.5 + 1e-9
 
 
+def test_status_reports_the_controllers_behaviours(harness, fakes):
+    from stack.nodes.planner import format_status
+
+    h = harness
+    _go(h, fakes)
+    def driving() -> bool:  # the first status may come before the controller's first frame
+        return h.bus.query(h.bus.keys.status).get("behavior", {}).get("state") == "driving"
+
+    assert fakes.wait_until(driving, 30.0), h.bus.query(h.bus.keys.status).get("behavior")
+    status = h.bus.query(h.bus.keys.status)
+    assert status["behavior"]["state"] == "driving" and status["behavior"]["events"] == [], status["behavior"]
+    assert "behaviour driving" in format_status(status)
+
+
 @pytest.mark.parametrize("victim,why", [("controller", "command"), ("camera", ""), ("localization", "pose")])
 def test_killing_a_node_stops_the_robot_within_half_a_second_and_restart_resumes(harness, fakes, victim, why):
     h = harness
