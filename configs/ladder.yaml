@@ -47,5 +47,5 @@ rungs:
     collect:
       - {episodes: 40, seed: 5000}
       - {episodes: 20, seed: 5500, noise: 0.3}
-    budget_minutes: 30
-    max_updates: 1200
+    budget_minutes: 20
+    max_updates: 1000      # 53 updates/min here under DDP
