@@ -3,7 +3,9 @@
 `train_processes(n, ...)` spawns n ranks of `controller.train.train` with the process-group environment
 torchrun would set, and returns rank 0's TrainResult. SIGINT / SIGTERM sent to the caller are passed
 on to every rank, so the run stops as one: each rank finishes its batch and rank 0 saves `last/`
-(the same resume point as a run in one process). With n = 1 it calls `train` in this process.
+(the same resume point as a run in one process; a signal before the ranks train raises
+KeyboardInterrupt). The ranks leave the caller's process group, so a terminal's Ctrl-C reaches
+them once, through the caller. With n = 1 it calls `train` in this process.
 """
 
 from __future__ import annotations
@@ -60,14 +62,18 @@ def train_processes(processes: int, *args: Any, **kwargs: Any):
     if processes == 1:
         return train(*args, **kwargs)
     import torch.multiprocessing as mp
+    from torch.multiprocessing.spawn import ProcessException
 
     with tempfile.TemporaryDirectory() as d:
         result = str(Path(d, "result.json"))
         ctx = mp.start_processes(_rank, args=(processes, free_port(), result, args, kwargs),
                                  nprocs=processes, join=False, start_method="spawn")
 
+        stopped: list[int] = []
+
         def forward(signum: int, frame: object) -> None:
             log.warning("signal %d: stopping the %d training processes after their batch", signum, processes)
+            stopped.append(signum)
             for p in ctx.processes:
                 if p.is_alive():
                     os.kill(p.pid, signum)
@@ -76,6 +82,10 @@ def train_processes(processes: int, *args: Any, **kwargs: Any):
         try:
             while not ctx.join():
                 pass
+        except ProcessException:
+            if stopped:  # a rank stopped before its training loop could catch the signal: nothing to save
+                raise KeyboardInterrupt from None
+            raise
         finally:
             for s, h in old.items():
                 signal.signal(s, h)
