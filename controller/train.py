@@ -410,7 +410,7 @@ def train(
             "frames": prog.frames,
             "epochs_done": prog.epoch,
             "train_minutes": round(mins, 2),
-            "cpu_minutes": round(prog.cpu_s / 60.0, 2),
+            "cpu_minutes": round(prog.cpu_s / 60.0, 4),  # a short run still shows its CPU time
             "eval_minutes": round(prog.eval_s / 60.0, 2),
             "frames_per_s": round(prog.frames / max(prog.train_s, 1e-9), 1),
             "updates_per_minute": round(prog.updates / max(mins, 1e-9), 1),
