@@ -15,6 +15,7 @@ class Dist:
 
     rank: int = 0
     world: int = 1
+    owned: bool = False  # this object initialized the process group, so close() destroys it
 
     @classmethod
     def from_env(cls) -> Dist:
@@ -24,9 +25,20 @@ class Dist:
             return cls()
         import torch.distributed as dist
 
-        if not dist.is_initialized():
+        owned = not dist.is_initialized()
+        if owned:
             dist.init_process_group("gloo")
-        return cls(dist.get_rank(), dist.get_world_size())
+        return cls(dist.get_rank(), dist.get_world_size(), owned)
+
+    def close(self) -> None:
+        """Wait for every process, then destroy the group this object created (a rank that exits with
+        its gloo group alive may abort at exit)."""
+        if self.world > 1 and self.owned:
+            import torch.distributed as dist
+
+            if dist.is_initialized():
+                dist.barrier()
+                dist.destroy_process_group()
 
     def all_sum(self, values: list[float]) -> list[float]:
         """Sum floats over processes."""

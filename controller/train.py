@@ -577,5 +577,6 @@ def train(
     if main:
         log.info("stopped by %s after %d updates, %d frames, %.1f min", stopped_by, prog.updates, prog.frames,
                  prog.train_s / 60)
+    dist.close()
     return TrainResult(out, prog.epoch, train_loss, val_loss, fps, mix, prog.updates, prog.frames, prog.train_s,
                        stopped_by)
