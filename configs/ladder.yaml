@@ -21,7 +21,7 @@ rungs:
       - {episodes: 120, seed: 2000}
       - {episodes: 60, seed: 2500, noise: 0.3}
     budget_minutes: 55
-    max_updates: 2200
+    max_updates: 5000       # about 100 updates/min here under DDP on 35-step windows (43 on a slower day)
     dagger_rounds: 1        # half the budget on expert data, then 40 on-policy episodes, the rest on all
     dagger_episodes: 40
     dagger_seed: 2700
@@ -30,7 +30,7 @@ rungs:
       - {episodes: 120, seed: 3000}
       - {episodes: 60, seed: 3500, noise: 0.3}
     budget_minutes: 55
-    max_updates: 2200
+    max_updates: 5000
     dagger_rounds: 1
     dagger_episodes: 40
     dagger_seed: 3700

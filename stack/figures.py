@@ -39,11 +39,12 @@ def load_trials(path: Path) -> list[dict]:
 JUMP_M = 0.5  # a step longer than this between recorded poses is a re-placement, not driving
 
 
-def _paths(ax, rows: list[dict], title: str, max_trials: int, window=None) -> None:
+def _paths(ax, rows: list[dict], title: str, max_trials: int, window=None, equal: bool = True) -> None:
     """Draw driven paths on `ax`: green where every step succeeded, red otherwise.
 
     Where a task put the robot somewhere (a missed turn, a basket hit), the jump is dotted grey.
-    window: (x0, x1, y0, y1) to zoom into, e.g. one junction.
+    window: (x0, x1, y0, y1) to zoom into, e.g. one junction. equal: metres the same on both axes
+    (off for a long corridor, whose lateral weaving would be a few pixels high).
     """
     for t in rows[:max_trials]:
         p = np.asarray(t.get("path") or [], dtype=float)
@@ -61,9 +62,11 @@ def _paths(ax, rows: list[dict], title: str, max_trials: int, window=None) -> No
     if window is not None:
         ax.set_xlim(window[0], window[1])
         ax.set_ylim(window[2], window[3])
-    ax.set_aspect("equal")
+    if equal:
+        ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
+    ax.set_ylabel("y (m)" if equal else "y (m, stretched)")
+    ax.grid(alpha=0.3)
 
 
 def _save(fig, out: Path) -> Path:
@@ -75,11 +78,23 @@ def _save(fig, out: Path) -> Path:
 
 
 def trajectories(trials: list[dict], models: tuple[str, ...], task: str, out: Path, max_trials: int = 20) -> Path:
-    """Top-down driven paths of each model on `task`, green for successful trials, red for failed ones."""
-    fig, axes = _plt().subplots(1, len(models), figsize=(5 * len(models), 5), squeeze=False)
-    for ax, model in zip(axes[0], models):
+    """Top-down driven paths of each model on `task`, green for successful trials, red for failed ones.
+
+    A task whose paths are more than 4 times longer than wide (a corridor) gets one wide panel per
+    model, stacked, with the lateral axis stretched.
+    """
+    pts = [np.asarray(t["path"], dtype=float)[:, :2] for t in trials if t["task"] == task and t.get("path")]
+    span = np.ptp(np.concatenate(pts), axis=0) if pts else np.ones(2)
+    long = span[0] > 4 * max(span[1], 0.5)
+    if long:
+        fig, axes = _plt().subplots(len(models), 1, figsize=(12, 3 * len(models)), squeeze=False)
+        axes = axes[:, 0]
+    else:
+        fig, axes = _plt().subplots(1, len(models), figsize=(5 * len(models), 5), squeeze=False)
+        axes = axes[0]
+    for ax, model in zip(axes, models):
         rows = [t for t in trials if t["model"] == model and t["task"] == task and t["condition"] == "default"]
-        _paths(ax, rows, f"{model} on {task}", max_trials)
+        _paths(ax, rows, f"{model} on {task}", max_trials, equal=not long)
     return _save(fig, out)
 
 
