@@ -53,6 +53,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--hostname", help="Spot's address (--robot spot; 127.0.0.1 for the emulator)")
     p.add_argument("--port", "--spot-port", dest="spot_port", type=int, help="Spot's secure-channel port (default 443; the emulator prints it)")
     p.add_argument("--ca-cert", "--spot-ca", dest="spot_ca", metavar="FILE", help="Spot's CA certificate (the emulator prints its ca.pem)")
+    p.add_argument("--take-lease", action="store_true",
+                   help="--robot spot: take the body lease even if another client holds it (a crashed run, the "
+                        "tablet); without it a held lease is an error")
     p.add_argument("--checkpoint", metavar="FILE", help="controller checkpoint (default the shipped one)")
     p.add_argument("--record", metavar="DIR", help="bag directory to write (default runs/run-DATE-TIME)")
     p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")

@@ -24,7 +24,6 @@ import contextlib
 import logging
 import math
 import signal
-import subprocess
 import threading
 import time
 from collections.abc import Iterator
@@ -72,6 +71,8 @@ class RunConfig:
     seed: int = 0
     rate_hz: float = 15.0
     respawn: bool = True
+    take_lease: bool = False
+    """`--robot spot`: take the body lease even when another client (a crashed run, the tablet) holds it."""
     init_pose: tuple[float, float, float, float] | None = None
     behaviors: BehaviorConfig = field(default_factory=BehaviorConfig)
 
@@ -268,17 +269,17 @@ def run(cfg: RunConfig) -> int:
         with _sigint_event() as stop, Bus.open(cfg.bus, cfg.name, "launcher") as bus, \
                 Recorder(bus, record_path) as recorder:
             if comps is None:
-                from stack.split import spawn_groups, stop_groups
+                from stack.split import GroupProcesses, stop_groups
 
-                procs = spawn_groups(cfg)
+                groups = GroupProcesses(lambda name: _child_argv(cfg, name)).start(GROUPS)
                 try:
-                    _wait(cfg, stop, bus, procs)
+                    _wait(cfg, stop, bus, groups)
                 finally:
-                    stop_groups(procs)
+                    stop_groups(groups.procs)
             else:
                 started = start_nodes(bus, comps, nodes, cfg)
                 try:
-                    _wait(cfg, stop, bus, {})
+                    _wait(cfg, stop, bus, None)
                 finally:
                     close_nodes(started)
     finally:
@@ -291,18 +292,31 @@ def run(cfg: RunConfig) -> int:
 RESPAWN = ("localization", "planner", "controller")
 
 
-def _wait(cfg: RunConfig, stop: threading.Event, bus: Bus, procs: dict[str, subprocess.Popen]) -> None:
-    """Until SIGINT or the duration: send the goal once the planner answers; with `--split`, restart a
-    group of `RESPAWN` that died (the planner gets the current destination again, localization starts
-    from the last published pose); the robot group is not restarted (the robot stays stopped)."""
+def _child_argv(cfg: RunConfig, name: str, init_pose=None) -> list[str]:
+    from stack.split import child_argv
+
+    return child_argv(cfg, name, _hub(cfg), init_pose=init_pose)
+
+
+def _wait(cfg: RunConfig, stop: threading.Event, bus: Bus, groups=None) -> None:
+    """Until SIGINT or the duration: send the goal once the planner answers; with `--split` (`groups`, a
+    `stack.split.GroupProcesses`), restart a group of `RESPAWN` that died, with backoff (the planner gets
+    the current destination again, localization starts from the last published pose); the robot group
+    is not restarted (the robot stays stopped)."""
     from stack import messages as m
 
     t_end = None if cfg.duration_s is None else time.monotonic() + cfg.duration_s
     goal = cfg.goal
     last_pose: list = [None]
-    if procs:
+    if groups is not None:
         bus.subscribe(bus.keys.pose, m.PoseEstimate, lambda msg: last_pose.__setitem__(0, msg), max_age_s=None)
-    reported: set[str] = set()
+        state = {"cfg": cfg}
+
+        def argv(name: str) -> list[str]:
+            pose = last_pose[0]
+            init = (pose.x, pose.y, pose.yaw, pose.level) if name == "localization" and pose else None
+            return _child_argv(state["cfg"], name, init_pose=init)
+        groups.argv = argv
     next_status = time.monotonic()
     while not stop.is_set():
         now = time.monotonic()
@@ -315,25 +329,15 @@ def _wait(cfg: RunConfig, stop: threading.Event, bus: Bus, procs: dict[str, subp
                     raise LaunchError(f"goal {goal!r} refused: {reply.get('error')}")
                 log.info("goal %s set: %s", goal, reply)
                 goal = None
-        if procs and now >= next_status:  # remember the destination, for a planner restart
-            next_status = now + 1.0
-            with contextlib.suppress(UserError):
-                cfg = _with(cfg, goal=bus.query(bus.keys.status, timeout_s=0.5).get("route", {}).get("destination"))
-        for name, p in list(procs.items()):
-            if p.poll() is None:
-                continue
-            if cfg.respawn and name in RESPAWN and not stop.is_set():
-                log.warning("node group %s exited with code %s; restarting it", name, p.returncode)
-                pose = last_pose[0]
-                init = (pose.x, pose.y, pose.yaw, pose.level) if name == "localization" and pose else None
-                from stack.split import child_argv
-
-                procs[name] = subprocess.Popen(child_argv(cfg, name, _hub(cfg), init_pose=init))
-                if name == "planner" and cfg.goal:
-                    goal = cfg.goal
-            elif name not in reported:
-                reported.add(name)
-                log.warning("node group %s exited with code %s", name, p.returncode)
+        if groups is not None:
+            if now >= next_status:  # remember the destination, for a planner restart
+                next_status = now + 1.0
+                with contextlib.suppress(UserError):
+                    cfg = _with(cfg, goal=bus.query(bus.keys.status, timeout_s=0.5).get("route", {}).get("destination"))
+                    state["cfg"] = cfg
+            restartable = RESPAWN if cfg.respawn and not stop.is_set() else ()
+            if "planner" in groups.check(restartable) and cfg.goal:
+                goal = cfg.goal
         stop.wait(0.2)
 
 
@@ -356,7 +360,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                      split=args.split, bus=bus, hostname=args.hostname, spot_port=args.spot_port,
                      spot_ca=args.spot_ca, checkpoint=args.checkpoint,
                      record=args.record, duration_s=args.duration, seed=args.seed,
-                     respawn=not getattr(args, "no_respawn", False),
+                     respawn=not getattr(args, "no_respawn", False), take_lease=getattr(args, "take_lease", False),
                      behaviors=BehaviorConfig().with_enabled(turn=not getattr(args, "no_turn_in_place", False),
                                                              recovery=not getattr(args, "no_recovery", False)))
 

@@ -87,7 +87,8 @@ def make_backend(cfg: Any, c: Any):
             from supervisor.backends.spot import SpotConfig
 
             backend = create_backend("spot", config=SpotConfig(hostname=cfg.hostname, port=cfg.spot_port,
-                                                               ca_cert=cfg.spot_ca))
+                                                               ca_cert=cfg.spot_ca,
+                                                               take_lease=getattr(cfg, "take_lease", False)))
         backend.connect()
         return backend
     return make()

@@ -1,0 +1,153 @@
+"""`--split` restarts: child command lines that survive negative values, backoff, a reason said once.
+
+No stack and no robot: fake processes on a fake clock, and real child processes that exit at once.
+"""
+
+from __future__ import annotations
+
+import io
+import logging
+import sys
+
+import pytest
+
+from stack.bus import BusConfig
+from stack.launch import LaunchError, RunConfig
+from stack.split import GroupProcesses, RestartPolicy, child_argv, parser
+
+POSE = (-63.48, -12.5, -1.25, 0.0)
+
+
+def _parsed(argv: list[str]):
+    assert argv[:3] == [sys.executable, "-m", "stack.split"]
+    return parser().parse_args(argv[3:])
+
+
+def test_negative_values_round_trip_through_the_child_parser():
+    cfg = RunConfig(start="-3.5,2", name="-bot", seed=-1, bus=BusConfig(listen=("tcp/127.0.0.1:7447",)))
+    a = _parsed(child_argv(cfg, "localization", "tcp/127.0.0.1:7447", init_pose=POSE))
+    assert tuple(float(v) for v in a.init_pose.split(",")) == pytest.approx(POSE)
+    assert (a.node, a.start, a.name, a.seed, a.connect) == ("localization", "-3.5,2", "-bot", -1, "tcp/127.0.0.1:7447")
+    assert not a.take_lease
+
+
+def test_the_space_separated_form_is_what_failed():
+    """The old command line (`--init-pose -63.48,...`): argparse reads the value as an option."""
+    with pytest.raises(SystemExit) as err:
+        parser().parse_args(["--node", "localization", "--connect", "tcp/x:1", "--init-pose", "-63.48,1.0,0.0,0"])
+    assert err.value.code == 2
+
+
+def test_spot_options_and_take_lease_reach_the_robot_group():
+    cfg = RunConfig(robot="spot", hostname="127.0.0.1", spot_port=4443, spot_ca="/tmp/ca.pem", take_lease=True)
+    a = _parsed(child_argv(cfg, "robot", "tcp/127.0.0.1:7447"))
+    assert (a.robot, a.hostname, a.spot_port, a.spot_ca, a.take_lease) == ("spot", "127.0.0.1", 4443, "/tmp/ca.pem",
+                                                                           True)
+    assert a.init_pose is None
+
+
+def test_backoff_doubles_up_to_the_cap():
+    p = RestartPolicy(initial_s=0.5, max_s=30.0, factor=2.0)
+    assert [p.delay(n) for n in range(1, 10)] == [0.5, 1, 2, 4, 8, 16, 30, 30, 30]
+    assert p.delay(10_000) == 30.0
+
+
+@pytest.mark.parametrize(("field", "value"), [("initial_s", 0.0), ("max_s", float("nan")), ("factor", 0.5),
+                                              ("healthy_s", -1.0), ("max_s", 0.1)])
+def test_policy_validation_names_field_and_value(field, value):
+    with pytest.raises(LaunchError, match=field):
+        RestartPolicy(**{field: value})
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.t = 1000.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+class FakeProc:
+    """A child that runs until `exit(code)`."""
+
+    def __init__(self) -> None:
+        self.returncode = None
+        self.stderr = None
+
+    def poll(self):
+        return self.returncode
+
+    def exit(self, code: int) -> None:
+        self.returncode = code
+
+
+def _fakes(clock, policy):
+    procs: list[FakeProc] = []
+
+    def popen(argv, **kw):
+        procs.append(FakeProc())
+        return procs[-1]
+    groups = GroupProcesses(lambda name: ["child", name], policy, clock=clock, popen=popen, echo=io.StringIO())
+    return groups, procs
+
+
+def test_quick_failures_back_off_and_a_healthy_run_resets(caplog):
+    clock, policy = Clock(), RestartPolicy(initial_s=0.5, max_s=4.0, healthy_s=10.0)
+    groups, procs = _fakes(clock, policy)
+    groups.start(["localization"])
+    caplog.set_level(logging.INFO, logger="stack.split")
+    clock.t += 60.0  # it ran healthy, then it is killed: back after initial_s
+    procs[-1].exit(-9)
+    assert groups.check(["localization"]) == []
+    clock.t += 0.49
+    assert groups.check(["localization"]) == []
+    clock.t += 0.01
+    assert groups.check(["localization"]) == ["localization"] and len(procs) == 2
+    for _ in range(5):  # each restart dies at once: 1, 2, 4, 4, 4 s
+        procs[-1].exit(2)
+        groups.check(["localization"])
+        clock.t += groups.groups["localization"].delays[-1]
+        assert groups.check(["localization"]) == ["localization"]
+    assert groups.groups["localization"].delays == [0.5, 1.0, 2.0, 4.0, 4.0, 4.0]
+    clock.t += 10.0  # now it stays up: healthy again, said once
+    groups.check(["localization"])
+    assert sum("running again" in r.getMessage() for r in caplog.records) == 1
+    procs[-1].exit(-9)
+    groups.check(["localization"])
+    assert groups.groups["localization"].delays[-1] == 0.5
+
+
+def test_a_group_that_is_not_restartable_is_reported_once(caplog):
+    clock = Clock()
+    groups, procs = _fakes(clock, RestartPolicy())
+    groups.start(["robot"])
+    procs[0].exit(1)
+    caplog.set_level(logging.WARNING, logger="stack.split")
+    for _ in range(5):
+        clock.t += 1.0
+        assert groups.check(["localization"]) == []
+    assert len(procs) == 1
+    assert [r.getMessage() for r in caplog.records] == ["node group robot exited with code 1"]
+
+
+def test_a_child_that_cannot_start_says_why_once(caplog):
+    """Real child processes that write a usage error and exit 2 (as the old `--init-pose -63.48` did)."""
+    code = ("import sys; sys.stderr.write('usage: python -m stack.split ...\\n"
+            "python -m stack.split: error: argument --init-pose: expected one argument\\n'); sys.exit(2)")
+    clock, echo = Clock(), io.StringIO()
+    groups = GroupProcesses(lambda name: [sys.executable, "-I", "-S", "-c", code],
+                            RestartPolicy(initial_s=0.5, max_s=8.0), clock=clock, echo=echo)
+    caplog.set_level(logging.DEBUG, logger="stack.split")
+    groups.start(["localization"])
+    for _ in range(6):
+        g = groups.groups["localization"]
+        assert g.proc.wait(30) == 2
+        assert groups.check(["localization"]) == []  # exit noticed, restart scheduled
+        clock.t += g.delays[-1]
+        assert groups.check(["localization"]) == ["localization"]
+    groups.groups["localization"].proc.wait(30)
+    assert groups.groups["localization"].delays == [0.5, 1.0, 2.0, 4.0, 8.0, 8.0]
+    warnings = [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING]
+    assert len(warnings) == 1, warnings
+    assert "exited with code 2: python -m stack.split: error: argument --init-pose" in warnings[0]
+    assert echo.getvalue().count("expected one argument") == 1  # only the first start's stderr is echoed
