@@ -75,7 +75,7 @@ class LockstepStack:
         self.planner = PlannerCore(planner, make_tracker, make_pose)
         self.controller = ControllerCore(policy, ControllerNodeConfig(frame_hz=rate_hz,
                                                                       behaviors=behaviors or BehaviorConfig()))
-        self.supervisor = SupervisorCore(gate, backend)
+        self.supervisor = SupervisorCore(gate, backend, monotonic=False)  # simulated time
         self.map = campus_map
         self.pose_every, self.fix_every_s = max(1, int(pose_every)), fix_every_s
         self.truth, self.collision, self.fix = truth, collision, fix

@@ -158,6 +158,7 @@ class Supervisor:
         self._paused = False
         self._faults: dict[str, str] = {}
         self._out = STOP
+        self._expires_at: float | None = None
         self._last_now: float | None = None
         self._counters = dict.fromkeys(_COUNTERS, 0)
         self._last_rejection = ""
@@ -292,6 +293,13 @@ class Supervisor:
         """The state returned by the last tick."""
         return self._state
 
+    @property
+    def expires_at(self) -> float | None:
+        """When the last tick's output must stop being executed: the stamp of the command it follows plus
+        `command_timeout_s` (same clock as `now`); None when that output is a stop. A robot told to
+        execute it must be given an end time no later than this (a dead supervisor extends nothing)."""
+        return self._expires_at
+
     # ------------------------------------------------------------------ tick
     def _latest(self, sources: tuple[str, ...]) -> _Command | None:
         cands = [self._commands[s] for s in sources if s in self._commands]
@@ -388,6 +396,7 @@ class Supervisor:
         d = self._decide(now)
         if d.command is None:
             return self._finish(d.status, d.kind, d.reason, d.source, STOP, 0.0)
+        self._expires_at = d.command.stamp + cfg.command_timeout_s
         target = SafeCommand(d.command.velocity * d.factor, d.command.yaw_rate * d.factor)
         return self._finish(d.status, d.kind, d.reason, d.source, self._limit_rate(target, dt), d.factor)
 
@@ -402,6 +411,8 @@ class Supervisor:
             log.log(level, "supervisor %s: %s", status.value, reason)
             self._kind = kind
         self._out = out
+        if out.is_stop:
+            self._expires_at = None
         self._state = SupervisorState(status, reason, source, dict(self._counters), factor, self._last_rejection)
         return out, self._state
 

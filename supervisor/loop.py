@@ -1,6 +1,7 @@
 """`SupervisedRobot`: one control-loop step = backend health -> supervisor tick -> robot command.
 
-The supervisor node calls `step(time.monotonic())` at the control rate (10-20 Hz) after
+The supervisor node calls `step(time.monotonic())` (the clock of the stamps, and of the backend's
+`expires_at`) at the control rate (10-20 Hz) after
 feeding the `Supervisor` its inputs; a backend fault (lease lost, e-stop, link) becomes the
 supervisor fault `robot` with the backend's reason, so the state published always says why
 the robot is stopped.
@@ -41,8 +42,15 @@ class SupervisedRobot:
             self._was_moving = False
             if status.ok:  # a zero command with an end time keeps the robot standing and the link checked
                 self.backend.send_velocity(0.0, 0.0, self.duration_s)
-        else:
-            self._was_moving = self.backend.send_velocity(cmd.velocity, cmd.yaw_rate, self.duration_s)
+        else:  # never past the followed command's stamp + the staleness limit (a stalled loop extends nothing)
+            expires = self.supervisor.expires_at
+            duration = self.duration_s if expires is None else min(self.duration_s, expires - now)
+            if duration <= 0.0:
+                self.backend.stop()
+                self._was_moving = False
+            else:
+                self._was_moving = self.backend.send_velocity(cmd.velocity, cmd.yaw_rate, duration,
+                                                              expires_at=expires)
         return cmd, state
 
     def shutdown(self) -> None:

@@ -4,9 +4,11 @@ Wraps `supervisor.Supervisor` (the gate) and a robot backend. It listens only
 to the keys of the command sources the gate is configured with
 (`cmd/controller`, `cmd/teleop`, never `cmd/*`), and drops a command whose
 `source` field differs from its key. At every tick (`rate_hz`, default 20) it
-sends the gated command to the robot with an end time `send_duration_s`
-ahead (the robot stops by itself if the supervisor dies), and publishes it on
-`cmd/safe` together with `supervisor/state`. A backend call that fails latches
+sends the gated command to the robot with an end time at most `send_duration_s`
+ahead and never later than the followed command's stamp plus the gate's
+`command_timeout_s` (`Supervisor.expires_at`): the robot stops by itself if the
+supervisor dies or stalls, within the staleness limit of the last command's
+stamp. It publishes the command on `cmd/safe` together with `supervisor/state`. A backend call that fails latches
 a `robot` fault (stop). Stamps are wall-clock on the wire; they are converted
 to this process's monotonic clock, age preserved, before the gate sees them.
 """
@@ -29,10 +31,13 @@ class SupervisorCore:
     """Gate + backend, without a bus. `backend` may be None (gate only: tests, replay)."""
 
     def __init__(self, supervisor: Any, backend: Any = None, send_duration_s: float = 0.5,
-                 drops: DropCounter | None = None) -> None:
+                 drops: DropCounter | None = None, monotonic: bool = True) -> None:
+        """`monotonic`: `tick`'s `now_mono` is `time.monotonic()` (the live node), so the backend is also
+        given the command's expiry on that clock (`expires_at`); False for a simulated clock (lockstep)."""
         if not 0.0 < send_duration_s <= 0.6:
             raise ValueError(f"send_duration_s must be in (0, 0.6] (Spot's end-time guard), got {send_duration_s!r}")
         self.gate, self.backend, self.send_duration_s = supervisor, backend, send_duration_s
+        self.monotonic = monotonic
         self.drops = drops or DropCounter("supervisor")
         self.last_out = (0.0, 0.0)
         self.moving_since: float | None = None
@@ -73,9 +78,12 @@ class SupervisorCore:
         v, w = float(out.velocity), float(out.yaw_rate)
         if self.backend is not None:
             try:
-                if v == 0.0 and w == 0.0:
+                expires = getattr(self.gate, "expires_at", None)
+                duration = self.send_duration_s if expires is None else min(self.send_duration_s, expires - now_mono)
+                if (v == 0.0 and w == 0.0) or duration <= 0.0:
                     self.backend.stop()
-                elif self.backend.send_velocity(v, w, self.send_duration_s) is False:
+                    v = w = 0.0
+                elif self._send(v, w, duration, expires) is False:
                     raise RuntimeError("the robot refused the command")
             except Exception as err:  # any backend failure is a stop
                 self.backend_errors += 1
@@ -94,6 +102,11 @@ class SupervisorCore:
         status = getattr(state.state, "value", str(state.state))
         return (m.SafeCommand(now_wall, 0, v, w),
                 m.SupervisorState(now_wall, 0, status, state.reason, state.active_source or "", v, w, counters))
+
+    def _send(self, v: float, w: float, duration: float, expires: float | None):
+        if self.monotonic and expires is not None:
+            return self.backend.send_velocity(v, w, duration, expires_at=expires)
+        return self.backend.send_velocity(v, w, duration)
 
     def _check_backend(self) -> None:
         """Latch a `robot` fault while the backend reports it cannot move (lease lost, e-stop, clock skew...)."""

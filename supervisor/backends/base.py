@@ -41,8 +41,10 @@ class RobotBackend(abc.ABC):
     """One robot: velocity out; camera frames and odometry in. A context manager (connect ... close).
 
     `send_velocity` is called at the control rate (10-20 Hz) with a short `duration_s`: the
-    robot must stop by itself when no new command arrives within it. Any failure is reported
-    through `status()` and never raised from `send_velocity` / `stop`.
+    robot must stop by itself when no new command arrives within it. `expires_at`, when given, is
+    the `time.monotonic()` at which the command stops being valid (its stamp plus the supervisor's
+    staleness limit): the robot must not execute it past that either, whatever `duration_s` says.
+    Any failure is reported through `status()` and never raised from `send_velocity` / `stop`.
     """
 
     name: str = ""
@@ -79,8 +81,10 @@ class RobotBackend(abc.ABC):
         """Bring the robot to a state where it accepts velocity commands (standing)."""
 
     @abc.abstractmethod
-    def send_velocity(self, velocity: float, yaw_rate: float, duration_s: float) -> bool:
-        """Command (m/s, rad/s) for at most `duration_s` seconds; False when the robot did not take it."""
+    def send_velocity(self, velocity: float, yaw_rate: float, duration_s: float,
+                      expires_at: float | None = None) -> bool:
+        """Command (m/s, rad/s) for at most `duration_s` seconds and never past `expires_at`
+        (`time.monotonic()`; None: no bound but `duration_s`); False when the robot did not take it."""
 
     @abc.abstractmethod
     def stop(self) -> None:

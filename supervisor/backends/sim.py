@@ -112,17 +112,25 @@ class SimBackend(RobotBackend):
             self.world.apply_command(0.0, 0.0)
             self._connected = True
 
-    def send_velocity(self, velocity: float, yaw_rate: float, duration_s: float) -> bool:
-        """Command the simulated Spot for min(duration_s, max_duration_s) of simulated time."""
+    def send_velocity(self, velocity: float, yaw_rate: float, duration_s: float,
+                      expires_at: float | None = None) -> bool:
+        """Command the simulated Spot for min(duration_s, max_duration_s) of simulated time; in real time
+        also never past `expires_at` (`time.monotonic()`)."""
         if not self._connected:
             self._set_fault("connection", "send_velocity before connect()")
             return False
         if not all(math.isfinite(float(x)) for x in (velocity, yaw_rate, duration_s)) or duration_s <= 0:
             log.warning("sim backend: refused command (%r, %r, %r)", velocity, yaw_rate, duration_s)
             return False
+        duration = min(float(duration_s), self.config.max_duration_s)
+        if expires_at is not None and self.config.realtime:
+            duration = min(duration, float(expires_at) - time.monotonic())
+            if not duration > 0.0:  # expired on the way here (NaN too): a stop
+                self.stop()
+                return True
         with self.lock:
             self._cmd = (float(velocity), float(yaw_rate))
-            self._deadline = self.time_s + min(float(duration_s), self.config.max_duration_s)
+            self._deadline = self.time_s + duration
         return True
 
     def stop(self) -> None:

@@ -3,7 +3,10 @@
 `connect()`: authenticate with BOSDYN_CLIENT_USERNAME / BOSDYN_CLIENT_PASSWORD (never logged),
 time sync, an E-Stop endpoint with keep-alive, the body lease with keep-alive, power on, stand.
 `send_velocity()` sends `synchro_velocity_command` with `end_time_secs = now + duration`
-(at most 0.6 s ahead); call it at 10-20 Hz. Expired / too-distant commands (clock skew), lease
+(at most 0.6 s ahead), and never later than the command's `expires_at` (its stamp plus the
+supervisor's staleness limit, on `time.monotonic()`, converted to local wall time here and to robot
+time by the SDK's time sync): a supervisor that dies or stalls cannot extend an old command. Call it
+at 10-20 Hz. Expired / too-distant commands (clock skew), lease
 loss, e-stop trips, motor power loss and link errors become faults in `status()`: the robot is
 then not commanded to move, and stops by itself when its last command's end time passes.
 """
@@ -194,8 +197,10 @@ class SpotBackend(RobotBackend):
             self._set_fault("lease", f"lease keep-alive failed: {type(err).__name__}: {err}")
 
     # ------------------------------------------------------------ command
-    def send_velocity(self, velocity: float, yaw_rate: float, duration_s: float) -> bool:
-        """One velocity command ending min(duration_s, max_duration_s) from now; False if not sent."""
+    def send_velocity(self, velocity: float, yaw_rate: float, duration_s: float,
+                      expires_at: float | None = None) -> bool:
+        """One velocity command ending min(duration_s, max_duration_s) from now and no later than
+        `expires_at` (`time.monotonic()`; a command already expired becomes a stop); False if not sent."""
         from bosdyn.client import exceptions as ex
         from bosdyn.client import robot_command as rc
         from bosdyn.client.lease import LeaseNotOwnedByWallet, NoSuchLease
@@ -203,7 +208,8 @@ class SpotBackend(RobotBackend):
 
         if not self._connected or self._cmd is None:
             return False
-        if not all(math.isfinite(float(x)) for x in (velocity, yaw_rate, duration_s)):
+        bounds = (duration_s,) if expires_at is None else (duration_s, expires_at)
+        if not all(math.isfinite(float(x)) for x in (velocity, yaw_rate, *bounds)):
             log.warning("spot backend: refused a non-finite command")
             return False
         with self._faults_lock:
@@ -214,9 +220,16 @@ class SpotBackend(RobotBackend):
         if duration <= 0.0:
             self.stop()
             return False
+        mono, wall = time.monotonic(), time.time()
+        if expires_at is not None:
+            duration = min(duration, float(expires_at) - mono)
+            if duration <= 0.0:
+                log.debug("spot backend: command expired %.3f s before it could be sent; stopping", -duration)
+                self.stop()
+                return True
         command = rc.RobotCommandBuilder.synchro_velocity_command(v_x=float(velocity), v_y=0.0, v_rot=float(yaw_rate))
         try:
-            self._cmd.robot_command(command, end_time_secs=time.time() + duration, timeout=self.config.rpc_timeout_s)
+            self._cmd.robot_command(command, end_time_secs=wall + duration, timeout=self.config.rpc_timeout_s)
         except (rc.ExpiredError, rc.TooDistantError, rc.NoTimeSyncError, TimeSyncError) as err:
             self._set_fault("clock", f"robot clock skew: command rejected ({type(err).__name__}); re-syncing")
             self._resync.set()
@@ -236,11 +249,10 @@ class SpotBackend(RobotBackend):
         self._clear_fault("link")
         self._clear_fault("command")
         self.sent += 1
-        now = time.monotonic()
-        if self.sent > 1 and now > self._last_end:
+        if self.sent > 1 and mono > self._last_end:
             self.gaps += 1
-            log.debug("spot backend: %.3f s without a valid command (send at 10-20 Hz)", now - self._last_end)
-        self._last_end = now + duration
+            log.debug("spot backend: %.3f s without a valid command (send at 10-20 Hz)", mono - self._last_end)
+        self._last_end = mono + duration
         return True
 
     def stop(self) -> None:

@@ -23,7 +23,7 @@ from supervisor.core import Supervisor
 
 
 class FakeRobot:
-    """A backend: integrates the commanded velocity (honouring the end time), renders noise frames."""
+    """A backend: integrates the commanded velocity (honouring the end time and `expires_at`), renders noise frames."""
 
     def __init__(self) -> None:
         self.lock = threading.Lock()
@@ -44,13 +44,14 @@ class FakeRobot:
         self.x += self.v * dt * math.cos(self.yaw)
         self.y += self.v * dt * math.sin(self.yaw)
 
-    def send_velocity(self, v: float, w: float, duration_s: float) -> None:
+    def send_velocity(self, v: float, w: float, duration_s: float, expires_at: float | None = None) -> None:
         with self.lock:
             if self.fail_next:
                 self.fail_next = False
                 raise RuntimeError("link dropped")
             self._advance()
-            self.v, self.w, self.until = v, w, time.monotonic() + duration_s
+            until = time.monotonic() + duration_s
+            self.v, self.w, self.until = v, w, until if expires_at is None else min(until, expires_at)
             self.log.append((time.monotonic(), v, w))
 
     def stop(self) -> None:

@@ -173,13 +173,14 @@ class _Recorder(RobotBackend):
 
     def __init__(self):
         super().__init__()
-        self.sent, self.stops = [], 0
+        self.sent, self.stops, self.expires = [], 0, []
 
     def connect(self):
         self._connected = True
 
-    def send_velocity(self, velocity, yaw_rate, duration_s):
+    def send_velocity(self, velocity, yaw_rate, duration_s, expires_at=None):
         self.sent.append((velocity, yaw_rate, duration_s))
+        self.expires.append(expires_at)
         return not self._faults
 
     def stop(self):
