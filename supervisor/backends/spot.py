@@ -55,6 +55,8 @@ class SpotConfig:
     """Velocity command end time = now + min(duration, this); at most 0.6 s."""
     rpc_timeout_s: float = 0.3
     estop_timeout_s: float = 5.0
+    estop_role: str = "decision-nav"
+    """The E-Stop slot the stack registers in, beside the operator's; it never replaces their configuration."""
     take_lease: bool = False
     """Take the lease even if another client holds it (otherwise fail with a clear error)."""
     camera: str = "spot"
@@ -77,6 +79,33 @@ class SpotConfig:
                 raise ValueError(f"SpotConfig.{name} must be > 0, got {v}")
         if self.camera not in ("spot", "realsense", "none"):
             raise ValueError(f"SpotConfig.camera must be spot, realsense or none, got {self.camera!r}")
+
+
+def estop_plan(config, status, name: str, role: str):
+    """How the stack joins the robot's E-Stop system without touching the operator's endpoints:
+    ("register", slot, others): register in `slot` of the active `config` (a slot with the stack's
+    `role`, the stack's own from an earlier run, or any slot nobody has registered);
+    ("configure", None, []): no endpoint is registered, a configuration with the stack's endpoint alone
+    deregisters nobody; ("share", None, others): the operator's endpoints are registered and there is
+    no slot for the stack, so it adds none (setting a configuration forgets every registration).
+    `others`: the names of the endpoints registered by other clients."""
+    registered = {e.endpoint.unique_id: e.endpoint for e in status.endpoints if e.endpoint.name}
+    others = [f"{ep.name!r}" for ep in registered.values() if ep.name != name]
+    roles = [ep.role for ep in config.endpoints]
+
+    def free(ep) -> bool:
+        mine = registered.get(ep.unique_id)
+        return roles.count(ep.role) == 1 and (mine is None or mine.name == name)
+    slots = [ep for ep in config.endpoints if free(ep)]
+    for rank in (lambda ep: ep.role == role,
+                 lambda ep: ep.unique_id in registered,  # the stack's own (a crashed run's)
+                 lambda ep: True):
+        hits = [ep for ep in slots if rank(ep)]
+        if hits:
+            return "register", hits[0], others
+    if not registered:
+        return "configure", None, []
+    return "share", None, others
 
 
 class SpotBackend(RobotBackend):
@@ -106,6 +135,8 @@ class SpotBackend(RobotBackend):
         self.gaps = 0  # accepted commands that came after the previous one had already ended (stutter)
         self._last_end = 0.0  # monotonic end of the last accepted command
         self._last_estop = ""
+        self.estop_mode = ""  # "register", "configure" or "share" (`estop_plan`), once connected
+        self.estop_others: list[str] = []  # the other clients' E-Stop endpoints registered at connect
 
     # ------------------------------------------------------------ connect
     def connect(self) -> None:
@@ -142,6 +173,9 @@ class SpotBackend(RobotBackend):
             robot.power_on(timeout_sec=20)
             step = "standing"
             self._stand()
+        except BackendError:
+            self._shutdown_keepalives()
+            raise
         except (*SdkError, OSError, RuntimeError) as err:
             self._shutdown_keepalives()
             raise BackendError(f"Spot at {cfg.hostname}: {step} failed: {type(err).__name__}: {err}") from err
@@ -161,19 +195,47 @@ class SpotBackend(RobotBackend):
         client.logger.getChild("GetAuthToken").addFilter(RedactCredentials())
 
     def _setup_estop(self) -> None:
+        """The stack's own E-Stop endpoint, beside the operator's (never replacing them): see `estop_plan`."""
         from bosdyn.client.estop import EstopClient, EstopEndpoint, EstopKeepAlive
 
+        cfg = self.config
         client = self.robot.ensure_client(EstopClient.default_service_name)
-        endpoint = EstopEndpoint(client, self.config.client_name, self.config.estop_timeout_s)
-        endpoint.force_simple_setup()
+        config, status = client.get_config(), client.get_status()
+        action, slot, others = estop_plan(config, status, cfg.client_name, cfg.estop_role)
+        self.estop_mode, self.estop_others = action, others
+        if action == "register":  # a free slot of the active config: nobody else's registration changes
+            timeout = slot.timeout.seconds + slot.timeout.nanos * 1e-9  # the slot's own, when it has one
+            endpoint = EstopEndpoint(client, cfg.client_name, timeout or cfg.estop_timeout_s, role=slot.role)
+            endpoint.register(config.unique_id)
+            log.info("E-Stop: registered %r in the slot %r of the robot's configuration%s", cfg.client_name,
+                     slot.role, f", beside {', '.join(others)}" if others else "")
+        elif action == "configure":  # nobody is registered: a configuration of the stack's own loses nothing
+            endpoint = EstopEndpoint(client, cfg.client_name, cfg.estop_timeout_s)
+            endpoint.force_simple_setup()
+            log.info("E-Stop: no endpoint was registered; configured %r as the robot's E-Stop", cfg.client_name)
+        else:  # "share": a new configuration would deregister the operator's endpoints
+            log.warning("E-Stop: %s registered and no free slot for the stack (role %r); the stack registers no "
+                        "endpoint of its own (a new E-Stop configuration would deregister theirs)",
+                        ", ".join(others), cfg.estop_role)
+            return
         self._estop_keepalive = EstopKeepAlive(endpoint)
 
     def _setup_lease(self) -> None:
-        from bosdyn.client.lease import LeaseClient, LeaseKeepAlive
+        """Acquire the body lease (take it with `take_lease`); a held lease is one clear error."""
+        from bosdyn.client.lease import LeaseClient, LeaseKeepAlive, ResourceAlreadyClaimedError
 
         client = self.robot.ensure_client(LeaseClient.default_service_name)
         if self.config.take_lease:
             client.take()
+            log.warning("Spot %s: took the body lease (--take-lease)", self.config.hostname)
+        else:
+            try:
+                client.acquire()
+            except ResourceAlreadyClaimedError as err:
+                owner = getattr(getattr(err, "response", None), "lease_owner", None)
+                who = f" ({owner.client_name})" if owner is not None and owner.client_name else ""
+                raise BackendError(f"Spot at {self.config.hostname}: the body lease is held by another client{who} "
+                                   f"(a crashed run or the tablet); pass --take-lease to take it") from None
         self._lease_keepalive = LeaseKeepAlive(
             client, must_acquire=True, return_at_exit=True, on_failure_callback=self._on_lease_failure
         )

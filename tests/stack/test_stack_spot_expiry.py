@@ -13,7 +13,33 @@ from stack.nodes.supervisor import SupervisorCore
 from supervisor.backends import spot
 from supervisor.backends.spot import SpotBackend, SpotConfig
 from supervisor.core import Supervisor
-from tests.supervisor.test_supervisor_spot_expiry import OFFSET, FakeCommandClient, FakeTime
+
+OFFSET = 1.7e9  # wall - monotonic of the fake clock
+
+
+class FakeTime:
+    """`time.monotonic()` and `time.time()` of the backend's module, moved by hand."""
+
+    def __init__(self, mono: float = 100.0) -> None:
+        self.mono = mono
+
+    def monotonic(self) -> float:
+        return self.mono
+
+    def time(self) -> float:
+        return self.mono + OFFSET
+
+
+class FakeCommandClient:
+    """Records what `RobotCommandClient.robot_command` is asked to do: ("stop" | "velocity", end time)."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, float | None]] = []
+
+    def robot_command(self, command, end_time_secs=None, timeout=None, **kw):
+        kind = "stop" if command.full_body_command.HasField("stop_request") else "velocity"
+        self.calls.append((kind, end_time_secs))
+        return "cmd-id"
 
 
 @pytest.fixture
