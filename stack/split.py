@@ -279,13 +279,13 @@ def main(argv: list[str] | None = None) -> int:
                     take_lease=a.take_lease,
                     init_pose=tuple(float(v) for v in a.init_pose.split(",")) if a.init_pose else None,
                     behaviors=BehaviorConfig.from_dict(json.loads(a.behaviors)) if a.behaviors else BehaviorConfig())
+    from supervisor.errors import SupervisorError
+
     try:
         return run_group(cfg, a.node)
-    except UserError as err:
+    except (UserError, SupervisorError) as err:  # one line: the launcher logs it as the reason
         print(f"decision-nav ({a.node}): error: {err}", file=sys.stderr)
         return 2
-
-
 
 
 if __name__ == "__main__":
