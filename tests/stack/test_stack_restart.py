@@ -151,3 +151,42 @@ def test_a_child_that_cannot_start_says_why_once(caplog):
     assert len(warnings) == 1, warnings
     assert "exited with code 2: python -m stack.split: error: argument --init-pose" in warnings[0]
     assert echo.getvalue().count("expected one argument") == 1  # only the first start's stderr is echoed
+
+
+def test_the_launcher_restarts_localization_from_the_last_pose(bus, endpoint):
+    """`_wait` with fake groups on a real bus: a localization restarted after a pose west and south of
+    the origin gets it as `--init-pose=...`, which its own parser reads back."""
+    import threading
+    import time
+
+    from stack import messages as m
+    from stack.launch import _wait
+
+    pub = bus.publisher(bus.keys.pose)
+    stop = threading.Event()
+
+    class FakeGroups:
+        argv = None
+
+        def __init__(self) -> None:
+            self.seen: list[list[str]] = []
+            self.restartable = None
+
+        def check(self, restartable):
+            self.restartable = tuple(restartable)
+            pub.put(m.PoseEstimate(time.time(), 1, *POSE))
+            argv = self.argv("localization")
+            self.seen.append(argv)
+            if any(a.startswith("--init-pose=") for a in argv):
+                stop.set()
+                return ["localization"]
+            return []
+
+    groups = FakeGroups()
+    cfg = RunConfig(name="testbot", bus=BusConfig(listen=(endpoint,)), duration_s=20.0)
+    _wait(cfg, stop, bus, groups)
+    assert stop.is_set(), "no pose reached the launcher"
+    assert groups.restartable == ("localization", "planner", "controller")
+    a = _parsed(groups.seen[-1])
+    assert tuple(float(v) for v in a.init_pose.split(",")) == pytest.approx(POSE)
+    assert _parsed(groups.argv("planner")).init_pose is None
