@@ -39,6 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--ca-cert", help="robot CA certificate (default: the SDK's Boston Dynamics CA)")
     c.add_argument("--camera", default="spot", choices=("spot", "realsense", "none"), help="camera source")
     c.add_argument("--camera-source", default="frontleft_fisheye_image", help="Spot image source name")
+    c.add_argument("--take-lease", action="store_true",
+                   help="take the body lease even if another client holds it (else a held lease is an error)")
     c.add_argument("--json", action="store_true", help="print the result as JSON")
     c.set_defaults(func=_spot_check)
     a = s.add_parser(
@@ -285,6 +287,7 @@ def _spot_check(args: argparse.Namespace) -> int:
         ca_cert=args.ca_cert,
         camera=args.camera,
         camera_source=args.camera_source,
+        take_lease=getattr(args, "take_lease", False),
     )
     backend = create_backend("spot", config=cfg)
     with backend:
