@@ -147,7 +147,7 @@ def connect_command(args: argparse.Namespace, port: int, ca_path) -> str:
     if args.map and args.map != "bundled":
         words += ["--map", os.path.abspath(args.map)]
     if args.map and args.start:
-        words += ["--start", args.start]
+        words.append(f"--start={args.start}")  # one word: a start `x,y` west of the origin begins with '-'
     env = f"BOSDYN_CLIENT_USERNAME={shlex.quote(args.username)} BOSDYN_CLIENT_PASSWORD={shlex.quote(password)}"
     return f"{env} {shlex.join(words)}"
 
