@@ -341,3 +341,21 @@ def test_config_from_dict_rejects_unknown_keys():
     assert cfg.max_velocity == 0.8 and cfg.teleop_sources == ("op1", "op2")
     with pytest.raises(SupervisorConfigError, match="max_speed"):
         SupervisorConfig.from_dict({"max_speed": 1.0})
+
+
+def test_expires_at_is_the_followed_commands_stamp_plus_the_staleness_limit():
+    sup = Supervisor()
+    assert sup.expires_at is None
+    drive(sup, 1.0, 0.0, 0.0, 1.0)
+    assert sup.expires_at == pytest.approx(1.0 + CFG.command_timeout_s)
+    ready(sup, 1.05)
+    sup.on_command("controller", 1.0, 0.0, 0.9, 1.05)  # older than the last one: rejected, nothing changes
+    out, _ = sup.tick(1.05)
+    assert not out.is_stop and sup.expires_at == pytest.approx(1.0 + CFG.command_timeout_s)
+    ready(sup, 1.0 + CFG.command_timeout_s + 0.01)
+    out, st = sup.tick(1.0 + CFG.command_timeout_s + 0.01)  # stale: a stop, and nothing to expire
+    assert out.is_stop and "stale" in st.reason and sup.expires_at is None
+    drive(sup, 0.5, 0.0, 1.4, 1.5)
+    sup.estop("test")
+    out, _ = sup.tick(1.55)
+    assert out.is_stop and sup.expires_at is None
