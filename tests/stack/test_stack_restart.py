@@ -190,3 +190,43 @@ def test_the_launcher_restarts_localization_from_the_last_pose(bus, endpoint):
     a = _parsed(groups.seen[-1])
     assert tuple(float(v) for v in a.init_pose.split(",")) == pytest.approx(POSE)
     assert _parsed(groups.argv("planner")).init_pose is None
+
+
+@pytest.mark.slow
+def test_a_killed_localization_comes_back_again_and_again(bus, endpoint, fakes):
+    """The issue's case, end to end: a real `python -m stack.split --node=localization` child on the
+    bundled map, started west and south of the origin, SIGKILLed three times; the launcher's loop
+    restarts it each time from the last published pose (`--init-pose=-92.5,...`) and it publishes
+    poses again (before the fix each restart exited 2 at once)."""
+    import threading
+
+    from stack import messages as m
+    from stack.launch import _wait
+    from stack.split import stop_groups
+
+    cfg = RunConfig(name="testbot", start="Bicycle Rack", bus=BusConfig(listen=(endpoint,)))
+    poses: list = []
+    bus.subscribe(bus.keys.pose, m.PoseEstimate, poses.append, max_age_s=None)
+    groups = GroupProcesses(lambda name: child_argv(cfg, name, endpoint), RestartPolicy(initial_s=0.2, max_s=1.0))
+    groups.start(["localization"])
+    stop = threading.Event()
+    loop = threading.Thread(target=_wait, args=(cfg, stop, bus, groups), daemon=True)
+    loop.start()
+    try:
+        for kill in range(4):
+            g = groups.groups["localization"]
+            mark = len(poses)
+            up = fakes.wait_until(lambda g=g, k=kill, n=mark: g.restarts == k and len(poses) > n + 3, 120.0)
+            assert up, (kill, g.restarts, len(poses) - mark)
+            assert poses[-1].x < -50 and poses[-1].y < -20, poses[-1]  # where it started: west and south
+            if kill < 3:
+                g.proc.kill()
+                assert fakes.wait_until(lambda g=g, k=kill: g.restarts == k + 1, 30.0)
+                argv = _parsed(g.proc.args)
+                assert float(argv.init_pose.split(",")[0]) < -50, argv.init_pose
+    finally:
+        stop.set()
+        loop.join(5.0)
+        stop_groups(groups.procs)
+    assert len(groups.groups["localization"].delays) == 3
+    assert all(0.2 <= d <= 1.0 for d in groups.groups["localization"].delays)
