@@ -8,8 +8,8 @@ sends the gated command to the robot with an end time at most `send_duration_s`
 ahead and never later than the followed command's stamp plus the gate's
 `command_timeout_s` (`Supervisor.expires_at`): the robot stops by itself if the
 supervisor dies or stalls, within the staleness limit of the last command's
-stamp. It publishes the command on `cmd/safe` together with `supervisor/state`. A backend call that fails latches
-a `robot` fault (stop). Stamps are wall-clock on the wire; they are converted
+stamp. It publishes the command on `cmd/safe` together with `supervisor/state`.
+A backend call that fails latches a `robot` fault (stop). Stamps are wall-clock on the wire; they are converted
 to this process's monotonic clock, age preserved, before the gate sees them.
 """
 
