@@ -112,7 +112,7 @@ def test_run_split_kill_the_controller_process_and_the_launcher_restarts_it(chec
             while time.monotonic() < deadline and not (states and states[-1][1] == "active"):
                 time.sleep(0.5)
             assert states and states[-1][1] == "active", states[-1:] if states else "no supervisor state"
-            pid = _child_of(proc.pid, "--node", "controller")
+            pid = _child_of(proc.pid, "--node=controller")
             t_kill = time.monotonic()
             os.kill(pid, signal.SIGKILL)
             deadline = time.monotonic() + 90
