@@ -238,3 +238,15 @@ def test_supervised_robot_rejects_long_durations():
 def test_backend_status_dict():
     st = BackendStatus(True, False, "lease: lost", ("lease: lost",))
     assert st.to_dict() == {"connected": True, "ok": False, "reason": "lease: lost", "faults": ["lease: lost"]}
+
+
+def test_sim_backend_in_real_time_honours_expires_at(fake_world):
+    import time
+
+    with SimBackend(fake_world, SimBackendConfig(realtime=True, physics_rate_hz=100)) as b:
+        assert b.send_velocity(1.0, 0.0, 0.5, expires_at=time.monotonic() + 0.05)
+        with b.lock:
+            assert 0.0 < b._deadline - b.time_s <= 0.05
+        assert b.send_velocity(1.0, 0.0, 0.5, expires_at=time.monotonic() - 0.01)  # expired: a stop
+        with b.lock:
+            assert b._cmd == (0.0, 0.0) and b._deadline == -math.inf
