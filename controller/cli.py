@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from controller.errors import ControllerError
+from stack.argtypes import MAX_TRIALS, MAX_WORKERS, count, non_negative_int, positive_float, positive_int, seed
 
 USER_ERRORS = (ControllerError,)
 
@@ -35,7 +36,7 @@ def _run_arguments(p: argparse.ArgumentParser) -> None:
         help="YAML/JSON file with sections `train` (incl. `dataset`, `limits`) and `model` (model config overrides)",
     )
     p.add_argument("--model-config", default="default", help="named model config: default or paper")
-    p.add_argument("--batch-size", type=int, help="global batch size (overrides the config file)")
+    p.add_argument("--batch-size", type=positive_int, help="global batch size (overrides the config file)")
     p.add_argument(
         "--init",
         type=Path,
@@ -55,7 +56,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "DistributedDataParallel (gloo).",
     )
     _run_arguments(t)
-    t.add_argument("--epochs", type=int, help="number of epochs (overrides the config file)")
+    t.add_argument("--epochs", type=positive_int, help="number of epochs (overrides the config file)")
     t.add_argument(
         "--set",
         action="append",
@@ -65,23 +66,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     t.add_argument("--resume", action="store_true", help="continue the run in --out exactly where it stopped")
     g = t.add_argument_group("budget and schedule (override the config file)")
-    g.add_argument("--max-updates", type=int, metavar="N", help="stop after N optimizer updates")
-    g.add_argument("--budget-minutes", type=float, metavar="M",
+    g.add_argument("--max-updates", type=positive_int, metavar="N", help="stop after N optimizer updates")
+    g.add_argument("--budget-minutes", type=positive_float, metavar="M",
                    help="stop after M minutes of training wall time (closed-loop evaluations excluded; "
                    "counted over resumes)")
-    g.add_argument("--lr", type=float, metavar="LR",
+    g.add_argument("--lr", type=positive_float, metavar="LR",
                    help="peak learning rate of the cosine rule (sets lr_rule cosine; needs --max-updates)")
-    g.add_argument("--warmup-updates", type=int, metavar="N", help="linear warmup over N updates")
+    g.add_argument("--warmup-updates", type=non_negative_int, metavar="N", help="linear warmup over N updates")
     e = t.add_argument_group("learning curve: closed-loop trials while training")
-    e.add_argument("--eval-every", type=int, metavar="N",
+    e.add_argument("--eval-every", type=non_negative_int, metavar="N",
                    help="every N updates (and at the end) drive seeded trials of --eval-tasks with the current "
                    "weights; writes curve.csv and curve.png")
     e.add_argument("--eval-tasks", default="pedestrian,blindspot,elevator,loop",
                    help="comma-separated tasks of the curve (default: the paper's four)")
-    e.add_argument("--eval-trials", type=int, default=5, help="trials per task per evaluation (default 5)")
-    e.add_argument("--eval-seed", type=int, default=20_000,
+    e.add_argument("--eval-trials", type=count(1, MAX_TRIALS), default=5, help="trials per task per evaluation (default 5)")
+    e.add_argument("--eval-seed", type=seed, default=20_000,
                    help="first trial seed (default 20000, apart from the reported trials' 10000-10019)")
-    e.add_argument("--eval-workers", type=int, default=2, help="simulator processes of an evaluation")
+    e.add_argument("--eval-workers", type=count(1, MAX_WORKERS), default=2, help="simulator processes of an evaluation")
     t.set_defaults(func=_train, evaluator_factory=None)
 
     lr = sub.add_parser(
@@ -93,9 +94,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "The suggestion is a tenth of the rate at the smoothed loss's minimum.",
     )
     _run_arguments(lr)
-    lr.add_argument("--lr-min", type=float, default=1e-6, help="first rate (default 1e-6)")
-    lr.add_argument("--lr-max", type=float, default=1e-1, help="last rate (default 1e-1)")
-    lr.add_argument("--updates", type=int, default=200, help="updates of the test (default 200)")
+    lr.add_argument("--lr-min", type=positive_float, default=1e-6, help="first rate (default 1e-6)")
+    lr.add_argument("--lr-max", type=positive_float, default=1e-1, help="last rate (default 1e-1)")
+    lr.add_argument("--updates", type=positive_int, default=200, help="updates of the test (default 200)")
     lr.add_argument(
         "--set", action="append", default=[], metavar="FIELD=VALUE",
         help="dataset config override, e.g. --set 'mode_weights={\"go-forward\": 1}' (repeatable)",
@@ -114,8 +115,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "outputs) and record which runtime is faster for Policy.load(runtime='auto')",
     )
     e.add_argument("checkpoint", type=Path, help="checkpoint directory (model.pt + config.json)")
-    e.add_argument("--steps", type=int, default=100, help="steps timed per runtime")
-    e.add_argument("--threads", type=int, default=1, help="threads for the timing")
+    e.add_argument("--steps", type=positive_int, default=100, help="steps timed per runtime")
+    e.add_argument("--threads", type=count(1, MAX_WORKERS), default=1, help="threads for the timing")
     e.set_defaults(func=_export)
     i = csub.add_parser("info", help="show a checkpoint's model, config, limits and data facts")
     i.add_argument("checkpoint", type=Path)
@@ -150,7 +151,7 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     b.add_argument("--models", nargs="+", help="only these models")
     b.add_argument("--configs", nargs="+", choices=["paper", "default"], help="only these configs")
     b.add_argument("--runtimes", nargs="+", choices=["torch", "torch-bf16", "onnx"], help="only these runtimes")
-    b.add_argument("--threads", type=int, default=1, help="torch / ONNX Runtime threads (default 1)")
+    b.add_argument("--threads", type=count(1, MAX_WORKERS), default=1, help="torch / ONNX Runtime threads (default 1)")
     b.add_argument("--no-train", action="store_true", help="skip the training measurement")
     b.add_argument("--train-only", action="store_true", help="only the training measurement (no streaming)")
     b.add_argument(
@@ -169,7 +170,7 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
         help="training set-ups to time side by side, ratios against the first (default: today's exact "
         f"{' then '.join(DEFAULT_SETUPS)}; PROCESSES > 1 is DDP)",
     )
-    b.add_argument("--train-seq-len", type=int, default=35, metavar="L",
+    b.add_argument("--train-seq-len", type=positive_int, default=35, metavar="L",
                    help="steps per training sequence (default 35, the paper's; the recipes since step 9 use 95)")
     b.add_argument("--out", type=Path, help="write the JSON (and a .md table) to this file or directory")
     b.set_defaults(func=_bench)

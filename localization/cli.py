@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 from localization.config import LocalizationError, LocalizerConfig
+from stack.argtypes import float_range, non_negative_int, positive_int, seed
 
 USER_ERRORS = (LocalizationError,)
 
@@ -29,15 +30,15 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
         ),
     )
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--routes", type=int, default=8, help="number of tours (default 8)")
+    p.add_argument("--routes", type=positive_int, default=8, help="number of tours (default 8)")
     p.add_argument(
         "--kidnaps",
-        type=int,
+        type=non_negative_int,
         default=40,
         help="number of kidnap attempts (default 40; those without a node 30 m away are skipped)",
     )
-    p.add_argument("--length", type=float, default=300.0, help="minimum tour length in metres (default 300)")
-    p.add_argument("--particles", type=int, default=None, help="particle count (default: LocalizerConfig)")
+    p.add_argument("--length", type=float_range(1.0, 100_000.0), default=300.0, help="minimum tour length in metres (default 300)")
+    p.add_argument("--particles", type=positive_int, default=None, help="particle count (default: LocalizerConfig)")
     p.add_argument(
         "--set",
         dest="overrides",
@@ -47,7 +48,7 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
         help="a LocalizerConfig field for this run, e.g. --set surprise_weight=0.03 (repeatable; "
         "docs/localization.md lists the fields)",
     )
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     p.add_argument("--out", type=Path, default=None, help="also write the JSON to this file")
     p.set_defaults(func=_bench)
 

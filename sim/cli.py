@@ -6,6 +6,7 @@ import argparse
 import json
 
 from sim.errors import SimError
+from stack.argtypes import MAX_TRIALS, MAX_WORKERS, count, non_negative_float, positive_int, seed
 
 USER_ERRORS = (SimError,)
 
@@ -29,14 +30,14 @@ def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
         "episodes into DIR (format in docs/sim.md). Episode i uses seed SEED+i.",
     )
     c.add_argument("--task", required=True, help=TASK_HELP + " (a comma-separated list mixes tasks)")
-    c.add_argument("--episodes", type=int, required=True, help="number of episodes to record")
+    c.add_argument("--episodes", type=positive_int, required=True, help="number of episodes to record")
     c.add_argument("--out", required=True, help="dataset directory (created)")
-    c.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
-    c.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    c.add_argument("--workers", type=count(1, MAX_WORKERS), default=1, help="worker processes (default 1)")
+    c.add_argument("--seed", type=seed, default=0, help="base seed (default 0)")
     c.add_argument("--scenario", help="scenario name (sim/scenarios) or YAML path (default: the task's)")
     c.add_argument(
         "--noise",
-        type=float,
+        type=non_negative_float,
         default=0.0,
         help="noise injection: perturbation bursts per second for recovery data (default 0)",
     )
@@ -88,8 +89,8 @@ def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
         "success rate and completion rate as the paper defines them.",
     )
     e.add_argument("--task", required=True, help=TASK_HELP)
-    e.add_argument("--trials", type=int, default=20, help="number of trials (default 20)")
-    e.add_argument("--seed", type=int, default=0, help="base seed (trial i uses seed+i)")
+    e.add_argument("--trials", type=count(1, MAX_TRIALS), default=20, help="number of trials (default 20)")
+    e.add_argument("--seed", type=seed, default=0, help="base seed (trial i uses seed+i)")
     e.add_argument("--scenario", help="scenario name or YAML path")
     e.add_argument("--render", action="store_true", help="also render frames (slower; same result)")
     e.add_argument("--json", action="store_true", help='print {"task", "trials", "sr", "cr"} as JSON')
@@ -101,7 +102,7 @@ def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
         description="A strip of camera frames beside a top-down view with the robot's path.",
     )
     v.add_argument("--task", required=True, help=TASK_HELP)
-    v.add_argument("--seed", type=int, default=0, help="episode seed")
+    v.add_argument("--seed", type=seed, default=0, help="episode seed")
     v.add_argument("--out", required=True, help="output image file (PNG)")
     v.add_argument("--scenario", help="scenario name or YAML path")
     v.set_defaults(func=_view)

@@ -58,8 +58,8 @@ class ExpertConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0 <= v <= 1.0):
                 raise SimError(f"expert.{name} = {v!r}: must be in [0, 1] (m beyond the collision distance)")
-        if self.noise_rate_per_s < 0:
-            raise SimError(f"expert.noise_rate_per_s = {self.noise_rate_per_s!r}: must be >= 0")
+        if not (math.isfinite(self.noise_rate_per_s) and self.noise_rate_per_s >= 0):
+            raise SimError(f"expert.noise_rate_per_s = {self.noise_rate_per_s!r}: must be a finite number >= 0")
         if not 0 < self.swerve_full_m < self.swerve_start_m:
             raise SimError(
                 f"expert.swerve_start_m = {self.swerve_start_m!r}, swerve_full_m = {self.swerve_full_m!r}: "

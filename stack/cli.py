@@ -34,9 +34,18 @@ def _layers():
     return (planner.cli, sim.cli, controller.cli, localization.cli, supervisor.cli, stack.commands, stack.demo, stack.experiments)
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (what was wrong, where to look), exit code 2.
+
+    Subparsers inherit the class (argparse creates them with the parent's type)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser of `decision-nav`."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="decision-nav",
         description=(
             "DECISION visual navigation stack for Boston Dynamics Spot: plan a route on a campus map, "

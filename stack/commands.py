@@ -9,6 +9,7 @@ import argparse
 import json
 import sys
 
+from stack.argtypes import count, float_range, port, positive_float, positive_int, seed
 from stack.bus import DEFAULT_ENDPOINT
 from stack.keys import DEFAULT_ROBOT
 
@@ -51,12 +52,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-respawn", action="store_true",
                    help="with --split: do not restart a localization, planner or controller process that died")
     p.add_argument("--hostname", help="Spot's address (--robot spot; 127.0.0.1 for the emulator)")
-    p.add_argument("--port", "--spot-port", dest="spot_port", type=int, help="Spot's secure-channel port (default 443; the emulator prints it)")
+    p.add_argument("--port", "--spot-port", dest="spot_port", type=port, help="Spot's secure-channel port (default 443; the emulator prints it)")
     p.add_argument("--ca-cert", "--spot-ca", dest="spot_ca", metavar="FILE", help="Spot's CA certificate (the emulator prints its ca.pem)")
     p.add_argument("--checkpoint", metavar="FILE", help="controller checkpoint (default the shipped one)")
     p.add_argument("--record", metavar="DIR", help="bag directory to write (default runs/run-DATE-TIME)")
-    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--duration", type=positive_float, metavar="S", help="stop after S seconds")
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--no-turn-in-place", action="store_true",
                    help="never turn in place when the route starts behind the robot (docs/stack.md, Behaviours)")
     p.add_argument("--no-recovery", action="store_true",
@@ -88,7 +89,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--png", metavar="DIR", help="render path.png and frames.png into DIR instead of playing")
     p.add_argument("--map", metavar="FILE", help="with --png: the map drawn under the path (default the bundled "
                                                  "map; 'none' for no map)")
-    p.add_argument("--speed", type=float, default=1.0, help="playback speed factor (default 1)")
+    p.add_argument("--speed", type=float_range(0.01, 1000.0), default=1.0, help="playback speed factor (default 1)")
     p.add_argument("--all", action="store_true", help="republish every message, not only camera/odom/fix")
     p.add_argument("--through", action="store_true",
                    help="offline: run the recording through fresh supervisor (and, with --checkpoint, controller) "
@@ -103,14 +104,14 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     p = bench_sub.add_parser("stack", help="frame-to-command latency through the bus and the 15 Hz loop")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file or directory)")
-    p.add_argument("--frames", type=int, default=300, help="frames to send (default 300, 20 s at 15 Hz)")
+    p.add_argument("--frames", type=positive_int, default=300, help="frames to send (default 300, 20 s at 15 Hz)")
     p.add_argument("--model", default="decision", help="controller model (default decision)")
     p.add_argument("--config", default="default", help="model config (default default)")
     p.set_defaults(func=_bench)
     p = bench_sub.add_parser("cli", help="start-up time of `decision-nav --help` and `places` (fresh processes)",
                              description=__import__("stack.bench_cli", fromlist=["x"]).__doc__,
                              formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--repeats", type=int, default=5, help="timed runs per command (default 5, after one warm-up)")
+    p.add_argument("--repeats", type=count(1, 10_000), default=5, help="timed runs per command (default 5, after one warm-up)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file, or directory: cli.json)")
     p.set_defaults(func=_bench_cli)

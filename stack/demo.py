@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from stack.argtypes import MAX_TRIALS, count, positive_float, seed
 from stack.behaviors import BehaviorConfig
 from stack.demo_scene import SceneConfig
 from stack.errors import UserError
@@ -368,9 +369,9 @@ def register(sub) -> None:
     p.add_argument("--start", default=DEFAULT_START, help=f"start place (default: {DEFAULT_START})")
     p.add_argument("--goal", default=DEFAULT_GOAL, help=f"destination place (default: {DEFAULT_GOAL})")
     p.add_argument("--checkpoint", help="controller checkpoint directory (default: the shipped one)")
-    p.add_argument("--timeout", type=float, default=300.0,
+    p.add_argument("--timeout", type=positive_float, default=300.0,
                    help="give up after this many seconds (simulated time with --fast, wall clock with --realtime)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the scene, odometry noise and fixes")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the scene, odometry noise and fixes")
     p.add_argument("--out", default="runs/demo", help="output directory (default: runs/demo)")
     p.add_argument("--map", dest="map_path", help="map file (default: the bundled campus)")
     speed = p.add_mutually_exclusive_group()
@@ -378,8 +379,8 @@ def register(sub) -> None:
                        help="(default) the node cores in lockstep with the simulator, as fast as the machine allows")
     speed.add_argument("--realtime", dest="realtime", action="store_true",
                        help="the node adapters over the zenoh bus, the simulator in wall-clock time")
-    p.add_argument("--clutter", type=int, default=1, help="clutter objects per 8 m of each long straight (default 1)")
-    p.add_argument("--pedestrians", type=int, default=1, help="walking pedestrians (default 1)")
+    p.add_argument("--clutter", type=count(0, 100), default=1, help="clutter objects per 8 m of each long straight (default 1)")
+    p.add_argument("--pedestrians", type=count(0, 100), default=1, help="walking pedestrians (default 1)")
     p.add_argument("--textures", choices=TEXTURES, default="fixed",
                    help="the world's materials: fixed (default; the simulator's own, which no training task "
                         "draws) or random (one draw from --seed of the families the training tasks draw from)")
@@ -389,7 +390,7 @@ def register(sub) -> None:
     p.add_argument("--no-recovery", action="store_true",
                    help="no recovery (back up, rotate, retry, give up) when the robot makes no progress")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
-    p.add_argument("--runs", type=int, default=1, metavar="N",
+    p.add_argument("--runs", type=count(1, MAX_TRIALS), default=1, metavar="N",
                    help="run N times, on seeds --seed .. --seed+N-1, each into OUT/seed-<seed>/, and write "
                         "OUT/sweep.jsonl and OUT/sweep.md: how often the demo reaches the goal (default 1)")
     p.set_defaults(func=handler, realtime=False)

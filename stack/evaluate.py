@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stack.argtypes import MAX_TRIALS
 from stack.errors import UserError
 
 log = logging.getLogger(__name__)
@@ -58,8 +59,8 @@ class EvalConfig:
             raise EvalError("models: give at least one model name (or `expert`)")
         if not self.tasks and self.scenario is None:
             raise EvalError("tasks: give at least one task name, or a --scenario file")
-        if not isinstance(self.trials, int) or self.trials < 1:
-            raise EvalError(f"trials = {self.trials!r}: must be an integer >= 1")
+        if not isinstance(self.trials, int) or not 1 <= self.trials <= MAX_TRIALS:
+            raise EvalError(f"trials = {self.trials!r}: must be an integer 1..{MAX_TRIALS} (run several seeds for more)")
         if not isinstance(self.workers, int) or self.workers < 1:
             raise EvalError(f"workers = {self.workers!r}: must be an integer >= 1")
         bad = [c for c in self.conditions if c not in CONDITIONS]

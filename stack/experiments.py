@@ -8,6 +8,7 @@ import subprocess
 import time
 from pathlib import Path
 
+from stack.argtypes import MAX_TRIALS, MAX_WORKERS, count, positive_int, seed
 from stack.errors import UserError
 
 log = logging.getLogger(__name__)
@@ -30,13 +31,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--models", type=_csv, required=True, help="comma-separated, e.g. decision,cnn-lstm,expert")
     p.add_argument("--tasks", type=_csv, default=(), help="comma-separated task names, e.g. pedestrian,blindspot")
-    p.add_argument("--trials", type=int, default=20, help="trials per cell (default 20; the paper used 10)")
+    p.add_argument("--trials", type=count(1, MAX_TRIALS), default=20, help="trials per cell (default 20; the paper used 10)")
     p.add_argument("--conditions", type=_csv, default=("default",),
                    help="comma-separated: default, night, unseen-textures (default: default)")
     p.add_argument("--scenario", type=Path, default=None, help="a scenario file of the simulator to run instead")
     p.add_argument("--checkpoints", type=Path, default=Path("results/checkpoints"), help="checkpoint root")
-    p.add_argument("--seed", type=int, default=10_000, help="trial i uses seed SEED+i (same for every model)")
-    p.add_argument("--workers", type=int, default=2, help="worker processes (one thread each)")
+    p.add_argument("--seed", type=seed, default=10_000, help="trial i uses seed SEED+i (same for every model)")
+    p.add_argument("--workers", type=count(1, MAX_WORKERS), default=2, help="worker processes (one thread each)")
     p.add_argument("--runtime", default="auto", choices=("auto", "torch", "onnx"), help="controller runtime")
     p.add_argument("--bench", type=Path, default=Path("results/bench/controller.json"),
                    help="controller benchmark JSON for the throughput column")
@@ -73,8 +74,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="task name (default: the --scenario's task, else elevator)")
     d.add_argument("--scenario", default=None,
                    help="scenario name (sim/scenarios, e.g. campus_elevator) or YAML path (default: the task's)")
-    d.add_argument("--episodes", type=int, required=True, help="number of episodes in --out when done")
-    d.add_argument("--seed", type=int, default=6000, help="base seed (default 6000)")
+    d.add_argument("--episodes", type=positive_int, required=True, help="number of episodes in --out when done")
+    d.add_argument("--seed", type=seed, default=6000, help="base seed (default 6000)")
     d.add_argument("--out", type=Path, required=True, help="dataset directory (created; reused to resume)")
     d.add_argument("--on-policy", action="store_true",
                    help="DAgger instead of HG-DAgger: the checkpoint drives every step and the expert labels "
