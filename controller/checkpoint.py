@@ -9,7 +9,10 @@ model name and config) and `optimizer_<i>.pt` (the optimizer's per-parameter sta
 from __future__ import annotations
 
 import json
+import math
 import os
+import pickle
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +20,7 @@ import torch
 
 from controller.base import ControllerNet
 from controller.config import CommandLimits, ModelConfig
-from controller.errors import CheckpointError
+from controller.errors import CheckpointError, ConfigError, UnknownModelError
 
 FORMAT = "decision-nav-controller"
 VERSION = 1
@@ -55,8 +58,36 @@ def save_checkpoint(
     return d
 
 
+def load_weights(path: Path, map_location: str = "cpu", *, tensors: bool = True) -> dict[Any, Any]:
+    """`torch.load(path, weights_only=True)`, any failure (a corrupt, truncated or foreign file, a
+    pickle payload that is not plain tensors) a one-line `CheckpointError` naming the file; the
+    result must be a dict (of name -> tensor when `tensors`)."""
+    if not path.is_file():
+        raise CheckpointError(f"{path}: missing")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # torch warns about pickle protocols of foreign files
+            state = torch.load(path, map_location=map_location, weights_only=True)
+    except pickle.UnpicklingError:
+        raise CheckpointError(
+            f"{path}: not a weights file (it holds objects other than tensors, or is not a torch file); "
+            "use a checkpoint written by `decision-nav train`"
+        ) from None
+    except (EOFError, RuntimeError, ValueError, OSError, TypeError, AttributeError, KeyError, IndexError) as err:
+        why = " ".join(str(err).split())[:160] or type(err).__name__
+        raise CheckpointError(f"{path}: corrupt or truncated ({why}); use a complete checkpoint") from None
+    if not isinstance(state, dict):
+        raise CheckpointError(f"{path}: expected a dict of weights, got {type(state).__name__}")
+    if tensors:
+        bad = [k for k, v in state.items() if not isinstance(k, str) or not isinstance(v, torch.Tensor)]
+        if bad:
+            raise CheckpointError(f"{path}: entries {bad[:3]} are not named tensors; not a model state_dict")
+    return state
+
+
 def read_meta(directory: str | Path) -> dict[str, Any]:
-    """The parsed `config.json` of a checkpoint directory, checked for format and version."""
+    """The parsed `config.json` of a checkpoint directory, checked for format, version and structure
+    (model name, a valid model config and limits, a data section)."""
     d = Path(directory)
     if d.is_file() and d.name == "config.json":
         d = d.parent
@@ -65,12 +96,30 @@ def read_meta(directory: str | Path) -> dict[str, Any]:
         raise CheckpointError(f"{d}: not a controller checkpoint (no config.json)")
     try:
         meta = json.loads(cfg.read_text())
-    except json.JSONDecodeError as err:
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise CheckpointError(f"{cfg}: invalid JSON ({err})") from None
+    if not isinstance(meta, dict):
+        raise CheckpointError(f"{cfg}: expected a JSON object, got {type(meta).__name__}")
     if meta.get("format") != FORMAT or meta.get("version") != VERSION:
         raise CheckpointError(
             f"{cfg}: format {meta.get('format')!r} v{meta.get('version')!r}, expected {FORMAT!r} v{VERSION}"
         )
+    if not isinstance(meta.get("model"), str):
+        raise CheckpointError(f"{cfg}: model={meta.get('model')!r}: expected a registered model name")
+    if not isinstance(meta.get("model_config"), dict):
+        raise CheckpointError(f"{cfg}: model_config={meta.get('model_config')!r}: expected an object of fields")
+    for key in ("limits", "data"):
+        if not isinstance(meta.get(key, {}), dict):
+            raise CheckpointError(f"{cfg}: {key}={meta.get(key)!r}: expected an object")
+    try:
+        ModelConfig.from_dict(meta["model_config"])
+        CommandLimits.from_dict(meta.get("limits", {}))
+    except ConfigError as err:
+        raise CheckpointError(f"{cfg}: {err}") from None
+    step_hz = meta.get("data", {}).get("step_hz", 7.5)
+    if not (isinstance(step_hz, (int, float)) and not isinstance(step_hz, bool) and math.isfinite(step_hz)
+            and step_hz > 0):
+        raise CheckpointError(f"{cfg}: data.step_hz={step_hz!r}: expected a finite rate > 0")
     return meta
 
 
@@ -82,15 +131,27 @@ def load_checkpoint(directory: str | Path, map_location: str = "cpu") -> tuple[C
     if d.is_file():
         d = d.parent
     meta = read_meta(d)
-    spec = get_spec(meta["model"])
-    model = spec.cls(ModelConfig.from_dict(meta["model_config"]))
+    try:
+        spec = get_spec(meta["model"])
+    except UnknownModelError as err:
+        raise CheckpointError(f"{d / 'config.json'}: {' '.join(str(err).split())}") from None
+    try:
+        mcfg = ModelConfig.from_dict(meta["model_config"])
+        spec.cls.check_config(mcfg)
+        model = spec.cls(mcfg)
+    except (ValueError, TypeError, RuntimeError) as err:  # ConfigError, or a config the layers cannot build
+        raise CheckpointError(f"{d / 'config.json'}: {' '.join(str(err).split())}") from None
     weights = d / "model.pt"
     if not weights.is_file():
         raise CheckpointError(f"{d}: no model.pt")
-    state = torch.load(weights, map_location=map_location, weights_only=True)
+    state = load_weights(weights, map_location)
     try:
         model.load_state_dict(state)
     except RuntimeError as err:
-        raise CheckpointError(f"{weights}: weights do not fit the config in config.json: {err}") from None
+        why = " ".join(str(err).split())[:200]
+        raise CheckpointError(f"{weights}: weights do not fit the config in config.json: {why}") from None
+    bad = [k for k, v in state.items() if v.is_floating_point() and not bool(torch.isfinite(v).all())]
+    if bad:
+        raise CheckpointError(f"{weights}: NaN or inf in {len(bad)} tensor(s), e.g. {bad[0]}; not a usable checkpoint")
     model.eval()
     return model, meta

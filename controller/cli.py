@@ -330,9 +330,16 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from controller.checkpoint import read_meta
+    """Print config.json after checking the whole checkpoint: config, weights, ONNX graphs if exported."""
+    from controller.checkpoint import load_checkpoint
 
-    print(json.dumps(read_meta(args.checkpoint), indent=2))
+    _, meta = load_checkpoint(args.checkpoint)  # a garbage model.pt or an impossible config fails here
+    d = args.checkpoint.parent if args.checkpoint.is_file() else args.checkpoint
+    if (d / "onnx" / "graphs.json").is_file():
+        from controller.export import OnnxRunner
+
+        OnnxRunner(d / "onnx")
+    print(json.dumps(meta, indent=2))
     return 0
 
 

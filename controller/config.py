@@ -7,6 +7,8 @@ field and the value. Configs are saved as JSON (`to_dict` / `from_dict`), never 
 from __future__ import annotations
 
 import dataclasses
+import math
+import numbers
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,6 +21,35 @@ BACKBONES = ("decision", "resnet50")
 def _check(cond: bool, name: str, value: Any, what: str) -> None:
     if not cond:
         raise ConfigError(f"{name}={value!r}: {what}")
+
+
+def check_field_types(obj: Any) -> None:
+    """Check the scalar fields of a config dataclass against their annotations (`int`, `float`, `bool`,
+    `str`, each optionally `| None`): an int field takes no float or bool, a float field only a finite
+    number, so that a YAML `.inf`, `2.5` epochs or `"abc"` fail with the field's name before any
+    comparison in `__post_init__` raises a TypeError or lets them through."""
+    for f in dataclasses.fields(obj):
+        ann = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
+        parts = [p.strip() for p in ann.split("|")]
+        optional = "None" in parts
+        base = [p for p in parts if p != "None"]
+        if len(base) != 1 or base[0] not in ("int", "float", "bool", "str"):
+            continue
+        v = getattr(obj, f.name)
+        if v is None and optional:
+            continue
+        kind = base[0]
+        none = " or null" if optional else ""
+        if kind == "int":
+            ok = isinstance(v, numbers.Integral) and not isinstance(v, bool)
+            _check(ok, f.name, v, f"expected an integer{none}")
+        elif kind == "float":
+            ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+            _check(ok, f.name, v, f"expected a finite number{none}")
+        elif kind == "bool":
+            _check(isinstance(v, bool), f.name, v, f"expected true or false{none}")
+        else:
+            _check(isinstance(v, str), f.name, v, f"expected a string{none}")
 
 
 @dataclass(frozen=True)
@@ -55,6 +86,7 @@ class ModelConfig:
     aux_outputs: int = 0
 
     def __post_init__(self) -> None:
+        check_field_types(self)
         _check(self.backbone in BACKBONES, "backbone", self.backbone, f"expected one of {BACKBONES}")
         _check(
             isinstance(self.image_size, int) and self.image_size >= 16,
@@ -64,6 +96,8 @@ class ModelConfig:
         )
         _check(0 < self.width <= 4, "width", self.width, "expected 0 < width <= 4")
         _check(isinstance(self.views, int) and 1 <= self.views <= 8, "views", self.views, "expected 1..8")
+        _check(isinstance(self.memory_layers, (list, tuple)), "memory_layers", self.memory_layers,
+               "expected a list of distinct values of 1, 2, 3")
         object.__setattr__(self, "memory_layers", tuple(self.memory_layers))
         _check(
             all(m in (1, 2, 3) for m in self.memory_layers) and len(set(self.memory_layers)) == len(self.memory_layers),
@@ -107,6 +141,7 @@ class ModelConfig:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> ModelConfig:
         """Inverse of `to_dict`; unknown keys are an error naming them."""
+        _check(isinstance(d, dict), "model_config", d, "expected a mapping of field: value")
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(d) - names)
         if unknown:
@@ -138,6 +173,7 @@ class CommandLimits:
     yaw_rate_scale: float = 1.0
 
     def __post_init__(self) -> None:
+        check_field_types(self)
         _check(
             self.velocity_min < self.velocity_max,
             "velocity_min",
@@ -159,7 +195,12 @@ class CommandLimits:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> CommandLimits:
-        """Inverse of `to_dict`."""
+        """Inverse of `to_dict`; unknown keys are an error naming them."""
+        _check(isinstance(d, dict), "limits", d, "expected a mapping of field: value")
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ConfigError(f"unknown limits field(s) {unknown}; valid fields: {sorted(names)}")
         return cls(**d)
 
 

@@ -1,8 +1,9 @@
 """The sequence dataset over recorded episodes (the simulator's format, docs/sim.md).
 
-Frames are read once, resized to the model input and cached beside each episode as uint8; the
-caches are memory-mapped (`EpisodeFrames`), so DDP processes on one machine share one copy in
-the page cache instead of holding one each. Sequences
+Frames are read once, resized to the model input and cached as uint8 in a cache folder apart from
+the dataset (`frame_cache_dir`: $DECISION_NAV_CACHE/frames, else ~/.cache/decision-nav/frames; a
+dataset folder is never written to); the caches are memory-mapped (`EpisodeFrames`), so DDP
+processes on one machine share one copy in the page cache instead of holding one each. Sequences
 take every `stride`-th frame (every phase of the stride gives its own sequences), are split
 at mode changes and cut into windows of `seq_len` frames (times `elevator_factor` for
 take-elevator); runs shorter than a window become one shorter, padded sequence when they
@@ -13,7 +14,9 @@ inside a mode, `task_weights` weighs the sequences of a task (the episode's mani
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import hashlib
 import json
 import logging
 import math
@@ -25,7 +28,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from controller.config import ModelConfig, _check
+from controller.config import ModelConfig, _check, check_field_types
 from controller.errors import DatasetError
 from controller.preprocess import resize_uint8
 from stack.modes import Mode
@@ -68,6 +71,7 @@ class DatasetConfig:
     sequences_per_epoch: int | None = None
 
     def __post_init__(self) -> None:
+        check_field_types(self)
         for name in ("stride", "seq_len", "k1", "k2", "elevator_factor", "min_seq_len"):
             v = getattr(self, name)
             _check(isinstance(v, int) and v >= 1, name, v, "expected an int >= 1")
@@ -76,9 +80,11 @@ class DatasetConfig:
                "elevator_seq_len", self.elevator_seq_len, "expected None or an int >= 1")
         _check(self.min_seq_len <= self.seq_len, "min_seq_len", self.min_seq_len, f"must be <= seq_len={self.seq_len}")
         labels = {m.label for m in Mode}
+        _check(isinstance(self.mode_weights, dict), "mode_weights", self.mode_weights, "expected {mode: weight}")
         for k, v in self.mode_weights.items():
             _check(k in labels, "mode_weights", k, f"unknown mode; valid: {sorted(labels)}")
-            _check(v >= 0, f"mode_weights[{k}]", v, "expected >= 0")
+            _check(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0,
+                   f"mode_weights[{k}]", v, "expected a finite number >= 0")
         _check(sum(self.mode_weights.values()) > 0, "mode_weights", self.mode_weights, "all weights are 0")
         _check(isinstance(self.task_weights, dict), "task_weights", self.task_weights, "expected {task: weight}")
         for k, v in self.task_weights.items():
@@ -256,8 +262,9 @@ def read_meta(root: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
         raise DatasetError(f"{root}: no dataset.json (not a recorded dataset; see docs/sim.md)")
     try:
         meta = json.loads(meta_path.read_text())
-    except json.JSONDecodeError as err:
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise DatasetError(f"{meta_path}: invalid JSON ({err})") from None
+    _check_dataset_json(meta_path, meta)
     entries = []
     man = root / "manifest.jsonl"
     lines = man.read_text().splitlines() if man.is_file() else []
@@ -270,9 +277,28 @@ def read_meta(root: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
             if i == len(lines) - 1:
                 continue  # a partial line being written
             raise DatasetError(f"{man}: line {i + 1} is not JSON") from None
+        e = entries[-1]
+        if not isinstance(e, dict) or not isinstance(e.get("file"), str) or not e["file"]:
+            raise DatasetError(f"{man}: line {i + 1}: expected an object with a `file` (the episode's path)")
     if not entries:
         raise DatasetError(f"{root}: the dataset is empty (no complete episode in manifest.jsonl)")
     return meta, entries
+
+
+def _check_dataset_json(path: Path, meta: Any) -> None:
+    """dataset.json's structure: an object whose `fps` (when given) is a finite rate > 0 and whose
+    `image_size` (when given) is [height, width] in pixels >= 1."""
+    if not isinstance(meta, dict):
+        raise DatasetError(f"{path}: expected a JSON object, got {type(meta).__name__}")
+    fps = meta.get("fps", 15.0)
+    if not (isinstance(fps, (int, float)) and not isinstance(fps, bool) and math.isfinite(fps) and fps > 0):
+        raise DatasetError(f"{path}: fps={fps!r}: expected a finite frame rate > 0 (the recorder's, e.g. 15)")
+    size = meta.get("image_size")
+    if size is not None and not (
+        isinstance(size, list) and len(size) == 2 and all(isinstance(v, int) and not isinstance(v, bool) and v >= 1
+                                                         for v in size)
+    ):
+        raise DatasetError(f"{path}: image_size={size!r}: expected [height, width] in pixels")
 
 
 def window_starts(n: int, length: int) -> list[int]:
@@ -446,15 +472,34 @@ def _read_episode(
             actions.astype(np.float32), str(entry.get("task", "")))
 
 
+CACHE_ENV = "DECISION_NAV_CACHE"
+"""The environment variable naming the cache folder (default ~/.cache/decision-nav, or under $XDG_CACHE_HOME)."""
+
+
+def frame_cache_dir() -> Path:
+    """Where resized frames are cached: $DECISION_NAV_CACHE/frames, else $XDG_CACHE_HOME (or
+    ~/.cache)/decision-nav/frames. Never inside a dataset: training leaves its input unchanged."""
+    root = os.environ.get(CACHE_ENV)
+    if not root:
+        root = str(Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "decision-nav")
+    return Path(root) / "frames"
+
+
+def frame_cache_path(episode: Path, size: int) -> Path:
+    """The cache file of an episode's frames at `size`: `<hash of its absolute path>-<name>.s<size>.npy`."""
+    key = hashlib.sha256(str(episode.resolve()).encode()).hexdigest()[:16]
+    return frame_cache_dir() / f"{key}-{episode.stem}.s{size}.npy"
+
+
 def _resized(path: Path, n: int, size: int) -> np.ndarray:
-    """The n frames of episode `path` resized to the model input, cached beside it as `<name>.s<size>.npy`.
+    """The n frames of episode `path` resized to the model input, cached in `frame_cache_dir()`.
 
     Decompressing and resizing dominate loading; the cache makes every later training run on the
     same data start in seconds (the episode's frames are not decoded when it is valid). It is
     written atomically, rebuilt when older than the episode or of the wrong shape, and skipped where
-    the dataset is read-only. The cache is returned memory-mapped.
+    the cache folder cannot be written. The cache is returned memory-mapped.
     """
-    cache = path.with_name(f"{path.stem}.s{size}.npy")
+    cache = frame_cache_path(path, size)
     if cache.is_file() and cache.stat().st_mtime >= path.stat().st_mtime:
         try:
             cached = np.load(cache, mmap_mode="r")
@@ -464,9 +509,10 @@ def _resized(path: Path, n: int, size: int) -> np.ndarray:
             pass
     with np.load(path) as z:
         out = resize_uint8(z["frames"], size)
+    # one temporary file per process: DDP ranks reading a new dataset write the same caches
+    tmp = cache.with_name(f"{cache.name}.{os.getpid()}.tmp")
     try:
-        # one temporary file per process: DDP ranks reading a new dataset write the same caches
-        tmp = cache.with_name(f"{cache.name}.{os.getpid()}.tmp")
+        cache.parent.mkdir(parents=True, exist_ok=True)
         with open(tmp, "wb") as f:
             np.save(f, out)
         os.replace(tmp, cache)
@@ -476,6 +522,8 @@ def _resized(path: Path, n: int, size: int) -> np.ndarray:
             return mapped
     except (OSError, ValueError, EOFError) as err:
         log.debug("no frame cache for %s: %s", path, err)
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
     return out
 
 

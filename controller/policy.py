@@ -26,7 +26,7 @@ import numpy as np
 import torch
 
 from controller.config import CommandLimits, cpu_has_amx
-from controller.errors import ConfigError, PolicyInputError
+from controller.errors import CheckpointError, ConfigError, PolicyInputError
 from controller.preprocess import normalize, resize_uint8, to_unit
 from stack.modes import Mode
 
@@ -138,7 +138,12 @@ class Policy:
             runtime = "torch"
             rec = onnx_dir / "runtime.json"
             if mc_samples == 0 and rec.is_file():
-                runtime = json.loads(rec.read_text()).get("fastest", "torch")
+                try:
+                    runtime = json.loads(rec.read_text()).get("fastest", "torch")
+                except (json.JSONDecodeError, UnicodeDecodeError, AttributeError):
+                    raise CheckpointError(f"{rec}: not a runtime record; re-run `decision-nav controller export {d}`") from None
+                if runtime not in ("torch", "onnx"):
+                    raise CheckpointError(f"{rec}: fastest={runtime!r}: expected torch or onnx; re-run the export")
             elif mc_samples == 0:
                 log.info(
                     "%s has no ONNX export; using torch (run `decision-nav controller export %s` to let "

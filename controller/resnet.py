@@ -78,7 +78,9 @@ class ResNet50(nn.Module):
 
 def load_torchvision_weights(backbone: ResNet50, path: str | Path) -> None:
     """Load a torchvision `resnet50` state_dict file (its `fc.*` entries are ignored)."""
-    state = torch.load(path, map_location="cpu", weights_only=True)
+    from controller.checkpoint import load_weights
+
+    state = load_weights(Path(path))
     state = {k: v for k, v in state.items() if not k.startswith("fc.")}
     missing, unexpected = backbone.load_state_dict(state, strict=False)
     if missing or unexpected:

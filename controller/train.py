@@ -34,7 +34,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from controller.checkpoint import load_checkpoint, save_checkpoint
+from controller.checkpoint import load_checkpoint, load_weights, save_checkpoint
 from controller.config import ModelConfig, cpu_facts
 from controller.curve import append_curve, plot_curve, plot_losses, read_curve, truncate_curve
 from controller.dataset import FrameStore, load_split
@@ -152,19 +152,25 @@ def _recover_last(out: Path) -> None:
 
 def _load_last(last: Path, model: nn.Module, opt: torch.optim.Optimizer, model_name: str,
                mcfg: ModelConfig) -> Progress:
-    st = torch.load(last / "train_state.pt", map_location="cpu", weights_only=True)
+    st = load_weights(last / "train_state.pt", tensors=False)
+    if not all(k in st for k in ("model_name", "model_config", "optimizer_shards", "param_groups")):
+        raise CheckpointError(f"{last / 'train_state.pt'}: not a resume point of `decision-nav train`; start a new run")
     if st["model_name"] != model_name or st["model_config"] != json.dumps(mcfg.to_dict(), sort_keys=True):
         raise CheckpointError(
             f"{last}: was trained as {st['model_name']} with another config; resume with the same --model and --config"
         )
     if "progress" not in st:
         raise CheckpointError(f"{last}: a resume point of an older format; start a new run (--init {last})")
-    model.load_state_dict(torch.load(last / "model.pt", map_location="cpu", weights_only=True))
-    state: dict[int, Any] = {}
-    for i in range(int(st["optimizer_shards"])):
-        state.update(torch.load(last / f"optimizer_{i}.pt", map_location="cpu", weights_only=True))
-    opt.load_state_dict({"state": state, "param_groups": st["param_groups"]})
-    return Progress(**st["progress"])
+    try:
+        model.load_state_dict(load_weights(last / "model.pt"))
+        state: dict[int, Any] = {}
+        for i in range(int(st["optimizer_shards"])):
+            state.update(load_weights(last / f"optimizer_{i}.pt", tensors=False))
+        opt.load_state_dict({"state": state, "param_groups": st["param_groups"]})
+        return Progress(**st["progress"])
+    except (RuntimeError, ValueError, TypeError, KeyError) as err:
+        why = " ".join(str(err).split())[:200]
+        raise CheckpointError(f"{last}: the resume point does not fit this run ({why}); start a new run") from None
 
 
 class _Stop:

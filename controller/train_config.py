@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from controller.config import CommandLimits, _check, cpu_has_amx
+from controller.config import CommandLimits, _check, check_field_types, cpu_has_amx
 from controller.dataset import DatasetConfig
 from controller.errors import ConfigError
 from controller.partial import mode_indices
@@ -91,6 +91,12 @@ class TrainConfig:
     limits: CommandLimits = field(default_factory=CommandLimits)
 
     def __post_init__(self) -> None:
+        check_field_types(self)
+        _check(isinstance(self.dataset, DatasetConfig), "dataset", self.dataset, "expected a DatasetConfig")
+        _check(isinstance(self.limits, CommandLimits), "limits", self.limits, "expected a CommandLimits")
+        _check(isinstance(self.lr_milestones, (list, tuple))
+               and all(isinstance(m, (int, float)) and not isinstance(m, bool) for m in self.lr_milestones),
+               "lr_milestones", self.lr_milestones, "expected a list of fractions of the epochs in (0, 1)")
         _check(self.epochs >= 1, "epochs", self.epochs, "expected >= 1")
         _check(self.batch_size >= 1, "batch_size", self.batch_size, "expected >= 1")
         _check(self.base_lr > 0, "base_lr", self.base_lr, "expected > 0")
@@ -202,10 +208,12 @@ class TrainConfig:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
         """From a dict with optional `dataset` and `limits` sections; unknown keys are an error."""
+        _check(isinstance(d, dict), "train", d, "expected a mapping of field: value")
         d = dict(d)
         ds = d.pop("dataset", {}) or {}
         lim = d.pop("limits", {}) or {}
         for c, sub in ((cls, d), (DatasetConfig, ds), (CommandLimits, lim)):
+            _check(isinstance(sub, dict), c.__name__, sub, "expected a mapping of field: value")
             names = {f.name for f in dataclasses.fields(c)} - {"dataset", "limits"}
             bad = sorted(set(sub) - names)
             if bad:
@@ -220,8 +228,19 @@ def load_config_file(path: str | Path) -> tuple[TrainConfig, dict[str, Any]]:
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"config file {p} does not exist")
-    d = yaml.safe_load(p.read_text()) or {}
+    try:
+        d = yaml.safe_load(p.read_text()) or {}
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
+        raise ConfigError(f"{p}: not valid YAML or JSON ({' '.join(str(err).split())})") from None
+    if not isinstance(d, dict):
+        raise ConfigError(f"{p}: expected a mapping with sections `train` and `model`, got {type(d).__name__}")
     bad = sorted(set(d) - {"train", "model"})
     if bad:
         raise ConfigError(f"{p}: unknown section(s) {bad}; valid: ['model', 'train']")
-    return TrainConfig.from_dict(d.get("train", {}) or {}), dict(d.get("model", {}) or {})
+    model = d.get("model", {}) or {}
+    if not isinstance(model, dict):
+        raise ConfigError(f"{p}: section `model` must map model config fields to values, got {model!r}")
+    try:
+        return TrainConfig.from_dict(d.get("train", {}) or {}), dict(model)
+    except ConfigError as err:
+        raise ConfigError(f"{p}: {err}") from None

@@ -15,6 +15,17 @@ REAL_MAPS = ("West-Oakland.osm.bz2", "MC_Rockville_campus.osm", "Berlin_Hbf_indo
 _CACHE: dict = {}
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _frame_cache(tmp_path_factory):
+    """Training's frame caches in a folder of this session, not the user's ~/.cache (subprocesses inherit it)."""
+    if os.environ.get("DECISION_NAV_CACHE"):
+        yield
+        return
+    os.environ["DECISION_NAV_CACHE"] = str(tmp_path_factory.mktemp("frame-cache"))
+    yield
+    os.environ.pop("DECISION_NAV_CACHE", None)
+
+
 @pytest.fixture(scope="session")
 def campus():
     from maps import load_map

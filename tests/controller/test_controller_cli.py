@@ -85,7 +85,9 @@ def test_train_under_torchrun_with_two_processes(make_dataset, tmp_path):
     cfg.write_text(CONFIG)
     out = tmp_path / "out"
     torchrun = Path(sys.executable).with_name("torchrun")
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    cache = tmp_path / "cache"
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "DECISION_NAV_CACHE": str(cache)}
+    before = sorted(p.relative_to(data) for p in data.rglob("*"))
     proc = subprocess.run(
         [
             str(torchrun),
@@ -120,8 +122,9 @@ def test_train_under_torchrun_with_two_processes(make_dataset, tmp_path):
     # rank 0 wrote the resize caches before the other rank mapped them: each written once (two ranks
     # writing side by side kept a copy each), one per episode, no leftovers
     assert proc.stderr.count("wrote frame cache") == 4
-    assert len(list(data.rglob("*.s32.npy"))) == 4
-    assert not list(data.rglob("*.tmp"))
+    assert len(list(cache.rglob("*.s32.npy"))) == 4
+    assert not list(cache.rglob("*.tmp"))
+    assert sorted(p.relative_to(data) for p in data.rglob("*")) == before  # nothing written into the dataset
 
 
 def test_models_and_export_commands(tmp_path, capsys):
