@@ -90,7 +90,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except user_errors as err:
-        print(f"decision-nav: error: {err}", file=sys.stderr)
+        message = " ".join(line.strip() for line in str(err).splitlines() if line.strip())  # one line
+        print(f"decision-nav: error: {message}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("decision-nav: interrupted", file=sys.stderr)

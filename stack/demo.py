@@ -40,6 +40,7 @@ from stack.argtypes import MAX_TRIALS, count, positive_float, seed
 from stack.behaviors import BehaviorConfig
 from stack.demo_scene import SceneConfig
 from stack.errors import UserError
+from stack.outputs import check_output_dir, removed_on_failure
 from stack.robots import StairFreePlanner
 
 log = logging.getLogger(__name__)
@@ -240,10 +241,10 @@ def run_demo(cfg: DemoConfig, policy: Any = None, stop: threading.Event | None =
     from stack.record import Recorder
 
     out = Path(cfg.out)
+    stop = stop or threading.Event()
+    su = setup(cfg, policy)  # places, map, checkpoint: checked before anything is written
     out.mkdir(parents=True, exist_ok=True)
     _clear_out(out)
-    stop = stop or threading.Event()
-    su = setup(cfg, policy)
     trace = Trace()
     wall0 = time.monotonic()
     with Bus.open(BusConfig(), "spot", "demo") as bus:
@@ -411,15 +412,17 @@ def handler(args) -> int:
                                                              recovery=not getattr(args, "no_recovery", False)))
     if args.runs < 1:
         raise DemoError(f"--runs must be >= 1, got {args.runs}")
+    out = check_output_dir(args.out)
     if args.runs > 1:
         from stack.demo_sweep import format_sweep, run_sweep
 
-        with _sigint_event() as stop:
+        sweep = out / "sweep.jsonl"
+        with _sigint_event() as stop, removed_on_failure(out, keep=lambda: sweep.is_file() and sweep.stat().st_size > 0):
             done = run_sweep(cfg, args.runs, stop=stop)
         rows = [{"seed": s, **r.to_dict()} for s, r in done]
         print(json.dumps(rows, indent=1) if args.json else format_sweep(cfg, done))
         return 0 if done and all(r.reached for _, r in done) else 1
-    with _sigint_event() as stop:
+    with _sigint_event() as stop, removed_on_failure(out):
         result = run_demo(cfg, stop=stop)
     print(json.dumps(result.to_dict(), indent=1) if args.json else format_summary(result))
     return 0 if result.reached else 1

@@ -68,6 +68,10 @@ class EvalConfig:
             raise EvalError(f"conditions: unknown {bad}; valid: {', '.join(CONDITIONS)}")
         if self.scenario is not None and not Path(self.scenario).is_file():
             raise EvalError(f"scenario = {str(self.scenario)!r}: no such file")
+        if self.scenario is not None:
+            from sim.env import load_scenario
+
+            load_scenario(None, Path(self.scenario))  # the simulator's validator: unknown keys, bad values
 
 
 @dataclass
@@ -254,6 +258,9 @@ def evaluate(cfg: EvalConfig, progress: Callable[[Iterable], Iterable] | None = 
                 raise EvalError(f"models: unknown {model!r}; valid: {EXPERT}, {', '.join(MODELS)}")
             if not checkpoint_path(cfg.checkpoints, model).exists():
                 raise EvalError(f"no checkpoint for model {model!r} at {checkpoint_path(cfg.checkpoints, model)}")
+            from controller.checkpoint import read_meta
+
+            read_meta(checkpoint_path(cfg.checkpoints, model))  # a broken config.json fails here, not in a worker
     jobs = jobs_for(cfg)
     wrap = progress or (lambda it: it)
     if cfg.workers == 1:

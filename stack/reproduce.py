@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +21,9 @@ from typing import Any
 
 import yaml
 
+from stack.argtypes import MAX_COUNT, MAX_TRIALS, MAX_WORKERS
 from stack.errors import UserError
+from stack.outputs import check_output_dir, removed_on_failure
 
 log = logging.getLogger(__name__)
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs" / "reproduce"
@@ -43,12 +46,120 @@ class CollectItem:
     scenario: str | None = None
 
     def __post_init__(self) -> None:
-        if not self.name or "/" in self.name:
+        if not isinstance(self.name, str) or not self.name or "/" in self.name or self.name.startswith("."):
             raise ReproduceError(f"collect item name = {self.name!r}: must be a non-empty name without '/'")
-        if self.episodes < 1:
-            raise ReproduceError(f"collect item {self.name}: episodes = {self.episodes}, must be >= 1")
-        if self.noise_rate < 0:
-            raise ReproduceError(f"collect item {self.name}: noise_rate = {self.noise_rate}, must be >= 0")
+        if not _is_int(self.episodes) or not 1 <= self.episodes <= MAX_COUNT:
+            raise ReproduceError(f"collect item {self.name}: episodes = {self.episodes!r}, must be an integer 1..{MAX_COUNT}")
+        if not _is_int(self.seed) or self.seed < 0:
+            raise ReproduceError(f"collect item {self.name}: seed = {self.seed!r}, must be an integer >= 0")
+        if not _is_number(self.noise_rate) or self.noise_rate < 0:
+            raise ReproduceError(f"collect item {self.name}: noise_rate = {self.noise_rate!r}, must be a finite number >= 0")
+        if not isinstance(self.task, str) or (self.scenario is not None and not isinstance(self.scenario, str)):
+            raise ReproduceError(f"collect item {self.name}: task = {self.task!r} / scenario = {self.scenario!r}: expected names")
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+SECTION_KEYS = {
+    "collect": {"workers", "items"},
+    "dagger": {"task", "episodes", "seed", "warmup_epochs"},
+    "train": {"models", "config", "epochs", "overrides", "per_model", "hparam_check"},
+    "eval": {"trials", "seed", "workers", "table1", "table2", "heldout"},
+}
+"""The keys each recipe section may hold (configs/reproduce/small.yaml documents them)."""
+
+
+def _section(raw: dict, name: str, path: Path) -> dict:
+    sec = raw.get(name) or {}
+    if not isinstance(sec, dict):
+        raise ReproduceError(f"recipe {path}: section {name} must be a mapping, got {sec!r}")
+    unknown = sorted(set(sec) - SECTION_KEYS[name])
+    if unknown:
+        raise ReproduceError(f"recipe {path}: {name}: unknown keys {unknown}; valid: {sorted(SECTION_KEYS[name])}")
+    return sec
+
+
+def _int_in(sec: dict, key: str, default: int, lo: int, hi: int, where: str) -> int:
+    v = sec.get(key, default)
+    if not _is_int(v) or not lo <= v <= hi:
+        raise ReproduceError(f"recipe {where}.{key} = {v!r}: expected an integer {lo}..{hi}")
+    return v
+
+
+def _check_models(models: Any, where: str, allow_expert: bool) -> None:
+    from controller.registry import MODELS
+
+    valid = set(MODELS) | ({"expert"} if allow_expert else set())
+    if not isinstance(models, list) or not models or not all(isinstance(m, str) for m in models):
+        raise ReproduceError(f"recipe {where} = {models!r}: expected a non-empty list of model names")
+    bad = [m for m in models if m not in valid]
+    if bad:
+        raise ReproduceError(f"recipe {where}: unknown models {bad}; valid: {', '.join(sorted(valid))}")
+
+
+def _check_recipe(raw: dict, path: Path) -> None:
+    """Every section's keys and values, before anything runs: model and task names, counts, the
+    TrainConfig of every model (unknown fields, bad values), the eval tables."""
+    from sim.tasks import task_names
+    from stack.evaluate import CONDITIONS
+
+    tasks = set(task_names())
+    col = _section(raw, "collect", path)
+    _int_in(col, "workers", 1, 1, MAX_WORKERS, "collect")
+    if not isinstance(col.get("items", []), list) or not all(isinstance(it, dict) for it in col.get("items", [])):
+        raise ReproduceError(f"recipe {path}: collect.items must be a list of mappings")
+    for it in col.get("items", []):
+        if it.get("task") not in tasks:
+            raise ReproduceError(f"recipe {path}: collect item {it.get('name')!r}: unknown task {it.get('task')!r}; "
+                                 f"valid: {', '.join(sorted(tasks))}")
+    dag = _section(raw, "dagger", path)
+    if dag:
+        if dag.get("task", "elevator") not in tasks:
+            raise ReproduceError(f"recipe {path}: dagger.task = {dag.get('task')!r}: unknown; valid: {', '.join(sorted(tasks))}")
+        _int_in(dag, "episodes", 20, 1, MAX_COUNT, "dagger")
+        _int_in(dag, "seed", 6000, 0, 2**32 - 1, "dagger")
+        _int_in(dag, "warmup_epochs", 4, 1, 10_000, "dagger")
+    train = _section(raw, "train", path)
+    _check_models(train.get("models"), "train.models", allow_expert=False)
+    if train.get("config", "default") not in ("default", "paper"):
+        raise ReproduceError(f"recipe {path}: train.config = {train.get('config')!r}: expected default or paper")
+    _int_in(train, "epochs", 12, 1, 100_000, "train")
+    for key in ("overrides", "per_model", "hparam_check"):
+        if not isinstance(train.get(key) or {}, dict):
+            raise ReproduceError(f"recipe {path}: train.{key} must be a mapping")
+    extra = sorted(set(train.get("per_model") or {}) - set(train["models"]))
+    if extra:
+        raise ReproduceError(f"recipe {path}: train.per_model names {extra}, which train.models does not list")
+    check = train.get("hparam_check") or {}
+    unknown = sorted(set(check) - {"epochs", "sequences_per_epoch", "base_lr_scales"})
+    if unknown:
+        raise ReproduceError(f"recipe {path}: train.hparam_check: unknown keys {unknown}")
+    scales = check.get("base_lr_scales") or []
+    if not isinstance(scales, list) or not all(_is_number(x) and x > 0 for x in scales):
+        raise ReproduceError(f"recipe {path}: train.hparam_check.base_lr_scales = {scales!r}: expected positive numbers")
+    ev = _section(raw, "eval", path)
+    _int_in(ev, "trials", 20, 1, MAX_TRIALS, "eval")
+    _int_in(ev, "seed", 10_000, 0, 2**32 - 1, "eval")
+    _int_in(ev, "workers", 2, 1, MAX_WORKERS, "eval")
+    for part in ("table1", "table2", "heldout"):
+        spec = ev.get(part)
+        if spec is None:
+            continue
+        if not isinstance(spec, dict) or set(spec) - {"tasks", "models", "conditions"}:
+            raise ReproduceError(f"recipe {path}: eval.{part} must be a mapping of tasks, models, conditions")
+        _check_models(spec.get("models"), f"eval.{part}.models", allow_expert=True)
+        bad = [t for t in spec.get("tasks") or [None] if t not in tasks]
+        if bad or not isinstance(spec.get("tasks"), list):
+            raise ReproduceError(f"recipe {path}: eval.{part}.tasks: unknown {bad}; valid: {', '.join(sorted(tasks))}")
+        conds = spec.get("conditions", ["default"])
+        if not isinstance(conds, list) or [c for c in conds if c not in CONDITIONS]:
+            raise ReproduceError(f"recipe {path}: eval.{part}.conditions = {conds!r}; valid: {', '.join(CONDITIONS)}")
 
 
 @dataclass(frozen=True)
@@ -66,11 +177,17 @@ class Recipe:
     def load(cls, path: Path) -> Recipe:
         if not Path(path).is_file():
             raise ReproduceError(f"recipe {path}: no such file")
-        raw = yaml.safe_load(Path(path).read_text()) or {}
+        try:
+            raw = yaml.safe_load(Path(path).read_text()) or {}
+        except (yaml.YAMLError, UnicodeDecodeError) as err:
+            raise ReproduceError(f"recipe {path}: not valid YAML ({' '.join(str(err).split())})") from None
+        if not isinstance(raw, dict):
+            raise ReproduceError(f"recipe {path}: expected a mapping of sections collect, dagger, train, eval")
         unknown = set(raw) - {"collect", "dagger", "train", "eval"}
         if unknown:
             raise ReproduceError(f"recipe {path}: unknown sections {sorted(unknown)}; valid: collect, dagger, train, eval")
-        col = raw.get("collect", {})
+        _check_recipe(raw, Path(path))
+        col = raw.get("collect") or {}
         try:
             items = tuple(CollectItem(**it) for it in col.get("items", []))
         except TypeError as err:
@@ -80,11 +197,17 @@ class Recipe:
         names = [it.name for it in items]
         if len(set(names)) != len(names):
             raise ReproduceError(f"recipe {path}: duplicate collect item names {names}")
-        train = raw.get("train", {})
+        train = raw.get("train") or {}
         if not train.get("models"):
             raise ReproduceError(f"recipe {path}: train.models is empty")
-        return cls(items, int(col.get("workers", 1)), raw.get("dagger") or {}, train, raw.get("eval", {}),
-                   str(path))
+        recipe = cls(items, int(col.get("workers", 1)), raw.get("dagger") or {}, train, raw.get("eval") or {},
+                     str(path))
+        for model in train["models"]:  # every model's TrainConfig, before any stage runs
+            try:
+                _train_config(recipe, model)
+            except UserError as err:
+                raise ReproduceError(f"recipe {path}: train config of {model}: {err}") from None
+        return recipe
 
 
 class Run:
@@ -340,12 +463,24 @@ def reproduce(budget: str = "small", out: Path = Path("runs/repro"), config: Pat
               models: tuple[str, ...] | None = None, bench_json: Path | None = None) -> dict[str, Any]:
     """The whole pipeline; each stage skips what its done markers say is finished."""
     recipe = Recipe.load(recipe_path(budget, config))
-    run = Run(out)
-    (run.root / "recipe.yaml").write_text(Path(recipe.source).read_text())
     valid = ("collect", "dagger", "train", "eval", "figures")
     bad = [s for s in stages if s not in valid]
     if bad:
         raise ReproduceError(f"stages: unknown {bad}; valid: {', '.join(valid)}")
+    if models is not None:
+        unknown = sorted(set(models) - set(recipe.train["models"]))
+        if unknown:
+            raise ReproduceError(f"--models: {unknown} not in the recipe's train.models {recipe.train['models']}")
+    out = check_output_dir(out)
+    done = Path(out) / "done"
+    # a run that fails before any step is done leaves nothing; one that finished a step stays to resume
+    with removed_on_failure(out, keep=lambda: done.is_dir() and any(done.iterdir())):
+        return _run_stages(Run(out), recipe, valid, stages, models, bench_json)
+
+
+def _run_stages(run: Run, recipe: Recipe, valid: tuple[str, ...], stages: tuple[str, ...],
+                models: tuple[str, ...] | None, bench_json: Path | None) -> dict[str, Any]:
+    (run.root / "recipe.yaml").write_text(Path(recipe.source).read_text())
     for stage in valid:
         if stage not in stages:
             continue
