@@ -14,6 +14,7 @@ from pathlib import Path
 
 from controller.errors import ControllerError
 from stack.argtypes import MAX_TRIALS, MAX_WORKERS, count, non_negative_int, positive_float, positive_int, seed
+from stack.outputs import check_output_dir, check_output_file
 
 USER_ERRORS = (ControllerError,)
 
@@ -205,6 +206,7 @@ def _train(args: argparse.Namespace) -> int:
 
     from controller.train import TrainConfig, load_config_file, train
 
+    check_output_dir(args.out)
     cfg, overrides = load_config_file(args.config) if args.config else (TrainConfig(), {})
     for kv in args.set:
         if "=" not in kv:
@@ -282,6 +284,7 @@ def _lr_range(args: argparse.Namespace) -> int:
     from controller.lr_range import lr_range_test
     from controller.train import TrainConfig, load_config_file
 
+    check_output_dir(args.out)
     cfg, overrides = load_config_file(args.config) if args.config else (TrainConfig(), {})
     changes = {k: v for k, v in (("batch_size", args.batch_size),) if v is not None}
     if args.init is not None:
@@ -379,6 +382,8 @@ def _bench(args: argparse.Namespace) -> int:
     train_kwargs = {"seq_len": 10, "batches": 1} if args.quick else {"seq_len": args.train_seq_len}
     if args.train_only and args.no_train:
         raise ControllerError("--train-only and --no-train: choose one")
+    if args.out:
+        (check_output_file if args.out.suffix == ".json" else check_output_dir)(args.out)
     recs = run_bench(
         args.models,
         [] if args.train_only else configs,

@@ -7,6 +7,7 @@ import json
 
 from sim.errors import SimError
 from stack.argtypes import MAX_TRIALS, MAX_WORKERS, count, non_negative_float, positive_int, seed
+from stack.outputs import check_output_dir, check_output_file, removed_on_failure
 
 USER_ERRORS = (SimError,)
 
@@ -140,6 +141,7 @@ def _label(args) -> int:
 def _merge(args) -> int:
     from sim.recorder import merge_datasets, read_manifest
 
+    check_output_dir(args.out)
     root = merge_datasets(args.out, args.parts)
     print(f"{len(read_manifest(root))} episodes of {len(args.parts)} datasets listed in {root}")
     return 0
@@ -152,7 +154,22 @@ def _collect(args) -> int:
         _check_task(t.strip())
     if args.episodes < 1 or args.workers < 1:
         raise SimError("--episodes and --workers must be >= 1")
-    entries = collect(
+    out = check_output_dir(args.out)
+    manifest = out / "manifest.jsonl"
+    with removed_on_failure(out, keep=lambda: manifest.is_file() and manifest.stat().st_size > 0):
+        entries = _run_collect(args, collect)
+    frames = sum(e["n_frames"] for e in entries)
+    ok = sum(e["success"] for e in entries)
+    driven = sum(e["expert_frames"] for e in entries)
+    print(
+        f"collected {len(entries)} episodes ({frames} frames) of {args.task} into {args.out}; "
+        f"success {ok}/{len(entries)}; expert drove {driven}/{frames} frames"
+    )
+    return 0
+
+
+def _run_collect(args, collect) -> list[dict]:
+    return collect(
         args.task,
         args.episodes,
         args.out,
@@ -164,14 +181,6 @@ def _collect(args) -> int:
         learner=args.learner,
         noise_phases=tuple(p.strip() for p in args.noise_phases.split(",") if p.strip()),
     )
-    frames = sum(e["n_frames"] for e in entries)
-    ok = sum(e["success"] for e in entries)
-    driven = sum(e["expert_frames"] for e in entries)
-    print(
-        f"collected {len(entries)} episodes ({frames} frames) of {args.task} into {args.out}; "
-        f"success {ok}/{len(entries)}; expert drove {driven}/{frames} frames"
-    )
-    return 0
 
 
 def _expert(args) -> int:
@@ -196,6 +205,7 @@ def _view(args) -> int:
     from sim.view import render_episode_picture
 
     _check_task(args.task)
+    check_output_file(args.out)
     s = render_episode_picture(args.task, args.seed, args.out, scenario=args.scenario)
     print(f"wrote {args.out}: {s['frames']} frames, {s['steps_done']}/{s['n_steps']} steps")
     return 0
@@ -206,6 +216,9 @@ def _bench(args) -> int:
 
     from sim.bench import run_bench
 
+    if args.out:
+        path = Path(args.out)
+        (check_output_dir if path.is_dir() or not path.suffix else check_output_file)(path)
     out = run_bench(quick=args.quick)
     text = json.dumps(out, indent=2)
     if args.out:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from stack.argtypes import MAX_TRIALS, MAX_WORKERS, count, positive_int, seed
 from stack.errors import UserError
+from stack.outputs import check_output_dir, removed_on_failure
 
 log = logging.getLogger(__name__)
 
@@ -181,6 +182,7 @@ def _eval(args: argparse.Namespace) -> int:
     from stack.evaluate import EvalConfig, evaluate, jobs_for, write_results
     from stack.report import write_tables
 
+    check_output_dir(args.out)
     cfg = EvalConfig(models=args.models, tasks=args.tasks, trials=args.trials, seed=args.seed,
                      conditions=args.conditions, checkpoints=args.checkpoints, scenario=args.scenario,
                      runtime=args.runtime, workers=args.workers)
@@ -209,10 +211,13 @@ def _dagger(args: argparse.Namespace) -> int:
         raise UserError(f"dagger: --episodes must be >= 1, got {args.episodes}")
     if not (args.checkpoint / "model.pt").is_file():
         raise UserError(f"dagger: --checkpoint {args.checkpoint} is not a checkpoint directory (no model.pt)")
+    check_output_dir(args.out)
+    manifest = args.out / "manifest.jsonl"
     try:
         task = args.task or (load_scenario(None, args.scenario).task if args.scenario else "elevator")
-        n = collect_dagger(args.checkpoint, args.out, task, args.episodes, args.seed, scenario=args.scenario,
-                           takeover=not args.on_policy)
+        with removed_on_failure(args.out, keep=lambda: manifest.is_file() and manifest.stat().st_size > 0):
+            n = collect_dagger(args.checkpoint, args.out, task, args.episodes, args.seed, scenario=args.scenario,
+                               takeover=not args.on_policy)
     except (ControllerError, SimError) as e:
         raise UserError(f"dagger: {e}") from None
     print(f"{n} {'DAgger (on-policy)' if args.on_policy else 'HG-DAgger'} episodes of {task} in {args.out}")
