@@ -21,6 +21,10 @@ import json
 import logging
 import math
 import os
+import pickle
+import zipfile
+import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -431,6 +435,27 @@ def load_split(
     return train, stores["val"], meta
 
 
+NPZ_ERRORS = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error, pickle.UnpicklingError)
+"""What numpy raises for a file that is not a readable .npz (garbage, truncated, a pickle)."""
+
+
+@contextlib.contextmanager
+def episode_npz(path: Path) -> Iterator[Any]:
+    """An episode's open .npz (no pickles); a garbage, truncated or foreign file, when opened or read
+    inside the block, is a one-line DatasetError naming it."""
+    try:
+        z = np.load(path, allow_pickle=False)
+    except NPZ_ERRORS as err:
+        raise DatasetError(f"{path}: not a readable episode file ({' '.join(str(err).split())[:120]})") from None
+    if not isinstance(z, np.lib.npyio.NpzFile):
+        raise DatasetError(f"{path}: not an episode file (.npz of frames, modes, actions)")
+    try:
+        with z:
+            yield z
+    except NPZ_ERRORS as err:
+        raise DatasetError(f"{path}: corrupt episode file ({' '.join(str(err).split())[:120]})") from None
+
+
 def _npz_header(z: Any, name: str) -> tuple[tuple[int, ...], np.dtype]:
     """(shape, dtype) of array `name` of an open .npz, read from its .npy header (nothing decompressed
     beyond it)."""
@@ -447,7 +472,7 @@ def _read_episode(
     path = root / entry.get("file", "")
     if not path.is_file():
         raise DatasetError(f"{root}: manifest lists {entry.get('file')!r}, which does not exist")
-    with np.load(path) as z:
+    with episode_npz(path) as z:
         missing = [k for k in ("frames", "modes", "actions") if k not in z]
         if missing:
             raise DatasetError(f"{path}: missing arrays {missing}")
@@ -462,6 +487,8 @@ def _read_episode(
         raise DatasetError(
             f"{path}: frames {shape[1]}x{shape[2]} are smaller than the model input {model_cfg.image_size}"
         )
+    if not np.issubdtype(modes.dtype, np.integer) or not np.issubdtype(actions.dtype, np.floating):
+        raise DatasetError(f"{path}: modes must be integers and actions floats, got {modes.dtype} / {actions.dtype}")
     if modes.shape != (t,) or actions.shape != (t, 2):
         raise DatasetError(f"{path}: modes {modes.shape} / actions {actions.shape} do not match {t} frames")
     if not np.isfinite(actions).all():
@@ -507,7 +534,7 @@ def _resized(path: Path, n: int, size: int) -> np.ndarray:
                 return cached
         except (OSError, ValueError, EOFError):
             pass
-    with np.load(path) as z:
+    with episode_npz(path) as z:
         out = resize_uint8(z["frames"], size)
     # one temporary file per process: DDP ranks reading a new dataset write the same caches
     tmp = cache.with_name(f"{cache.name}.{os.getpid()}.tmp")
@@ -550,7 +577,7 @@ def scan_sequences(root: str | Path, cfg: DatasetConfig) -> Sequences:
         path = root / e.get("file", "")
         if not path.is_file():
             raise DatasetError(f"{root}: manifest lists {e.get('file')!r}, which does not exist")
-        with np.load(path) as z:
+        with episode_npz(path) as z:
             if "modes" not in z or "actions" not in z:
                 raise DatasetError(f"{path}: missing arrays modes/actions")
             m, a = z["modes"].astype(np.int64), z["actions"].astype(np.float32)

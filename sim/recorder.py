@@ -262,7 +262,12 @@ def merge_datasets(root: str | Path, parts: list[str | Path], skip_missing: bool
             if skip_missing:
                 continue
             raise DatasetError(f"{part}: no dataset.json (not a recorded dataset; see docs/sim.md)")
-        m = json.loads((part / "dataset.json").read_text())
+        try:
+            m = json.loads((part / "dataset.json").read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise DatasetError(f"{part / 'dataset.json'}: invalid JSON ({err})") from None
+        if not isinstance(m, dict) or "fps" not in m or "image_size" not in m:
+            raise DatasetError(f"{part / 'dataset.json'}: not a recorded dataset's description (needs fps, image_size)")
         if meta is None:
             meta = m
         elif (m["fps"], m["image_size"]) != (meta["fps"], meta["image_size"]):
@@ -274,6 +279,8 @@ def merge_datasets(root: str | Path, parts: list[str | Path], skip_missing: bool
                 entry = json.loads(line)
             except json.JSONDecodeError:
                 continue  # a partial last line of an interrupted collection
+            if not isinstance(entry, dict) or not isinstance(entry.get("file"), str):
+                raise DatasetError(f"{man}: an entry without a `file`: {line[:80]!r}")
             entry["file"] = os.path.relpath(part / entry["file"], root)
             entry["part"], entry["part_episode"] = part.name, entry.get("episode")
             entry["episode"] = len(lines)  # unique in the merged dataset (read_manifest keys on it)
