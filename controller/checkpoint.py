@@ -104,8 +104,11 @@ def read_meta(directory: str | Path) -> dict[str, Any]:
         raise CheckpointError(
             f"{cfg}: format {meta.get('format')!r} v{meta.get('version')!r}, expected {FORMAT!r} v{VERSION}"
         )
-    if not isinstance(meta.get("model"), str):
-        raise CheckpointError(f"{cfg}: model={meta.get('model')!r}: expected a registered model name")
+    from controller.registry import MODELS
+
+    if not isinstance(meta.get("model"), str) or meta["model"] not in MODELS:
+        raise CheckpointError(f"{cfg}: model={meta.get('model')!r}: expected a registered model name "
+                              f"({', '.join(MODELS)})")
     if not isinstance(meta.get("model_config"), dict):
         raise CheckpointError(f"{cfg}: model_config={meta.get('model_config')!r}: expected an object of fields")
     for key in ("limits", "data"):
