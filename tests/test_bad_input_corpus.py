@@ -24,10 +24,14 @@ _spec.loader.exec_module(corpus_mod)
 CASES = corpus_mod.cases()
 
 
+_CONTENT: dict[str, str] = {}
+
+
 @pytest.fixture(scope="module")
 def corpus(tmp_path_factory):
     root = tmp_path_factory.mktemp("bad-input")
     corpus_mod.build(root)
+    _CONTENT["built"] = tree_hash(root / "in")
     yield root
     (root / "in" / "locked").chmod(0o700)  # let pytest clean up
 
@@ -40,6 +44,13 @@ def tree_hash(root: Path) -> str:
         if p.is_file():
             h.update(p.read_bytes())
     return h.hexdigest()
+
+
+def tree_stat(root: Path) -> dict[str, tuple[int, int, int]]:
+    """Every path under `root` with its size, modification time (ns) and mode: what each case compares
+    (cheap); the contents are hashed once after the build and once after the last case."""
+    return {str(p.relative_to(root)): (st.st_size, st.st_mtime_ns, st.st_mode)
+            for p in root.rglob("*") for st in (p.lstat(),)}
 
 
 def visible_lines(err: str) -> list[str]:
@@ -61,7 +72,7 @@ def test_corpus_size_and_variants(corpus):
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
 def test_bad_input_is_rejected_cleanly(case, corpus, capsys):
-    before = tree_hash(corpus / "in")
+    before = tree_stat(corpus / "in")
     try:
         code = main(case.args(corpus))
     except SystemExit as exc:  # argparse
@@ -74,5 +85,11 @@ def test_bad_input_is_rejected_cleanly(case, corpus, capsys):
     assert case.expect.lower() in lines[0].lower(), lines[0]
     assert lines[0].startswith("decision-nav"), lines[0]
     assert not (corpus / "out" / case.id).exists(), sorted((corpus / "out" / case.id).rglob("*"))
-    assert tree_hash(corpus / "in") == before, "an input file changed"
+    after = tree_stat(corpus / "in")
+    assert after == before, sorted(k for k in set(before) | set(after) if before.get(k) != after.get(k))
     assert not (corpus / corpus_mod.PWNED).exists(), "a pickle payload ran"
+
+
+def test_inputs_unchanged_after_the_whole_corpus(corpus):
+    """Runs last (pytest keeps the file's order): the input tree's contents, hashed, as built."""
+    assert tree_hash(corpus / "in") == _CONTENT["built"]
