@@ -366,6 +366,27 @@ def _scenario_variants() -> dict[str, str]:
     }
 
 
+RESUME_NAMES = ("garbage", "truncated", "pickle-payload", "a-list", "no-progress")
+
+
+def _resume_variants(root: Path) -> dict[str, bytes]:
+    import torch
+
+    other = root / "tmp-state.pt"
+    torch.save({"model_name": "decision", "model_config": "{}", "optimizer_shards": 0, "param_groups": [],
+                "progress": {"epoch": 0}}, other)
+    state = other.read_bytes()
+    torch.save([1, 2, 3], other)
+    a_list = other.read_bytes()
+    torch.save({"model_name": "decision"}, other)
+    partial = other.read_bytes()
+    other.unlink()
+    variants = {"garbage": os.urandom(700), "truncated": state[: len(state) // 2],
+                "pickle-payload": pickle.dumps(_Payload(str(root / PWNED))), "a-list": a_list, "no-progress": partial}
+    assert tuple(variants) == RESUME_NAMES
+    return variants
+
+
 def build(root: Path) -> None:
     """Write every input of the corpus under root/in (and create root/out)."""
     import torch
@@ -395,6 +416,9 @@ def build(root: Path) -> None:
         (inp / f"scenario-{name}.yaml").write_text(text)
     for name in ("config-garbage", "config-list", "config-no-model-config", "config-unknown-model"):
         shutil.copytree(inp / f"ckpt-{name}", inp / f"ckroot-{name}" / "decision" / "best")
+    for name, content in _resume_variants(root).items():  # training runs whose resume point is broken
+        (inp / f"run-{name}" / "last").mkdir(parents=True)
+        (inp / f"run-{name}" / "last" / "train_state.pt").write_bytes(content)
     (inp / "a-file").write_text("I am a file, not a folder\n")
     (inp / "a-dir").mkdir()
     (inp / "locked").mkdir(mode=0o500)
@@ -530,6 +554,10 @@ def cases() -> list[Case]:
     for name in ("model-garbage", "config-list"):
         out.append(Case(f"demo-checkpoint-{name}", ("demo", "--checkpoint", f"{{in}}/ckpt-{name}", "--out", "{out}"),
                         CHECKPOINT_EXPECT.get(name, "ckpt-" + name)))
+    for name in RESUME_NAMES:
+        out.append(Case(f"resume-{name}", ("train", "--model", "decision", "--data", "{in}/data-good", "--out",
+                                           f"{{in}}/run-{name}", "--no-progress", "--config", "{in}/train-ok.yaml",
+                                           "--resume"), "train_state.pt"))
     # datasets
     for name in [*_dataset_names(), "empty"]:
         expect = DATASET_EXPECT.get(name, "data-" + name)

@@ -177,8 +177,9 @@ def test_bench_quick_json(tmp_path, capsys, monkeypatch):
     with pytest.raises(SystemExit):
         main(["bench", "controller", "--train-setups", "5,10,1,1,2"])
     assert "BATCH >= PROCESSES" in capsys.readouterr().err
-    assert main(["bench", "controller", "--train-seq-len", "0"]) != 0
-    assert "--train-seq-len 0" in capsys.readouterr().err
+    with pytest.raises(SystemExit):  # argparse: a length below 1 (stack.argtypes)
+        main(["bench", "controller", "--train-seq-len", "0"])
+    assert "--train-seq-len" in capsys.readouterr().err
 
 
 def test_runs_command_reports_cut_runs_and_rejects_unknown_fields(make_dataset, tmp_path, capsys):

@@ -30,8 +30,10 @@ def test_bench_cli_json(campus_map, tmp_path, capsys):
 
 
 def test_bench_cli_rejects_bad_arguments(capsys):
-    assert main(["bench", "localization", "--routes", "0"]) == 2
-    assert "--routes must be >= 1" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # argparse: a count below 1 (stack.argtypes)
+        main(["bench", "localization", "--routes", "0"])
+    assert exc.value.code == 2
+    assert "--routes" in capsys.readouterr().err
     assert main(["bench", "localization", "--set", "no_such_field=1"]) == 2
     err = capsys.readouterr().err
     assert "no_such_field" in err and "surprise_weight" in err  # the valid fields are listed
