@@ -472,9 +472,14 @@ def reproduce(budget: str = "small", out: Path = Path("runs/repro"), config: Pat
         if unknown:
             raise ReproduceError(f"--models: {unknown} not in the recipe's train.models {recipe.train['models']}")
     out = check_output_dir(out)
-    done = Path(out) / "done"
-    # a run that fails before any step is done leaves nothing; one that finished a step stays to resume
-    with removed_on_failure(out, keep=lambda: done.is_dir() and any(done.iterdir())):
+
+    def started() -> bool:  # a step done or data written: kept, for the rerun to resume
+        done = out / "done"
+        return (done.is_dir() and any(done.iterdir())) or any(
+            p.name not in ("done", "recipe.yaml") for p in (out.iterdir() if out.is_dir() else ()))
+
+    # a run that fails before it wrote anything leaves nothing behind
+    with removed_on_failure(out, keep=started):
         return _run_stages(Run(out), recipe, valid, stages, models, bench_json)
 
 
