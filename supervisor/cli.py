@@ -8,7 +8,7 @@ import os
 import shlex
 import sys
 
-from stack.argtypes import positive_float
+from stack.argtypes import non_negative_float
 from supervisor.config import SupervisorConfigError
 from supervisor.errors import SupervisorError
 
@@ -132,7 +132,7 @@ def register_sim(sim_sub: argparse._SubParsersAction) -> None:
         metavar="NAME@SECONDS",
         help=f"inject a fault after SECONDS (repeatable): {FAULT_HELP}, e.g. clock_skew=5@20",
     )
-    e.add_argument("--duration", type=positive_float, help="exit after this many seconds (default: until Ctrl-C)")
+    e.add_argument("--duration", type=non_negative_float, help="exit after this many seconds (default: until Ctrl-C; 0: at once)")
     e.add_argument("--info", help="write {host, port, ca_cert, username} as JSON to this file")
     e.set_defaults(func=_spot_emulator)
 

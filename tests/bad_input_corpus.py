@@ -463,7 +463,7 @@ NUMBER_OPTIONS: list[tuple[str, tuple[str, ...], str, tuple[str, ...]]] = [
     ("sim-collect", ("sim", "collect", "--task", "corridor", "--episodes", "1", "--out", "{out}"), "--seed",
      ("-1", "1.5")),
     ("sim-expert", ("sim", "expert", "--task", "corridor"), "--trials", ("0", "1e9", "nan")),
-    ("spot-emulator", ("sim", "spot-emulator"), "--duration", ("nan", "inf", "-1", "0")),
+    ("spot-emulator", ("sim", "spot-emulator"), "--duration", ("nan", "inf", "-1")),
     ("eval", ("eval", "--models", "expert", "--tasks", "corridor", "--out", "{out}"), "--trials",
      ("0", "1e9", "1000000000", "nan")),
     ("eval", ("eval", "--models", "expert", "--tasks", "corridor", "--out", "{out}"), "--workers", ("0",)),
