@@ -6,6 +6,8 @@ import argparse
 import json
 
 from sim.errors import SimError
+from stack.argtypes import MAX_TRIALS, MAX_WORKERS, count, non_negative_float, positive_int, seed
+from stack.outputs import check_output_dir, check_output_file, removed_on_failure
 
 USER_ERRORS = (SimError,)
 
@@ -29,14 +31,14 @@ def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
         "episodes into DIR (format in docs/sim.md). Episode i uses seed SEED+i.",
     )
     c.add_argument("--task", required=True, help=TASK_HELP + " (a comma-separated list mixes tasks)")
-    c.add_argument("--episodes", type=int, required=True, help="number of episodes to record")
+    c.add_argument("--episodes", type=positive_int, required=True, help="number of episodes to record")
     c.add_argument("--out", required=True, help="dataset directory (created)")
-    c.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
-    c.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    c.add_argument("--workers", type=count(1, MAX_WORKERS), default=1, help="worker processes (default 1)")
+    c.add_argument("--seed", type=seed, default=0, help="base seed (default 0)")
     c.add_argument("--scenario", help="scenario name (sim/scenarios) or YAML path (default: the task's)")
     c.add_argument(
         "--noise",
-        type=float,
+        type=non_negative_float,
         default=0.0,
         help="noise injection: perturbation bursts per second for recovery data (default 0)",
     )
@@ -88,8 +90,8 @@ def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
         "success rate and completion rate as the paper defines them.",
     )
     e.add_argument("--task", required=True, help=TASK_HELP)
-    e.add_argument("--trials", type=int, default=20, help="number of trials (default 20)")
-    e.add_argument("--seed", type=int, default=0, help="base seed (trial i uses seed+i)")
+    e.add_argument("--trials", type=count(1, MAX_TRIALS), default=20, help="number of trials (default 20)")
+    e.add_argument("--seed", type=seed, default=0, help="base seed (trial i uses seed+i)")
     e.add_argument("--scenario", help="scenario name or YAML path")
     e.add_argument("--render", action="store_true", help="also render frames (slower; same result)")
     e.add_argument("--json", action="store_true", help='print {"task", "trials", "sr", "cr"} as JSON')
@@ -101,7 +103,7 @@ def register(sub: argparse._SubParsersAction) -> argparse._SubParsersAction:
         description="A strip of camera frames beside a top-down view with the robot's path.",
     )
     v.add_argument("--task", required=True, help=TASK_HELP)
-    v.add_argument("--seed", type=int, default=0, help="episode seed")
+    v.add_argument("--seed", type=seed, default=0, help="episode seed")
     v.add_argument("--out", required=True, help="output image file (PNG)")
     v.add_argument("--scenario", help="scenario name or YAML path")
     v.set_defaults(func=_view)
@@ -139,6 +141,7 @@ def _label(args) -> int:
 def _merge(args) -> int:
     from sim.recorder import merge_datasets, read_manifest
 
+    check_output_dir(args.out)
     root = merge_datasets(args.out, args.parts)
     print(f"{len(read_manifest(root))} episodes of {len(args.parts)} datasets listed in {root}")
     return 0
@@ -151,7 +154,22 @@ def _collect(args) -> int:
         _check_task(t.strip())
     if args.episodes < 1 or args.workers < 1:
         raise SimError("--episodes and --workers must be >= 1")
-    entries = collect(
+    out = check_output_dir(args.out)
+    manifest = out / "manifest.jsonl"
+    with removed_on_failure(out, keep=lambda: manifest.is_file() and manifest.stat().st_size > 0):
+        entries = _run_collect(args, collect)
+    frames = sum(e["n_frames"] for e in entries)
+    ok = sum(e["success"] for e in entries)
+    driven = sum(e["expert_frames"] for e in entries)
+    print(
+        f"collected {len(entries)} episodes ({frames} frames) of {args.task} into {args.out}; "
+        f"success {ok}/{len(entries)}; expert drove {driven}/{frames} frames"
+    )
+    return 0
+
+
+def _run_collect(args, collect) -> list[dict]:
+    return collect(
         args.task,
         args.episodes,
         args.out,
@@ -163,14 +181,6 @@ def _collect(args) -> int:
         learner=args.learner,
         noise_phases=tuple(p.strip() for p in args.noise_phases.split(",") if p.strip()),
     )
-    frames = sum(e["n_frames"] for e in entries)
-    ok = sum(e["success"] for e in entries)
-    driven = sum(e["expert_frames"] for e in entries)
-    print(
-        f"collected {len(entries)} episodes ({frames} frames) of {args.task} into {args.out}; "
-        f"success {ok}/{len(entries)}; expert drove {driven}/{frames} frames"
-    )
-    return 0
 
 
 def _expert(args) -> int:
@@ -195,6 +205,7 @@ def _view(args) -> int:
     from sim.view import render_episode_picture
 
     _check_task(args.task)
+    check_output_file(args.out)
     s = render_episode_picture(args.task, args.seed, args.out, scenario=args.scenario)
     print(f"wrote {args.out}: {s['frames']} frames, {s['steps_done']}/{s['n_steps']} steps")
     return 0
@@ -205,6 +216,9 @@ def _bench(args) -> int:
 
     from sim.bench import run_bench
 
+    if args.out:
+        path = Path(args.out)
+        (check_output_dir if path.is_dir() or not path.suffix else check_output_file)(path)
     out = run_bench(quick=args.quick)
     text = json.dumps(out, indent=2)
     if args.out:

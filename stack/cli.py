@@ -34,9 +34,18 @@ def _layers():
     return (planner.cli, sim.cli, controller.cli, localization.cli, supervisor.cli, stack.commands, stack.demo, stack.experiments)
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (what was wrong, where to look), exit code 2.
+
+    Subparsers inherit the class (argparse creates them with the parent's type)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser of `decision-nav`."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="decision-nav",
         description=(
             "DECISION visual navigation stack for Boston Dynamics Spot: plan a route on a campus map, "
@@ -81,7 +90,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except user_errors as err:
-        print(f"decision-nav: error: {err}", file=sys.stderr)
+        message = " ".join(line.strip() for line in str(err).splitlines() if line.strip())  # one line
+        print(f"decision-nav: error: {message}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("decision-nav: interrupted", file=sys.stderr)
