@@ -1,10 +1,11 @@
-"""Parsing of OSM `level` tag values (`1`, `-1`, `0.5`, `0,5`, `1;2`, `0-2`)."""
+"""Parsing of OSM `level` tag values (`1`, `-1`, `0.5`, `0,5`, `1;2`, `0-2`, `-1--3`) and `repeat_on`."""
 
 from __future__ import annotations
 
 import logging
 import math
 import re
+from collections.abc import Mapping
 
 log = logging.getLogger(__name__)
 
@@ -47,6 +48,15 @@ def parse_levels(value: object) -> tuple[float, ...]:
         if math.isfinite(level):
             out.add(level)
     return tuple(sorted(out))
+
+
+def feature_levels(tags: Mapping[str, str]) -> tuple[float, ...]:
+    """Every level a feature is on: its `level` value and its `repeat_on` value, sorted, distinct.
+
+    `level=0-3` (a range: 0, 1, 2, 3) is one feature spanning those levels (an elevator shaft, a
+    staircase); `repeat_on=1;2` repeats a feature mapped once on other levels. () when neither is readable.
+    """
+    return tuple(sorted(set(parse_levels(tags.get("level"))) | set(parse_levels(tags.get("repeat_on")))))
 
 
 def format_level(level: float) -> str:

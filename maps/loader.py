@@ -1,8 +1,9 @@
 """OSM XML -> `CampusMap`: walkable ways only, levels, elevators, stairs, metres, named places.
 
 Pipeline: read the XML (for tags and places) -> `osmnx.graph_from_xml` (unsimplified) -> keep
-walkable ways -> resolve node levels -> project to a local metric plane -> split elevator nodes
-into one node per level and link them -> simplify (keeping doors, places, level and kind changes).
+walkable ways -> resolve node levels -> project to a local metric plane -> add the walk graph of
+Simple Indoor Tagging polygons (`maps.indoor`) -> split elevator nodes into one node per level and
+link them -> simplify (keeping doors, places, level and kind changes).
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ import numpy as np
 from pyproj import Transformer
 
 from maps.errors import MapError
-from maps.levels import parse_levels
+from maps.indoor import IndoorSpaces, is_space_way
+from maps.levels import feature_levels, parse_levels
 from maps.model import CampusMap, Elevator
 from maps.osm import OsmData, OsmWay, check_map_path, read_osm
 from maps.places import find_places
@@ -115,7 +117,7 @@ def load_map(path: str | Path | None = None, config: MapConfig | None = None) ->
     p = bundled_map_path() if path is None else check_map_path(path)
     osm = read_osm(p)
     builder = _Builder(osm, nx.MultiDiGraph(), cfg, p)
-    if not any(builder.walkable(w) for w in osm.ways.values()):
+    if not any(builder.walkable(w) for w in osm.ways.values()) and not builder.indoor:
         builder.no_walkable()
     builder.raw = _osmnx_graph(p)
     return builder.run()
@@ -171,13 +173,19 @@ class _Builder:
     cfg: MapConfig
     path: Path
     ways: dict[int, OsmWay] = field(default_factory=dict)
+    indoor_stats: object = None
 
     @cached_property
     def profile(self) -> WalkProfile:
         return self.cfg.profile
 
+    @cached_property
+    def indoor(self) -> IndoorSpaces:
+        return IndoorSpaces(self.osm, self.cfg.default_level, self.cfg.elevator_link_m)
+
     def walkable(self, way: OsmWay) -> bool:
-        return self.profile.walkable(way.tags)
+        """A walkable way under the profile; SIT polygons (a closed elevator way...) are `maps.indoor`'s."""
+        return self.profile.walkable(way.tags) and not is_space_way(way)
 
     def no_walkable(self) -> None:
         """Raise the MapError for a map without walkable ways, naming the highway values it has."""
@@ -204,11 +212,16 @@ class _Builder:
         drop = [(u, v, k) for u, v, k, d in g.edges(keys=True, data=True) if _osmid(d) not in self.ways]
         g.remove_edges_from(drop)
         g.remove_nodes_from([n for n in list(g.nodes) if g.degree(n) == 0])
-        if g.number_of_edges() == 0:
+        if g.number_of_edges() == 0 and not self.indoor:
             self.no_walkable()
         self._edge_attrs()
         self._node_levels()
         center = self._project()
+        if self.indoor:
+            self.indoor_stats = self.indoor.build(g, self._local, self._geo)
+            log.info("%s: indoor (Simple Indoor Tagging) %s", self.path.name, self.indoor_stats)
+            if g.number_of_edges() == 0:
+                self.no_walkable()
         self._split_elevator_nodes()
         self._lengths()
         if self.cfg.simplify:
@@ -278,7 +291,13 @@ class _Builder:
         g = self.raw
         lats = np.array([g.nodes[n]["y"] for n in g.nodes])
         lons = np.array([g.nodes[n]["x"] for n in g.nodes])
-        center = (round(float((lats.min() + lats.max()) / 2), 7), round(float((lons.min() + lons.max()) / 2), 7))
+        ext = [self.osm.nodes[n] for n in self.indoor.node_ids()] if self.indoor else []
+        all_lats = np.concatenate([lats, [n.lat for n in ext]])
+        all_lons = np.concatenate([lons, [n.lon for n in ext]])
+        center = (
+            round(float((all_lats.min() + all_lats.max()) / 2), 7),
+            round(float((all_lons.min() + all_lons.max()) / 2), 7),
+        )
         self.center = center
         crs = f"+proj=aeqd +lat_0={center[0]:.9f} +lon_0={center[1]:.9f} +datum=WGS84 +units=m +no_defs"
         self.transformer = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
@@ -294,14 +313,18 @@ class _Builder:
         x, y = self.transformer.transform(n.lon, n.lat)
         return float(x), float(y)
 
+    def _geo(self, x: float, y: float) -> tuple[float, float]:
+        lon, lat = self.transformer.transform(x, y, direction="INVERSE")
+        return float(lat), float(lon)
+
     def _split_elevator_nodes(self) -> None:
         """An elevator node serving several levels becomes one node per level, joined by elevator edges."""
         g = self.raw
         next_id = max(max(self.osm.nodes, default=0), max(g.nodes, default=0)) + 1
         for nid, node in self.osm.nodes.items():
-            if node.tags.get("highway") != "elevator":
+            if node.tags.get("highway") != "elevator" and node.tags.get("elevator") != "yes":
                 continue
-            served = set(parse_levels(node.tags.get("level")))
+            served = set(feature_levels(node.tags))
             incident = (
                 list(g.in_edges(nid, keys=True, data=True)) + list(g.out_edges(nid, keys=True, data=True))
                 if nid in g

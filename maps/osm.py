@@ -1,4 +1,4 @@
-"""Reading OSM XML (plain or .bz2) into plain node and way records, with clear errors."""
+"""Reading OSM XML (plain or .bz2) into plain node, way and relation records, with clear errors."""
 
 from __future__ import annotations
 
@@ -35,11 +35,21 @@ class OsmWay:
 
 
 @dataclass(frozen=True)
+class OsmRelation:
+    """One OSM relation: its members as (type, ref, role) and its tags."""
+
+    id: int
+    members: tuple[tuple[str, int, str], ...]
+    tags: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class OsmData:
-    """All nodes and ways of one OSM XML file."""
+    """All nodes, ways and relations of one OSM XML file."""
 
     nodes: dict[int, OsmNode]
     ways: dict[int, OsmWay]
+    relations: dict[int, OsmRelation] = field(default_factory=dict)
 
 
 def check_map_path(path: str | Path) -> Path:
@@ -72,6 +82,7 @@ def read_osm(path: str | Path) -> OsmData:
         raise MapError(f"{p} is not OSM XML: root element is <{root.tag}>, expected <osm>")
     nodes: dict[int, OsmNode] = {}
     ways: dict[int, OsmWay] = {}
+    relations: dict[int, OsmRelation] = {}
     for el in root:
         if el.tag == "node":
             try:
@@ -90,4 +101,16 @@ def read_osm(path: str | Path) -> OsmData:
                 raise MapError(f"broken OSM XML in {p}: way without valid id/refs ({err})") from None
             tags = {t.attrib["k"]: t.attrib.get("v", "") for t in el if t.tag == "tag" and "k" in t.attrib}
             ways[wid] = OsmWay(wid, refs, tags)
-    return OsmData(nodes, ways)
+        elif el.tag == "relation":
+            try:
+                rid = int(el.attrib["id"])
+                members = tuple(
+                    (m.attrib.get("type", ""), int(m.attrib["ref"]), m.attrib.get("role", ""))
+                    for m in el
+                    if m.tag == "member"
+                )
+            except (KeyError, ValueError) as err:
+                raise MapError(f"broken OSM XML in {p}: relation without valid id/members ({err})") from None
+            tags = {t.attrib["k"]: t.attrib.get("v", "") for t in el if t.tag == "tag" and "k" in t.attrib}
+            relations[rid] = OsmRelation(rid, members, tags)
+    return OsmData(nodes, ways, relations)
