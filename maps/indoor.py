@@ -25,7 +25,7 @@ joined pairwise by `kind="elevator"` edges (`elevator="way/ID"`); a staircase po
 landing per level, alternating between the two ends of its long axis (so a flight has a length),
 consecutive levels joined by `kind="stairs"` edges. A landing joins its level through the doors on
 its outline at that level, else through a corridor or area it touches, else the nearest walkable
-node of that level within `link_m`.
+node of that level within `link_m`; a landing with none of these is left out.
 
 A corridor or area that already has walkable ways of its level inside it (more than 2 m) is left to
 the ways: the mapper drew the routing graph there (the ways-based indoor maps keep their graphs).
@@ -172,7 +172,8 @@ class IndoorSpaces:
         """Add the walk graph of every space to `g` (projected: node x, y in metres, level, lat, lon).
 
         `local(osm_node_id)` -> (x, y); `to_geo(x, y)` -> (lat, lon). Edges get kind, width, highway,
-        way_levels, osmid (negative: none of them is an OSM way), `indoor` (the space kind).
+        way_levels, osmid (negative: none of them is an OSM way), `space` (the space kind: corridor, area,
+        room, elevator, stairs, entrance); new nodes get `space` too.
         """
         return _Pass(self, g, local, to_geo).run()
 
@@ -227,7 +228,7 @@ class _Pass:
         hw = {"walk": "corridor", "stairs": "steps", "elevator": "elevator"}[kind]
         for u, v in ((a, b), (b, a)):
             self.g.add_edge(u, v, kind=kind, width=float(width), highway=hw, way_levels=lv, osmid=osmid,
-                            indoor=space, **extra)  # fmt: skip
+                            space=space, **extra)  # fmt: skip
         self.stats.edges += 2
 
     # -- the steps ---------------------------------------------------------------------------------
@@ -348,7 +349,7 @@ class _Pass:
                 if inter.is_empty or inter.area < 0.05:
                     continue
                 p = inter.representative_point()
-                nid = self.new_node(p.x, p.y, lv, indoor="opening")
+                nid = self.new_node(p.x, p.y, lv, space="opening")
                 self.portals[(id(group[i]), lv)].append(nid)
                 self.portals[(id(group[j]), lv)].append(nid)
 
@@ -376,7 +377,7 @@ class _Pass:
             nodes: dict[float, int] = {}
             for i, lv in enumerate(s.levels):
                 x, y = spots[i]
-                attrs = {"indoor": s.kind}
+                attrs = {"space": s.kind}
                 if s.kind == "elevator":
                     attrs.update(elevator=s.osm_id, keep=True, highway="elevator")
                     for tag in ("name", "ref"):
@@ -425,7 +426,7 @@ class _Pass:
                 ids[k] = portals[i]
         for k, (x, y) in enumerate(nodes):
             if ids[k] is None:
-                ids[k] = self.new_node(x, y, lv, indoor=s.kind)
+                ids[k] = self.new_node(x, y, lv, space=s.kind)
         for i, k in enumerate(at):
             self.edge(portals[i], ids[k], "walk", width, lv, osmid, s.kind)
         for i, j in pairs:
@@ -441,16 +442,17 @@ class _Pass:
             best, best_d = None, self.sp.link_m
             x, y = g.nodes[nid]["x"], g.nodes[nid]["y"]
             for n, d in g.nodes(data=True):
-                if n == nid or d.get("elevator") or d.get("indoor") in CONNECTORS or abs(d["level"] - lv) > LEVEL_TOL:
+                if n == nid or d.get("elevator") or d.get("space") in CONNECTORS or abs(d["level"] - lv) > LEVEL_TOL:
                     continue
                 if g.degree(n) == 0 and n not in self.core:
                     continue
                 dist = math.hypot(d["x"] - x, d["y"] - y)
                 if dist <= best_d:
                     best, best_d = n, dist
-            if best is None:
+            if best is None:  # a landing with nowhere to walk to is left out
                 self.stats.unlinked_landings.append(f"{s.osm_id} level {lv:g}")
                 log.debug("indoor %s: nothing walkable within %.0f m on level %g", s.osm_id, self.sp.link_m, lv)
+                g.remove_node(nid)
                 continue
             self.edge(nid, best, "walk", 1.5, lv, -abs(int(s.osm_id.split("/")[1])), s.kind, link=True)
 

@@ -47,3 +47,71 @@ def street_grid(n_nodes: int = 100_000, *, spacing_m: float = 40.0, jitter: floa
     giant = max(nx.weakly_connected_components(g), key=len)
     g.remove_nodes_from([v for v in list(g.nodes) if v not in giant])
     return CampusMap(g, center=center, name=f"street-grid-{n_nodes}")
+
+
+def sit_building(floors: tuple[int, ...] = (-1, 0, 1, 2, 3), *, elevator: str = "polygon",
+                 center: tuple[float, float] = (51.0, 13.7)) -> str:  # fmt: skip
+    """OSM XML of a building in Simple Indoor Tagging, one floor per level in `floors` (consecutive).
+
+    Each floor (own nodes): an L-shaped `indoor=corridor` (x 0-30, y 0-3, east wing to y 12); rooms
+    `L{level}.1` (door on the corridor), `L{level}.2` (door on the corridor and one into `L{level}.3`,
+    a room reached only through it) and `L{level}.4` (no door). One staircase (`indoor=area`,
+    `stairs=yes`, `level=a;b;...`) with a door per floor, and an elevator: a `highway=elevator` +
+    `indoor=room` polygon with `level=lo-hi` touching every corridor (elevator="polygon") or a
+    `highway=elevator` node inside the corridors (elevator="node"). Floor 0 has `entrance=main` at the
+    corridor's west end, reached by an outdoor footway (no level tag). Refs are on the rooms only.
+    """
+    if elevator not in ("polygon", "node"):
+        raise ValueError(f"sit_building elevator must be 'polygon' or 'node', got {elevator!r}")
+    floors = tuple(sorted(floors))
+    if len(floors) < 2 or floors != tuple(range(floors[0], floors[-1] + 1)):
+        raise ValueError(f"sit_building needs at least two consecutive floors, got {floors!r}")
+    m_lat = 111_320.0
+    m_lon = m_lat * math.cos(math.radians(center[0]))
+    nodes: list[str] = []
+    ways: list[str] = []
+    counter = iter(range(1, 10**9))
+
+    def tags_xml(tags: dict[str, str]) -> str:
+        return "".join(f'<tag k="{k}" v="{v}"/>' for k, v in tags.items())
+
+    def node(x: float, y: float, **tags: str) -> int:
+        nid = next(counter)
+        lat, lon = center[0] + y / m_lat, center[1] + x / m_lon
+        nodes.append(f'  <node id="{nid}" lat="{lat:.8f}" lon="{lon:.8f}">{tags_xml(tags)}</node>')
+        return nid
+
+    def way(refs: list[int], tags: dict[str, str], closed: bool = True) -> None:
+        wid = next(counter)
+        nds = "".join(f'<nd ref="{r}"/>' for r in ([*refs, refs[0]] if closed else refs))
+        ways.append(f'  <way id="{wid}">{nds}{tags_xml(tags)}</way>')
+
+    stair_doors = {lv: node(20.5 + 0.5 * i, 0.0, door="hinged", level=str(lv)) for i, lv in enumerate(floors)}
+    for lv in floors:
+        level = str(lv)
+        door_a = node(5, 3, door="hinged")  # no level tag: the room's and corridor's level
+        door_b = node(11, 3, door="hinged", level=level)
+        door_bc = node(14, 6, door="no", level=level)  # an opening between two rooms
+        ring = [node(0, 0), stair_doors[lv], node(30, 0), node(30, 12), node(27, 12), node(27, 3), door_b,
+                door_a, node(0, 3)]  # fmt: skip
+        if lv == 0:
+            entrance = node(0, 1.5, door="yes", entrance="main", level="0")
+            ring.append(entrance)
+            way([node(-10, 1.5), entrance], {"highway": "footway"}, closed=False)
+        way(ring, {"indoor": "corridor", "level": level})
+        c8, c14 = node(8, 3), node(14, 3)
+        room_tags = {"indoor": "room", "level": level}
+        way([node(2, 3), door_a, c8, node(8, 9), node(2, 9)], {**room_tags, "ref": f"L{lv}.1"})
+        c14n = node(14, 9)
+        way([c8, door_b, c14, door_bc, c14n, node(8, 9)], {**room_tags, "ref": f"L{lv}.2"})
+        way([c14, node(20, 3), node(20, 9), c14n, door_bc], {**room_tags, "ref": f"L{lv}.3"})
+        way([node(20.2, 3), node(26, 3), node(26, 9), node(20.2, 9)], {**room_tags, "ref": f"L{lv}.4"})
+        if elevator == "node" and lv == floors[0]:
+            node(15.5, 1.5, highway="elevator", level=";".join(str(f) for f in floors), ref="Lift")
+    stairs_ring = [node(20, -4), node(23, -4), node(23, 0), *reversed(stair_doors.values()), node(20, 0)]
+    way(stairs_ring, {"indoor": "area", "stairs": "yes", "level": ";".join(str(f) for f in floors)})
+    if elevator == "polygon":
+        way([node(14, -3), node(17, -3), node(17, 0), node(14, 0)],
+            {"indoor": "room", "highway": "elevator", "level": f"{floors[0]}-{floors[-1]}", "ref": "Lift"})  # fmt: skip
+    return "\n".join(['<?xml version="1.0" encoding="UTF-8"?>', '<osm version="0.6" generator="maps.synthetic">',
+                      *nodes, *ways, "</osm>", ""])  # fmt: skip
