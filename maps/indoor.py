@@ -28,7 +28,8 @@ its outline at that level, else through a corridor or area it touches, else the 
 node of that level within `link_m`; a landing with none of these is left out.
 
 A corridor or area that already has walkable ways of its level inside it (more than 2 m) is left to
-the ways: the mapper drew the routing graph there (the ways-based indoor maps keep their graphs).
+the ways: the mapper drew the routing graph there (the ways-based indoor maps keep their graphs);
+a door on its outline that no way reaches is joined to the nearest way node inside it.
 """
 
 from __future__ import annotations
@@ -248,6 +249,7 @@ class _Pass:
         self.door_levels = self._door_levels(spaces)
         skipped = self._left_to_ways(walk_at)
         self.stats.left_to_ways = len(skipped)
+        left = [(s, lv) for lv, group in walk_at.items() for s in group if (id(s), lv) in skipped]
         for lv, group in walk_at.items():
             walk_at[lv] = [s for s in group if (id(s), lv) not in skipped]
         self._door_portals(spaces, walk_at, rooms_at)
@@ -261,6 +263,7 @@ class _Pass:
             for s in group:
                 self._space_graph(s, lv, core=False)
         self._link_landings(landings)
+        self._doors_to_ways(left)
         self._link_entrances()
         self._prune()
         for lv, group in rooms_at.items():
@@ -433,6 +436,26 @@ class _Pass:
             self.edge(ids[i], ids[j], "walk", width, lv, osmid, s.kind)
         if core:
             self.core.update(ids)
+
+    def _doors_to_ways(self, left: list[tuple[Space, float]]) -> None:
+        """Doors on a corridor/area left to its ways join the nearest way node inside it (rooms off it)."""
+        g = self.g
+        for s, lv in left:
+            inside = [n for n in self.way_nodes if abs(float(g.nodes[n]["level"]) - lv) <= LEVEL_TOL
+                      and s.polygon.buffer(0.3).covers(Point(g.nodes[n]["x"], g.nodes[n]["y"]))]  # fmt: skip
+            if not inside:
+                continue
+            xy = np.array([(g.nodes[n]["x"], g.nodes[n]["y"]) for n in inside])
+            for n in sorted(s.ring_nodes):
+                lvls = self.door_levels.get(n, ())
+                if not any(abs(lv - x) <= LEVEL_TOL for x in lvls):
+                    continue
+                door = self.door_node(n, lv)
+                if door in self.way_nodes:
+                    continue
+                d = np.hypot(xy[:, 0] - g.nodes[door]["x"], xy[:, 1] - g.nodes[door]["y"])
+                self.edge(door, inside[int(d.argmin())], "walk", 1.5, lv, -abs(int(s.osm_id.split("/")[1])),
+                          s.kind, link=True)  # fmt: skip
 
     def _link_landings(self, landings) -> None:
         g = self.g

@@ -237,9 +237,13 @@ def test_closed_elevator_way_is_not_walked_along_its_outline(real_map):
     assert all(len(e.levels) >= 2 for e in m.elevators)
 
 
-def test_ways_based_indoor_maps_get_no_indoor_graph(campus, real_map):
-    for m in (campus, real_map("Berlin_Hbf_indoor.osm")):
-        assert not any("space" in d for _, _, d in m.graph.edges(data=True)), m.name
+def test_ways_based_indoor_maps_keep_their_graphs(campus, real_map):
+    # corridors and areas with ways inside are left to the ways: no graph is built inside them; the
+    # campus gains nothing, Berlin Hbf only a link from a door that no way reached to the way inside
+    assert not any("space" in d for _, _, d in campus.graph.edges(data=True))
+    berlin = real_map("Berlin_Hbf_indoor.osm").graph
+    added = [d for _, _, d in berlin.edges(data=True) if "space" in d]
+    assert len(added) <= 4 and all(d.get("link") for d in added)
 
 
 # -- the real building: TU Dresden, Andreas-Pfitzmann-Bau ----------------------------------------------
