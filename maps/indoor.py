@@ -440,9 +440,14 @@ class _Pass:
     def _doors_to_ways(self, left: list[tuple[Space, float]]) -> None:
         """Doors on a corridor/area left to its ways join the nearest way node inside it (rooms off it)."""
         g = self.g
+        by_level: dict[float, list[int]] = defaultdict(list)
+        for n in self.way_nodes:
+            by_level[float(g.nodes[n]["level"])].append(n)
+        trees = {lv: shapely.STRtree([Point(g.nodes[n]["x"], g.nodes[n]["y"]) for n in ms]) for lv, ms in by_level.items()}
         for s, lv in left:
-            inside = [n for n in self.way_nodes if abs(float(g.nodes[n]["level"]) - lv) <= LEVEL_TOL
-                      and s.polygon.buffer(0.3).covers(Point(g.nodes[n]["x"], g.nodes[n]["y"]))]  # fmt: skip
+            if lv not in trees:
+                continue
+            inside = [by_level[lv][i] for i in trees[lv].query(s.polygon, predicate="dwithin", distance=0.3)]
             if not inside:
                 continue
             xy = np.array([(g.nodes[n]["x"], g.nodes[n]["y"]) for n in inside])

@@ -17,7 +17,8 @@ def parse_levels(value: object) -> tuple[float, ...]:
     """The sorted distinct levels named by an OSM `level` value; () when absent or unreadable.
 
     Accepts single values (`1`, `-2`, `0.5`, German `0,5`), lists (`1;2`, `-2;-1;0`) and
-    integer ranges (`0-2` -> 0, 1, 2). Unreadable parts are skipped with a debug log.
+    ranges (`0-2` -> 0, 1, 2; `-1-3` -> -1 ... 3; `-1--3` -> -3, -2, -1; `0.5-2` -> 0.5, 1, 2), mixed
+    (`0-1;3`). Unreadable parts are skipped with a debug log; a range over 50 levels is dropped.
     """
     if value is None:
         return ()

@@ -10,7 +10,7 @@ import networkx as nx
 import pytest
 from shapely.geometry import Point, Polygon
 
-from maps import load_map, parse_levels
+from maps import MapError, load_map, parse_levels
 from maps.indoor import space_kind, visibility_graph
 from maps.levels import feature_levels
 from maps.synthetic import sit_building
@@ -262,3 +262,25 @@ def test_apb_loads_as_one_building_over_five_levels(apb):
     nodes_by_level = {lv: {n for n, d in g.nodes(data=True) if d["level"] == lv} for lv in apb.levels}
     assert len({_place(apb, r).node for r in ("1001", "2001", "3001")}) == 3
     assert _place(apb, "3001").node in nodes_by_level[3.0]
+
+
+def test_building_without_any_way_loads(tmp_path):
+    f = tmp_path / "pure.osm"
+    f.write_text(sit_building((1, 2), elevator="node"), encoding="utf-8")  # no floor 0: no footway
+    m = load_map(f)
+    assert m.levels == (1.0, 2.0) and not any(d.get("highway") == "footway" for _, _, d in m.graph.edges(data=True))
+    assert nx.number_weakly_connected_components(m.graph) == 1
+    assert [e.levels for e in m.elevators] == [(1.0, 2.0)]
+
+
+def test_rooms_without_doors_are_not_walkable(tmp_path):
+    f = tmp_path / "rooms.osm"
+    f.write_text(
+        "<osm version='0.6'>"
+        "<node id='1' lat='51.0' lon='13.7'/><node id='2' lat='51.0001' lon='13.7'/>"
+        "<node id='3' lat='51.0001' lon='13.7001'/><node id='4' lat='51.0' lon='13.7001'/>"
+        "<way id='10'><nd ref='1'/><nd ref='2'/><nd ref='3'/><nd ref='4'/><nd ref='1'/>"
+        "<tag k='indoor' v='room'/><tag k='level' v='1'/></way></osm>"
+    )
+    with pytest.raises(MapError, match=r"no walkable ways in .*rooms\.osm"):
+        load_map(f)
