@@ -268,7 +268,13 @@ def test_building_without_any_way_loads(tmp_path):
     f = tmp_path / "pure.osm"
     f.write_text(sit_building((1, 2), elevator="node"), encoding="utf-8")  # no floor 0: no footway
     m = load_map(f)
-    assert m.levels == (1.0, 2.0) and not any(d.get("highway") == "footway" for _, _, d in m.graph.edges(data=True))
+    assert m.levels == (1.0, 2.0)
+
+    def osm_ways(d):
+        oid = d["osmid"]
+        return [o for o in (oid if isinstance(oid, list) else [oid]) if o > 0]
+
+    assert not any(osm_ways(d) for _, _, d in m.graph.edges(data=True))  # every edge is built by maps.indoor
     assert nx.number_weakly_connected_components(m.graph) == 1
     assert [e.levels for e in m.elevators] == [(1.0, 2.0)]
 
