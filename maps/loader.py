@@ -2,7 +2,8 @@
 
 Pipeline: read the XML (for tags and places) -> `osmnx.graph_from_xml` (unsimplified) -> keep
 walkable ways -> resolve node levels -> project to a local metric plane -> split elevator nodes
-into one node per level and link them -> simplify (keeping doors, places, level and kind changes).
+into one node per level and link them -> simplify (keeping doors, places, level and kind changes)
+-> drop elevator stops with nothing walkable beside them -> places -> the `LoadReport` (logged).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from maps.levels import parse_levels
 from maps.model import CampusMap, Elevator
 from maps.osm import OsmData, OsmWay, check_map_path, read_osm
 from maps.places import find_places
+from maps.report import Dropped, LeftOutLevel, LoadReport, Piece
 from maps.walk import WalkProfile, get_walk_profile
 
 log = logging.getLogger(__name__)
@@ -214,12 +216,90 @@ class _Builder:
         if self.cfg.simplify:
             self._simplify()
         self._finish_edges()
+        left_out_levels = self._prune_elevator_stubs()
         elevators = self._elevators()
-        places, areas = find_places(self.graph, self.osm, self._local, self.cfg.default_level, self.cfg.place_snap_m)
+        dropped: list[Dropped] = []
+        places, areas = find_places(self.graph, self.osm, self._local, self.cfg.default_level, self.cfg.place_snap_m,
+                                    dropped)  # fmt: skip
         name = self.path.name.split(".")[0]
+        report = self._report(name, places, dropped, left_out_levels)
+        report.log()
         return CampusMap(
-            self.graph, places=places, elevators=elevators, center=center, name=name, path=self.path, areas=areas
-        )
+            self.graph, places=places, elevators=elevators, center=center, name=name, path=self.path, areas=areas,
+            report=report,
+        )  # fmt: skip
+
+    # -- what was used and what not ----------------------------------------------------------------
+    def _prune_elevator_stubs(self) -> list[LeftOutLevel]:
+        """Remove elevator stops with nothing walkable beside them; the levels made only of them.
+
+        A stop whose every edge is an elevator edge (a level the elevator lists but no way of that
+        level reaches it within `elevator_link_m`) cannot be walked from: it is removed, and a level
+        left with no node at all is reported (it is not a level of the map).
+        """
+        g = self.graph
+        before: dict[float, list[str]] = defaultdict(list)
+        removed_any = True
+        while removed_any:
+            stubs = [n for n in g.nodes if all(d.get("kind") == "elevator" for _, _, d in g.in_edges(n, data=True))
+                     and all(d.get("kind") == "elevator" for _, _, d in g.out_edges(n, data=True))]  # fmt: skip
+            removed_any = bool(stubs)
+            for n in stubs:
+                before[float(g.nodes[n]["level"])].append(str(g.nodes[n].get("elevator") or f"node/{n}"))
+            g.remove_nodes_from(stubs)
+        if g.number_of_nodes() == 0:
+            self.no_walkable()
+        have = {float(d["level"]) for _, d in g.nodes(data=True)}
+        out = []
+        for lv, stops in sorted(before.items()):
+            if lv in have:
+                log.debug("%s: %d elevator stop(s) on level %s with nothing walkable beside them left out",
+                          self.path.name, len(stops), lv)  # fmt: skip
+                continue
+            names = ", ".join(sorted(set(stops))[:4])
+            out.append(LeftOutLevel(lv, f"only elevator stops ({names}), nothing walkable within "
+                                        f"{self.cfg.elevator_link_m:g} m of them on that level"))  # fmt: skip
+        return out
+
+    def _report(self, name: str, places, dropped: list[Dropped], left_out_levels: list[LeftOutLevel]) -> LoadReport:
+        g, osm = self.graph, self.osm
+        used_ways: set[int] = set()
+        for _, _, d in g.edges(data=True):
+            oid = d.get("osmid")
+            for v in oid if isinstance(oid, list) else [oid]:
+                if isinstance(v, (int, np.integer)) and v > 0:
+                    used_ways.add(int(v))
+        left_out: dict[str, int] = defaultdict(int)
+        for w in osm.ways.values():
+            hw = w.tags.get("highway")
+            if hw and w.id not in self.ways:
+                why = " (no sidewalk or foot tag)" if self.profile.excluded_road(w.tags) else ""
+                left_out[f"highway={hw}{why}"] += 1
+        features: set[str] = set()
+        for w in osm.ways.values():
+            if "highway" in w.tags or "indoor" in w.tags or w.tags.get("name") or w.tags.get("ref"):
+                features.add(f"way/{w.id}")
+        for n in osm.nodes.values():
+            if n.tags.get("name") or n.tags.get("ref"):
+                features.add(f"node/{n.id}")
+        for r in osm.relations.values():
+            if r.tags.get("name") or r.tags.get("ref"):
+                features.add(f"relation/{r.id}")
+        used = {f"way/{w}" for w in used_ways} | {p.osm_id for p in places}
+        pieces = []
+        for comp in nx.weakly_connected_components(g):
+            length = sum(float(d.get("length", 0.0)) for _, _, d in g.subgraph(comp).edges(data=True)) / 2.0
+            levels = tuple(sorted({float(g.nodes[n]["level"]) for n in comp}))
+            pieces.append(Piece(len(comp), length, levels))
+        pieces.sort(key=lambda p: (-p.nodes, -p.length_m))
+        return LoadReport(
+            map_name=name, osm_nodes=len(osm.nodes), osm_ways=len(osm.ways), osm_relations=len(osm.relations),
+            walkable_ways=len(self.ways), ways_left_out=dict(sorted(left_out.items(), key=lambda kv: -kv[1])),
+            places=len(places), dropped=dropped,
+            levels=tuple(sorted({float(d["level"]) for _, d in g.nodes(data=True)})),
+            left_out_levels=left_out_levels, pieces=pieces, features=len(features),
+            features_used=len(features & used),
+        )  # fmt: skip
 
     # -- edges and levels --------------------------------------------------------------------------
     def _edge_attrs(self) -> None:

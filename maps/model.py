@@ -16,6 +16,7 @@ from shapely.ops import unary_union
 
 from maps.errors import MapError
 from maps.levels import format_level
+from maps.report import LoadReport
 
 LEVEL_TOL = 1e-6
 
@@ -24,7 +25,8 @@ LEVEL_TOL = 1e-6
 class Place:
     """A named place (room, lab, lobby, elevator hall, building...) snapped to a graph node.
 
-    `name` or `ref` may be None (never both); `level` is the level of `node`.
+    `name` or `ref` may be None (never both); `level` is the level of `node`; `building` is the name
+    of the building outline the place is mapped in, when the map has one.
     """
 
     name: str | None
@@ -35,6 +37,7 @@ class Place:
     x: float = 0.0
     y: float = 0.0
     osm_id: str = ""
+    building: str | None = None
 
     @property
     def label(self) -> str:
@@ -44,8 +47,9 @@ class Place:
         return self.name or self.ref or f"node {self.node}"
 
     def to_json(self) -> dict:
-        """`{"name", "ref", "level", "node", "kind"}`."""
-        return {"name": self.name, "ref": self.ref, "level": self.level, "node": self.node, "kind": self.kind}
+        """`{"name", "ref", "level", "node", "kind", "x", "y", "osm_id", "building"}`."""
+        return {"name": self.name, "ref": self.ref, "level": self.level, "node": self.node, "kind": self.kind,
+                "x": round(self.x, 2), "y": round(self.y, 2), "osm_id": self.osm_id, "building": self.building}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -81,6 +85,7 @@ class CampusMap:
     `graph`: networkx.MultiDiGraph; node attrs x, y (m), level, lat, lon; edge attrs length (m),
     kind ("walk" | "stairs" | "elevator"), width (m), level, geometry (LineString, optional).
     Build it with `maps.load_map`; `CampusMap(graph, ...)` wraps an already projected graph.
+    `report`: the `maps.report.LoadReport` of the file it was loaded from.
     """
 
     def __init__(
@@ -93,6 +98,7 @@ class CampusMap:
         name: str = "map",
         path: Path | None = None,
         areas: tuple[tuple[float, Polygon, str], ...] = (),
+        report: LoadReport | None = None,
     ) -> None:
         self.graph = graph
         self.places = tuple(places)
@@ -101,6 +107,7 @@ class CampusMap:
         self.name = name
         self.path = path
         self.areas = tuple(areas)
+        self.report = report  # what the loader used and could not (maps.report); None when built by hand
         self.crs = f"+proj=aeqd +lat_0={center[0]:.9f} +lon_0={center[1]:.9f} +datum=WGS84 +units=m +no_defs"
         self._to_local = Transformer.from_crs("EPSG:4326", self.crs, always_xy=True)
         self._to_geo = Transformer.from_crs(self.crs, "EPSG:4326", always_xy=True)

@@ -2,17 +2,20 @@
 
 from __future__ import annotations
 
+import math
 from collections import defaultdict
 from collections.abc import Callable
+from dataclasses import replace
 
 import networkx as nx
 import numpy as np
 from scipy.spatial import cKDTree
 from shapely.geometry import Point, Polygon
 
-from maps.levels import parse_levels
+from maps.levels import format_level, parse_levels
 from maps.model import Place
 from maps.osm import OsmData
+from maps.report import Dropped
 
 
 def find_places(
@@ -21,13 +24,18 @@ def find_places(
     local: Callable[[int], tuple[float, float]],
     default_level: float,
     place_snap_m: float,
+    dropped: list[Dropped] | None = None,
 ) -> tuple[tuple[Place, ...], tuple]:
     """(places, areas): every named node or closed way as a `Place` on a graph node of its level.
 
     Named graph nodes are places as they are (each level copy of a named elevator); named nodes off
     the graph and named areas are snapped to a node within `place_snap_m` (for an area, a door or
-    entrance on its outline first). `areas` lists (level, Polygon, kind) of rooms and buildings
-    for drawing. `local(node_id)` gives an OSM node's local (x, y).
+    entrance on its outline first). The level rule: a feature with a `level` tag snaps only to nodes
+    of the levels it lists (never to another level); one without snaps to `default_level` when the
+    graph has it, else to the nearest node of any level. What cannot be placed is appended to
+    `dropped` with its reason (too far, level with nothing walkable, multipolygon, broken outline).
+    `areas` lists (level, Polygon, kind) of rooms and buildings for drawing; each place gets the
+    name of the building outline that contains it. `local(node_id)` gives an OSM node's local (x, y).
     """
     ids = list(g.nodes)
     by_level: dict[float, tuple[cKDTree, list[int]]] = {}
@@ -35,13 +43,15 @@ def find_places(
         members = [n for n in ids if float(g.nodes[n]["level"]) == lv]
         by_level[lv] = (cKDTree([(g.nodes[n]["x"], g.nodes[n]["y"]) for n in members]), members)
     default = float(default_level)
+    drops: list[Dropped] = [] if dropped is None else dropped
     places: list[Place] = []
+    origins: list[tuple[float, float]] = []  # where each place is mapped (for its building)
     seen: set[tuple] = set()
     copies_of = defaultdict(list)
     for n, d in g.nodes(data=True):
         copies_of[d.get("osm_node", n)].append(n)
 
-    def add(tags: dict[str, str], node: int, osm_id: str) -> None:
+    def add(tags: dict[str, str], node: int, osm_id: str, at: tuple[float, float] | None = None) -> None:
         name, ref = tags.get("name") or None, tags.get("ref") or None
         nd = g.nodes[node]
         key = (name, ref, nd["level"], node)
@@ -50,21 +60,59 @@ def find_places(
         seen.add(key)
         places.append(Place(name, ref, float(nd["level"]), int(node), _place_kind(tags), float(nd["x"]),
                             float(nd["y"]), osm_id))  # fmt: skip
+        origins.append(at or (float(nd["x"]), float(nd["y"])))
 
-    def snap(x: float, y: float, level: float | None, prefer=None) -> int | None:
-        levels = [level] if level in by_level else list(by_level)
-        best, best_d = None, place_snap_m
+    def levels_for(tags: dict[str, str]) -> tuple[list[float], str | None]:
+        """(levels to snap to, why none) by the level rule above."""
+        lvls = parse_levels(tags.get("level"))
+        if lvls:
+            have = [lv for lv in lvls if lv in by_level]
+            if not have:
+                named = ", ".join(format_level(v) for v in lvls)
+                return [], f"level {named} has nothing walkable on this map"
+            return have, None
+        return ([default] if default in by_level else list(by_level)), None
+
+    def snap(x: float, y: float, levels: list[float], area=None) -> int | None:
+        """The node within place_snap_m of the point (of the area's outline: a door on it first)."""
+        best, best_score = None, math.inf
         for lv in levels:
             tree, members = by_level[lv]
             k = min(8, len(members))
-            dists, idx = tree.query((x, y), k=k)
-            for dist, i in zip(np.atleast_1d(dists), np.atleast_1d(idx)):
-                if i >= len(members):
-                    continue
-                score = float(prefer(members[i]) if prefer else dist)
-                if score <= best_d:
-                    best, best_d = members[i], score
+            _, idx = tree.query((x, y), k=k)
+            cands = [members[i] for i in np.atleast_1d(idx) if i < len(members)]
+            if area is not None:  # every node near the outline, not only the 8 nearest its centroid
+                reach = place_snap_m + _radius(area, x, y)
+                cands += [members[i] for i in tree.query_ball_point((x, y), r=reach)]
+            for n in cands:
+                nd = g.nodes[n]
+                pt = Point(nd["x"], nd["y"])
+                if area is None:
+                    dist = score = pt.distance(Point(x, y))
+                else:
+                    dist = area.distance(pt)
+                    near_door = ("door" in nd or "entrance" in nd) and area.exterior.distance(pt) <= 3.0
+                    score = (0.0 if near_door else dist + 5.0) + 1e-3 * pt.distance(Point(x, y))
+                if dist <= place_snap_m and score < best_score:
+                    best, best_score = n, score
         return best
+
+    def too_far(x: float, y: float, levels: list[float], shape=None) -> str:
+        best = math.inf
+        for lv in levels:
+            tree, members = by_level[lv]
+            if shape is None:
+                best = min(best, float(tree.query((x, y), k=1)[0]))
+            else:
+                for i in tree.query_ball_point((x, y), r=2 * place_snap_m + _radius(shape, x, y)):
+                    nd = g.nodes[members[i]]
+                    best = min(best, shape.distance(Point(nd["x"], nd["y"])))
+        lv = ", ".join(format_level(v) for v in levels)
+        dist = "more than " + f"{place_snap_m:g}" if not math.isfinite(best) else f"{best:.0f}"
+        return f"{dist} m from the nearest walkable node of level {lv} (limit {place_snap_m:g} m)"
+
+    def label(tags: dict[str, str]) -> str:
+        return tags.get("name") or tags.get("ref") or "?"
 
     for nid, node in osm.nodes.items():
         tags = node.tags
@@ -76,42 +124,76 @@ def find_places(
             for c in copies_of[nid]:
                 add(tags, c, f"node/{nid}")
             continue
-        lvls = parse_levels(tags.get("level"))
+        levels, why = levels_for(tags)
+        if why:
+            drops.append(Dropped(label(tags), f"node/{nid}", "no walkable level", why))
+            continue
         x, y = local(nid)
-        target = snap(x, y, lvls[0] if lvls else default)
+        target = snap(x, y, levels)
         if target is not None:
-            add(tags, target, f"node/{nid}")
+            add(tags, target, f"node/{nid}", (x, y))
+        else:
+            drops.append(Dropped(label(tags), f"node/{nid}", "too far", too_far(x, y, levels)))
     areas = []
+    buildings: list[tuple[str, Polygon]] = []
     for way in osm.ways.values():
         tags = way.tags
         if not way.closed or "highway" in tags:
             continue
-        lvls = parse_levels(tags.get("level"))
-        try:
-            poly = Polygon([local(n) for n in way.nodes])
-        except KeyError:
+        named = bool(tags.get("name") or tags.get("ref"))
+        missing = [n for n in way.nodes if n not in osm.nodes]
+        if missing:
+            if named:
+                drops.append(Dropped(label(tags), f"way/{way.id}", "broken",
+                                     f"its outline refers to {len(missing)} node(s) missing from the file"))  # fmt: skip
             continue
+        poly = Polygon([local(n) for n in way.nodes])
         if not poly.is_valid or poly.area <= 0:
+            if named:
+                drops.append(Dropped(label(tags), f"way/{way.id}", "broken", "its outline is not a valid polygon"))
             continue
+        lvls = parse_levels(tags.get("level"))
         if tags.get("indoor") in ("room", "area", "corridor") or "building" in tags:
             areas.append((lvls[0] if lvls else None, poly, tags.get("indoor") or "building"))
-        if not (tags.get("name") or tags.get("ref")):
+        if "building" in tags and tags.get("name") and "indoor" not in tags:
+            buildings.append((tags["name"], poly))
+        if not named:
             continue
         c = poly.centroid
-
-        def prefer(n, poly=poly, c=c):
-            nd = g.nodes[n]
-            pt = Point(nd["x"], nd["y"])
-            near_door = ("door" in nd or "entrance" in nd) and poly.exterior.distance(pt) <= 3.0
-            return (0.0 if near_door else poly.distance(pt) + 5.0) + 1e-3 * pt.distance(c)
-
-        target = snap(c.x, c.y, lvls[0] if lvls else default, prefer)
-        if target is None:
-            target = snap(c.x, c.y, None, prefer)
+        levels, why = levels_for(tags)
+        if why:
+            drops.append(Dropped(label(tags), f"way/{way.id}", "no walkable level", why))
+            continue
+        target = snap(c.x, c.y, levels, poly)
+        if target is None and not lvls:
+            target = snap(c.x, c.y, list(by_level), poly)
         if target is not None:
-            add(tags, target, f"way/{way.id}")
+            add(tags, target, f"way/{way.id}", (c.x, c.y))
+        else:
+            drops.append(Dropped(label(tags), f"way/{way.id}", "too far", too_far(c.x, c.y, levels, poly)))
+    for rel in osm.relations.values():
+        tags = rel.tags
+        if tags.get("type") in ("multipolygon", "building") and (tags.get("name") or tags.get("ref")):
+            drops.append(Dropped(label(tags), f"relation/{rel.id}", "unsupported",
+                                 f"{tags['type']} relation: not supported (map it as a closed way)"))  # fmt: skip
+    if buildings:
+        places = [_with_building(p, at, buildings) for p, at in zip(places, origins)]
     places.sort(key=lambda p: (p.level, (p.name or p.ref or "").lower(), p.ref or ""))
     return tuple(places), tuple(areas)
+
+
+def _radius(poly: Polygon, x: float, y: float) -> float:
+    """The farthest outline vertex from (x, y)."""
+    return max(math.hypot(px - x, py - y) for px, py in poly.exterior.coords)
+
+
+def _with_building(place: Place, at: tuple[float, float], buildings: list[tuple[str, Polygon]]) -> Place:
+    """The place with `building` set to the smallest named building outline containing `at`."""
+    if place.kind == "building":
+        return place
+    pt = Point(at)
+    inside = [(poly.area, name) for name, poly in buildings if poly.covers(pt)]
+    return replace(place, building=min(inside)[1]) if inside else place
 
 
 def _place_kind(tags: dict[str, str]) -> str:

@@ -17,12 +17,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         "places",
         help="list the named places of a map (rooms, labs, lobbies, elevator halls...)",
         description="List the named places of a map with their level, kind and graph node. Places are "
-        "what `route --from/--to` accept by name or ref (case-insensitive).",
+        "what `route --from/--to` accept by name or ref (ignoring case and accents; a unique part of a name "
+        "works too). Places the loader could not use are logged as warnings and listed with the reason "
+        "in --json (load_report).",
     )
     p.add_argument("--map", metavar="FILE", help="OSM XML map (.osm or .osm.bz2); default: the bundled campus map")
     _walk_args(p)
     p.add_argument("--level", type=float, help="only the places of this level")
-    p.add_argument("--json", action="store_true", help='print a JSON list of {"name", "ref", "level", "node"}')
+    p.add_argument("--json", action="store_true",
+                   help='print JSON: {"map", "levels", "places": [{"name", "ref", "level", "node", "kind", "x", "y", '
+                   '"osm_id", "building"}], "load_report": what the loader used and dropped, and why}')  # fmt: skip
     p.set_defaults(func=_places)
 
     r = sub.add_parser(
@@ -30,7 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="plan a route between two places and print its maneuvers",
         description="Plan the fastest route and list the intentions along it (turn-left/turn-right at "
         "junctions, take-elevator at elevators, go-forward elsewhere). PLACE is a place name or ref, a "
-        "node id (`node:123`), `lat,lon[,level]`, or local `x,y[,level]` in metres (`xy:` forces it).",
+        "node id (`node:123`), `lat,lon[,level]` (two bare numbers are always a lat,lon; negative values "
+        "work as written: --from -34.60,-58.38), or local metres `xy:X,Y[,level]`.",
     )
     r.add_argument("--map", metavar="FILE", help="OSM XML map (.osm or .osm.bz2); default: the bundled campus map")
     _walk_args(r)
@@ -85,12 +90,18 @@ def _places(args: argparse.Namespace) -> int:
         lv = m.check_level(args.level)
         places = [p for p in places if p.level == lv]
     if args.json:
-        print(json.dumps([p.to_json() for p in places], indent=1))
+        report = m.report.to_json() if m.report is not None else None
+        out = {"map": m.name, "levels": list(m.levels), "places": [p.to_json() for p in places], "load_report": report}
+        print(json.dumps(out, indent=1))
         return 0
     print(f"{len(places)} places on {m.name} (levels {m.levels_text()})")
-    print(f"{'level':>5}  {'name':<28} {'ref':<14} {'kind':<16} node")
+    print(f"{'level':>5}  {'name':<28} {'ref':<14} {'kind':<16} {'node':>12}  building")
     for p in places:
-        print(f"{format_level(p.level):>5}  {(p.name or '-'):<28} {(p.ref or '-'):<14} {p.kind:<16} {p.node}")
+        print(f"{format_level(p.level):>5}  {(p.name or '-'):<28} {(p.ref or '-'):<14} {p.kind:<16} {p.node:>12}  "
+              f"{p.building or '-'}")  # fmt: skip
+    if m.report is not None and m.report.dropped:
+        counts = ", ".join(f"{n} {kind}" for kind, n in m.report.dropped_counts().items())
+        print(f"{len(m.report.dropped)} mapped places left out ({counts}): see `places --json` (load_report)")
     return 0
 
 

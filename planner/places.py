@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import difflib
+import logging
 import math
 import re
+import unicodedata
 from dataclasses import dataclass
 
 from maps import CampusMap, MapError, Place, format_level
@@ -13,6 +15,10 @@ from planner.errors import AmbiguousPlaceError, OffMapError, PlaceError, Unknown
 _NUM = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
 _COORDS = re.compile(rf"^\s*({_NUM})\s*,\s*({_NUM})\s*(?:[,@]\s*({_NUM})\s*)?$")
 _NODE = re.compile(r"^\s*(?:node\s*[:#]?|#)\s*(-?\d+)\s*$", re.IGNORECASE)
+EARTH_RADIUS_M = 6_371_008.8
+FAR_KM = 10.0  # a lat,lon this far beyond the map's extent is named in km, with the `xy:` hint
+PARTIAL_MIN_CHARS = 3  # a partial name needs at least this many characters
+log = logging.getLogger(__name__)
 
 Spec = "str | int | tuple | Place | Endpoint"
 
@@ -43,7 +49,31 @@ class Endpoint:
 
 
 def _norm(text: str) -> str:
-    return " ".join(text.casefold().split())
+    """Case-, accent- and spacing-free form of a name: `Café  Nero` -> `cafe nero`."""
+    decomposed = unicodedata.normalize("NFKD", text.casefold())
+    return " ".join("".join(c for c in decomposed if not unicodedata.combining(c)).split())
+
+
+def _partial(query: str, key: str) -> bool:
+    """True when `query` (normalized) is part of `key`: a substring, or each word a prefix of a word."""
+    if query in key:
+        return True
+    words = key.split()
+    return all(any(w.startswith(q) for w in words) for q in query.split())
+
+
+def describe_place(p: Place) -> str:
+    """What tells a place apart from others of the same name: node, kind, level, position, building."""
+    where = f", in {p.building}" if getattr(p, "building", None) else ""
+    return (f"{p.label} [node:{p.node}, {p.kind}, level {format_level(p.level)}, "
+            f"at x {p.x:.0f} y {p.y:.0f} m{where}]")  # fmt: skip
+
+
+def _great_circle_m(lat0: float, lon0: float, lat1: float, lon1: float) -> float:
+    p0, p1 = math.radians(lat0), math.radians(lat1)
+    dp, dl = p1 - p0, math.radians(lon1 - lon0)
+    h = math.sin(dp / 2) ** 2 + math.cos(p0) * math.cos(p1) * math.sin(dl / 2) ** 2
+    return 2 * EARTH_RADIUS_M * math.asin(min(1.0, math.sqrt(h)))
 
 
 class PlaceResolver:
@@ -58,24 +88,48 @@ class PlaceResolver:
                 self._index.setdefault(_norm(key), []).append(p)
 
     def find_place(self, query: str) -> Place:
-        """The one place whose name or ref equals `query` (case-insensitive).
+        """The one place whose name or ref is `query` (ignoring case, accents and spacing), else the
+        one place whose name or ref contains it (`vending` -> Vending Machine).
 
-        Raises UnknownPlaceError (with suggestions) or AmbiguousPlaceError (listing the matches).
+        Raises AmbiguousPlaceError (listing what tells the matches apart) or UnknownPlaceError (with
+        suggestions: the partial matches when several, else close spellings).
         """
-        matches = self._index.get(_norm(query), [])
-        if len(matches) == 1:
-            return matches[0]
+        q = _norm(query)
+        matches = self._index.get(q, [])
+        if not matches:
+            matches = self._partial_matches(q)
+            if len(matches) == 1:
+                log.info("place %r: the only place that contains it is %s", query, matches[0].label)
+                return matches[0]
+            if matches:
+                listed = ", ".join(p.label for p in matches[:8]) + (", ..." if len(matches) > 8 else "")
+                raise UnknownPlaceError(
+                    f"unknown place {query!r} on {self.map.name}; {len(matches)} places contain it, did you "
+                    f"mean: {listed}?"
+                )
+            raise UnknownPlaceError(f"unknown place {query!r} on {self.map.name}{self._suggest(query)}")
+        if len({p.node for p in matches}) == 1:
+            return matches[0]  # same name, same spot: either is the same destination
         if len(matches) > 1:
-            listed = "; ".join(f"{p.label} at level {format_level(p.level)}" for p in matches[:8])
-            hint = " use its ref" if all(p.ref for p in matches) else " give a ref or node id"
-            raise AmbiguousPlaceError(f"ambiguous place {query!r}: {len(matches)} places match ({listed});{hint}")
-        raise UnknownPlaceError(f"unknown place {query!r} on {self.map.name}{self._suggest(query)}")
+            listed = "; ".join(describe_place(p) for p in matches[:8]) + ("; ..." if len(matches) > 8 else "")
+            refs = [p.ref for p in matches]
+            hint = "use its ref" if all(refs) and len(set(refs)) == len(refs) else "give its node id (node:ID)"
+            raise AmbiguousPlaceError(f"ambiguous place {query!r}: {len(matches)} places match ({listed}); {hint}")
+        return matches[0]
+
+    def _partial_matches(self, q: str) -> list[Place]:
+        if len(q.replace(" ", "")) < PARTIAL_MIN_CHARS:
+            return []
+        out: list[Place] = []
+        for key, places in self._index.items():
+            if _partial(q, key):
+                out += [p for p in places if p not in out]
+        return out
 
     def _suggest(self, query: str) -> str:
         q = _norm(query)
         keys = list(self._index)
         close = difflib.get_close_matches(q, keys, n=5, cutoff=0.5)
-        close += [k for k in keys if q and q in k and k not in close][: 5 - len(close)]
         labels = []
         for k in close:
             for p in self._index[k]:
@@ -88,9 +142,10 @@ class PlaceResolver:
     def resolve(self, spec: object) -> Endpoint:
         """An `Endpoint` for a place name/ref, node id, `lat,lon[,level]`, `x,y[,level]`, or tuple.
 
-        Strings: a place name or ref first; then `node:ID`/`#ID`/`ID`; then two or three numbers:
-        `lat,lon` when they fall on the map as WGS84, else local `x,y` metres (prefix `xy:` or `geo:`
-        forces one reading). A third number is the level.
+        Strings: a place name or ref first (ignoring case, accents and spacing); then `node:ID`/`#ID`/
+        `ID`; then `xy:X,Y[,level]` (local metres), `geo:LAT,LON[,level]` or two bare numbers (always a
+        lat,lon: OffMapError naming the distance when it is more than FAR_KM beyond the map); last,
+        the one place whose name or ref contains the text. A third number is the level.
         """
         if isinstance(spec, Endpoint):
             return spec
@@ -136,21 +191,16 @@ class PlaceResolver:
         if c:
             a, b = float(c.group(1)), float(c.group(2))
             lv = float(c.group(3)) if c.group(3) else None
-            if abs(a) <= 90 and abs(b) <= 180 and self._near_map(*self.map.to_local(a, b)):
-                return self._geo(a, b, lv, text)
-            if self._near_map(a, b):
-                return self._local(a, b, lv, text)
-            if abs(a) <= 90 and abs(b) <= 180:
-                return self._geo(a, b, lv, text)
-            return self._local(a, b, lv, text)
-        raise UnknownPlaceError(f"unknown place {spec!r} on {self.map.name}{self._suggest(text)}")
+            if not (abs(a) <= 90 and abs(b) <= 180):
+                raise PlaceError(
+                    f"{text!r} is not a lat,lon (latitude in [-90, 90], longitude in [-180, 180]); "
+                    f"for local metres write xy:{text}"
+                )
+            return self._geo(a, b, lv, text, hint=True)
+        place = self.find_place(text)
+        return self._at_node(place.node, place.label, place)
 
     # -- helpers -----------------------------------------------------------------------------------
-    def _near_map(self, x: float, y: float) -> bool:
-        xmin, ymin, xmax, ymax = self.map.bounds()
-        m = self.max_snap_m
-        return xmin - m <= x <= xmax + m and ymin - m <= y <= ymax + m
-
     def _node(self, nid: int) -> Endpoint:
         if nid not in self.map.graph:
             raise UnknownPlaceError(f"node {nid} is not on the walkable graph of {self.map.name}")
@@ -160,11 +210,26 @@ class PlaceResolver:
         d = self.map.graph.nodes[nid]
         return Endpoint(float(d["x"]), float(d["y"]), float(d["level"]), nid, None, 0.0, label, place)
 
-    def _geo(self, lat: float, lon: float, level: float | None, label: str) -> Endpoint:
+    def _geo(self, lat: float, lon: float, level: float | None, label: str, hint: bool = False) -> Endpoint:
         if not (abs(lat) <= 90 and abs(lon) <= 180):
             raise PlaceError(f"{label!r}: latitude must be in [-90, 90] and longitude in [-180, 180]")
+        far_m = self._beyond_map_m(lat, lon)
+        if far_m > FAR_KM * 1000.0:
+            clat, clon = self.map.center
+            xy = f"; for local metres write xy:{label}" if hint else ""
+            raise OffMapError(
+                f"{label!r} as lat,lon is {far_m / 1000.0:,.0f} km from the map {self.map.name} (around lat "
+                f"{clat:.4f}, lon {clon:.4f}); give a place or a lat,lon on this map{xy}"
+            )
         x, y = self.map.to_local(lat, lon)
         return self._local(x, y, level, label)
+
+    def _beyond_map_m(self, lat: float, lon: float) -> float:
+        """Great-circle metres from (lat, lon) to the map's centre, less the map's radius (>= 0)."""
+        clat, clon = self.map.center
+        xmin, ymin, xmax, ymax = self.map.bounds()
+        radius = math.hypot(max(abs(xmin), abs(xmax)), max(abs(ymin), abs(ymax)))
+        return max(0.0, _great_circle_m(clat, clon, lat, lon) - radius)
 
     def _local(self, x: float, y: float, level: float | None, label: str) -> Endpoint:
         if not (math.isfinite(x) and math.isfinite(y)):

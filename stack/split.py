@@ -7,7 +7,6 @@ per group of `stack.launch.GROUPS`, `stop_groups` stops them (the robot group fi
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import json
 import logging
@@ -18,6 +17,7 @@ import sys
 
 from stack.behaviors import BehaviorConfig
 from stack.bus import Bus, BusConfig, free_endpoint
+from stack.cli import NavArgumentParser
 from stack.errors import UserError
 from stack.launch import GROUPS, ROBOTS, RunConfig, _hub, _sigint_event, build, close_nodes, start_nodes
 
@@ -82,7 +82,7 @@ def run_group(cfg: RunConfig, group: str) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry of a `--split` child process."""
-    p = argparse.ArgumentParser(prog="python -m stack.split", description="one node group of a split stack")
+    p = NavArgumentParser(prog="python -m stack.split", description="one node group of a split stack")
     p.add_argument("--node", required=True, choices=sorted(GROUPS))
     p.add_argument("--robot", default="sim", choices=ROBOTS)
     p.add_argument("--name", default="spot")
