@@ -119,6 +119,12 @@ def load_map(path: str | Path | None = None, config: MapConfig | None = None) ->
     builder = _Builder(osm, nx.MultiDiGraph(), cfg, p)
     if not any(builder.walkable(w) for w in osm.ways.values()):
         builder.no_walkable()
+    missing = {r for w in osm.ways.values() for r in w.nodes if r not in osm.nodes}
+    if missing:  # osmnx refuses any such way
+        raise MapError(
+            f"{p} is a clipped extract: {len(missing)} node(s) of its ways are missing from the file; "
+            "export it with complete ways (`osmium extract --strategy complete_ways`, or Overpass `(._;>;);`)"
+        )
     builder.raw = _osmnx_graph(p)
     return builder.run()
 

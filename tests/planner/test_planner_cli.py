@@ -19,8 +19,14 @@ def test_places_table_and_json(capsys):
     code, out, _ = run(capsys, "places")
     assert code == 0 and out.startswith("34 places on campus (levels 1, 2)") and "Vision Lab" in out
     code, out, _ = run(capsys, "places", "--json", "--level", "2")
-    rows = json.loads(out)
+    doc = json.loads(out)
+    rows = doc["places"]
     assert code == 0 and rows and all(set(r) >= {"name", "ref", "level", "node"} and r["level"] == 2 for r in rows)
+    assert doc["map"] == "campus" and doc["levels"] == [1.0, 2.0]
+    report = doc["load_report"]
+    assert report["places"] == 34 and report["dropped"] == [] and report["warnings"] == []
+    assert report["lost_share"] == 0.0 and len(report["pieces"]) == 1
+    assert next(r for r in rows if r["ref"] == "COM1-02-15")["building"] == "COM1"
 
 
 def test_route_table_json_and_png(capsys, tmp_path):

@@ -1,0 +1,194 @@
+"""The load report: places dropped and why, levels made only of elevator stops, disconnected pieces,
+the loud warning for a map that loses most of its features, and the level rule of places."""
+
+from __future__ import annotations
+
+import logging
+import math
+from pathlib import Path
+
+import pytest
+
+from maps import load_map
+
+LAT0, LON0 = 1.3, 103.8
+M_PER_DEG = 111_320.0
+
+
+def _ll(x: float, y: float) -> tuple[float, float]:
+    return LAT0 + y / M_PER_DEG, LON0 + x / (M_PER_DEG * math.cos(math.radians(LAT0)))
+
+
+def osm_file(tmp_path: Path, name: str, nodes: dict, ways: list, relations: list = ()) -> Path:
+    """Write an OSM XML file: nodes {id: (x, y, tags)} in local metres, ways [(id, [refs], tags)],
+    relations [(id, [(type, ref, role)], tags)]."""
+
+    def tags(t: dict) -> str:
+        return "".join(f"<tag k='{k}' v='{v}'/>" for k, v in t.items())
+
+    out = ["<osm version='0.6'>"]
+    for nid, (x, y, t) in nodes.items():
+        lat, lon = _ll(x, y)
+        out.append(f"<node id='{nid}' lat='{lat:.9f}' lon='{lon:.9f}'>{tags(t)}</node>")
+    for wid, refs, t in ways:
+        out.append(f"<way id='{wid}'>" + "".join(f"<nd ref='{r}'/>" for r in refs) + tags(t) + "</way>")
+    for rid, members, t in relations:
+        mem = "".join(f"<member type='{ty}' ref='{r}' role='{role}'/>" for ty, r, role in members)
+        out.append(f"<relation id='{rid}'>{mem}{tags(t)}</relation>")
+    out.append("</osm>")
+    path = tmp_path / name
+    path.write_text("".join(out), encoding="utf-8")
+    return path
+
+
+def _footway(level: str | None = "0") -> dict:
+    return {"highway": "footway"} | ({"level": level} if level is not None else {})
+
+
+def _base_nodes() -> dict:
+    """A 100 m footway along y = 0 (nodes 1-3)."""
+    return {1: (0.0, 0.0, {}), 2: (50.0, 0.0, {}), 3: (100.0, 0.0, {})}
+
+
+def test_place_too_far_is_dropped_with_its_distance(tmp_path):
+    nodes = _base_nodes() | {
+        10: (100.0, 29.0, {"name": "Kiosk", "amenity": "kiosk"}),  # the footway's middle node is simplified away:
+        11: (0.0, 31.0, {"name": "Café", "amenity": "cafe"}),  # places snap to its end nodes
+    }
+    m = load_map(osm_file(tmp_path, "far.osm", nodes, [(100, [1, 2, 3], _footway())]))
+    assert [p.name for p in m.places] == ["Kiosk"]
+    (drop,) = m.report.dropped
+    assert drop.label == "Café" and drop.osm_id == "node/11" and drop.kind == "too far"
+    assert drop.reason == "31 m from the nearest walkable node of level 0 (limit 30 m)"
+    assert any("1 place(s) dropped, too far: Café (node/11): 31 m" in w for w in m.report.warnings())
+
+
+def test_multipolygon_room_is_reported_unsupported(tmp_path):
+    nodes = _base_nodes() | {20: (40.0, 2.0, {}), 21: (60.0, 2.0, {}), 22: (60.0, 10.0, {}), 23: (40.0, 10.0, {})}
+    ways = [(100, [1, 2, 3], _footway()), (200, [20, 21, 22, 23, 20], {})]
+    rel = [(300, [("way", 200, "outer")], {"type": "multipolygon", "indoor": "room", "name": "Room 7"})]
+    m = load_map(osm_file(tmp_path, "mp.osm", nodes, ways, rel))
+    (drop,) = m.report.dropped
+    assert (drop.label, drop.osm_id, drop.kind) == ("Room 7", "relation/300", "unsupported")
+    assert "multipolygon relation: not supported" in drop.reason
+    assert m.report.osm_relations == 1 and m.report.to_json()["dropped_counts"] == {"unsupported": 1}
+
+
+def test_level_of_elevator_stubs_is_left_out(tmp_path, caplog):
+    # the only level-1 features are two elevator nodes tagged level=0;1 on a level-0 footway
+    nodes = _base_nodes() | {
+        1: (0.0, 0.0, {"highway": "elevator", "level": "0;1"}),
+        3: (100.0, 0.0, {"highway": "elevator", "level": "0;1"}),
+    }
+    with caplog.at_level(logging.WARNING, logger="maps"):
+        m = load_map(osm_file(tmp_path, "stubs.osm", nodes, [(100, [1, 2, 3], _footway())]))
+    assert m.levels == (0.0,) and m.elevators == ()
+    assert all(d["kind"] != "elevator" for _, _, d in m.graph.edges(data=True))
+    (lv,) = m.report.left_out_levels
+    assert lv.level == 1.0 and lv.reason.startswith("only elevator stops (node/1, node/3)")
+    assert "level 1 left out: only elevator stops" in caplog.text
+    m.corridors(0)  # the emulator's walkable area exists on every level the map lists
+
+
+def test_elevator_with_a_walkable_level_is_kept(tmp_path):
+    nodes = _base_nodes() | {
+        1: (0.0, 0.0, {"highway": "elevator", "level": "0;1"}),
+        4: (0.0, 5.0, {}),
+        5: (30.0, 5.0, {"name": "Office", "level": "1"}),
+    }
+    ways = [(100, [1, 2, 3], _footway()), (101, [4, 5], {"highway": "corridor", "level": "1"})]
+    m = load_map(osm_file(tmp_path, "lift.osm", nodes, ways))
+    assert m.levels == (0.0, 1.0) and len(m.elevators) == 1 and m.elevators[0].levels == (0.0, 1.0)
+    assert m.report.left_out_levels == []
+    office = next(p for p in m.places if p.name == "Office")
+    assert office.level == 1.0
+
+
+@pytest.mark.parametrize("far_corridor", [False, True])
+def test_level_1_node_never_moves_to_level_0(tmp_path, far_corridor):
+    """A `level=1` place next to a level-0 footway: dropped whether or not level 1 exists elsewhere."""
+    nodes = _base_nodes() | {10: (0.0, 5.0, {"name": "Upstairs Desk", "level": "1"})}
+    ways = [(100, [1, 2, 3], _footway())]
+    if far_corridor:  # an unrelated level-1 corridor 200 m away creates level 1
+        nodes |= {30: (0.0, 200.0, {}), 31: (40.0, 200.0, {})}
+        ways.append((101, [30, 31], {"highway": "corridor", "level": "1"}))
+    m = load_map(osm_file(tmp_path, "lv.osm", nodes, ways))
+    assert not [p for p in m.places if p.name == "Upstairs Desk"]
+    (drop,) = m.report.dropped
+    if far_corridor:
+        assert drop.kind == "too far" and drop.reason.endswith("of level 1 (limit 30 m)")
+    else:
+        assert drop.kind == "no walkable level" and drop.reason == "level 1 has nothing walkable on this map"
+
+
+def test_level_1_node_snaps_to_level_1_when_it_is_near(tmp_path):
+    nodes = _base_nodes() | {10: (0.0, 5.0, {"name": "Upstairs Desk", "level": "1"}),
+                             30: (0.0, 8.0, {}), 31: (100.0, 8.0, {})}  # fmt: skip
+    ways = [(100, [1, 2, 3], _footway()), (101, [30, 31], {"highway": "corridor", "level": "1"})]
+    m = load_map(osm_file(tmp_path, "lv2.osm", nodes, ways))
+    (desk,) = [p for p in m.places if p.name == "Upstairs Desk"]
+    assert desk.level == 1.0 and m.graph.nodes[desk.node]["level"] == 1.0
+
+
+def test_untagged_place_snaps_to_any_level(tmp_path):
+    nodes = _base_nodes() | {10: (0.0, 5.0, {"name": "Fountain"})}
+    m = load_map(osm_file(tmp_path, "untagged.osm", nodes, [(100, [1, 2, 3], _footway("2"))]))
+    assert [(p.name, p.level) for p in m.places] == [("Fountain", 2.0)]
+
+
+def test_disconnected_pieces_are_sized(tmp_path):
+    nodes = _base_nodes() | {4: (0.0, 100.0, {}), 5: (20.0, 100.0, {})}
+    ways = [(100, [1, 2, 3], _footway()), (101, [4, 5], _footway())]
+    m = load_map(osm_file(tmp_path, "islands.osm", nodes, ways))
+    pieces = m.report.pieces
+    assert len(pieces) == 2
+    assert sorted(round(p.length_m) for p in pieces) == [20, 100]
+    (w,) = [w for w in m.report.warnings() if "disconnected" in w]
+    assert "2 disconnected pieces" in w and "100 m on level 0" in w and "20 m on level 0" in w
+
+
+def test_warnings_are_counted_not_one_per_place(tmp_path, caplog):
+    nodes = _base_nodes() | {10 + i: (10.0 * i, 60.0, {"name": f"Stall {i}"}) for i in range(6)}
+    with caplog.at_level(logging.WARNING, logger="maps"):
+        m = load_map(osm_file(tmp_path, "stalls.osm", nodes, [(100, [1, 2, 3], _footway())]))
+    assert len(m.report.dropped) == 6
+    lines = [r.getMessage() for r in caplog.records if "dropped" in r.getMessage()]
+    assert len(lines) == 1 and lines[0].startswith("stalls: 6 place(s) dropped, too far:")
+    assert lines[0].endswith("; and 3 more")
+
+
+def test_map_that_loses_most_features_says_so_loudly(tmp_path, caplog):
+    # indoor rooms and corridors mapped as areas with no walkable way through them
+    nodes = _base_nodes()
+    ways = [(100, [1, 2, 3], _footway())]
+    for i in range(6):
+        base = 1000 + 10 * i
+        x0 = 20.0 * i
+        nodes |= {base: (x0, 10.0, {}), base + 1: (x0 + 15, 10.0, {}), base + 2: (x0 + 15, 25.0, {}),
+                  base + 3: (x0, 25.0, {})}  # fmt: skip
+        ways.append((200 + i, [base, base + 1, base + 2, base + 3, base], {"indoor": "corridor", "level": "1"}))
+    with caplog.at_level(logging.WARNING, logger="maps"):
+        m = load_map(osm_file(tmp_path, "indoor.osm", nodes, ways))
+    r = m.report
+    assert r.features == 7 and r.features_used == 1 and r.lost_share > 0.8
+    first = r.warnings()[0]
+    assert first.startswith("MOST OF THE MAP IS UNUSED: indoor uses 1 of its 7 mapped features (86 % lost)")
+    assert "MOST OF THE MAP IS UNUSED" in caplog.text
+
+
+def test_bundled_campus_report_is_clean(campus):
+    r = campus.report
+    assert r.places == 34 and r.dropped == [] and r.left_out_levels == [] and len(r.pieces) == 1
+    assert r.features_used == r.features and r.warnings() == []
+    assert r.levels == campus.levels
+
+
+def test_real_maps_report(real_map):
+    m = real_map("Berlin_Hbf_indoor.osm")
+    r = m.report
+    assert set(r.dropped_counts()) <= {"too far", "unsupported", "no walkable level", "broken"}
+    assert any(d.osm_id.startswith("relation/") for d in r.dropped)  # its multipolygon levels
+    # every level the map lists has walkable area (no level made of elevator stops only)
+    for lv in m.levels:
+        assert not m.corridors(lv).is_empty, lv
+    assert all(lv.level not in m.levels for lv in r.left_out_levels)
