@@ -108,7 +108,10 @@ def find_places(
                     nd = g.nodes[members[i]]
                     best = min(best, shape.distance(Point(nd["x"], nd["y"])))
         lv = ", ".join(format_level(v) for v in levels)
-        dist = "more than " + f"{place_snap_m:g}" if not math.isfinite(best) else f"{best:.0f}"
+        if not math.isfinite(best):
+            dist = f"more than {place_snap_m:g}"
+        else:  # "30.4 m ... (limit 30 m)", not "30 m ... (limit 30 m)"
+            dist = f"{best:.1f}" if abs(best - place_snap_m) < 1.0 else f"{best:.0f}"
         return f"{dist} m from the nearest walkable node of level {lv} (limit {place_snap_m:g} m)"
 
     def label(tags: dict[str, str]) -> str:
