@@ -24,6 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--map", metavar="FILE", help="OSM XML map (.osm or .osm.bz2); default: the bundled campus map")
     _walk_args(p)
     p.add_argument("--level", type=float, help="only the places of this level")
+    p.add_argument("--png", metavar="OUT", help="also draw the map to this PNG, one panel per level (or --level)")
     p.add_argument("--json", action="store_true",
                    help='print JSON: {"map", "levels", "places": [{"name", "ref", "level", "node", "kind", "x", "y", '
                    '"osm_id", "building"}], "load_report": what the loader used and dropped, and why}')  # fmt: skip
@@ -89,6 +90,10 @@ def _places(args: argparse.Namespace) -> int:
     if args.level is not None:
         lv = m.check_level(args.level)
         places = [p for p in places if p.level == lv]
+    if args.png:
+        from planner.draw import draw_map
+
+        draw_map(m, args.png, levels=None if args.level is None else (args.level,))
     if args.json:
         report = m.report.to_json() if m.report is not None else None
         out = {"map": m.name, "levels": list(m.levels), "places": [p.to_json() for p in places], "load_report": report}
@@ -102,6 +107,8 @@ def _places(args: argparse.Namespace) -> int:
     if m.report is not None and m.report.dropped:
         counts = ", ".join(f"{n} {kind}" for kind, n in m.report.dropped_counts().items())
         print(f"{len(m.report.dropped)} mapped places left out ({counts}): see `places --json` (load_report)")
+    if args.png:
+        print(f"drawn to {args.png}")
     return 0
 
 
