@@ -130,22 +130,30 @@ class Components:
 
 
 def start_pose(campus_map, start: str | None) -> tuple[tuple[float, float, float, float], int]:
-    """Where a run starts: ((x, y, yaw, level), node) of the place named `start` (a place's name or ref;
-    None: the map's first place), at the place's graph node, heading along its first edge on that level (`sim.mapworld.node_pose`).
-    LaunchError (listing place names) for an unknown place or a map without places."""
-    places = campus_map.places
-    if not places:
-        raise LaunchError("the map has no named places; pass --start x,y")
-    place = places[0]
-    if start is not None:
-        hits = [p for p in places if start in (p.name, p.ref)]
-        if not hits:
-            names = ", ".join(p.name for p in places[:20])
-            raise LaunchError(f"unknown start place {start!r}; places include: {names}")
-        place = hits[0]
+    """Where a run starts: ((x, y, yaw, level), node) of `start` (anything `route --from` takes: a
+    place's name or ref, a node id, `lat,lon[,level]`, `xy:X,Y[,level]`; None: the map's first place),
+    at its graph node (the nearer end of the way for a coordinate), heading along its first edge on
+    that level (`sim.mapworld.node_pose`). LaunchError (with the planner's reason) for an unknown or
+    off-map start, or a map without places and no start."""
+    from planner import PlaceError, PlaceResolver
+
+    if start is None:
+        if not campus_map.places:
+            raise LaunchError("the map has no named places; pass --start with a node id, lat,lon or xy:X,Y")
+        node = campus_map.places[0].node
+    else:
+        try:
+            end = PlaceResolver(campus_map).resolve(start)
+        except PlaceError as err:
+            raise LaunchError(f"unknown start place {start!r}: {err}") from None
+        if end.node is not None:
+            node = end.node
+        else:
+            u, v, k = end.edge
+            node = u if end.along_m <= campus_map.graph.edges[u, v, k]["length"] / 2 else v
     from sim.mapworld import node_pose
 
-    return node_pose(campus_map, place.node), place.node
+    return node_pose(campus_map, node), node
 
 
 def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:

@@ -235,6 +235,20 @@ def test_start_pose_of_a_place_and_a_clear_error_for_an_unknown_one(campus):
         start_pose(campus, "Atlantis")
 
 
+def test_start_pose_takes_what_route_takes(campus):
+    """`run --start` reads places like `route --from`: partial names, node ids, coordinates."""
+    from stack.launch import LaunchError, start_pose
+
+    vending = next(p for p in campus.places if p.name == "Vending Machine")
+    assert start_pose(campus, "vending")[1] == vending.node
+    assert start_pose(campus, f"node:{vending.node}")[1] == vending.node
+    n = campus.graph.nodes[vending.node]
+    (x, y, _, level), node = start_pose(campus, f"xy:{n['x'] + 0.4:.2f},{n['y']:.2f},{n['level']:g}")
+    assert node in campus.graph and level == n["level"] and math.hypot(x - n["x"], y - n["y"]) < 30
+    with pytest.raises(LaunchError, match=r"unknown start place '-34.60,-58.38': .* km from the map campus"):
+        start_pose(campus, "-34.60,-58.38")
+
+
 def _standing_heights(lcore, t0, heights, x, y):
     """Odometry standing at (x, y) with the altimeter reading `heights` in turn, 10 Hz."""
     for k, z in enumerate(heights):
