@@ -65,7 +65,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run)
 
     p = sub.add_parser("goto", help="set (or --cancel) the destination of a running stack")
-    p.add_argument("place", nargs="?", help="place name or ref, node id, `lat,lon` or `x,y[,level]`")
+    p.add_argument("place", nargs="?", help="place name or ref (or a unique part of one), node id, `lat,lon[,level]` "
+                   "or local metres `xy:X,Y[,level]`")
     p.add_argument("--cancel", action="store_true", help="cancel the current destination (the robot stops)")
     p.add_argument("--json", action="store_true", help="print the reply as JSON")
     _bus_args(p)
