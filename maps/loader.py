@@ -226,7 +226,7 @@ class _Builder:
         elevators = self._elevators()
         dropped: list[Dropped] = []
         places, areas = find_places(self.graph, self.osm, self._local, self.cfg.default_level, self.cfg.place_snap_m,
-                                    dropped)  # fmt: skip
+                                    dropped, self._geo)  # fmt: skip
         name = self.path.name.split(".")[0]
         report = self._report(name, places, dropped, left_out_levels)
         report.log()
@@ -379,6 +379,10 @@ class _Builder:
         n = self.osm.nodes[node_id]
         x, y = self.transformer.transform(n.lon, n.lat)
         return float(x), float(y)
+
+    def _geo(self, x: float, y: float) -> tuple[float, float]:
+        lon, lat = self.transformer.transform(x, y, direction="INVERSE")
+        return float(lat), float(lon)
 
     def _split_elevator_nodes(self) -> None:
         """An elevator node serving several levels becomes one node per level, joined by elevator edges."""

@@ -10,7 +10,8 @@ from dataclasses import replace
 import networkx as nx
 import numpy as np
 from scipy.spatial import cKDTree
-from shapely.geometry import Point, Polygon
+from shapely.geometry import LineString, Point, Polygon
+from shapely.ops import substring
 
 from maps.levels import format_level, parse_levels
 from maps.model import Place
@@ -25,6 +26,7 @@ def find_places(
     default_level: float,
     place_snap_m: float,
     dropped: list[Dropped] | None = None,
+    to_geo: Callable[[float, float], tuple[float, float]] | None = None,
 ) -> tuple[tuple[Place, ...], tuple]:
     """(places, areas): every named node or closed way as a `Place` on a graph node of its level.
 
@@ -34,6 +36,9 @@ def find_places(
     of the levels it lists (never to another level); one without snaps to `default_level` when the
     graph has it, else to the nearest node of any level. What cannot be placed is appended to
     `dropped` with its reason (too far, level with nothing walkable, multipolygon, broken outline).
+    A named node with no graph node within `place_snap_m` but a walk edge of its level within it
+    gets a new node on that edge (the edge is split; `to_geo(x, y)` -> (lat, lon) gives the node's
+    position; without it such places are dropped).
     `areas` lists (level, Polygon, kind) of rooms and buildings for drawing; each place gets the
     name of the building outline that contains it. `local(node_id)` gives an OSM node's local (x, y).
     """
@@ -133,6 +138,8 @@ def find_places(
             continue
         x, y = local(nid)
         target = snap(x, y, levels)
+        if target is None and to_geo is not None:
+            target = split_edge_at(g, x, y, levels, place_snap_m, to_geo)
         if target is not None:
             add(tags, target, f"node/{nid}", (x, y))
         else:
@@ -183,6 +190,67 @@ def find_places(
         places = [_with_building(p, at, buildings) for p, at in zip(places, origins)]
     places.sort(key=lambda p: (p.level, (p.name or p.ref or "").lower(), p.ref or ""))
     return tuple(places), tuple(areas)
+
+
+def split_edge_at(
+    g: nx.MultiDiGraph,
+    x: float,
+    y: float,
+    levels: list[float],
+    limit_m: float,
+    to_geo: Callable[[float, float], tuple[float, float]],
+) -> int | None:
+    """A new node on the nearest walk edge (both directions) of `levels` within `limit_m` of (x, y).
+
+    The edge u-v becomes u-w-v (geometry and length split at the nearest point, other attributes
+    kept); None when no walk edge of those levels is that near.
+    """
+    pt = Point(x, y)
+    best = None
+    for u, v, k, d in g.edges(keys=True, data=True):
+        if d.get("kind") != "walk":
+            continue
+        lu, lv = float(g.nodes[u]["level"]), float(g.nodes[v]["level"])
+        if lu != lv or lu not in levels:
+            continue
+        geom = _edge_line(g, u, v, d)
+        dist = geom.distance(pt)
+        if dist <= limit_m and (best is None or dist < best[0]):
+            best = (dist, u, v, k, geom)
+    if best is None:
+        return None
+    _, u, v, k, geom = best
+    along = float(geom.project(pt))
+    if along <= 1e-3 or along >= geom.length - 1e-3:
+        return u if along <= 1e-3 else v
+    w = max(g.nodes) + 1
+    px, py = geom.interpolate(along).coords[0]
+    lat, lon = to_geo(px, py)
+    g.add_node(w, x=float(px), y=float(py), lat=float(lat), lon=float(lon), level=float(g.nodes[u]["level"]),
+               keep=True)  # fmt: skip
+    twins = [(v, u, kk) for kk, dd in g.get_edge_data(v, u, default={}).items()
+             if dd.get("osmid") == g.edges[u, v, k].get("osmid") and dd.get("kind") == "walk"]  # fmt: skip
+    for a, b, key in [(u, v, k), *twins[:1]]:
+        d = dict(g.edges[a, b, key])
+        line = geom if a == u else LineString(list(geom.coords)[::-1])
+        cut = along if a == u else geom.length - along
+        g.remove_edge(a, b, key)
+        for s0, s1, n0, n1 in ((0.0, cut, a, w), (cut, line.length, w, b)):
+            part = substring(line, s0, s1)
+            g.add_edge(n0, n1, **(d | {"geometry": part, "length": float(part.length)}))
+    return w
+
+
+def _edge_line(g: nx.MultiDiGraph, u: int, v: int, d: dict) -> LineString:
+    """The edge's geometry oriented u -> v (the straight segment when it has none)."""
+    a, b = g.nodes[u], g.nodes[v]
+    geom = d.get("geometry")
+    if geom is None:
+        return LineString([(a["x"], a["y"]), (b["x"], b["y"])])
+    x0, y0 = geom.coords[0]
+    if (x0 - a["x"]) ** 2 + (y0 - a["y"]) ** 2 > (x0 - b["x"]) ** 2 + (y0 - b["y"]) ** 2:
+        return LineString(list(geom.coords)[::-1])
+    return geom
 
 
 def _radius(poly: Polygon, x: float, y: float) -> float:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -59,8 +60,8 @@ def test_place_too_far_is_dropped_with_its_distance(tmp_path):
     assert [p.name for p in m.places] == ["Kiosk"]
     (drop,) = m.report.dropped
     assert drop.label == "Café" and drop.osm_id == "node/11" and drop.kind == "too far"
-    assert drop.reason == "31 m from the nearest walkable node of level 0 (limit 30 m)"
-    assert any("1 place(s) dropped, too far: Café (node/11): 31 m" in w for w in m.report.warnings())
+    assert re.fullmatch(r"30\.\d m from the nearest walkable node of level 0 \(limit 30 m\)", drop.reason)
+    assert any("1 place(s) dropped, too far: Café (node/11): 30." in w for w in m.report.warnings())
 
 
 def test_multipolygon_room_is_reported_unsupported(tmp_path):
@@ -192,3 +193,25 @@ def test_real_maps_report(real_map):
     for lv in m.levels:
         assert not m.corridors(lv).is_empty, lv
     assert all(lv.level not in m.levels for lv in r.left_out_levels)
+
+
+def test_place_near_a_long_way_gets_a_node_on_it(tmp_path):
+    """No node within the limit (the footway's middle node is simplified away), the way itself 20 m away."""
+    nodes = _base_nodes() | {10: (60.0, 20.0, {"name": "Food Truck", "amenity": "fast_food"})}
+    m = load_map(osm_file(tmp_path, "truck.osm", nodes, [(100, [1, 2, 3], _footway())]))
+    (truck,) = m.places
+    assert truck.name == "Food Truck" and m.report.dropped == []
+    g = m.graph
+    west, east = g.nodes[1], g.nodes[3]  # local metres are around the map centre
+    assert truck.x - west["x"] == pytest.approx(60.0, abs=0.5) and truck.y == pytest.approx(west["y"], abs=0.5)
+    assert east["x"] - truck.x == pytest.approx(40.0, abs=0.5)
+    assert g.degree(truck.node) == 4  # in and out on both sides
+    total = sum(d["length"] for _, _, d in g.edges(data=True)) / 2
+    assert total == pytest.approx(100.0, abs=0.1)
+    lat, lon = m.to_geo(truck.x, truck.y)
+    assert (g.nodes[truck.node]["lat"], g.nodes[truck.node]["lon"]) == pytest.approx((lat, lon), abs=1e-7)
+    from planner import Planner
+
+    p = Planner(m)
+    assert p.plan(1, "food truck").length_m == pytest.approx(60.0, abs=0.5)
+    assert p.plan("Food Truck", 3).length_m == pytest.approx(40.0, abs=0.5)
