@@ -30,6 +30,7 @@ from typing import IO
 
 from stack.behaviors import BehaviorConfig
 from stack.bus import Bus, BusConfig, free_endpoint
+from stack.cli import NavArgumentParser
 from stack.errors import UserError
 from stack.launch import GROUPS, ROBOTS, LaunchError, RunConfig, _sigint_event, build, close_nodes, start_nodes
 
@@ -251,7 +252,7 @@ def run_group(cfg: RunConfig, group: str) -> int:
 
 def parser() -> argparse.ArgumentParser:
     """The command line of a `--split` child process (what `child_argv` writes)."""
-    p = argparse.ArgumentParser(prog="python -m stack.split", description="one node group of a split stack")
+    p = NavArgumentParser(prog="python -m stack.split", description="one node group of a split stack")
     p.add_argument("--node", required=True, choices=sorted(GROUPS))
     p.add_argument("--robot", default="sim", choices=ROBOTS)
     p.add_argument("--name", default="spot")
