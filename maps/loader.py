@@ -1,8 +1,10 @@
 """OSM XML -> `CampusMap`: walkable ways only, levels, elevators, stairs, metres, named places.
 
 Pipeline: read the XML (for tags and places) -> `osmnx.graph_from_xml` (unsimplified) -> keep
-walkable ways -> resolve node levels -> project to a local metric plane -> split elevator nodes
-into one node per level and link them -> simplify (keeping doors, places, level and kind changes).
+walkable ways -> resolve node levels -> project to a local metric plane -> add the walk graph of
+Simple Indoor Tagging polygons (`maps.indoor`) -> split elevator nodes into one node per level and
+link them -> simplify (keeping doors, places, level and kind changes) -> drop elevator stops with
+nothing walkable beside them -> places -> the `LoadReport` (logged).
 """
 
 from __future__ import annotations
@@ -22,10 +24,12 @@ import numpy as np
 from pyproj import Transformer
 
 from maps.errors import MapError
-from maps.levels import parse_levels
+from maps.indoor import IndoorSpaces, is_space_way
+from maps.levels import feature_levels, parse_levels
 from maps.model import CampusMap, Elevator
 from maps.osm import OsmData, OsmWay, check_map_path, read_osm
 from maps.places import find_places
+from maps.report import Dropped, LeftOutLevel, LoadReport, Piece
 from maps.walk import WalkProfile, get_walk_profile
 
 log = logging.getLogger(__name__)
@@ -115,8 +119,14 @@ def load_map(path: str | Path | None = None, config: MapConfig | None = None) ->
     p = bundled_map_path() if path is None else check_map_path(path)
     osm = read_osm(p)
     builder = _Builder(osm, nx.MultiDiGraph(), cfg, p)
-    if not any(builder.walkable(w) for w in osm.ways.values()):
+    if not any(builder.walkable(w) for w in osm.ways.values()) and not builder.indoor:
         builder.no_walkable()
+    missing = {r for w in osm.ways.values() for r in w.nodes if r not in osm.nodes}
+    if missing:  # osmnx refuses any such way
+        raise MapError(
+            f"{p} is a clipped extract: {len(missing)} node(s) of its ways are missing from the file; "
+            "export it with complete ways (`osmium extract --strategy complete_ways`, or Overpass `(._;>;);`)"
+        )
     builder.raw = _osmnx_graph(p)
     return builder.run()
 
@@ -171,13 +181,19 @@ class _Builder:
     cfg: MapConfig
     path: Path
     ways: dict[int, OsmWay] = field(default_factory=dict)
+    indoor_stats: object = None
 
     @cached_property
     def profile(self) -> WalkProfile:
         return self.cfg.profile
 
+    @cached_property
+    def indoor(self) -> IndoorSpaces:
+        return IndoorSpaces(self.osm, self.cfg.default_level, self.cfg.elevator_link_m)
+
     def walkable(self, way: OsmWay) -> bool:
-        return self.profile.walkable(way.tags)
+        """A walkable way under the profile; SIT polygons (a closed elevator way...) are `maps.indoor`'s."""
+        return self.profile.walkable(way.tags) and not is_space_way(way)
 
     def no_walkable(self) -> None:
         """Raise the MapError for a map without walkable ways, naming the highway values it has."""
@@ -204,22 +220,105 @@ class _Builder:
         drop = [(u, v, k) for u, v, k, d in g.edges(keys=True, data=True) if _osmid(d) not in self.ways]
         g.remove_edges_from(drop)
         g.remove_nodes_from([n for n in list(g.nodes) if g.degree(n) == 0])
-        if g.number_of_edges() == 0:
+        if g.number_of_edges() == 0 and not self.indoor:
             self.no_walkable()
         self._edge_attrs()
         self._node_levels()
         center = self._project()
+        if self.indoor:
+            self.indoor_stats = self.indoor.build(g, self._local, self._geo)
+            log.info("%s: indoor (Simple Indoor Tagging) %s", self.path.name, self.indoor_stats)
+            if g.number_of_edges() == 0:
+                self.no_walkable()
         self._split_elevator_nodes()
         self._lengths()
         if self.cfg.simplify:
             self._simplify()
         self._finish_edges()
+        left_out_levels = self._prune_elevator_stubs()
         elevators = self._elevators()
-        places, areas = find_places(self.graph, self.osm, self._local, self.cfg.default_level, self.cfg.place_snap_m)
+        dropped: list[Dropped] = []
+        places, areas = find_places(self.graph, self.osm, self._local, self.cfg.default_level, self.cfg.place_snap_m,
+                                    dropped, self._geo)  # fmt: skip
         name = self.path.name.split(".")[0]
+        report = self._report(name, places, dropped, left_out_levels)
+        report.log()
         return CampusMap(
-            self.graph, places=places, elevators=elevators, center=center, name=name, path=self.path, areas=areas
-        )
+            self.graph, places=places, elevators=elevators, center=center, name=name, path=self.path, areas=areas,
+            report=report,
+        )  # fmt: skip
+
+    # -- what was used and what not ----------------------------------------------------------------
+    def _prune_elevator_stubs(self) -> list[LeftOutLevel]:
+        """Remove elevator stops with nothing walkable beside them; the levels made only of them.
+
+        A stop whose every edge is an elevator edge (a level the elevator lists but no way of that
+        level reaches it within `elevator_link_m`) cannot be walked from: it is removed, and a level
+        left with no node at all is reported (it is not a level of the map).
+        """
+        g = self.graph
+        before: dict[float, list[str]] = defaultdict(list)
+        removed_any = True
+        while removed_any:
+            stubs = [n for n in g.nodes if all(d.get("kind") == "elevator" for _, _, d in g.in_edges(n, data=True))
+                     and all(d.get("kind") == "elevator" for _, _, d in g.out_edges(n, data=True))]  # fmt: skip
+            removed_any = bool(stubs)
+            for n in stubs:
+                before[float(g.nodes[n]["level"])].append(str(g.nodes[n].get("elevator") or f"node/{n}"))
+            g.remove_nodes_from(stubs)
+        if g.number_of_nodes() == 0:
+            self.no_walkable()
+        have = {float(d["level"]) for _, d in g.nodes(data=True)}
+        out = []
+        for lv, stops in sorted(before.items()):
+            if lv in have:
+                log.debug("%s: %d elevator stop(s) on level %s with nothing walkable beside them left out",
+                          self.path.name, len(stops), lv)  # fmt: skip
+                continue
+            names = ", ".join(sorted(set(stops))[:4])
+            out.append(LeftOutLevel(lv, f"only elevator stops ({names}), nothing walkable within "
+                                        f"{self.cfg.elevator_link_m:g} m of them on that level"))  # fmt: skip
+        return out
+
+    def _report(self, name: str, places, dropped: list[Dropped], left_out_levels: list[LeftOutLevel]) -> LoadReport:
+        g, osm = self.graph, self.osm
+        used_ways: set[int] = set()
+        for _, _, d in g.edges(data=True):
+            oid = d.get("osmid")
+            for v in oid if isinstance(oid, list) else [oid]:
+                if isinstance(v, (int, np.integer)) and v > 0:
+                    used_ways.add(int(v))
+        left_out: dict[str, int] = defaultdict(int)
+        for w in osm.ways.values():
+            hw = w.tags.get("highway")
+            if hw and w.id not in self.ways:
+                why = " (no sidewalk or foot tag)" if self.profile.excluded_road(w.tags) else ""
+                left_out[f"highway={hw}{why}"] += 1
+        features: set[str] = set()
+        for w in osm.ways.values():
+            if "highway" in w.tags or "indoor" in w.tags or w.tags.get("name") or w.tags.get("ref"):
+                features.add(f"way/{w.id}")
+        for n in osm.nodes.values():
+            if n.tags.get("name") or n.tags.get("ref"):
+                features.add(f"node/{n.id}")
+        for r in osm.relations.values():
+            if r.tags.get("name") or r.tags.get("ref"):
+                features.add(f"relation/{r.id}")
+        used = {f"way/{w}" for w in used_ways} | {p.osm_id for p in places}
+        pieces = []
+        for comp in nx.weakly_connected_components(g):
+            length = sum(float(d.get("length", 0.0)) for _, _, d in g.subgraph(comp).edges(data=True)) / 2.0
+            levels = tuple(sorted({float(g.nodes[n]["level"]) for n in comp}))
+            pieces.append(Piece(len(comp), length, levels))
+        pieces.sort(key=lambda p: (-p.nodes, -p.length_m))
+        return LoadReport(
+            map_name=name, osm_nodes=len(osm.nodes), osm_ways=len(osm.ways), osm_relations=len(osm.relations),
+            walkable_ways=len(self.ways), ways_left_out=dict(sorted(left_out.items(), key=lambda kv: -kv[1])),
+            places=len(places), dropped=dropped,
+            levels=tuple(sorted({float(d["level"]) for _, d in g.nodes(data=True)})),
+            left_out_levels=left_out_levels, pieces=pieces, features=len(features),
+            features_used=len(features & used),
+        )  # fmt: skip
 
     # -- edges and levels --------------------------------------------------------------------------
     def _edge_attrs(self) -> None:
@@ -278,7 +377,13 @@ class _Builder:
         g = self.raw
         lats = np.array([g.nodes[n]["y"] for n in g.nodes])
         lons = np.array([g.nodes[n]["x"] for n in g.nodes])
-        center = (round(float((lats.min() + lats.max()) / 2), 7), round(float((lons.min() + lons.max()) / 2), 7))
+        ext = [self.osm.nodes[n] for n in self.indoor.node_ids()] if self.indoor else []
+        all_lats = np.concatenate([lats, [n.lat for n in ext]])
+        all_lons = np.concatenate([lons, [n.lon for n in ext]])
+        center = (
+            round(float((all_lats.min() + all_lats.max()) / 2), 7),
+            round(float((all_lons.min() + all_lons.max()) / 2), 7),
+        )
         self.center = center
         crs = f"+proj=aeqd +lat_0={center[0]:.9f} +lon_0={center[1]:.9f} +datum=WGS84 +units=m +no_defs"
         self.transformer = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
@@ -294,14 +399,18 @@ class _Builder:
         x, y = self.transformer.transform(n.lon, n.lat)
         return float(x), float(y)
 
+    def _geo(self, x: float, y: float) -> tuple[float, float]:
+        lon, lat = self.transformer.transform(x, y, direction="INVERSE")
+        return float(lat), float(lon)
+
     def _split_elevator_nodes(self) -> None:
         """An elevator node serving several levels becomes one node per level, joined by elevator edges."""
         g = self.raw
         next_id = max(max(self.osm.nodes, default=0), max(g.nodes, default=0)) + 1
         for nid, node in self.osm.nodes.items():
-            if node.tags.get("highway") != "elevator":
+            if node.tags.get("highway") != "elevator" and node.tags.get("elevator") != "yes":
                 continue
-            served = set(parse_levels(node.tags.get("level")))
+            served = set(feature_levels(node.tags))
             incident = (
                 list(g.in_edges(nid, keys=True, data=True)) + list(g.out_edges(nid, keys=True, data=True))
                 if nid in g

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stack.argtypes import MAX_TRIALS
 from stack.errors import UserError
 
 log = logging.getLogger(__name__)
@@ -58,8 +59,8 @@ class EvalConfig:
             raise EvalError("models: give at least one model name (or `expert`)")
         if not self.tasks and self.scenario is None:
             raise EvalError("tasks: give at least one task name, or a --scenario file")
-        if not isinstance(self.trials, int) or self.trials < 1:
-            raise EvalError(f"trials = {self.trials!r}: must be an integer >= 1")
+        if not isinstance(self.trials, int) or not 1 <= self.trials <= MAX_TRIALS:
+            raise EvalError(f"trials = {self.trials!r}: must be an integer 1..{MAX_TRIALS} (run several seeds for more)")
         if not isinstance(self.workers, int) or self.workers < 1:
             raise EvalError(f"workers = {self.workers!r}: must be an integer >= 1")
         bad = [c for c in self.conditions if c not in CONDITIONS]
@@ -67,6 +68,10 @@ class EvalConfig:
             raise EvalError(f"conditions: unknown {bad}; valid: {', '.join(CONDITIONS)}")
         if self.scenario is not None and not Path(self.scenario).is_file():
             raise EvalError(f"scenario = {str(self.scenario)!r}: no such file")
+        if self.scenario is not None:
+            from sim.env import load_scenario
+
+            load_scenario(None, Path(self.scenario))  # the simulator's validator: unknown keys, bad values
 
 
 @dataclass
@@ -253,6 +258,9 @@ def evaluate(cfg: EvalConfig, progress: Callable[[Iterable], Iterable] | None = 
                 raise EvalError(f"models: unknown {model!r}; valid: {EXPERT}, {', '.join(MODELS)}")
             if not checkpoint_path(cfg.checkpoints, model).exists():
                 raise EvalError(f"no checkpoint for model {model!r} at {checkpoint_path(cfg.checkpoints, model)}")
+            from controller.checkpoint import read_meta
+
+            read_meta(checkpoint_path(cfg.checkpoints, model))  # a broken config.json fails here, not in a worker
     jobs = jobs_for(cfg)
     wrap = progress or (lambda it: it)
     if cfg.workers == 1:

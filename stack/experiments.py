@@ -8,7 +8,9 @@ import subprocess
 import time
 from pathlib import Path
 
+from stack.argtypes import MAX_TRIALS, MAX_WORKERS, count, positive_int, seed
 from stack.errors import UserError
+from stack.outputs import check_output_dir, removed_on_failure
 
 log = logging.getLogger(__name__)
 
@@ -30,13 +32,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--models", type=_csv, required=True, help="comma-separated, e.g. decision,cnn-lstm,expert")
     p.add_argument("--tasks", type=_csv, default=(), help="comma-separated task names, e.g. pedestrian,blindspot")
-    p.add_argument("--trials", type=int, default=20, help="trials per cell (default 20; the paper used 10)")
+    p.add_argument("--trials", type=count(1, MAX_TRIALS), default=20, help="trials per cell (default 20; the paper used 10)")
     p.add_argument("--conditions", type=_csv, default=("default",),
                    help="comma-separated: default, night, unseen-textures (default: default)")
     p.add_argument("--scenario", type=Path, default=None, help="a scenario file of the simulator to run instead")
     p.add_argument("--checkpoints", type=Path, default=Path("results/checkpoints"), help="checkpoint root")
-    p.add_argument("--seed", type=int, default=10_000, help="trial i uses seed SEED+i (same for every model)")
-    p.add_argument("--workers", type=int, default=2, help="worker processes (one thread each)")
+    p.add_argument("--seed", type=seed, default=10_000, help="trial i uses seed SEED+i (same for every model)")
+    p.add_argument("--workers", type=count(1, MAX_WORKERS), default=2, help="worker processes (one thread each)")
     p.add_argument("--runtime", default="auto", choices=("auto", "torch", "onnx"), help="controller runtime")
     p.add_argument("--bench", type=Path, default=Path("results/bench/controller.json"),
                    help="controller benchmark JSON for the throughput column")
@@ -73,8 +75,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="task name (default: the --scenario's task, else elevator)")
     d.add_argument("--scenario", default=None,
                    help="scenario name (sim/scenarios, e.g. campus_elevator) or YAML path (default: the task's)")
-    d.add_argument("--episodes", type=int, required=True, help="number of episodes in --out when done")
-    d.add_argument("--seed", type=int, default=6000, help="base seed (default 6000)")
+    d.add_argument("--episodes", type=positive_int, required=True, help="number of episodes in --out when done")
+    d.add_argument("--seed", type=seed, default=6000, help="base seed (default 6000)")
     d.add_argument("--out", type=Path, required=True, help="dataset directory (created; reused to resume)")
     d.add_argument("--on-policy", action="store_true",
                    help="DAgger instead of HG-DAgger: the checkpoint drives every step and the expert labels "
@@ -180,6 +182,7 @@ def _eval(args: argparse.Namespace) -> int:
     from stack.evaluate import EvalConfig, evaluate, jobs_for, write_results
     from stack.report import write_tables
 
+    check_output_dir(args.out)
     cfg = EvalConfig(models=args.models, tasks=args.tasks, trials=args.trials, seed=args.seed,
                      conditions=args.conditions, checkpoints=args.checkpoints, scenario=args.scenario,
                      runtime=args.runtime, workers=args.workers)
@@ -208,10 +211,13 @@ def _dagger(args: argparse.Namespace) -> int:
         raise UserError(f"dagger: --episodes must be >= 1, got {args.episodes}")
     if not (args.checkpoint / "model.pt").is_file():
         raise UserError(f"dagger: --checkpoint {args.checkpoint} is not a checkpoint directory (no model.pt)")
+    check_output_dir(args.out)
+    manifest = args.out / "manifest.jsonl"
     try:
         task = args.task or (load_scenario(None, args.scenario).task if args.scenario else "elevator")
-        n = collect_dagger(args.checkpoint, args.out, task, args.episodes, args.seed, scenario=args.scenario,
-                           takeover=not args.on_policy)
+        with removed_on_failure(args.out, keep=lambda: manifest.is_file() and manifest.stat().st_size > 0):
+            n = collect_dagger(args.checkpoint, args.out, task, args.episodes, args.seed, scenario=args.scenario,
+                               takeover=not args.on_policy)
     except (ControllerError, SimError) as e:
         raise UserError(f"dagger: {e}") from None
     print(f"{n} {'DAgger (on-policy)' if args.on_policy else 'HG-DAgger'} episodes of {task} in {args.out}")

@@ -8,6 +8,7 @@ import os
 import shlex
 import sys
 
+from stack.argtypes import non_negative_float
 from supervisor.config import SupervisorConfigError
 from supervisor.errors import SupervisorError
 
@@ -39,6 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--ca-cert", help="robot CA certificate (default: the SDK's Boston Dynamics CA)")
     c.add_argument("--camera", default="spot", choices=("spot", "realsense", "none"), help="camera source")
     c.add_argument("--camera-source", default="frontleft_fisheye_image", help="Spot image source name")
+    c.add_argument("--take-lease", action="store_true",
+                   help="take the body lease even if another client holds it (else a held lease is an error)")
     c.add_argument("--json", action="store_true", help="print the result as JSON")
     c.set_defaults(func=_spot_check)
     a = s.add_parser(
@@ -131,7 +134,7 @@ def register_sim(sim_sub: argparse._SubParsersAction) -> None:
         metavar="NAME@SECONDS",
         help=f"inject a fault after SECONDS (repeatable): {FAULT_HELP}, e.g. clock_skew=5@20",
     )
-    e.add_argument("--duration", type=float, help="exit after this many seconds (default: until Ctrl-C)")
+    e.add_argument("--duration", type=non_negative_float, help="exit after this many seconds (default: until Ctrl-C; 0: at once)")
     e.add_argument("--info", help="write {host, port, ca_cert, username} as JSON to this file")
     e.set_defaults(func=_spot_emulator)
 
@@ -145,7 +148,7 @@ def connect_command(args: argparse.Namespace, port: int, ca_path) -> str:
     if args.map and args.map != "bundled":
         words += ["--map", os.path.abspath(args.map)]
     if args.map and args.start:
-        words += ["--start", args.start]
+        words.append(f"--start={args.start}")  # one word: a start `x,y` west of the origin begins with '-'
     env = f"BOSDYN_CLIENT_USERNAME={shlex.quote(args.username)} BOSDYN_CLIENT_PASSWORD={shlex.quote(password)}"
     return f"{env} {shlex.join(words)}"
 
@@ -285,6 +288,7 @@ def _spot_check(args: argparse.Namespace) -> int:
         ca_cert=args.ca_cert,
         camera=args.camera,
         camera_source=args.camera_source,
+        take_lease=getattr(args, "take_lease", False),
     )
     backend = create_backend("spot", config=cfg)
     with backend:
