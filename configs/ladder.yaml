@@ -31,9 +31,8 @@ rungs:
       - {episodes: 60, seed: 3500, noise: 0.3}
     budget_minutes: 55
     max_updates: 5000
-    dagger_rounds: 1
-    dagger_episodes: 40
-    dagger_seed: 3700
+    dagger_rounds: 0        # expert data only: SR 85 % against 45 % with one DAgger round at the same
+                            # budget (configs/lab/ladder-blindspot-dagger.yaml, lab notebook section 12)
   elevator:
     collect:
       - {episodes: 80, seed: 4000}
