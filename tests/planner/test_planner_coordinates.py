@@ -82,14 +82,6 @@ def test_number_lists_only():
         p.parse_args(["--init-pose", "-x"])  # still an unknown option, as argparse would say
 
 
-def test_split_child_parses_a_negative_init_pose():
-    import inspect
-
-    import stack.split
-
-    assert "NavArgumentParser(" in inspect.getsource(stack.split.main)
-
-
 def test_lat_lon_of_another_continent_is_refused(campus, capsys):
     p = Planner(campus)
     with pytest.raises(OffMapError) as err:

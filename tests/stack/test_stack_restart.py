@@ -31,11 +31,13 @@ def test_negative_values_round_trip_through_the_child_parser():
     assert not a.take_lease
 
 
-def test_the_space_separated_form_is_what_failed():
-    """The old command line (`--init-pose -63.48,...`): argparse reads the value as an option."""
-    with pytest.raises(SystemExit) as err:
-        parser().parse_args(["--node", "localization", "--connect", "tcp/x:1", "--init-pose", "-63.48,1.0,0.0,0"])
-    assert err.value.code == 2
+def test_the_space_separated_form_parses_too():
+    """The old command line (`--init-pose -63.48,...`, what a plain argparse parser read as an option
+    and exited 2 on) parses to the same pose as `--init-pose=-63.48,...`."""
+    base = ["--node", "localization", "--connect", "tcp/x:1"]
+    spaced = parser().parse_args([*base, "--init-pose", "-63.48,1.0,0.0,0"])
+    joined = parser().parse_args([*base, "--init-pose=-63.48,1.0,0.0,0"])
+    assert spaced.init_pose == joined.init_pose == "-63.48,1.0,0.0,0"
 
 
 def test_spot_options_and_take_lease_reach_the_robot_group():
