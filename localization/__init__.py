@@ -2,12 +2,25 @@
 
 Odometry motion with drift noise, gated coarse fixes, a rasterized corridor prior,
 level changes through elevator rides and stairs, and recovery when lost. See
-docs/localization.md.
+docs/localization.md. Importing the package is light: each name loads its module (scipy) at
+its first use.
 """
 
-from localization.config import LocalizationError, LocalizerConfig
-from localization.estimate import PoseEstimate
-from localization.filter import Localizer
-from localization.grid import MapGrid, grid_for
+_LAZY = {
+    "LocalizationError": "localization.config",
+    "LocalizerConfig": "localization.config",
+    "PoseEstimate": "localization.estimate",
+    "Localizer": "localization.filter",
+    "MapGrid": "localization.grid",
+    "grid_for": "localization.grid",
+}
 
-__all__ = ["LocalizationError", "Localizer", "LocalizerConfig", "MapGrid", "PoseEstimate", "grid_for"]
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'localization' has no attribute {name!r}")

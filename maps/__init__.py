@@ -3,28 +3,32 @@
 Public API (other layers code against it): `load_map`, `bundled_map_path`, `CampusMap`, `Place`,
 `Elevator`, `NearestPoint`, `MapConfig`, `MapError`, `WalkProfile` (which ways a walking robot may
 use; named profiles in `WALK_PROFILES`), `LoadReport` (what a load used and could not: `map.report`). This package imports nothing else of ours.
+Importing it is light: each name loads its module (networkx, shapely) at its first use.
 """
 
-from maps.errors import MapError
-from maps.levels import format_level, parse_levels
-from maps.loader import MapConfig, bundled_map_path, load_map
-from maps.model import CampusMap, Elevator, NearestPoint, Place
-from maps.report import LoadReport
-from maps.walk import WALK_PROFILES, WalkProfile, get_walk_profile
+_LAZY = {
+    "MapError": "maps.errors",
+    "format_level": "maps.levels",
+    "parse_levels": "maps.levels",
+    "MapConfig": "maps.loader",
+    "bundled_map_path": "maps.loader",
+    "load_map": "maps.loader",
+    "CampusMap": "maps.model",
+    "Elevator": "maps.model",
+    "NearestPoint": "maps.model",
+    "Place": "maps.model",
+    "LoadReport": "maps.report",
+    "WALK_PROFILES": "maps.walk",
+    "WalkProfile": "maps.walk",
+    "get_walk_profile": "maps.walk",
+}
 
-__all__ = [
-    "WALK_PROFILES",
-    "CampusMap",
-    "Elevator",
-    "LoadReport",
-    "MapConfig",
-    "MapError",
-    "NearestPoint",
-    "Place",
-    "WalkProfile",
-    "bundled_map_path",
-    "format_level",
-    "get_walk_profile",
-    "load_map",
-    "parse_levels",
-]
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'maps' has no attribute {name!r}")

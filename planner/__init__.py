@@ -2,37 +2,35 @@
 
 Public API: `Planner(campus_map, PlannerConfig).plan(origin, destination, avoid_stairs=False) -> Route`,
 `RouteTracker(campus_map, route, TrackerConfig).update(PoseInput) -> RouteStatus`, the error types.
-Imports maps and stack.modes only.
+Imports maps and stack.modes only. Importing the package is light: each name loads its module
+(networkx, pyproj) at its first use.
 """
 
-from planner.errors import (
-    AmbiguousPlaceError,
-    OffMapError,
-    PlaceError,
-    PlanError,
-    UnknownPlaceError,
-    UnreachableError,
-)
-from planner.places import Endpoint, PlaceResolver
-from planner.planner import Planner, PlannerConfig
-from planner.route import Maneuver, Route
-from planner.tracker import PoseInput, RouteStatus, RouteTracker, TrackerConfig
+_LAZY = {
+    "AmbiguousPlaceError": "planner.errors",
+    "OffMapError": "planner.errors",
+    "PlaceError": "planner.errors",
+    "PlanError": "planner.errors",
+    "UnknownPlaceError": "planner.errors",
+    "UnreachableError": "planner.errors",
+    "Endpoint": "planner.places",
+    "PlaceResolver": "planner.places",
+    "Planner": "planner.planner",
+    "PlannerConfig": "planner.planner",
+    "Maneuver": "planner.route",
+    "Route": "planner.route",
+    "PoseInput": "planner.tracker",
+    "RouteStatus": "planner.tracker",
+    "RouteTracker": "planner.tracker",
+    "TrackerConfig": "planner.tracker",
+}
 
-__all__ = [
-    "AmbiguousPlaceError",
-    "Endpoint",
-    "Maneuver",
-    "OffMapError",
-    "PlaceError",
-    "PlaceResolver",
-    "PlanError",
-    "Planner",
-    "PlannerConfig",
-    "PoseInput",
-    "Route",
-    "RouteStatus",
-    "RouteTracker",
-    "TrackerConfig",
-    "UnknownPlaceError",
-    "UnreachableError",
-]
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'planner' has no attribute {name!r}")

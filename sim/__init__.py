@@ -6,8 +6,6 @@ Public API (heavy imports happen lazily inside the functions):
 
 from __future__ import annotations
 
-from sim.tasks import TASKS, get_task, task_names
-
 
 def make_env(task, *, scenario=None, seed=None, render=True, **overrides):
     """A NavEnv for a task (see `sim.env.make_env`)."""
@@ -24,6 +22,10 @@ def make_expert(task_or_env, config=None):
 
 
 def __getattr__(name):
+    if name in ("TASKS", "get_task", "task_names"):
+        from sim import tasks
+
+        return getattr(tasks, name)
     if name == "SimSession":
         from sim.session import SimSession
 

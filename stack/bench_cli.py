@@ -70,7 +70,9 @@ def run_bench(repeats: int = 5) -> dict:
               "python_startup": _time([sys.executable, "-c", "pass"], repeats), "commands": {}}
     for name, args in COMMANDS.items():
         result["commands"][name] = {**_time([*entry, *args], repeats), "heavy_imports": heavy_imports(args)}
-    result["machine"] = {"cpu_count": os.cpu_count(), "platform": platform.platform(),
+    from controller.config import cpu_facts
+
+    result["machine"] = {**cpu_facts(), "cpu_count": os.cpu_count(), "platform": platform.platform(),
                          "python": platform.python_version(), "load_average_1min": round(os.getloadavg()[0], 2)}
     result["command"] = f"decision-nav bench cli --repeats {repeats} --out results/bench"
     return result
