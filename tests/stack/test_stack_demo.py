@@ -243,3 +243,18 @@ def test_the_summary_names_what_each_collision_hit():
                    route_length_m=50.0, start="A", goal="B", mode="fast", controller="c", stopped_by="timeout",
                    wall_s=1.0, collision_events=[{"t_s": 3.5, "with": "wall"}, {"t_s": 7.25, "with": "clutter_2"}])
     assert "collisions:    2 (wall@3.5s, clutter_2@7.2s)" in format_summary(r)
+
+
+def test_a_goal_behind_the_start_is_reached_after_a_turn_in_place(tmp_path):
+    """COM1 Lobby -> Bicycle Rack: the route leaves the start 180 degrees behind the robot's heading,
+    so the stack turns in place first (a `turn` behaviour at t = 0 with its reason), then drives
+    there. The oracle policy stands in for the learned controller, as in the first test."""
+    from stack.demo import DemoConfig, run_demo
+
+    result = run_demo(DemoConfig(start="COM1 Lobby", goal="Bicycle Rack", out=str(tmp_path / "demo"),
+                                 timeout_s=150.0, record=False), policy=_oracle())
+    d = result.to_dict()
+    assert result.reached and result.stopped_by == "arrived", d
+    turns = [b for b in d["behaviors"] if b["kind"] == "turn"]
+    assert turns and turns[0]["t_s"] < 1.0 and "behind" in turns[0]["reason"], d["behaviors"]
+    assert 0.9 * result.route_length_m < result.distance_m < 1.3 * result.route_length_m
