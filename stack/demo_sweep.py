@@ -51,18 +51,29 @@ def run_sweep(cfg: DemoConfig, runs: int, stop: threading.Event | None = None,
 
 def format_sweep(cfg: DemoConfig, done: list[tuple[int, DemoResult]]) -> str:
     """A Markdown table of the runs and the count of those that reached the goal."""
-    reached = [s for s, r in done if r.reached]
-    rode = sum(r.elevator_rides > 0 for _, r in done)
-    false_arrivals = sum(r.stack_arrived and not r.reached for _, r in done)
-    head = (f"# demo {cfg.start} -> {cfg.goal}: reached in {len(reached)} of {len(done)} runs\n\n"
-            f"Seeds {cfg.seed}..{cfg.seed + len(done) - 1}, timeout {cfg.timeout_s:g} s, checkpoint "
+    return format_sweep_rows(cfg, [{"seed": seed, **r.to_dict()} for seed, r in done])
+
+
+def format_sweep_rows(cfg: DemoConfig, rows: list[dict]) -> str:
+    """`format_sweep` of the runs' summaries (`{"seed", **DemoResult.to_dict()}`, as in sweep.jsonl)."""
+    reached = [d["seed"] for d in rows if d["reached"]]
+    rode = sum(d["elevator_rides"] > 0 for d in rows)
+    false_arrivals = sum(d["stack_arrived"] and not d["reached"] for d in rows)
+    kinds = [[b["kind"] for b in d.get("behaviors") or []] for d in rows]
+    rec = [(d["seed"], d["reached"]) for d, k in zip(rows, kinds) if "recovery" in k]
+    first = rows[0]["seed"] if rows else cfg.seed
+    head = (f"# demo {cfg.start} -> {cfg.goal}: reached in {len(reached)} of {len(rows)} runs\n\n"
+            f"Seeds {first}..{first + len(rows) - 1}, timeout {cfg.timeout_s:g} s, checkpoint "
             f"{cfg.checkpoint or 'the shipped one'}. Reached on seeds {reached or 'none'}; rode an elevator in "
-            f"{rode}; the stack believed it arrived where it had not in {false_arrivals}.\n\n")
-    rows = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    for seed, r in done:
-        d = {"seed": seed, **r.to_dict()}
-        rows.append("| " + " | ".join(_cell(d[c]) for c in COLUMNS) + " |")
-    return head + "\n".join(rows) + "\n"
+            f"{rode}; the stack believed it arrived where it had not in {false_arrivals}. Recoveries in "
+            f"{len(rec)} run(s) ({', '.join(f'seed {s}: ' + ('reached' if ok else 'not reached') for s, ok in rec) or 'none'}); "
+            f"turns in place in {sum('turn' in k for k in kinds)}.\n\n")
+    cols = (*COLUMNS, "turns", "recoveries")
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for d, k in zip(rows, kinds):
+        cells = [_cell(d[c]) for c in COLUMNS] + [str(k.count("turn")), str(k.count("recovery"))]
+        lines.append("| " + " | ".join(cells) + " |")
+    return head + "\n".join(lines) + "\n"
 
 
 def _cell(v) -> str:
@@ -71,4 +82,4 @@ def _cell(v) -> str:
     return str(v)
 
 
-__all__ = ["format_sweep", "run_sweep"]
+__all__ = ["format_sweep", "format_sweep_rows", "run_sweep"]

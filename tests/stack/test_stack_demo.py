@@ -258,3 +258,19 @@ def test_a_goal_behind_the_start_is_reached_after_a_turn_in_place(tmp_path):
     turns = [b for b in d["behaviors"] if b["kind"] == "turn"]
     assert turns and turns[0]["t_s"] < 1.0 and "behind" in turns[0]["reason"], d["behaviors"]
     assert 0.9 * result.route_length_m < result.distance_m < 1.3 * result.route_length_m
+
+
+def test_the_sweep_table_counts_turns_and_recoveries_per_run():
+    from stack.demo import DemoConfig
+    from stack.demo_sweep import format_sweep_rows
+
+    base = {"reached": True, "time_s": 100.0, "elevator_rides": 1, "stack_arrived": True, "goal_level_ok": True,
+            "goal_error_m": 1.0, "collisions": 0, "stopped_by": "arrived", "behaviors": []}
+    rows = [{**base, "seed": 0},
+            {**base, "seed": 1, "reached": False, "stack_arrived": False, "stopped_by": "stuck",
+             "behaviors": [{"kind": "turn", "t_s": 0.0}, {"kind": "recovery", "t_s": 50.0},
+                           {"kind": "recovery", "t_s": 60.0}]}]
+    md = format_sweep_rows(DemoConfig(timeout_s=240.0), rows)
+    assert "reached in 1 of 2 runs" in md
+    assert "Recoveries in 1 run(s) (seed 1: not reached); turns in place in 1." in md
+    assert md.splitlines()[-1].endswith("| stuck | 1 | 2 |") and md.splitlines()[-2].endswith("| arrived | 0 | 0 |")
