@@ -131,9 +131,27 @@ def load_map(path: str | Path | None = None, config: MapConfig | None = None) ->
     return builder.run()
 
 
+def _import_osmnx():
+    """osmnx, imported without scikit-learn: osmnx takes sklearn's BallTree only for nearest-node
+    queries on unprojected graphs, which the loader never makes, and importing sklearn doubles the
+    start-up of every map command (2.4 -> 1.2 s here). sklearn stays importable afterwards."""
+    import sys
+
+    if "osmnx" in sys.modules or "sklearn" in sys.modules:
+        import osmnx
+
+        return osmnx
+    sys.modules["sklearn"] = None  # `import sklearn` raises ImportError while this is set
+    try:
+        import osmnx
+    finally:
+        del sys.modules["sklearn"]
+    return osmnx
+
+
 @contextmanager
 def _osmnx_tags():
-    import osmnx as ox
+    ox = _import_osmnx()
 
     with _OSMNX_LOCK:
         old_way, old_node = list(ox.settings.useful_tags_way), list(ox.settings.useful_tags_node)
