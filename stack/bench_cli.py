@@ -40,6 +40,15 @@ def _entry() -> list[str]:
     return [str(script)] if script.exists() else [sys.executable, "-m", "stack.cli"]
 
 
+def _shown(arg: str) -> str:
+    """`arg` as the result records it: a path inside the repository relative to it (no machine paths)."""
+    root = Path(__file__).resolve().parents[1]
+    try:
+        return str(Path(arg).relative_to(root)) if Path(arg).is_absolute() else arg
+    except ValueError:
+        return Path(arg).name
+
+
 def _time(argv: list[str], repeats: int) -> dict:
     """Wall seconds of `argv` in a fresh process: one warm-up run, then `repeats` runs."""
     runs = []
@@ -48,7 +57,7 @@ def _time(argv: list[str], repeats: int) -> dict:
         subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         if i:
             runs.append(time.perf_counter() - t0)
-    return {"argv": argv, "median_s": round(statistics.median(runs), 3), "min_s": round(min(runs), 3),
+    return {"argv": [_shown(a) for a in argv], "median_s": round(statistics.median(runs), 3), "min_s": round(min(runs), 3),
             "max_s": round(max(runs), 3), "runs_s": [round(r, 3) for r in runs]}
 
 
@@ -66,7 +75,7 @@ def run_bench(repeats: int = 5) -> dict:
     if repeats < 1:
         raise UserError(f"--repeats must be at least 1, got {repeats}")
     entry = _entry()
-    result = {"benchmark": "cli", "repeats": repeats, "entry": " ".join(entry),
+    result = {"benchmark": "cli", "repeats": repeats, "entry": " ".join(_shown(a) for a in entry),
               "python_startup": _time([sys.executable, "-c", "pass"], repeats), "commands": {}}
     for name, args in COMMANDS.items():
         result["commands"][name] = {**_time([*entry, *args], repeats), "heavy_imports": heavy_imports(args)}
