@@ -22,9 +22,8 @@ rungs:
       - {episodes: 60, seed: 2500, noise: 0.3}
     budget_minutes: 55
     max_updates: 5000       # about 100 updates/min here under DDP on 35-step windows (43 on a slower day)
-    dagger_rounds: 1        # half the budget on expert data, then 40 on-policy episodes, the rest on all
-    dagger_episodes: 40
-    dagger_seed: 2700
+    dagger_rounds: 0        # expert data only, as blindspot (where one DAgger round halved SR at the same
+                            # budget); a DAgger round adds dagger_episodes: 40, dagger_seed: 2700
   blindspot:
     collect:
       - {episodes: 120, seed: 3000}
