@@ -31,7 +31,7 @@ class ExpertConfig:
     swerve_start_m: float = 2.0
     swerve_full_m: float = 0.6
     # How far beyond the collision distances the experts' lines keep (docs/sim.md, "Experts";
-    # results/expert-margin/). RouteExpert: its line passes a basket at basket radius + half the robot's
+    # lab/results/expert-margin/). RouteExpert: its line passes a basket at basket radius + half the robot's
     # width + collision distance + basket_margin_m centre to centre (0.88 m; 0.70 m until 2026-12-20,
     # basket_margin_m 0.12, which left 2-9 cm at the pass), but keeps basket_wall_margin_m beyond the wall
     # collision distance (0.07 until 2026-12-20), which binds for baskets within 5 cm of the centreline of a

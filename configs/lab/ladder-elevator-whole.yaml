@@ -1,6 +1,6 @@
 # Lab: the elevator rung of configs/ladder.yaml with whole-run take-elevator windows.
 #   decision-nav ladder --config configs/lab/ladder-elevator-whole.yaml \
-#       --out results/ladder-elevator-whole --work runs/ladder-elevator-whole
+#       --out lab/results/ladder-elevator-whole --work runs/ladder-elevator-whole
 # The rung's take-elevator runs last 230 steps (median; p90 258) and the recipe's windows 105
 # (seq_len 35 x elevator_factor 3): 96 % of the runs are cut, and their later windows start from
 # the zero state, which at run time is the state at the start of the approach. The ladder's rung

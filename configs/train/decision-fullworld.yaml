@@ -10,7 +10,7 @@
 # epoch: the run was started for 3 and stopped after the first for the session's time (the LR
 # decays only after epoch 2 of 3, so epoch 1 ran at the base LR, as `epochs: 1` with the milestone
 # at the end does). Run:
-#   (the data: the commands in results/decision-fullworld/README.md)
+#   (the data: the commands in lab/results/decision-fullworld/README.md)
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-fullworld --config configs/train/decision-fullworld.yaml \
 #     --init controller/checkpoints/decision --out runs/decision-fullworld

@@ -1,6 +1,6 @@
 # Step 10 (session of 2026-12-17, fourth): step 9 (decision-step9.yaml) added 250 elevator and
 # narrow-hall (elevator_branch) episodes, but drew them rarely: of its 720 sampled sequences about 70
-# were of the branch, and nothing changed (results/decision-step9/). This step fine-tunes step 8's
+# were of the branch, and nothing changed (lab/results/decision-step9/). This step fine-tunes step 8's
 # best checkpoint for one epoch on step 9's data with take-elevator half of the sampled sequences
 # (the other modes keep their 2:1:1 ratio), so that the branch episodes are drawn about three times
 # as often. Settings otherwise as step 9. Run:

@@ -9,7 +9,7 @@
 #     --data runs/repro-small/data/all-step9 --config configs/train/decision-step13.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step13
 # (the committed run did epoch 1 with epochs: 1, then --resume with epochs: 2; the LR schedule is the
-# same either way: the milestone falls after epoch 1.) Result: results/decision-step13/README.md.
+# same either way: the milestone falls after epoch 1.) Result: lab/results/decision-step13/README.md.
 model:
   image_size: 112
 train:

@@ -4,14 +4,14 @@
 # (arriving 0.2-0.5 m beside the axis) with the expert's correction. New data: the elevator_door
 # scenario (started 1.8-2.6 m from the door, up to 0.45 m beside its axis, halls 2.2-6 m) and
 # elevator_branch, both with noise bursts on the approach only (--noise 1.0 --noise-phases enter;
-# the commands are in results/decision-step14/README.md), plus the 400 expert
+# the commands are in lab/results/decision-step14/README.md), plus the 400 expert
 # elevator_branch episodes of step 13's probes. Fine-tunes step 8's best checkpoint (shipped) at 64 x 64
 # on step 9's data plus those 1200 episodes, take-elevator drawn 0.3 of the time (default 0.2; step
 # 10's 0.5 cost pedestrian CR). Settings otherwise as step 9. Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-step14 --config configs/train/decision-step14.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step14
-# Result (not shipped): results/decision-step14/README.md.
+# Result (not shipped): lab/results/decision-step14/README.md.
 train:
   epochs: 2
   batch_size: 36

@@ -6,7 +6,7 @@
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-step14 --config configs/train/decision-step15.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step15
-# Result (not shipped): results/decision-step15/README.md.
+# Result (not shipped): lab/results/decision-step15/README.md.
 train:
   epochs: 2
   batch_size: 36

@@ -4,7 +4,7 @@
 # sim.aux_labels; 401k of the 1.26M frames carry one): the elevator door's lateral offset and heading
 # on the approach, which steps 9-15 found the features hold little of (linear R^2 0.18) and which the
 # expert's yaw rate follows (linear R^2 0.41 on those frames,
-# results/decision-step17/label_checks.txt), and the next basket's lateral and
+# lab/results/decision-step17/label_checks.txt), and the next basket's lateral and
 # forward offset in the route tasks, from 4 m out until it is beside the robot's body, in the blind
 # spot. Each label is divided by its std, so an auxiliary MSE of 1 is a head that knows nothing;
 # weight 0.1 puts it near the command loss (~0.035) once half of the variance is explained. The head

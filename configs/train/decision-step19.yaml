@@ -10,7 +10,7 @@
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-step14 --config configs/train/decision-step19.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step19
-# Result: results/decision-step19/README.md.
+# Result: lab/results/decision-step19/README.md.
 train:
   epochs: 1
   batch_size: 36

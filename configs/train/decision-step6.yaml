@@ -6,7 +6,7 @@
 # axis (sim/scenarios/elevator_approach.yaml: up to 1 m beside, 20 degrees off): 100 expert, 40
 # noisy expert and 80 HG-DAgger episodes driven by step 5. Settings as decision-fullworld.yaml, one
 # epoch of 240 sequences (the session's time). Run:
-#   (the data: the commands in results/decision-step6/README.md)
+#   (the data: the commands in lab/results/decision-step6/README.md)
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-step6 --config configs/train/decision-step6.yaml \
 #     --init controller/checkpoints/decision --out runs/decision-step6

@@ -1,6 +1,6 @@
 # Step 7 (session of 2026-12-17, third): the partial-observability tasks were a small part of what
 # training drew: in step 5's mix blindspot was 2.9 % of the sampled sequences and pedestrian 1.9 %
-# (results/decision-fullworld/train/data_mix.json; 20 + 10 and 12 episodes recorded), and every
+# (lab/results/decision-fullworld/train/data_mix.json; 20 + 10 and 12 episodes recorded), and every
 # checkpoint had SR 0 on both. This step fine-tunes step 5 (the shipped checkpoint) on step 5's data
 # plus 160 + 40 noisy blindspot and 80 + 24 noisy pedestrian expert episodes and 40 + 24 HG-DAgger
 # episodes driven by step 5 (runs/collect7.sh's commands, in results/decision-step7/README.md), with

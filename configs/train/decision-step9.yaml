@@ -1,7 +1,7 @@
 # Step 9 (session of 2026-12-17, fourth): step 8 (shipped) has elevator SR 30 % (step 5: 45 %) and the
 # demo's failing runs never ride: they touch the walls of the elevator branch or leave the cabin.
 # HG-DAgger episodes of the elevator task and the campus_elevator scenario driven by step 8
-# (runs/collect9.sh's commands, in results/decision-step9/README.md) show where it goes wrong: it
+# (runs/collect9.sh's commands, in lab/results/decision-step9/README.md) show where it goes wrong: it
 # leaves the cabin during the turn or before the door closes. The campus map's elevators sit at the
 # end of 2.4 m side branches, the elevator task's hall is 6 m across: a new scenario,
 # elevator_branch (2.2-3 m), gets 100 expert, 30 noisy and 40 HG-DAgger episodes. This step

@@ -1,6 +1,6 @@
 # A short probe (session of 2026-12-16, evening), not shipped: does weighing blindspot up inside
 # go-forward (dataset.task_weights) make its swerves learnable? The shipped checkpoint fine-tuned
-# 3 epochs x 1000 sequences on the second HG-DAgger round's data (results/decision-dagger2/README.md),
+# 3 epochs x 1000 sequences on the second HG-DAgger round's data (lab/results/decision-dagger2/README.md),
 # blindspot sequences 4x and campus 2x as likely as the others of their mode. Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-dagger2 --config configs/train/decision-taskweights.yaml \

@@ -1,6 +1,6 @@
 # Probe (sessions of 2026-12-17): every turn run of the training data (announcement to the end
 # of the turn) is about 86 steps at 7.5 Hz, and the turn starts about 40 steps into it
-# (`decision-nav controller runs DATA`, results/decision-wholerun/runs-seq35.txt). The recipe's
+# (`decision-nav controller runs DATA`, lab/results/decision-wholerun/runs-seq35.txt). The recipe's
 # windows of seq_len = 35 cut all such runs, each window from the zero state, so the window that
 # holds the turn's onset starts only about 6 steps (0.8 s) before it: training never sees the turn
 # from the state the policy has at run time (reset at the announcement, 40 steps earlier), and its

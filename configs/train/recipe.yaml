@@ -2,7 +2,7 @@
 # CPU machine (docs/controller.md, "Training on two cores").
 #   decision-nav train --model decision --data DIR --config configs/train/recipe.yaml \
 #       --init controller/checkpoints/decision --out runs/mine --budget-minutes 60 --eval-every 500
-# Why these values (measured, results/bench/controller_train.md and results/lr-range/):
+# Why these values (measured, results/bench/controller_train.md and lab/results/lr-range/):
 # - TBPTT(35, 35): one forward and one backward per 35-step window. Every prediction's gradient
 #   reaches back to the window's start (at least as far as exact TBPTT(5, 10) past its first
 #   10 steps) at about half the cost per frame of exact TBPTT(5, 10), which re-runs every step twice.

@@ -16,7 +16,7 @@ The world is the map cropped `margin_m` around the route. A crop closes every co
 a wall, so a small margin puts a dead end a few metres past the route's last junction, a cue the
 map's building does not have: a model trained with the margin at 8 m learned to turn where that wall
 was and missed the same junction in the uncropped world of `decision-nav demo`
-(results/decision-fullworld/). The default keeps the crop 60 m out, beyond where the camera resolves a wall.
+(lab/results/decision-fullworld/). The default keeps the crop 60 m out, beyond where the camera resolves a wall.
 """
 
 from __future__ import annotations

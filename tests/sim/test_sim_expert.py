@@ -90,7 +90,7 @@ def test_the_route_expert_passes_every_basket_with_a_margin_a_learner_can_hold()
     robot's width 0.25 + 0.20). The expert's line aims at basket_margin_m = 0.30 beyond that; pursuit lag
     (the first basket is 2 m ahead of the start) and the wall margin (baskets near the centreline) leave at
     least 0.12 m at every pass, a median of 0.20 m or more. The margin of 0.12 used until 2026-12-20
-    passed baskets 2-9 cm beyond (results/expert-margin/)."""
+    passed baskets 2-9 cm beyond (lab/results/expert-margin/)."""
     import numpy as np
 
     from sim.expert import ExpertConfig
