@@ -1,6 +1,6 @@
 # The shipped `decision`: the small-budget reproduction's checkpoint (9 epochs x 300 sequences)
 # trained on for 12 epochs x 1000 sequences on the same data, warm-started (weights only; a fresh
-# optimizer and schedule). decision-long.yaml is the same with 24 epochs, which needs about 3 h
+# optimizer and schedule). configs/lab/train/decision-long.yaml is the same with 24 epochs, which needs about 3 h
 # on a 2-core machine without AMX (no bf16 autocast: about 100 training frames/s with 2 DDP
 # processes); this 12-epoch schedule fits in 1.7 h. Run (2 DDP processes, 1 thread each):
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \

@@ -7,7 +7,7 @@
 # gradient cannot reach the frames where a side branch's opening was still in view. Here
 # seq_len = 95 keeps 97 % of the turn runs whole (runs-seq95.txt), and k2 = 25 backpropagates
 # 3.3 s. 400 sequences per epoch hold about 45k frames (the recipe's 1000 of 35: about 50k).
-# Data, seed and task weights as decision-lowlr.yaml; the LR is a fifth of the recipe's
+# Data, seed and task weights as configs/lab/train/decision-lowlr.yaml; the LR is a fifth of the recipe's
 # (base_lr x batch x k2 = 1.28e-7 x 36 x 25 = 1.152e-4). Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-elevturn --config configs/train/decision-wholerun.yaml \

@@ -2,7 +2,7 @@
 
     python lab/results/decision-step11/val_loss.py CONFIG DATA CHECKPOINT [CHECKPOINT ...]
 
-For step 11: configs/train/decision-step11.yaml and runs/repro-small/data/all-step9 give the
+For step 11: configs/lab/train/decision-step11.yaml and runs/repro-small/data/all-step9 give the
 take-elevator validation loss of step 8's best checkpoint and of step 11's epochs on one split.
 """
 

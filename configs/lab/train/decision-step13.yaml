@@ -6,7 +6,7 @@
 # the run has to re-learn). Step 9's first epoch otherwise (the same data, seed, sampled sequences
 # and LR), so step 9 epoch 1 (64 x 64) is its control. Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-step9 --config configs/train/decision-step13.yaml \
+#     --data runs/repro-small/data/all-step9 --config configs/lab/train/decision-step13.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step13
 # (the committed run did epoch 1 with epochs: 1, then --resume with epochs: 2; the LR schedule is the
 # same either way: the milestone falls after epoch 1.) Result: lab/results/decision-step13/README.md.

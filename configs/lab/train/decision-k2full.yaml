@@ -7,7 +7,7 @@
 # whole window (about 2.1x the compute per sequence), and 3 epochs instead of 4. The LR rule is
 # base_lr x batch_size x k2, so base_lr is 10/35 of round 3's for the same LR (5.76e-4). Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-elevturn --config configs/train/decision-k2full.yaml \
+#     --data runs/repro-small/data/all-elevturn --config configs/lab/train/decision-k2full.yaml \
 #     --init controller/checkpoints/decision --out runs/decision-k2full
 train:
   epochs: 3

@@ -7,7 +7,7 @@
 # auxiliary loss is tried again on the recipe it would otherwise change least. Run:
 #   decision-nav sim label runs/repro-small/data/all-step14
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-step14 --config configs/train/decision-step18.yaml \
+#     --data runs/repro-small/data/all-step14 --config configs/lab/train/decision-step18.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step18
 train:
   epochs: 1

@@ -5,7 +5,7 @@
 # (the other modes keep their 2:1:1 ratio), so that the branch episodes are drawn about three times
 # as often. Settings otherwise as step 9. Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-step9 --config configs/train/decision-step10.yaml \
+#     --data runs/repro-small/data/all-step9 --config configs/lab/train/decision-step10.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step10
 train:
   epochs: 1

@@ -1,5 +1,5 @@
 # A second HG-DAgger round (session of 2026-12-16, evening), NOT shipped: its campus SR fell from
-# 50 to 20 % (lab/results/decision-dagger2/README.md). The shipped checkpoint (decision-campus.yaml)
+# 50 to 20 % (lab/results/decision-dagger2/README.md). The shipped checkpoint (configs/train/decision-campus.yaml)
 # fine-tuned, warm-started (weights only; a fresh optimizer and schedule), on the shipped one's data
 # (the small budget's 160 expert episodes, 90 campus routes, 50 HG-DAgger elevator episodes of the
 # medium checkpoint) plus 240 HG-DAgger episodes driven by the shipped checkpoint: 80 elevator,
@@ -7,7 +7,7 @@
 # expert's labels). 540 episodes, 397k frames. Run (2 DDP processes, 1 thread each; about 5 min per
 # epoch on a 2-core machine):
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-dagger2 --config configs/train/decision-dagger2.yaml \
+#     --data runs/repro-small/data/all-dagger2 --config configs/lab/train/decision-dagger2.yaml \
 #     --init controller/checkpoints/decision --out runs/decision-dagger2
 # The data commands are in lab/results/decision-dagger2/README.md.
 train:

@@ -4,11 +4,11 @@
 # in such approaches (SR 25 % on the `elevator_approach` scenario vs 45 % on `elevator`). This step
 # fine-tunes step 5 (the shipped checkpoint) on step 5's data plus elevator episodes approached off
 # axis (sim/scenarios/elevator_approach.yaml: up to 1 m beside, 20 degrees off): 100 expert, 40
-# noisy expert and 80 HG-DAgger episodes driven by step 5. Settings as decision-fullworld.yaml, one
+# noisy expert and 80 HG-DAgger episodes driven by step 5. Settings as configs/train/decision-fullworld.yaml, one
 # epoch of 240 sequences (the session's time). Run:
 #   (the data: the commands in lab/results/decision-step6/README.md)
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-step6 --config configs/train/decision-step6.yaml \
+#     --data runs/repro-small/data/all-step6 --config configs/lab/train/decision-step6.yaml \
 #     --init controller/checkpoints/decision --out runs/decision-step6
 train:
   epochs: 1

@@ -3,7 +3,7 @@
 # 3 epochs x 1000 sequences on the second HG-DAgger round's data (lab/results/decision-dagger2/README.md),
 # blindspot sequences 4x and campus 2x as likely as the others of their mode. Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-dagger2 --config configs/train/decision-taskweights.yaml \
+#     --data runs/repro-small/data/all-dagger2 --config configs/lab/train/decision-taskweights.yaml \
 #     --init controller/checkpoints/decision --out runs/decision-taskweights
 train:
   epochs: 3

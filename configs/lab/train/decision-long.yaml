@@ -2,7 +2,7 @@
 # checkpoint (9 epochs x 300 sequences, under one pass over the data), on the same data.
 # Run (2 DDP processes, 1 thread each, on the 2-core machine):
 #   torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all --config configs/train/decision-long.yaml \
+#     --data runs/repro-small/data/all --config configs/lab/train/decision-long.yaml \
 #     --init runs/repro-small/checkpoints/decision/best --out runs/decision-long
 train:
   epochs: 24

@@ -6,7 +6,7 @@
 # 31500-31529). Campus sequences are 2x as likely as the others of their mode, which held the
 # campus share in the task_weights probe. Run (2 DDP processes, 1 thread each):
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-elevturn --config configs/train/decision-elevturn.yaml \
+#     --data runs/repro-small/data/all-elevturn --config configs/lab/train/decision-elevturn.yaml \
 #     --init controller/checkpoints/decision --out runs/decision-elevturn
 train:
   epochs: 4

@@ -5,7 +5,7 @@
 # BatchNorm statistics, the other modes' cells and the shared head frozen, so go-forward and the turns
 # compute exactly what step 8 computes), on take-elevator sequences only, for three epochs. Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-step9 --config configs/train/decision-step11.yaml \
+#     --data runs/repro-small/data/all-step9 --config configs/lab/train/decision-step11.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step11
 train:
   epochs: 3

@@ -12,7 +12,7 @@
 # (runs/step16-ep1), which it is compared with. Run:
 #   decision-nav sim label runs/repro-small/data/all-step14
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-step14 --config configs/train/decision-step17.yaml \
+#     --data runs/repro-small/data/all-step14 --config configs/lab/train/decision-step17.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step17
 train:
   epochs: 1

@@ -9,7 +9,7 @@
 # on step 9's data plus those 1200 episodes, take-elevator drawn 0.3 of the time (default 0.2; step
 # 10's 0.5 cost pedestrian CR). Settings otherwise as step 9. Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-step14 --config configs/train/decision-step14.yaml \
+#     --data runs/repro-small/data/all-step14 --config configs/lab/train/decision-step14.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step14
 # Result (not shipped): lab/results/decision-step14/README.md.
 train:

@@ -8,7 +8,7 @@
 # costing the other modes? Step 11's settings otherwise (take-elevator sequences only, elevator and
 # campus weighted 2, its LR), one epoch planned. Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-step14 --config configs/train/decision-step19.yaml \
+#     --data runs/repro-small/data/all-step14 --config configs/lab/train/decision-step19.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step19
 # Result: lab/results/decision-step19/README.md.
 train:

@@ -4,7 +4,7 @@
 # turn out of the branch after the ride); this separates the new data from the heavier take-elevator
 # share. Same seed as step 14. Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-step14 --config configs/train/decision-step15.yaml \
+#     --data runs/repro-small/data/all-step14 --config configs/lab/train/decision-step15.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step15
 # Result (not shipped): lab/results/decision-step15/README.md.
 train:

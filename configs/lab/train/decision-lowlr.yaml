@@ -2,7 +2,7 @@
 # each with a fresh optimizer at the full learning rate (5.76e-4). The same as decision-elevturn.yaml
 # (HG-DAgger round 3: data, seed, task weights) at a tenth of the learning rate, 3 epochs. Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-elevturn --config configs/train/decision-lowlr.yaml \
+#     --data runs/repro-small/data/all-elevturn --config configs/lab/train/decision-lowlr.yaml \
 #     --init controller/checkpoints/decision --out runs/decision-lowlr
 train:
   epochs: 3

@@ -5,7 +5,7 @@
 # every frame's loss weighted by 1 + 4 |yaw-rate label| (yaw_emphasis), so a frame steering at
 # 0.5 rad/s counts three times a straight one. Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-step9 --config configs/train/decision-step12.yaml \
+#     --data runs/repro-small/data/all-step9 --config configs/lab/train/decision-step12.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step12
 train:
   epochs: 1

@@ -8,7 +8,7 @@
 # fine-tunes step 8's best checkpoint (its epoch 1) on step 8's data plus those 250 episodes, with
 # the elevator task weighted like the campus inside take-elevator. Settings otherwise as step 8. Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-step9 --config configs/train/decision-step9.yaml \
+#     --data runs/repro-small/data/all-step9 --config configs/lab/train/decision-step9.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step9
 train:
   epochs: 2

@@ -6,7 +6,7 @@
 # is unchanged). The question: does seeing 5x the data in the same wall time help where the
 # fine-tunes of steps 9-15 did not (the elevator approach, the blind-spot swerve)? Run:
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
-#     --data runs/repro-small/data/all-step14 --config configs/train/decision-step16.yaml \
+#     --data runs/repro-small/data/all-step14 --config configs/lab/train/decision-step16.yaml \
 #     --init runs/decision-step8/best --out runs/decision-step16
 train:
   epochs: 2
