@@ -1,6 +1,6 @@
 """Offscreen OpenGL for MuJoCo: EGL first, OSMesa as the fallback, a clear error when neither works.
 
-`MUJOCO_GL` (egl | osmesa) forces a backend. Rendering settings follow DESIGN.md section 7:
+`MUJOCO_GL` (egl | osmesa) forces a backend. Rendering settings (docs/sim.md, Rendering):
 no multisampling (offsamples 0 is set in the model), no shadows, reflections or skybox, and
 `LP_NUM_THREADS=0` (single-threaded llvmpipe) unless the caller set it.
 """

@@ -25,7 +25,7 @@ train:
   config: default         # controller model config (docs/controller.md)
   epochs: 9
   overrides:              # TrainConfig fields for every model
-    threads: 1            # two 1-thread trainings side by side beat one 2-thread one (DESIGN.md 4)
+    threads: 1            # two 1-thread trainings side by side beat one 2-thread one (docs/controller.md, `threads`)
     lr_milestones: [0.7, 0.9]   # with few epochs the paper's 35 %/70 % decays stop learning too early
     dataset: {sequences_per_epoch: 300}
   per_model:              # TrainConfig fields per model (the result of the hyperparameter check)
