@@ -187,7 +187,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{a.task} {rows[-1]['variant']}: {time.time() - t0:.0f} s", flush=True)
     stem = a.out or HERE / a.task
     md = table(rows)
-    root = str(HERE.parent.parent) + "/"  # the command as run from the repository root, on any machine
+    root = str(HERE.parents[2]) + "/"  # the command as run from the repository root, on any machine
     args = [x.replace(root, "") for x in (sys.argv[1:] if argv is None else argv)]
     cmd = shlex.join(["lab/results/expert-margin/measure.py", *args])
     stem.with_suffix(".md").write_text(
