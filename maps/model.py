@@ -196,6 +196,31 @@ class CampusMap:
             self._corridors[lv] = unary_union(parts) if parts else Polygon()
         return self._corridors[lv]
 
+    def corridors_within(self, level: float, bounds: tuple[float, float, float, float]) -> Polygon | MultiPolygon:
+        """The walkable area of one level inside `bounds` (minx, miny, maxx, maxy): only the edges near
+        the box are buffered and merged, so its cost follows the box, not the map (`corridors` merges the
+        whole level; that is clipped instead when it is merged already or the box holds most of the
+        level's edges). The same area as `corridors(level)` clipped to the box, up to the last bits of the
+        vertices."""
+        lv = self.check_level(level)
+        tree, keys, geoms = self._edge_index[lv]
+        if not keys:
+            return Polygon()
+        widths = self._edge_widths[lv]
+        clip = shapely.box(*bounds)
+        hits = tree.query(clip.buffer(float(widths.max()) / 2.0))
+        if len(hits) == 0:
+            return Polygon()
+        if lv in self._corridors or 2 * len(hits) >= len(keys):  # merged already, or most of the level anyway
+            return self.corridors(lv).intersection(clip)
+        return unary_union([geoms[i].buffer(widths[i] / 2.0) for i in sorted(hits)]).intersection(clip)
+
+    @cached_property
+    def _edge_widths(self) -> dict[float, np.ndarray]:
+        """Per level, the corridor width of each edge of `_edge_index` (as `corridors` buffers them)."""
+        return {lv: np.array([max(float(self.graph.edges[k].get("width", 2.0)), 0.2) for k in keys] or [0.2])
+                for lv, (_, keys, _) in self._edge_index.items()}
+
     def _level_edges(self, level: float):
         """Undirected walk/stairs edges touching `level` (one direction of each pair)."""
         seen: set[tuple[int, int]] = set()

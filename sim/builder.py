@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,6 +29,9 @@ from sim.builder_objects import (
 from sim.config import CameraConfig, SpotConfig
 from sim.world import MaterialDesc, World
 
+OBJECT_GEOMS = 3
+"""Geoms of one floor object at most (a basket, box, bin or plant), for `static_geom_estimate`."""
+
 __all__ = [
     "ALWAYS_GROUP",
     "CABIN_HEIGHT_M",
@@ -37,7 +41,9 @@ __all__ = [
     "BuiltWorld",
     "build_world",
     "level_group",
+    "static_geom_estimate",
     "walkable_polygon",
+    "wall_segments",
 ]
 
 
@@ -51,6 +57,15 @@ class BuiltWorld:
     mocap: dict[str, int] = field(default_factory=dict)  # body name -> mocap index
     camera_id: int = 0
     n_geoms: int = 0
+    static_geoms: dict[float, np.ndarray] = field(default_factory=dict)  # level -> ids of its static geoms
+
+    n_moving: int = 0  # geoms of moving things the camera sees (cabins, doors, people)
+
+    def drawn_geoms(self, level: float) -> int:
+        """Geoms drawn when the robot stands on `level`: the level's static geoms and the moving things
+        (`SimSession.render` hides the static geoms of every other level)."""
+        own = self.static_geoms.get(level)
+        return (0 if own is None else int(own.size)) + self.n_moving
 
     def set_mocap(self, name: str, x: float, y: float, z: float, yaw: float) -> None:
         """Place a moving body (its frame origin) at (x, y, z) with heading yaw."""
@@ -87,6 +102,8 @@ class _Builder(ObjectsMixin):
         self.wb = self.spec.worldbody
         self.n_geoms = 0
         self.group = 0  # the group of static geoms being added
+        self.level: float | None = None  # the level of the static geoms being added
+        self.static: dict[float, list] = {}  # level -> its static geoms (specs; ids once compiled)
         self._legs: list[str] = []
         self._materials: dict[str, str] = {}
 
@@ -150,7 +167,10 @@ class _Builder(ObjectsMixin):
         if rgba is not None:
             kw["rgba"] = list(rgba)
         self.n_geoms += 1
-        return body.add_geom(**kw)
+        g = body.add_geom(**kw)
+        if body is self.wb and self.level is not None:
+            self.static.setdefault(self.level, []).append(g)
+        return g
 
     # --- static structure -------------------------------------------------------------------
     def walls(self, level: float) -> None:
@@ -160,30 +180,20 @@ class _Builder(ObjectsMixin):
         wall_mat = self.material("wall", w.appearance.wall)
         elev_mat = self.material("elevator", w.appearance.elevator)
         cabins = [e.interior().boundary for e in w.elevators if level in e.levels]
-        area = orient(w.full_walkable(level).buffer(0), 1.0)
-        polys = list(area.geoms) if hasattr(area, "geoms") else [area]
-        for poly in polys:
-            poly = orient(poly.simplify(0.02), 1.0)
-            for ring in (poly.exterior, *poly.interiors):
-                pts = np.asarray(ring.coords)
-                for p, q in itertools.pairwise(pts):
-                    d = q - p
-
-                    length = float(np.hypot(*d))
-                    if length < 1e-3:
-                        continue
-                    out = np.array([d[1], -d[0]]) / length  # right of the direction: outside the area
-                    mid = (p + q) / 2 + out * t / 2
-                    yaw = math.atan2(d[1], d[0])
-                    on_cabin = any(c.distance(Point(*((p + q) / 2))) < 0.02 for c in cabins)
-                    self.geom(
-                        self.wb,
-                        "box",
-                        (length / 2, t / 2, w.level_height_m / 2),
-                        (mid[0], mid[1], z0 + w.level_height_m / 2),
-                        quat=_quat_yaw(yaw),
-                        material=elev_mat if on_cabin else wall_mat,
-                    )
+        for p, q, length in wall_segments(w, level):
+            d = q - p
+            out = np.array([d[1], -d[0]]) / length  # right of the direction: outside the area
+            mid = (p + q) / 2 + out * t / 2
+            yaw = math.atan2(d[1], d[0])
+            on_cabin = any(c.distance(Point(*((p + q) / 2))) < 0.02 for c in cabins)
+            self.geom(
+                self.wb,
+                "box",
+                (length / 2, t / 2, w.level_height_m / 2),
+                (mid[0], mid[1], z0 + w.level_height_m / 2),
+                quat=_quat_yaw(yaw),
+                material=elev_mat if on_cabin else wall_mat,
+            )
 
     def slabs(self, level: float) -> None:
         """Floor and ceiling: boxes over the bounding box minus the shafts (a grid decomposition)."""
@@ -266,18 +276,19 @@ def build_world(world: World, spot: SpotConfig | None = None, camera: CameraConf
     b.spec.visual.global_.offheight = max(camera.height, 64)
     b.lighting()
     for level in world.levels:
-        b.group = level_group(world.levels, level)
+        b.group, b.level = level_group(world.levels, level), level
         b.walls(level)
         b.slabs(level)
     for d in world.doors:
-        b.group = level_group(world.levels, d.level)
+        b.group, b.level = level_group(world.levels, d.level), d.level
         b.door(d)
     dynamic = []
     for o in world.obstacles:
-        b.group = level_group(world.levels, o.level)
+        b.group, b.level = level_group(world.levels, o.level), o.level
         name = b.obstacle(o)
         if name:
             dynamic.append(name)
+    b.level = None
     for e in world.elevators:
         dynamic += b.elevator(e)
     b.spot(spot, camera)
@@ -290,9 +301,40 @@ def build_world(world: World, spot: SpotConfig | None = None, camera: CameraConf
     model.vis.map.zfar = 150.0 / extent
     data = mujoco.MjData(model)
     mocap = {name: int(model.body(name).mocapid[0]) for name in dynamic}
-    built = BuiltWorld(world, model, data, mocap, camera_id=model.camera("front").id, n_geoms=b.n_geoms)
+    static = {lv: np.array([g.id for g in gs], dtype=np.int64) for lv, gs in b.static.items()}
+    is_static = np.zeros(model.ngeom, dtype=bool)
+    for ids in static.values():
+        is_static[ids] = True
+    n_moving = int(np.count_nonzero(~is_static & (model.geom_group != ROBOT_GROUP)))
+    built = BuiltWorld(world, model, data, mocap, camera_id=model.camera("front").id, n_geoms=b.n_geoms,
+                       static_geoms=static, n_moving=n_moving)
     mujoco.mj_kinematics(model, data)
     return built
+
+
+def wall_segments(world: World, level: float) -> Iterator[tuple[np.ndarray, np.ndarray, float]]:
+    """The wall segments (p, q, length) of a level: the boundary of its walkable area (cabins included),
+    walkable area on the left of p -> q. One wall geom each."""
+    area = orient(world.full_walkable(level).buffer(0), 1.0)
+    polys = list(area.geoms) if hasattr(area, "geoms") else [area]
+    for poly in polys:
+        poly = orient(poly.simplify(0.02), 1.0)
+        for ring in (poly.exterior, *poly.interiors):
+            pts = np.asarray(ring.coords)
+            for p, q in itertools.pairwise(pts):
+                length = float(np.hypot(*(q - p)))
+                if length >= 1e-3:
+                    yield p, q, length
+
+
+def static_geom_estimate(world: World, level: float) -> int:
+    """About how many static geoms `build_world` makes for one level (drawn together when the robot is
+    there): its walls, floor and ceiling slabs, doors and objects. Cheap (no MuJoCo): sizes a map window."""
+    walls = sum(1 for _ in wall_segments(world, level))
+    shafts = sum(1 for e in world.elevators if level in e.levels)
+    doors = sum(1 for d in world.doors if d.level == level)
+    objects = sum(1 for o in world.obstacles if o.level == level)
+    return walls + 2 * (1 + 4 * shafts) + 2 * doors + OBJECT_GEOMS * objects
 
 
 def walkable_polygon(world: World, level: float) -> Polygon:

@@ -99,7 +99,8 @@ class GLContext:
 class Renderer:
     """Renders a model's camera into (H, W, 3) uint8 arrays; owns its MjrContext, shares a GLContext.
 
-    `set_model` swaps in a new model (a new episode's world) without making a new GL context.
+    `set_model` swaps in a new model (a new episode's world) without making a new GL context. The scene
+    holds `max_geoms` geoms, or the model's geom count if larger.
     """
 
     def __init__(self, width: int, height: int, max_geoms: int = 400) -> None:
@@ -130,7 +131,8 @@ class Renderer:
         self._model = model
         self._mjr = mj.MjrContext(model, mj.mjtFontScale.mjFONTSCALE_50)
         mj.mjr_setBuffer(mj.mjtFramebuffer.mjFB_OFFSCREEN, self._mjr)
-        self._scene = mj.MjvScene(model, maxgeom=self._max_geoms)
+        # room for every geom of the model: a full scene buffer drops geoms (black frames on a large map)
+        self._scene = mj.MjvScene(model, maxgeom=max(self._max_geoms, int(model.ngeom) + 8))
         for flag in (mj.mjtRndFlag.mjRND_SHADOW, mj.mjtRndFlag.mjRND_REFLECTION, mj.mjtRndFlag.mjRND_SKYBOX):
             self._scene.flags[flag] = 0
 

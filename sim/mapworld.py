@@ -3,11 +3,13 @@
 `world_from_map(m)` gives a `World` whose levels are the map's levels, each level's walkable area
 the map's `corridors(level)` (simplified), and one elevator cabin per map elevator, placed beside
 the elevator's node with its door facing the corridor. `map_session(m, node)` opens a SimSession
-with the robot at a graph node and the elevators on automatic (`AutoElevators`).
+with the robot at a graph node and the elevators on automatic (`AutoElevators`); on a map larger
+than one window its world is a crop that follows the robot (`sim.mapwindow`).
 """
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
@@ -17,6 +19,8 @@ from shapely.ops import unary_union
 from sim.errors import SimError
 from sim.geometry import footprint
 from sim.world import Appearance, ElevatorDesc, Lighting, Obstacle, World
+
+log = logging.getLogger(__name__)
 
 
 def _door_yaw(area, x: float, y: float, probe_m: float) -> float:
@@ -47,28 +51,43 @@ def world_from_map(
     appearance: Appearance | None = None,
     inner_m: float = 2.0,
     obstacles: tuple[Obstacle, ...] | list[Obstacle] = (),
+    local_union: bool = False,
 ) -> World:
     """A `World` from a `maps.CampusMap`.
 
-    levels: the levels to build (default all); bounds: (minx, miny, maxx, maxy) metres to crop to (a
-    whole campus renders slower: every wall segment is a geom). Each elevator's cabin sits behind its
+    levels: the levels to build (default: every level with walkable area, within `bounds` if given; a
+    level of the map with none, such as one made of elevator stubs, is left out); bounds: (minx, miny,
+    maxx, maxy) metres to crop to (a whole campus renders slower: every wall segment is a geom).
+    local_union: merge only the map's corridors near `bounds` (`CampusMap.corridors_within`: the cost
+    follows the crop, not the map; what `sim.mapwindow` uses) instead of clipping the merged level
+    (the same area up to the last bits of the vertices). Each elevator's cabin sits behind its
     node (the node is the hall point in front of the door), the door facing along the corridor that
     leaves the node; corridor area under the cabin is cut away, and the floor between the doorway and
     the node is made walkable (`door_approach`: a simplified corridor end may leave a notch there that
     blocks the door). obstacles: extra `Obstacle`s
     (clutter, pedestrians with `dynamic=True`, moved with `session.move_object`) added as given.
     """
+    chosen = levels is not None
     levels = tuple(float(v) for v in (levels or campus_map.levels))
     walkable = {}
     clip = box(*bounds) if bounds is not None else None
     for lv in levels:
-        area = campus_map.corridors(lv)
-        if clip is not None:
-            area = area.intersection(clip)
+        if local_union and bounds is not None:
+            area = campus_map.corridors_within(lv, bounds)
+        else:
+            area = campus_map.corridors(lv)
+            if clip is not None:
+                area = area.intersection(clip)
         area = area.simplify(simplify_m).buffer(0)
         if area.is_empty:
-            raise SimError(f"map {campus_map.name}: no walkable area on level {lv:g} within {bounds}")
+            if chosen:
+                raise SimError(f"map {campus_map.name}: no walkable area on level {lv:g} within {bounds}")
+            log.debug("map %s: level %g has no walkable area within %s; left out", campus_map.name, lv, bounds)
+            continue
         walkable[lv] = area
+    if not walkable:
+        where = "" if bounds is None else f" within {tuple(round(b, 1) for b in bounds)}"
+        raise SimError(f"map {campus_map.name}: no walkable area on any level{where}")
     elevators = []
     hall_m = 0.6  # the node stands this far in front of the cabin's front wall
     for e in campus_map.elevators:
@@ -116,6 +135,16 @@ class AutoElevators:
         self.targets: dict[str, float] = {}
         self._close_at: dict[str, float] = {}  # open cars: when their doors may close
         self._curtains = {name: car.desc.doorway().buffer(curtain_m) for name, car in session.cars.items()}
+        self._curtain_descs = {name: car.desc for name, car in session.cars.items()}
+
+    def curtain(self, name: str):
+        """The light curtain of car `name`: its doorway grown by `curtain_m` (remade when a re-cropped map
+        window brings a car of another description under that name)."""
+        desc = self.session.cars[name].desc
+        if self._curtain_descs.get(name) is not desc:
+            self._curtains[name] = desc.doorway().buffer(self.curtain_m)
+            self._curtain_descs[name] = desc
+        return self._curtains[name]
 
     def update(self) -> None:
         s = self.session
@@ -141,7 +170,7 @@ class AutoElevators:
             if car.level == level and not inside:
                 if foot is None:
                     foot = footprint(x, y, yaw, s.config.spot.length_m, s.config.spot.width_m)
-                if self._curtains[name].intersects(foot):
+                if self.curtain(name).intersects(foot):
                     self._close_at[name] = max(self._close_at[name], s.time_s + self.clear_s)
                     continue
             if s.time_s > self._close_at[name]:
@@ -175,14 +204,17 @@ def map_session(
     config=None,
     render: bool = True,
     seed: int | None = None,
+    window=None,
     **world_kw,
 ):
-    """A SimSession on the map's world with the robot at graph node `node` (facing along an edge),
-    plus its `AutoElevators` (returned as `session.auto_elevators`)."""
-    from sim.session import SimSession
+    """A `sim.mapwindow.MapSession` on the map's world with the robot at graph node `node` (facing along
+    an edge), plus its `AutoElevators` (returned as `session.auto_elevators`). `window`: a
+    `sim.mapwindow.WindowConfig` (default: the whole map when it fits one window, else a window that
+    follows the robot); `world_kw`: `world_from_map` options."""
+    from sim.mapwindow import MapSession
 
     x, y, yaw, level = node_pose(campus_map, node)
-    world = world_from_map(campus_map, **world_kw)
-    s = SimSession(world, config, start=(x, y, yaw if heading is None else heading, level), seed=seed, render=render)
+    s = MapSession(campus_map, (x, y, yaw if heading is None else heading, level), window=window, config=config,
+                   seed=seed, render=render, **world_kw)
     s.auto_elevators = AutoElevators(s)
     return s

@@ -15,6 +15,7 @@ from shapely.prepared import prep
 from sim.builder import BuiltWorld, build_world
 from sim.config import SessionConfig
 from sim.elevator import ElevatorCar
+from sim.errors import SimError
 from sim.geometry import footprint, rect_point_distance
 from sim.spot import FixSource, KinematicSpot, Odometry, wrap_angle
 from sim.world import World
@@ -45,28 +46,22 @@ class SimSession:
         render: bool = True,
         renderer=None,
     ) -> None:
-        self.world = world
         self.config = config or SessionConfig()
         self.rng = np.random.default_rng(seed)
-        self.built: BuiltWorld = build_world(world, self.config.spot, self.config.camera)
         self.spot = KinematicSpot(self.config.spot, start[0], start[1], start[2])
         self.level = float(start[3])
         self.time_s = 0.0
         self.odom = Odometry(self.config.odometry, self.rng, start[0], start[1], start[2])
         self.fixes = FixSource(self.config.fix, self.rng)
         self.blocked = False
-        self.cars = {e.name: ElevatorCar(e, e.levels[0]) for e in world.elevators}
+        self.cars: dict[str, ElevatorCar] = {}
         self._riding: str | None = None
         # dynamic obstacle state: name -> [x, y, level, radius, collides]
-        self.objects = {o.name: [o.x, o.y, o.level, o.radius_m, o.collides] for o in world.obstacles}
-        self._areas = {}
-        for level in world.levels:
-            area = world.full_walkable(level)
-            self._areas[level] = (area, prep(area), area.boundary)
-        self._clearance: Clearance | None = None
+        self.objects: dict[str, list] = {}
+        self._yaws: dict[str, float] = {}  # last heading of each moved object
         self._gait: dict[str, float] = {}
-        self._cabins = {e.name: prep(e.interior().buffer(1e-6)) for e in world.elevators}
-        self._inside_cache: tuple = (None, False)
+        self._shown_level: float | None = None  # the level whose static geoms `render` last showed
+        self._load(world)
         self._owns_renderer = False
         self.renderer = None
         if render:
@@ -77,6 +72,41 @@ class SimSession:
                 self._owns_renderer = True
             self.renderer = renderer
             self.renderer.set_model(self.built.model)
+            self._model_shown = True
+        self._sync()
+
+    def _load(self, world: World) -> None:
+        """Compile `world` and index its walkable areas, cabins and objects; cars and objects already
+        known (by name) keep their state."""
+        self.world = world
+        self.built: BuiltWorld = build_world(world, self.config.spot, self.config.camera)
+        self._model_shown = False  # the renderer gets the new model at the next `render`
+        self._shown_level = None
+        cars = {}
+        for e in world.elevators:
+            old = self.cars.get(e.name)
+            cars[e.name] = old if old is not None and old.desc == e else ElevatorCar(e, e.levels[0])
+        self.cars = cars
+        for o in world.obstacles:
+            self.objects.setdefault(o.name, [o.x, o.y, o.level, o.radius_m, o.collides])
+        self._areas = {}
+        for level in world.levels:
+            area = world.full_walkable(level)
+            self._areas[level] = (area, prep(area), area.boundary)
+        self._clearance: Clearance | None = None
+        self._cabins = {e.name: prep(e.interior().buffer(1e-6)) for e in world.elevators}
+        self._inside_cache: tuple = (None, False)
+
+    def swap_world(self, world: World) -> None:
+        """Replace the static world (a map world re-cropped around the robot, `sim.mapwindow`) and keep
+        everything that moves: the robot, time, odometry, fixes, elevator cars of the same name and
+        description, and the objects' positions. The robot's level must be one of the new world's."""
+        if self.level not in world.walkable:
+            raise SimError(f"swap_world: the new world has no level {self.level:g} (the robot's)")
+        self._load(world)
+        for name, obj in self.objects.items():
+            if name in self.built.mocap:
+                self.built.set_mocap(name, obj[0], obj[1], self.world.level_z(obj[2]), self._yaws.get(name, 0.0))
         self._sync()
 
     # --- commands and time -----------------------------------------------------------------
@@ -191,6 +221,7 @@ class SimSession:
         obj = self.objects[name]
         moved = math.hypot(float(x) - obj[0], float(y) - obj[1])
         obj[0], obj[1] = float(x), float(y)
+        self._yaws[name] = float(yaw)
         self._clearance = None
         z = self.world.level_z(obj[2])
         if name in self.built.mocap:
@@ -286,12 +317,30 @@ class SimSession:
             raise RuntimeError("this session was made with render=False")
         from sim.builder import ALWAYS_GROUP, LEVEL_GROUPS, level_group
 
+        if not self._model_shown:
+            self.renderer.set_model(self.built.model)
+            self._model_shown = True
         if self._riding is not None:
             groups = {*LEVEL_GROUPS, ALWAYS_GROUP}
         else:
             groups = {level_group(self.world.levels, self.level), ALWAYS_GROUP}
+        if len(self.world.levels) > len(LEVEL_GROUPS) and self._shown_level != self.level:
+            self._show_extra_levels()
         self.renderer.set_visible_groups(groups)
         return self.renderer.render(self.built.data, self.built.camera_id)
+
+    def _show_extra_levels(self) -> None:
+        """Worlds of more than four levels share one geom group for the levels past the fourth: show the
+        static geoms of the robot's level among them and hide the others (the robot's own group 3 is never
+        drawn), so that a frame draws one level's walls whatever the number of levels."""
+        from sim.builder import ALWAYS_GROUP, LEVEL_GROUPS, ROBOT_GROUP
+
+        groups = self.built.model.geom_group
+        for lv in self.world.levels[len(LEVEL_GROUPS):]:
+            ids = self.built.static_geoms.get(lv)
+            if ids is not None:
+                groups[ids] = ALWAYS_GROUP if lv == self.level else ROBOT_GROUP
+        self._shown_level = self.level
 
     def close(self) -> None:
         """Free the renderer if this session made it."""

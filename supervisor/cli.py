@@ -180,7 +180,7 @@ def _spot_emulator(args: argparse.Namespace) -> int:
 
     def make_world():
         if args.map:
-            return _campus_session(None if args.map == "bundled" else args.map, args.start, args.seed)
+            return campus_session(None if args.map == "bundled" else args.map, args.start, args.seed)
         from sim.env import make_env
 
         env = make_env(args.task, scenario=args.scenario, seed=args.seed)
@@ -217,11 +217,12 @@ def _spot_emulator(args: argparse.Namespace) -> int:
     return 0
 
 
-def _campus_session(map_path: str | None, start: str | None, seed: int):
-    """A simulator session in the campus map's world, at a named place, heading along its first edge."""
+def campus_session(map_path: str | None, start: str | None, seed: int):
+    """A simulator session in the map's world (`sim.mapworld.map_session`: the whole map, or on a large
+    map a window that follows the robot) at a named place (the map's first by default), heading along
+    its first edge."""
     from maps import load_map
-    from sim import SimSession, world_from_map
-    from sim.mapworld import node_pose
+    from sim.mapworld import map_session
 
     campus = load_map(map_path)
     places = campus.places
@@ -235,7 +236,7 @@ def _campus_session(map_path: str | None, start: str | None, seed: int):
                 f"unknown start place {start!r}; places include: {', '.join(p.name for p in places[:20])}"
             )
         place = hits[0]
-    return SimSession(world_from_map(campus), start=node_pose(campus, place.node), seed=seed)
+    return map_session(campus, place.node, seed=seed)
 
 
 def _console(emu, stop) -> None:

@@ -12,7 +12,40 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 
 REAL_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "maps"
 REAL_MAPS = ("West-Oakland.osm.bz2", "MC_Rockville_campus.osm", "Berlin_Hbf_indoor.osm")
+DATA_DIR = Path(__file__).resolve().parent / "data"
 _CACHE: dict = {}
+
+
+def committed_maps() -> list[tuple[str, Path | None]]:
+    """(test id, path) of every real map the project keeps: the bundled campus (path None), the OSM files
+    in tests/data and those in ../shared/maps (when that folder is there)."""
+    found = [("bundled", None)]
+    for folder in (DATA_DIR, REAL_DIR):
+        if folder.is_dir():
+            found += [(p.name.split(".")[0], p) for p in sorted(folder.glob("*.osm*"))]
+    return found
+
+
+def pytest_generate_tests(metafunc):
+    """A test with a `committed_map` argument runs once per map of `committed_maps()` (its path, None:
+    the bundled campus)."""
+    if "committed_map" in metafunc.fixturenames:
+        maps = committed_maps()
+        metafunc.parametrize("committed_map", [p for _, p in maps], ids=[name for name, _ in maps])
+
+
+@pytest.fixture(scope="session")
+def load_committed():
+    """A loader of a map of `committed_maps()` by path (None: the bundled campus), cached per session."""
+    from maps import load_map
+
+    def get(path):
+        key = "campus" if path is None else path.name if path.parent == REAL_DIR else str(path)  # as `real_map`
+        if key not in _CACHE:
+            _CACHE[key] = load_map(path)
+        return _CACHE[key]
+
+    return get
 
 
 @pytest.fixture(scope="session", autouse=True)
