@@ -115,3 +115,32 @@ def sit_building(floors: tuple[int, ...] = (-1, 0, 1, 2, 3), *, elevator: str = 
             {"indoor": "room", "highway": "elevator", "level": f"{floors[0]}-{floors[-1]}", "ref": "Lift"})  # fmt: skip
     return "\n".join(['<?xml version="1.0" encoding="UTF-8"?>', '<osm version="0.6" generator="maps.synthetic">',
                       *nodes, *ways, "</osm>", ""])  # fmt: skip
+
+
+def campus_grid_osm(side_m: float = 2000.0, *, spacing_m: float = 40.0, width_m: float = 3.0,
+                    center: tuple[float, float] = (1.2949, 103.7737)) -> str:  # fmt: skip
+    """OSM XML of a `side_m` x `side_m` campus of footways on a grid `spacing_m` apart (`width=width_m`),
+    one way per grid line, one level, with a named place at each corner and one at the centre
+    ("Centre", "Corner SW", ...): a campus of a given size for start-up benchmarks of the simulator,
+    loaded through the same path as a real file (`maps.load_map`)."""
+    if not (math.isfinite(side_m) and math.isfinite(spacing_m) and 0 < spacing_m <= side_m):
+        raise ValueError(f"campus_grid_osm needs 0 < spacing_m <= side_m, got {spacing_m!r}, {side_m!r}")
+    n = int(side_m // spacing_m) + 1
+    half = (n - 1) * spacing_m / 2
+    crs = f"+proj=aeqd +lat_0={center[0]:.9f} +lon_0={center[1]:.9f} +datum=WGS84 +units=m +no_defs"
+    to_geo = Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+    names = {(0, 0): "Corner SW", (n - 1, 0): "Corner SE", (0, n - 1): "Corner NW", (n - 1, n - 1): "Corner NE",
+             (n // 2, n // 2): "Centre"}
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>', '<osm version="0.6" generator="maps.synthetic">']
+    for j in range(n):
+        for i in range(n):
+            lon, lat = to_geo.transform(i * spacing_m - half, j * spacing_m - half)
+            tag = f'<tag k="name" v="{names[i, j]}"/>' if (i, j) in names else ""
+            lines.append(f'  <node id="{1 + j * n + i}" lat="{lat:.8f}" lon="{lon:.8f}">{tag}</node>')
+    tags = f'<tag k="highway" v="footway"/><tag k="width" v="{width_m:g}"/>'
+    for k in range(n):
+        row = "".join(f'<nd ref="{1 + k * n + i}"/>' for i in range(n))
+        col = "".join(f'<nd ref="{1 + j * n + k}"/>' for j in range(n))
+        lines.append(f'  <way id="{1 + k}">{row}{tags}</way>')
+        lines.append(f'  <way id="{1 + n + k}">{col}{tags}</way>')
+    return "\n".join([*lines, "</osm>", ""])

@@ -104,7 +104,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
-    """`decision-nav bench stack` and `decision-nav bench cli`."""
+    """`decision-nav bench stack`, `decision-nav bench cli` and `decision-nav bench maps`."""
     p = bench_sub.add_parser("stack", help="frame-to-command latency through the bus and the 15 Hz loop")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file or directory)")
@@ -119,6 +119,19 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file, or directory: cli.json)")
     p.set_defaults(func=_bench_cli)
+    p = bench_sub.add_parser("maps", help="start-up time and peak memory of the simulator, the Spot emulator and "
+                                          "`run --robot sim` on every committed real map (fresh processes)",
+                             description=__import__("stack.bench_maps", fromlist=["x"]).__doc__,
+                             formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--map", action="append", metavar="FILE",
+                   help="a map to measure (repeatable; `bundled` for the bundled campus; default: every committed map "
+                        "and a generated 2 km campus)")
+    p.add_argument("--parts", default="sim,emulator,run", help="what to start: sim, emulator, run (default all)")
+    p.add_argument("--steps", type=count(1, 100_000), default=150,
+                   help="control periods driven with a frame each after the start (default 150)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file, or directory: maps.json)")
+    p.set_defaults(func=_bench_maps)
 
 
 def _run(args) -> int:
@@ -204,6 +217,17 @@ def _bench_cli(args) -> int:
     from stack.bench_cli import format_result, run_bench, write_result
 
     result = run_bench(repeats=args.repeats)
+    if args.out:
+        write_result(result, args.out)
+    print(json.dumps(result, indent=2) if args.json else format_result(result))
+    return 0
+
+
+def _bench_maps(args) -> int:
+    from stack.bench_maps import format_result, run_bench, write_result
+
+    parts = tuple(p.strip() for p in args.parts.split(",") if p.strip())
+    result = run_bench(maps=args.map, parts=parts, steps=args.steps)
     if args.out:
         write_result(result, args.out)
     print(json.dumps(result, indent=2) if args.json else format_result(result))
