@@ -36,6 +36,7 @@ test-all: install
 bench: install
 	MUJOCO_GL=egl $(BIN)/decision-nav bench planner --out results/bench
 	MUJOCO_GL=egl $(BIN)/decision-nav bench sim --out results/bench
+	MUJOCO_GL=egl $(BIN)/decision-nav bench maps --out results/bench
 	MUJOCO_GL=egl $(BIN)/decision-nav bench controller --out results/bench/controller.json
 	MUJOCO_GL=egl $(BIN)/decision-nav bench localization --kidnaps 100 --out results/bench/localization.json
 	MUJOCO_GL=egl $(BIN)/decision-nav bench supervisor --out results/bench/supervisor.json

@@ -58,7 +58,6 @@ class BuiltWorld:
     camera_id: int = 0
     n_geoms: int = 0
     static_geoms: dict[float, np.ndarray] = field(default_factory=dict)  # level -> ids of its static geoms
-
     n_moving: int = 0  # geoms of moving things the camera sees (cabins, doors, people)
 
     def drawn_geoms(self, level: float) -> int:

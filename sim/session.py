@@ -34,6 +34,8 @@ class SimSession:
     """Owns one compiled world, the kinematic Spot, its camera, odometry and fixes.
 
     start: (x, y, yaw, level). `render=False` skips all OpenGL (headless experts and tests).
+    `swap_world` replaces the static world under a running session (a map window re-cropped around the
+    robot, `sim.mapwindow`).
     """
 
     def __init__(
