@@ -39,8 +39,10 @@ def bench_gate(cycles: int = 20000) -> dict:
 
 
 def bench_spot(commands: int = 300, task: str = "corridor") -> dict:
-    """Latency of `SpotBackend.send_velocity` (one RobotCommand RPC) against the emulator, and the
-    time the emulated robot takes to stop after its last command's end time."""
+    """Latency of `SpotBackend.send_velocity` (one RobotCommand RPC) against the emulator; stutter at the
+    control rate (commands at 15 Hz with 0.3 s end times: how many came after the previous one had
+    ended, `SpotBackend.gaps`); and the time the emulated robot takes to stop after its last command's
+    end time."""
     from supervisor.backends.spot import SpotBackend, SpotConfig
     from supervisor.emulator import EmulatorConfig, SpotEmulator
 
@@ -68,6 +70,14 @@ def bench_spot(commands: int = 300, task: str = "corridor") -> dict:
                     lat.append(time.perf_counter() - t1)
                     if not ok:
                         raise RuntimeError(f"command refused: {backend.status().reason}")
+                gaps0, sent0, period = backend.gaps, backend.sent, 1.0 / 15.0
+                t_next = time.monotonic()
+                for _ in range(commands):  # as the supervisor drives: 15 Hz, 0.3 s end times
+                    backend.send_velocity(0.5, 0.0, 0.3)
+                    t_next += period
+                    time.sleep(max(0.0, t_next - time.monotonic()))
+                stream = {"rate_hz": 15.0, "commands": commands, "accepted": backend.sent - sent0,
+                          "gaps": backend.gaps - gaps0}
                 t_last = time.time()
                 backend.send_velocity(0.5, 0.0, 0.3)
                 while emu.robot.applied != (0.0, 0.0) and time.time() - t_last < 2.0:
@@ -84,6 +94,7 @@ def bench_spot(commands: int = 300, task: str = "corridor") -> dict:
     return {
         "connect_s": connect_s,
         "send_velocity": _pct(lat),
+        "stream_15hz": stream,
         "stop_after_end_time_s": stop_after_s,
         "end_time_s": 0.3,
     }

@@ -276,6 +276,10 @@ def _acl(args: argparse.Namespace) -> int:
     return 0
 
 
+SPOT_CHECK_WAIT_S = 10.0
+"""How much longer than its first second `spot-check` waits for the first odometry and camera frame."""
+
+
 def _spot_check(args: argparse.Namespace) -> int:
     import time
 
@@ -292,7 +296,11 @@ def _spot_check(args: argparse.Namespace) -> int:
     )
     backend = create_backend("spot", config=cfg)
     with backend:
-        time.sleep(1.0)  # let the state and camera threads report
+        time.sleep(1.0)  # let the state and camera threads report (several of their periods)
+        t_end = time.monotonic() + SPOT_CHECK_WAIT_S  # a busy computer: wait longer for their first readouts
+        while (backend.odometry() is None or (cfg.camera != "none" and backend.latest_frame() is None)) and (
+                time.monotonic() < t_end):
+            time.sleep(0.05)
         frame, odom, status = backend.latest_frame(), backend.odometry(), backend.status()
         result = {
             "status": status.to_dict(),

@@ -1,7 +1,16 @@
-"""Shared test set-up: headless rendering, one thread per library (the CI has 2 cores), and the maps
-every layer's tests use: the bundled campus map and the real OSM extracts in ../shared/maps."""
+"""Shared test set-up: headless rendering, one thread per library (the CI has 2 cores), the maps
+every layer's tests use (the bundled campus map and the real OSM extracts in ../shared/maps), and
+`wait_until`, the one way a test waits for something another thread or process does.
+
+No test may depend on a wall-clock deadline: on a loaded 2-core machine (load average 5-11) a
+thread can sleep for hundreds of milliseconds. A test polls for the condition it claims with a
+generous limit (`wait_until`), bounds what happened by the clocks the code itself uses, and leaves
+"how fast" to the benchmarks (`decision-nav bench ...`).
+"""
 
 import os
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -9,6 +18,33 @@ import pytest
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("LP_NUM_THREADS", "0")
+
+WAIT_LIMIT_S = 30.0
+"""How long `wait_until` polls by default: a hang guard for a loaded machine, never a claim about speed."""
+
+
+def wait_until(cond: Callable[[], object], limit_s: float = WAIT_LIMIT_S, what: str | Callable[[], object] = "",
+               period_s: float = 0.02):
+    """Poll `cond()` until it is truthy and return that value; after `limit_s` seconds fail the test
+    with an AssertionError saying what was awaited (`what`: text, or a function giving it at failure)."""
+    deadline = time.monotonic() + limit_s
+    while True:
+        value = cond()
+        if value:
+            return value
+        if time.monotonic() >= deadline:
+            detail = what() if callable(what) else what
+            name = getattr(cond, "__name__", "<lambda>")
+            name = "" if name == "<lambda>" else f"{name}()"
+            raise AssertionError(f"still waiting after {limit_s:g} s for {detail or name or 'the condition'}")
+        time.sleep(period_s)
+
+
+@pytest.fixture(name="wait_until")
+def _wait_until_fixture():
+    """`wait_until` (above) for tests in every folder."""
+    return wait_until
+
 
 REAL_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "maps"
 REAL_MAPS = ("West-Oakland.osm.bz2", "MC_Rockville_campus.osm", "Berlin_Hbf_indoor.osm")

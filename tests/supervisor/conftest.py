@@ -1,4 +1,5 @@
-"""Fixtures of the supervisor tests: a kinematic unicycle world with a plain camera."""
+"""Fixtures of the supervisor tests: a kinematic unicycle world with a plain camera, and the Spot
+backend's settings for tests against the emulator on a loaded machine."""
 
 from __future__ import annotations
 
@@ -43,3 +44,27 @@ class FakeWorld:
 @pytest.fixture
 def fake_world() -> FakeWorld:
     return FakeWorld()
+
+
+LONG_END_S = 2.5
+"""The longest end time the emulator tests may give a command (the emulator refuses more than 3 s ahead)."""
+
+
+@pytest.fixture
+def spot_config(monkeypatch):
+    """A maker of the `SpotConfig` that reaches an emulator, for tests of behaviour (not of speed).
+
+    The robot's guard caps a command's end time at 0.6 s ahead and an RPC at 0.3 s: on a loaded
+    machine a command can spend that long in the gRPC stack and arrive expired, which is then a
+    correct clock fault, not the behaviour under test. Here the cap is `LONG_END_S` and the RPC
+    limit 10 s; tests pass the end times they reason about. The 0.6 s cap itself is tested with a
+    fake clock (test_supervisor_spot_expiry.py)."""
+    from supervisor.backends import spot
+
+    monkeypatch.setattr(spot, "MAX_END_TIME_S", LONG_END_S)
+
+    def make(emu, **kw):
+        kw = {"max_duration_s": LONG_END_S, "rpc_timeout_s": 10.0, **kw}
+        return spot.SpotConfig("127.0.0.1", emu.port, str(emu.ca_path), **kw)
+
+    return make

@@ -50,18 +50,30 @@ def test_sim_backend_moves_and_honours_duration(fake_world):
     assert not b.status().connected
 
 
-def test_sim_backend_realtime_thread(fake_world):
-    import time
-
-    with SimBackend(fake_world, SimBackendConfig(realtime=True, physics_rate_hz=100)) as b:
-        b.send_velocity(1.0, 0.0, 0.3)
-        time.sleep(0.5)
-    assert 0.15 < fake_world.x < 0.45  # about the 0.3 s the command lasted (scheduling jitter allowed)
+def _sim_time(b: SimBackend) -> float:
+    with b.lock:
+        return b.time_s
 
 
-def test_sim_backend_realtime_with_factory_renders_in_its_thread(fake_world):
+def test_sim_backend_realtime_thread(fake_world, wait_until):
+    cfg = SimBackendConfig(realtime=True, physics_rate_hz=100)
+    with SimBackend(fake_world, cfg) as b:
+        assert b.send_velocity(1.0, 0.0, 0.3)
+        with b.lock:
+            deadline = b._deadline  # 0.3 s of simulated time from the send
+        # the thread steps by the wall time since its last step, at most 5 periods at once (a stalled
+        # machine slows simulated time down instead of jumping it): once the simulated clock has passed
+        # the end, the command moved the robot for its 0.3 s plus at most the one step that crossed the end
+        wait_until(lambda: _sim_time(b) >= deadline, what="the simulated clock to pass the command's end")
+        x_end, max_step = fake_world.x, 5 / cfg.physics_rate_hz
+        assert 0.3 - 1e-9 <= x_end < 0.3 + max_step + 1e-9, x_end
+        t_end = _sim_time(b)
+        wait_until(lambda: _sim_time(b) >= t_end + 0.2, what="0.2 s more of simulated time")
+        assert fake_world.x == x_end and b.status().ok  # stopped by the command's end
+
+
+def test_sim_backend_realtime_with_factory_renders_in_its_thread(fake_world, wait_until):
     import threading
-    import time
 
     threads = []
 
@@ -71,16 +83,14 @@ def test_sim_backend_realtime_with_factory_renders_in_its_thread(fake_world):
             return super().render()
 
     with SimBackend(lambda: Tracking(), SimBackendConfig(realtime=True, physics_rate_hz=100)) as b:
-        time.sleep(0.3)
-        frame = b.latest_frame()
-        assert frame is not None and frame.shape == (48, 64, 3)
+        wait_until(lambda: b.latest_frame() is not None, what="the first frame the thread renders")
+        assert b.latest_frame().shape == (48, 64, 3)
         assert b.status().ok
     assert threads and set(threads) == {"sim-backend"}
 
 
-def test_sim_backend_with_real_session_factory():
+def test_sim_backend_with_real_session_factory(wait_until):
     pytest.importorskip("mujoco")
-    import time
 
     def make():
         from sim.env import make_env
@@ -91,10 +101,13 @@ def test_sim_backend_with_real_session_factory():
 
     with SimBackend(make, SimBackendConfig(realtime=True)) as b:
         x0 = b.odometry().x
-        b.send_velocity(0.8, 0.0, 0.5)
-        time.sleep(0.4)
+        assert b.send_velocity(0.8, 0.0, 0.5)
+        with b.lock:
+            deadline = b._deadline
+        wait_until(lambda: _sim_time(b) >= deadline, what="the simulated clock to pass the command's end")
+        wait_until(lambda: b.latest_frame() is not None, what="a frame rendered in the backend's thread")
         frame, odo = b.latest_frame(), b.odometry()
-        assert frame is not None and frame.ndim == 3 and frame.dtype == np.uint8
+        assert frame.ndim == 3 and frame.dtype == np.uint8
         assert odo.x - x0 > 0.02 and b.status().ok, b.status()
 
 
@@ -243,10 +256,14 @@ def test_backend_status_dict():
 def test_sim_backend_in_real_time_honours_expires_at(fake_world):
     import time
 
-    with SimBackend(fake_world, SimBackendConfig(realtime=True, physics_rate_hz=100)) as b:
-        assert b.send_velocity(1.0, 0.0, 0.5, expires_at=time.monotonic() + 0.05)
-        with b.lock:
-            assert 0.0 < b._deadline - b.time_s <= 0.05
+    with SimBackend(fake_world, SimBackendConfig(max_duration_s=60.0, realtime=True, physics_rate_hz=100)) as b:
+        with b.lock:  # the thread cannot step meanwhile: the deadline is measured from this simulated time
+            t_sim, t0 = b.time_s, time.monotonic()
+            assert b.send_velocity(1.0, 0.0, 30.0, expires_at=t0 + 10.0)
+            waited = time.monotonic() - t0
+            left = b._deadline - t_sim
+        # cut from the 30 s asked to what was left of the 10 s before `expires_at` when the command was taken
+        assert 10.0 - waited - 1e-6 <= left <= 10.0 + 1e-6, (left, waited)
         assert b.send_velocity(1.0, 0.0, 0.5, expires_at=time.monotonic() - 0.01)  # expired: a stop
         with b.lock:
             assert b._cmd == (0.0, 0.0) and b._deadline == -math.inf

@@ -53,20 +53,38 @@ def test_spot_check_against_emulator(fake_world, monkeypatch, capsys):
     assert out["status"]["ok"] and out["frame_shape"] == [fake_world.h, fake_world.w, 3]
 
 
-def test_spot_emulator_command_serves_the_simulator(tmp_path, monkeypatch):
+class _Console:
+    """A terminal for `sim spot-emulator` to read commands from: the lines put in `lines` (None: end of input)."""
+
+    def __init__(self) -> None:
+        import queue
+
+        self.lines: queue.Queue = queue.Queue()
+
+    def isatty(self) -> bool:
+        return True
+
+    def __iter__(self):
+        while (line := self.lines.get()) is not None:
+            yield line
+
+
+def test_spot_emulator_command_serves_the_simulator(tmp_path, monkeypatch, wait_until):
     pytest.importorskip("mujoco")
+    import sys
     import threading
-    import time
 
     from bosdyn.client import create_standard_sdk
 
+    console = _Console()
+    monkeypatch.setattr(sys, "stdin", console)
     info = tmp_path / "info.json"
     args = _parser().parse_args(
         [
             "sim",
             "spot-emulator",
             "--duration",
-            "6",
+            "300",  # at the latest; the test ends it from the console
             "--info",
             str(info),
             "--cert-dir",
@@ -78,21 +96,20 @@ def test_spot_emulator_command_serves_the_simulator(tmp_path, monkeypatch):
     result = {}
     th = threading.Thread(target=lambda: result.setdefault("rc", args.func(args)))
     th.start()
-    for _ in range(200):
-        if info.exists() and info.stat().st_size:
-            break
-        time.sleep(0.05)
-    data = json.loads(info.read_text())
-    sdk = create_standard_sdk("cli-test")
-    sdk.load_robot_cert(data["ca_cert"])
-    robot = sdk.create_robot("127.0.0.1")
-    robot.update_secure_channel_port(data["port"])
-    robot.authenticate("user", "password")
-    assert robot.get_id().nickname == "spot-emulator"
-    time.sleep(0.8)
-    assert robot.is_estopped()  # the scheduled fault fired
-    th.join(timeout=10)
-    assert result.get("rc") == 0
+    try:
+        wait_until(lambda: info.exists() and info.stat().st_size, 120.0, what="the emulator's --info file")
+        data = json.loads(info.read_text())
+        sdk = create_standard_sdk("cli-test")
+        sdk.load_robot_cert(data["ca_cert"])
+        robot = sdk.create_robot("127.0.0.1")
+        robot.update_secure_channel_port(data["port"])
+        robot.authenticate("user", "password")
+        assert robot.get_id().nickname == "spot-emulator"
+        wait_until(robot.is_estopped, what="the fault scheduled 0.5 s after the start to fire")
+    finally:
+        console.lines.put("quit\n")
+        th.join(timeout=60)
+    assert not th.is_alive() and result.get("rc") == 0
 
 
 @pytest.mark.slow
@@ -104,3 +121,6 @@ def test_bench_quick_runs():
     assert result["gate"]["cycle"]["p50_ms"] < 1.0
     assert result["spot_emulator"]["send_velocity"]["n"] == 30
     assert 0.25 < result["spot_emulator"]["stop_after_end_time_s"] < 0.6
+    stream = result["spot_emulator"]["stream_15hz"]
+    assert stream["accepted"] == stream["commands"] == 30
+    assert stream["gaps"] <= 1  # 15 Hz with 0.3 s end times: no stutter (a VM stall aside)

@@ -44,7 +44,17 @@ def _sdk_robot(emu):
     return robot
 
 
-def test_sdk_flow_completes(emulator, fake_world):
+def _at_rest(fake_world, wait_until, what: str) -> float:
+    """Wait until the emulator's physics has applied a stop, then for 0.2 s more of its steps; the
+    robot's x, which must not have changed meanwhile."""
+    wait_until(lambda: fake_world.cmd == (0.0, 0.0), what=what)
+    x, t = fake_world.x, fake_world.t
+    wait_until(lambda: fake_world.t > t + 0.2, what="0.2 s more of the emulator's physics")
+    assert fake_world.x == x and fake_world.cmd == (0.0, 0.0), "the robot moved again with no new command"
+    return x
+
+
+def test_sdk_flow_completes(emulator, fake_world, wait_until):
     robot = _sdk_robot(emulator)
     robot.authenticate("op", "secret-pw")
     assert robot.get_id().serial_number == emulator.config.serial_number
@@ -54,8 +64,11 @@ def test_sdk_flow_completes(emulator, fake_world):
     assert first.state.status == time_sync_pb2.TimeSyncState.STATUS_MORE_SAMPLES_NEEDED
     assert first.header.request_header.client_name  # the request header is copied back
     assert first.header.error.code == first.header.error.CODE_OK
-    robot.time_sync.wait_for_sync(timeout_sec=5)
-    assert abs(robot.time_sync.endpoint.clock_skew.ToNanoseconds()) < 50e6
+    robot.time_sync.wait_for_sync(timeout_sec=30)
+    # the emulator's clock is this machine's: the estimate is off by at most half the round trip it came from
+    best = robot.time_sync.endpoint.response.state.best_estimate
+    skew_ns, rtt_ns = best.clock_skew.ToNanoseconds(), best.round_trip_time.ToNanoseconds()
+    assert abs(skew_ns) <= rtt_ns / 2 + 1e6, (skew_ns, rtt_ns)
     endpoint = EstopEndpoint(robot.ensure_client(EstopClient.default_service_name), "test", 5.0)
     endpoint.force_simple_setup()
     with (
@@ -63,33 +76,35 @@ def test_sdk_flow_completes(emulator, fake_world):
         LeaseKeepAlive(robot.ensure_client(LeaseClient.default_service_name), must_acquire=True, return_at_exit=True),
     ):
         assert not robot.is_estopped()
-        robot.power_on(timeout_sec=5)
+        robot.power_on(timeout_sec=30)
         assert robot.is_powered_on()
         cmd = robot.ensure_client(RobotCommandClient.default_service_name)
-        blocking_stand(cmd, timeout_sec=5, update_frequency=20)
-        t0 = time.time()
-        while time.time() - t0 < 0.6:
-            cmd.robot_command(
-                RobotCommandBuilder.synchro_velocity_command(1.0, 0.0, 0.0), end_time_secs=time.time() + 0.3
-            )
+        blocking_stand(cmd, timeout_sec=30, update_frequency=20)
+        # end times 2 s ahead (the emulator's horizon is 3 s): a loaded machine cannot expire them in transit
+        t_first = time.time()
+        for _ in range(5):
+            cmd.robot_command(RobotCommandBuilder.synchro_velocity_command(1.0, 0.0, 0.0),
+                              end_time_secs=time.time() + 2.0)
             time.sleep(0.05)
-        state = robot.ensure_client(RobotStateClient.default_service_name).get_robot_state()
+        wait_until(lambda: fake_world.cmd == (1.0, 0.0) or fake_world.x > 0, what="the robot to drive")
+        # end time honoured: with no new command the robot stops once its clock passes the last end time
+        # (robot clock, through time sync), not before, and stays put; it drove at 1 m/s for at most the
+        # commands' span, plus the one physics step (at most 5 periods) under way when the first arrived
+        x_stopped = _at_rest(fake_world, wait_until, "the robot to stop at the last command's end time")
+        end = emulator.robot._velocity.end_time
+        assert emulator.robot.robot_time() >= end
+        assert 0.0 < x_stopped <= (end - t_first) + 5 / emulator.config.physics_rate_hz + 1e-6, (x_stopped, end)
         from bosdyn.client.frame_helpers import get_odom_tform_body
 
+        state = robot.ensure_client(RobotStateClient.default_service_name).get_robot_state()
         pose = get_odom_tform_body(state.kinematic_state.transforms_snapshot)
-        assert pose.x == pytest.approx(fake_world.x, abs=0.1)
-        assert 0.2 < fake_world.x < 1.0
-        # end time honoured: with no new command the robot stops within the 0.3 s end time
-        time.sleep(0.6)
-        x_stopped = fake_world.x
-        time.sleep(0.2)
-        assert fake_world.x == x_stopped and fake_world.cmd == (0.0, 0.0)
+        assert pose.x == pytest.approx(x_stopped, abs=1e-6)  # the robot's odometry is the world's pose
         image = robot.ensure_client(ImageClient.default_service_name).get_image_from_sources(
             ["frontleft_fisheye_image"]
         )[0]
         arr = np.frombuffer(image.shot.image.data, np.uint8).reshape(image.shot.image.rows, image.shot.image.cols, 3)
         np.testing.assert_array_equal(arr, fake_world.render())
-        robot.power_off(cut_immediately=False, timeout_sec=5)
+        robot.power_off(cut_immediately=False, timeout_sec=30)
     robot.stop_time_sync()
 
 
@@ -105,7 +120,7 @@ def test_wrong_password_and_missing_token_rejected(emulator):
         robot.ensure_client(RobotStateClient.default_service_name).get_robot_state()
 
 
-def test_expired_and_too_distant_commands_never_move(emulator, fake_world, creds):
+def test_expired_and_too_distant_commands_never_move(emulator, fake_world, creds, wait_until):
     from bosdyn.client.robot_command import ExpiredError, TooDistantError
 
     backend = create_backend("spot", config=SpotConfig("127.0.0.1", emulator.port, str(emulator.ca_path)))
@@ -115,15 +130,20 @@ def test_expired_and_too_distant_commands_never_move(emulator, fake_world, creds
             cmd.robot_command(RobotCommandBuilder.synchro_velocity_command(1.0, 0, 0), end_time_secs=time.time() - 0.1)
         with pytest.raises(TooDistantError):
             cmd.robot_command(RobotCommandBuilder.synchro_velocity_command(1.0, 0, 0), end_time_secs=time.time() + 30)
-        time.sleep(0.2)
+        t = fake_world.t
+        wait_until(lambda: fake_world.t > t + 0.2, what="0.2 s of the emulator's physics")
         assert fake_world.commands == [] and fake_world.x == 0.0
 
 
-def _drive(backend, seconds: float, v: float = 1.0) -> list[bool]:
+DRIVE_S = 2.0
+"""End time of the commands the backend tests send (`spot_config` lets it past the robot's 0.6 s)."""
+
+
+def _drive(backend, n: int, v: float = 1.0, duration_s: float = DRIVE_S) -> list[bool]:
+    """`n` commands at about 15 Hz; whether the robot took each."""
     sent = []
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < seconds:
-        sent.append(backend.send_velocity(v, 0.0, 0.3))
+    for _ in range(n):
+        sent.append(backend.send_velocity(v, 0.0, duration_s))
         time.sleep(1 / 15)
     return sent
 
@@ -138,46 +158,69 @@ def _drive(backend, seconds: float, v: float = 1.0) -> list[bool]:
         ("dropped_link", 0.0, "unreachable"),
     ],
 )
-def test_fault_ends_in_stopped_robot_and_clear_state(emulator, fake_world, creds, fault, value, words):
-    cfg = SpotConfig("127.0.0.1", emulator.port, str(emulator.ca_path), estop_timeout_s=1.5, rpc_timeout_s=0.2)
-    backend = create_backend("spot", config=cfg)
+def test_fault_ends_in_stopped_robot_and_clear_state(emulator, fake_world, creds, spot_config, wait_until,
+                                                     fault, value, words):
+    backend = create_backend("spot", config=spot_config(emulator, estop_timeout_s=1.5))
     with backend:
-        assert all(_drive(backend, 0.4))
-        assert fake_world.cmd[0] == 1.0  # moving
+        assert all(_drive(backend, 6)), backend.status()
+        wait_until(lambda: fake_world.cmd[0] == 1.0, what="the robot to drive")
         emulator.inject(fault, value)
-        t_fault, t_inject = fake_world.t, time.monotonic()
-        assert not backend.send_velocity(1.0, 0.0, 0.3), "the first command after the fault must be refused"
+        t_fault = fake_world.t
+        assert not backend.send_velocity(1.0, 0.0, DRIVE_S), "the first command after the fault must be refused"
         status = backend.status()
         assert not status.ok and words in status.reason, status
-        time.sleep(0.5)  # no new command: the robot must stop by the last command's end time (0.3 s)
-        assert fake_world.cmd == (0.0, 0.0)
-        assert [t for t, _, _ in fake_world.commands if t > t_fault + 0.35] == []
-        sent = _drive(backend, 0.6)
+        # no new command: the robot stops by the last command's end time (DRIVE_S after it was sent) at the
+        # latest. The world's clock runs no faster than the wall clock (a stalled physics thread steps at
+        # most 5 periods at once), so no motion may be recorded later than that after the fault
+        wait_until(lambda: fake_world.cmd == (0.0, 0.0), what="the robot to stop")
+
+        def late() -> list[float]:
+            return [t for t, _, _ in fake_world.commands if t > t_fault + DRIVE_S + 0.05]
+
+        assert late() == []
         if fault == "clock_skew":  # the backend re-synced its clock: driving resumes
-            assert any(sent) and backend.status().ok, backend.status()
+            wait_until(lambda: backend.send_velocity(1.0, 0.0, DRIVE_S) and backend.status().ok,
+                       what=lambda: f"driving to resume after the re-sync ({backend.status()})", period_s=1 / 15)
             return
-        assert not any(sent)
-        assert [t for t, _, _ in fake_world.commands if t > t_fault + 0.35] == []
+        assert not any(_drive(backend, 9))
+        assert late() == []
         assert not backend.status().ok and words in backend.status().reason, backend.status()
         if fault == "dropped_link":
-            # keep the link down past the E-Stop timeout: the robot cuts power, and the state says so
-            time.sleep(max(0.0, cfg.estop_timeout_s + 0.4 - (time.monotonic() - t_inject)))
+            # the link stays down past the E-Stop timeout: the robot cuts power, and once the link is back
+            # the state says so
+            wait_until(lambda: not emulator.robot.motors_on, what="the E-Stop timeout to cut the motors")
             emulator.clear("dropped_link")
-            time.sleep(0.6)
+            wait_until(lambda: "e-stop" in backend.status().reason, what=lambda: f"an e-stop state ({backend.status()})")
             status = backend.status()
             assert not status.ok and "e-stop" in status.reason, status
             assert not emulator.robot.motors_on
 
 
-def test_backend_frames_odometry_and_close(emulator, fake_world, creds):
-    backend = create_backend("spot", config=SpotConfig("127.0.0.1", emulator.port, str(emulator.ca_path)))
+def test_backend_frames_odometry_and_close(emulator, fake_world, creds, spot_config, wait_until):
+    backend = create_backend("spot", config=spot_config(emulator))
     with backend:
-        _drive(backend, 0.5)
-        time.sleep(0.3)
-        frame, odom = backend.latest_frame(), backend.odometry()
-        assert frame is not None and frame.shape == (fake_world.h, fake_world.w, 3) and frame.dtype == np.uint8
-        assert odom is not None and odom.x == pytest.approx(fake_world.x, abs=0.15) and odom.x > 0.2
-        assert backend.sent >= 5 and backend.gaps <= 1  # 15 Hz with 0.3 s end times: no stutter (a VM stall aside)
+        assert all(_drive(backend, 8)), backend.status()
+        wait_until(lambda: time.monotonic() > backend._last_end, what="the last command's end time")
+        x = _at_rest(fake_world, wait_until, "the robot to stop")
+        assert x > 0.0
+        # the state and camera threads (10 and 15 Hz) catch up with the robot at rest
+
+        def at_rest(o) -> bool:
+            return o is not None and o.x == pytest.approx(x, abs=1e-6) and o.velocity == pytest.approx(0.0, abs=1e-6)
+
+        wait_until(lambda: at_rest(backend.odometry()), what=lambda: f"odometry at rest at x = {x}: {backend.odometry()}")
+
+        def frame_at_rest() -> bool:
+            f = backend.latest_frame()
+            return f is not None and f.shape == (fake_world.h, fake_world.w, 3) and f.dtype == np.uint8 and (
+                np.array_equal(f, fake_world.render()))
+
+        wait_until(frame_at_rest, what="a camera frame of the robot at rest")
+        # every command came before the previous one ended: no stutter counted; one sent after the last
+        # end time is a gap (how often a loaded machine stutters at 15 Hz is `bench supervisor`'s question)
+        assert (backend.sent, backend.gaps) == (8, 0)
+        assert backend.send_velocity(0.5, 0.0, DRIVE_S), backend.status()
+        assert (backend.sent, backend.gaps) == (9, 1)
     assert not emulator.robot.motors_on  # powered off on close
     assert backend.status().connected is False
 
@@ -197,7 +240,7 @@ def test_credentials_never_logged(emulator, creds, caplog):
     caplog.set_level(logging.DEBUG)
     backend = create_backend("spot", config=SpotConfig("127.0.0.1", emulator.port, str(emulator.ca_path)))
     with backend:
-        _drive(backend, 0.2)
+        _drive(backend, 3, duration_s=0.3)
     assert "secret-pw" not in caplog.text
     assert "GetAuthToken" in caplog.text  # the SDK did log the auth exchange, redacted
     for token in emulator.robot._tokens:

@@ -17,7 +17,7 @@ from bosdyn.client.estop import EstopClient, EstopEndpoint, EstopKeepAlive  # no
 from bosdyn.client.lease import LeaseClient  # noqa: E402
 
 from supervisor.backends import create_backend  # noqa: E402
-from supervisor.backends.spot import SpotConfig, estop_plan  # noqa: E402
+from supervisor.backends.spot import estop_plan  # noqa: E402
 from supervisor.emulator import EmulatorConfig, SpotEmulator  # noqa: E402
 from supervisor.errors import BackendError  # noqa: E402
 
@@ -101,20 +101,12 @@ def _names(robot) -> set[str]:
     return {e.endpoint.name for e in status.endpoints}
 
 
-def _wait(pred, timeout_s: float = 5.0) -> bool:
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout_s:
-        if pred():
-            return True
-        time.sleep(0.05)
-    return pred()
-
-
 @pytest.mark.parametrize("roles", [("PDB_rooted", "decision-nav"), ("PDB_rooted",)], ids=["slot", "no-slot"])
-def test_the_operators_estop_stays_registered_and_stops_the_running_stack(emulator, fake_world, creds, roles):
+def test_the_operators_estop_stays_registered_and_stops_the_running_stack(emulator, fake_world, creds, spot_config,
+                                                                          wait_until, roles):
     op = _operator(emulator)
     op_estop = _operator_estop(op, roles)
-    backend = create_backend("spot", config=SpotConfig("127.0.0.1", emulator.port, str(emulator.ca_path)))
+    backend = create_backend("spot", config=spot_config(emulator))
     try:
         with backend:
             assert backend.estop_mode == ("register" if len(roles) == 2 else "share")
@@ -122,51 +114,61 @@ def test_the_operators_estop_stays_registered_and_stops_the_running_stack(emulat
             assert "operator-tablet" in _names(op)
             if len(roles) == 2:
                 assert backend.config.client_name in _names(op)  # the stack's own, beside the operator's
-            for _ in range(5):
-                assert backend.send_velocity(0.5, 0.0, 0.3)
+            for _ in range(5):  # end times 2 s ahead: none expires on its way through a loaded machine
+                assert backend.send_velocity(0.5, 0.0, 2.0), backend.status()
                 time.sleep(0.05)
-            assert fake_world.cmd[0] == 0.5 and backend.status().ok, backend.status()
+            wait_until(lambda: fake_world.cmd[0] == 0.5, what="the robot to drive")
+            assert backend.status().ok, backend.status()
             op_estop.stop()  # the operator presses E-Stop: their endpoint is still known to the robot
             assert op.is_estopped()
-            assert _wait(lambda: "e-stop" in backend.status().reason), backend.status()
-            assert not backend.send_velocity(0.5, 0.0, 0.3)
-            assert not emulator.robot.motors_on and fake_world.cmd == (0.0, 0.0)
+            wait_until(lambda: "e-stop" in backend.status().reason, what=lambda: f"an e-stop state ({backend.status()})")
+            assert not backend.send_velocity(0.5, 0.0, 2.0)
+            assert not emulator.robot.motors_on
+            wait_until(lambda: fake_world.cmd == (0.0, 0.0), what="the robot to stop")  # at the next physics step
     finally:
         op_estop.shutdown()
         op.shutdown()
 
 
-def test_a_held_lease_is_one_clear_error_and_take_lease_takes_it(emulator, creds):
+def test_a_held_lease_is_one_clear_error_and_take_lease_takes_it(emulator, creds, spot_config):
     op = _operator(emulator)
     op_estop = _operator_estop(op, ("PDB_rooted", "decision-nav"))
     lease = op.ensure_client(LeaseClient.default_service_name).acquire()  # a crashed run, or the tablet
-    cfg = SpotConfig("127.0.0.1", emulator.port, str(emulator.ca_path))
+    cfg = spot_config(emulator)
     try:
         with pytest.raises(BackendError) as err:
             create_backend("spot", config=cfg).connect()
         msg = str(err.value)
         assert "lease is held" in msg and "--take-lease" in msg and "\n" not in msg
-        backend = create_backend("spot", config=SpotConfig("127.0.0.1", emulator.port, str(emulator.ca_path),
-                                                           take_lease=True))
+        backend = create_backend("spot", config=spot_config(emulator, take_lease=True))
         with backend:
-            assert backend.send_velocity(0.5, 0.0, 0.3) and backend.status().ok, backend.status()
+            assert backend.send_velocity(0.5, 0.0, 2.0) and backend.status().ok, backend.status()
             assert emulator.robot._lease.sequence[0] > lease.lease_proto.sequence[0]  # a newer lease than theirs
     finally:
         op_estop.shutdown()
         op.shutdown()
 
 
-def test_a_dead_supervisors_last_command_expires_within_the_limit_of_its_stamp(emulator, fake_world, creds):
-    """The robot's own record of the end time (robot clock, through the SDK's time sync): the stamp + the limit."""
-    backend = create_backend("spot", config=SpotConfig("127.0.0.1", emulator.port, str(emulator.ca_path)))
-    limit = 0.3
+def test_a_dead_supervisors_last_command_expires_within_the_limit_of_its_stamp(emulator, fake_world, creds,
+                                                                              spot_config, wait_until):
+    """The robot's own record of the end time (robot clock, through the SDK's time sync): the stamp + the limit.
+
+    The limit (1.5 s) and the commands' duration (2.5 s) are long enough that no command expires on its
+    way through a loaded machine; the check is exact whatever the load: the end time the robot holds
+    is the stamp plus the limit, on the robot's clock as the SDK's time sync estimates it."""
+    backend = create_backend("spot", config=spot_config(emulator))
+    limit, duration = 1.5, 2.5
     with backend:
         for _ in range(5):  # a live supervisor at 20 Hz on fresh commands
-            assert backend.send_velocity(0.5, 0.0, 0.5, expires_at=time.monotonic() + limit)
+            assert backend.send_velocity(0.5, 0.0, duration, expires_at=time.monotonic() + limit), backend.status()
             time.sleep(0.05)
-        stamp = time.monotonic() - 0.25  # the last command, 0.25 s old when the supervisor sends it
-        assert backend.send_velocity(0.5, 0.0, 0.5, expires_at=stamp + limit)
+        stamp = time.monotonic() - 1.0  # the last command, 1 s old when the supervisor sends it
+        assert backend.send_velocity(0.5, 0.0, duration, expires_at=stamp + limit), backend.status()
         end = emulator.robot._velocity.end_time  # then the supervisor dies: nothing more is sent
-        stamp_robot = stamp + (emulator.robot.robot_time() - time.monotonic())
-        assert end - stamp_robot == pytest.approx(limit, abs=0.02)  # not 0.25 + 0.5 s (the end time before)
-        assert _wait(lambda: fake_world.cmd == (0.0, 0.0), 2.0)
+        skew = backend.robot.time_sync.endpoint.clock_skew.ToNanoseconds() * 1e-9  # the SDK's robot-clock estimate
+        m0 = time.monotonic()
+        robot_minus_mono = emulator.robot.robot_time() - m0
+        stamp_robot = stamp + robot_minus_mono + skew
+        assert end - stamp_robot == pytest.approx(limit, abs=0.005)  # not 1 + 2.5 s (the end time before)
+        wait_until(lambda: fake_world.cmd == (0.0, 0.0), what="the robot to stop at the end time")
+        assert emulator.robot.robot_time() >= end - 0.001

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import socket
-import time
 
 import pytest
 
@@ -28,7 +27,7 @@ def _config(entries: dict):
     return c
 
 
-def test_only_configured_identities_reach_the_command_keys():
+def test_only_configured_identities_reach_the_command_keys(wait_until):
     port = _free_port()
     acl = command_acl("spot", controller_zids=["aa01"], teleop_zids=["bb02"])
     base = {"scouting/multicast/enabled": False}
@@ -40,6 +39,8 @@ def test_only_configured_identities_reach_the_command_keys():
     subs = [
         hub.declare_subscriber(k, lambda s: got.append((str(s.key_expr), s.payload.to_bytes().decode()))) for k in keys
     ]
+    probe_key, probes = "decision/spot/probe", set()  # a key nobody is denied
+    subs.append(hub.declare_subscriber(probe_key, lambda s: probes.add(s.payload.to_bytes().decode())))
     queried: list[str] = []
 
     def on_query(q):
@@ -51,14 +52,25 @@ def test_only_configured_identities_reach_the_command_keys():
         name: zenoh.open(_config({**base, "mode": "client", "id": zid, "connect/endpoints": [f"tcp/127.0.0.1:{port}"]}))
         for name, zid in (("robot", "aa01"), ("operator", "bb02"), ("intruder", "cc03"))
     }
+    def probe(mark: str) -> None:
+        """Until the hub has a probe from every client: what a client sent before its probe, on the same link
+        in order, has then been let through or denied."""
+        def arrived() -> bool:
+            for name, session in clients.items():
+                if f"{name}-{mark}" not in probes:
+                    session.put(probe_key, f"{name}-{mark}")
+            return {f"{name}-{mark}" for name in clients} <= probes
+
+        wait_until(arrived, what=lambda: f"the clients' {mark} probes (got {sorted(probes)})", period_s=0.1)
+
     try:
-        time.sleep(0.5)
+        probe("linked")  # every client's link to the hub is up
         for name, session in clients.items():
             for key in keys:
                 for _ in range(3):
                     session.put(key, name)
             list(session.get("decision/spot/supervisor/control", payload=name, timeout=1.0))
-        time.sleep(0.5)
+        probe("done")
         assert sorted(set(got)) == [("decision/spot/cmd/controller", "robot"), ("decision/spot/cmd/teleop", "operator")]
         assert "intruder" not in queried and "operator" in queried
     finally:
