@@ -28,6 +28,11 @@ def _bus_args(p: argparse.ArgumentParser, *, server: bool = False) -> None:
                        help=f"endpoint(s) the stack listens on (default {DEFAULT_ENDPOINT})")
 
 
+def _reply_timeout_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--timeout", type=positive_float, default=2.0, metavar="SECONDS",
+                   help="how long to wait for the stack's answer (default 2; more for a busy or distant robot)")
+
+
 def _client_bus(args):
     """Peer session connecting to the stack; it also listens on a free loopback port, so that the nodes
     of a `--split` stack can connect back to it (peers do not forward each other's samples)."""
@@ -74,11 +79,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cancel", action="store_true", help="cancel the current destination (the robot stops)")
     p.add_argument("--json", action="store_true", help="print the reply as JSON")
     _bus_args(p)
+    _reply_timeout_arg(p)
     p.set_defaults(func=_goto)
 
     p = sub.add_parser("status", help="route, intention and supervisor state of a running stack")
     p.add_argument("--json", action="store_true", help="print the status as JSON")
     _bus_args(p)
+    _reply_timeout_arg(p)
     p.set_defaults(func=_status)
 
     p = sub.add_parser("teleop", help="drive a running stack from the keyboard (w/a/s/d), record demonstrations",
@@ -134,7 +141,8 @@ def _goto(args) -> int:
     if bool(args.place) == bool(args.cancel):
         raise UserError("give a PLACE or --cancel (not both)")
     with Bus.open(_client_bus(args), args.name, "goto") as bus:
-        reply = bus.query(bus.keys.goal, {"cancel": True} if args.cancel else {"place": args.place})
+        reply = bus.query(bus.keys.goal, {"cancel": True} if args.cancel else {"place": args.place},
+                          timeout_s=args.timeout)
     if args.json:
         print(json.dumps(reply, indent=2))
     elif not reply.get("ok"):
@@ -151,7 +159,7 @@ def _status(args) -> int:
     from stack.bus import Bus
 
     with Bus.open(_client_bus(args), args.name, "status") as bus:
-        reply = bus.query(bus.keys.status)
+        reply = bus.query(bus.keys.status, timeout_s=args.timeout)
     if args.json:
         print(json.dumps(reply, indent=2))
         return 0

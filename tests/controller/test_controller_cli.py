@@ -111,7 +111,7 @@ def test_train_under_torchrun_with_two_processes(make_dataset, tmp_path):
         env=env,
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=500,  # a hang guard (a loaded machine is slow), not a claim
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     meta = json.loads((out / "train_config.json").read_text())

@@ -26,7 +26,7 @@ def test_expert_json_and_user_errors():
         capture_output=True,
         text=True,
         cwd=root,
-        timeout=120,
+        timeout=500,  # a hang guard (a loaded machine is slow), not a claim
     )
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
@@ -36,7 +36,7 @@ def test_expert_json_and_user_errors():
         capture_output=True,
         text=True,
         cwd=root,
-        timeout=60,
+        timeout=500,
     )
     assert r.returncode == 2 and "valid tasks: pedestrian" in r.stderr
 

@@ -32,7 +32,7 @@ def test_forced_backend_renders(backend):
     )
     env = dict(os.environ, MUJOCO_GL=backend, LP_NUM_THREADS="0")
     env.pop("PYOPENGL_PLATFORM", None)
-    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=500)
     if r.returncode != 0 and "osmesa" in r.stderr.lower() and "not" in r.stderr.lower():
         pytest.skip(f"{backend} not installed here: {r.stderr.strip().splitlines()[-1]}")
     assert r.returncode == 0, r.stderr

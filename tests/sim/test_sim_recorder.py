@@ -5,7 +5,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +48,7 @@ def test_writer_and_reader_roundtrip_and_torn_manifest(tmp_path):
     assert [e.episode for e in read_dataset(tmp_path / "ds").episodes] == [0, 1, 2]
 
 
-def test_recorder_survives_a_killed_collection(tmp_path):
+def test_recorder_survives_a_killed_collection(tmp_path, wait_until):
     out = tmp_path / "ds"
     env = dict(os.environ, LP_NUM_THREADS="0", OMP_NUM_THREADS="1")
     proc = subprocess.Popen(
@@ -74,12 +73,17 @@ def test_recorder_survives_a_killed_collection(tmp_path):
         cwd=Path(__file__).parents[2],
     )
     manifest = out / "manifest.jsonl"
-    deadline = time.monotonic() + 90
-    while time.monotonic() < deadline:
+
+    def two_episodes() -> bool:
         if manifest.exists() and len(manifest.read_text().splitlines()) >= 2:
-            break
-        time.sleep(0.2)
-    proc.send_signal(signal.SIGKILL)
+            return True
+        assert proc.poll() is None, f"the collection ended (exit {proc.returncode}) before two episodes"
+        return False
+
+    try:  # (a collection of 50 episodes outlasts the wait whatever the machine: it is killed mid-run)
+        wait_until(two_episodes, 400.0, what="two collected episodes in the manifest", period_s=0.2)
+    finally:
+        proc.send_signal(signal.SIGKILL)
     proc.wait()
     lines = [json.loads(x) for x in manifest.read_text().splitlines() if x.strip().endswith("}")]
     assert len(lines) >= 2

@@ -32,6 +32,7 @@ class FakeRobot:
         self.until = 0.0
         self.t = time.monotonic()
         self.log: list[tuple[float, float, float]] = []  # (monotonic, v, w) of every call
+        self.ends: list[float] = []  # per velocity command: the monotonic time it stops being executed
         self.rng = np.random.default_rng(0)
         self.fail_next = False
 
@@ -53,6 +54,7 @@ class FakeRobot:
             until = time.monotonic() + duration_s
             self.v, self.w, self.until = v, w, until if expires_at is None else min(until, expires_at)
             self.log.append((time.monotonic(), v, w))
+            self.ends.append(self.until)
 
     def stop(self) -> None:
         with self.lock:
@@ -71,6 +73,11 @@ class FakeRobot:
     def moving(self) -> bool:
         with self.lock:
             return bool(self.log) and (self.log[-1][1] != 0.0 or self.log[-1][2] != 0.0)
+
+    def moves_until(self) -> float:
+        """The latest monotonic time any velocity command sent so far lets the robot move (its end time)."""
+        with self.lock:
+            return max(self.ends, default=-math.inf)
 
     def last_stop_after(self, t0: float) -> float | None:
         """Monotonic time of the first zero command after t0 (None if none)."""
@@ -234,13 +241,14 @@ class Harness:
                 self.kill(name)
 
 
-def wait_until(pred, timeout_s: float = 3.0, period_s: float = 0.01) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(period_s)
-    return bool(pred())
+@pytest.fixture(autouse=True)
+def _patient_queries(monkeypatch):
+    """In-process `Bus.query` calls wait up to 30 s for their answer: the 2 s default suits a person at a
+    terminal, not a test on a loaded machine (an answer that comes at once still returns at once)."""
+    import inspect
+
+    assert list(inspect.signature(Bus.query).parameters)[-1] == "timeout_s"
+    monkeypatch.setattr(Bus.query, "__defaults__", (*Bus.query.__defaults__[:-1], 30.0))
 
 
 @pytest.fixture
@@ -264,8 +272,8 @@ def harness(bus):
 
 
 @pytest.fixture
-def fakes():
-    """The fake classes, for tests that build their own set-up."""
+def fakes(wait_until):
+    """The fake classes, for tests that build their own set-up (and `wait_until`, from tests/conftest.py)."""
     return SimpleNamespace(
         FakeRobot=FakeRobot,
         FakePolicy=FakePolicy,

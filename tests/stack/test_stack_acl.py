@@ -22,21 +22,33 @@ def _peer(endpoint: str, zid: str):
     return zenoh.open(cfg)
 
 
-def test_acl_restricts_command_publishers():
+def test_acl_restricts_command_publishers(wait_until):
     endpoint = free_endpoint()
     got = set()
     with open_session(BusConfig(listen=(endpoint,), config_file=str(ACL))) as robot:
         sub = robot.declare_subscriber("decision/spot/**", lambda s: got.add((str(s.key_expr), s.payload.to_bytes())))
         peers = {name: _peer(endpoint, zid) for name, zid in
                  (("ctl", CONTROLLER), ("op", OPERATOR), ("stranger", STRANGER))}
+
+        def probe(mark: str) -> None:
+            """Until the robot has a probe on a data key from every peer: what a peer sent before its probe,
+            on the same link in order, has then been let through or denied."""
+            def arrived() -> bool:
+                missing = [n for n in peers if ("decision/spot/fix", f"{n}-{mark}".encode()) not in got]
+                for name in missing:
+                    peers[name].put("decision/spot/fix", f"{name}-{mark}".encode())
+                return not missing
+
+            wait_until(arrived, what=f"every peer's {mark} probe", period_s=0.1)
+
         try:
-            time.sleep(0.5)
+            probe("linked")
             for name, s in peers.items():
                 for key in ("decision/spot/cmd/controller", "decision/spot/cmd/teleop", "decision/spot/odom"):
                     for _ in range(3):
                         s.put(key, name.encode())
                         time.sleep(0.01)
-            time.sleep(0.3)
+            probe("done")
         finally:
             for s in peers.values():
                 s.close()

@@ -166,8 +166,8 @@ def test_demo_stops_on_sigint_with_the_robot_stopped(tmp_path, capsys):
     oracle = _oracle()
     original = signal.getsignal(signal.SIGINT)
 
-    def interrupt():  # once the demo has installed its handler (setup takes a few seconds)
-        t_end = time.monotonic() + 60
+    def interrupt():  # once the demo has installed its handler (setup takes a few seconds, more on a busy machine)
+        t_end = time.monotonic() + 400  # (the test's own limit is 600 s)
         while signal.getsignal(signal.SIGINT) is original and time.monotonic() < t_end:
             time.sleep(0.05)
         time.sleep(1.5)

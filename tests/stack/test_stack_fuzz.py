@@ -216,10 +216,11 @@ def test_fuzz_the_controller_over_the_bus(harness, fakes, data):
     for _ in range(3):
         frames.put_raw(*data.draw(hostile(m.Frame)))
         intentions.put_raw(*data.draw(hostile(m.Intention, ("random", "truncated", "oversized", "nan"))))
-    time.sleep(0.02)
+    time.sleep(0.02)  # (on a busy machine some are handled later, by the next example's checks)
+    moved = any(v or w for _, v, w in h.robot.log)  # before reading the intention: motion needs one accepted first
     accepted = h.nodes["controller"].core.intention
     if accepted is None:
-        assert not any(v or w for _, v, w in h.robot.log)
+        assert not moved
     else:  # a poisoned payload that still decodes to a sane intention is followed, as it should be
         assert math.isfinite(accepted.dist_remaining_m) and math.isfinite(accepted.eta_s)
         assert not math.isnan(accepted.dist_to_maneuver_m)
@@ -233,8 +234,8 @@ def test_nodes_survive_the_fuzz_and_still_drive(harness, fakes):
     for i in range(50):
         pub.put_raw(bytes([i]) * (i * 7))
         cmd.put_raw(b"\x00\x01\x00\x00" + bytes(i))
-    time.sleep(0.2)
-    assert h.nodes["supervisor"].drops.snapshot().get("decode", 0) >= 50
+    drops = h.nodes["supervisor"].drops
+    fakes.wait_until(lambda: drops.snapshot().get("decode", 0) >= 50, what=lambda: f"50 decode drops ({drops.snapshot()})")
     h.start("controller")
     h.bus.query(h.bus.keys.goal, {"place": "COM2-204"})
-    assert fakes.wait_until(h.robot.moving, 3.0)
+    fakes.wait_until(h.robot.moving, what=lambda: f"the robot to drive after the fuzz ({h.gate.state})")

@@ -31,13 +31,22 @@ def test_a_bad_destination_leaves_the_current_goal_and_route(fakes):
 def test_goto_a_mistyped_place_while_driving(harness, fakes, endpoint):
     h = harness
     assert h.bus.query(h.bus.keys.goal, {"place": "COM2-204"})["ok"] is True
-    assert fakes.wait_until(h.robot.moving, 5.0), h.sup_core.gate.state
+    fakes.wait_until(h.robot.moving, what=lambda: f"the robot to drive ({h.sup_core.gate.state})")
     parser = argparse.ArgumentParser(prog="decision-nav")
     commands.register(parser.add_subparsers())
-    args = parser.parse_args(["goto", "nowhere", "--connect", endpoint, "--name", "testbot"])
+    args = parser.parse_args(["goto", "nowhere", "--connect", endpoint, "--name", "testbot", "--timeout", "30"])
     with pytest.raises(UserError, match=r"goal refused: .*nowhere") as err:
         args.func(args)
     assert "\n" not in str(err.value)
     assert h.bus.query(h.bus.keys.status)["route"]["destination"] == "COM2-204"
-    # a dropped goal would stop the robot once its last intention is older than the controller's 1 s timeout
-    assert not fakes.wait_until(lambda: not h.robot.moving(), 2.5), "the robot stopped after a bad goto"
+    # a dropped goal ends the planner's intentions (a cancelled one says so once) and stops the robot for
+    # good once the last is older than the controller's 1 s timeout: past that, the planner still sends
+    # intentions for this goal and the robot drives on them
+    later = time.monotonic() + 1.5
+    fresh: list[m.Intention] = []
+    h.bus.subscribe(h.bus.keys.intention, m.Intention,
+                    lambda i: fresh.append(i) if time.monotonic() > later else None, max_age_s=None)
+    fakes.wait_until(lambda: len(fresh) >= 3 and h.robot.moving(),
+                     what=lambda: f"intentions for the goal 1.5 s on and a driving robot ({h.gate.state})")
+    assert all(not i.arrived and i.reason != "cancelled" for i in fresh), fresh
+    assert h.bus.query(h.bus.keys.status)["route"]["destination"] == "COM2-204"

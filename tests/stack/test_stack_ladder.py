@@ -51,7 +51,8 @@ def test_a_tiny_rung_trains_in_two_processes_end_to_end_and_resumes(tmp_path, ca
     cfg.write_text(yaml.safe_dump({
         "start": str(ROOT / "controller" / "checkpoints" / "decision"), "train_config": str(recipe),
         "trials": 1, "seed": 10000, "curve_every": 2, "curve_trials": 1, "curve_seed": 20000, "workers": 1, "processes": 2,
-        "rungs": {"blindspot": {"collect": [{"episodes": 2, "seed": 1}], "budget_minutes": 5, "max_updates": 4,
+        # a wall-clock budget no machine reaches (however loaded): max_updates ends the training
+        "rungs": {"blindspot": {"collect": [{"episodes": 2, "seed": 1}], "budget_minutes": 600, "max_updates": 4,
                                 "dagger_rounds": 1, "dagger_episodes": 1, "dagger_seed": 50,
                                 "scenario": str(SHORT)}}}))
     out, work = tmp_path / "out", tmp_path / "work"

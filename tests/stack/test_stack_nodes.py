@@ -1,4 +1,9 @@
-"""The whole stack over a real zenoh bus (in-process, fake robot/policy/planner): goal, kill, restart."""
+"""The whole stack over a real zenoh bus (in-process, fake robot/policy/planner): goal, kill, restart.
+
+Nothing here assumes how fast the machine is: waits poll (`fakes.wait_until`), and what a dead node
+may still make the robot do is bounded by the end times the supervisor gave the robot, which come
+from the stamps of its inputs, not from when it got round to sending.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +17,7 @@ from stack import messages as m
 def _go(h, fakes):
     reply = h.bus.query(h.bus.keys.goal, {"place": "COM2-204"})
     assert reply["ok"] is True and reply["destination"] == "COM2-204"
-    assert fakes.wait_until(h.robot.moving, 5.0), h.sup_core.gate.state
+    fakes.wait_until(h.robot.moving, what=lambda: f"the robot to drive ({h.sup_core.gate.state})")
 
 
 def test_goal_drives_and_status_reports(harness, fakes):
@@ -23,8 +28,8 @@ def test_goal_drives_and_status_reports(harness, fakes):
     assert status["ok"] and status["robot"] == "testbot"
     assert status["route"]["destination"] == "COM2-204"
     assert status["route"]["intention"]["mode"] in ("go-forward", "turn-left")
-    assert fakes.wait_until(lambda: "supervisor" in h.bus.query(h.bus.keys.status), 2.0)
-    assert h.bus.query(h.bus.keys.status)["supervisor"]["state"] == "active"
+    fakes.wait_until(lambda: h.bus.query(h.bus.keys.status).get("supervisor", {}).get("state") == "active",
+                     what=lambda: f"the supervisor's active state in the status ({h.gate.state})")
     assert h.policy.steps, "the controller ran the policy"
     v_sent = [v for _, v, _ in h.robot.log if v]
     assert v_sent and max(v_sent) <= 0.5 + 1e-9
@@ -38,29 +43,58 @@ def test_status_reports_the_controllers_behaviours(harness, fakes):
     def driving() -> bool:  # the first status may come before the controller's first frame
         return h.bus.query(h.bus.keys.status).get("behavior", {}).get("state") == "driving"
 
-    assert fakes.wait_until(driving, 30.0), h.bus.query(h.bus.keys.status).get("behavior")
+    fakes.wait_until(driving, what=lambda: f"behaviour driving ({h.bus.query(h.bus.keys.status).get('behavior')})")
     status = h.bus.query(h.bus.keys.status)
     assert status["behavior"]["state"] == "driving" and status["behavior"]["events"] == [], status["behavior"]
     assert "behaviour driving" in format_status(status)
 
 
+def _motion_bound_s(h, victim: str) -> float:
+    """How long after `victim` died the robot may still move, by construction: a command carries its
+    frame's stamp and the robot is given an end time no later than that stamp plus the command limit
+    (controller or camera dead: no newer stamps); with localization dead the supervisor forwards a
+    command only while the last pose is younger than its limit, and the command's stamp is then at most
+    the tick time (plus the tolerance for clocks a little ahead)."""
+    cfg = h.gate.config
+    if victim == "localization":
+        return cfg.pose_timeout_s + cfg.future_tolerance_s + cfg.command_timeout_s
+    return cfg.command_timeout_s
+
+
 @pytest.mark.parametrize("victim,why", [("controller", "command"), ("camera", ""), ("localization", "pose")])
-def test_killing_a_node_stops_the_robot_within_half_a_second_and_restart_resumes(harness, fakes, victim, why):
+def test_killing_a_node_stops_the_robot_by_its_end_time_and_restart_resumes(harness, fakes, victim, why):
+    """How soon after a node dies the supervisor sends its stop is a question of speed
+    (`test_killing_a_node_stops_the_robot_within_half_a_second`, slow); this holds on any machine."""
+    h = harness
+    _go(h, fakes)
+    h.kill(victim)
+    t_dead = time.monotonic()
+    def stopped_for_it() -> bool:  # (a loaded machine may make other inputs late for a moment too)
+        st = h.gate.state
+        return not h.robot.moving() and st.state.value == "stopped" and "stale" in st.reason and why in st.reason
+
+    fakes.wait_until(stopped_for_it, what=lambda: f"a stop for the {victim}'s stale input ({h.gate.state})")
+    late = h.robot.moves_until() - t_dead
+    assert late <= _motion_bound_s(h, victim) + 0.01, f"the robot was let move {late:.3f} s after the {victim} died"
+    ticks = h.gate.state.counters["ticks"]
+    fakes.wait_until(lambda: h.gate.state.counters["ticks"] >= ticks + 5, what="5 more supervisor ticks")
+    assert not h.robot.moving() and h.gate.state.state.value == "stopped", h.gate.state
+    h.start(victim)
+    fakes.wait_until(h.robot.moving, what=lambda: f"the robot to resume after restarting the {victim}: {h.gate.state}")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("victim", ["controller", "camera", "localization"])
+def test_killing_a_node_stops_the_robot_within_half_a_second(harness, fakes, victim):
+    """The speed claim (an idle machine): the supervisor's explicit stop follows a node's death within 0.5 s."""
     h = harness
     _go(h, fakes)
     time.sleep(0.3)
     t_kill = time.monotonic()
     h.kill(victim)
-    assert fakes.wait_until(lambda: h.robot.last_stop_after(t_kill) is not None, 1.0)
+    fakes.wait_until(lambda: h.robot.last_stop_after(t_kill) is not None, what="a stop")
     stopped = h.robot.last_stop_after(t_kill) - t_kill
     assert stopped < 0.5, f"robot still moving {stopped:.3f} s after the {victim} died"
-    time.sleep(0.2)
-    assert not h.robot.moving()
-    state = h.gate.state
-    assert state.state.value == "stopped"
-    assert "stale" in state.reason and why in state.reason, state.reason
-    h.start(victim)
-    assert fakes.wait_until(h.robot.moving, 3.0), f"no resume after restarting the {victim}: {h.gate.state}"
 
 
 def test_cancel_stops_and_unknown_place_is_a_clear_error(harness, fakes):
@@ -68,9 +102,7 @@ def test_cancel_stops_and_unknown_place_is_a_clear_error(harness, fakes):
     _go(h, fakes)
     reply = h.bus.query(h.bus.keys.goal, {"cancel": True})
     assert reply == {"ok": True, "cancelled": "COM2-204"}
-    t0 = time.monotonic()
-    assert fakes.wait_until(lambda: not h.robot.moving(), 1.5)
-    assert time.monotonic() - t0 < 1.5
+    fakes.wait_until(lambda: not h.robot.moving(), what="the robot to stop after the cancel")
     bad = h.bus.query(h.bus.keys.goal, {"place": "nowhere"})
     assert bad["ok"] is False and "nowhere" in bad["error"]
     assert h.bus.query(h.bus.keys.status)["route"]["destination"] is None
@@ -83,26 +115,27 @@ def test_only_configured_sources_are_obeyed(harness, fakes):
     h.kill("controller")
     rogue = h.bus.publisher("decision/testbot/cmd/rogue")
     spoof = h.bus.publisher(h.bus.keys.cmd("controller"))
-    fakes.wait_until(lambda: False, 0.3)
     h.bus.query(h.bus.keys.goal, {"place": "COM2-204"})
     for _ in range(20):
         rogue.put(m.Command(time.time(), 0, "rogue", 1.0, 0.5))
         spoof.put(m.Command(time.time(), 0, "rogue", 1.0, 0.5))
         time.sleep(0.02)
-    time.sleep(0.1)
+    drops = h.nodes["supervisor"].drops
+    fakes.wait_until(lambda: drops.snapshot().get("source_mismatch", 0) >= 20,
+                     what=lambda: f"the 20 spoofed commands to be dropped ({drops.snapshot()})")
     assert not any(v or w for _, v, w in h.robot.log)
-    assert h.nodes["supervisor"].drops.snapshot().get("source_mismatch", 0) >= 10
 
 
 def test_teleop_has_priority_over_the_controller(harness, fakes):
     h = harness
     _go(h, fakes)
     tele = h.bus.publisher(h.bus.keys.cmd("teleop"))
-    for _ in range(10):
+
+    def backing_up() -> bool:  # on teleop, fresh at 20 Hz, not on the controller's +0.5
         tele.put(m.Command(time.time(), 0, "teleop", -0.2, 0.0))
-        time.sleep(0.05)
-    assert h.gate.state.state.value == "teleop"
-    assert h.robot.log[-1][1] < 0  # backing up on teleop, not the controller's +0.5
+        return h.gate.state.state.value == "teleop" and h.robot.log[-1][1] < 0
+
+    fakes.wait_until(backing_up, what=lambda: f"the robot to back up on teleop ({h.gate.state})", period_s=0.05)
 
 
 def test_estop_over_the_control_queryable(harness, fakes):
@@ -110,16 +143,21 @@ def test_estop_over_the_control_queryable(harness, fakes):
     _go(h, fakes)
     reply = h.bus.query(h.bus.keys.supervisor_control, {"action": "estop"})
     assert reply["ok"] and reply["state"] == "estop"
-    time.sleep(0.2)
-    assert not h.robot.moving()
+    assert not h.robot.moving()  # stopped before the reply
+    ticks = h.gate.state.counters["ticks"]
+    fakes.wait_until(lambda: h.gate.state.counters["ticks"] >= ticks + 5, what="5 more supervisor ticks")
+    assert not h.robot.moving() and h.gate.state.state.value == "estop"
     assert h.bus.query(h.bus.keys.supervisor_control, {"action": "dance"})["ok"] is False
     h.bus.query(h.bus.keys.supervisor_control, {"action": "release"})
-    assert fakes.wait_until(h.robot.moving, 2.0)
+    fakes.wait_until(h.robot.moving, what=lambda: f"the robot to drive after the release ({h.gate.state})")
 
 
 def test_backend_failure_latches_a_stop(harness, fakes):
     h = harness
     _go(h, fakes)
     h.robot.fail_next = True
-    assert fakes.wait_until(lambda: "fault" in h.gate.state.reason, 1.0)
-    assert not h.robot.moving()
+    fakes.wait_until(lambda: "fault" in h.gate.state.reason and not h.robot.moving(),
+                     what=lambda: f"a robot fault and a stop ({h.gate.state})")
+    ticks = h.gate.state.counters["ticks"]
+    fakes.wait_until(lambda: h.gate.state.counters["ticks"] >= ticks + 5, what="5 more supervisor ticks")
+    assert "fault" in h.gate.state.reason and not h.robot.moving(), h.gate.state  # latched

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 from stack import messages as m
 from stack.record import Recorder, read_bag
 from stack.replay import play, render
@@ -12,11 +10,20 @@ from stack.replay import play, render
 def test_record_render_and_play_back(harness, fakes, tmp_path):
     h = harness
     bag = tmp_path / "run"
+    k = h.bus.keys
+    wanted = {k.camera_rgb, k.odom, k.pose, k.intention, k.cmd("controller"), k.cmd_safe, k.supervisor_state}
+    keys_seen: set[str] = set()
     with Recorder(h.bus, bag) as rec:
-        time.sleep(0.2)
+        h.bus.subscribe_raw(k.all, lambda key, *_: keys_seen.add(key))  # after the recorder's: it got them too
+        n_log = len(h.robot.log)
         h.bus.query(h.bus.keys.goal, {"place": "COM2-204"})
-        assert fakes.wait_until(h.robot.moving, 3.0)
-        time.sleep(0.6)
+
+        def recorded_enough() -> bool:  # every kind of message, and some driving, in the recording
+            moving = sum(1 for _, v, w in h.robot.log[n_log:] if v or w)
+            return rec.count > 20 and moving >= 10 and wanted <= keys_seen
+
+        fakes.wait_until(recorded_enough, what=lambda: f"a recording of the robot driving ({rec.count} messages, "
+                                                       f"keys {sorted(keys_seen)}, {h.gate.state})")
     assert rec.count > 20
     assert (bag / "metadata.yaml").exists() and list(bag.glob("*.mcap"))
     msgs = list(read_bag(bag))
@@ -39,8 +46,7 @@ def test_record_render_and_play_back(harness, fakes, tmp_path):
     frames_before = h.gate.state.counters["frames"]
     sent = play(h.bus, bag, speed=4.0)
     assert sent > 10
-    time.sleep(0.1)
-    assert h.gate.state.counters["frames"] > frames_before
+    fakes.wait_until(lambda: h.gate.state.counters["frames"] > frames_before, what="the supervisor to get played frames")
 
 
 def test_recorder_refuses_an_existing_path(bus, tmp_path):

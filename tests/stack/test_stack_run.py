@@ -29,6 +29,10 @@ def checkpoint(tmp_path_factory):
     return str(save_checkpoint(tmp_path_factory.mktemp("ckpt"), net, "decision"))
 
 
+CLI_LIMIT_S = 120
+"""How long a CLI call may take before the test gives up on it (a hang guard for a loaded machine)."""
+
+
 def _cli(*args, **kw):
     return subprocess.run([sys.executable, "-m", "stack.cli", *args], capture_output=True, text=True, **kw)
 
@@ -42,9 +46,11 @@ def test_run_sim_status_goto_and_sigint(checkpoint, tmp_path):
                              "--listen", ep, "--name", "runbot"], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        deadline, status = time.monotonic() + 90, {}
+        # limits are hang guards, far beyond what an idle machine needs (start-up about 15 s): a loaded one
+        # takes longer to import, build the world and start the nodes
+        deadline, status = time.monotonic() + 400, {}
         while time.monotonic() < deadline:
-            r = _cli("status", "--json", "--connect", ep, "--name", "runbot", timeout=30)
+            r = _cli("status", "--json", "--connect", ep, "--name", "runbot", "--timeout", "60", timeout=CLI_LIMIT_S)
             if r.returncode == 0:
                 status = json.loads(r.stdout)
                 if status.get("supervisor", {}).get("state") == "active":
@@ -53,14 +59,14 @@ def test_run_sim_status_goto_and_sigint(checkpoint, tmp_path):
             time.sleep(1.0)
         assert status.get("supervisor", {}).get("state") == "active", status
         assert status["route"]["destination"] == "AdaComp Lab" and status["route"]["planned"]
-        r = _cli("goto", "Atlantis", "--connect", ep, "--name", "runbot", timeout=30)
+        r = _cli("goto", "Atlantis", "--connect", ep, "--name", "runbot", "--timeout", "60", timeout=CLI_LIMIT_S)
         assert r.returncode == 2 and "Atlantis" in r.stderr
-        r = _cli("goto", "--cancel", "--json", "--connect", ep, "--name", "runbot", timeout=30)
+        r = _cli("goto", "--cancel", "--json", "--connect", ep, "--name", "runbot", "--timeout", "60", timeout=CLI_LIMIT_S)
         assert json.loads(r.stdout)["ok"] is True
-        r = _cli("goto", "COM1-02-P1", "--connect", ep, "--name", "runbot", timeout=30)
+        r = _cli("goto", "COM1-02-P1", "--connect", ep, "--name", "runbot", "--timeout", "60", timeout=CLI_LIMIT_S)
         assert r.returncode == 0 and "COM1-02-P1" in r.stdout
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
+        out, err = proc.communicate(timeout=CLI_LIMIT_S)
     finally:
         if proc.poll() is None:
             proc.kill()

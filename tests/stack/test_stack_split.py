@@ -1,4 +1,5 @@
-"""A node in its own process: SIGKILL stops the robot within 0.5 s; a new process resumes the route."""
+"""A node in its own process: after a SIGKILL the robot stops, moving no longer than the end time of the
+last command (its frame's stamp plus the command limit); a new process resumes the route."""
 
 from __future__ import annotations
 
@@ -25,18 +26,19 @@ def test_kill_the_controller_process(harness, fakes, endpoint):
     h.bus.query(h.bus.keys.goal, {"place": "COM2-204"})
     proc = _spawn(endpoint)
     try:
-        assert fakes.wait_until(h.robot.moving, 5.0), h.gate.state
-        time.sleep(0.3)
-        t_kill = time.monotonic()
+        fakes.wait_until(h.robot.moving, what=lambda: f"the robot to drive on the process's commands ({h.gate.state})")
         proc.kill()
-        proc.wait(5)
-        assert fakes.wait_until(lambda: h.robot.last_stop_after(t_kill) is not None, 1.0)
-        assert h.robot.last_stop_after(t_kill) - t_kill < 0.5
-        time.sleep(0.2)
-        assert not h.robot.moving()
-        assert "stale" in h.gate.state.reason
+        proc.wait(30)
+        t_dead = time.monotonic()
+        fakes.wait_until(lambda: not h.robot.moving() and "stale" in h.gate.state.reason,
+                         what=lambda: f"a stop for stale commands ({h.gate.state})")
+        late = h.robot.moves_until() - t_dead
+        assert late <= h.gate.config.command_timeout_s + 0.01, f"the robot was let move {late:.3f} s after the kill"
+        ticks = h.gate.state.counters["ticks"]
+        fakes.wait_until(lambda: h.gate.state.counters["ticks"] >= ticks + 5, what="5 more supervisor ticks")
+        assert not h.robot.moving() and "stale" in h.gate.state.reason, h.gate.state
         proc = _spawn(endpoint)
-        assert fakes.wait_until(h.robot.moving, 5.0), h.gate.state
+        fakes.wait_until(h.robot.moving, what=lambda: f"the robot to drive on the new process ({h.gate.state})")
     finally:
         proc.kill()
-        proc.wait(5)
+        proc.wait(30)

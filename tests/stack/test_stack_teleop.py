@@ -74,24 +74,25 @@ def test_demo_writer_follows_the_dataset_format(tmp_path):
 
 
 def test_teleop_session_drives_over_the_controller_and_records(harness, fakes, tmp_path):
-    import time
-
     from stack.teleop import TeleopSession
 
     h = harness
     h.bus.query(h.bus.keys.goal, {"place": "COM2-204"})
-    assert fakes.wait_until(h.robot.moving, 3.0)
-    s = TeleopSession(h.bus, TeleopConfig(hold_s=2.0), record_dir=str(tmp_path / "demos"))
-    time.sleep(0.2)
+    fakes.wait_until(h.robot.moving, what=lambda: f"the robot to drive ({h.gate.state})")
+    # the keys hold for the whole test (how long a key holds is test_keys_drive_and_decay's, on a fake clock)
+    s = TeleopSession(h.bus, TeleopConfig(hold_s=600.0), record_dir=str(tmp_path / "demos"))
     s.key("3")  # intention typed by the operator: turn-right
     s.key("r")
     for ch in ("s", "s", "a"):
         s.key(ch)
-    for _ in range(15):
+
+    def backing_up_and_recorded() -> bool:  # the operator's ticks at about 15 Hz
         s.tick()
-        time.sleep(1 / 15)
-    assert h.gate.state.state.value == "teleop"
-    assert h.robot.log[-1][1] < 0 and h.robot.log[-1][2] > 0  # backing up and turning left, as keyed
+        return (h.gate.state.state.value == "teleop" and h.robot.log[-1][1] < 0 and h.robot.log[-1][2] > 0
+                and len(s.episode) >= 5)  # backing up and turning left, as keyed, with 5 frames recorded
+
+    fakes.wait_until(backing_up_and_recorded, period_s=1 / 15,
+                     what=lambda: f"teleop to drive and record ({h.gate.state}, {len(s.episode)} frames)")
     s.key("r")
     assert len(s.saved) == 1
     with np.load(s.saved[0]) as z:
