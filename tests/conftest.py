@@ -19,6 +19,14 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
+try:  # hypothesis: no per-example deadline, and no "data generation too slow" health check (wall-clock both)
+    from hypothesis import HealthCheck, settings
+
+    settings.register_profile("loaded-machine", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    settings.load_profile("loaded-machine")
+except ImportError:  # the property tests skip themselves
+    pass
+
 WAIT_LIMIT_S = 30.0
 """How long `wait_until` polls by default: a hang guard for a loaded machine, never a claim about speed."""
 

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from planner import OffMapError, Planner, PlannerConfig, UnreachableError
 
-SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 _PLANNERS: dict = {}
 
 

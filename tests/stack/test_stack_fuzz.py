@@ -137,7 +137,7 @@ def test_inbox_never_raises_and_filters(data):
         assert isinstance(msg, kind)
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(cmd=nan_laden(m.Command))
 def test_supervisor_core_never_moves_on_nan_commands(cmd, fakes):
     robot = fakes.FakeRobot()
@@ -149,7 +149,7 @@ def test_supervisor_core_never_moves_on_nan_commands(cmd, fakes):
     assert not robot.moving()
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(
     image=st.one_of(
         st.builds(lambda s: np.zeros(s, np.uint8), st.tuples(st.integers(1, 5), st.integers(1, 5), st.integers(1, 5))),
@@ -168,7 +168,7 @@ def test_frames_of_wrong_shape_never_reach_the_policy(image, fakes):
     assert policy.steps
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(data=st.data())
 def test_fuzz_every_node_over_the_bus(harness, fakes, data):
     """Hostile samples on every key a node listens to; the robot stays still and every node keeps running."""
@@ -200,7 +200,7 @@ def test_fuzz_every_node_over_the_bus(harness, fakes, data):
     assert not any(v or w for _, v, w in h.robot.log)
 
 
-@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(data=st.data())
 def test_fuzz_the_controller_over_the_bus(harness, fakes, data):
     """Hostile frames and intentions at a running controller (no planner): no crash, no motion.
