@@ -69,6 +69,7 @@ def test_killing_a_node_stops_the_robot_by_its_end_time_and_restart_resumes(harn
     _go(h, fakes)
     h.kill(victim)
     t_dead = time.monotonic()
+
     def stopped_for_it() -> bool:  # (a loaded machine may make other inputs late for a moment too)
         st = h.gate.state
         return not h.robot.moving() and st.state.value == "stopped" and "stale" in st.reason and why in st.reason
