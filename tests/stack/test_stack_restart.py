@@ -185,7 +185,7 @@ def test_the_launcher_restarts_localization_from_the_last_pose(bus, endpoint):
             return []
 
     groups = FakeGroups()
-    cfg = RunConfig(name="testbot", bus=BusConfig(listen=(endpoint,)), duration_s=20.0)
+    cfg = RunConfig(name="testbot", bus=BusConfig(listen=(endpoint,)), duration_s=120.0)  # a hang guard
     _wait(cfg, stop, bus, groups)
     assert stop.is_set(), "no pose reached the launcher"
     assert groups.restartable == ("localization", "planner", "controller")

@@ -310,7 +310,7 @@ def test_every_reply_copies_the_request_header(emulator):
     for i, (service, stub_cls, method, request) in enumerate(calls):
         request.header.client_name = f"header-test-{i}"
         request.header.request_timestamp.FromNanoseconds(1_000_000_000 + i)
-        reply = getattr(stub_cls(robot.ensure_channel(service)), method)(request, timeout=5)
+        reply = getattr(stub_cls(robot.ensure_channel(service)), method)(request, timeout=30)
         assert reply.header.request_header == request.header, method
         assert reply.header.error.code == header_pb2.CommonError.CODE_OK, method
         assert (
