@@ -469,6 +469,8 @@ NUMBER_OPTIONS: list[tuple[str, tuple[str, ...], str, tuple[str, ...]]] = [
     ("eval", ("eval", "--models", "expert", "--tasks", "corridor", "--out", "{out}"), "--workers", ("0",)),
     ("eval", ("eval", "--models", "expert", "--tasks", "corridor", "--out", "{out}"), "--seed", ("-1",)),
     ("demo", ("demo", "--out", "{out}"), "--timeout", ("nan", "inf", "0", "-10")),
+    ("goto", ("goto", "COM1 Lobby"), "--timeout", ("nan", "inf", "0", "-1")),
+    ("status", ("status",), "--timeout", ("nan", "0")),
     ("demo", ("demo", "--out", "{out}"), "--runs", ("0", "1e9")),
     ("demo", ("demo", "--out", "{out}"), "--clutter", ("-1", "nan")),
     ("demo", ("demo", "--out", "{out}"), "--pedestrians", ("-1",)),
