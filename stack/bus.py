@@ -15,6 +15,11 @@ foreign, NaN where a value must be finite), is stale (its stamp older than
 `max_age_s` on the wall clock, or more than `max_future_s` ahead of it), or its
 sequence number does not increase for its publisher (a restarted publisher has a
 new publisher id, so it is accepted).
+
+With `BusConfig.auth` (`stack.busauth.BusAuth`) the session logs in with a user and password;
+the hub (`serve`) checks every login and enforces the access control, every other authenticated
+session is its client. Commands and requests are then signed by the sender's login, and
+subscribers / queryables opened `with_sender=True` get the verified `Sender` beside the message.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from stack import messages as m
+from stack.busauth import BusAuth, Sender, Signer, Verifier, split_attachment
 from stack.errors import UserError
 from stack.keys import Keys
 from stack.warncount import WarningCounter
@@ -60,7 +66,10 @@ class BusConfig:
     `mode` is `peer` or `client`; `listen` / `connect` are zenoh endpoints
     (`tcp/127.0.0.1:7447`); `config_file` is a zenoh JSON5 config that is loaded
     first (the other fields then override it); `multicast_scouting` stays off
-    by default so that nothing leaves the machine unless asked.
+    by default so that nothing leaves the machine unless asked. `auth`: log in
+    (and sign) as a user of the bus credentials; None is an unauthenticated bus.
+    An authenticated session either serves (`auth.serve`: listens, checks logins)
+    or is a `client` of one.
     """
 
     mode: str = "peer"
@@ -68,6 +77,7 @@ class BusConfig:
     connect: tuple[str, ...] = ()
     config_file: str | None = None
     multicast_scouting: bool = False
+    auth: BusAuth | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in ("peer", "client"):
@@ -81,6 +91,14 @@ class BusConfig:
             raise BusError("BusConfig.mode 'client' needs BusConfig.connect (a router or peer endpoint)")
         if self.config_file is not None and not os.path.isfile(self.config_file):
             raise BusError(f"BusConfig.config_file {self.config_file!r} does not exist")
+        if self.auth is not None:
+            if not isinstance(self.auth, BusAuth):
+                raise BusError(f"BusConfig.auth must be a BusAuth, got {type(self.auth).__name__}")
+            if self.auth.serve and not self.listen and self.config_file is None:
+                raise BusError("BusConfig.auth.serve needs BusConfig.listen (the endpoints whose logins it checks)")
+            if not self.auth.serve and self.mode != "client":
+                raise BusError("an authenticated session that does not serve must be a 'client' of the one that "
+                               "does (only the listening session checks logins)")
 
     def zenoh_config(self):
         """The `zenoh.Config` of this configuration."""
@@ -94,6 +112,9 @@ class BusConfig:
                 cfg.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
             if self.connect or self.config_file is None:
                 cfg.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
+            if self.auth is not None:
+                for path, value in self.auth.zenoh_entries().items():
+                    cfg.insert_json5(path, json.dumps(value))
         except zenoh.ZError as err:
             raise BusError(f"invalid zenoh configuration ({self.config_file or 'built-in'}): {err}") from None
         return cfg
@@ -114,7 +135,11 @@ def open_session(config: BusConfig) -> Iterator[Any]:
     try:
         session = zenoh.open(config.zenoh_config())
     except zenoh.ZError as err:
-        raise BusError(f"cannot open the zenoh session ({config}): {err}") from None
+        login = ""
+        if config.auth is not None and not config.auth.serve:
+            login = (f"; logged in as {config.auth.user!r} from {config.auth.credentials.path}: is the stack running, "
+                     "with these credentials?")
+        raise BusError(f"cannot open the zenoh session ({config}): {str(err).splitlines()[0]}{login}") from None
     try:
         yield session
     finally:
@@ -185,7 +210,10 @@ class Inbox:
         self.accepted = 0
         self._lock = threading.Lock()
 
-    def accept(self, payload: bytes, attachment: bytes | None) -> Any | None:
+    def accept(self, payload: bytes, attachment: bytes | None, identity: bytes = b"") -> Any | None:
+        """The message, or None (dropped and counted). A signature after the attachment is skipped here;
+        `identity` (the verified sender) keeps a forged sender's sequence numbers apart from the real one's."""
+        attachment = split_attachment(attachment)[0]
         if len(payload) > max_payload(self.kind):
             self.drops.drop("oversized", f"{self.kind.__name__} payload of {len(payload)} bytes")
             return None
@@ -196,7 +224,7 @@ class Inbox:
             self.drops.drop("decode", str(err))
             return None
         with self._lock:
-            reason = self.freshness.check(msg.stamp, msg.seq, publisher, self.clock())
+            reason = self.freshness.check(msg.stamp, msg.seq, publisher + identity, self.clock())
             if reason is None:
                 self.accepted += 1
         if reason is not None:
@@ -208,10 +236,11 @@ class Inbox:
 class Publisher:
     """Publishes stack messages on one key; owns the sequence numbers (the message's `seq` is replaced)."""
 
-    def __init__(self, zpub, publisher_id: bytes, key: str) -> None:
+    def __init__(self, zpub, publisher_id: bytes, key: str, signer: Signer | None = None) -> None:
         self._zpub = zpub
         self._id = publisher_id
         self.key = key
+        self.signer = signer
         self._seq = 0
         self._lock = threading.Lock()
 
@@ -221,7 +250,10 @@ class Publisher:
             msg = dataclasses.replace(msg, seq=self._seq)
             self._seq += 1
         enc = m.encode(msg, self._id)
-        self._zpub.put(enc.payload, attachment=enc.attachment)
+        att = enc.attachment
+        if self.signer is not None:
+            att += self.signer.put_trailer(self.key, att, enc.payload)
+        self._zpub.put(enc.payload, attachment=att)
         return msg
 
     def put_raw(self, payload: bytes, attachment: bytes | None = None) -> None:
@@ -233,13 +265,17 @@ class Publisher:
 class Bus:
     """A zenoh session plus the robot's keys; everything it declares is undeclared on `close()`.
 
-    Use as `with Bus.open(config, robot) as bus: ...`.
+    Use as `with Bus.open(config, robot) as bus: ...`. `auth` (from the config) makes it sign its
+    commands and requests (`signer`) and verify those it receives (`verifier`).
     """
 
     session: Any
     keys: Keys
     name: str = "node"
     publisher_id: bytes = field(default_factory=lambda: uuid.uuid4().bytes)
+    auth: BusAuth | None = None
+    signer: Signer | None = None
+    verifier: Verifier | None = None
     _declared: list = field(default_factory=list)
     _drops: list = field(default_factory=list)
     _closed: bool = False
@@ -248,7 +284,9 @@ class Bus:
     @contextlib.contextmanager
     def open(cls, config: BusConfig, robot: str, name: str = "node") -> Iterator[Bus]:
         with open_session(config) as session:
-            bus = cls(session, Keys(robot), name)
+            auth = config.auth
+            bus = cls(session, Keys(robot), name, auth=auth, signer=auth.signer() if auth else None,
+                      verifier=auth.verifier() if auth else None)
             try:
                 yield bus
             finally:
@@ -256,19 +294,27 @@ class Bus:
 
     def child(self, name: str) -> Bus:
         """A view of the same session with its own publisher id and declarations (one per node),
-        so that closing one node undeclares only what it declared."""
-        return Bus(self.session, self.keys, name)
+        so that closing one node undeclares only what it declared. It signs as the node's own role when
+        this process holds that login (`stack.busauth.NODE_ROLES`), else as this bus."""
+        signer = self.auth.signer_for_node(name) if self.auth is not None else None
+        return Bus(self.session, self.keys, name, auth=self.auth, signer=signer, verifier=self.verifier)
+
+    @property
+    def authenticated(self) -> bool:
+        """Whether this bus checks who sends commands and requests (False: `--no-bus-auth`)."""
+        return self.verifier is not None
 
     def publisher(self, key: str, *, express: bool = True) -> Publisher:
-        """A publisher of stack messages on `key` (express: no batching, lowest latency)."""
+        """A publisher of stack messages on `key` (express: no batching, lowest latency); commands are signed."""
         zpub = self.session.declare_publisher(key, express=express)
         self._declared.append(zpub)
-        return Publisher(zpub, self.publisher_id, key)
+        return Publisher(zpub, self.publisher_id, key, self.signer if self.keys.is_command(key) else None)
 
-    def subscribe(self, key: str, kind: type, callback: Callable[[Any], None], *, drops: DropCounter | None = None,
-                  max_age_s: float | None = 1.0) -> Inbox:
+    def subscribe(self, key: str, kind: type, callback: Callable[..., None], *, drops: DropCounter | None = None,
+                  max_age_s: float | None = 1.0, with_sender: bool = False) -> Inbox:
         """Call `callback(msg)` for every fresh, well-formed `kind` message on `key`; returns its Inbox.
 
+        `with_sender`: `callback(msg, sender)`, the verified `Sender` (None on an unauthenticated bus).
         The callback runs on a zenoh thread; an exception in it is counted
         (`handler`) and logged, never propagated.
         """
@@ -283,15 +329,23 @@ class Bus:
                     drops.drop("delete", str(sample.key_expr))
                     return
                 att = sample.attachment
-                msg = inbox.accept(sample.payload.to_bytes(), att.to_bytes() if att is not None else None)
+                payload, raw = sample.payload.to_bytes(), att.to_bytes() if att is not None else None
+                sender = self._sender(str(sample.key_expr), payload, raw) if with_sender else None
+                msg = inbox.accept(payload, raw, sender.label.encode() if sender is not None else b"")
                 if msg is not None:
-                    callback(msg)
+                    callback(msg, sender) if with_sender else callback(msg)
             except Exception as err:  # never let input crash the node
                 drops.drop("handler", f"{type(err).__name__}: {err}")
                 log.debug("%s handler error", self.name, exc_info=True)
 
         self._declared.append(self.session.declare_subscriber(key, on_sample))
         return inbox
+
+    def _sender(self, key: str, payload: bytes, attachment: bytes | None) -> Sender | None:
+        if self.verifier is None:
+            return None
+        base, trailer = split_attachment(attachment)
+        return self.verifier.verify_put(key, base, trailer, payload)
 
     def subscribe_raw(self, key: str, callback: Callable[[str, bytes, bytes | None], None]) -> None:
         """Call `callback(key, payload, attachment)` for every sample (recorder); errors are logged."""
@@ -305,9 +359,10 @@ class Bus:
 
         self._declared.append(self.session.declare_subscriber(key, on_sample))
 
-    def queryable(self, key: str, handler: Callable[[dict], dict]) -> None:
+    def queryable(self, key: str, handler: Callable[..., dict], *, with_sender: bool = False) -> None:
         """Serve `key`: the query's JSON payload (or `{}`) -> `handler` -> JSON reply; errors become
-        `{"ok": false, "error": ...}` replies."""
+        `{"ok": false, "error": ...}` replies. `with_sender`: `handler(request, sender)`, the verified
+        `Sender` of the request (None on an unauthenticated bus)."""
 
         def on_query(query) -> None:
             try:
@@ -317,7 +372,14 @@ class Bus:
                 request = json.loads(raw) if raw else {}
                 if not isinstance(request, dict):
                     raise ValueError("query payload must be a JSON object")
-                reply = handler(request)
+                if with_sender:
+                    sender = None
+                    if self.verifier is not None:
+                        att = query.attachment
+                        sender = self.verifier.verify_query(str(query.key_expr), att.to_bytes() if att else None, raw)
+                    reply = handler(request, sender)
+                else:
+                    reply = handler(request)
             except Exception as err:  # the reply says what went wrong; the node keeps running
                 reply = {"ok": False, "error": f"{type(err).__name__}: {err}" if not isinstance(err, UserError)
                          else str(err)}
@@ -331,7 +393,8 @@ class Bus:
     def query(self, key: str, request: dict | None = None, timeout_s: float = 2.0) -> dict:
         """Send a JSON request to the queryable `key` and return the first JSON reply."""
         payload = json.dumps(request or {}).encode()
-        replies = self.session.get(key, payload=payload, timeout=timeout_s)
+        attachment = self.signer.query_attachment(key, payload) if self.signer is not None else None
+        replies = self.session.get(key, payload=payload, attachment=attachment, timeout=timeout_s)
         for reply in replies:
             if reply.ok is not None:
                 return json.loads(reply.ok.payload.to_bytes())

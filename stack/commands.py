@@ -1,4 +1,4 @@
-"""Top-level subcommands that span layers: run, goto, status, teleop, replay (and `bench stack|cli`).
+"""Top-level subcommands that span layers: run, goto, status, teleop, estop, replay, bus (and `bench stack|cli`).
 
 Thin wrappers: the work is in `stack.launch`, `stack.teleop`, `stack.replay`, `stack.bench`.
 """
@@ -9,6 +9,7 @@ import argparse
 import json
 import sys
 
+from stack import bus_cli
 from stack.argtypes import count, float_range, port, positive_float, positive_int, seed
 from stack.bus import DEFAULT_ENDPOINT
 from stack.keys import DEFAULT_ROBOT
@@ -26,14 +27,20 @@ def _bus_args(p: argparse.ArgumentParser, *, server: bool = False) -> None:
     if server:
         p.add_argument("--listen", action="append", metavar="ENDPOINT",
                        help=f"endpoint(s) the stack listens on (default {DEFAULT_ENDPOINT})")
+    bus_cli.add_auth_args(p, server=server)
 
 
-def _client_bus(args):
-    """Peer session connecting to the stack; it also listens on a free loopback port, so that the nodes
-    of a `--split` stack can connect back to it (peers do not forward each other's samples)."""
+def _client_bus(args, role: str = "operator"):
+    """The session of a command that talks to a running stack, logged in as a user of `role` (or `--user`,
+    `--guest`): a zenoh client of the stack's hub, which checks its login. With `--no-bus-auth`, a peer
+    that also listens on a free loopback port, so that the nodes of a `--split` stack can connect back to
+    it (peers do not forward each other's samples)."""
     from stack.bus import BusConfig, free_endpoint
 
     connect = tuple(args.connect) if args.connect else (DEFAULT_ENDPOINT,)
+    auth = bus_cli.auth_from_args(args, role)
+    if auth is not None:
+        return BusConfig(mode="client", connect=connect, config_file=args.zenoh_config, auth=auth)
     listen = () if args.zenoh_config else (free_endpoint(),)
     return BusConfig(listen=listen, connect=connect, config_file=args.zenoh_config)
 
@@ -88,6 +95,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     _bus_args(p)
     p.set_defaults(func=_teleop)
 
+    p = sub.add_parser("estop", help="stop the robot now (anyone may), or --release the e-stop (an operator only)",
+                       description="Latches the supervisor's e-stop: the robot stops and stays stopped until an "
+                       "operator releases it. Any login, the public guest included (--guest), may stop the robot; "
+                       "--release and --resume need an operator's login.")
+    act = p.add_mutually_exclusive_group()
+    act.add_argument("--release", action="store_true", help="release the e-stop (an operator's login)")
+    act.add_argument("--pause", action="store_true", help="pause instead (anyone; --resume ends it)")
+    act.add_argument("--resume", action="store_true", help="resume after a pause (an operator's login)")
+    p.add_argument("--json", action="store_true", help="print the reply as JSON")
+    _bus_args(p)
+    p.set_defaults(func=_estop)
+
     p = sub.add_parser("replay", help="play a recorded run back through the nodes, or render it (--png)")
     p.add_argument("bag", metavar="FILE", help="a bag directory written by `decision-nav run`")
     p.add_argument("--png", metavar="DIR", help="render path.png and frames.png into DIR instead of playing")
@@ -101,6 +120,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--checkpoint", metavar="DIR", help="with --through: the controller checkpoint to replay")
     _bus_args(p)
     p.set_defaults(func=_replay)
+    bus_cli.register(sub)
 
 
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
@@ -150,7 +170,7 @@ def _goto(args) -> int:
 def _status(args) -> int:
     from stack.bus import Bus
 
-    with Bus.open(_client_bus(args), args.name, "status") as bus:
+    with Bus.open(_client_bus(args, "operator"), args.name, "status") as bus:
         reply = bus.query(bus.keys.status)
     if args.json:
         print(json.dumps(reply, indent=2))
@@ -159,6 +179,22 @@ def _status(args) -> int:
 
     print(format_status(reply))
     return 0
+
+
+def _estop(args) -> int:
+    from stack.bus import Bus
+    from stack.errors import UserError
+
+    action = "release" if args.release else "pause" if args.pause else "resume" if args.resume else "estop"
+    with Bus.open(_client_bus(args), args.name, "estop") as bus:
+        reply = bus.query(bus.keys.supervisor_control, {"action": action})
+    if args.json:
+        print(json.dumps(reply, indent=2))
+    elif not reply.get("ok"):
+        raise UserError(f"{action} refused: {reply.get('error')}")
+    else:
+        print(f"supervisor {reply.get('state')}: {reply.get('reason')}")
+    return 0 if reply.get("ok") else 2
 
 
 def _teleop(args) -> int:
@@ -195,7 +231,7 @@ def _replay(args) -> int:
             policy = Policy.load(args.checkpoint, runtime="auto", threads=1)
         print(json.dumps(through_nodes(args.bag, policy), indent=2))
         return 0
-    with Bus.open(_client_bus(args), args.name, "replay") as bus:
+    with Bus.open(_client_bus(args, "robot"), args.name, "replay") as bus:
         print(f"sent {play(bus, args.bag, args.speed, args.all)} messages")
     return 0
 

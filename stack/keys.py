@@ -95,6 +95,10 @@ class Keys:
         """The key of the commands of one source."""
         return f"{self.prefix}/cmd/{check_source(source)}"
 
+    def is_command(self, key: str) -> bool:
+        """Whether `key` is a command key of this robot (`cmd/<source>`, `cmd/safe`): signed on an authenticated bus."""
+        return key.startswith(f"{self.prefix}/cmd/")
+
     @property
     def cmd_safe(self) -> str:
         return f"{self.prefix}/cmd/safe"

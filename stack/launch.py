@@ -15,6 +15,12 @@ and the recorder, and each node group runs in its own process
 | localization | localization              |                                            |
 | planner      | planner                   |                                            |
 | controller   | controller                |                                            |
+
+From the command line the bus is authenticated by default (`stack.bus_cli.auth_from_args`): the
+launcher's session is the hub (it logs in as `robot`, checks every other login against the
+credentials file and enforces the access control), and with `--split` each group's process is a
+zenoh client of it, logged in as its role (`GROUP_ROLES`). `RunConfig()` itself defaults to an
+unauthenticated bus (library use and tests); `--no-bus-auth` asks for that on the command line.
 """
 
 from __future__ import annotations
@@ -44,6 +50,8 @@ GROUPS: dict[str, tuple[str, ...]] = {
     "controller": ("controller",),
 }
 ROBOTS = ("sim", "spot")
+GROUP_ROLES = {"robot": "robot", "localization": "robot", "planner": "robot", "controller": "controller"}
+"""The login role of each group's process on an authenticated bus."""
 
 
 class LaunchError(UserError):
@@ -270,6 +278,7 @@ def run(cfg: RunConfig) -> int:
     """
     from stack.record import Recorder, default_bag_path
 
+    check_logins(cfg)
     record_path = Path(cfg.record) if cfg.record else default_bag_path()
     nodes = tuple(n for g in GROUPS.values() for n in g)
     comps = None if cfg.split else build(cfg, nodes)
@@ -298,6 +307,22 @@ def run(cfg: RunConfig) -> int:
 
 
 RESPAWN = ("localization", "planner", "controller")
+
+
+def check_logins(cfg: RunConfig) -> None:
+    """On an authenticated bus the launcher's file must hold a `robot` login (the hub's own) and a
+    `controller` one (the controller node signs its commands with it); LaunchError naming the fix."""
+    auth = cfg.bus.auth
+    if auth is None:
+        return
+    from stack.credentials import role_of
+
+    path = auth.credentials.path
+    if role_of(auth.user) != "robot":
+        raise LaunchError(f"the stack logs in as a robot user, not {auth.user!r} (drop --user, or pick a robot@... one)")
+    if auth.credentials.user_for("controller") is None:
+        raise LaunchError(f"bus credentials {path} have no controller login (the controller node signs its "
+                          f"commands with it): decision-nav bus add-user controller --file {path}")
 
 
 def _child_argv(cfg: RunConfig, name: str, init_pose=None) -> list[str]:
@@ -362,8 +387,11 @@ def _hub(cfg: RunConfig) -> str:
 def config_from_args(args: argparse.Namespace) -> RunConfig:
     """A RunConfig from `decision-nav run` arguments (`--no-turn-in-place`, `--no-recovery` switch the
     controller's behaviours off)."""
+    from stack.bus_cli import auth_from_args
+
     listen = tuple(args.listen) if args.listen else (DEFAULT_ENDPOINT,)
-    bus = BusConfig(listen=listen, connect=tuple(args.connect or ()), config_file=args.zenoh_config)
+    bus = BusConfig(listen=listen, connect=tuple(args.connect or ()), config_file=args.zenoh_config,
+                    auth=auth_from_args(args, "robot", serve=True))
     return RunConfig(robot=args.robot, name=args.name, map_path=args.map, goal=args.goal, start=args.start,
                      split=args.split, bus=bus, hostname=args.hostname, spot_port=args.spot_port,
                      spot_ca=args.spot_ca, checkpoint=args.checkpoint,
@@ -373,5 +401,5 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                                                              recovery=not getattr(args, "no_recovery", False)))
 
 
-__all__ = ["GROUPS", "Components", "LaunchError", "MapWorld", "RunConfig", "build", "close_nodes",
+__all__ = ["GROUPS", "GROUP_ROLES", "Components", "LaunchError", "MapWorld", "RunConfig", "build", "close_nodes",
            "config_from_args", "run", "shipped_checkpoint", "stack_supervisor_config", "start_nodes", "start_pose"]

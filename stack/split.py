@@ -5,7 +5,9 @@ per group of `stack.launch.GROUPS` and restarts the ones that die, with backoff 
 `stop_groups` stops them (the robot group first), and `run_group` is the child side.
 
 A child's command line passes every value as `--opt=value` (`child_argv`), so that a value starting
-with '-' (a negative pose, a start `x,y` west of the origin) is never read as an option. A child's
+with '-' (a negative pose, a start `x,y` west of the origin) is never read as an option. On an
+authenticated bus the child gets the credentials file (`--credentials=PATH`) and logs in as its
+group's role (`stack.launch.GROUP_ROLES`) as a zenoh client of the launcher; else `--no-bus-auth`. A child's
 stderr goes through the launcher: its last line is the reason logged when it exits, once per reason
 (not once per restart); while a group keeps failing its output is held back until it runs healthy.
 """
@@ -32,7 +34,17 @@ from stack.behaviors import BehaviorConfig
 from stack.bus import Bus, BusConfig, free_endpoint
 from stack.cli import NavArgumentParser
 from stack.errors import UserError
-from stack.launch import GROUPS, ROBOTS, LaunchError, RunConfig, _sigint_event, build, close_nodes, start_nodes
+from stack.launch import (
+    GROUP_ROLES,
+    GROUPS,
+    ROBOTS,
+    LaunchError,
+    RunConfig,
+    _sigint_event,
+    build,
+    close_nodes,
+    start_nodes,
+)
 
 log = logging.getLogger(__name__)
 
@@ -48,6 +60,8 @@ def child_argv(cfg: RunConfig, group: str, hub: str, init_pose=None) -> list[str
             argv.append(f"{opt}={value}")
     if cfg.take_lease:
         argv.append("--take-lease")
+    auth = cfg.bus.auth
+    argv.append(f"--credentials={auth.credentials.path}" if auth is not None else "--no-bus-auth")
     if init_pose is not None:
         argv.append("--init-pose=" + ",".join(f"{float(v):.6f}" for v in init_pose))
     if cfg.behaviors != BehaviorConfig():
@@ -267,14 +281,36 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--take-lease", action="store_true")
     p.add_argument("--init-pose", help="x,y,yaw,level the localizer starts from (a restarted localization)")
     p.add_argument("--behaviors", help="the controller's behaviours as JSON (BehaviorConfig.to_dict)")
+    auth = p.add_mutually_exclusive_group()
+    auth.add_argument("--credentials", help="bus credentials file: log in as the group's role (a client of --connect)")
+    auth.add_argument("--no-bus-auth", action="store_true", help="unauthenticated bus (a listening peer)")
     return p
+
+
+def child_bus(a: argparse.Namespace) -> BusConfig:
+    """A child's session: a client of the launcher logged in as its group's role, or (`--no-bus-auth`, or
+    neither option: an old command line) an unauthenticated peer that listens on a free loopback port."""
+    if a.credentials:
+        from stack.busauth import BusAuth
+        from stack.credentials import CredentialsError, load_credentials
+
+        creds, role = load_credentials(a.credentials), GROUP_ROLES[a.node]
+        user = creds.user_for(role)
+        if user is None:
+            raise CredentialsError(f"bus credentials {creds.path} have no {role} login for the {a.node} group")
+        return BusConfig(mode="client", connect=(a.connect,), auth=BusAuth(creds, user))
+    return BusConfig(listen=(free_endpoint(),), connect=(a.connect,))
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry of a `--split` child process."""
     a = parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format=f"%(levelname)s {a.node} %(name)s: %(message)s")
-    bus = BusConfig(listen=(free_endpoint(),), connect=(a.connect,))
+    try:
+        bus = child_bus(a)
+    except UserError as err:
+        print(f"decision-nav ({a.node}): error: {err}", file=sys.stderr)
+        return 2
     cfg = RunConfig(robot=a.robot, name=a.name, map_path=a.map, start=a.start, bus=bus, hostname=a.hostname,
                     spot_port=a.spot_port, spot_ca=a.spot_ca, checkpoint=a.checkpoint, seed=a.seed,
                     take_lease=a.take_lease,

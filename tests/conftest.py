@@ -26,6 +26,22 @@ def _frame_cache(tmp_path_factory):
     os.environ.pop("DECISION_NAV_CACHE", None)
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _bus_credentials(tmp_path_factory):
+    """Bus credentials of this session (`decision-nav run`, `goto`, `status` log in by default; subprocesses
+    inherit the variable), never the user's own file."""
+    if os.environ.get("DECISION_NAV_CREDENTIALS"):
+        yield
+        return
+    from stack.credentials import create_credentials
+
+    path = tmp_path_factory.mktemp("bus") / "bus-credentials"
+    create_credentials(path)
+    os.environ["DECISION_NAV_CREDENTIALS"] = str(path)
+    yield
+    os.environ.pop("DECISION_NAV_CREDENTIALS", None)
+
+
 @pytest.fixture(scope="session")
 def campus():
     from maps import load_map

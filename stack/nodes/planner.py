@@ -8,7 +8,9 @@ controller turns round when a route starts behind it) and the goal's number
 (`goal_id`). Cancelling publishes one last `arrived` intention with reason
 `cancelled` and then nothing, so the controller stops driving. `status` adds
 the supervisor's and the controller's behaviours' last states (`format_status`
-is its text).
+is its text). On an authenticated bus a goal (or cancel) from a sender the access policy does not
+allow (only an operator or the robot computer) is refused; `status` lists every refusal of the
+planner and of the supervisor (`refused`) and whether the bus is authenticated (`bus`).
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ from collections.abc import Callable
 from typing import Any
 
 from stack import messages as m
+from stack.access import AccessPolicy, AccessRefusedError, Refusals, refused_counters
 from stack.bus import Bus, DropCounter
+from stack.busauth import Sender
 from stack.modes import Mode
 from stack.nodes.common import NodeAdapter
 
@@ -187,14 +191,17 @@ class PlannerNode(NodeAdapter):
     """Subscribes pose, supervisor/state and controller/state; publishes intention; serves `goal`
     ({"place": P} / {"cancel": true}) and `status`.
 
-    `status_extra()` (given by the launcher) adds fields to `status`.
+    `status_extra()` (given by the launcher) adds fields to `status`; `policy` says who may set goals.
     """
 
     name = "planner"
 
-    def __init__(self, bus: Bus, core: PlannerCore, status_extra: Callable[[], dict] | None = None) -> None:
+    def __init__(self, bus: Bus, core: PlannerCore, status_extra: Callable[[], dict] | None = None,
+                 policy: AccessPolicy | None = None) -> None:
         super().__init__(bus)
         self.core, self.status_extra = core, status_extra
+        self.policy = policy or AccessPolicy()
+        self.refusals = Refusals("planner")
         self.core.drops = self.drops
         self.supervisor_state: m.SupervisorState | None = None
         self.behavior_state: m.BehaviorState | None = None
@@ -204,7 +211,7 @@ class PlannerNode(NodeAdapter):
         self.bus.subscribe(self.keys.pose, m.PoseEstimate, self._on_pose, drops=self.drops)
         self.bus.subscribe(self.keys.supervisor_state, m.SupervisorState, self._on_state, drops=self.drops)
         self.bus.subscribe(self.keys.controller_state, m.BehaviorState, self._on_behavior, drops=self.drops)
-        self.bus.queryable(self.keys.goal, self._on_goal)
+        self.bus.queryable(self.keys.goal, self._on_goal, with_sender=True)
         self.bus.queryable(self.keys.status, self._on_status)
         return self
 
@@ -220,7 +227,11 @@ class PlannerNode(NodeAdapter):
     def _on_behavior(self, msg: m.BehaviorState) -> None:
         self.behavior_state = msg
 
-    def _on_goal(self, request: dict) -> dict:
+    def _on_goal(self, request: dict, sender: Sender | None = None) -> dict:
+        why = self.policy.goal_request(sender)
+        if why is not None:
+            self.refusals.refuse("cancel" if request.get("cancel") else "goal", sender, why)
+            raise AccessRefusedError(why)
         with self.lock:
             if request.get("cancel"):
                 return self.core.cancel()
@@ -243,14 +254,18 @@ class PlannerNode(NodeAdapter):
             out["behavior"] = {"state": b.state, "reason": b.reason, "attempts": b.attempts, "age_s": now - b.stamp,
                                "events": [{"stamp": t, "age_s": now - t, "kind": k, "reason": r}
                                           for t, k, r in b.events]}
+        refused = {**refused_counters(s.counters if s is not None else {}), **refused_counters(self.refusals.counters())}
+        out["bus"] = {"authenticated": bool(getattr(self.bus, "authenticated", False))}
+        out["refused"] = refused
         if self.status_extra is not None:
             out.update(self.status_extra())
         return out
 
 
 def format_status(reply: dict) -> str:
-    """The text of `decision-nav status` for a `status` reply: destination, intention, pose, supervisor
-    and the controller's behaviours (state, reason, and every turn, recovery or give-up of the route)."""
+    """The text of `decision-nav status` for a `status` reply: destination, intention, pose, supervisor,
+    whether the bus is authenticated, what was refused (by kind, most first), and the controller's
+    behaviours (state, reason, and every turn, recovery or give-up of the route)."""
     route = reply.get("route", {})
     lines = [f"robot {reply.get('robot')}: destination {route.get('destination') or '-'}"
              f"{' (arrived)' if route.get('arrived') else ''}"]
@@ -265,6 +280,14 @@ def format_status(reply: dict) -> str:
     sup = reply.get("supervisor")
     if sup:
         lines.append(f"  supervisor {sup['state']}: {sup['reason']} (v {sup['velocity']:+.2f}, w {sup['yaw_rate']:+.2f})")
+    bus = reply.get("bus")
+    if bus is not None:
+        lines.append("  bus: " + ("authenticated (logins, access control, signed commands)" if bus.get("authenticated")
+                                  else "NOT authenticated (--no-bus-auth): anyone on the bus may command the robot"))
+    refused = reply.get("refused") or {}
+    if refused:
+        lines.append(f"  refused ({sum(refused.values())}): " + ", ".join(
+            f"{kind} x{n}" for kind, n in sorted(refused.items(), key=lambda kv: -kv[1])))
     beh = reply.get("behavior")
     if beh:
         lines.append(f"  behaviour {beh['state']}: {beh['reason']}")

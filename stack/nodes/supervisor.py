@@ -11,6 +11,12 @@ supervisor dies or stalls, within the staleness limit of the last command's
 stamp. It publishes the command on `cmd/safe` together with `supervisor/state`.
 A backend call that fails latches a `robot` fault (stop). Stamps are wall-clock on the wire; they are converted
 to this process's monotonic clock, age preserved, before the gate sees them.
+
+On an authenticated bus every command and `supervisor/control` request comes with its verified
+sender; the access policy (`stack.access.AccessPolicy`) refuses a command on `cmd/controller`
+that the controller did not sign, on `cmd/teleop` that no operator signed, and releasing the
+e-stop or resuming by anyone but an operator. Stopping (`estop`, `pause`) is honoured from anyone.
+Each refusal is logged and counted in the published state (`refused:<what> from <sender>`).
 """
 
 from __future__ import annotations
@@ -21,7 +27,9 @@ import time
 from typing import Any
 
 from stack import messages as m
+from stack.access import AccessPolicy, AccessRefusedError, Refusals
 from stack.bus import Bus, DropCounter
+from stack.busauth import Sender
 from stack.nodes.common import NodeAdapter, wall_to_monotonic
 
 log = logging.getLogger(__name__)
@@ -31,9 +39,10 @@ class SupervisorCore:
     """Gate + backend, without a bus. `backend` may be None (gate only: tests, replay)."""
 
     def __init__(self, supervisor: Any, backend: Any = None, send_duration_s: float = 0.5,
-                 drops: DropCounter | None = None, monotonic: bool = True) -> None:
+                 drops: DropCounter | None = None, monotonic: bool = True, policy: AccessPolicy | None = None) -> None:
         """`monotonic`: `tick`'s `now_mono` is `time.monotonic()` (the live node), so the backend is also
-        given the command's expiry on that clock (`expires_at`); False for a simulated clock (lockstep)."""
+        given the command's expiry on that clock (`expires_at`); False for a simulated clock (lockstep).
+        `policy`: who may send which command and request (checked when a sender is given)."""
         if not 0.0 < send_duration_s <= 0.6:
             raise ValueError(f"send_duration_s must be in (0, 0.6] (Spot's end-time guard), got {send_duration_s!r}")
         self.gate, self.backend, self.send_duration_s = supervisor, backend, send_duration_s
@@ -42,15 +51,23 @@ class SupervisorCore:
         self.last_out = (0.0, 0.0)
         self.moving_since: float | None = None
         self.backend_errors = 0
+        self.policy = policy or AccessPolicy()
+        self.refusals = Refusals("supervisor")
 
     @property
     def sources(self) -> tuple[str, ...]:
         cfg = self.gate.config
         return (*cfg.controller_sources, *cfg.teleop_sources)
 
-    def on_command(self, key_source: str, msg: m.Command, now_mono: float, now_wall: float) -> bool:
+    def on_command(self, key_source: str, msg: m.Command, now_mono: float, now_wall: float,
+                   sender: Sender | None = None) -> bool:
+        """Offer a command that arrived on `cmd/<key_source>` from `sender` (None: not checked)."""
         if msg.source != key_source:
             self.drops.drop("source_mismatch", f"command on cmd/{key_source} claims source {msg.source!r}")
+            return False
+        why = self.policy.command(key_source, sender)
+        if why is not None:
+            self.refusals.refuse(f"cmd/{key_source}", sender, why)
             return False
         stamp = wall_to_monotonic(msg.stamp, now_mono, now_wall)
         return bool(self.gate.on_command(msg.source, msg.velocity, msg.yaw_rate, stamp, now_mono,
@@ -63,12 +80,19 @@ class SupervisorCore:
         conf = 0.0 if msg.lost else msg.confidence
         return bool(self.gate.on_pose(conf, min(now_mono, wall_to_monotonic(msg.stamp, now_mono, now_wall))))
 
-    def control(self, action: str) -> None:
-        """Operator action: `estop`, `release`, `pause`, `resume`."""
+    def control(self, action: str, sender: Sender | None = None) -> None:
+        """Operator action: `estop`, `release`, `pause`, `resume`; AccessRefusedError when `sender` may not."""
         actions = {"estop": self.gate.estop, "release": self.gate.release_estop, "pause": self.gate.pause,
                    "resume": self.gate.resume}
         if action not in actions:
             raise ValueError(f"unknown supervisor action {action!r}; valid: {', '.join(actions)}")
+        why = self.policy.supervisor_action(action, sender)
+        if why is not None:
+            self.refusals.refuse(action, sender, why)
+            raise AccessRefusedError(why)
+        if action == "estop" and sender is not None:
+            actions[action](f"requested {sender.describe()}")
+            return
         actions[action]()
 
     def tick(self, now_mono: float, now_wall: float) -> tuple[m.SafeCommand, m.SupervisorState]:
@@ -99,6 +123,7 @@ class SupervisorCore:
         counters = {k: int(c) for k, c in state.counters.items()}
         counters.update({f"dropped_{k}": int(c) for k, c in self.drops.snapshot().items()})
         counters["backend_errors"] = self.backend_errors
+        counters.update(self.refusals.counters())
         status = getattr(state.state, "value", str(state.state))
         return (m.SafeCommand(now_wall, 0, v, w),
                 m.SupervisorState(now_wall, 0, status, state.reason, state.active_source or "", v, w, counters))
@@ -151,17 +176,17 @@ class SupervisorNode(NodeAdapter):
         self.pub_state = self.bus.publisher(self.keys.supervisor_state)
         for source in self.core.sources:
             self.bus.subscribe(self.keys.cmd(source), m.Command, self._on_command(source), drops=self.drops,
-                               max_age_s=None)  # the gate judges command age itself, and says why
+                               max_age_s=None, with_sender=True)  # the gate judges command age itself, and says why
         self.bus.subscribe(self.keys.camera_rgb, m.Frame, self._on_frame, drops=self.drops, max_age_s=1.0)
         self.bus.subscribe(self.keys.pose, m.PoseEstimate, self._on_pose, drops=self.drops, max_age_s=2.0)
-        self.bus.queryable(self.keys.supervisor_control, self._on_control)
+        self.bus.queryable(self.keys.supervisor_control, self._on_control, with_sender=True)
         self.every(1.0 / self.rate_hz, self._tick)
         return self
 
     def _on_command(self, source: str):
-        def handle(msg: m.Command) -> None:
+        def handle(msg: m.Command, sender: Sender | None) -> None:
             with self.lock:
-                self.core.on_command(source, msg, time.monotonic(), time.time())
+                self.core.on_command(source, msg, time.monotonic(), time.time(), sender)
         return handle
 
     def _on_frame(self, msg: m.Frame) -> None:
@@ -172,12 +197,14 @@ class SupervisorNode(NodeAdapter):
         with self.lock:
             self.core.on_pose(msg, time.monotonic(), time.time())
 
-    def _on_control(self, request: dict) -> dict:
+    def _on_control(self, request: dict, sender: Sender | None) -> dict:
         with self.lock:
-            self.core.control(str(request.get("action")))
-            out, state = self.core.tick(time.monotonic(), time.time())
-        self.pub_safe.put(out)
-        self.pub_state.put(state)
+            try:
+                self.core.control(str(request.get("action")), sender)
+            finally:  # a refusal is published at once too
+                out, state = self.core.tick(time.monotonic(), time.time())
+                self.pub_safe.put(out)
+                self.pub_state.put(state)
         return {"ok": True, "state": state.state, "reason": state.reason}
 
     def _tick(self, now: float) -> None:

@@ -34,7 +34,7 @@ def test_goto_a_mistyped_place_while_driving(harness, fakes, endpoint):
     assert fakes.wait_until(h.robot.moving, 5.0), h.sup_core.gate.state
     parser = argparse.ArgumentParser(prog="decision-nav")
     commands.register(parser.add_subparsers())
-    args = parser.parse_args(["goto", "nowhere", "--connect", endpoint, "--name", "testbot"])
+    args = parser.parse_args(["goto", "nowhere", "--connect", endpoint, "--name", "testbot", "--no-bus-auth"])
     with pytest.raises(UserError, match=r"goal refused: .*nowhere") as err:
         args.func(args)
     assert "\n" not in str(err.value)
