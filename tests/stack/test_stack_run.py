@@ -3,6 +3,7 @@ and Ctrl-C stops the robot first and exits cleanly."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -27,6 +28,20 @@ def checkpoint(tmp_path_factory):
     net = build_model("decision")
     net.eval()
     return str(save_checkpoint(tmp_path_factory.mktemp("ckpt"), net, "decision"))
+
+
+def _open_when_up(es: contextlib.ExitStack, config, robot: str, limit_s: float = 150.0):
+    """A client session of a stack that is still starting (a client cannot connect before the hub listens)."""
+    from stack.bus import Bus, BusError
+
+    deadline = time.monotonic() + limit_s
+    while True:
+        try:
+            return es.enter_context(Bus.open(config, robot, "watch"))
+        except BusError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.5)
 
 
 def _cli(*args, **kw):
@@ -96,7 +111,9 @@ def _child_of(parent: int, *words: str) -> int:
 def test_run_split_kill_the_controller_process_and_the_launcher_restarts_it(checkpoint, tmp_path):
     """`run --split`: SIGKILL the controller group: the robot stops within 0.5 s, the launcher restarts
     the group and driving resumes."""
-    from stack.bus import Bus, BusConfig
+    from stack.bus import BusConfig
+    from stack.busauth import BusAuth
+    from stack.credentials import load_credentials
 
     ep = free_endpoint()
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
@@ -105,7 +122,9 @@ def test_run_split_kill_the_controller_process_and_the_launcher_restarts_it(chec
                              str(tmp_path / "bag"), "--listen", ep, "--name", "splitbot"], env=env)
     states = []
     try:
-        with Bus.open(BusConfig(listen=(free_endpoint(),), connect=(ep,)), "splitbot", "watch") as bus:
+        watch = BusConfig(mode="client", connect=(ep,), auth=BusAuth(load_credentials(), "operator"))  # a login
+        with contextlib.ExitStack() as es:
+            bus = _open_when_up(es, watch, "splitbot")
             bus.subscribe(bus.keys.supervisor_state, m.SupervisorState,
                           lambda s: states.append((time.monotonic(), s.state, s.reason)), max_age_s=None)
             deadline = time.monotonic() + 150
