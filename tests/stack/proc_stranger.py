@@ -17,6 +17,8 @@ import os
 import sys
 import time
 
+import zenoh
+
 from stack import messages as m
 from stack.bus import Bus, BusConfig, BusError, wait_for_peers
 from stack.busauth import BusAuth
@@ -40,7 +42,7 @@ def try_open(step: str, config: BusConfig, robot: str) -> None:
 def commands(bus: Bus, source: str, n: int = 15) -> None:
     key = bus.keys.cmd(source)
     pub = bus.publisher(key)
-    wait_for_peers(bus, key, 5.0)
+    wait_for_peers(bus, key, 60.0)  # routes settled: the supervisor gets (and refuses) every one
     for _ in range(n):
         pub.put(m.Command(time.time(), 0, source, *COMMAND))
         time.sleep(0.05)
@@ -49,6 +51,10 @@ def commands(bus: Bus, source: str, n: int = 15) -> None:
 def raw_commands(bus: Bus, source: str, trailer: bytes, n: int = 15) -> None:
     key = bus.keys.cmd(source)
     zpub = bus.session.declare_publisher(key)
+    for _ in range(1200):
+        if zpub.matching_status.matching:
+            break
+        time.sleep(0.05)
     for seq in range(n):
         enc = m.encode(m.Command(time.time(), seq, source, *COMMAND), os.urandom(16))
         zpub.put(enc.payload, attachment=enc.attachment + trailer)
@@ -88,7 +94,8 @@ def main() -> int:
             replies = [json.loads(r.ok.payload.to_bytes()) for r in
                        bus.session.get(key, payload=json.dumps(request).encode(),
                                        attachment=bus.signer.query_attachment(key, json.dumps(request).encode()),
-                                       timeout=5.0) if r.ok is not None]
+                                       target=zenoh.QueryTarget.ALL, consolidation=zenoh.ConsolidationMode.NONE,
+                                       timeout=30.0) if r.ok is not None]  # every reply: the real one and its own fake
             real = [r for r in replies if r.get("state") != "fake"]
             say(step, reply=real[0] if real else None, replies=len(replies))
         say("done")

@@ -22,6 +22,7 @@ import threading
 from pathlib import Path
 
 import pytest
+import zenoh
 
 from stack import commands
 from stack import messages as m
@@ -144,7 +145,8 @@ def test_a_stranger_is_refused_everything_but_stopping(tmp_path, fakes, capsys, 
             request = json.dumps({"action": "release"}).encode()
             key = op.keys.supervisor_control
             replies = [json.loads(r.ok.payload.to_bytes()) for r in op.session.get(
-                key, payload=request, attachment=op.signer.query_attachment(key, request), timeout=3.0)
+                key, payload=request, attachment=op.signer.query_attachment(key, request), timeout=30.0,
+                target=zenoh.QueryTarget.ALL, consolidation=zenoh.ConsolidationMode.NONE)  # every reply there is
                 if r.ok is not None]
             assert [r.get("state") for r in replies if r.get("state") == "fake"] == [] and len(replies) == 1, replies
             assert replies[0]["ok"] is True
