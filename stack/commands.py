@@ -1,4 +1,4 @@
-"""Top-level subcommands that span layers: run, goto, status, teleop, replay (and `bench stack|cli`).
+"""Top-level subcommands that span layers: run, goto, status, teleop, estop, replay, bus (and `bench stack|cli`).
 
 Thin wrappers: the work is in `stack.launch`, `stack.teleop`, `stack.replay`, `stack.bench`.
 """
@@ -9,6 +9,7 @@ import argparse
 import json
 import sys
 
+from stack import bus_cli
 from stack.argtypes import count, float_range, port, positive_float, positive_int, seed
 from stack.bus import DEFAULT_ENDPOINT
 from stack.keys import DEFAULT_ROBOT
@@ -26,14 +27,25 @@ def _bus_args(p: argparse.ArgumentParser, *, server: bool = False) -> None:
     if server:
         p.add_argument("--listen", action="append", metavar="ENDPOINT",
                        help=f"endpoint(s) the stack listens on (default {DEFAULT_ENDPOINT})")
+    bus_cli.add_auth_args(p, server=server)
 
 
-def _client_bus(args):
-    """Peer session connecting to the stack; it also listens on a free loopback port, so that the nodes
-    of a `--split` stack can connect back to it (peers do not forward each other's samples)."""
+def _reply_timeout_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--timeout", type=positive_float, default=2.0, metavar="SECONDS",
+                   help="how long to wait for the stack's answer (default 2; more for a busy or distant robot)")
+
+
+def _client_bus(args, role: str = "operator"):
+    """The session of a command that talks to a running stack, logged in as a user of `role` (or `--user`,
+    `--guest`): a zenoh client of the stack's hub, which checks its login. With `--no-bus-auth`, a peer
+    that also listens on a free loopback port, so that the nodes of a `--split` stack can connect back to
+    it (peers do not forward each other's samples)."""
     from stack.bus import BusConfig, free_endpoint
 
     connect = tuple(args.connect) if args.connect else (DEFAULT_ENDPOINT,)
+    auth = bus_cli.auth_from_args(args, role)
+    if auth is not None:
+        return BusConfig(mode="client", connect=connect, config_file=args.zenoh_config, auth=auth)
     listen = () if args.zenoh_config else (free_endpoint(),)
     return BusConfig(listen=listen, connect=connect, config_file=args.zenoh_config)
 
@@ -74,11 +86,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cancel", action="store_true", help="cancel the current destination (the robot stops)")
     p.add_argument("--json", action="store_true", help="print the reply as JSON")
     _bus_args(p)
+    _reply_timeout_arg(p)
     p.set_defaults(func=_goto)
 
     p = sub.add_parser("status", help="route, intention and supervisor state of a running stack")
     p.add_argument("--json", action="store_true", help="print the status as JSON")
     _bus_args(p)
+    _reply_timeout_arg(p)
     p.set_defaults(func=_status)
 
     p = sub.add_parser("teleop", help="drive a running stack from the keyboard (w/a/s/d), record demonstrations",
@@ -87,6 +101,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--record", metavar="DIR", help="dataset directory for demonstrations (sim dataset format)")
     _bus_args(p)
     p.set_defaults(func=_teleop)
+
+    p = sub.add_parser("estop", help="stop the robot now (anyone may), or --release the e-stop (an operator only)",
+                       description="Latches the supervisor's e-stop: the robot stops and stays stopped until an "
+                       "operator releases it. Any login, the public guest included (--guest), may stop the robot; "
+                       "--release and --resume need an operator's login.")
+    act = p.add_mutually_exclusive_group()
+    act.add_argument("--release", action="store_true", help="release the e-stop (an operator's login)")
+    act.add_argument("--pause", action="store_true", help="pause instead (anyone; --resume ends it)")
+    act.add_argument("--resume", action="store_true", help="resume after a pause (an operator's login)")
+    p.add_argument("--json", action="store_true", help="print the reply as JSON")
+    _bus_args(p)
+    _reply_timeout_arg(p)
+    p.set_defaults(func=_estop)
 
     p = sub.add_parser("replay", help="play a recorded run back through the nodes, or render it (--png)")
     p.add_argument("bag", metavar="FILE", help="a bag directory written by `decision-nav run`")
@@ -101,10 +128,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--checkpoint", metavar="DIR", help="with --through: the controller checkpoint to replay")
     _bus_args(p)
     p.set_defaults(func=_replay)
+    bus_cli.register(sub)
 
 
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
-    """`decision-nav bench stack` and `decision-nav bench cli`."""
+    """`decision-nav bench stack`, `decision-nav bench cli` and `decision-nav bench maps`."""
     p = bench_sub.add_parser("stack", help="frame-to-command latency through the bus and the 15 Hz loop")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file or directory)")
@@ -119,6 +147,19 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file, or directory: cli.json)")
     p.set_defaults(func=_bench_cli)
+    p = bench_sub.add_parser("maps", help="start-up time and peak memory of the simulator, the Spot emulator and "
+                                          "`run --robot sim` on every committed real map (fresh processes)",
+                             description=__import__("stack.bench_maps", fromlist=["x"]).__doc__,
+                             formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--map", action="append", metavar="FILE",
+                   help="a map to measure (repeatable; `bundled` for the bundled campus; default: every committed map "
+                        "and a generated 2 km campus)")
+    p.add_argument("--parts", default="sim,emulator,run", help="what to start: sim, emulator, run (default all)")
+    p.add_argument("--steps", type=count(1, 100_000), default=150,
+                   help="control periods driven with a frame each after the start (default 150)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file, or directory: maps.json)")
+    p.set_defaults(func=_bench_maps)
 
 
 def _run(args) -> int:
@@ -134,7 +175,8 @@ def _goto(args) -> int:
     if bool(args.place) == bool(args.cancel):
         raise UserError("give a PLACE or --cancel (not both)")
     with Bus.open(_client_bus(args), args.name, "goto") as bus:
-        reply = bus.query(bus.keys.goal, {"cancel": True} if args.cancel else {"place": args.place})
+        reply = bus.query(bus.keys.goal, {"cancel": True} if args.cancel else {"place": args.place},
+                          timeout_s=args.timeout)
     if args.json:
         print(json.dumps(reply, indent=2))
     elif not reply.get("ok"):
@@ -150,8 +192,8 @@ def _goto(args) -> int:
 def _status(args) -> int:
     from stack.bus import Bus
 
-    with Bus.open(_client_bus(args), args.name, "status") as bus:
-        reply = bus.query(bus.keys.status)
+    with Bus.open(_client_bus(args, "operator"), args.name, "status") as bus:
+        reply = bus.query(bus.keys.status, timeout_s=args.timeout)
     if args.json:
         print(json.dumps(reply, indent=2))
         return 0
@@ -159,6 +201,22 @@ def _status(args) -> int:
 
     print(format_status(reply))
     return 0
+
+
+def _estop(args) -> int:
+    from stack.bus import Bus
+    from stack.errors import UserError
+
+    action = "release" if args.release else "pause" if args.pause else "resume" if args.resume else "estop"
+    with Bus.open(_client_bus(args), args.name, "estop") as bus:
+        reply = bus.query(bus.keys.supervisor_control, {"action": action}, timeout_s=args.timeout)
+    if args.json:
+        print(json.dumps(reply, indent=2))
+    elif not reply.get("ok"):
+        raise UserError(f"{action} refused: {reply.get('error')}")
+    else:
+        print(f"supervisor {reply.get('state')}: {reply.get('reason')}")
+    return 0 if reply.get("ok") else 2
 
 
 def _teleop(args) -> int:
@@ -195,7 +253,7 @@ def _replay(args) -> int:
             policy = Policy.load(args.checkpoint, runtime="auto", threads=1)
         print(json.dumps(through_nodes(args.bag, policy), indent=2))
         return 0
-    with Bus.open(_client_bus(args), args.name, "replay") as bus:
+    with Bus.open(_client_bus(args, "robot"), args.name, "replay") as bus:
         print(f"sent {play(bus, args.bag, args.speed, args.all)} messages")
     return 0
 
@@ -204,6 +262,17 @@ def _bench_cli(args) -> int:
     from stack.bench_cli import format_result, run_bench, write_result
 
     result = run_bench(repeats=args.repeats)
+    if args.out:
+        write_result(result, args.out)
+    print(json.dumps(result, indent=2) if args.json else format_result(result))
+    return 0
+
+
+def _bench_maps(args) -> int:
+    from stack.bench_maps import format_result, run_bench, write_result
+
+    parts = tuple(p.strip() for p in args.parts.split(",") if p.strip())
+    result = run_bench(maps=args.map, parts=parts, steps=args.steps)
     if args.out:
         write_result(result, args.out)
     print(json.dumps(result, indent=2) if args.json else format_result(result))

@@ -3,6 +3,7 @@ and Ctrl-C stops the robot first and exits cleanly."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -29,6 +30,24 @@ def checkpoint(tmp_path_factory):
     return str(save_checkpoint(tmp_path_factory.mktemp("ckpt"), net, "decision"))
 
 
+CLI_LIMIT_S = 120
+"""How long a CLI call may take before the test gives up on it (a hang guard for a loaded machine)."""
+
+
+def _open_when_up(es: contextlib.ExitStack, config, robot: str, limit_s: float = 150.0):
+    """A client session of a stack that is still starting (a client cannot connect before the hub listens)."""
+    from stack.bus import Bus, BusError
+
+    deadline = time.monotonic() + limit_s
+    while True:
+        try:
+            return es.enter_context(Bus.open(config, robot, "watch"))
+        except BusError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.5)
+
+
 def _cli(*args, **kw):
     return subprocess.run([sys.executable, "-m", "stack.cli", *args], capture_output=True, text=True, **kw)
 
@@ -42,9 +61,11 @@ def test_run_sim_status_goto_and_sigint(checkpoint, tmp_path):
                              "--listen", ep, "--name", "runbot"], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
-        deadline, status = time.monotonic() + 90, {}
+        # limits are hang guards, far beyond what an idle machine needs (start-up about 15 s): a loaded one
+        # takes longer to import, build the world and start the nodes
+        deadline, status = time.monotonic() + 400, {}
         while time.monotonic() < deadline:
-            r = _cli("status", "--json", "--connect", ep, "--name", "runbot", timeout=30)
+            r = _cli("status", "--json", "--connect", ep, "--name", "runbot", "--timeout", "60", timeout=CLI_LIMIT_S)
             if r.returncode == 0:
                 status = json.loads(r.stdout)
                 if status.get("supervisor", {}).get("state") == "active":
@@ -53,14 +74,14 @@ def test_run_sim_status_goto_and_sigint(checkpoint, tmp_path):
             time.sleep(1.0)
         assert status.get("supervisor", {}).get("state") == "active", status
         assert status["route"]["destination"] == "AdaComp Lab" and status["route"]["planned"]
-        r = _cli("goto", "Atlantis", "--connect", ep, "--name", "runbot", timeout=30)
+        r = _cli("goto", "Atlantis", "--connect", ep, "--name", "runbot", "--timeout", "60", timeout=CLI_LIMIT_S)
         assert r.returncode == 2 and "Atlantis" in r.stderr
-        r = _cli("goto", "--cancel", "--json", "--connect", ep, "--name", "runbot", timeout=30)
+        r = _cli("goto", "--cancel", "--json", "--connect", ep, "--name", "runbot", "--timeout", "60", timeout=CLI_LIMIT_S)
         assert json.loads(r.stdout)["ok"] is True
-        r = _cli("goto", "COM1-02-P1", "--connect", ep, "--name", "runbot", timeout=30)
+        r = _cli("goto", "COM1-02-P1", "--connect", ep, "--name", "runbot", "--timeout", "60", timeout=CLI_LIMIT_S)
         assert r.returncode == 0 and "COM1-02-P1" in r.stdout
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
+        out, err = proc.communicate(timeout=CLI_LIMIT_S)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -96,7 +117,9 @@ def _child_of(parent: int, *words: str) -> int:
 def test_run_split_kill_the_controller_process_and_the_launcher_restarts_it(checkpoint, tmp_path):
     """`run --split`: SIGKILL the controller group: the robot stops within 0.5 s, the launcher restarts
     the group and driving resumes."""
-    from stack.bus import Bus, BusConfig
+    from stack.bus import BusConfig
+    from stack.busauth import BusAuth
+    from stack.credentials import load_credentials
 
     ep = free_endpoint()
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
@@ -105,7 +128,9 @@ def test_run_split_kill_the_controller_process_and_the_launcher_restarts_it(chec
                              str(tmp_path / "bag"), "--listen", ep, "--name", "splitbot"], env=env)
     states = []
     try:
-        with Bus.open(BusConfig(listen=(free_endpoint(),), connect=(ep,)), "splitbot", "watch") as bus:
+        watch = BusConfig(mode="client", connect=(ep,), auth=BusAuth(load_credentials(), "operator"))  # a login
+        with contextlib.ExitStack() as es:
+            bus = _open_when_up(es, watch, "splitbot")
             bus.subscribe(bus.keys.supervisor_state, m.SupervisorState,
                           lambda s: states.append((time.monotonic(), s.state, s.reason)), max_age_s=None)
             deadline = time.monotonic() + 150
