@@ -6,7 +6,8 @@
 # pedestrian and blindspot rungs reached their level after 2000-3200. Here elevator_factor 1: the
 # same 35-step windows and TBPTT(5, 10) as the other modes, about 3 times the updates in the same
 # minutes, at the price of a memory trained over 2.3 s instead of 7 s. Everything else as the
-# ladder's rung: the same data seeds, budget and DAgger round.
+# ladder's rung: the same data seeds and DAgger round, but 40 minutes instead of 55 (the budget
+# that fitted the session it ran in; a win here would be a win at 55 too).
 start: controller/checkpoints/decision
 train_config: configs/train/recipe.yaml
 trials: 20
@@ -22,8 +23,8 @@ rungs:
     collect:
       - {episodes: 80, seed: 4000}
       - {episodes: 40, seed: 4500, noise: 0.3}
-    budget_minutes: 55
-    max_updates: 3500       # 35-step windows: 55-69 updates/min here under DDP
+    budget_minutes: 40
+    max_updates: 2400       # 35-step windows: 55-69 updates/min here under DDP
     dagger_rounds: 1
     dagger_episodes: 30
     dagger_seed: 4700
