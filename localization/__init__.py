@@ -12,6 +12,7 @@ _LAZY = {
     "PoseEstimate": "localization.estimate",
     "Localizer": "localization.filter",
     "MapGrid": "localization.grid",
+    "TileConfig": "localization.grid",
     "grid_for": "localization.grid",
 }
 

@@ -57,7 +57,7 @@ class LocalizerConfig:
     max_odom_step_rad: float = 1.5
     # map prior
     grid_resolution_m: float = 0.25
-    grid_margin_m: float = 30.0
+    grid_margin_m: float = 30.0  # the grid's distances are exact within this of the walkable area
     wall_sigma_m: float = 0.35
     wall_floor: float = 1e-3
     map_prior_ref_m: float = 0.5
@@ -153,6 +153,11 @@ class LocalizerConfig:
         _fraction("offmap_consistency", self.offmap_consistency)
         _fraction("offmap_weight", self.offmap_weight, closed_low=False)
         _fraction("reseed_uniform_yaw", self.reseed_uniform_yaw)
+        if self.grid_margin_m < self.max_fix_off_map_m:
+            raise LocalizationError(
+                f"LocalizerConfig.grid_margin_m ({self.grid_margin_m!r}) must be >= max_fix_off_map_m "
+                f"({self.max_fix_off_map_m!r}): the map prior's distances are exact only within grid_margin_m"
+            )
         if self.grid_resolution_m > 2.0:
             raise LocalizationError(
                 f"LocalizerConfig.grid_resolution_m must be <= 2.0 m (corridors are ~2 m wide), "

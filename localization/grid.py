@@ -1,8 +1,9 @@
-"""Rasterized map prior: per-level walkable mask, distance to the walkable area, nearest edge.
+"""Rasterized map prior: per-level distance to the walkable area, nearest edge and its heading.
 
-Built once per map from the corridor geometry (`m.corridors(level)`) and the edges of
-`m.graph`; afterwards every particle lookup is an integer index into numpy arrays, so
-weighting thousands of particles costs microseconds, not shapely calls.
+Built once per map from the corridor geometry (`m.corridors(level)`) and the edges of `m.graph`,
+in tiles near the walkable area (`localization.tiles`; rasterised by `localization.raster`);
+afterwards every particle lookup is an integer index into numpy arrays, so weighting thousands
+of particles costs microseconds, not shapely calls.
 """
 
 from __future__ import annotations
@@ -14,8 +15,9 @@ import weakref
 from dataclasses import dataclass
 
 import numpy as np
-import shapely
-from scipy import ndimage
+
+from localization.raster import Frame, LevelRaster, Segments
+from localization.tiles import LAZY_BLOCK, TileStore
 
 log = logging.getLogger(__name__)
 
@@ -78,26 +80,47 @@ def _edge_coords(graph, u, v, data) -> np.ndarray:
     return coords
 
 
-def _segment_distance(px, py, ax, ay, bx, by):
-    """Distance from points (px, py) to the segment a-b (broadcasting numpy arrays)."""
-    abx, aby = bx - ax, by - ay
-    L2 = max(abx * abx + aby * aby, 1e-12)
-    t = np.clip(((px - ax) * abx + (py - ay) * aby) / L2, 0.0, 1.0)
-    return np.hypot(px - (ax + t * abx), py - (ay + t * aby))
+@dataclass(frozen=True)
+class TileConfig:
+    """How `MapGrid` keeps its cells: the tiles within `near_m` of the walkable area are built at
+    start, any other tile when a lookup first touches it, the last `lazy_tiles` of those kept."""
+
+    near_m: float = 2.0
+    lazy_tiles: int = 4096
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.near_m, (int, float)) and math.isfinite(self.near_m) and 0 <= self.near_m <= 50):
+            raise ValueError(f"TileConfig.near_m must be a number in [0, 50] m, got {self.near_m!r}")
+        if not (isinstance(self.lazy_tiles, int) and LAZY_BLOCK**2 <= self.lazy_tiles <= 10**7):
+            raise ValueError(
+                f"TileConfig.lazy_tiles must be an int in [{LAZY_BLOCK**2}, 10000000], got {self.lazy_tiles!r}"
+            )
 
 
 class MapGrid:
     """Per-level rasters of a CampusMap-like map (levels, graph, corridors(level), elevators).
 
-    Arrays are (L, H, W) with L = len(levels): `off` (float32, metres to the walkable
-    area, 0 inside), `edge` (int32, index into `edges` of the nearest centerline of that
-    level, -1 where the level has no edge), `heading` (float32, direction of that
-    nearest centerline segment, rad). Cell (i, j) covers x in
-    [x0 + j*res, x0 + (j+1)*res), y likewise with i.
+    Per cell and level: `off` (metres to the walkable area, 0 inside), the nearest edge (index into
+    `edges` of the nearest centreline of that level, -1 where the level has no edge) and its heading
+    (direction of that nearest centreline segment, rad). Cell (i, j) covers x in
+    [x0 + j*res, x0 + (j+1)*res), y likewise with i, over the nodes' bounding box grown by
+    `margin_m` (points beyond it read its border cells plus their distance to it).
+
+    The cells are kept in tiles (`localization.tiles`): those near the walkable area are built at
+    start, the rest on demand, so memory follows the walkable area, not the bounding box. Every
+    value equals the one of a raster of the whole box wherever the nearest walkable cell (for the
+    edge: the nearest cell of an edge's band) is within `margin_m`; beyond, `off` is a lower bound
+    above `margin_m` and the edge the nearest centreline.
     """
 
-    def __init__(self, campus_map, resolution_m: float = 0.25, margin_m: float = 30.0) -> None:
+    def __init__(self, campus_map, resolution_m: float = 0.25, margin_m: float = 30.0,
+                 tiles: TileConfig | None = None) -> None:  # fmt: skip
         t0 = time.monotonic()
+        if not (math.isfinite(resolution_m) and 0 < resolution_m <= 2.0):
+            raise ValueError(f"MapGrid resolution_m must be in (0, 2] m, got {resolution_m!r}")
+        if not (math.isfinite(margin_m) and margin_m > 0):
+            raise ValueError(f"MapGrid margin_m must be a finite number > 0, got {margin_m!r}")
+        self.tile_config = tiles or TileConfig()
         self.levels: tuple[float, ...] = tuple(float(lv) for lv in campus_map.levels)
         self.level_index = {lv: i for i, lv in enumerate(self.levels)}
         self.res = float(resolution_m)
@@ -110,22 +133,21 @@ class MapGrid:
         self.y0 = float(ys.min() - margin_m)
         self.W = math.ceil((xs.max() + margin_m - self.x0) / self.res) + 1
         self.H = math.ceil((ys.max() + margin_m - self.y0) / self.res) + 1
-        L = len(self.levels)
+        self.frame = Frame(self.x0, self.y0, self.res, self.H, self.W)
         self.edges: list[EdgeInfo] = self._collect_edges(graph)
-        cx = self.x0 + (np.arange(self.W) + 0.5) * self.res
-        cy = self.y0 + (np.arange(self.H) + 0.5) * self.res
-        self.off = np.zeros((L, self.H, self.W), dtype=np.float32)
-        self.edge = np.full((L, self.H, self.W), -1, dtype=np.int32)
-        self.heading = np.zeros((L, self.H, self.W), dtype=np.float32)
+        segs = _segments(self.edges)
+        self._seg_edge = np.append(segs.edge, np.int32(-1))  # index -1 (no segment) reads -1 / 0 rad
+        self._seg_heading = np.append(segs.heading, np.float32(0.0))
+        rasters = []
         for li, lv in enumerate(self.levels):
-            inside, edge_id, heading = self._raster_level(campus_map, li, lv, cx, cy)
-            self.heading[li] = heading
-            if inside.any():
-                self.off[li] = (ndimage.distance_transform_edt(~inside) * self.res).astype(np.float32)
-            else:
-                self.off[li] = np.float32(1e6)
-            self.edge[li] = edge_id
-        log.debug("map grid %dx%dx%d at %.2f m built in %.2f s", L, self.H, self.W, self.res, time.monotonic() - t0)
+            ids = [k for k in range(segs.edge.size) if li in self.edges[segs.edge[k]].levels]
+            rasters.append(LevelRaster(self.frame, segs, np.array(ids, dtype=np.int64), campus_map.corridors(lv),
+                                       self._discs(campus_map, lv)))  # fmt: skip
+        self.store = TileStore(self.frame, rasters, self.tile_config.near_m, margin_m, self.tile_config.lazy_tiles)
+        st = self.store.stats()
+        log.debug("map grid %dx%dx%d at %.2f m: %d tiles near the walkable area (%.0f MB) built in %.2f s",
+                  len(self.levels), self.H, self.W, self.res, st["eager_tiles"], st["nbytes"] / 2**20,
+                  time.monotonic() - t0)  # fmt: skip
 
     # ---------------------------------------------------------------- building
     def _collect_edges(self, graph) -> list[EdgeInfo]:
@@ -156,60 +178,15 @@ class MapGrid:
             edges.append(EdgeInfo((u, v, k), kind, levels, coords, cum, width))
         return edges
 
-    def _raster_level(self, campus_map, li: int, lv: float, cx: np.ndarray, cy: np.ndarray):
-        inside = np.zeros((self.H, self.W), dtype=bool)
-        best = np.full((self.H, self.W), np.inf, dtype=np.float64)
-        edge_id = np.full((self.H, self.W), -1, dtype=np.int32)
-        heading = np.zeros((self.H, self.W), dtype=np.float32)
-        band = 4.0
-        for ei, e in enumerate(self.edges):
-            if li not in e.levels:
-                continue
-            for (ax, ay), (bx, by) in zip(e.coords[:-1], e.coords[1:]):
-                j0, j1 = self._col_range(min(ax, bx) - band, max(ax, bx) + band)
-                i0, i1 = self._row_range(min(ay, by) - band, max(ay, by) + band)
-                if j0 >= j1 or i0 >= i1:
-                    continue
-                d = _segment_distance(cx[None, j0:j1], cy[i0:i1, None], ax, ay, bx, by)
-                win = best[i0:i1, j0:j1]
-                closer = d < win
-                win[closer] = d[closer]
-                edge_id[i0:i1, j0:j1][closer] = ei
-                heading[i0:i1, j0:j1][closer] = math.atan2(by - ay, bx - ax)
-                # stairs and any edge the corridor polygons might miss are walkable too
-                inside[i0:i1, j0:j1] |= d <= e.width / 2.0
-        poly = campus_map.corridors(lv)
-        if poly is not None and not poly.is_empty:
-            minx, miny, maxx, maxy = poly.bounds
-            j0, j1 = self._col_range(minx, maxx)
-            i0, i1 = self._row_range(miny, maxy)
-            if j0 < j1 and i0 < i1:
-                shapely.prepare(poly)
-                X, Y = np.meshgrid(cx[j0:j1], cy[i0:i1])
-                inside[i0:i1, j0:j1] |= shapely.contains_xy(poly, X, Y)
+    def _discs(self, campus_map, lv: float) -> list:
+        """The elevator cabs serving level `lv`: (x, y, radius, cell box) each."""
+        out = []
         for el in getattr(campus_map, "elevators", ()):
-            served = {float(k) for k in getattr(el, "nodes", {})}
-            if lv in served:
-                j0, j1 = self._col_range(el.x - ELEVATOR_CAB_RADIUS_M, el.x + ELEVATOR_CAB_RADIUS_M)
-                i0, i1 = self._row_range(el.y - ELEVATOR_CAB_RADIUS_M, el.y + ELEVATOR_CAB_RADIUS_M)
-                d = np.hypot(cx[None, j0:j1] - el.x, cy[i0:i1, None] - el.y)
-                inside[i0:i1, j0:j1] |= d <= ELEVATOR_CAB_RADIUS_M
-        have = edge_id >= 0
-        if have.any() and not have.all():
-            _, (ii, jj) = ndimage.distance_transform_edt(~have, return_indices=True)
-            edge_id = edge_id[ii, jj]
-            heading = heading[ii, jj]
-        return inside, edge_id, heading
-
-    def _col_range(self, xmin: float, xmax: float) -> tuple[int, int]:
-        j0 = max(math.floor((xmin - self.x0) / self.res), 0)
-        j1 = min(math.ceil((xmax - self.x0) / self.res) + 1, self.W)
-        return j0, j1
-
-    def _row_range(self, ymin: float, ymax: float) -> tuple[int, int]:
-        i0 = max(math.floor((ymin - self.y0) / self.res), 0)
-        i1 = min(math.ceil((ymax - self.y0) / self.res) + 1, self.H)
-        return i0, i1
+            if lv in {float(k) for k in getattr(el, "nodes", {})}:
+                r = ELEVATOR_CAB_RADIUS_M
+                box = (*self.frame.row_range(el.y - r, el.y + r), *self.frame.col_range(el.x - r, el.x + r))
+                out.append((el.x, el.y, r, box))
+        return out
 
     # ----------------------------------------------------------------- lookups
     def cells(self, x: np.ndarray, y: np.ndarray):
@@ -226,27 +203,48 @@ class MapGrid:
     def off_distance(self, level_idx: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """(N,) metres from each point to the walkable area of its level (0 inside)."""
         i, j, outside = self.cells(x, y)
-        return self.off[level_idx, i, j] + outside
+        return self.store.off_at(level_idx, i, j) + outside
 
     def off_distance_any(self, x: float, y: float) -> float:
         """Metres from a point to the walkable area of the nearest level."""
         i, j, outside = self.cells(np.array([x]), np.array([y]))
-        return float(self.off[:, i[0], j[0]].min() + outside[0])
+        n = len(self.levels)
+        off = self.store.off_at(np.arange(n), np.repeat(i, n), np.repeat(j, n))
+        return float(off.min() + outside[0])
 
     def edge_ids(self, level_idx: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """(N,) index into `edges` of the nearest edge of each point's level (-1: none)."""
         i, j, _ = self.cells(x, y)
-        return self.edge[level_idx, i, j]
+        return self._seg_edge[self.store.seg_at(level_idx, i, j)]
 
     def headings(self, level_idx: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """(N,) direction (rad, from u to v) of the nearest centerline segment of each point's level."""
+        """(N,) direction (rad, from u to v) of the nearest centreline segment of each point's level."""
         i, j, _ = self.cells(x, y)
-        return self.heading[level_idx, i, j].astype(np.float64)
+        return self._seg_heading[self.store.seg_at(level_idx, i, j)].astype(np.float64)
 
     def walkable_cells(self, level_idx: int) -> tuple[np.ndarray, np.ndarray]:
-        """Centres (x, y) of all walkable cells of a level (for global seeding)."""
-        ii, jj = np.nonzero(self.off[level_idx] <= 0)
+        """Centres (x, y) of all walkable cells of a level, in row-major order (for global seeding)."""
+        ii, jj = self.store.walkable_cells(int(level_idx))
         return self.x0 + (jj + 0.5) * self.res, self.y0 + (ii + 0.5) * self.res
+
+    def memory(self) -> dict:
+        """What the grid holds: tiles built at start and on demand, `allocated_cells`, `nbytes`."""
+        return self.store.stats()
+
+
+def _segments(edges: list[EdgeInfo]) -> Segments:
+    """Every centreline segment of `edges` in order (ends, edge index, half width, heading)."""
+    a, b, edge, half, heading = [], [], [], [], []
+    for ei, e in enumerate(edges):
+        for (ax, ay), (bx, by) in zip(e.coords[:-1], e.coords[1:]):
+            a.append((ax, ay))
+            b.append((bx, by))
+            edge.append(ei)
+            half.append(e.width / 2.0)
+            heading.append(math.atan2(by - ay, bx - ax))
+    return Segments(np.array(a, dtype=np.float64).reshape(-1, 2), np.array(b, dtype=np.float64).reshape(-1, 2),
+                    np.array(edge, dtype=np.int32), np.array(half, dtype=np.float64),
+                    np.array(heading, dtype=np.float32))  # fmt: skip
 
 
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
