@@ -9,13 +9,14 @@ For each map (default: the bundled campus, tests/data/*.osm*, ../shared/maps/*.o
   robot to the place farthest away on its level (the re-crop's seconds);
 - `emulator`: the Spot emulator on the map (`supervisor.cli.campus_session`, what `decision-nav sim
   spot-emulator --map FILE` runs) until it serves a camera frame;
-- `run`: `decision-nav run --robot sim`'s components (`stack.launch.build`: map, localizer, planner,
-  controller policy, the real-time sim backend; no bus) until the backend has a frame.
+- `run`: `decision-nav run --robot sim`'s components (`stack.launch.build`: map, localizer with its
+  map prior, planner, controller policy, the real-time sim backend; no bus) until the backend has a
+  frame; `grid_tiles` / `grid_mb`: the localizer's map prior (`localization.MapGrid.memory()`).
 
 Each records its seconds (`start_s`: from the process's spawn, interpreter start and imports included,
 to the first frame; `*_s` of the steps on the way from before the map is loaded) and the process's
 peak resident memory (`ru_maxrss`). The targets of the
-issue (start under 30 s and under 2 GB) are checked for `sim` and `emulator`. Run it alone on an idle
+issue (start under 30 s and under 2 GB) are checked for every part. Run it alone on an idle
 machine: the numbers are wall-clock.
 """
 
@@ -135,7 +136,9 @@ def _child_run(map_path: str | None, t0: float) -> dict:
         t_frame = time.perf_counter()
     finally:
         c.close()
-    return {"build_s": t_built - t0, "start_s": t_frame - t0, "frame_mean": round(float(frame.mean()), 1)}
+    grid = c.localizer.grid.memory()  # the localizer's map prior: tiles near the walkable area
+    return {"build_s": t_built - t0, "start_s": t_frame - t0, "frame_mean": round(float(frame.mean()), 1),
+            "grid_tiles": grid["eager_tiles"], "grid_mb": round(grid["nbytes"] / 2**20, 1)}
 
 
 def _child(part: str, map_arg: str, steps: int, spawned: float | None = None) -> dict:
@@ -199,7 +202,7 @@ def run_bench(maps: list[str] | None = None, parts: tuple[str, ...] = PARTS, ste
             for part in parts:
                 log.info("bench maps: %s on %s", part, row["map"])
                 row[part] = _measure(part, path, steps)
-            row["within_targets"] = {p: _within(row[p]) for p in parts if p in ("sim", "emulator")}
+            row["within_targets"] = {p: _within(row[p]) for p in parts}
             rows.append(row)
     shown = " ".join(f"--map {_shown(m)}" for m in maps) if maps != default_maps() else ""
     return {"benchmark": "maps", "targets": {"start_s": TARGET_START_S, "peak_mb": TARGET_PEAK_MB},
