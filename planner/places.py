@@ -200,6 +200,20 @@ class PlaceResolver:
         place = self.find_place(text)
         return self._at_node(place.node, place.label, place)
 
+    def start_node(self, spec: object | None) -> int:
+        """The graph node a robot starts on for `spec` (anything `resolve` takes; None: the map's first
+        place): the spec's node, or for a point on a way the nearer end of that way. PlaceError when
+        the spec does not resolve or, for None, the map has no places."""
+        if spec is None:
+            if not self.map.places:
+                raise PlaceError(f"the map {self.map.name} has no named places")
+            return self.map.places[0].node
+        end = self.resolve(spec)
+        if end.node is not None:
+            return end.node
+        u, v, k = end.edge
+        return u if end.along_m <= float(self.map.graph.edges[u, v, k]["length"]) / 2 else v
+
     # -- helpers -----------------------------------------------------------------------------------
     def _node(self, nid: int) -> Endpoint:
         if nid not in self.map.graph:

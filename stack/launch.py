@@ -138,20 +138,12 @@ def start_pose(campus_map, start: str | None) -> tuple[tuple[float, float, float
     off-map start, or a map without places and no start."""
     from planner import PlaceError, PlaceResolver
 
-    if start is None:
-        if not campus_map.places:
-            raise LaunchError("the map has no named places; pass --start with a node id, lat,lon or xy:X,Y")
-        node = campus_map.places[0].node
-    else:
-        try:
-            end = PlaceResolver(campus_map).resolve(start)
-        except PlaceError as err:
-            raise LaunchError(f"unknown start place {start!r}: {err}") from None
-        if end.node is not None:
-            node = end.node
-        else:
-            u, v, k = end.edge
-            node = u if end.along_m <= campus_map.graph.edges[u, v, k]["length"] / 2 else v
+    try:
+        node = PlaceResolver(campus_map).start_node(start)
+    except PlaceError as err:
+        if start is None:
+            raise LaunchError(f"{err}; pass --start with a node id, lat,lon or xy:X,Y") from None
+        raise LaunchError(f"unknown start place {start!r}: {err}") from None
     from sim.mapworld import node_pose
 
     return node_pose(campus_map, node), node

@@ -119,7 +119,8 @@ def register_sim(sim_sub: argparse._SubParsersAction) -> None:
         help="serve the campus map's world instead of a task's (FILE, or no value for the bundled map): "
         "the world `decision-nav run --robot spot` plans on",
     )
-    e.add_argument("--start", help="with --map: start place name or ref (default: the map's first place)")
+    e.add_argument("--start", help="with --map: where the robot starts, as `run --start` reads it: a place's name "
+                   "or ref (partial names too), node:ID, lat,lon or xy:X,Y[,level] (default: the map's first place)")
     e.add_argument("--scenario", help="scenario name or YAML path (default: the task's)")
     e.add_argument("--seed", type=int, default=0, help="world seed (default 0)")
     e.add_argument("--host", default="127.0.0.1", help="listen address (default 127.0.0.1, loopback only)")
@@ -219,24 +220,21 @@ def _spot_emulator(args: argparse.Namespace) -> int:
 
 def campus_session(map_path: str | None, start: str | None, seed: int):
     """A simulator session in the map's world (`sim.mapworld.map_session`: the whole map, or on a large
-    map a window that follows the robot) at a named place (the map's first by default), heading along
-    its first edge."""
+    map a window that follows the robot) at `start` (None: the map's first place), read as `run --start`
+    reads it (`planner.PlaceResolver.start_node`: a place's name or ref, also partial and without
+    accents, a node id, `lat,lon[,level]`, `xy:X,Y[,level]`), heading along its first edge."""
     from maps import load_map
+    from planner import PlaceError, PlaceResolver
     from sim.mapworld import map_session
 
     campus = load_map(map_path)
-    places = campus.places
-    if not places:
-        raise SupervisorError("the map has no named places to start at")
-    place = places[0]
-    if start is not None:
-        hits = [p for p in places if start in (p.name, p.ref)]
-        if not hits:
-            raise SupervisorError(
-                f"unknown start place {start!r}; places include: {', '.join(p.name for p in places[:20])}"
-            )
-        place = hits[0]
-    return map_session(campus, place.node, seed=seed)
+    try:
+        node = PlaceResolver(campus).start_node(start)
+    except PlaceError as err:
+        if start is None:
+            raise SupervisorError(f"{err}; pass --start with a node id, lat,lon or xy:X,Y") from None
+        raise SupervisorError(f"unknown start place {start!r}: {err}") from None
+    return map_session(campus, node, seed=seed)
 
 
 def _console(emu, stop) -> None:

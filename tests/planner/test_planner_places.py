@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import pytest
 
 from maps import MapError
@@ -111,3 +113,18 @@ def test_planner_config_is_validated():
         PlannerConfig(walk_speed_mps=0)
     with pytest.raises(ValueError, match=r"PlannerConfig.search must be one of auto, astar, csgraph; got 'bfs'"):
         PlannerConfig(search="bfs")
+
+
+def test_start_node_is_the_spec_node_or_the_nearer_end_of_its_way(planner, campus):
+    """`PlaceResolver.start_node`: what `run --start` and `spot-emulator --start` start on."""
+    from planner import PlaceResolver
+
+    r = PlaceResolver(campus)
+    lab = next(p for p in campus.places if p.ref == "COM1-02-15")
+    assert r.start_node(None) == campus.places[0].node and r.start_node("vision lab") == lab.node
+    end = r.resolve((lab.x + 0.3, lab.y + 1.0, 2))  # a point on a way, nearer one of its ends
+    u, v, k = end.edge
+    nearer = u if end.along_m <= campus.graph.edges[u, v, k]["length"] / 2 else v
+    assert r.start_node((lab.x + 0.3, lab.y + 1.0, 2)) == nearer
+    with pytest.raises(PlaceError, match="the map empty has no named places"):
+        PlaceResolver(SimpleNamespace(places=(), name="empty")).start_node(None)

@@ -33,6 +33,33 @@ def test_an_unknown_start_place_is_one_line(campus):
     from supervisor.cli import campus_session
     from supervisor.errors import SupervisorError
 
-    with pytest.raises(SupervisorError, match="unknown start place 'Atlantis'; places include") as err:
+    with pytest.raises(SupervisorError, match="unknown start place 'Atlantis': unknown place 'Atlantis' on") as err:
         campus_session(None, "Atlantis", 0)
     assert "\n" not in str(err.value)
+
+
+def test_start_is_read_as_run_reads_it(campus, monkeypatch):
+    """`spot-emulator --start` takes what `run --start` takes (the same resolver): partial names, names
+    without their accents or case, node ids, `xy:X,Y[,level]`, `lat,lon`; an ambiguous name is one line
+    listing the candidates."""
+    import maps
+    import sim.mapworld
+    from stack.launch import start_pose
+    from supervisor.cli import campus_session
+    from supervisor.errors import SupervisorError
+
+    monkeypatch.setattr(maps, "load_map", lambda path=None, config=None: campus)
+    monkeypatch.setattr(sim.mapworld, "map_session", lambda m, node, seed=0: node)  # the node it would start at
+    vending = next(p for p in campus.places if p.name == "Vending Machine")
+    n = campus.graph.nodes[vending.node]
+    lat, lon = campus.to_geo(n["x"], n["y"])
+    specs = ["vending", "VÉNDING  machine", f"node:{vending.node}", f"{lat:.7f},{lon:.7f}",
+             f"xy:{n['x'] + 0.4:.2f},{n['y']:.2f},{n['level']:g}"]
+    for spec in specs:
+        assert campus_session(None, spec, 0) == start_pose(campus, spec)[1], spec
+    assert campus_session(None, "vending", 0) == vending.node
+    assert campus_session(None, None, 0) == campus.places[0].node
+    with pytest.raises(SupervisorError, match=r"^unknown start place 'pantry': ambiguous place 'pantry': 2 pla") as err:
+        campus_session(None, "pantry", 0)
+    msg = str(err.value)
+    assert "\n" not in msg and ("use its ref" in msg or "node id" in msg), msg
