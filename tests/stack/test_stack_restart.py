@@ -232,3 +232,88 @@ def test_a_killed_localization_comes_back_again_and_again(bus, endpoint, fakes):
         stop_groups(groups.procs)
     assert len(groups.groups["localization"].delays) == 3
     assert all(0.2 <= d <= 1.0 for d in groups.groups["localization"].delays)
+
+
+class _NodeProc:
+    """A `--split` child made of one in-process harness node: `kill()` is the SIGKILL (the node is gone
+    at once), `reap()` makes the exit visible to `poll()` (the launcher then restarts the group)."""
+
+    def __init__(self, harness, argv: list[str]) -> None:
+        self.args, self.stderr, self.returncode = argv, None, None
+        self.group = _parsed(argv).node
+        self.harness = harness
+        harness.start(self.group)
+
+    def poll(self):
+        return self.returncode
+
+    def kill(self) -> None:
+        self.harness.kill(self.group)
+
+    def reap(self) -> None:
+        self.returncode = -9
+
+    def send_signal(self, _sig) -> None:
+        if self.returncode is None:
+            self.kill()
+            self.reap()
+
+    def wait(self, _timeout=None):
+        return self.returncode
+
+
+def _drives_after(robot, t0: float) -> bool:
+    """A non-zero command reached the robot after monotonic time t0."""
+    with robot.lock:
+        return any(t > t0 and (v or w) for t, v, w in robot.log)
+
+
+@pytest.mark.parametrize("group", ["localization", "planner", "controller"])
+def test_every_restartable_group_killed_twice_drives_again(bus, endpoint, fakes, group):
+    """The launcher's own loop (`_wait` with a `GroupProcesses`) on a real bus, each group's process an
+    in-process fake node (fake robot, localizer, planner, policy): the group under test is killed twice;
+    each time the robot stops (its input goes stale), the launcher restarts the group (the planner gets the
+    destination again) and commands reach the robot again."""
+    import threading
+    import time
+
+    from stack.launch import _wait
+
+    h = fakes.Harness(bus)
+    for name in ("supervisor", "camera"):  # the robot group: not one of the launcher's children here
+        h.start(name)
+    others = [g for g in ("localization", "planner", "controller") if g != group]
+    for name in others:
+        h.start(name)
+    cfg = RunConfig(name="testbot", goal="COM2-204", bus=BusConfig(listen=(endpoint,)))
+    procs: list[_NodeProc] = []
+
+    def popen(argv, **_kw):
+        procs.append(_NodeProc(h, argv))
+        return procs[-1]
+
+    groups = GroupProcesses(lambda name: child_argv(cfg, name, endpoint), RestartPolicy(initial_s=0.2, max_s=1.0),
+                            popen=popen, echo=io.StringIO())
+    groups.start([group])
+    stop = threading.Event()
+    loop = threading.Thread(target=_wait, args=(cfg, stop, bus, groups), daemon=True)
+    loop.start()
+    try:
+        fakes.wait_until(lambda: _drives_after(h.robot, 0.0), 60.0, f"the robot to drive ({h.gate.state})")
+        for kill in range(2):
+            procs[-1].kill()
+            fakes.wait_until(lambda: not h.robot.moving(), 60.0,
+                             lambda k=kill: f"the robot to stop after kill {k + 1} of {group} ({h.gate.state})")
+            t_stopped = time.monotonic()
+            assert len(procs) == kill + 1 and groups.groups[group].restarts == kill  # not restarted yet
+            procs[-1].reap()
+            fakes.wait_until(lambda k=kill: groups.groups[group].restarts == k + 1, 60.0, f"a restart of {group}")
+            fakes.wait_until(lambda t=t_stopped: _drives_after(h.robot, t), 60.0,
+                             lambda k=kill: f"the robot to drive again after restart {k + 1} of {group} "
+                                            f"({h.gate.state})")
+    finally:
+        stop.set()
+        loop.join(10.0)
+        h.close()
+    assert len(procs) == 3 and [p.group for p in procs] == [group] * 3
+    assert len(groups.groups[group].delays) == 2 and all(0.2 <= d <= 1.0 for d in groups.groups[group].delays)
