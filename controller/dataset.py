@@ -35,6 +35,7 @@ from tqdm import tqdm
 from controller.config import ModelConfig, _check, check_field_types
 from controller.errors import DatasetError
 from controller.preprocess import resize_uint8
+from stack.errors import confined_path
 from stack.modes import Mode
 
 log = logging.getLogger(__name__)
@@ -284,9 +285,19 @@ def read_meta(root: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
         e = entries[-1]
         if not isinstance(e, dict) or not isinstance(e.get("file"), str) or not e["file"]:
             raise DatasetError(f"{man}: line {i + 1}: expected an object with a `file` (the episode's path)")
+        confined_path(_episode_folders(root, meta), e["file"], f"{man}: line {i + 1}", "file", DatasetError)
     if not entries:
         raise DatasetError(f"{root}: the dataset is empty (no complete episode in manifest.jsonl)")
     return meta, entries
+
+
+def _episode_folders(root: Path, meta: dict[str, Any]) -> list[Path]:
+    """Where a dataset's episode files may be: its folder, and for a merged dataset (`sim merge`) the
+    folders of the datasets it lists as its `parts` (relative to it)."""
+    parts = meta.get("parts", [])
+    if not (isinstance(parts, list) and all(isinstance(p, str) and p for p in parts)):
+        raise DatasetError(f"{root / 'dataset.json'}: parts={parts!r}: expected a list of dataset folders")
+    return [root, *(root / p for p in parts)]
 
 
 def _check_dataset_json(path: Path, meta: Any) -> None:

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from sim.errors import DatasetError
+from stack.errors import confined_path
 from stack.modes import Mode
 
 FORMAT = "decision-nav-sim-dataset"
@@ -187,6 +188,15 @@ class DatasetWriter:
         return entry
 
 
+def _episode_folders(root: Path) -> list[Path]:
+    """The dataset's folder and, for a merged one, the folders of its `parts` (dataset.json, relative)."""
+    try:
+        parts = json.loads((root / "dataset.json").read_text()).get("parts", [])
+    except (OSError, ValueError, AttributeError):
+        parts = []
+    return [root, *(root / p for p in parts if isinstance(p, str) and p)]
+
+
 def read_manifest(root: str | Path) -> list[EpisodeInfo]:
     """The complete episodes of a dataset (torn lines and missing files skipped), by episode index."""
     root = Path(root)
@@ -201,7 +211,10 @@ def read_manifest(root: str | Path) -> list[EpisodeInfo]:
             d = json.loads(line)
         except json.JSONDecodeError:
             continue  # a torn line from a crash
-        if not (root / d["file"]).exists():
+        if not isinstance(d, dict):
+            raise DatasetError(f"{path}: an entry that is not an object: {line[:80]!r}")
+        file = confined_path(_episode_folders(root), d.get("file"), path, "file", DatasetError)
+        if not file.exists():
             continue
         known = {"file", "episode", "task", "seed", "n_frames", "success", "sr_steps", "n_steps", "events"}
         out[int(d["episode"])] = EpisodeInfo(
@@ -281,12 +294,16 @@ def merge_datasets(root: str | Path, parts: list[str | Path], skip_missing: bool
                 continue  # a partial last line of an interrupted collection
             if not isinstance(entry, dict) or not isinstance(entry.get("file"), str):
                 raise DatasetError(f"{man}: an entry without a `file`: {line[:80]!r}")
+            confined_path(_episode_folders(part), entry["file"], man, "file", DatasetError)
             entry["file"] = os.path.relpath(part / entry["file"], root)
             entry["part"], entry["part_episode"] = part.name, entry.get("episode")
             entry["episode"] = len(lines)  # unique in the merged dataset (read_manifest keys on it)
             lines.append(json.dumps(entry))
     if meta is None:
         raise DatasetError(f"nothing to merge into {root}: none of {[str(p) for p in parts]} is a dataset")
+    # where the entries' files are (read_manifest and the training reader refuse paths outside these)
+    meta = {**meta, "parts": sorted({os.path.relpath(f, root) for p in map(Path, parts)
+                                     if (p / "dataset.json").is_file() for f in _episode_folders(p)})}
     root.mkdir(parents=True, exist_ok=True)
     for name, text in (("dataset.json", json.dumps(meta, indent=2)), ("manifest.jsonl", "\n".join(lines) + "\n")):
         tmp = root / f".{name}.{os.getpid()}.tmp"  # atomic: parallel trainings may merge at once

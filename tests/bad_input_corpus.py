@@ -99,6 +99,12 @@ def _yaml(d) -> str:
     return yaml.safe_dump(d, sort_keys=False)
 
 
+ESCAPES = {"dotdot": "../data-good/episodes/episode_000000.npz", "deep-dotdot": "episodes/../../../etc/passwd",
+           "absolute": "/etc/passwd", "absolute-good": "{abs}/episodes/episode_000000.npz"}
+"""Episode paths a manifest may not hold: out of the dataset's folder by `..` or absolute (even the
+absolute path of one of its own files: `{abs}` is the good dataset's folder, filled in by `build`)."""
+
+
 # --- the broken variants -----------------------------------------------------------------------------
 
 def _checkpoint_variants(good: Path, root: Path) -> dict[str, dict]:
@@ -217,6 +223,9 @@ def _dataset_variants(good: Path) -> dict[str, dict]:
         "manifest-list-entry": {"manifest.jsonl": "[1, 2]\n"},
         "manifest-no-file": {"manifest.jsonl": '{"episode": 0}\n'},
         "manifest-missing-episode": {"manifest.jsonl": '{"file": "episodes/nope.npz", "episode": 0}\n'},
+        **{f"manifest-escape-{k}": {"manifest.jsonl": json.dumps({"file": v, "episode": 0, "task": "corridor"}) + "\n"}
+           for k, v in ESCAPES.items()},
+        "parts-not-a-list": {"dataset.json": json.dumps({**meta, "parts": "../x"})},
         "episode-garbage": {e0: os.urandom(1024)},
         "episode-empty": {e0: b""},
         "episode-truncated": {e0: ep[: len(ep) // 2]},
@@ -404,6 +413,7 @@ def build(root: Path) -> None:
     data = inp / "data-good"
     _write_dataset(data)
     for name, files in _dataset_variants(data).items():
+        files = {k: v.replace("{abs}", str(data.resolve())) if isinstance(v, str) else v for k, v in files.items()}
         _variant(data, inp / f"data-{name}", **files)
     (inp / "data-empty").mkdir()
     (inp / "train-ok.yaml").write_text(_yaml(TRAIN_CONFIG))
@@ -497,7 +507,8 @@ DATASET_EXPECT = {"fps-0": "fps", "fps-negative": "fps", "fps-nan": "fps", "fps-
                   "manifest-missing-episode": "nope.npz", "episode-missing-arrays": "missing arrays",
                   "episode-frames-float": "uint8", "episode-frames-2d": "frames", "episode-actions-nan": "nan",
                   "episode-modes-unknown": "mode", "episode-modes-float": "modes",
-                  "episode-length-mismatch": "do not match", "episode-size-mismatch": "image_size"}
+                  "episode-length-mismatch": "do not match", "episode-size-mismatch": "image_size",
+                  **{f"manifest-escape-{k}": "file=" for k in ESCAPES}, "parts-not-a-list": "parts="}
 
 
 def _train_config_expect(name: str) -> str:
@@ -569,6 +580,9 @@ def cases() -> list[Case]:
     for name in ("fps-0", "episode-garbage", "manifest-list-entry"):
         out.append(Case(f"runs-data-{name}", ("controller", "runs", f"{{in}}/data-{name}"),
                         DATASET_EXPECT.get(name, "data-" + name)))
+    for name in ("manifest-escape-dotdot", "manifest-escape-absolute"):
+        out.append(Case(f"runs-data-{name}", ("controller", "runs", f"{{in}}/data-{name}"), "file="))
+        out.append(Case(f"merge-{name}", ("sim", "merge", f"{{in}}/data-{name}", "--out", "{out}"), "file="))
     for name in ("meta-garbage", "meta-list", "manifest-list-entry"):
         out.append(Case(f"merge-{name}", ("sim", "merge", f"{{in}}/data-{name}", "--out", "{out}"),
                         "data-" + name if name != "manifest-list-entry" else "file"))
@@ -661,4 +675,12 @@ def _dataset_names() -> list[str]:
             "manifest-no-file", "manifest-missing-episode", "episode-garbage", "episode-empty", "episode-truncated",
             "episode-pickle", "episode-missing-arrays", "episode-frames-float", "episode-frames-2d",
             "episode-actions-nan", "episode-modes-unknown", "episode-modes-float", "episode-length-mismatch",
-            "episode-size-mismatch"]
+            "episode-size-mismatch", *(f"manifest-escape-{k}" for k in ESCAPES), "parts-not-a-list"]
+
+
+CONTROLS: list[Case] = [
+    Case("control-info", ("controller", "info", "{in}/ckpt-good"), ""),
+    Case("control-runs", ("controller", "runs", "{in}/data-good"), ""),
+]
+"""Positive controls: the valid input of each cheap surface, accepted (exit 0), so that the corpus cannot
+pass by a loader that rejects everything."""

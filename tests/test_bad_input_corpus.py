@@ -90,6 +90,15 @@ def test_bad_input_is_rejected_cleanly(case, corpus, capsys):
     assert not (corpus / corpus_mod.PWNED).exists(), "a pickle payload ran"
 
 
+@pytest.mark.parametrize("case", corpus_mod.CONTROLS, ids=[c.id for c in corpus_mod.CONTROLS])
+def test_valid_input_is_accepted(case, corpus, capsys):
+    """The controls: each surface's valid input passes the same loaders (exit 0, no traceback)."""
+    code = main(case.args(corpus))
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err, captured.err
+    assert code in (0, None), (code, captured.err[-2000:])
+
+
 def test_inputs_unchanged_after_the_whole_corpus(corpus):
     """Runs last (pytest keeps the file's order): the input tree's contents, hashed, as built."""
     assert tree_hash(corpus / "in") == _CONTENT["built"]
