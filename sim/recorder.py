@@ -217,18 +217,25 @@ def read_manifest(root: str | Path) -> list[EpisodeInfo]:
         if not file.exists():
             continue
         known = {"file", "episode", "task", "seed", "n_frames", "success", "sr_steps", "n_steps", "events"}
-        out[int(d["episode"])] = EpisodeInfo(
-            d["file"],
-            int(d["episode"]),
-            d.get("task", ""),
-            int(d.get("seed", -1)),
-            int(d["n_frames"]),
-            bool(d.get("success", False)),
-            int(d.get("sr_steps", 0)),
-            int(d.get("n_steps", 0)),
-            list(d.get("events", [])),
-            {k: v for k, v in d.items() if k not in known},
-        )
+        try:
+            info = EpisodeInfo(
+                d["file"],
+                int(d["episode"]),
+                str(d.get("task", "")),
+                int(d.get("seed", -1)),
+                int(d["n_frames"]),
+                bool(d.get("success", False)),
+                int(d.get("sr_steps", 0)),
+                int(d.get("n_steps", 0)),
+                list(d.get("events", [])),
+                {k: v for k, v in d.items() if k not in known},
+            )
+        except KeyError as err:
+            raise DatasetError(f"{path}: {d['file']!r}: no {err.args[0]!r} in its entry (a manifest line of "
+                               "`decision-nav sim collect` has file, episode and n_frames)") from None
+        except (TypeError, ValueError) as err:
+            raise DatasetError(f"{path}: {d['file']!r}: a field of the wrong type ({err})") from None
+        out[info.episode] = info
     return [out[k] for k in sorted(out)]
 
 

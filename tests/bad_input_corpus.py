@@ -76,7 +76,8 @@ def _write_dataset(d: Path, episodes: int = 2, frames: int = 16, size: int = 32,
                  frames=rng.integers(0, 255, (frames, size, size, 3), dtype=np.uint8),
                  modes=np.zeros(frames, np.int8),
                  actions=np.tile(np.float32([0.8, 0.0]), (frames, 1)))
-        lines.append(json.dumps({"file": f"episodes/episode_{e:06d}.npz", "episode": e, "task": "corridor"}))
+        lines.append(json.dumps({"file": f"episodes/episode_{e:06d}.npz", "episode": e, "task": "corridor",
+                                 "n_frames": frames}))
     (d / "manifest.jsonl").write_text("\n".join(lines) + "\n")
 
 
@@ -681,6 +682,7 @@ def _dataset_names() -> list[str]:
 CONTROLS: list[Case] = [
     Case("control-info", ("controller", "info", "{in}/ckpt-good"), ""),
     Case("control-runs", ("controller", "runs", "{in}/data-good"), ""),
+    Case("control-merge", ("sim", "merge", "{in}/data-good", "--out", "{out}"), ""),
 ]
 """Positive controls: the valid input of each cheap surface, accepted (exit 0), so that the corpus cannot
 pass by a loader that rejects everything."""
