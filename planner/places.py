@@ -203,12 +203,17 @@ class PlaceResolver:
     def start_node(self, spec: object | None) -> int:
         """The graph node a robot starts on for `spec` (anything `resolve` takes; None: the map's first
         place): the spec's node, or for a point on a way the nearer end of that way. PlaceError when
-        the spec does not resolve or, for None, the map has no places."""
+        the spec does not resolve (`unknown start place ...: why`) or, for None, the map has no places
+        (with what to pass instead)."""
         if spec is None:
             if not self.map.places:
-                raise PlaceError(f"the map {self.map.name} has no named places")
+                raise PlaceError(f"the map {self.map.name} has no named places; "
+                                 "pass --start with a node id, lat,lon or xy:X,Y")
             return self.map.places[0].node
-        end = self.resolve(spec)
+        try:
+            end = self.resolve(spec)
+        except PlaceError as err:
+            raise type(err)(f"unknown start place {spec!r}: {err}") from None
         if end.node is not None:
             return end.node
         u, v, k = end.edge

@@ -38,6 +38,7 @@ import numpy as np
 from stack import messages as m
 from stack.bus import Bus, BusConfig, free_endpoint, wait_for_peers
 from stack.modes import Mode
+from stack.outputs import write_json
 
 log = logging.getLogger(__name__)
 ROBOT = "bench"
@@ -219,13 +220,8 @@ def format_result(r: dict) -> str:
 
 
 def write_result(r: dict, out: str) -> Path:
-    p = Path(out)
-    if p.is_dir() or not p.suffix:
-        p.mkdir(parents=True, exist_ok=True)
-        p = p / "stack.json"
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(r, indent=2) + "\n")
-    return p
+    """Write the JSON to `out` (a file, or a directory: `stack.json` in it)."""
+    return write_json(r, out, "stack.json")
 
 
 def main(argv=None) -> int:

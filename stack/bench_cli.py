@@ -9,7 +9,6 @@ installed, else `python -m stack.cli`.
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import statistics
@@ -19,6 +18,7 @@ import time
 from pathlib import Path
 
 from stack.errors import UserError
+from stack.outputs import write_json
 
 HEAVY = ("torch", "mujoco")
 COMMANDS = {"--help": ["--help"], "places": ["places"]}
@@ -99,12 +99,7 @@ def format_result(r: dict) -> str:
 
 def write_result(r: dict, out: str) -> Path:
     """Write the JSON to `out` (a file, or a directory: `cli.json` in it)."""
-    p = Path(out)
-    if p.is_dir() or not p.suffix:
-        p = p / "cli.json"
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(r, indent=2) + "\n")
-    return p
+    return write_json(r, out, "cli.json")
 
 
 __all__ = ["COMMANDS", "HEAVY", "format_result", "heavy_imports", "run_bench", "write_result"]

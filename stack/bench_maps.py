@@ -36,6 +36,7 @@ import time
 from pathlib import Path
 
 from stack.errors import UserError
+from stack.outputs import write_json
 
 log = logging.getLogger(__name__)
 PARTS = ("sim", "emulator", "run")
@@ -232,12 +233,7 @@ def format_result(r: dict) -> str:
 
 def write_result(r: dict, out: str) -> Path:
     """Write the JSON to `out` (a file, or a directory: `maps.json` in it)."""
-    p = Path(out)
-    if p.is_dir() or not p.suffix:
-        p = p / "maps.json"
-    p.parent.mkdir(parents=True, exist_ok=True)
-    p.write_text(json.dumps(r, indent=2) + "\n")
-    return p
+    return write_json(r, out, "maps.json")
 
 
 def main(argv: list[str] | None = None) -> int:

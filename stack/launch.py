@@ -149,9 +149,7 @@ def start_pose(campus_map, start: str | None) -> tuple[tuple[float, float, float
     try:
         node = PlaceResolver(campus_map).start_node(start)
     except PlaceError as err:
-        if start is None:
-            raise LaunchError(f"{err}; pass --start with a node id, lat,lon or xy:X,Y") from None
-        raise LaunchError(f"unknown start place {start!r}: {err}") from None
+        raise LaunchError(str(err)) from None
     from sim.mapworld import node_pose
 
     return node_pose(campus_map, node), node

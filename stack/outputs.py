@@ -3,12 +3,14 @@
 `check_output_dir` / `check_output_file` say in one line, before any work starts, that an output
 path is a file where a folder is wanted (or the reverse) or cannot be written; `removed_on_failure`
 takes back a folder a command created when the command then fails, so that a failed run leaves
-nothing behind (a folder that existed before is left alone).
+nothing behind (a folder that existed before is left alone); `write_json` writes a result file
+whole or not at all.
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import shutil
 from collections.abc import Callable, Iterator
@@ -75,3 +77,16 @@ def removed_on_failure(path: str | Path, keep: Callable[[], bool] | None = None)
                 with contextlib.suppress(OSError):
                     top.unlink()
         raise
+
+
+def write_json(obj, out: str | Path, default_name: str) -> Path:
+    """Write `obj` as indented JSON to `out` (a file, or a folder: `default_name` in it), through a
+    temporary sibling renamed when complete; returns the path written."""
+    p = Path(out)
+    if p.is_dir() or not p.suffix:
+        p = p / default_name
+    p.parent.mkdir(parents=True, exist_ok=True)
+    tmp = p.with_name(f".{p.name}.tmp")
+    tmp.write_text(json.dumps(obj, indent=2) + "\n")
+    os.replace(tmp, p)
+    return p

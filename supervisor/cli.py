@@ -231,9 +231,7 @@ def campus_session(map_path: str | None, start: str | None, seed: int):
     try:
         node = PlaceResolver(campus).start_node(start)
     except PlaceError as err:
-        if start is None:
-            raise SupervisorError(f"{err}; pass --start with a node id, lat,lon or xy:X,Y") from None
-        raise SupervisorError(f"unknown start place {start!r}: {err}") from None
+        raise SupervisorError(str(err)) from None
     return map_session(campus, node, seed=seed)
 
 
