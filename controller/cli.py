@@ -71,6 +71,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--budget-minutes", type=positive_float, metavar="M",
                    help="stop after M minutes of training wall time (closed-loop evaluations excluded; "
                    "counted over resumes)")
+    g.add_argument("--lr-horizon-minutes", type=positive_float, metavar="M",
+                   help="cosine rule: decay to the floor by M training minutes or by max_updates, whichever "
+                   "comes first (give the --budget-minutes value so a slower machine still ends at the floor)")
     g.add_argument("--lr", type=positive_float, metavar="LR",
                    help="peak learning rate of the cosine rule (sets lr_rule cosine; needs --max-updates)")
     g.add_argument("--warmup-updates", type=non_negative_int, metavar="N", help="linear warmup over N updates")
@@ -219,6 +222,7 @@ def _train(args: argparse.Namespace) -> int:
             ("epochs", args.epochs), ("batch_size", args.batch_size), ("init_from", args.init),
             ("max_updates", args.max_updates), ("budget_minutes", args.budget_minutes),
             ("warmup_updates", args.warmup_updates), ("eval_every", args.eval_every),
+            ("lr_horizon_minutes", args.lr_horizon_minutes),
         )
         if v is not None
     }

@@ -6,9 +6,11 @@ Two rules (`TrainConfig.lr_rule`):
   fractions of the epochs (the paper's rule, made for 200 epochs);
 - `cosine`: the peak `lr` (from an LR range test, `controller.lr_range`), reached by a linear
   warmup over `warmup_updates` and decayed along a half cosine to `min_lr_ratio x lr` at
-  `max_updates` (the rule for a budget counted in updates).
+  `max_updates` (the rule for a budget counted in updates), or earlier by training minutes
+  (`lr_horizon_minutes`).
 
-The LR is computed from (epoch, updates) alone, so a resumed run needs no scheduler state.
+The LR is computed from (epoch, updates, training minutes) alone, so a resumed run needs no
+scheduler state.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ def paper_lr(peak: float, epoch: int, milestones: list[int], gamma: float) -> fl
     return peak * gamma ** sum(1 for m in milestones if epoch >= m)
 
 
-def cosine_lr(peak: float, update: int, total: int, warmup: int = 0, min_ratio: float = 0.0) -> float:
+def cosine_lr(peak: float, update: float, total: int, warmup: int = 0, min_ratio: float = 0.0) -> float:
     """Linear warmup to `peak` over `warmup` updates, then a half cosine to `min_ratio x peak` at
     `total`; `update` counts the updates done before this one (0 for the first)."""
     if warmup > 0 and update < warmup:

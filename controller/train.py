@@ -88,7 +88,8 @@ class Progress:
 
     epoch / batch: the next batch to train; s, n, aux: the current epoch's loss sums so far
     (global over ranks); counters over the whole run: updates, frames, train_s (training wall time,
-    evaluations excluded), cpu_s (process CPU time summed over ranks), eval_s."""
+    evaluations excluded), cpu_s (process CPU time summed over ranks), eval_s; clock_s: train_s
+    averaged over the ranks after each batch (the same on every rank: the LR's minutes)."""
 
     epoch: int = 0
     batch: int = 0
@@ -102,6 +103,7 @@ class Progress:
     train_s: float = 0.0
     cpu_s: float = 0.0
     eval_s: float = 0.0
+    clock_s: float = 0.0
     best: float = math.inf
     next_eval: int = 0
 
@@ -479,7 +481,7 @@ def train(
             bar.set_description(f"epoch {epoch + 1}/{cfg.epochs}")
 
             def step(epoch: int = epoch) -> None:
-                lr = cfg.lr_at(epoch, prog.updates)
+                lr = cfg.lr_at(epoch, prog.updates, prog.clock_s / 60.0)
                 for g in opt.param_groups:
                     g["lr"] = lr * g["lr_factor"]
                 nn.utils.clip_grad_norm_(params, cfg.grad_clip)
@@ -520,10 +522,11 @@ def train(
                     prog.train_s += dt
                     prog.epoch_s += dt
                     # one collective a batch: CPU time and frames over the ranks, and their stop flags
-                    g = dist.all_sum([time.process_time() - c0, float(frames), *stop.flags(prog)])
+                    g = dist.all_sum([time.process_time() - c0, float(frames), prog.train_s, *stop.flags(prog)])
                     prog.cpu_s += g[0]
                     prog.frames += int(g[1])
-                    stopped_by = stop.decide(g[2:])
+                    prog.clock_s = g[2] / dist.world
+                    stopped_by = stop.decide(g[3:])
                     if cfg.max_updates is None:
                         bar.update(1)
                     bar.set_postfix(loss=f"{ds / max(dn, 1):.4f}", fps=f"{prog.frames / max(prog.train_s, 1e-9):.0f}")
@@ -551,7 +554,7 @@ def train(
             prog.train_s += time.monotonic() - t0
             epoch_row = [
                 epoch + 1, f"{train_loss:.6g}", "" if val_loss is None else f"{val_loss:.6g}",
-                f"{cfg.lr_at(epoch, max(prog.updates - 1, 0)):.3g}", int(g[1]), f"{fps:.1f}", f"{prog.epoch_s:.1f}",
+                f"{cfg.lr_at(epoch, max(prog.updates - 1, 0), prog.clock_s / 60.0):.3g}", int(g[1]), f"{fps:.1f}", f"{prog.epoch_s:.1f}",
                 f"{g[2] / g[3]:.6g}" if g[3] else "", prog.updates, prog.frames,
                 f"{prog.train_s / 60:.2f}", f"{prog.cpu_s / 60:.2f}",
             ]

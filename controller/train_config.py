@@ -49,7 +49,9 @@ class TrainConfig:
     is base_lr * batch_size * dataset.k2 and decays by lr_gamma at the lr_milestones fractions of
     `epochs` (the paper's 70 and 140 of 200). lr_rule `cosine` (the rule for a budget in updates):
     peak_lr (e.g. from `decision-nav controller lr-range`), a linear warmup over warmup_updates and
-    a half cosine to min_lr_ratio x peak_lr at max_updates. lr_rule `range` (the LR range test,
+    a half cosine to min_lr_ratio x peak_lr at max_updates (lr_horizon_minutes: the cosine's position is
+    the larger of updates / max_updates and training minutes / lr_horizon_minutes, so that a run a
+    minutes budget ends decays to its floor on a slower machine too, at fewer updates). lr_rule `range` (the LR range test,
     controller.lr_range): the rate grows geometrically from min_lr_ratio x peak_lr to peak_lr over
     max_updates.
 
@@ -83,6 +85,7 @@ class TrainConfig:
     warmup_updates: int = 0
     min_lr_ratio: float = 0.05
     max_updates: int | None = None
+    lr_horizon_minutes: float | None = None
     stop_at_updates: int | None = None
     budget_minutes: float | None = None
     save_every: int = 250
@@ -147,6 +150,8 @@ class TrainConfig:
         _check(0 <= self.min_lr_ratio <= 1, "min_lr_ratio", self.min_lr_ratio, "expected 0..1")
         _check(self.lr_rule != "range" or self.min_lr_ratio > 0, "min_lr_ratio", self.min_lr_ratio,
                "lr_rule range starts at min_lr_ratio x peak_lr: expected > 0")
+        _check(self.lr_horizon_minutes is None or (self.lr_rule == "cosine" and self.lr_horizon_minutes > 0),
+               "lr_horizon_minutes", self.lr_horizon_minutes, "expected > 0 minutes with lr_rule cosine, or null")
         _check(self.max_updates is None or (isinstance(self.max_updates, int) and self.max_updates >= 1),
                "max_updates", self.max_updates, "expected an int >= 1 or null")
         _check(self.stop_at_updates is None or (isinstance(self.stop_at_updates, int) and self.stop_at_updates >= 1),
@@ -177,12 +182,17 @@ class TrainConfig:
             return float(self.peak_lr)
         return self.base_lr * self.batch_size * self.dataset.k2
 
-    def lr_at(self, epoch: int, update: int) -> float:
-        """The learning rate of the update after `update` updates, in epoch `epoch` (both from 0)."""
+    def lr_at(self, epoch: int, update: int, minutes: float = 0.0) -> float:
+        """The learning rate of the update after `update` updates, in epoch `epoch` (both from 0),
+        `minutes` of training into the run (used by lr_horizon_minutes only)."""
         if self.lr_rule == "range":
             return self.lr * self.min_lr_ratio ** (1.0 - min(update, int(self.max_updates)) / int(self.max_updates))
         if self.lr_rule == "cosine":
-            return cosine_lr(self.lr, update, int(self.max_updates), self.warmup_updates, self.min_lr_ratio)
+            total, pos = int(self.max_updates), float(update)
+            if self.lr_horizon_minutes and update >= self.warmup_updates:
+                by_time = self.warmup_updates + (total - self.warmup_updates) * minutes / self.lr_horizon_minutes
+                pos = max(pos, by_time)
+            return cosine_lr(self.lr, pos, total, self.warmup_updates, self.min_lr_ratio)
         lr = paper_lr(self.lr, epoch, self.milestones(), self.lr_gamma)
         if self.warmup_updates and update < self.warmup_updates:
             lr *= (update + 1) / self.warmup_updates

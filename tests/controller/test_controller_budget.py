@@ -46,6 +46,31 @@ def test_cosine_rule_warms_up_then_decays_to_its_floor():
     assert paper_lr(1.0, 199, [70, 140], 0.1) == pytest.approx(0.01)
 
 
+def test_a_minutes_horizon_decays_the_cosine_by_time_or_by_updates_whichever_comes_first():
+    cfg = TrainConfig(lr_rule="cosine", peak_lr=1.0, max_updates=1000, warmup_updates=10, min_lr_ratio=0.1,
+                      lr_horizon_minutes=60.0)
+    assert cfg.lr_at(0, 5, minutes=59.0) == pytest.approx(0.6)  # warmup follows updates alone
+    assert cfg.lr_at(0, 100, minutes=0.0) == pytest.approx(cosine_lr(1.0, 100, 1000, 10, 0.1))
+    assert cfg.lr_at(0, 100, minutes=30.0) == pytest.approx(cosine_lr(1.0, 505, 1000, 10, 0.1))  # half the time
+    assert cfg.lr_at(0, 100, minutes=60.0) == pytest.approx(0.1)  # the time is spent: the floor
+    assert cfg.lr_at(0, 900, minutes=1.0) == pytest.approx(cosine_lr(1.0, 900, 1000, 10, 0.1))  # updates lead
+    with pytest.raises(ConfigError, match="lr_horizon_minutes"):
+        TrainConfig(lr_horizon_minutes=60.0)  # the paper rule has no horizon
+    with pytest.raises(ConfigError, match="lr_horizon_minutes"):
+        TrainConfig(lr_rule="cosine", peak_lr=1.0, max_updates=10, lr_horizon_minutes=0)
+
+
+def test_a_run_with_a_minutes_horizon_reaches_the_floor_after_the_time_not_the_updates(make_dataset, tmp_path):
+    data = make_dataset(tmp_path / "data", episodes=3, frames=40, size=32)
+    cfg = TrainConfig(epochs=50, batch_size=4, threads=1, dataset=DS, lr_rule="cosine", peak_lr=1e-3,
+                      max_updates=1000, stop_at_updates=4, min_lr_ratio=0.05, lr_horizon_minutes=1e-6)
+    lrs = []
+    train("decision", data, tmp_path / "run", cfg, model_overrides=TINY, progress=False,
+          on_batch=lambda u, lr, loss: lrs.append(lr))
+    # the first update comes before any time is counted; every later one after more than 60 us
+    assert lrs[0] == pytest.approx(1e-3) and lrs[1:] == pytest.approx([5e-5] * 3)
+
+
 def test_lr_rule_errors_name_the_field():
     with pytest.raises(ConfigError, match="peak_lr"):
         TrainConfig(lr_rule="cosine", max_updates=10)
