@@ -36,11 +36,12 @@ rungs:
     collect:
       - {episodes: 80, seed: 4000}
       - {episodes: 40, seed: 4500, noise: 0.3}
-    budget_minutes: 55
-    max_updates: 1000      # elevator windows are 3 x 35 steps (elevator_factor): 19 updates/min
-    dagger_rounds: 1
-    dagger_episodes: 30
-    dagger_seed: 4700
+    budget_minutes: 60
+    max_updates: 1400      # elevator windows are 3 x 35 steps (elevator_factor): 17-22 updates/min here
+    train: {lr_horizon_minutes: 60}  # the cosine reaches its floor when the minutes run out
+    dagger_rounds: 0       # expert data only since the expert turns round in the cabin always to the
+                           # left (sim.expert.ExpertConfig.turn_round_left_rad; lab notebook section 16);
+                           # a DAgger round adds dagger_episodes: 30, dagger_seed: 4700
   loop:
     collect:
       - {episodes: 40, seed: 5000}

@@ -40,6 +40,11 @@ class ExpertConfig:
     basket_margin_m: float = 0.30
     basket_wall_margin_m: float = 0.12
     pedestrian_margin_m: float = 0.20
+    # ElevatorExpert turning round in the cabin: with the heading error within this of +-pi it turns
+    # left. Its direction was the sign of the error, set by a heading deviation of a few degrees that
+    # the camera cannot show: 42 left and 38 right turns in 80 episodes, which a regressing learner
+    # averages to no turn (it stood facing the back wall; lab notebook, section 16).
+    turn_round_left_rad: float = 0.5
     noise_rate_per_s: float = 0.0  # expected perturbation bursts per second (0: none)
     noise_duration_s: tuple[float, float] = (0.4, 1.2)
     noise_yaw_rate: float = 0.6  # rad/s, std of a burst's yaw-rate offset
@@ -58,6 +63,9 @@ class ExpertConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0 <= v <= 1.0):
                 raise SimError(f"expert.{name} = {v!r}: must be in [0, 1] (m beyond the collision distance)")
+        if not (isinstance(self.turn_round_left_rad, (int, float)) and 0 <= self.turn_round_left_rad <= math.pi / 2):
+            raise SimError(f"expert.turn_round_left_rad = {self.turn_round_left_rad!r}: must be in [0, pi/2] "
+                           "(rad from a half turn within which the cabin turn goes left)")
         if not (math.isfinite(self.noise_rate_per_s) and self.noise_rate_per_s >= 0):
             raise SimError(f"expert.noise_rate_per_s = {self.noise_rate_per_s!r}: must be a finite number >= 0")
         if not 0 < self.swerve_full_m < self.swerve_start_m:
@@ -344,6 +352,8 @@ class ElevatorExpert(Expert):
             return act
         if phase in ("turn", "wait_close") or (phase == "exit" and (priv["door"] < 1.0 or level != 2.0)):
             err = wrap_angle(cyaw - yaw)
+            if abs(err) > math.pi - self.config.turn_round_left_rad:  # about a half turn: always to the left
+                err = abs(err)
             return np.array([0.0, float(np.clip(2.0 * err, -1.0, 1.0))])
         return self.pursue((x, y, yaw), (dx + 3.0, cy), 0.5)
 

@@ -156,3 +156,34 @@ def test_margin_config_is_validated(field):
     for bad in (-0.05, 1.5, float("nan")):
         with pytest.raises(SimError, match=field):
             ExpertConfig(**{field: bad})
+
+
+def test_the_elevator_expert_turns_round_in_the_cabin_always_to_the_left():
+    """The turn's direction must not hang on a heading deviation the camera cannot show: with the
+    sign of the error it was a coin flip (42 left, 38 right over 80 episodes), averaged by a
+    regressing learner into no turn at all."""
+    from sim.env import make_env
+    from sim.expert import ExpertConfig, make_expert
+
+    env = make_env("elevator", render=False)
+    expert = make_expert(env)
+    turns = []
+    try:
+        for seed in range(1000, 1008):
+            env.reset(seed=seed)
+            expert.reset()
+            first = None
+            while True:
+                act = expert.act(env)
+                if first is None and env.task.privileged()["phase"] == "turn" and abs(act[1]) > 0.5:
+                    first = float(act[1])
+                _, _, term, trunc, info = env.step(act)
+                if term or trunc:
+                    break
+            assert info["result"].success, (seed, info["result"].events)
+            turns.append(first)
+    finally:
+        env.close()
+    assert all(t is not None and t > 0 for t in turns), turns
+    with pytest.raises(Exception, match="turn_round_left_rad"):
+        ExpertConfig(turn_round_left_rad=2.0)
