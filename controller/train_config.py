@@ -231,26 +231,52 @@ class TrainConfig:
         return cls(dataset=DatasetConfig(**ds), limits=CommandLimits(**lim), **d)
 
 
-def load_config_file(path: str | Path) -> tuple[TrainConfig, dict[str, Any]]:
-    """A YAML or JSON file with sections `train` (incl. `dataset`, `limits`) and `model` (overrides)."""
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """`over` on top of `base`: mappings merged key by key, any other value replaced."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _read_composed(p: Path, chain: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """The mapping of one config file with its `base:` (a file path relative to it) merged beneath."""
     import yaml
 
-    p = Path(path)
     if not p.is_file():
-        raise ConfigError(f"config file {p} does not exist")
+        where = f" (base of {chain[-1]})" if chain else ""
+        raise ConfigError(f"config file {p} does not exist{where}")
     try:
         d = yaml.safe_load(p.read_text()) or {}
     except (yaml.YAMLError, UnicodeDecodeError) as err:
         raise ConfigError(f"{p}: not valid YAML or JSON ({' '.join(str(err).split())})") from None
     if not isinstance(d, dict):
         raise ConfigError(f"{p}: expected a mapping with sections `train` and `model`, got {type(d).__name__}")
+    base = d.pop("base", None)
+    if base is None:
+        return d
+    if not isinstance(base, str) or not base:
+        raise ConfigError(f"{p}: base={base!r}: expected the path of another config file, relative to this one")
+    bp = (p.parent / base).resolve()
+    if bp in chain or bp == p.resolve():
+        raise ConfigError(f"{p}: base {base}: the bases form a cycle ({' -> '.join(str(c) for c in (*chain, p, bp))})")
+    return _merge(_read_composed(bp, (*chain, p.resolve())), d)
+
+
+def load_config_file(path: str | Path) -> tuple[TrainConfig, dict[str, Any]]:
+    """A YAML or JSON file with sections `train` (incl. `dataset`, `limits`) and `model` (overrides),
+    and optionally `base: FILE` (relative to it): that file's settings beneath this one's, mappings
+    merged key by key (so a step of a lineage names only what it changes)."""
+    p = Path(path)
+    d = _read_composed(p)
     bad = sorted(set(d) - {"train", "model"})
     if bad:
-        raise ConfigError(f"{p}: unknown section(s) {bad}; valid: ['model', 'train']")
+        raise ConfigError(f"{p}: unknown section(s) {bad}; valid: ['base', 'model', 'train']")
     model = d.get("model", {}) or {}
     if not isinstance(model, dict):
         raise ConfigError(f"{p}: section `model` must map model config fields to values, got {model!r}")
+    train = d.get("train", {}) or {}
     try:
-        return TrainConfig.from_dict(d.get("train", {}) or {}), dict(model)
+        return TrainConfig.from_dict(train), dict(model)
     except ConfigError as err:
         raise ConfigError(f"{p}: {err}") from None

@@ -9,11 +9,8 @@
 #     --data runs/repro-small/data/all-campus --config configs/train/decision-campus.yaml \
 #     --init runs/decision-medium/best --out runs/decision-campus
 # The data commands are in controller/checkpoints/decision/README.md.
+base: decision-medium.yaml
 train:
   epochs: 10
-  batch_size: 36
-  base_lr: 1.6e-6           # x16 the paper's 1e-7: the scale the hyperparameter check chose for decision
   lr_milestones: [0.7, 0.9]   # decays after epochs 7 and 9
   seed: 2
-  threads: 1
-  dataset: {sequences_per_epoch: 1000}

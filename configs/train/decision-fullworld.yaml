@@ -14,11 +14,7 @@
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-fullworld --config configs/train/decision-fullworld.yaml \
 #     --init controller/checkpoints/decision --out runs/decision-fullworld
+base: decision-wholerun.yaml
 train:
   epochs: 1
-  batch_size: 36
-  base_lr: 1.28e-7
   lr_milestones: [0.99]
-  seed: 5
-  threads: 1
-  dataset: {sequences_per_epoch: 400, task_weights: {campus: 2.0}, seq_len: 95, k2: 25}

@@ -9,11 +9,9 @@
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-step7 --config configs/train/decision-step7.yaml \
 #     --init controller/checkpoints/decision --out runs/decision-step7
+base: decision-fullworld.yaml
 train:
   epochs: 3
-  batch_size: 36
-  base_lr: 1.28e-7
   lr_milestones: [0.67]
   seed: 7
-  threads: 1
-  dataset: {sequences_per_epoch: 400, task_weights: {campus: 2.0, blindspot: 4.0, pedestrian: 4.0}, seq_len: 95, k2: 25}
+  dataset: {task_weights: {blindspot: 4.0, pedestrian: 4.0}}

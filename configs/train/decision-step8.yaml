@@ -10,11 +10,9 @@
 #   OMP_NUM_THREADS=1 torchrun --standalone --nproc-per-node 2 -m stack.cli train --model decision \
 #     --data runs/repro-small/data/all-step8 --config configs/train/decision-step8.yaml \
 #     --init runs/decision-step7/best --out runs/decision-step8
+base: decision-step7.yaml
 train:
   epochs: 2
-  batch_size: 36
-  base_lr: 1.28e-7
   lr_milestones: [0.5]
   seed: 8
-  threads: 1
-  dataset: {sequences_per_epoch: 360, task_weights: {campus: 2.0, blindspot: 6.0, pedestrian: 4.0}, seq_len: 95, k2: 25}
+  dataset: {sequences_per_epoch: 360, task_weights: {blindspot: 6.0}}
