@@ -324,8 +324,8 @@ def _child_argv(cfg: RunConfig, name: str, init_pose=None) -> list[str]:
 def _wait(cfg: RunConfig, stop: threading.Event, bus: Bus, groups=None) -> None:
     """Until SIGINT or the duration: send the goal once the planner answers; with `--split` (`groups`, a
     `stack.split.GroupProcesses`), restart a group of `RESPAWN` that died, with backoff (the planner gets
-    the current destination again, localization starts from the last published pose); the robot group
-    is not restarted (the robot stays stopped)."""
+    the current destination again: the goal not sent yet, else what its `status` said last; localization
+    starts from the last published pose); the robot group is not restarted (the robot stays stopped)."""
     from stack import messages as m
 
     t_end = None if cfg.duration_s is None else time.monotonic() + cfg.duration_s
@@ -353,7 +353,9 @@ def _wait(cfg: RunConfig, stop: threading.Event, bus: Bus, groups=None) -> None:
                 log.info("goal %s set: %s", goal, reply)
                 goal = None
         if groups is not None:
-            if now >= next_status:  # remember the destination, for a planner restart
+            # remember the destination, for a planner restart; not while a goal waits to be sent (a planner
+            # that is still starting answers `status` with none)
+            if now >= next_status and goal is None:
                 next_status = now + 1.0
                 with contextlib.suppress(UserError):
                     cfg = _with(cfg, goal=bus.query(bus.keys.status, timeout_s=0.5).get("route", {}).get("destination"))

@@ -194,6 +194,47 @@ def test_the_launcher_restarts_localization_from_the_last_pose(bus, endpoint):
     assert _parsed(groups.argv("planner")).init_pose is None
 
 
+def test_a_planner_restarted_just_after_its_goal_gets_the_goal_again(bus, endpoint):
+    """`_wait` with fake groups and a fake planner on a real bus whose `status` answers before its `goal`
+    queryable is up (a planner still starting): the launcher does not take that status's "no destination"
+    for the goal it has yet to deliver, so a planner that dies right after the goal reached it gets it again."""
+    import threading
+
+    from stack.launch import _wait
+
+    planner, stop = bus.child("fake-planner"), threading.Event()
+    goals: list[str] = []
+    state = {"destination": None}
+    planner.queryable(bus.keys.status, lambda _r: {"ok": True, "route": {"destination": state["destination"]}})
+
+    def on_goal(request: dict) -> dict:
+        goals.append(request["place"])
+        state["destination"] = request["place"]
+        return {"ok": True, "destination": request["place"]}
+
+    class FakeGroups:
+        argv = None
+
+        def __init__(self) -> None:
+            self.calls = self.restarts = 0
+
+        def check(self, _restartable):
+            self.calls += 1
+            if self.calls == 1:  # the first goal query found no planner; now it serves goals too
+                planner.queryable(bus.keys.goal, on_goal)
+            if len(goals) == 1 and not self.restarts:  # it died once the goal reached it: a new process
+                self.restarts, state["destination"] = 1, None
+                return ["planner"]
+            if len(goals) == 2:
+                stop.set()
+            return []
+
+    groups = FakeGroups()
+    cfg = RunConfig(name="testbot", goal="AdaComp Lab", bus=BusConfig(listen=(endpoint,)), duration_s=60.0)  # a hang guard
+    _wait(cfg, stop, bus, groups)
+    assert groups.restarts == 1 and goals == ["AdaComp Lab", "AdaComp Lab"], goals
+
+
 @pytest.mark.slow
 def test_a_killed_localization_comes_back_again_and_again(bus, endpoint, fakes):
     """The issue's case, end to end: a real `python -m stack.split --node=localization` child on the
