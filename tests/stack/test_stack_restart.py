@@ -275,6 +275,106 @@ def test_a_killed_localization_comes_back_again_and_again(bus, endpoint, fakes):
     assert all(0.2 <= d <= 1.0 for d in groups.groups["localization"].delays)
 
 
+START_LIMIT_S = 300.0
+"""How long a real group process may take to start and work: a hang guard (a controller child imports
+torch and loads the map and the policy: about 100 s measured under a 30 % CPU cap on a loaded machine)."""
+
+
+def _kill_twice(bus, endpoint, fakes, cfg: RunConfig, group: str, works_since, what: str) -> GroupProcesses:
+    """`group` as a real `python -m stack.split` child under the launcher's loop (`_wait`), SIGKILLed twice.
+    Before the first kill and after each restart `works_since(t)` must come true, `t` the wall-clock time
+    once the current process runs: output stamped with inputs from after `t` is not the killed one's."""
+    import threading
+    import time
+
+    from stack.launch import _wait
+    from stack.split import stop_groups
+
+    groups = GroupProcesses(lambda name: child_argv(cfg, name, endpoint), RestartPolicy(initial_s=0.2, max_s=1.0))
+    groups.start([group])
+    stop = threading.Event()
+    loop = threading.Thread(target=_wait, args=(cfg, stop, bus, groups), daemon=True)
+    loop.start()
+    try:
+        g = groups.groups[group]
+        for kill in range(3):
+            t_up = time.time()
+            fakes.wait_until(lambda t=t_up: works_since(t), START_LIMIT_S,
+                             lambda k=kill: f"{what} after {k} restarts of {group} (launcher loop alive: "
+                                            f"{loop.is_alive()}, child exit code {g.proc.poll()})")
+            if kill < 2:
+                g.proc.kill()
+                fakes.wait_until(lambda k=kill: g.restarts == k + 1, 60.0,
+                                 lambda k=kill: f"restart {k + 1} of {group} (launcher loop alive: {loop.is_alive()})")
+    finally:
+        stop.set()
+        loop.join(5.0)
+        stop_groups(groups.procs)
+    assert len(g.delays) == 2 and all(0.2 <= d <= 1.0 for d in g.delays), g.delays
+    return groups
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(4 * START_LIMIT_S)  # three starts, each within START_LIMIT_S
+def test_a_killed_planner_comes_back_and_plans_again(bus, endpoint, fakes, campus):
+    """A real `--node=planner` child on the bundled map, the test publishing the poses (at COM1 Lobby):
+    the launcher's loop sets the goal and intentions towards it flow; SIGKILLed twice, the planner is
+    restarted, the launcher gives it the destination again and it plans and publishes intentions again."""
+    import math
+    import time
+
+    from stack import messages as m
+    from stack.launch import start_pose
+    from stack.nodes.common import Ticker
+
+    (x, y, yaw, level), _ = start_pose(campus, "COM1 Lobby")
+    pub = bus.publisher(bus.keys.pose)
+    poses = Ticker("test-poses", 0.2, lambda _now: pub.put(m.PoseEstimate(time.time(), 0, x, y, yaw, level))).start()
+    intentions: list = []
+    bus.subscribe(bus.keys.intention, m.Intention, intentions.append, max_age_s=None)
+
+    def planned_since(t: float) -> bool:
+        return any(i.stamp > t and i.goal_id >= 1 and not i.arrived and math.isfinite(i.dist_remaining_m)
+                   and i.dist_remaining_m > 0 for i in intentions[-20:])
+
+    cfg = RunConfig(name="testbot", goal="AdaComp Lab", bus=BusConfig(listen=(endpoint,)))
+    try:
+        groups = _kill_twice(bus, endpoint, fakes, cfg, "planner", planned_since, "an intention towards AdaComp Lab")
+    finally:
+        poses.stop()
+    assert groups.groups["planner"].restarts == 2
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(4 * START_LIMIT_S)  # three starts, each within START_LIMIT_S
+def test_a_killed_controller_comes_back_and_commands_again(bus, endpoint, fakes):
+    """A real `--node=controller` child with the shipped checkpoint, fed by in-process fake nodes (camera,
+    localization, planner; the launcher's loop sets the goal): its commands flow; SIGKILLed twice, it is
+    restarted and commands flow again, for frames taken after the restart."""
+    import math
+
+    from stack import messages as m
+    from stack.launch import shipped_checkpoint
+
+    if shipped_checkpoint() is None:
+        pytest.skip("no controller checkpoint is shipped")
+    h = fakes.Harness(bus)
+    for name in ("camera", "localization", "planner"):
+        h.start(name)
+    commands: list = []
+    bus.subscribe(bus.keys.cmd("controller"), m.Command, commands.append, max_age_s=None)
+
+    def commands_since(t: float) -> bool:
+        return any(c.stamp > t and math.isfinite(c.velocity) and math.isfinite(c.yaw_rate) for c in commands[-20:])
+
+    cfg = RunConfig(name="testbot", goal="COM2-204", bus=BusConfig(listen=(endpoint,)))
+    try:
+        groups = _kill_twice(bus, endpoint, fakes, cfg, "controller", commands_since, "a command")
+    finally:
+        h.close()
+    assert groups.groups["controller"].restarts == 2
+
+
 class _NodeProc:
     """A `--split` child made of one in-process harness node: `kill()` is the SIGKILL (the node is gone
     at once), `reap()` makes the exit visible to `poll()` (the launcher then restarts the group)."""
