@@ -2,9 +2,13 @@
 
 SIT maps a building as polygons (closed ways or multipolygon relations) with `indoor=corridor|area|room`
 and `level=*`, `door=*` / `entrance=*` nodes on their outlines, elevators as `highway=elevator` (or
-`elevator=yes`, `room=elevator`) polygons with a level range (`level=0-3`), and staircases as
-`indoor=*` + `stairs=yes` (or `room=stairs`) polygons spanning levels. There are no walkable ways
-inside; the loader (`maps.loader`) calls `IndoorSpaces.build` to add a walk graph for them.
+`elevator=yes`, `room=elevator`, `indoor=elevator`) polygons with a level range (`level=0-3`), and
+staircases as `indoor=*` + `stairs=yes` (or `room=stairs`) polygons spanning levels. Some buildings map
+an elevator or a staircase once per level instead (a one-level polygon on each floor, stacked: the RWTH
+Aachen building in tests/data): one-level elevator polygons, and one-level staircases, that overlap
+(by half the smaller) on different levels are joined into one shaft over those levels (`stack_connectors`);
+a one-level connector with no copy on another level is a room like the others. There are no walkable
+ways inside; the loader (`maps.loader`) calls `IndoorSpaces.build` to add a walk graph for them.
 
 The graph inside one polygon on one level is a visibility graph (exact shortest paths in a polygon
 run from portal to portal through reflex corners):
@@ -64,6 +68,7 @@ WAYS_INSIDE_M = 2.0
 ENTRANCE_LINK_M = 15.0
 MAX_PAIRS_NODES = 800
 LEVEL_TOL = 1e-6
+STACK_OVERLAP = 0.5  # one-level connector polygons on different levels overlapping this much (of the smaller) stack
 
 
 def space_kind(tags: dict[str, str]) -> str | None:
@@ -75,11 +80,11 @@ def space_kind(tags: dict[str, str]) -> str | None:
     indoor, hw = tags.get("indoor"), tags.get("highway")
     if hw not in (None, "", "elevator"):
         return None
-    if indoor not in SPACE_VALUES and hw != "elevator":
+    if indoor not in (*SPACE_VALUES, "elevator") and hw != "elevator":
         return None
     if tags.get("foot") in FOOT_BANNED or (tags.get("access") in CLOSED_ACCESS and not foot_allowed(tags)):
         return None
-    if hw == "elevator" or tags.get("elevator") == "yes" or tags.get("room") == "elevator":
+    if hw == "elevator" or indoor == "elevator" or tags.get("elevator") == "yes" or tags.get("room") == "elevator":
         return "elevator"
     if tags.get("stairs") == "yes" or tags.get("room") == "stairs":
         return "stairs"
@@ -97,7 +102,13 @@ def _is_door(tags: dict[str, str]) -> bool:
 
 @dataclass
 class Space:
-    """One SIT polygon: its OSM id, kind, levels, outline node ids and (after `build`) metric polygon."""
+    """One SIT polygon: its OSM id, kind, levels, outline node ids and (after `build`) metric polygon.
+
+    connector: "elevator" or "stairs" for a one-level polygon of that kind (its `kind` is "room" unless
+    `stack_connectors` joins it with its copies on other levels). ring_levels: the levels of each ring
+    (a shaft stacked from one-level polygons: each ring is on its own level); None: every ring on every
+    level of `levels`. members: the OSM ids of the polygons a stacked shaft was made of.
+    """
 
     osm_id: str
     kind: str
@@ -106,20 +117,29 @@ class Space:
     outer_roles: list[bool]
     tags: dict[str, str]
     polygon: Polygon | MultiPolygon | None = None
+    connector: str | None = None
+    ring_levels: list[tuple[float, ...]] | None = None
+    members: tuple[str, ...] = ()
 
     @property
     def ring_nodes(self) -> set[int]:
         return {n for ring in self.rings for n in ring}
 
+    def rings_with_levels(self) -> list[tuple[tuple[int, ...], tuple[float, ...]]]:
+        """(ring, the levels it is on) for every ring."""
+        return list(zip(self.rings, self.ring_levels or [self.levels] * len(self.rings)))
+
 
 @dataclass
 class IndoorStats:
-    """What the indoor pass built: spaces used by kind, rooms joined, landings linked, nodes and edges."""
+    """What the indoor pass built: spaces used by kind, rooms joined, shafts stacked from one-level
+    polygons, landings linked, nodes and edges."""
 
     spaces: dict[str, int] = field(default_factory=dict)
     left_to_ways: int = 0
     rooms_joined: int = 0
     rooms_alone: int = 0
+    stacked: int = 0
     nodes: int = 0
     edges: int = 0
     unlinked_landings: list[str] = field(default_factory=list)
@@ -152,9 +172,10 @@ class IndoorSpaces:
 
     def _add(self, osm_id: str, kind: str, tags: dict[str, str], rings, outer) -> None:
         levels = feature_levels(tags) or (self.default_level,)
-        if kind in CONNECTORS and len(levels) < 2:
-            kind = "room"  # a one-level staircase or elevator room: a room like the others
-        self.spaces.append(Space(osm_id, kind, levels, list(rings), list(outer), dict(tags)))
+        connector = None
+        if kind in CONNECTORS and len(levels) < 2:  # a room, unless it has copies on other levels
+            connector, kind = kind, "room"
+        self.spaces.append(Space(osm_id, kind, levels, list(rings), list(outer), dict(tags), connector=connector))
 
     def __bool__(self) -> bool:
         return bool(self.spaces)
@@ -238,6 +259,8 @@ class _Pass:
         for s in spaces:
             s.polygon = self._polygon(s)
         spaces = [s for s in spaces if s.polygon is not None]
+        spaces = stack_connectors(spaces)
+        self.stats.stacked = sum(1 for s in spaces if s.members)
         walk_at: dict[float, list[Space]] = defaultdict(list)
         rooms_at: dict[float, list[Space]] = defaultdict(list)
         for s in spaces:
@@ -300,9 +323,10 @@ class _Pass:
         flat: dict[int, set[float]] = defaultdict(set)
         vertical: dict[int, set[float]] = defaultdict(set)
         for s in spaces:
-            for n in s.ring_nodes:
-                if _is_door(self.osm.nodes[n].tags):
-                    (vertical if s.kind in CONNECTORS else flat)[n].update(s.levels)
+            for ring, levels in s.rings_with_levels():
+                for n in ring:
+                    if _is_door(self.osm.nodes[n].tags):
+                        (vertical if s.kind in CONNECTORS else flat)[n].update(levels)
         out = {}
         for n in set(flat) | set(vertical):
             own = feature_levels(self.osm.nodes[n].tags)
@@ -388,7 +412,10 @@ class _Pass:
                             attrs[tag] = s.tags[tag]
                 nodes[lv] = nid = self.new_node(x, y, lv, **attrs)
                 self.core.add(nid)
-                doors = [n for n in sorted(s.ring_nodes)
+                # the outline at this level (a stacked shaft: this level's polygon, not the other floors')
+                on_level = {n for ring, lvls in s.rings_with_levels() if any(abs(lv - x) <= LEVEL_TOL for x in lvls)
+                            for n in ring}  # fmt: skip
+                doors = [n for n in sorted(on_level)
                          if any(abs(lv - x) <= LEVEL_TOL for x in self.door_levels.get(n, ()))]  # fmt: skip
                 for n in doors:
                     self.edge(nid, self.door_node(n, lv), "walk", 1.5, lv, osmid, s.kind)
@@ -514,6 +541,53 @@ class _Pass:
             if comp <= self.created:
                 drop.extend(comp)
         g.remove_nodes_from(drop)
+
+
+def stack_connectors(spaces: list[Space]) -> list[Space]:
+    """`spaces` with the one-level elevator polygons, and the one-level staircases, that are copies of one
+    another on other levels joined into one shaft each (see the module doc).
+
+    Two one-level connector polygons of the same kind on different levels are copies when their overlap
+    is at least `STACK_OVERLAP` of the smaller one's area; copies of copies are one shaft. A shaft keeps
+    the OSM id, tags and polygon of its lowest member, lists every member's ring with that member's level,
+    and names its members. A connector with no copy stays the room it is.
+    """
+    single = [s for s in spaces if s.connector is not None and s.polygon is not None]
+    if len(single) < 2:
+        return spaces
+    parent = list(range(len(single)))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    polys = [s.polygon for s in single]
+    for i, j in zip(*shapely.STRtree(polys).query(polys, predicate="intersects")):
+        a, b = single[i], single[j]
+        if i >= j or a.connector != b.connector or a.levels == b.levels:
+            continue
+        if polys[i].intersection(polys[j]).area >= STACK_OVERLAP * min(polys[i].area, polys[j].area):
+            parent[root(int(i))] = root(int(j))
+    groups: dict[int, list[Space]] = defaultdict(list)
+    for i, s in enumerate(single):
+        groups[root(i)].append(s)
+    shafts, joined = [], set()
+    for members in groups.values():
+        levels = tuple(sorted({lv for s in members for lv in s.levels}))
+        if len(levels) < 2:
+            continue
+        members.sort(key=lambda s: (s.levels, s.osm_id))
+        base = members[0]
+        rings = [(r, s.levels) for s in members for r in s.rings]
+        shafts.append(Space(base.osm_id, base.connector, levels, [r for r, _ in rings],
+                            [o for s in members for o in s.outer_roles], dict(base.tags), polygon=base.polygon,
+                            ring_levels=[lv for _, lv in rings], members=tuple(s.osm_id for s in members)))  # fmt: skip
+        joined.update(id(s) for s in members)
+        log.debug("indoor: %s stacked into one %s over levels %s", ", ".join(s.osm_id for s in members),
+                  base.connector, levels)  # fmt: skip
+    return [s for s in spaces if id(s) not in joined] + shafts
 
 
 def _landing_spots(poly: Polygon | MultiPolygon, kind: str, count: int) -> list[tuple[float, float]]:

@@ -58,11 +58,14 @@ def sit_building(floors: tuple[int, ...] = (-1, 0, 1, 2, 3), *, elevator: str = 
     a room reached only through it) and `L{level}.4` (no door). One staircase (`indoor=area`,
     `stairs=yes`, `level=a;b;...`) with a door per floor, and an elevator: a `highway=elevator` +
     `indoor=room` polygon with `level=lo-hi` touching every corridor (elevator="polygon") or a
-    `highway=elevator` node inside the corridors (elevator="node"). Floor 0 has `entrance=main` at the
-    corridor's west end, reached by an outdoor footway (no level tag). Refs are on the rooms only.
+    `highway=elevator` node inside the corridors (elevator="node"). elevator="stacked": the elevator and the
+    staircase mapped once per floor instead, the same outline on every floor with its own nodes and
+    `level=<that floor>` (the elevator as `indoor=elevator`, the staircase with that floor's door only).
+    Floor 0 has `entrance=main` at the corridor's west end, reached by an outdoor footway (no level tag).
+    Refs are on the rooms only.
     """
-    if elevator not in ("polygon", "node"):
-        raise ValueError(f"sit_building elevator must be 'polygon' or 'node', got {elevator!r}")
+    if elevator not in ("polygon", "node", "stacked"):
+        raise ValueError(f"sit_building elevator must be 'polygon', 'node' or 'stacked', got {elevator!r}")
     floors = tuple(sorted(floors))
     if len(floors) < 2 or floors != tuple(range(floors[0], floors[-1] + 1)):
         raise ValueError(f"sit_building needs at least two consecutive floors, got {floors!r}")
@@ -108,8 +111,13 @@ def sit_building(floors: tuple[int, ...] = (-1, 0, 1, 2, 3), *, elevator: str = 
         way([node(20.2, 3), node(26, 3), node(26, 9), node(20.2, 9)], {**room_tags, "ref": f"L{lv}.4"})
         if elevator == "node" and lv == floors[0]:
             node(15.5, 1.5, highway="elevator", level=";".join(str(f) for f in floors), ref="Lift")
-    stairs_ring = [node(20, -4), node(23, -4), node(23, 0), *reversed(stair_doors.values()), node(20, 0)]
-    way(stairs_ring, {"indoor": "area", "stairs": "yes", "level": ";".join(str(f) for f in floors)})
+        if elevator == "stacked":
+            way([node(20, -4), node(23, -4), node(23, 0), stair_doors[lv], node(20, 0)],
+                {"indoor": "area", "stairs": "yes", "level": level})  # fmt: skip
+            way([node(14, -3), node(17, -3), node(17, 0), node(14, 0)], {"indoor": "elevator", "level": level})
+    if elevator != "stacked":
+        stairs_ring = [node(20, -4), node(23, -4), node(23, 0), *reversed(stair_doors.values()), node(20, 0)]
+        way(stairs_ring, {"indoor": "area", "stairs": "yes", "level": ";".join(str(f) for f in floors)})
     if elevator == "polygon":
         way([node(14, -3), node(17, -3), node(17, 0), node(14, 0)],
             {"indoor": "room", "highway": "elevator", "level": f"{floors[0]}-{floors[-1]}", "ref": "Lift"})  # fmt: skip

@@ -11,7 +11,7 @@ import pytest
 from shapely.geometry import Point, Polygon
 
 from maps import MapError, load_map, parse_levels
-from maps.indoor import space_kind, visibility_graph
+from maps.indoor import Space, space_kind, stack_connectors, visibility_graph
 from maps.levels import feature_levels
 from maps.synthetic import sit_building
 
@@ -104,6 +104,7 @@ def test_feature_levels_include_repeat_on(tags, levels):
         ({"indoor": "room", "highway": "elevator", "level": "0-3"}, "elevator"),
         ({"highway": "elevator", "level": "0;1"}, "elevator"),  # a closed elevator way without indoor=*
         ({"indoor": "room", "elevator": "yes"}, "elevator"),
+        ({"indoor": "elevator", "level": "2"}, "elevator"),  # one floor of an elevator mapped per floor
         ({"indoor": "area", "stairs": "yes", "level": "0-3"}, "stairs"),
         ({"indoor": "room", "room": "stairs"}, "stairs"),
         ({"indoor": "wall"}, None),
@@ -191,6 +192,40 @@ def test_elevator_node_inside_corridors_serves_every_floor(tmp_path_factory):
     (lift,) = m.elevators
     assert lift.id.startswith("node/") and lift.levels == FLOORS
     assert nx.number_weakly_connected_components(m.graph) == 1
+
+
+def test_one_level_connectors_stack_into_a_shaft_when_they_overlap():
+    from shapely.geometry import box
+
+    def one(osm_id, connector, level, poly):
+        return Space(osm_id, "room", (level,), [(1, 2, 3, 4, 1)], [True], {}, polygon=poly, connector=connector)
+
+    lift = [one("way/2", "elevator", 1.0, box(0.2, 0, 2.2, 2)), one("way/1", "elevator", 0.0, box(0, 0, 2, 2)),
+            one("way/3", "elevator", 2.0, box(0.1, 0.1, 2, 2))]  # fmt: skip
+    alone = one("way/4", "elevator", 3.0, box(5, 5, 7, 7))  # no copy on another level: a room
+    stairs = one("way/5", "stairs", 1.0, box(0, 0, 2, 2))  # another kind: not the elevator's
+    beside = one("way/6", "elevator", 1.0, box(1.5, 0, 3.5, 2))  # overlaps way/1 by a quarter only
+    room = Space("way/7", "room", (1.0,), [(1, 2, 3, 1)], [True], {}, polygon=box(0, 0, 2, 2))
+    out = stack_connectors([*lift, alone, stairs, beside, room])
+    (shaft,) = [s for s in out if s.kind == "elevator"]
+    assert shaft.osm_id == "way/1" and shaft.levels == (0.0, 1.0, 2.0) and shaft.members == ("way/1", "way/2", "way/3")
+    assert shaft.ring_levels == [(0.0,), (1.0,), (2.0,)] and shaft.polygon.equals(box(0, 0, 2, 2))
+    assert [s.osm_id for s in out if s.kind == "room"] == ["way/4", "way/5", "way/6", "way/7"]
+
+
+def test_an_elevator_and_stairs_mapped_per_floor_join_every_floor(tmp_path_factory):
+    m = _sit(tmp_path_factory, "stacked")
+    g = m.graph
+    assert m.levels == FLOORS and nx.number_weakly_connected_components(g) == 1
+    (lift,) = m.elevators
+    assert lift.levels == FLOORS
+    nodes = list(lift.nodes.values())
+    assert all(g.has_edge(a, b) and g.edges[a, b, 0]["kind"] == "elevator" for a in nodes for b in nodes if a != b)
+    stairs = {(g.nodes[u]["level"], g.nodes[v]["level"]) for u, v, d in g.edges(data=True) if d["kind"] == "stairs"}
+    assert {tuple(sorted(p)) for p in stairs} == {(-1.0, 0.0), (0.0, 1.0), (1.0, 2.0), (2.0, 3.0)}
+    for lv in FLOORS:  # each landing joins its floor's corridor (the elevator by touching it, the stairs by its door)
+        landing = lift.nodes[lv]
+        assert any(d["kind"] == "walk" and g.nodes[v]["level"] == lv for _, v, d in g.out_edges(landing, data=True))
 
 
 def test_repeat_on_builds_the_space_on_each_level(tmp_path):

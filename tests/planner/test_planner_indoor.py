@@ -1,6 +1,8 @@
-"""Routes through buildings mapped in Simple Indoor Tagging: a synthetic five-floor building and the
-real TU Dresden Andreas-Pfitzmann-Bau (tests/data/TUD_APB_indoor.osm): ground floor to third floor
-with a take-elevator of the right levels, stairs when allowed, rooms reached through other rooms."""
+"""Routes through buildings mapped in Simple Indoor Tagging: a synthetic five-floor building (its elevator
+a polygon over every level, a node, or one polygon per floor with the staircase likewise) and the real TU
+Dresden Andreas-Pfitzmann-Bau (tests/data/TUD_APB_indoor.osm): ground floor to third floor with a
+take-elevator of the right levels, stairs when allowed, rooms reached through other rooms (every committed
+SIT building: test_planner_real_maps.py)."""
 
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ APB = Path(__file__).resolve().parents[1] / "data" / "TUD_APB_indoor.osm"
 _CACHE: dict = {}
 
 
-@pytest.fixture(scope="module", params=["polygon", "node"])
+@pytest.fixture(scope="module", params=["polygon", "node", "stacked"])
 def sit_planner(request, tmp_path_factory):
     form = request.param
     if form not in _CACHE:
