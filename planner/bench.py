@@ -16,12 +16,18 @@ from tqdm import tqdm
 
 log = logging.getLogger(__name__)
 
-REAL_MAPS = ("MC_Rockville_campus.osm", "Berlin_Hbf_indoor.osm", "West-Oakland.osm.bz2")
+ROOT = Path(__file__).resolve().parents[1]
 
 
-def default_real_maps_dir() -> Path:
-    """../shared/maps beside the repository root (where the project keeps the real OSM extracts)."""
-    return Path(__file__).resolve().parents[1].parent / "shared" / "maps"
+def default_real_maps() -> list[Path]:
+    """The real OSM extracts committed in tests/data (sources and attribution in its README), then any
+    other in ../shared/maps beside the repository (when there; a map of the same name is tests/data's)."""
+    found = sorted((ROOT / "tests" / "data").glob("*.osm*"))
+    names = {p.name.split(".")[0] for p in found}
+    shared = ROOT.parent / "shared" / "maps"
+    if shared.is_dir():
+        found += [p for p in sorted(shared.glob("*.osm*")) if p.name.split(".")[0] not in names]
+    return found
 
 
 def _time_routes(planner, pairs, desc: str, cpu: list[float] | None = None) -> list[float]:
@@ -84,8 +90,8 @@ def run_bench(queries: int = 200, real_maps: str | None = None, nodes: int = 100
     res["campus_search"] = planner.search_name
     res["tracker_update_us"] = round(_tracker_us(campus, planner), 2)
 
-    folder = Path(real_maps) if real_maps else default_real_maps_dir()
-    loaded = [load_map(folder / name) for name in REAL_MAPS if (folder / name).exists()]
+    paths = sorted(Path(real_maps).glob("*.osm*")) if real_maps else default_real_maps()
+    loaded = [load_map(p) for p in paths]
     if loaded:
         per_map = {}
         for i, rm in enumerate(loaded):
@@ -97,7 +103,7 @@ def run_bench(queries: int = 200, real_maps: str | None = None, nodes: int = 100
         res["route_real_by_map_ms"] = per_map
     else:
         res["route_real_ms"] = None
-        res["real_map"] = f"not found in {folder}"
+        res["real_map"] = f"no .osm or .osm.bz2 map in {real_maps or ROOT / 'tests' / 'data'}"
 
     t0 = time.perf_counter()
     grid = street_grid(nodes)

@@ -53,13 +53,15 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     b = bench_sub.add_parser(
         "planner",
         help="route search and tracker update speed",
-        description="Median route-planning time on the campus map, on the largest real map in "
-        "../shared/maps, and on a generated 100k-node street-like graph, plus the tracker update time.",
+        description="Median route-planning time on the campus map, on each real map (the ones committed in "
+        "tests/data, plus any other in ../shared/maps), and on a generated 100k-node street-like graph, plus "
+        "the tracker update time.",
     )
     b.add_argument("--json", action="store_true", help="print the results as JSON")
     b.add_argument("--out", metavar="PATH", help="write JSON (and .md) here: a directory or a .json file")
     b.add_argument("--queries", type=int, default=200, help="route queries per map (default 200)")
-    b.add_argument("--real-maps", metavar="DIR", help="folder of real OSM maps (default: ../shared/maps)")
+    b.add_argument("--real-maps", metavar="DIR",
+                   help="folder of real OSM maps, every .osm / .osm.bz2 in it (default: tests/data and ../shared/maps)")
     b.add_argument("--nodes", type=int, default=100_000, help="size of the generated graph (default 100000)")
     b.set_defaults(func=_bench)
 

@@ -1,6 +1,6 @@
 """`decision-nav bench maps`: start-up time and peak memory of the simulator on every committed real map.
 
-For each map (default: the bundled campus, tests/data/*.osm*, ../shared/maps/*.osm*, and a generated
+For each map (default: the bundled campus, tests/data/*.osm*, any other map in ../shared/maps, and a generated
 2 km x 2 km campus of footways, `maps.synthetic.campus_grid_osm`) and each part, a fresh process
 (`python -m stack.bench_maps --child PART --map PATH`) measures from before the map is loaded:
 
@@ -47,11 +47,14 @@ SYNTHETIC = "synthetic:campus-2km"
 
 
 def default_maps() -> list[str]:
-    """The bundled campus ("bundled"), the committed real maps and the generated 2 km campus."""
-    found = ["bundled"]
+    """The bundled campus ("bundled"), the real maps committed in tests/data (then any other map of
+    ../shared/maps: one tests/data has under the same name is not measured twice) and the generated 2 km campus."""
+    found, names = ["bundled"], set()
     for folder in (ROOT / "tests" / "data", ROOT.parent / "shared" / "maps"):
         if folder.is_dir():
-            found += [str(p) for p in sorted(folder.glob("*.osm*"))]
+            new = [p for p in sorted(folder.glob("*.osm*")) if p.name.split(".")[0] not in names]
+            found += [str(p) for p in new]
+            names |= {p.name.split(".")[0] for p in new}
     return [*found, SYNTHETIC]
 
 

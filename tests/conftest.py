@@ -1,6 +1,7 @@
 """Shared test set-up: headless rendering, one thread per library (the CI has 2 cores), the maps
-every layer's tests use (the bundled campus map and the real OSM extracts in ../shared/maps), and
-`wait_until`, the one way a test waits for something another thread or process does.
+every layer's tests use (the bundled campus map and the real OSM extracts committed in tests/data, their
+sources and attribution in tests/data/README.md; ../shared/maps, when there, adds any other extract it
+holds), and `wait_until`, the one way a test waits for something another thread or process does.
 
 No test may depend on a wall-clock deadline: on a loaded 2-core machine (load average 5-11) a
 thread can sleep for hundreds of milliseconds. A test polls for the condition it claims with a
@@ -54,42 +55,55 @@ def _wait_until_fixture():
     return wait_until
 
 
-REAL_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "maps"
-REAL_MAPS = ("West-Oakland.osm.bz2", "MC_Rockville_campus.osm", "Berlin_Hbf_indoor.osm")
 DATA_DIR = Path(__file__).resolve().parent / "data"
+REAL_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "maps"  # optional extras, never required
 _CACHE: dict = {}
 
 
-def committed_maps() -> list[tuple[str, Path | None]]:
-    """(test id, path) of every real map the project keeps: the bundled campus (path None), the OSM files
-    in tests/data and those in ../shared/maps (when that folder is there)."""
-    found = [("bundled", None)]
-    for folder in (DATA_DIR, REAL_DIR):
-        if folder.is_dir():
-            found += [(p.name.split(".")[0], p) for p in sorted(folder.glob("*.osm*"))]
+def _map_name(path: Path) -> str:
+    """A map file's name as the loader names the map: `MC_Rockville_campus.osm.bz2` -> `MC_Rockville_campus`."""
+    return path.name.split(".")[0]
+
+
+def real_maps() -> list[Path]:
+    """Every real OSM map the tests use: the ones committed in tests/data, then those of ../shared/maps
+    (when that folder is there) that tests/data does not have under the same map name."""
+    found = sorted(DATA_DIR.glob("*.osm*"))
+    names = {_map_name(p) for p in found}
+    if REAL_DIR.is_dir():
+        found += [p for p in sorted(REAL_DIR.glob("*.osm*")) if _map_name(p) not in names]
     return found
+
+
+def committed_maps() -> list[tuple[str, Path | None]]:
+    """(test id, path) of every map the project keeps: the bundled campus (path None), then `real_maps()`."""
+    return [("bundled", None)] + [(_map_name(p), p) for p in real_maps()]
 
 
 def pytest_generate_tests(metafunc):
     """A test with a `committed_map` argument runs once per map of `committed_maps()` (its path, None:
-    the bundled campus)."""
+    the bundled campus); one with a `real_map_path` argument once per file of `real_maps()`."""
     if "committed_map" in metafunc.fixturenames:
         maps = committed_maps()
         metafunc.parametrize("committed_map", [p for _, p in maps], ids=[name for name, _ in maps])
+    if "real_map_path" in metafunc.fixturenames:
+        paths = real_maps()
+        metafunc.parametrize("real_map_path", paths, ids=[_map_name(p) for p in paths])
+
+
+def _load_cached(path: Path | None):
+    from maps.loader import load_map  # the loader itself: tests replace `maps.load_map` by this cache
+
+    key = "campus" if path is None else str(path.resolve())
+    if key not in _CACHE:
+        _CACHE[key] = load_map(path)
+    return _CACHE[key]
 
 
 @pytest.fixture(scope="session")
 def load_committed():
     """A loader of a map of `committed_maps()` by path (None: the bundled campus), cached per session."""
-    from maps import load_map
-
-    def get(path):
-        key = "campus" if path is None else path.name if path.parent == REAL_DIR else str(path)  # as `real_map`
-        if key not in _CACHE:
-            _CACHE[key] = load_map(path)
-        return _CACHE[key]
-
-    return get
+    return _load_cached
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -121,24 +135,20 @@ def _bus_credentials(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def campus():
-    from maps import load_map
-
-    if "campus" not in _CACHE:
-        _CACHE["campus"] = load_map()
-    return _CACHE["campus"]
+    return _load_cached(None)
 
 
 @pytest.fixture(scope="session")
 def real_map():
-    """A loader of one real map by file name (skips with a reason when ../shared/maps lacks it)."""
-    from maps import load_map
+    """A loader of one real map of `real_maps()` by its file or map name (`MC_Rockville_campus.osm` finds
+    tests/data/MC_Rockville_campus.osm.bz2), cached per session. A name that is in neither folder skips,
+    with the reason; every map the tests name by file is committed in tests/data."""
 
     def get(name: str):
-        path = REAL_DIR / name
-        if not path.exists():
-            pytest.skip(f"real map {name} not found in {REAL_DIR} (the project keeps them in ../shared/maps)")
-        if name not in _CACHE:
-            _CACHE[name] = load_map(path)
-        return _CACHE[name]
+        want = name.split(".")[0]
+        path = next((p for p in real_maps() if _map_name(p) == want), None)
+        if path is None:
+            pytest.skip(f"real map {name} not found in {DATA_DIR} (nor in {REAL_DIR})")
+        return _load_cached(path)
 
     return get

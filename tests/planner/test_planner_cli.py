@@ -93,10 +93,17 @@ def test_walk_profile_flags(capsys, tmp_path):
 
 
 def test_bench_small(capsys, tmp_path):
+    import shutil
+    from pathlib import Path
+
+    real = tmp_path / "real"  # one small committed map (the default, every map in tests/data, is the bench's)
+    real.mkdir()
+    shutil.copy(Path(__file__).resolve().parents[1] / "data" / "West-Oakland.osm.bz2", real)
     code, out, _ = run(capsys, "bench", "planner", "--json", "--queries", "5", "--nodes", "3000",
-                       "--out", str(tmp_path))  # fmt: skip
+                       "--real-maps", str(real), "--out", str(tmp_path))  # fmt: skip
     res = json.loads(out)
     assert code == 0
     assert {"route_campus_ms", "route_real_ms", "route_100k_ms", "tracker_update_us"} <= set(res)
+    assert list(res["route_real_by_map_ms"]) == ["West-Oakland"]
     assert res["tracker_update_us"] > 0 and res["route_campus_ms"] > 0
     assert json.loads((tmp_path / "planner.json").read_text())["queries"] == 5
