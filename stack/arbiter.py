@@ -63,7 +63,10 @@ class Arbiter:
         """Every event since this arbiter was made, across routes (the latest 10 * MAX_EVENTS)."""
         self._pose: tuple[float, float, float, float] | None = None  # x, y, yaw, received at
         self._route: tuple[int, int, float, float] | None = None  # epoch, replans, route_yaw, remaining
-        self._sup: tuple[bool, float] | None = None
+        self._sup: tuple[bool, float, float] | None = None  # executing, as of, the velocity sent
+        self._sent_v = 0.0  # the velocity we last commanded (when no supervisor state says what was sent)
+        self._in_elevator = False
+        self._elevator_s = 0.0  # driving time of the current take-elevator maneuver
         self._epoch: int | None = None
         self._replans = 0
         self._check = False
@@ -82,9 +85,14 @@ class Arbiter:
         is its bearing ahead of the robot (rad; NaN: unknown), `remaining` the metres to go."""
         self._route = (int(epoch), int(replans), float(route_yaw), float(remaining))
 
-    def on_supervisor(self, executing: bool, now: float) -> None:
-        """Whether the supervisor executes our commands (state active on our source), as of `now`."""
-        self._sup = (bool(executing), float(now))
+    def on_supervisor(self, executing: bool, now: float, velocity: float = 0.0) -> None:
+        """Whether the supervisor executes our commands (state active on our source), as of `now`, and
+        the velocity (m/s) it sent the robot then."""
+        self._sup = (bool(executing), float(now), float(velocity))
+
+    def on_command(self, velocity: float) -> None:
+        """The velocity we commanded (policy or behaviour); what was sent, until a supervisor state says."""
+        self._sent_v = float(velocity)
 
     def idle(self, reason: str) -> None:
         """Not driving now (no fresh intention, arrived); a `stuck` state stays."""
@@ -112,6 +120,11 @@ class Arbiter:
         s = self._sup
         return s is None or (s[0] and now - s[1] <= self.config.supervisor_timeout_s)
 
+    def _sent_velocity(self) -> float:
+        """The velocity the robot was last sent: the supervisor's, else (no supervisor state) our command."""
+        s = self._sup
+        return self._sent_v if s is None else s[2]
+
     # ------------------------------------------------------------------ decision
     def command(self, now: float, mode: Mode | int) -> tuple[float, float] | None:
         """The (velocity, yaw_rate) a behaviour commands now, or None: the controller drives."""
@@ -126,6 +139,15 @@ class Arbiter:
             self._check = True
         mode = Mode.parse(mode)
         elevator = mode == Mode.TAKE_ELEVATOR
+        if elevator != self._in_elevator:  # in and out of take-elevator: each has its own progress measure
+            self._in_elevator, self._elevator_s = elevator, 0.0
+            self.monitor.reset()
+        if elevator:
+            self._elevator_s += dt
+            limit = self.config.recovery.elevator_timeout_s
+            if self.config.recovery.enabled and 0 < limit <= self._elevator_s:
+                return self._give_up(now, f"take-elevator unfinished after {self._elevator_s:.0f} s of driving "
+                                          f"(elevator_timeout_s {limit:g})")
         err, pose = self.heading_error(now), self._fresh_pose(now)
         if self.state == TURNING:
             out = None if elevator else self.turn.step(dt, err)
@@ -145,9 +167,8 @@ class Arbiter:
         if pose is None or route is None:
             return None
         if elevator:
-            self.monitor.reset()
             self._check, self._behind_s = False, 0.0
-            return None
+            return self._watch_elevator(now, dt, pose, route[3], err) if self.config.recovery.enabled else None
         if self._check:
             self._check = False
             if self.turn.wanted(err):
@@ -161,23 +182,43 @@ class Arbiter:
         return self._watch_progress(now, dt, pose, route[3], err) if self.config.recovery.enabled else None
 
     def _watch_progress(self, now: float, dt: float, pose, remaining: float, err: float | None):
-        x, y, yaw, _ = pose
+        x, y, _, _ = pose
         if self.recovery.check_free(x, y, remaining):
             log.info("behaviours: the robot is free again; recovery attempts restart")
         if not self.monitor.update(dt, x, y, remaining):
             return None
-        why = f"no progress for {self.monitor.idle_s:.1f} s"
-        self.monitor.reset()
-        if self.recovery.start(x, y, yaw, remaining):
-            self.state, self.reason = RECOVERING, why
-            self._event(now, "recovery", f"attempt {self.recovery.attempts}/{self.config.recovery.max_attempts}: {why}")
-            out = self.recovery.step(0.0, x, y, yaw, err)
-            if out is not None:
-                return out
-            self._drive("recovery done")
+        return self._recover(now, pose, remaining, err, f"no progress for {self.monitor.idle_s:.1f} s")
+
+    def _watch_elevator(self, now: float, dt: float, pose, remaining: float, err: float | None):
+        """take-elevator: no time window (waiting and riding stand still); a stall (commands that
+        should have moved the robot did not) recovers (`command` gives up past elevator_timeout_s)."""
+        x, y, _, _ = pose
+        if self.recovery.check_free(x, y, remaining):
+            log.info("behaviours: the robot is free again; recovery attempts restart")
+        if not self.monitor.stall(dt, x, y, self._sent_velocity()):
             return None
+        mon = self.monitor
+        why = (f"take-elevator: the commands asked for {mon.commanded_m:+.1f} m, the robot moved {mon.moved_m:.2f} m "
+               f"(pressing into something)")
+        return self._recover(now, pose, remaining, err, why, toward_route=True)
+
+    def _recover(self, now: float, pose, remaining: float, err: float | None, why: str,
+                 toward_route: bool = False):
+        x, y, yaw, _ = pose
+        self.monitor.reset()
+        if not self.recovery.start(x, y, yaw, remaining, toward_route=toward_route):
+            return self._give_up(now, f"{why} after {self.recovery.attempts} recoveries")
+        self.state, self.reason = RECOVERING, why
+        self._event(now, "recovery", f"attempt {self.recovery.attempts}/{self.config.recovery.max_attempts}: {why}")
+        out = self.recovery.step(0.0, x, y, yaw, err)
+        if out is not None:
+            return out
+        self._drive("recovery done")
+        return None
+
+    def _give_up(self, now: float, why: str) -> tuple[float, float]:
         self.state = STUCK
-        self.reason = (f"{why} after {self.recovery.attempts} recoveries; stopped (a new goal starts again)")
+        self.reason = f"{why}; stopped (a new goal starts again)"
         self._event(now, "stuck", self.reason)
         log.warning("behaviours: gave up: %s", self.reason)
         return (0.0, 0.0)
@@ -192,6 +233,7 @@ class Arbiter:
             self.monitor.reset()
             self.recovery = Recovery(self.config.recovery)
             self.events.clear()
+            self._elevator_s = 0.0
             self.state, self.reason = DRIVING, "the controller drives"
             self._check, self._behind_s, self._fresh = True, 0.0, False
         elif replans != self._replans:
@@ -224,11 +266,16 @@ class Arbiter:
             log.info("behaviours: %s: %s", kind, reason)
 
     def snapshot(self) -> Snapshot:
-        """The state, its reason (with the recovery's phase), the attempts and every event of this route."""
+        """The state, its reason (with the recovery's phase, or how long take-elevator has lasted), the
+        attempts and every event of this route."""
         reason = self.reason
         if self.state == RECOVERING:
             n, of = self.recovery.attempts, self.config.recovery.max_attempts
             reason = f"recovery {n}/{of}: {self.recovery.phase or 'done'} ({self.reason})"
+        elif self.state == DRIVING and self._in_elevator:
+            cfg = self.config.recovery
+            limit = f" of {cfg.elevator_timeout_s:g}" if cfg.enabled and cfg.elevator_timeout_s > 0 else ""
+            reason = f"{reason} (take-elevator for {self._elevator_s:.0f} s{limit})"
         return Snapshot(self.state, reason, self.recovery.attempts, tuple(self.events))
 
 

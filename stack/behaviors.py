@@ -10,13 +10,18 @@
 2. **recovery** (`ProgressMonitor` + `Recovery`): neither the pose estimate nor the route's remaining
    distance has progressed for `RecoveryConfig.window_s` of driving: back up, rotate, retry; the
    next no-progress after `max_attempts` recoveries gives up: state `stuck`, zero command, until a
-   new route (a new goal);
+   new route (a new goal). In `take-elevator` standing still is part of the maneuver (waiting for
+   the car, riding it), so time without progress counts for nothing there; instead a **stall**
+   starts a recovery: the commands sent to the robot add up to `elevator_stall_m` of travel while
+   the pose estimate stays within `min_pose_progress_m` (pressing into a wall or a closed door),
+   and the recovery's rotation only turns toward the route's bearing. A `take-elevator` longer
+   than `elevator_timeout_s` gives up at once;
 3. otherwise the **controller** (`command` returns None: the policy drives).
 
 Pure: no bus, no threads, no clock of its own. The caller feeds poses, the route's state and whether
-the supervisor executes the controller's commands, with a monotonic `now`. Behaviour timers count
-driving time only (the supervisor active, at most `max_step_s` per call), so a pause, an e-stop or
-teleop freezes them. Nothing starts in `take-elevator` (waiting for a car is no lack of progress).
+the supervisor executes the controller's commands (and the velocity it sent), with a monotonic
+`now`. Behaviour timers count driving time only (the supervisor active, at most `max_step_s` per
+call), so a pause, an e-stop or teleop freezes them.
 """
 
 from __future__ import annotations
@@ -101,6 +106,15 @@ class RecoveryConfig:
     rotate_rate (toward the route's bearing; to alternating sides when the robot roughly faces it),
     then the controller retries. max_attempts: recoveries before the next no-progress gives up
     (`stuck`); the count restarts once the robot is free_m from where it was last stuck.
+
+    In take-elevator (standing still while waiting for or riding the car is no stall, so window_s
+    does not apply): elevator_stall_m: the pose estimate is this many metres short of the travel
+    the velocity commands sent to the robot asked for (forward minus backward, since the pose last
+    moved min_pose_progress_m; commands slower than elevator_min_speed count as standing): a stall
+    (pressing into a wall or a closed door), which starts a recovery like no progress does (its
+    rotation only toward the route's bearing, never away from the door), with the same attempts;
+    0: off. elevator_timeout_s: a take-elevator maneuver that has lasted this long (driving time)
+    gives up (`stuck`); 0: no limit.
     """
 
     enabled: bool = True
@@ -113,17 +127,23 @@ class RecoveryConfig:
     rotate_rate: float = 0.6
     max_attempts: int = 3
     free_m: float = 2.0
+    elevator_stall_m: float = 1.0
+    elevator_min_speed: float = 0.1
+    elevator_timeout_s: float = 180.0
 
     def __post_init__(self) -> None:
         _flag("RecoveryConfig", "enabled", self.enabled)
         for name in ("window_s", "min_pose_progress_m", "min_route_progress_m", "backup_speed", "rotate_rate",
                      "free_m"):
             _number("RecoveryConfig", name, getattr(self, name), open_low=True)
-        _number("RecoveryConfig", "backup_m", self.backup_m)
+        for name in ("backup_m", "elevator_stall_m", "elevator_min_speed", "elevator_timeout_s"):
+            _number("RecoveryConfig", name, getattr(self, name))
         _number("RecoveryConfig", "rotate_deg", self.rotate_deg, high=360.0)
         if not (isinstance(self.max_attempts, int) and not isinstance(self.max_attempts, bool)
                 and self.max_attempts >= 0):
             raise ValueError(f"RecoveryConfig.max_attempts must be an int >= 0, got {self.max_attempts!r}")
+        if 0 < self.elevator_stall_m < 0.2:  # the robot's lag behind its commands alone comes near this
+            raise ValueError(f"RecoveryConfig.elevator_stall_m must be 0 (off) or >= 0.2, got {self.elevator_stall_m!r}")
 
 
 @dataclass(frozen=True)
@@ -173,16 +193,23 @@ class BehaviorConfig:
 
 
 class ProgressMonitor:
-    """Driving time without progress (see RecoveryConfig); `update` says when it reaches the window."""
+    """Driving time without progress, and in take-elevator commanded travel without motion (see
+    RecoveryConfig); `update` and `stall` say when either reaches its limit."""
 
     def __init__(self, config: RecoveryConfig) -> None:
         self.config = config
         self.idle_s = 0.0
         self._anchor: tuple[float, float, float] | None = None
+        self.commanded_m = 0.0
+        """Travel the commands sent since the pose last moved asked for (forward minus backward, m)."""
+        self.moved_m = 0.0
+        """How far the pose estimate moved meanwhile (m, < min_pose_progress_m)."""
+        self._stall_at: tuple[float, float] | None = None
 
     def reset(self) -> None:
-        """Start afresh: the next update is where progress is measured from."""
+        """Start afresh: the next update (and the next stall) is where progress is measured from."""
         self.idle_s, self._anchor = 0.0, None
+        self.commanded_m, self.moved_m, self._stall_at = 0.0, 0.0, None
 
     def rebase(self, remaining: float) -> None:
         """The route changed (a replan): measure route progress from `remaining` on, keep the time."""
@@ -200,6 +227,24 @@ class ProgressMonitor:
         self.idle_s, self._anchor = 0.0, (x, y, remaining)
         return False
 
+    def stall(self, dt: float, x: float, y: float, velocity: float) -> bool:
+        """Add `dt` s of driving at (x, y) under the sent `velocity` (m/s); True once the robot is
+        elevator_stall_m short of the travel its commands asked for since the pose last moved
+        min_pose_progress_m (never when elevator_stall_m is 0). Standing (|velocity| <
+        elevator_min_speed) asks for nothing, so waiting and riding never stall; a robot that moves
+        as commanded falls short only by its lag."""
+        cfg, a = self.config, self._stall_at
+        if cfg.elevator_stall_m <= 0:
+            return False
+        moved = math.inf if a is None else math.hypot(x - a[0], y - a[1])
+        if moved >= cfg.min_pose_progress_m:
+            self.commanded_m, self.moved_m, self._stall_at = 0.0, 0.0, (x, y)
+            return False
+        self.moved_m = moved
+        if math.isfinite(velocity) and abs(velocity) >= cfg.elevator_min_speed:
+            self.commanded_m += velocity * dt
+        return abs(self.commanded_m) - moved >= cfg.elevator_stall_m
+
 
 class Recovery:
     """Back up, then rotate, then hand back; counts attempts since the robot was last free.
@@ -216,13 +261,17 @@ class Recovery:
         self._t = self._yaw = self._turned = self._angle = 0.0
         self._from = (0.0, 0.0)
         self._dir = 1.0
+        self._toward = False
 
-    def start(self, x: float, y: float, yaw: float, remaining: float) -> bool:
-        """Begin attempt `attempts + 1` at this pose; False (nothing begun) when none is left."""
+    def start(self, x: float, y: float, yaw: float, remaining: float, toward_route: bool = False) -> bool:
+        """Begin attempt `attempts + 1` at this pose; False (nothing begun) when none is left.
+        `toward_route` (take-elevator): the rotation only turns toward the route's bearing (none when
+        the robot faces it or the bearing is unknown), never to either side in turn."""
         if self.attempts >= self.config.max_attempts:
             return False
         self.attempts += 1
         self._stuck_at = (x, y, remaining)
+        self._toward = toward_route
         self._begin("backing up", x, y, yaw)
         return True
 
@@ -239,7 +288,9 @@ class Recovery:
                 return (-cfg.backup_speed, 0.0)
             self._begin("rotating", x, y, yaw)
             rot = math.radians(cfg.rotate_deg)
-            if err is not None and abs(err) >= rot / 2:
+            if self._toward:  # take-elevator: square up to the route (the door), never turn away from it
+                self._dir, self._angle = (1.0, 0.0) if err is None else (math.copysign(1.0, err), min(rot, abs(err)))
+            elif err is not None and abs(err) >= rot / 2:
                 self._dir, self._angle = math.copysign(1.0, err), min(rot, abs(err))
             else:  # roughly facing the route yet blocked: try either side in turn
                 self._dir, self._angle = (1.0 if self.attempts % 2 else -1.0), rot

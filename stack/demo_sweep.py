@@ -61,13 +61,18 @@ def format_sweep_rows(cfg: DemoConfig, rows: list[dict]) -> str:
     false_arrivals = sum(d["stack_arrived"] and not d["reached"] for d in rows)
     kinds = [[b["kind"] for b in d.get("behaviors") or []] for d in rows]
     rec = [(d["seed"], d["reached"]) for d, k in zip(rows, kinds) if "recovery" in k]
+    lift = [(d["seed"], d["reached"]) for d in rows if any(
+        b["kind"] == "recovery" and "take-elevator" in str(b.get("reason", "")) for b in d.get("behaviors") or [])]
+    stuck = [d["seed"] for d in rows if d["stopped_by"] == "stuck"]
     first = rows[0]["seed"] if rows else cfg.seed
     head = (f"# demo {cfg.start} -> {cfg.goal}: reached in {len(reached)} of {len(rows)} runs\n\n"
             f"Seeds {first}..{first + len(rows) - 1}, timeout {cfg.timeout_s:g} s, checkpoint "
             f"{cfg.checkpoint or 'the shipped one'}. Reached on seeds {reached or 'none'}; rode an elevator in "
             f"{rode}; the stack believed it arrived where it had not in {false_arrivals}. Recoveries in "
             f"{len(rec)} run(s) ({', '.join(f'seed {s}: ' + ('reached' if ok else 'not reached') for s, ok in rec) or 'none'}); "
-            f"turns in place in {sum('turn' in k for k in kinds)}.\n\n")
+            f"turns in place in {sum('turn' in k for k in kinds)}. Recoveries in take-elevator (stalls) in "
+            f"{len(lift)} run(s) ({', '.join(f'seed {s}: ' + ('reached' if ok else 'not reached') for s, ok in lift) or 'none'}); "
+            f"gave up (`stuck`) in {len(stuck)} ({', '.join(f'seed {s}' for s in stuck) or 'none'}).\n\n")
     cols = (*COLUMNS, "turns", "recoveries")
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for d, k in zip(rows, kinds):

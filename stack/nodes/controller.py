@@ -105,9 +105,11 @@ class ControllerCore:
         self.behaviors.on_pose(msg.x, msg.y, msg.yaw, now, lost=msg.lost)
 
     def on_supervisor(self, msg: m.SupervisorState, now_wall: float | None = None) -> None:
-        """Take the supervisor's state: behaviour timers run only while it executes our commands."""
+        """Take the supervisor's state: behaviour timers run only while it executes our commands; the
+        velocity it sent the robot tells a stall in take-elevator (commanded motion, no displacement)."""
         now = time.monotonic() if now_wall is None else now_wall
-        self.behaviors.on_supervisor(msg.state == "active" and msg.active_source == self.config.source, now)
+        self.behaviors.on_supervisor(msg.state == "active" and msg.active_source == self.config.source, now,
+                                     msg.velocity)
 
     def behavior_state(self, now_wall: float, now: float | None = None) -> m.BehaviorState:
         """The behaviours' state stamped `now_wall`; event times (this core's clock, whose present is
@@ -136,6 +138,7 @@ class ControllerCore:
         behavior = self.behaviors.command(now_wall, mode)
         if behavior is not None:  # a behaviour drives: the policy waits
             self._frames, self._held = 0, None
+            self.behaviors.on_command(behavior[0])
             return m.Command(msg.stamp, 0, self.config.source, behavior[0], behavior[1])
         if self.behaviors.take_fresh_memory():
             self.policy.reset()
@@ -143,6 +146,7 @@ class ControllerCore:
         self._frames += 1
         if held is not None and held[0] == mode and (self._frames - 1) % self.every != 0:
             _, v, w, vs, ws = held  # between policy steps: the held command, stamped with this frame
+            self.behaviors.on_command(v)
             return m.Command(msg.stamp, 0, self.config.source, v, w, vs, ws)
         self._frames = 1
         t0 = time.perf_counter()
@@ -154,6 +158,7 @@ class ControllerCore:
         v, w = float(out.velocity), float(out.yaw_rate)
         vs, ws = float(getattr(out, "velocity_std", 0.0)), float(getattr(out, "yaw_rate_std", 0.0))
         self._held = (mode, v, w, vs, ws)
+        self.behaviors.on_command(v)
         # stamped with the frame's time: the supervisor judges the age of what the command is based on
         return m.Command(msg.stamp, 0, self.config.source, v, w, vs, ws)
 

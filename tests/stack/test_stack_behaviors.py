@@ -1,7 +1,8 @@
 """The controller's behaviours (`stack.behaviors`, `stack.arbiter`) with fakes and a fake clock: a goal
 behind the robot starts with a turn in place; a robot that makes no progress backs up, rotates and
 retries, then gives up stopped (`stuck`); one that frees itself does not give up; pauses and elevator
-waits are no lack of progress; `status` shows the state."""
+waits are no lack of progress, but in `take-elevator` commands that move nothing (pressing into a wall)
+recover and give up, and so does a maneuver past its time budget; `status` shows the state."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import pytest
 
 from stack import messages as m
 from stack.arbiter import Arbiter
-from stack.behaviors import BehaviorConfig, ProgressMonitor, RecoveryConfig, TurnConfig
+from stack.behaviors import BehaviorConfig, ProgressMonitor, Recovery, RecoveryConfig, TurnConfig
 from stack.keys import Keys
 from stack.modes import Mode
 from stack.nodes.controller import ControllerCore, ControllerNodeConfig
@@ -42,16 +43,19 @@ class World:
 
 def drive(core, world, seconds, route_yaw=0.0, frozen=lambda t: False, t0=0.0, mode=Mode.GO_FORWARD,
           goal_id=1, supervisor=None):
-    """Frames at 15 Hz on a fake clock (pose, intention, [supervisor state], frame); [(t, v, w, state)]."""
+    """Frames at 15 Hz on a fake clock (pose, intention, frame, [supervisor state: it sent the command
+    when `supervisor` is "active"]); [(t, v, w, state)]. `mode` may be a function of t."""
     out = []
     for i in range(round(seconds * HZ)):
         t = t0 + i / HZ
         core.on_pose(m.PoseEstimate(t, i, world.x, world.y, world.yaw, 1.0), now_wall=t)
-        core.on_intention(m.Intention(t, i, mode, dist_remaining_m=world.remaining(), route_yaw=route_yaw,
+        now_mode = mode(t) if callable(mode) else mode
+        core.on_intention(m.Intention(t, i, now_mode, dist_remaining_m=world.remaining(), route_yaw=route_yaw,
                                       goal_id=goal_id), now_wall=t)
-        if supervisor is not None:
-            core.on_supervisor(m.SupervisorState(t, i, supervisor, "", "controller"), now_wall=t)
         cmd = core.on_frame(m.Frame(t, i, IMG), now_wall=t)
+        if supervisor is not None:
+            sent = (cmd.velocity, cmd.yaw_rate) if supervisor == "active" else (0.0, 0.0)
+            core.on_supervisor(m.SupervisorState(t, i, supervisor, "", "controller", *sent), now_wall=t)
         out.append((t, cmd.velocity, cmd.yaw_rate, core.behaviors.state))
         if not frozen(t):
             world.move(cmd.velocity, cmd.yaw_rate, 1.0 / HZ)
@@ -143,11 +147,60 @@ def test_a_pause_or_an_elevator_wait_is_no_lack_of_progress(fakes):
     _, core = _core(fakes)
     drive(core, World(), 30.0, frozen=lambda t: True, supervisor="paused")
     assert core.behaviors.snapshot().events == ()
-    _, core = _core(fakes)
-    cmds = drive(core, World(), 30.0, frozen=lambda t: True, mode=Mode.TAKE_ELEVATOR, supervisor="active")
+    policy, core = _core(fakes)
+    policy.velocity = 0.0  # waiting at the door, riding in the cabin: the policy stands (it may turn)
+    policy.yaw_rate = 0.3
+    cmds = drive(core, World(), 150.0, frozen=lambda t: True, mode=Mode.TAKE_ELEVATOR, supervisor="active")
+    assert core.behaviors.snapshot().events == () and {s for *_, s in cmds} == {"driving"}
+    assert "take-elevator for 150 s of 180" in core.behaviors.snapshot().reason
+    policy.velocity, policy.yaw_rate = 0.05, 0.0  # creeping below elevator_min_speed counts as standing
+    drive(core, World(), 20.0, frozen=lambda t: True, mode=Mode.TAKE_ELEVATOR, supervisor="active", t0=150.0)
+    assert core.behaviors.snapshot().events == ()
+    policy, core = _core(fakes)  # walking into the cabin and on: commanded and moving, no stall
+    cmds = drive(core, World(), 60.0, mode=Mode.TAKE_ELEVATOR, supervisor="active")
     assert core.behaviors.snapshot().events == () and phases(cmds) == ["policy"]
     _, core = _core(fakes, BehaviorConfig.off())
     assert phases(drive(core, World(), 30.0, frozen=lambda t: True)) == ["policy"]
+    _, core = _core(fakes, BehaviorConfig.off())
+    cmds = drive(core, World(), 200.0, frozen=lambda t: True, mode=Mode.TAKE_ELEVATOR, supervisor="active")
+    assert phases(cmds) == ["policy"] and core.behaviors.snapshot().events == ()
+
+
+def test_pressing_into_a_wall_during_take_elevator_backs_up_retries_then_gives_up(fakes):
+    policy, core = _core(fakes, BehaviorConfig(recovery=RecoveryConfig(max_attempts=2)))
+    # the robot drives 1 s, then its nose is on the wall beside the door: the pose stops, the command does not
+    cmds = drive(core, World(), 40.0, frozen=lambda t: t >= 1.0, mode=Mode.TAKE_ELEVATOR, route_yaw=0.3,
+                 supervisor="active")
+    assert phases(cmds) == ["policy", "back", "rotate", "policy", "back", "rotate", "policy", "stop"]
+    first = next(t for t, v, *_ in cmds if v < 0)
+    assert 2.9 < first < 3.2, "1.0 m short at 0.5 m/s after the robot stopped at 1 s: 2 s"
+    rotations = [w for _, v, w, _ in cmds if v == 0.0 and w]
+    assert all(w > 0 for w in rotations), "both rotations toward the route's bearing, never away from the door"
+    assert cmds[-1][1:] == (0.0, 0.0, "stuck"), "gave up with the robot stopped"
+    snap = core.behaviors.snapshot()
+    assert [e.kind for e in snap.events] == ["recovery", "recovery", "stuck"]
+    assert "take-elevator" in snap.events[0].reason and "pressing into something" in snap.events[0].reason
+    assert snap.state == "stuck" and "take-elevator" in snap.reason and "after 2 recoveries" in snap.reason
+    steps = len(policy.steps)
+    drive(core, World(), 5.0, frozen=lambda t: True, t0=40.0, mode=Mode.TAKE_ELEVATOR, supervisor="active")
+    assert len(policy.steps) == steps, "stuck: the policy no longer drives"
+
+
+def test_a_take_elevator_past_its_time_budget_gives_up(fakes):
+    policy, core = _core(fakes, BehaviorConfig(recovery=RecoveryConfig(elevator_timeout_s=60.0)))
+    policy.velocity = 0.0  # waits for a car that never comes
+    mode = lambda t: Mode.GO_FORWARD if t < 5.0 else Mode.TAKE_ELEVATOR  # noqa: E731
+    cmds = drive(core, World(), 80.0, frozen=lambda t: True, mode=mode, supervisor="active")
+    stuck_at = next(t for t, *_, s in cmds if s == "stuck")
+    assert stuck_at == pytest.approx(65.0, abs=0.2), "60 s of take-elevator, counted from its start"
+    snap = core.behaviors.snapshot()
+    assert [e.kind for e in snap.events] == ["stuck"] and "take-elevator unfinished after 60 s" in snap.reason
+    assert cmds[-1][1:] == (0.0, 0.0, "stuck")
+    policy, core = _core(fakes, BehaviorConfig(recovery=RecoveryConfig(elevator_timeout_s=60.0)))
+    policy.velocity = 0.0
+    drive(core, World(), 40.0, frozen=lambda t: True, mode=Mode.TAKE_ELEVATOR, supervisor="active")
+    drive(core, World(), 60.0, frozen=lambda t: True, mode=Mode.TAKE_ELEVATOR, supervisor="paused", t0=40.0)
+    assert core.behaviors.state == "driving", "a pause does not count against the budget"
 
 
 def test_progress_monitor_counts_driving_time_without_progress():
@@ -161,6 +214,48 @@ def test_progress_monitor_counts_driving_time_without_progress():
         assert not mon.update(0.5, 0.3 * (i + 1), 0.0, 10.0 - 0.3 * (i + 1))
     mon.rebase(50.0)  # a replan: route progress from the new length on
     assert not mon.update(0.5, 3.0, 0.0, 50.0) and mon.idle_s == pytest.approx(0.5)
+
+
+def test_progress_monitor_stalls_on_commanded_travel_without_motion():
+    cfg = RecoveryConfig(min_pose_progress_m=0.5, elevator_stall_m=1.0, elevator_min_speed=0.1)
+    mon = ProgressMonitor(cfg)
+    assert not mon.stall(0.1, 0.0, 0.0, 0.5)  # the first call sets where motion is measured from
+    assert not any(mon.stall(0.1, 0.0, 0.0, 0.0) for _ in range(3000)), "standing 300 s: no stall"
+    assert not any(mon.stall(0.1, 0.0, 0.0, 0.05) for _ in range(3000)), "below elevator_min_speed: standing"
+    assert not any(mon.stall(0.1, 0.0, 0.0, 0.4 * (-1) ** i) for i in range(3000)), "shuffling in place"
+    assert mon.commanded_m == pytest.approx(0.0, abs=1e-9)
+    assert not any(mon.stall(0.1, 0.0, 0.0, 0.5) for _ in range(19))
+    assert mon.stall(0.1, 0.0, 0.0, 0.5), "1.0 m commanded forward, not moved: a stall"
+    assert mon.commanded_m == pytest.approx(1.0) and mon.moved_m == 0.0
+    mon.reset()
+    mon.stall(0.1, 0.0, 0.0, 0.5)
+    assert not any(mon.stall(0.1, 0.04 * i, 0.0, 0.5) for i in range(1, 13)), "0.48 m of 0.6 m: lag, no stall"
+    assert any(mon.stall(0.1, 0.48, 0.0, 0.5) for _ in range(25)), "then blocked: 1.0 m short of the commands"
+    assert mon.commanded_m - mon.moved_m == pytest.approx(1.0, abs=0.06)
+    mon.reset()
+    mon.stall(0.1, 0.0, 0.0, -0.3)
+    assert any(mon.stall(0.1, 0.0, 0.0, -0.3) for _ in range(40)), "backing into something stalls too"
+    mon.reset()
+    x = 0.0
+    for _ in range(200):  # moving as commanded: never a stall
+        x += 0.05
+        assert not mon.stall(0.1, x, 0.0, 0.5)
+    off = ProgressMonitor(RecoveryConfig(elevator_stall_m=0.0))
+    assert not any(off.stall(0.1, 0.0, 0.0, 0.5) for _ in range(1000))
+
+
+def test_recovery_toward_the_route_only_turns_toward_its_bearing():
+    rec = Recovery(RecoveryConfig(backup_m=0.5, rotate_deg=60.0))
+    for err, turns in ((0.2, 0.2), (-0.3, -0.3), (2.0, math.radians(60.0)), (None, 0.0), (0.0, 0.0)):
+        assert rec.start(0.0, 0.0, 0.0, 10.0, toward_route=True) or rec.attempts >= 3
+        rec.attempts = 0
+        x, yaw, turned = 0.0, 0.0, 0.0
+        while (out := rec.step(0.1, x, 0.0, yaw, err)) is not None:
+            x += out[0] * 0.1
+            yaw += out[1] * 0.1
+            turned += out[1] * 0.1
+        assert x == pytest.approx(-0.5, abs=0.05)
+        assert turned == pytest.approx(turns, abs=0.07), (err, turned)
 
 
 def test_the_arbiter_alone_with_a_fake_clock():
@@ -179,6 +274,13 @@ def test_configs_are_validated_naming_the_field_and_the_value():
         RecoveryConfig(window_s=0)
     with pytest.raises(ValueError, match=r"RecoveryConfig\.max_attempts .* got 1\.5"):
         RecoveryConfig(max_attempts=1.5)
+    with pytest.raises(ValueError, match=r"RecoveryConfig\.elevator_stall_m must be 0 \(off\) or >= 0\.2, got 0\.1"):
+        RecoveryConfig(elevator_stall_m=0.1)
+    with pytest.raises(ValueError, match=r"RecoveryConfig\.elevator_timeout_s .* got -1"):
+        RecoveryConfig(elevator_timeout_s=-1)
+    with pytest.raises(ValueError, match=r"RecoveryConfig\.elevator_min_speed .* got inf"):
+        RecoveryConfig(elevator_min_speed=math.inf)
+    assert RecoveryConfig(elevator_stall_m=0.0, elevator_timeout_s=0.0).elevator_stall_m == 0.0  # 0: off
     with pytest.raises(ValueError, match=r"TurnConfig\.tolerance_deg .* got 120"):
         TurnConfig(tolerance_deg=120)
     with pytest.raises(ValueError, match=r"TurnConfig\.enabled .* got 'yes'"):
@@ -234,3 +336,67 @@ def test_status_shows_the_behaviour_state_and_every_recovery(fakes):
         "recovery", "stuck"]
     text = format_status(reply)
     assert "behaviour stuck: no progress" in text and "recovery" in text.splitlines()[-1], text
+
+
+class _WallRobot:
+    """A lockstep backend: a unicycle that executes the velocity the supervisor sent, blocked (it stays
+    put, like the simulator's Spot against a wall) where it would pass x = `wall_x`."""
+
+    def __init__(self, wall_x: float) -> None:
+        self.x = self.y = self.yaw = self.v = self.w = 0.0
+        self.wall_x = wall_x
+        self.frames = [np.zeros((8, 8, 3), np.uint8) for _ in range(2)]
+
+    def send_velocity(self, v, w, duration_s, expires_at=None):
+        self.v, self.w = v, w
+
+    def stop(self):
+        self.v = self.w = 0.0
+
+    def latest_frame(self):  # the camera core tells a new frame by its array (id): alternate two
+        self.frames.reverse()
+        return self.frames[0]
+
+    def odometry(self):
+        return (self.x, self.y, self.yaw)
+
+    def step(self, dt):
+        yaw = self.yaw + self.w * dt
+        x, y = self.x + self.v * dt * math.cos(yaw), self.y + self.v * dt * math.sin(yaw)
+        if x <= self.wall_x:
+            self.x, self.y, self.yaw = x, y, yaw
+
+
+class _ElevatorTracker:
+    def __init__(self, route) -> None:
+        self.route = route
+
+    def update(self, p):
+        return SimpleNamespace(mode=Mode.TAKE_ELEVATOR, last_node=1, next_node=2, edge=(1, 2), dist_to_maneuver_m=0.0,
+                               next_maneuver_mode=Mode.GO_FORWARD, dist_remaining_m=10.0, eta_s=10.0, arrived=False,
+                               replanned=False, replans=0, off_route_m=0.0, reason="")
+
+
+def _lockstep(fakes, velocity: float, recovery: RecoveryConfig):
+    from stack.lockstep import LockstepStack
+    from supervisor.core import Supervisor
+
+    robot, policy = _WallRobot(wall_x=1.0), fakes.FakePolicy(velocity=velocity, yaw_rate=0.0)
+    stack = LockstepStack(robot, Supervisor(fakes.stack_supervisor_config()), fakes.FakeLocalizer(), None,
+                          fakes.FakePlanner(), _ElevatorTracker, fakes.make_pose, policy, rate_hz=HZ,
+                          behaviors=BehaviorConfig(recovery=recovery))
+    return stack, robot
+
+
+def test_the_lockstep_stack_recovers_from_a_wall_in_take_elevator_then_gives_up_truthfully(fakes):
+    """Through the real supervisor gate: the velocity it sent reaches the arbiter (SupervisorState)."""
+    stack, robot = _lockstep(fakes, 0.5, RecoveryConfig(max_attempts=2))
+    result = stack.run("Vision Lab", timeout_s=60.0)
+    assert [b["kind"] for b in result.behaviors] == ["recovery", "recovery", "stuck"], result.behaviors
+    assert result.behavior.startswith("stuck: take-elevator") and result.time_s < 30.0, result.to_dict()
+    assert robot.x == pytest.approx(1.0, abs=0.05), "it ended at the wall"
+    assert "commands asked for +1.5 m, the robot moved 0.49 m" in result.behavior
+    stack, robot = _lockstep(fakes, 0.0, RecoveryConfig(elevator_timeout_s=20.0))  # waits for a car
+    result = stack.run("Vision Lab", timeout_s=40.0)
+    assert [b["kind"] for b in result.behaviors] == ["stuck"] and 19.0 < result.time_s < 22.0, result.to_dict()
+    assert "take-elevator unfinished after 20 s" in result.behavior

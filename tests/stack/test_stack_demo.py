@@ -46,6 +46,8 @@ def test_demo_route_reaches_the_goal_with_turns_elevator_and_pedestrian(tmp_path
     assert modes.index("turn-right") < modes.index("take-elevator")
     assert {Mode.TURN_LEFT, Mode.TURN_RIGHT, Mode.TAKE_ELEVATOR} <= set(oracle.modes)  # the controller saw them
     assert result.elevator_rides == 1
+    # waiting at the hall, riding and facing the door stand still in take-elevator: no recovery fires there
+    assert not [b for b in result.behaviors if b["kind"] in ("recovery", "stuck")], result.behaviors
     assert result.stack_arrived and result.goal_level_ok and result.goal_error_m <= 2.5, d  # estimate error + arrive radius
     assert result.scene["pedestrians"] >= 1 and result.scene["clutter"] >= 2
     assert result.collisions == 0 and result.collision_events == []
@@ -273,4 +275,8 @@ def test_the_sweep_table_counts_turns_and_recoveries_per_run():
     md = format_sweep_rows(DemoConfig(timeout_s=240.0), rows)
     assert "reached in 1 of 2 runs" in md
     assert "Recoveries in 1 run(s) (seed 1: not reached); turns in place in 1." in md
+    assert "Recoveries in take-elevator (stalls) in 0 run(s) (none); gave up (`stuck`) in 1 (seed 1)." in md
+    lift = [{**base, "seed": 2, "behaviors": [{"kind": "recovery", "t_s": 50.0, "reason": "attempt 1/3: take-elevator: "
+                                                "the commands asked for +1.0 m, the robot moved 0.00 m"}]}]
+    assert "in take-elevator (stalls) in 1 run(s) (seed 2: reached)" in format_sweep_rows(DemoConfig(), rows + lift)
     assert md.splitlines()[-1].endswith("| stuck | 1 | 2 |") and md.splitlines()[-2].endswith("| arrived | 0 | 0 |")
