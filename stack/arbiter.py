@@ -47,8 +47,9 @@ class Snapshot:
 class Arbiter:
     """Who drives now: a turn in place, a recovery, or the controller (when and how: `stack.behaviors`).
 
-    Inputs: `on_pose`, `on_route`, `on_supervisor`, `idle`; output: `command(now, mode)` on every frame,
-    `take_fresh_memory()` (the policy should start afresh), `snapshot()`.
+    Inputs: `on_pose`, `on_route`, `on_supervisor`, `on_odom`, `on_command`, `idle`; output:
+    `command(now, mode)` on every frame, `take_fresh_memory()` (the policy should start afresh),
+    `snapshot()`.
     """
 
     def __init__(self, config: BehaviorConfig | None = None) -> None:
@@ -65,6 +66,7 @@ class Arbiter:
         self._route: tuple[int, int, float, float] | None = None  # epoch, replans, route_yaw, remaining
         self._sup: tuple[bool, float, float] | None = None  # executing, as of, the velocity sent
         self._sent_v = 0.0  # the velocity we last commanded (when no supervisor state says what was sent)
+        self._odom: tuple[float, float, float, float] | None = None  # x, y, yaw (odometry frame), received at
         self._in_elevator = False
         self._elevator_s = 0.0  # driving time of the current take-elevator maneuver
         self._epoch: int | None = None
@@ -89,6 +91,12 @@ class Arbiter:
         """Whether the supervisor executes our commands (state active on our source), as of `now`, and
         the velocity (m/s) it sent the robot then."""
         self._sup = (bool(executing), float(now), float(velocity))
+
+    def on_odom(self, x: float, y: float, yaw: float, now: float) -> None:
+        """The robot's odometry pose (its own frame, received at `now`): how far the body moved, for
+        the stall watch in take-elevator (the estimate also moves with fixes while the robot stands)."""
+        ok = all(isinstance(v, int | float) and math.isfinite(v) for v in (x, y, yaw))
+        self._odom = (float(x), float(y), float(yaw), float(now)) if ok else None
 
     def on_command(self, velocity: float) -> None:
         """The velocity we commanded (policy or behaviour); what was sent, until a supervisor state says."""
@@ -192,14 +200,19 @@ class Arbiter:
     def _watch_elevator(self, now: float, dt: float, pose, remaining: float, err: float | None):
         """take-elevator: no time window (waiting and riding stand still); a stall (commands that
         should have moved the robot did not) recovers (`command` gives up past elevator_timeout_s)."""
-        x, y, _, _ = pose
+        x, y, yaw, _ = pose
         if self.recovery.check_free(x, y, remaining):
             log.info("behaviours: the robot is free again; recovery attempts restart")
-        if not self.monitor.stall(dt, x, y, self._sent_velocity()):
+        odo = self._odom
+        if odo is not None and now - odo[3] <= self.config.pose_timeout_s:  # the body's own motion
+            stalled = self.monitor.stall(dt, odo[0], odo[1], odo[2], self._sent_velocity(), "odom")
+        else:
+            stalled = self.monitor.stall(dt, x, y, yaw, self._sent_velocity(), "pose")
+        if not stalled:
             return None
         mon = self.monitor
-        why = (f"take-elevator: the commands asked for {mon.commanded_m:+.1f} m, the robot moved {mon.moved_m:.2f} m "
-               f"(pressing into something)")
+        why = (f"take-elevator: the commands would have moved the robot {mon.commanded_m:.2f} m, it moved "
+               f"{mon.moved_m:.2f} m and is {mon.short_m:.2f} m short (pressing into something)")
         return self._recover(now, pose, remaining, err, why, toward_route=True)
 
     def _recover(self, now: float, pose, remaining: float, err: float | None, why: str,

@@ -12,15 +12,15 @@
    next no-progress after `max_attempts` recoveries gives up: state `stuck`, zero command, until a
    new route (a new goal). In `take-elevator` standing still is part of the maneuver (waiting for
    the car, riding it), so time without progress counts for nothing there; instead a **stall**
-   starts a recovery: the commands sent to the robot add up to `elevator_stall_m` of travel while
-   the pose estimate stays within `min_pose_progress_m` (pressing into a wall or a closed door),
-   and the recovery's rotation only turns toward the route's bearing. A `take-elevator` longer
-   than `elevator_timeout_s` gives up at once;
+   starts a recovery: the robot's odometry ends up `elevator_stall_m` from where the velocities
+   sent to it should have taken it (pressing into a wall or a closed door; standing with a zero
+   command never stalls), and the recovery's rotation only turns toward the route's bearing. A
+   `take-elevator` longer than `elevator_timeout_s` gives up at once;
 3. otherwise the **controller** (`command` returns None: the policy drives).
 
-Pure: no bus, no threads, no clock of its own. The caller feeds poses, the route's state and whether
-the supervisor executes the controller's commands (and the velocity it sent), with a monotonic
-`now`. Behaviour timers count driving time only (the supervisor active, at most `max_step_s` per
+Pure: no bus, no threads, no clock of its own. The caller feeds poses (and odometry), the route's
+state and whether the supervisor executes the controller's commands (and the velocity it sent),
+with a monotonic `now`. Behaviour timers count driving time only (the supervisor active, at most `max_step_s` per
 call), so a pause, an e-stop or teleop freezes them.
 """
 
@@ -108,10 +108,11 @@ class RecoveryConfig:
     (`stuck`); the count restarts once the robot is free_m from where it was last stuck.
 
     In take-elevator (standing still while waiting for or riding the car is no stall, so window_s
-    does not apply): elevator_stall_m: the pose estimate is this many metres short of the travel
-    the velocity commands sent to the robot asked for (forward minus backward, since the pose last
-    moved min_pose_progress_m; commands slower than elevator_min_speed count as standing): a stall
-    (pressing into a wall or a closed door), which starts a recovery like no progress does (its
+    does not apply): elevator_stall_m: the robot (its odometry, else the pose estimate) is this
+    many metres from where the velocity commands sent to it since it last moved min_pose_progress_m
+    should have taken it (each command along the heading it had; commands slower than
+    elevator_min_speed count as standing): a stall (pressing into a wall or a closed door, where
+    the commands add up and the robot stays), which starts a recovery like no progress does (its
     rotation only toward the route's bearing, never away from the door), with the same attempts;
     0: off. elevator_timeout_s: a take-elevator maneuver that has lasted this long (driving time)
     gives up (`stuck`); 0: no limit.
@@ -127,8 +128,8 @@ class RecoveryConfig:
     rotate_rate: float = 0.6
     max_attempts: int = 3
     free_m: float = 2.0
-    elevator_stall_m: float = 1.0
-    elevator_min_speed: float = 0.1
+    elevator_stall_m: float = 0.5
+    elevator_min_speed: float = 0.02
     elevator_timeout_s: float = 180.0
 
     def __post_init__(self) -> None:
@@ -200,16 +201,19 @@ class ProgressMonitor:
         self.config = config
         self.idle_s = 0.0
         self._anchor: tuple[float, float, float] | None = None
+        self._expected = (0.0, 0.0)  # where the commands sent since the anchor should have moved it (dx, dy)
         self.commanded_m = 0.0
-        """Travel the commands sent since the pose last moved asked for (forward minus backward, m)."""
+        """How far from the stall anchor the commands sent since should have taken the robot (m)."""
         self.moved_m = 0.0
-        """How far the pose estimate moved meanwhile (m, < min_pose_progress_m)."""
-        self._stall_at: tuple[float, float] | None = None
+        """How far it moved from there meanwhile (m, < min_pose_progress_m)."""
+        self.short_m = 0.0
+        """How far it is from where the commands should have taken it (m)."""
+        self._stall_at: tuple[float, float, str] | None = None
 
     def reset(self) -> None:
         """Start afresh: the next update (and the next stall) is where progress is measured from."""
         self.idle_s, self._anchor = 0.0, None
-        self.commanded_m, self.moved_m, self._stall_at = 0.0, 0.0, None
+        self._expected, self.commanded_m, self.moved_m, self.short_m, self._stall_at = (0.0, 0.0), 0.0, 0.0, 0.0, None
 
     def rebase(self, remaining: float) -> None:
         """The route changed (a replan): measure route progress from `remaining` on, keep the time."""
@@ -227,23 +231,28 @@ class ProgressMonitor:
         self.idle_s, self._anchor = 0.0, (x, y, remaining)
         return False
 
-    def stall(self, dt: float, x: float, y: float, velocity: float) -> bool:
-        """Add `dt` s of driving at (x, y) under the sent `velocity` (m/s); True once the robot is
-        elevator_stall_m short of the travel its commands asked for since the pose last moved
-        min_pose_progress_m (never when elevator_stall_m is 0). Standing (|velocity| <
-        elevator_min_speed) asks for nothing, so waiting and riding never stall; a robot that moves
-        as commanded falls short only by its lag."""
+    def stall(self, dt: float, x: float, y: float, yaw: float, velocity: float, frame: str = "pose") -> bool:
+        """Add `dt` s of driving at (x, y), heading `yaw`, under the sent `velocity` (m/s, along the
+        heading); True once the robot is elevator_stall_m from where the commands since it last moved
+        min_pose_progress_m should have taken it (never when elevator_stall_m is 0). Standing
+        (|velocity| < elevator_min_speed) asks for nothing, so waiting and riding never stall; a robot
+        that moves as commanded (turning round in the cabin included) is off only by its lag. `frame`
+        names where the pose is measured (`odom`: the robot's odometry, `pose`: the estimate); a
+        change of frame starts afresh."""
         cfg, a = self.config, self._stall_at
         if cfg.elevator_stall_m <= 0:
             return False
-        moved = math.inf if a is None else math.hypot(x - a[0], y - a[1])
+        moved = math.inf if a is None or a[2] != frame else math.hypot(x - a[0], y - a[1])
         if moved >= cfg.min_pose_progress_m:
-            self.commanded_m, self.moved_m, self._stall_at = 0.0, 0.0, (x, y)
+            self._expected, self.commanded_m, self.moved_m, self.short_m = (0.0, 0.0), 0.0, 0.0, 0.0
+            self._stall_at = (x, y, frame)
             return False
-        self.moved_m = moved
-        if math.isfinite(velocity) and abs(velocity) >= cfg.elevator_min_speed:
-            self.commanded_m += velocity * dt
-        return abs(self.commanded_m) - moved >= cfg.elevator_stall_m
+        if math.isfinite(velocity) and math.isfinite(yaw) and abs(velocity) >= cfg.elevator_min_speed:
+            ex, ey = self._expected
+            self._expected = (ex + velocity * dt * math.cos(yaw), ey + velocity * dt * math.sin(yaw))
+        (ex, ey), (ax, ay) = self._expected, (x - a[0], y - a[1])
+        self.commanded_m, self.moved_m, self.short_m = math.hypot(ex, ey), moved, math.hypot(ex - ax, ey - ay)
+        return self.short_m >= cfg.elevator_stall_m
 
 
 class Recovery:

@@ -6,8 +6,8 @@ one period each time, so a run is deterministic and as fast as the model and
 the renderer allow. Every message can also be published on a bus (and so be
 recorded by a `Recorder`) with `bus=`. Time: the cores see the simulated clock
 as both their wall and monotonic clock (stamps and `now` are the same seconds).
-The controller core gets the pose estimates and the supervisor's state too (its behaviours: turn
-in place, recovery; `stack.arbiter`); `run` ends at arrival, a give-up (`stuck`) or the timeout.
+The controller core gets the pose estimates, the odometry and the supervisor's state too (its
+behaviours: turn in place, recovery; `stack.arbiter`); `run` ends at arrival, a give-up (`stuck`) or the timeout.
 
 This is what `decision-nav demo` and tests use for whole routes; `decision-nav
 run` is the real-time, threaded form of the same cores over zenoh.
@@ -115,6 +115,7 @@ class LockstepStack:
         self._pub("frame", frame)
         if odo is not None:
             self.localization.on_odom(odo)
+            self.controller.on_odom(odo, now_wall=t)
         if self.fix is not None and t >= self._next_fix:
             self._next_fix = t + self.fix_every_s
             value = self.fix()

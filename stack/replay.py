@@ -142,7 +142,7 @@ def through_nodes(path: str | Path, policy=None, robot: str | None = None) -> di
     - the supervisor gate (the stack's configuration) sees the recorded commands, frames and poses
       and its output is compared with the recorded `cmd/safe`;
     - with `policy` (a `controller.Policy`), the controller core sees the recorded intentions, frames,
-      poses and supervisor states (its behaviours too) and its commands are compared with the
+      poses, odometry and supervisor states (its behaviours too) and its commands are compared with the
       recorded `cmd/controller`.
     Returns counts and the largest differences.
     """
@@ -177,6 +177,8 @@ def through_nodes(path: str | Path, policy=None, robot: str | None = None) -> di
                 ctl.on_pose(msg, now_wall=t)
         elif isinstance(msg, m.SupervisorState) and ctl is not None:
             ctl.on_supervisor(msg, now_wall=t)
+        elif isinstance(msg, m.Odometry) and ctl is not None:
+            ctl.on_odom(msg, now_wall=t)
         elif isinstance(msg, m.Intention) and ctl is not None:
             ctl.on_intention(msg, now_wall=t)
         elif isinstance(msg, m.SafeCommand):

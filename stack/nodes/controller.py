@@ -1,4 +1,4 @@
-"""The controller node: camera frames + the planner's intention (+ pose, supervisor state) in,
+"""The controller node: camera frames + the planner's intention (+ pose, odometry, supervisor state) in,
 `Command(source="controller")` and `BehaviorState` out.
 
 The core runs the policy while a fresh intention says where to go, at the
@@ -104,6 +104,11 @@ class ControllerCore:
         now = time.monotonic() if now_wall is None else now_wall
         self.behaviors.on_pose(msg.x, msg.y, msg.yaw, now, lost=msg.lost)
 
+    def on_odom(self, msg: m.Odometry, now_wall: float | None = None) -> None:
+        """Take the robot's odometry: how far the body moved (the stall watch in take-elevator)."""
+        now = time.monotonic() if now_wall is None else now_wall
+        self.behaviors.on_odom(msg.x, msg.y, msg.yaw, now)
+
     def on_supervisor(self, msg: m.SupervisorState, now_wall: float | None = None) -> None:
         """Take the supervisor's state: behaviour timers run only while it executes our commands; the
         velocity it sent the robot tells a stall in take-elevator (commanded motion, no displacement)."""
@@ -164,7 +169,7 @@ class ControllerCore:
 
 
 class ControllerNode(NodeAdapter):
-    """Subscribes camera/rgb, intention, pose and supervisor/state; publishes cmd/<source>, and
+    """Subscribes camera/rgb, intention, pose, odom and supervisor/state; publishes cmd/<source>, and
     controller/state (`BehaviorState`) every `state_period_s`. Frames are processed newest-first:
     a frame that arrives while the model runs replaces any waiting one (no queue build-up)."""
 
@@ -184,6 +189,7 @@ class ControllerNode(NodeAdapter):
         self.bus.subscribe(self.keys.intention, m.Intention, self._on_intention, drops=self.drops)
         self.bus.subscribe(self.keys.camera_rgb, m.Frame, self._on_frame, drops=self.drops, max_age_s=0.5)
         self.bus.subscribe(self.keys.pose, m.PoseEstimate, self._on_pose, drops=self.drops)
+        self.bus.subscribe(self.keys.odom, m.Odometry, self._on_odom, drops=self.drops)
         self.bus.subscribe(self.keys.supervisor_state, m.SupervisorState, self._on_supervisor, drops=self.drops)
         self.pub_state = self.bus.publisher(self.keys.controller_state)
         self.every(self.state_period_s, self._publish_state)
@@ -196,6 +202,10 @@ class ControllerNode(NodeAdapter):
     def _on_pose(self, msg: m.PoseEstimate) -> None:
         with self.lock:
             self.core.on_pose(msg)
+
+    def _on_odom(self, msg: m.Odometry) -> None:
+        with self.lock:
+            self.core.on_odom(msg)
 
     def _on_supervisor(self, msg: m.SupervisorState) -> None:
         with self.lock:

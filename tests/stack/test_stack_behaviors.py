@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 from types import SimpleNamespace
 
 import numpy as np
@@ -153,7 +154,7 @@ def test_a_pause_or_an_elevator_wait_is_no_lack_of_progress(fakes):
     cmds = drive(core, World(), 150.0, frozen=lambda t: True, mode=Mode.TAKE_ELEVATOR, supervisor="active")
     assert core.behaviors.snapshot().events == () and {s for *_, s in cmds} == {"driving"}
     assert "take-elevator for 150 s of 180" in core.behaviors.snapshot().reason
-    policy.velocity, policy.yaw_rate = 0.05, 0.0  # creeping below elevator_min_speed counts as standing
+    policy.velocity, policy.yaw_rate = 0.015, 0.0  # creeping below elevator_min_speed counts as standing
     drive(core, World(), 20.0, frozen=lambda t: True, mode=Mode.TAKE_ELEVATOR, supervisor="active", t0=150.0)
     assert core.behaviors.snapshot().events == ()
     policy, core = _core(fakes)  # walking into the cabin and on: commanded and moving, no stall
@@ -173,7 +174,7 @@ def test_pressing_into_a_wall_during_take_elevator_backs_up_retries_then_gives_u
                  supervisor="active")
     assert phases(cmds) == ["policy", "back", "rotate", "policy", "back", "rotate", "policy", "stop"]
     first = next(t for t, v, *_ in cmds if v < 0)
-    assert 2.9 < first < 3.2, "1.0 m short at 0.5 m/s after the robot stopped at 1 s: 2 s"
+    assert 1.9 < first < 2.2, "0.5 m short at 0.5 m/s after the robot stopped at 1 s: 1 s"
     rotations = [w for _, v, w, _ in cmds if v == 0.0 and w]
     assert all(w > 0 for w in rotations), "both rotations toward the route's bearing, never away from the door"
     assert cmds[-1][1:] == (0.0, 0.0, "stuck"), "gave up with the robot stopped"
@@ -217,31 +218,57 @@ def test_progress_monitor_counts_driving_time_without_progress():
 
 
 def test_progress_monitor_stalls_on_commanded_travel_without_motion():
-    cfg = RecoveryConfig(min_pose_progress_m=0.5, elevator_stall_m=1.0, elevator_min_speed=0.1)
+    cfg = RecoveryConfig(min_pose_progress_m=0.5, elevator_stall_m=0.5, elevator_min_speed=0.02)
     mon = ProgressMonitor(cfg)
-    assert not mon.stall(0.1, 0.0, 0.0, 0.5)  # the first call sets where motion is measured from
-    assert not any(mon.stall(0.1, 0.0, 0.0, 0.0) for _ in range(3000)), "standing 300 s: no stall"
-    assert not any(mon.stall(0.1, 0.0, 0.0, 0.05) for _ in range(3000)), "below elevator_min_speed: standing"
-    assert not any(mon.stall(0.1, 0.0, 0.0, 0.4 * (-1) ** i) for i in range(3000)), "shuffling in place"
-    assert mon.commanded_m == pytest.approx(0.0, abs=1e-9)
-    assert not any(mon.stall(0.1, 0.0, 0.0, 0.5) for _ in range(19))
-    assert mon.stall(0.1, 0.0, 0.0, 0.5), "1.0 m commanded forward, not moved: a stall"
-    assert mon.commanded_m == pytest.approx(1.0) and mon.moved_m == 0.0
+    assert not mon.stall(0.1, 0.0, 0.0, 0.0, 0.5)  # the first call sets where motion is measured from
+    assert not any(mon.stall(0.1, 0.0, 0.0, 0.0, 0.0) for _ in range(3000)), "standing 300 s: no stall"
+    assert not any(mon.stall(0.1, 0.0, 0.0, 0.0, 0.01) for _ in range(3000)), "below elevator_min_speed: standing"
+    assert not any(mon.stall(0.1, 0.0, 0.0, 0.0, 0.4 * (-1) ** i) for i in range(3000)), "shuffling in place"
+    assert not any(mon.stall(0.1, 0.0, 0.0, 0.0, 0.5) for _ in range(9))
+    assert any(mon.stall(0.1, 0.0, 0.0, 0.0, 0.5) for _ in range(2)), "0.5 m commanded forward, not moved: a stall"
+    assert mon.moved_m == 0.0 and mon.commanded_m == mon.short_m == pytest.approx(0.5, abs=0.06)
     mon.reset()
-    mon.stall(0.1, 0.0, 0.0, 0.5)
-    assert not any(mon.stall(0.1, 0.04 * i, 0.0, 0.5) for i in range(1, 13)), "0.48 m of 0.6 m: lag, no stall"
-    assert any(mon.stall(0.1, 0.48, 0.0, 0.5) for _ in range(25)), "then blocked: 1.0 m short of the commands"
-    assert mon.commanded_m - mon.moved_m == pytest.approx(1.0, abs=0.06)
+    mon.stall(0.1, 0.0, 0.0, 0.0, 0.5)
+    assert not any(mon.stall(0.1, 0.04 * i, 0.0, 0.0, 0.5) for i in range(1, 11)), "0.40 m of 0.5 m: lag"
+    assert any(mon.stall(0.1, 0.4, 0.0, 0.0, 0.5) for _ in range(10)), "then blocked: 0.5 m short of the commands"
+    assert mon.short_m == pytest.approx(0.5, abs=0.06) and mon.moved_m == pytest.approx(0.4)
     mon.reset()
-    mon.stall(0.1, 0.0, 0.0, -0.3)
-    assert any(mon.stall(0.1, 0.0, 0.0, -0.3) for _ in range(40)), "backing into something stalls too"
+    mon.stall(0.1, 0.0, 0.0, math.pi, -0.3)
+    assert any(mon.stall(0.1, 0.0, 0.0, math.pi, -0.3) for _ in range(20)), "backing into something stalls too"
     mon.reset()
     x = 0.0
     for _ in range(200):  # moving as commanded: never a stall
         x += 0.05
-        assert not mon.stall(0.1, x, 0.0, 0.5)
+        assert not mon.stall(0.1, x, 0.0, 0.0, 0.5)
+    mon.reset()  # into the cabin 0.4 m, turn round in place, 0.4 m back out: as commanded, though the
+    mon.stall(0.1, 0.0, 0.0, 0.0, 0.4)  # commands add up to 0.8 m forward
+    walk = [(0.04 * i, 0.0, 0.4) for i in range(1, 11)] + [(0.4, math.pi, 0.0)] * 20
+    walk += [(0.4 - 0.04 * i, math.pi, 0.4) for i in range(1, 11)]
+    assert not any(mon.stall(0.1, x, 0.0, yaw, v) for x, yaw, v in walk) and mon.short_m < 0.05
     off = ProgressMonitor(RecoveryConfig(elevator_stall_m=0.0))
-    assert not any(off.stall(0.1, 0.0, 0.0, 0.5) for _ in range(1000))
+    assert not any(off.stall(0.1, 0.0, 0.0, 0.0, 0.5) for _ in range(1000))
+    mon.reset()
+    assert not any(mon.stall(0.1, 0.0, 0.0, 0.0, 0.5, "pose") for _ in range(9))
+    assert not mon.stall(0.1, 0.0, 0.0, 0.0, 0.5, "odom") and mon.commanded_m == 0.0, "another frame: afresh"
+
+
+def test_the_stall_watch_reads_the_odometry_not_the_estimate_that_wanders_with_fixes(fakes):
+    def run(odometry: bool):
+        policy, core = _core(fakes)
+        policy.velocity = 0.2  # pressing into the wall beside the door; the body does not move
+        for i in range(round(20.0 * HZ)):
+            t = i / HZ
+            jump = 0.6 * ((int(t) // 2) % 2)  # the estimate jumps 0.6 m with a fix every 2 s
+            core.on_pose(m.PoseEstimate(t, i, jump, 0.0, 0.0, 1.0), now_wall=t)
+            if odometry:
+                core.on_odom(m.Odometry(t, i, 5.0, 5.0, 0.0), now_wall=t)
+            core.on_intention(m.Intention(t, i, Mode.TAKE_ELEVATOR, dist_remaining_m=10.0, goal_id=1), now_wall=t)
+            cmd = core.on_frame(m.Frame(t, i, IMG), now_wall=t)
+            core.on_supervisor(m.SupervisorState(t, i, "active", "", "controller", cmd.velocity), now_wall=t)
+        return [e.kind for e in core.behaviors.snapshot().events]
+
+    assert run(odometry=True)[:1] == ["recovery"]
+    assert run(odometry=False) == [], "each jump of the estimate looked like motion"
 
 
 def test_recovery_toward_the_route_only_turns_toward_its_bearing():
@@ -395,7 +422,8 @@ def test_the_lockstep_stack_recovers_from_a_wall_in_take_elevator_then_gives_up_
     assert [b["kind"] for b in result.behaviors] == ["recovery", "recovery", "stuck"], result.behaviors
     assert result.behavior.startswith("stuck: take-elevator") and result.time_s < 30.0, result.to_dict()
     assert robot.x == pytest.approx(1.0, abs=0.05), "it ended at the wall"
-    assert "commands asked for +1.5 m, the robot moved 0.49 m" in result.behavior
+    assert re.search(r"it moved 0\.4\d m and is 0\.5\d m short \(pressing into something\) after 2 recoveries",
+                     result.behavior), result.behavior
     stack, robot = _lockstep(fakes, 0.0, RecoveryConfig(elevator_timeout_s=20.0))  # waits for a car
     result = stack.run("Vision Lab", timeout_s=40.0)
     assert [b["kind"] for b in result.behaviors] == ["stuck"] and 19.0 < result.time_s < 22.0, result.to_dict()
