@@ -10,13 +10,18 @@
 2. **recovery** (`ProgressMonitor` + `Recovery`): neither the pose estimate nor the route's remaining
    distance has progressed for `RecoveryConfig.window_s` of driving: back up, rotate, retry; the
    next no-progress after `max_attempts` recoveries gives up: state `stuck`, zero command, until a
-   new route (a new goal);
+   new route (a new goal). In `take-elevator` standing still is part of the maneuver (waiting for
+   the car, riding it), so time without progress counts for nothing there; instead a **stall**
+   starts a recovery: the robot's odometry ends up `elevator_stall_m` from where the velocities
+   sent to it should have taken it (pressing into a wall or a closed door; standing with a zero
+   command never stalls), and the recovery's rotation only turns toward the route's bearing. A
+   `take-elevator` longer than `elevator_timeout_s` gives up at once;
 3. otherwise the **controller** (`command` returns None: the policy drives).
 
-Pure: no bus, no threads, no clock of its own. The caller feeds poses, the route's state and whether
-the supervisor executes the controller's commands, with a monotonic `now`. Behaviour timers count
-driving time only (the supervisor active, at most `max_step_s` per call), so a pause, an e-stop or
-teleop freezes them. Nothing starts in `take-elevator` (waiting for a car is no lack of progress).
+Pure: no bus, no threads, no clock of its own. The caller feeds poses (and odometry), the route's
+state and whether the supervisor executes the controller's commands (and the velocity it sent),
+with a monotonic `now`. Behaviour timers count driving time only (the supervisor active, at most `max_step_s` per
+call), so a pause, an e-stop or teleop freezes them.
 """
 
 from __future__ import annotations
@@ -101,6 +106,16 @@ class RecoveryConfig:
     rotate_rate (toward the route's bearing; to alternating sides when the robot roughly faces it),
     then the controller retries. max_attempts: recoveries before the next no-progress gives up
     (`stuck`); the count restarts once the robot is free_m from where it was last stuck.
+
+    In take-elevator (standing still while waiting for or riding the car is no stall, so window_s
+    does not apply): elevator_stall_m: the robot (its odometry, else the pose estimate) is this
+    many metres from where the velocity commands sent to it since it last moved min_pose_progress_m
+    should have taken it (each command along the heading it had; commands slower than
+    elevator_min_speed count as standing): a stall (pressing into a wall or a closed door, where
+    the commands add up and the robot stays), which starts a recovery like no progress does (its
+    rotation only toward the route's bearing, never away from the door), with the same attempts;
+    0: off. elevator_timeout_s: a take-elevator maneuver that has lasted this long (driving time)
+    gives up (`stuck`); 0: no limit.
     """
 
     enabled: bool = True
@@ -113,17 +128,23 @@ class RecoveryConfig:
     rotate_rate: float = 0.6
     max_attempts: int = 3
     free_m: float = 2.0
+    elevator_stall_m: float = 0.5
+    elevator_min_speed: float = 0.02
+    elevator_timeout_s: float = 180.0
 
     def __post_init__(self) -> None:
         _flag("RecoveryConfig", "enabled", self.enabled)
         for name in ("window_s", "min_pose_progress_m", "min_route_progress_m", "backup_speed", "rotate_rate",
                      "free_m"):
             _number("RecoveryConfig", name, getattr(self, name), open_low=True)
-        _number("RecoveryConfig", "backup_m", self.backup_m)
+        for name in ("backup_m", "elevator_stall_m", "elevator_min_speed", "elevator_timeout_s"):
+            _number("RecoveryConfig", name, getattr(self, name))
         _number("RecoveryConfig", "rotate_deg", self.rotate_deg, high=360.0)
         if not (isinstance(self.max_attempts, int) and not isinstance(self.max_attempts, bool)
                 and self.max_attempts >= 0):
             raise ValueError(f"RecoveryConfig.max_attempts must be an int >= 0, got {self.max_attempts!r}")
+        if 0 < self.elevator_stall_m < 0.2:  # the robot's lag behind its commands alone comes near this
+            raise ValueError(f"RecoveryConfig.elevator_stall_m must be 0 (off) or >= 0.2, got {self.elevator_stall_m!r}")
 
 
 @dataclass(frozen=True)
@@ -173,16 +194,26 @@ class BehaviorConfig:
 
 
 class ProgressMonitor:
-    """Driving time without progress (see RecoveryConfig); `update` says when it reaches the window."""
+    """Driving time without progress, and in take-elevator commanded travel without motion (see
+    RecoveryConfig); `update` and `stall` say when either reaches its limit."""
 
     def __init__(self, config: RecoveryConfig) -> None:
         self.config = config
         self.idle_s = 0.0
         self._anchor: tuple[float, float, float] | None = None
+        self._expected = (0.0, 0.0)  # where the commands sent since the anchor should have moved it (dx, dy)
+        self.commanded_m = 0.0
+        """How far from the stall anchor the commands sent since should have taken the robot (m)."""
+        self.moved_m = 0.0
+        """How far it moved from there meanwhile (m, < min_pose_progress_m)."""
+        self.short_m = 0.0
+        """How far it is from where the commands should have taken it (m)."""
+        self._stall_at: tuple[float, float, str] | None = None
 
     def reset(self) -> None:
-        """Start afresh: the next update is where progress is measured from."""
+        """Start afresh: the next update (and the next stall) is where progress is measured from."""
         self.idle_s, self._anchor = 0.0, None
+        self._expected, self.commanded_m, self.moved_m, self.short_m, self._stall_at = (0.0, 0.0), 0.0, 0.0, 0.0, None
 
     def rebase(self, remaining: float) -> None:
         """The route changed (a replan): measure route progress from `remaining` on, keep the time."""
@@ -200,6 +231,29 @@ class ProgressMonitor:
         self.idle_s, self._anchor = 0.0, (x, y, remaining)
         return False
 
+    def stall(self, dt: float, x: float, y: float, yaw: float, velocity: float, frame: str = "pose") -> bool:
+        """Add `dt` s of driving at (x, y), heading `yaw`, under the sent `velocity` (m/s, along the
+        heading); True once the robot is elevator_stall_m from where the commands since it last moved
+        min_pose_progress_m should have taken it (never when elevator_stall_m is 0). Standing
+        (|velocity| < elevator_min_speed) asks for nothing, so waiting and riding never stall; a robot
+        that moves as commanded (turning round in the cabin included) is off only by its lag. `frame`
+        names where the pose is measured (`odom`: the robot's odometry, `pose`: the estimate); a
+        change of frame starts afresh."""
+        cfg, a = self.config, self._stall_at
+        if cfg.elevator_stall_m <= 0:
+            return False
+        moved = math.inf if a is None or a[2] != frame else math.hypot(x - a[0], y - a[1])
+        if moved >= cfg.min_pose_progress_m:
+            self._expected, self.commanded_m, self.moved_m, self.short_m = (0.0, 0.0), 0.0, 0.0, 0.0
+            self._stall_at = (x, y, frame)
+            return False
+        if math.isfinite(velocity) and math.isfinite(yaw) and abs(velocity) >= cfg.elevator_min_speed:
+            ex, ey = self._expected
+            self._expected = (ex + velocity * dt * math.cos(yaw), ey + velocity * dt * math.sin(yaw))
+        (ex, ey), (ax, ay) = self._expected, (x - a[0], y - a[1])
+        self.commanded_m, self.moved_m, self.short_m = math.hypot(ex, ey), moved, math.hypot(ex - ax, ey - ay)
+        return self.short_m >= cfg.elevator_stall_m
+
 
 class Recovery:
     """Back up, then rotate, then hand back; counts attempts since the robot was last free.
@@ -216,13 +270,17 @@ class Recovery:
         self._t = self._yaw = self._turned = self._angle = 0.0
         self._from = (0.0, 0.0)
         self._dir = 1.0
+        self._toward = False
 
-    def start(self, x: float, y: float, yaw: float, remaining: float) -> bool:
-        """Begin attempt `attempts + 1` at this pose; False (nothing begun) when none is left."""
+    def start(self, x: float, y: float, yaw: float, remaining: float, toward_route: bool = False) -> bool:
+        """Begin attempt `attempts + 1` at this pose; False (nothing begun) when none is left.
+        `toward_route` (take-elevator): the rotation only turns toward the route's bearing (none when
+        the robot faces it or the bearing is unknown), never to either side in turn."""
         if self.attempts >= self.config.max_attempts:
             return False
         self.attempts += 1
         self._stuck_at = (x, y, remaining)
+        self._toward = toward_route
         self._begin("backing up", x, y, yaw)
         return True
 
@@ -239,7 +297,9 @@ class Recovery:
                 return (-cfg.backup_speed, 0.0)
             self._begin("rotating", x, y, yaw)
             rot = math.radians(cfg.rotate_deg)
-            if err is not None and abs(err) >= rot / 2:
+            if self._toward:  # take-elevator: square up to the route (the door), never turn away from it
+                self._dir, self._angle = (1.0, 0.0) if err is None else (math.copysign(1.0, err), min(rot, abs(err)))
+            elif err is not None and abs(err) >= rot / 2:
                 self._dir, self._angle = math.copysign(1.0, err), min(rot, abs(err))
             else:  # roughly facing the route yet blocked: try either side in turn
                 self._dir, self._angle = (1.0 if self.attempts % 2 else -1.0), rot

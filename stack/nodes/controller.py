@@ -1,4 +1,4 @@
-"""The controller node: camera frames + the planner's intention (+ pose, supervisor state) in,
+"""The controller node: camera frames + the planner's intention (+ pose, odometry, supervisor state) in,
 `Command(source="controller")` and `BehaviorState` out.
 
 The core runs the policy while a fresh intention says where to go, at the
@@ -104,10 +104,17 @@ class ControllerCore:
         now = time.monotonic() if now_wall is None else now_wall
         self.behaviors.on_pose(msg.x, msg.y, msg.yaw, now, lost=msg.lost)
 
-    def on_supervisor(self, msg: m.SupervisorState, now_wall: float | None = None) -> None:
-        """Take the supervisor's state: behaviour timers run only while it executes our commands."""
+    def on_odom(self, msg: m.Odometry, now_wall: float | None = None) -> None:
+        """Take the robot's odometry: how far the body moved (the stall watch in take-elevator)."""
         now = time.monotonic() if now_wall is None else now_wall
-        self.behaviors.on_supervisor(msg.state == "active" and msg.active_source == self.config.source, now)
+        self.behaviors.on_odom(msg.x, msg.y, msg.yaw, now)
+
+    def on_supervisor(self, msg: m.SupervisorState, now_wall: float | None = None) -> None:
+        """Take the supervisor's state: behaviour timers run only while it executes our commands; the
+        velocity it sent the robot tells a stall in take-elevator (commanded motion, no displacement)."""
+        now = time.monotonic() if now_wall is None else now_wall
+        self.behaviors.on_supervisor(msg.state == "active" and msg.active_source == self.config.source, now,
+                                     msg.velocity)
 
     def behavior_state(self, now_wall: float, now: float | None = None) -> m.BehaviorState:
         """The behaviours' state stamped `now_wall`; event times (this core's clock, whose present is
@@ -136,6 +143,7 @@ class ControllerCore:
         behavior = self.behaviors.command(now_wall, mode)
         if behavior is not None:  # a behaviour drives: the policy waits
             self._frames, self._held = 0, None
+            self.behaviors.on_command(behavior[0])
             return m.Command(msg.stamp, 0, self.config.source, behavior[0], behavior[1])
         if self.behaviors.take_fresh_memory():
             self.policy.reset()
@@ -143,6 +151,7 @@ class ControllerCore:
         self._frames += 1
         if held is not None and held[0] == mode and (self._frames - 1) % self.every != 0:
             _, v, w, vs, ws = held  # between policy steps: the held command, stamped with this frame
+            self.behaviors.on_command(v)
             return m.Command(msg.stamp, 0, self.config.source, v, w, vs, ws)
         self._frames = 1
         t0 = time.perf_counter()
@@ -154,12 +163,13 @@ class ControllerCore:
         v, w = float(out.velocity), float(out.yaw_rate)
         vs, ws = float(getattr(out, "velocity_std", 0.0)), float(getattr(out, "yaw_rate_std", 0.0))
         self._held = (mode, v, w, vs, ws)
+        self.behaviors.on_command(v)
         # stamped with the frame's time: the supervisor judges the age of what the command is based on
         return m.Command(msg.stamp, 0, self.config.source, v, w, vs, ws)
 
 
 class ControllerNode(NodeAdapter):
-    """Subscribes camera/rgb, intention, pose and supervisor/state; publishes cmd/<source>, and
+    """Subscribes camera/rgb, intention, pose, odom and supervisor/state; publishes cmd/<source>, and
     controller/state (`BehaviorState`) every `state_period_s`. Frames are processed newest-first:
     a frame that arrives while the model runs replaces any waiting one (no queue build-up)."""
 
@@ -179,6 +189,7 @@ class ControllerNode(NodeAdapter):
         self.bus.subscribe(self.keys.intention, m.Intention, self._on_intention, drops=self.drops)
         self.bus.subscribe(self.keys.camera_rgb, m.Frame, self._on_frame, drops=self.drops, max_age_s=0.5)
         self.bus.subscribe(self.keys.pose, m.PoseEstimate, self._on_pose, drops=self.drops)
+        self.bus.subscribe(self.keys.odom, m.Odometry, self._on_odom, drops=self.drops)
         self.bus.subscribe(self.keys.supervisor_state, m.SupervisorState, self._on_supervisor, drops=self.drops)
         self.pub_state = self.bus.publisher(self.keys.controller_state)
         self.every(self.state_period_s, self._publish_state)
@@ -191,6 +202,10 @@ class ControllerNode(NodeAdapter):
     def _on_pose(self, msg: m.PoseEstimate) -> None:
         with self.lock:
             self.core.on_pose(msg)
+
+    def _on_odom(self, msg: m.Odometry) -> None:
+        with self.lock:
+            self.core.on_odom(msg)
 
     def _on_supervisor(self, msg: m.SupervisorState) -> None:
         with self.lock:
