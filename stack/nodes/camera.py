@@ -70,7 +70,7 @@ class CameraCore:
                  read_fix: Callable[[], Any] | None = None, drops: DropCounter | None = None) -> None:
         self.read_frame, self.read_odometry, self.read_fix = read_frame, read_odometry, read_fix
         self.drops = drops or DropCounter("camera")
-        self._last_frame_id: int | None = None
+        self._last_image: Any = None  # held, so that a new array cannot reuse its id
         self.frames = 0
 
     def frame(self, stamp: float) -> m.Frame | None:
@@ -79,9 +79,9 @@ class CameraCore:
         image = as_image(raw)
         if image is None:
             return None
-        if id(image) == self._last_frame_id:
+        if image is self._last_image:  # the backend has no new frame since the last read
             return None
-        self._last_frame_id = id(image)
+        self._last_image = image
         try:
             msg = m.Frame(stamp, 0, image)
         except m.MessageError as err:

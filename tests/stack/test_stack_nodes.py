@@ -162,3 +162,17 @@ def test_backend_failure_latches_a_stop(harness, fakes):
     ticks = h.gate.state.counters["ticks"]
     fakes.wait_until(lambda: h.gate.state.counters["ticks"] >= ticks + 5, what="5 more supervisor ticks")
     assert "fault" in h.gate.state.reason and not h.robot.moving(), h.gate.state  # latched
+
+
+def test_the_camera_core_publishes_every_new_frame_even_when_its_id_is_reused():
+    """New frames are told from repeats by identity; a frame freed and replaced by a fresh array can
+    get the same id(), so the core holds the last one instead of remembering its id."""
+    import numpy as np
+
+    from stack.nodes.camera import CameraCore
+
+    fresh = CameraCore(lambda: np.zeros((4, 4, 3), np.uint8))  # a new array every read, the last one freed
+    assert [fresh.frame(float(i)) is not None for i in range(6)] == [True] * 6
+    same = np.ones((4, 4, 3), np.uint8)
+    repeat = CameraCore(lambda: same)
+    assert [repeat.frame(float(i)) is not None for i in range(3)] == [True, False, False]
