@@ -158,16 +158,17 @@ def test_margin_config_is_validated(field):
             ExpertConfig(**{field: bad})
 
 
-def test_the_elevator_expert_turns_round_in_the_cabin_always_to_the_left():
+def test_the_elevator_expert_turns_round_deep_in_the_cabin_always_to_the_left():
     """The turn's direction must not hang on a heading deviation the camera cannot show: with the
     sign of the error it was a coin flip (42 left, 38 right over 80 episodes), averaged by a
-    regressing learner into no turn at all."""
+    regressing learner into no turn at all. And it must start where the turning footprint stays
+    well inside: it started as soon as the footprint was in, its corners sweeping the doorway."""
     from sim.env import make_env
     from sim.expert import ExpertConfig, make_expert
 
     env = make_env("elevator", render=False)
     expert = make_expert(env)
-    turns = []
+    turns, depths = [], []
     try:
         for seed in range(1000, 1008):
             env.reset(seed=seed)
@@ -177,6 +178,7 @@ def test_the_elevator_expert_turns_round_in_the_cabin_always_to_the_left():
                 act = expert.act(env)
                 if first is None and env.task.privileged()["phase"] == "turn" and abs(act[1]) > 0.5:
                     first = float(act[1])
+                    depths.append(env.session.pose()[0] - env.task.privileged()["cabin"][0])
                 _, _, term, trunc, info = env.step(act)
                 if term or trunc:
                     break
@@ -185,5 +187,9 @@ def test_the_elevator_expert_turns_round_in_the_cabin_always_to_the_left():
     finally:
         env.close()
     assert all(t is not None and t > 0 for t in turns), turns
+    at = ExpertConfig().cabin_turn_at_m
+    assert all(d <= at + 0.02 for d in depths), depths  # the door's side of the cabin centre: x > 0
     with pytest.raises(Exception, match="turn_round_left_rad"):
         ExpertConfig(turn_round_left_rad=2.0)
+    with pytest.raises(Exception, match="cabin_turn_at_m"):
+        ExpertConfig(cabin_turn_at_m=-0.1)
