@@ -55,11 +55,13 @@ def _layers():
     import planner.cli
     import sim.cli
     import stack.commands
+    import stack.console.cli
     import stack.demo
     import stack.experiments
     import supervisor.cli
 
-    return (planner.cli, sim.cli, controller.cli, localization.cli, supervisor.cli, stack.commands, stack.demo, stack.experiments)
+    return (planner.cli, sim.cli, controller.cli, localization.cli, supervisor.cli, stack.commands, stack.console.cli,
+            stack.demo, stack.experiments)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -11,6 +11,7 @@
 | `decision/<robot>/cmd/safe`           | `SafeCommand` (geometry_msgs/TwistStamped)  |
 | `decision/<robot>/supervisor/state`   | `SupervisorState`                           |
 | `decision/<robot>/controller/state`   | `BehaviorState` (turn in place, recovery)   |
+| `decision/<robot>/sim/truth`          | `PoseEstimate` (frame `truth`): the simulator's true pose, for tools (the console); in simulation only, no node reads it |
 | `decision/<robot>/goal`               | queryable: set / cancel the destination     |
 | `decision/<robot>/status`             | queryable: route, supervisor state, intention |
 | `decision/<robot>/supervisor/control` | queryable: e-stop, pause, resume            |
@@ -112,6 +113,11 @@ class Keys:
         return f"{self.prefix}/controller/state"
 
     @property
+    def sim_truth(self) -> str:
+        """The simulator's true pose (a `PoseEstimate` of frame `truth`), for tools only: no node subscribes."""
+        return f"{self.prefix}/sim/truth"
+
+    @property
     def goal(self) -> str:
         return f"{self.prefix}/goal"
 
@@ -137,7 +143,7 @@ class Keys:
         table = {
             self.camera_rgb: m.Frame, self.odom: m.Odometry, self.fix: m.Fix, self.pose: m.PoseEstimate,
             self.intention: m.Intention, self.cmd_safe: m.SafeCommand, self.supervisor_state: m.SupervisorState,
-            self.controller_state: m.BehaviorState,
+            self.controller_state: m.BehaviorState, self.sim_truth: m.PoseEstimate,
         }
         if key in table:
             return table[key]

@@ -130,6 +130,8 @@ class Components:
     start_pose: tuple[float, float, float, float] | None = None
     start_node: int | None = None
     fix_source: Any = None
+    truth_source: Any = None
+    """The simulator's true pose `() -> (x, y, yaw, level)`, published on `sim/truth` (None on a robot)."""
     closers: list = field(default_factory=list)
 
     def close(self) -> None:
@@ -222,7 +224,8 @@ def start_nodes(bus: Bus, comps: Components, nodes: tuple[str, ...], cfg: RunCon
     b = comps.backend
     makers = {
         "supervisor": lambda: SupervisorNode(bus, SupervisorCore(comps.gate, b)),
-        "camera": lambda: CameraNode(bus, CameraCore(b.latest_frame, b.odometry, fix_reader(comps)),
+        "camera": lambda: CameraNode(bus, CameraCore(b.latest_frame, b.odometry, fix_reader(comps),
+                                                read_truth=comps.truth_source),
                                      CameraConfig(frame_hz=cfg.rate_hz)),
         "localization": lambda: LocalizationNode(bus, LocalizationCore(comps.localizer, comps.campus_map)),
         "planner": lambda: PlannerNode(bus, PlannerCore(comps.planner, comps.make_tracker, comps.make_pose)),

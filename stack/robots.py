@@ -83,6 +83,11 @@ def make_backend(cfg: Any, c: Any):
                 with backend.lock:
                     return session.poll_fix()
             c.fix_source = poll_fix
+
+            def true_pose():
+                with backend.lock:
+                    return session.pose()
+            c.truth_source = true_pose
         else:
             from supervisor.backends.spot import SpotConfig
 

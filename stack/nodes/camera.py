@@ -1,5 +1,8 @@
 """The camera node: reads frames, odometry and (optionally) coarse fixes from the robot, publishes them.
 
+In simulation it also publishes the simulator's true pose on `sim/truth` (`read_truth`), for tools
+such as the operator console; no node subscribes to it.
+
 The core turns whatever the backend returns into stack messages; it skips a
 frame it has already published (same object or same backend stamp) and drops
 malformed ones (wrong shape or dtype), counting why.
@@ -64,11 +67,14 @@ def as_odometry(odo: Any) -> tuple[float, float, float, float, float, float] | N
 
 
 class CameraCore:
-    """Backend reads -> messages. `read_frame()`, `read_odometry()`, `read_fix() -> (lat, lon, sigma_m)`."""
+    """Backend reads -> messages. `read_frame()`, `read_odometry()`, `read_fix() -> (lat, lon, sigma_m)`,
+    `read_truth() -> (x, y, yaw, level)` (the simulator's true pose; None on a real robot)."""
 
     def __init__(self, read_frame: Callable[[], Any], read_odometry: Callable[[], Any] | None = None,
-                 read_fix: Callable[[], Any] | None = None, drops: DropCounter | None = None) -> None:
+                 read_fix: Callable[[], Any] | None = None, drops: DropCounter | None = None,
+                 read_truth: Callable[[], Any] | None = None) -> None:
         self.read_frame, self.read_odometry, self.read_fix = read_frame, read_odometry, read_fix
+        self.read_truth = read_truth
         self.drops = drops or DropCounter("camera")
         self._last_frame_id: int | None = None
         self.frames = 0
@@ -118,9 +124,23 @@ class CameraCore:
             return None
         return m.Fix(stamp, 0, lat, lon, sigma)
 
+    def truth(self, stamp: float) -> m.PoseEstimate | None:
+        """The simulator's true pose as a `PoseEstimate` of frame `truth` (None without `read_truth`)."""
+        if self.read_truth is None:
+            return None
+        try:
+            x, y, yaw, level = (float(v) for v in self.read_truth())
+        except (TypeError, ValueError) as err:
+            self.drops.drop("truth", str(err))
+            return None
+        if not all(math.isfinite(v) for v in (x, y, yaw, level)):
+            self.drops.drop("truth", f"non-finite true pose {(x, y, yaw, level)}")
+            return None
+        return m.PoseEstimate(stamp, 0, x, y, yaw, level, frame_id="truth")
+
 
 class CameraNode(NodeAdapter):
-    """Publishes camera/rgb and odom at `frame_hz`, fix at `fix_hz`."""
+    """Publishes camera/rgb and odom at `frame_hz` (and sim/truth in simulation), fix at `fix_hz`."""
 
     name = "camera"
 
@@ -133,6 +153,7 @@ class CameraNode(NodeAdapter):
         self.pub_frame = self.bus.publisher(self.keys.camera_rgb)
         self.pub_odom = self.bus.publisher(self.keys.odom)
         self.pub_fix = self.bus.publisher(self.keys.fix)
+        self.pub_truth = self.bus.publisher(self.keys.sim_truth) if self.core.read_truth is not None else None
         self.every(1.0 / self.config.frame_hz, self._tick)
         if self.config.fix_hz > 0 and self.core.read_fix is not None:
             self.every(1.0 / self.config.fix_hz, self._tick_fix)
@@ -143,6 +164,9 @@ class CameraNode(NodeAdapter):
             stamp = time.time()
             odo = self.core.odometry(stamp)
             frame = self.core.frame(stamp)
+            truth = self.core.truth(stamp) if self.pub_truth is not None else None
+        if truth is not None:
+            self.pub_truth.put(truth)
         if odo is not None:
             self.pub_odom.put(odo)
         if frame is not None:

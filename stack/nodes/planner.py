@@ -184,7 +184,18 @@ class PlannerCore:
                                 "off_route_m": it.off_route_m, "reason": it.reason,
                                 "route_yaw": it.route_yaw if math.isfinite(it.route_yaw) else None}
         out["intentions_emitted"] = [label for _, label in self.mode_changes]
+        out["goal_id"] = self.goals
+        out["path"] = self.route_path()
         return out
+
+    def route_path(self) -> list[list[float]]:
+        """The current route's polyline as [[x, y, level], ...] (cm resolution; [] without a route or
+        for a planner whose routes have no polyline): what the operator console draws."""
+        poly = getattr(self.route, "polyline", None) if self.route is not None else None
+        try:
+            return [[round(float(x), 2), round(float(y), 2), float(lv)] for x, y, lv in (poly or ())]
+        except (TypeError, ValueError):
+            return []
 
 
 class PlannerNode(NodeAdapter):

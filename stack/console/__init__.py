@@ -1,0 +1,9 @@
+"""The operator console: a web page served from the running stack, fed live from the zenoh bus.
+
+`decision-nav console` (docs/console.md). A pure core (`model.ConsoleModel`: the page's state built
+from bus messages; `geo.map_geojson`: the map as GeoJSON; `png.encode_png`: camera frames) plus thin
+adapters (`live.ConsoleLink`: the zenoh subscriptions and the operator's requests; `app.create_app`:
+the ASGI app, HTTP and a websocket; `server.serve`: uvicorn until SIGINT). The page itself is plain
+HTML, CSS and JavaScript in `static/` (the map drawn on a canvas from GeoJSON; nothing is fetched from
+the internet). Nothing here is imported by another part of the stack but `stack.cli` (the command).
+"""
