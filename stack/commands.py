@@ -12,6 +12,7 @@ import sys
 from stack import bus_cli
 from stack.argtypes import count, float_range, port, positive_float, positive_int, seed
 from stack.bus import DEFAULT_ENDPOINT
+from stack.console.config import DEFAULT_PORT as CONSOLE_PORT
 from stack.keys import DEFAULT_ROBOT
 
 BUS_HELP = (f"zenoh endpoint of the running stack (default {DEFAULT_ENDPOINT}, where `decision-nav run` listens)")
@@ -77,6 +78,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="never turn in place when the route starts behind the robot (docs/stack.md, Behaviours)")
     p.add_argument("--no-recovery", action="store_true",
                    help="no back-up / rotate / give-up when the robot makes no progress")
+    p.add_argument("--console", nargs="?", type=port, const=CONSOLE_PORT, metavar="PORT",
+                   help=f"also serve the operator console in the browser on 127.0.0.1:PORT (default {CONSOLE_PORT}) "
+                        "and print its URL (`decision-nav console --help`, docs/console.md)")
     _bus_args(p, server=True)
     p.set_defaults(func=_run)
 

@@ -83,8 +83,12 @@ class RunConfig:
     """`--robot spot`: take the body lease even when another client (a crashed run, the tablet) holds it."""
     init_pose: tuple[float, float, float, float] | None = None
     behaviors: BehaviorConfig = field(default_factory=BehaviorConfig)
+    console_port: int | None = None
+    """Serve the operator console (`stack.console`) on this loopback port too (0: a free one); None: no console."""
 
     def __post_init__(self) -> None:
+        if self.console_port is not None and not (isinstance(self.console_port, int) and 0 <= self.console_port <= 65535):
+            raise LaunchError(f"RunConfig.console_port must be in 0-65535, got {self.console_port!r}")
         if not isinstance(self.behaviors, BehaviorConfig):
             raise LaunchError(f"RunConfig.behaviors must be a BehaviorConfig, got {self.behaviors!r}")
         if self.robot not in ROBOTS:
@@ -283,13 +287,15 @@ def run(cfg: RunConfig) -> int:
 
                 groups = GroupProcesses(lambda name: _child_argv(cfg, name)).start(GROUPS)
                 try:
-                    _wait(cfg, stop, bus, groups)
+                    with _console(cfg, None):
+                        _wait(cfg, stop, bus, groups)
                 finally:
                     stop_groups(groups.procs)
             else:
                 started = start_nodes(bus, comps, nodes, cfg)
                 try:
-                    _wait(cfg, stop, bus, None)
+                    with _console(cfg, comps.campus_map):
+                        _wait(cfg, stop, bus, None)
                 finally:
                     close_nodes(started)
     finally:
@@ -300,6 +306,35 @@ def run(cfg: RunConfig) -> int:
 
 
 RESPAWN = ("localization", "planner", "controller")
+
+
+@contextlib.contextmanager
+def _console(cfg: RunConfig, campus_map) -> Iterator[None]:
+    """`run --console`: the operator console served from a thread of the launcher, on its own zenoh session
+    (a client of the hub, logged in as the file's operator on an authenticated bus); its URL is printed."""
+    if cfg.console_port is None:
+        yield
+        return
+    from stack.bus import free_endpoint
+    from stack.console.config import ConsoleConfig
+    from stack.console.server import ConsoleServer
+
+    auth = cfg.bus.auth
+    if auth is not None:
+        from stack.busauth import BusAuth
+
+        user = auth.credentials.user_for("operator")
+        if user is None:
+            raise LaunchError(f"--console logs in as an operator, and {auth.credentials.path} has none: "
+                              f"decision-nav bus add-user operator --file {auth.credentials.path}")
+        bus = BusConfig(mode="client", connect=(_hub(cfg),), auth=BusAuth(auth.credentials, user))
+    else:
+        bus = BusConfig(listen=(free_endpoint(),), connect=(_hub(cfg),))
+    console_cfg = ConsoleConfig(port=cfg.console_port, robot=cfg.name, map_path=cfg.map_path, bus=bus)
+    with Bus.open(bus, cfg.name, "console") as console_bus, \
+            ConsoleServer(console_cfg, console_bus, campus_map) as server:
+        print(f"console: {server.url}", flush=True)
+        yield
 
 
 def check_logins(cfg: RunConfig) -> None:
@@ -391,7 +426,8 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                      record=args.record, duration_s=args.duration, seed=args.seed,
                      respawn=not getattr(args, "no_respawn", False), take_lease=getattr(args, "take_lease", False),
                      behaviors=BehaviorConfig().with_enabled(turn=not getattr(args, "no_turn_in_place", False),
-                                                             recovery=not getattr(args, "no_recovery", False)))
+                                                             recovery=not getattr(args, "no_recovery", False)),
+                     console_port=getattr(args, "console", None))
 
 
 __all__ = ["GROUPS", "GROUP_ROLES", "Components", "LaunchError", "MapWorld", "RunConfig", "build", "close_nodes",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from stack.argtypes import float_range
+from stack.argtypes import float_range, port
 
 DESCRIPTION = """\
 Serve the operator console of a running stack (`decision-nav run`) as a web page, fed live from its
@@ -29,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("console", help="the operator console in the browser: map, route, robot, camera, goto, STOP",
                        description=DESCRIPTION.replace("${env}", f"${TOKEN_ENV}"),
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--port", type=_port0, default=DEFAULT_PORT, help=f"HTTP port of the page (default {DEFAULT_PORT}; "
+    p.add_argument("--port", type=port, default=DEFAULT_PORT, help=f"HTTP port of the page (default {DEFAULT_PORT}; "
                                                                     "0: any free port)")
     p.add_argument("--host", default=None, help="address to serve on (default 127.0.0.1; with --remote 0.0.0.0)")
     p.add_argument("--remote", action="store_true",
@@ -43,14 +43,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_console)
 
 
-def _port0(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a port number") from None
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a port in 0-65535")
-    return value
+def register_bench(bench_sub: argparse._SubParsersAction) -> None:
+    """`decision-nav bench console`."""
+    from stack.argtypes import count
+
+    p = bench_sub.add_parser("console", help="STOP latency of the console in headless Chromium on a simulated stack",
+                             description=__import__("stack.console.bench", fromlist=["x"]).__doc__,
+                             formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--stops", type=count(1, 1000), default=5, help="STOP clicks to time (default 5)")
+    p.add_argument("--goal", default="Vision Lab", help="the place clicked first (default Vision Lab)")
+    p.add_argument("--screenshot", metavar="PNG", help="also write a screenshot of the console, driving, here")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file, or directory: console.json)")
+    p.set_defaults(func=_bench)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    import json
+
+    from stack.console.bench import format_result, run_bench
+    from stack.outputs import write_json
+
+    result = run_bench(stops=args.stops, goal=args.goal, screenshot=args.screenshot)
+    if args.out:
+        write_json(result, args.out, "console.json")
+    print(json.dumps(result, indent=2) if args.json else format_result(result))
+    return 0
 
 
 def config_from_args(args: argparse.Namespace):

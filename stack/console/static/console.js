@@ -258,7 +258,7 @@ const dc = (window.decisionConsole = { ready: false, state: null, stopSent: [], 
     if (!state) return;
     const t = state.truth;
     if (t && sameLevel(t.level, lv)) {
-      robotShape(t.x, t.y, t.yaw, 11);
+      robotShape(t.x, t.y, t.yaw, 14);
       ctx.strokeStyle = COLORS.truth;
       ctx.lineWidth = 2.5;
       ctx.stroke();
@@ -277,7 +277,7 @@ const dc = (window.decisionConsole = { ready: false, state: null, stopSent: [], 
       ctx.lineWidth = 1;
       ctx.stroke();
     }
-    robotShape(p.x, p.y, p.yaw, 10);
+    robotShape(p.x, p.y, p.yaw, 13);
     ctx.fillStyle = p.lost ? COLORS.dest : COLORS.estimate;
     ctx.fill();
     ctx.strokeStyle = "#fff";
