@@ -42,6 +42,7 @@ bench: install
 	MUJOCO_GL=egl $(BIN)/decision-nav bench supervisor --out results/bench/supervisor.json
 	MUJOCO_GL=egl $(BIN)/decision-nav bench stack --out results/bench
 	$(BIN)/decision-nav bench cli --out results/bench
+	MUJOCO_GL=egl $(BIN)/decision-nav bench console --stops 10 --out results/bench/console.json
 
 clean:
 	rm -rf $(VENV) build *.egg-info

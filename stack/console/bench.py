@@ -237,7 +237,7 @@ def run_bench(stops: int = 5, goal: str = DEFAULT_GOAL, start: str = DEFAULT_STA
             reply = drive.click_place(goal)
             if not reply.get("ok"):
                 raise RuntimeError(f"goto {goal} refused: {reply.get('error')}")
-            latencies, states = [], []
+            latencies, states, browser, bus = [], [], [], []
             for i in range(stops):
                 _wait(watch.moving, 120, "the robot to drive")
                 time.sleep(1.0)
@@ -247,17 +247,57 @@ def run_bench(stops: int = 5, goal: str = DEFAULT_GOAL, start: str = DEFAULT_STA
                 stop = _wait(lambda t=t_click: watch.stop_after(t), 60, "the e-stop's zero command")
                 latencies.append(stop["zero_latency_s"])
                 states.append(stop["state_latency_s"])
+                sent = _wait(lambda t=t_click: next((s for s, what, _ in console.link.requests  # (once answered)
+                                                     if what == "estop" and s >= t), None), 60, "the console's request")
+                browser.append(sent - t_click)  # the click's way to the console's request, and from there to the zero
+                bus.append(stop["zero_stamp"] - sent)
                 drive.click("#release")
                 _wait(lambda: watch.state() not in (None, "estop"), 60, "the release")
     lat = sorted(latencies)
+
+    def p50(xs: list) -> float | None:
+        return sorted(xs)[len(xs) // 2] if xs else None
     return {"stops": stops, "goal": goal, "start": start, "target_s": STOP_TARGET_S,
             "stop_to_zero_cmd_s": latencies, "stop_to_estop_state_s": states,
-            "p50_s": lat[len(lat) // 2], "max_s": lat[-1], "within_target": sum(x < STOP_TARGET_S for x in lat),
+            "click_to_console_request_s": browser, "console_request_to_zero_cmd_s": bus,
+            "p50_s": p50(lat), "max_s": lat[-1], "p50_click_to_console_request_s": p50(browser),
+            "p50_console_request_to_zero_cmd_s": p50(bus), "within_target": sum(x < STOP_TARGET_S for x in lat),
             "page": shown, "load_avg_1m": os.getloadavg()[0], "cpus": os.cpu_count(),
+            "cpu_limit_cores": cpu_limit_cores(),
             "wall_s": time.monotonic() - t_start}
 
 
+def cpu_limit_cores() -> float | None:
+    """The CPU quota of this process's cgroup in cores (cgroup v1 `cpu.cfs_quota_us` or v2 `cpu.max`), None
+    when there is none: a benchmark run under a cap says so in its result."""
+    try:
+        lines = Path("/proc/self/cgroup").read_text().splitlines()
+    except OSError:
+        return None
+    for line in lines:
+        _, controllers, path = line.split(":", 2)
+        try:
+            if "cpu" in controllers.split(","):
+                base = Path("/sys/fs/cgroup") / controllers / path.lstrip("/")
+                if not base.is_dir():
+                    base = Path("/sys/fs/cgroup/cpu") / path.lstrip("/")
+                quota = int((base / "cpu.cfs_quota_us").read_text())
+                period = int((base / "cpu.cfs_period_us").read_text())
+                return quota / period if quota > 0 and period > 0 else None
+            if controllers == "":
+                quota, period = (Path("/sys/fs/cgroup") / path.lstrip("/") / "cpu.max").read_text().split()
+                return None if quota == "max" else int(quota) / int(period)
+        except (OSError, ValueError):
+            continue
+    return None
+
+
 def format_result(r: dict) -> str:
+    split = ""
+    if r.get("p50_click_to_console_request_s") is not None:
+        split = (f" (p50 {r['p50_click_to_console_request_s'] * 1000:.0f} ms click -> the console's request, "
+                 f"{r['p50_console_request_to_zero_cmd_s'] * 1000:.0f} ms request -> zero)")
     return (f"console STOP, {r['stops']} clicks in headless Chromium while the simulated robot drove: click -> zero "
-            f"cmd/safe p50 {r['p50_s'] * 1000:.0f} ms, max {r['max_s'] * 1000:.0f} ms; {r['within_target']} of "
-            f"{r['stops']} within {r['target_s']:g} s (load average {r['load_avg_1m']:.1f}, {r['cpus']} CPUs)")
+            f"cmd/safe p50 {r['p50_s'] * 1000:.0f} ms, max {r['max_s'] * 1000:.0f} ms{split}; {r['within_target']} of "
+            f"{r['stops']} within {r['target_s']:g} s (load average {r['load_avg_1m']:.1f}, {r['cpus']} CPUs"
+            + (f", capped at {r['cpu_limit_cores']:.2f} of a core)" if r.get("cpu_limit_cores") else ")"))

@@ -43,7 +43,7 @@ class ConsoleLink:
         self._worker: threading.Thread | None = None
         self._png: tuple[int, bytes] | None = None
         self.requests: list[tuple[float, str, dict]] = []
-        """(wall stamp, what, reply) of every request sent, newest last (the last 100)."""
+        """(wall time it was sent, what, reply) of every request, newest last (the last 100)."""
 
     # ------------------------------------------------------------------ bus -> model
     def start(self) -> ConsoleLink:
@@ -120,13 +120,14 @@ class ConsoleLink:
 
     # ------------------------------------------------------------------ requests
     def _request(self, what: str, key: str, payload: dict) -> dict:
+        t_sent = time.time()
         try:
             reply = self.bus.query(key, payload, timeout_s=self.request_timeout_s)
         except BusError as err:
             reply = {"ok": False, "error": str(err)}
         if not isinstance(reply, dict):
             reply = {"ok": False, "error": f"unexpected reply {reply!r}"}
-        self.requests.append((time.time(), what, reply))
+        self.requests.append((t_sent, what, reply))
         del self.requests[:-100]
         log.info("console: %s -> %s", what, reply)
         return reply
