@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+import urllib.request
 
 import pytest
 
@@ -52,13 +53,13 @@ def _cli(*args, **kw):
     return subprocess.run([sys.executable, "-m", "stack.cli", *args], capture_output=True, text=True, **kw)
 
 
-def test_run_sim_status_goto_and_sigint(checkpoint, tmp_path):
+def test_run_sim_status_goto_console_and_sigint(checkpoint, tmp_path):
     ep = free_endpoint()
     bag = tmp_path / "bag"
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
     proc = subprocess.Popen([sys.executable, "-m", "stack.cli", "run", "--robot", "sim", "--start", "COM1 Lobby",
                              "--goal", "AdaComp Lab", "--checkpoint", checkpoint, "--record", str(bag),
-                             "--listen", ep, "--name", "runbot"], env=env, stdout=subprocess.PIPE,
+                             "--listen", ep, "--name", "runbot", "--console", "0"], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     try:
         # limits are hang guards, far beyond what an idle machine needs (start-up about 15 s): a loaded one
@@ -74,6 +75,15 @@ def test_run_sim_status_goto_and_sigint(checkpoint, tmp_path):
             time.sleep(1.0)
         assert status.get("supervisor", {}).get("state") == "active", status
         assert status["route"]["destination"] == "AdaComp Lab" and status["route"]["planned"]
+        assert status["route"]["path"] and status["route"]["goal_id"] == 1  # what the console draws
+        console = proc.stdout.readline().strip()  # `--console 0`: printed once the nodes run
+        assert console.startswith("console: http://127.0.0.1:"), console
+        deadline, page = time.monotonic() + CLI_LIMIT_S, {}
+        while time.monotonic() < deadline and not page.get("supervisor"):  # its first state on the bus
+            with urllib.request.urlopen(console.removeprefix("console: ") + "api/state", timeout=CLI_LIMIT_S) as r:
+                page = json.load(r)
+            time.sleep(0.5)
+        assert page["robot"] == "runbot" and page["supervisor"]["state"], page
         r = _cli("goto", "Atlantis", "--connect", ep, "--name", "runbot", "--timeout", "60", timeout=CLI_LIMIT_S)
         assert r.returncode == 2 and "Atlantis" in r.stderr
         r = _cli("goto", "--cancel", "--json", "--connect", ep, "--name", "runbot", "--timeout", "60", timeout=CLI_LIMIT_S)
