@@ -164,3 +164,19 @@ def test_a_remote_console_needs_its_token():
     client.cookies.clear()
     bearer = client.post("/api/goto", json={"place": "Vision Lab"}, headers={"Authorization": f"Bearer {TOKEN}"})
     assert bearer.status_code == 200
+
+
+def test_console_command_errors_are_one_line(capsys):
+    import socket
+
+    from stack.cli import main
+
+    assert main(["console", "--host", "0.0.0.0", "--no-bus-auth"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--remote" in err, err
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen(1)
+        assert main(["console", "--port", str(taken.getsockname()[1]), "--no-bus-auth"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "in use" in err, err
