@@ -52,6 +52,31 @@ def play(bus: Bus, path: str | Path, speed: float = 1.0, everything: bool = Fals
     return sent
 
 
+def _is_truth(key: str) -> bool:
+    """The simulator's true pose (`sim/truth`, a `PoseEstimate` too), which no node reads: not an estimate."""
+    return key.endswith("/sim/truth")
+
+
+def tracks(path: str | Path, robot: str | None = None) -> tuple[list, list, list, list]:
+    """What `render` draws, from a bag: pose estimates `(x, y, mode, level)` (the simulator's true pose
+    on `sim/truth` left out), odometry `(x, y)`, frames `(t_ns, image, mode)`, gated commands `(t_ns, v, w)`."""
+    poses, odoms, frames, safe = [], [], [], []
+    mode = "go-forward"
+    for rec in read_bag(path, robot):
+        msg = rec.msg
+        if isinstance(msg, m.Intention):
+            mode = msg.mode.label
+        elif isinstance(msg, m.PoseEstimate) and not _is_truth(rec.key):
+            poses.append((msg.x, msg.y, mode, msg.level))
+        elif isinstance(msg, m.Odometry):
+            odoms.append((msg.x, msg.y))
+        elif isinstance(msg, m.Frame):
+            frames.append((rec.t_ns, msg.image, mode))
+        elif isinstance(msg, m.SafeCommand):
+            safe.append((rec.t_ns, msg.velocity, msg.yaw_rate))
+    return poses, odoms, frames, safe
+
+
 def render(path: str | Path, out_dir: str | Path, robot: str | None = None, n_frames: int = 8,
            campus_map=None) -> list[Path]:
     """Write `path.png` (top-down driven path, over the map's corridors if given) and `frames.png`
@@ -61,20 +86,7 @@ def render(path: str | Path, out_dir: str | Path, robot: str | None = None, n_fr
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    poses, odoms, frames, safe = [], [], [], []
-    mode = "go-forward"
-    for rec in read_bag(path, robot):
-        msg = rec.msg
-        if isinstance(msg, m.Intention):
-            mode = msg.mode.label
-        elif isinstance(msg, m.PoseEstimate):
-            poses.append((msg.x, msg.y, mode, msg.level))
-        elif isinstance(msg, m.Odometry):
-            odoms.append((msg.x, msg.y))
-        elif isinstance(msg, m.Frame):
-            frames.append((rec.t_ns, msg.image, mode))
-        elif isinstance(msg, m.SafeCommand):
-            safe.append((rec.t_ns, msg.velocity, msg.yaw_rate))
+    poses, odoms, frames, _safe = tracks(path, robot)
     if not (poses or odoms or frames):
         raise RecordingError(f"{path} holds no poses, odometry or frames to render")
     out = Path(out_dir)
@@ -171,7 +183,7 @@ def through_nodes(path: str | Path, policy=None, robot: str | None = None) -> di
                 out = ctl.on_frame(msg, now_wall=t)
                 if out is not None:
                     replayed_cmds[round(msg.stamp * 1e6)] = (out.velocity, out.yaw_rate)
-        elif isinstance(msg, m.PoseEstimate):
+        elif isinstance(msg, m.PoseEstimate) and not _is_truth(rec.key):
             sup.on_pose(msg, t, t)
             if ctl is not None:
                 ctl.on_pose(msg, now_wall=t)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 from stack import messages as m
 from stack.record import Recorder, read_bag
 from stack.replay import play, render
@@ -11,11 +13,15 @@ def test_record_render_and_play_back(harness, fakes, tmp_path):
     h = harness
     bag = tmp_path / "run"
     k = h.bus.keys
-    wanted = {k.camera_rgb, k.odom, k.pose, k.intention, k.cmd("controller"), k.cmd_safe, k.supervisor_state}
+    wanted = {k.camera_rgb, k.odom, k.pose, k.intention, k.cmd("controller"), k.cmd_safe, k.supervisor_state,
+              k.sim_truth}
     keys_seen: set[str] = set()
     with Recorder(h.bus, bag) as rec:
         h.bus.subscribe_raw(k.all, lambda key, *_: keys_seen.add(key))  # after the recorder's: it got them too
         n_log = len(h.robot.log)
+        truth = h.bus.publisher(k.sim_truth)  # as the camera node does in simulation
+        for _ in range(3):
+            truth.put(m.PoseEstimate(time.time(), 0, 5000.0, 0.0, 0.0, 1.0, frame_id="truth"))
         h.bus.query(h.bus.keys.goal, {"place": "COM2-204"})
 
         def recorded_enough() -> bool:  # every kind of message, and some driving, in the recording
@@ -31,6 +37,13 @@ def test_record_render_and_play_back(harness, fakes, tmp_path):
     assert {m.Frame, m.Odometry, m.PoseEstimate, m.Intention, m.Command, m.SafeCommand, m.SupervisorState} <= kinds
     assert all(r.key.startswith("decision/testbot/") for r in msgs)
     assert [r.t_ns for r in msgs] == sorted(r.t_ns for r in msgs)
+
+    truth = [r for r in msgs if r.key == k.sim_truth]
+    assert truth and all(isinstance(r.msg, m.PoseEstimate) and r.msg.x == 5000.0 for r in truth)
+    from stack.replay import tracks
+
+    poses = tracks(bag)[0]
+    assert poses and all(x != 5000.0 for x, *_ in poses)  # the true pose is no estimate on the path
 
     pngs = render(bag, tmp_path / "png")
     assert {p.name for p in pngs} == {"path.png", "frames.png"}
