@@ -79,7 +79,10 @@ class Guard:
         method = scope.get("method", "GET") if scope["type"] == "http" else "WEBSOCKET"
         if method not in ("GET", "HEAD"):
             origin = _header(scope, b"origin")
-            if origin is not None and (origin == "null" or urlsplit(origin).netloc.lower() != host.lower()):
+            # an opaque origin ("null": a form posted under a strict referrer policy, a sandboxed page) may only stop
+            opaque_stop = origin == "null" and scope.get("path") == "/stop"
+            if origin is not None and not opaque_stop and (origin == "null"
+                                                           or urlsplit(origin).netloc.lower() != host.lower()):
                 return 403, f"cross-origin request from {origin!r} refused"
             ctype = (_header(scope, b"content-type") or "").split(";")[0].strip().lower()
             if scope["type"] == "http" and scope.get("path") != "/stop" and ctype != "application/json":
@@ -127,7 +130,7 @@ class Guard:
             if message["type"] == "http.response.start":
                 headers = list(message.get("headers") or [])
                 headers += [(b"content-security-policy", CSP.encode()), (b"x-content-type-options", b"nosniff"),
-                            (b"referrer-policy", b"no-referrer"), (b"cache-control", b"no-store")]
+                            (b"referrer-policy", b"same-origin"), (b"cache-control", b"no-store")]
                 message = {**message, "headers": headers}
             await send(message)
         await self.app(scope, receive, send_with_policy)

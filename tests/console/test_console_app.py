@@ -111,6 +111,9 @@ def test_stop_is_a_plain_form_that_works_without_javascript():
     r = client.post("/stop", data={}, headers={"Accept": "text/html", "Origin": "http://127.0.0.1:8765"})
     assert r.status_code == 200 and "STOP sent: supervisor estop" in r.text and 'href="/"' in r.text
     assert link.requests == [("stop",)]
+    opaque = {"Accept": "text/html", "Origin": "null"}  # a form posted under a strict referrer policy: STOP only
+    assert client.post("/stop", data={}, headers=opaque).status_code == 200 and link.requests[-1] == ("stop",)
+    assert client.post("/api/control", json={"action": "release"}, headers={"Origin": "null"}).status_code == 403
 
 
 def test_websocket_sends_the_state_then_frames_and_the_route_only_when_it_changed():

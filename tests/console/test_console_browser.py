@@ -4,7 +4,8 @@ The page loads and draws the map; clicking "Vision Lab" and "Go here" sends the 
 marker moves; STOP stops the robot through the supervisor's e-stop. No deadline is asserted (a loaded
 machine may take its time): the test checks the causal chain (the click, the console's e-stop request,
 the supervisor's `estop` state naming the operator, only zero commands after it, the simulated robot
-standing still once its last command's end time has passed) and records the click-to-zero latency
+standing still once its last command's end time has passed; the same STOP with the page's JavaScript
+disabled) and records the click-to-zero latency
 (`record_property`, and the log); the 0.5 s figure is `decision-nav bench console`'s
 (results/bench/console.json). Without Chromium it skips, except in CI (`CI` set), where it fails.
 """
@@ -62,9 +63,8 @@ def test_console_in_chromium_goto_moves_the_robot_and_stop_stops_it(chromium, wa
         assert reply["popup"] == "Vision Lab (COM1-02-15)" and reply["ok"] and reply["destination"] == "Vision Lab"
         status = st.bus.query(st.bus.keys.status, timeout_s=30)
         assert status["route"]["destination"] == "Vision Lab" and status["route"]["planned"]
-        wait_until(lambda: page.evaluate("decisionConsole.state.route && decisionConsole.state.route_version > 0 && "
-                                         "(window.decisionConsole.state.route || {}).destination"), LIMIT_S,
-                   "the route on the page")
+        wait_until(lambda: page.evaluate("decisionConsole.route && decisionConsole.route.destination === 'Vision Lab' "
+                                         "&& decisionConsole.route.path.length > 1"), LIMIT_S, "the route on the page")
 
         def moved() -> bool:
             xy = drive.robot_xy()
@@ -75,7 +75,8 @@ def test_console_in_chromium_goto_moves_the_robot_and_stop_stops_it(chromium, wa
         # STOP: the supervisor's e-stop, asked by the operator's console, zero commands from then on
         t_click = drive.click_stop()
         stop = wait_until(lambda: watch.stop_after(t_click), LIMIT_S, "the e-stop after the click")
-        request = next(r for t, what, r in console.link.requests if what == "estop" and t >= t_click)
+        request = wait_until(lambda: next((r for t, what, r in console.link.requests if what == "estop" and t >= t_click),
+                                          None), LIMIT_S, "the console's e-stop request to be answered")
         assert request["ok"] and request["state"] == "estop", request
         assert "operator" in stop["reason"], stop
         wait_until(lambda: page.evaluate("decisionConsole.lastStop && decisionConsole.lastStop.ok"), LIMIT_S,
@@ -85,7 +86,8 @@ def test_console_in_chromium_goto_moves_the_robot_and_stop_stops_it(chromium, wa
         after = watch.safe_between(stop["state_stamp"], math.inf)
         assert after and all(c.velocity == 0.0 and c.yaw_rate == 0.0 for c in after), after[:5]
         still = watch.truth_between(settle, math.inf)
-        assert max(math.hypot(p.x - still[0].x, p.y - still[0].y) for p in still) < 1e-3
+        drift = max(math.hypot(p.x - still[0].x, p.y - still[0].y) for p in still)
+        assert drift < 0.01, f"the robot moved {drift:.3f} m after its last command ended"  # (the sim's lag: mm)
         assert watch.state() == "estop"
         latency = stop["zero_latency_s"]
         record_property("stop_click_to_zero_cmd_s", round(latency, 4))
@@ -96,4 +98,17 @@ def test_console_in_chromium_goto_moves_the_robot_and_stop_stops_it(chromium, wa
         drive.click("#release")
         wait_until(lambda: watch.state() not in (None, "estop"), LIMIT_S, "the release")
         wait_until(watch.moving, LIMIT_S, "the robot to drive after the release")
-        time.sleep(0.1)
+
+        # STOP without the page's JavaScript: the plain form posts to the supervisor's e-stop all the same
+        x, y = page.center_of("#stop")
+        page.send("Emulation.setScriptExecutionDisabled", value=True)
+        page.navigate(console.url)
+        page.wait_for("document.readyState === 'complete' && !!document.getElementById('stop') && "
+                      "document.getElementById('robot').textContent === 'robot -'", LIMIT_S,
+                      what="the page loaded without its script (the robot's name never filled in)")
+        t_click = time.time()
+        page.click(x, y)
+        stop = wait_until(lambda: watch.stop_after(t_click), LIMIT_S, "the e-stop of the form posted without JavaScript")
+        assert "operator" in stop["reason"] and watch.state() == "estop", stop
+        page.wait_for("document.body.innerText.includes('STOP sent: supervisor estop')", LIMIT_S,
+                      what="the server's answer to the form")

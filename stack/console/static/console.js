@@ -456,9 +456,10 @@ const dc = (window.decisionConsole = { ready: false, state: null, stopSent: [], 
     return "badge " + ({ active: "ok", teleop: "ok", idle: "warn", paused: "warn", stopped: "bad", estop: "bad" }[s.state] || "warn");
   }
   function applyState(s) {
-    if (s.route) route = s.route;
+    if (s.route) route = s.route; // sent only when it changed
     state = s;
     dc.state = s;
+    dc.route = route;
     setText("robot", "robot " + s.robot);
     const sup = s.supervisor;
     setText("supervisor-badge", sup ? "supervisor " + sup.state : "supervisor -", supClass(sup));
