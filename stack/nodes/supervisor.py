@@ -210,8 +210,8 @@ class SupervisorNode(NodeAdapter):
     def _tick(self, now: float) -> None:
         if self.closed:
             return
-        with self.lock:
-            out, state = self.core.tick(now, time.time())
+        with self.lock:  # the clock read under the lock: a control request may have ticked while this waited
+            out, state = self.core.tick(max(now, time.monotonic()), time.time())
         self.last_state = state
         self.pub_safe.put(out)
         self.pub_state.put(state)

@@ -176,3 +176,15 @@ def test_the_camera_core_publishes_every_new_frame_even_when_its_id_is_reused():
     same = np.ones((4, 4, 3), np.uint8)
     repeat = CameraCore(lambda: same)
     assert [repeat.frame(float(i)) is not None for i in range(3)] == [True, False, False]
+
+
+def test_a_tick_that_waited_for_a_control_request_is_no_clock_fault(harness, fakes):
+    """The loop's tick reads its time before it takes the lock; a control request that ticked in
+    between left it an earlier time than the core's last (was: `stopped: clock went backwards`)."""
+    h = harness
+    _go(h, fakes)
+    node = h.nodes["supervisor"]
+    stale = time.monotonic()
+    h.bus.query(h.bus.keys.supervisor_control, {"action": "pause"})  # ticks the core later than `stale`
+    node._tick(stale)
+    assert h.gate.state.counters["clock_errors"] == 0 and h.gate.state.state.value != "stopped"
