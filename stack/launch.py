@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from stack.behaviors import BehaviorConfig
-from stack.bus import DEFAULT_ENDPOINT, Bus, BusConfig
+from stack.bus import DEFAULT_ENDPOINT, Bus, BusConfig, BusError
 from stack.errors import UserError
 from stack.robots import MapWorld, fix_reader, make_backend, planner_for_robot
 
@@ -161,6 +161,18 @@ def start_pose(campus_map, start: str | None) -> tuple[tuple[float, float, float
     return node_pose(campus_map, node), node
 
 
+def check_goal(campus_map, goal: str) -> None:
+    """LaunchError, with the planner's reason (its "did you mean" suggestions), for a goal that names no
+    place of the map: refused before the robot, the bus or a bag is started (whether a route to it exists
+    is the planner's to say once the pose is known)."""
+    from planner import PlaceError, PlaceResolver
+
+    try:
+        PlaceResolver(campus_map).resolve(goal)
+    except PlaceError as err:
+        raise LaunchError(f"goal {goal!r} refused: {err}") from None
+
+
 def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
     """The components the given nodes need."""
     c = Components()
@@ -168,6 +180,8 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
 
     c.campus_map = _need("map", lambda: load_map(cfg.map_path))
     c.start_pose, c.start_node = start_pose(c.campus_map, cfg.start)
+    if cfg.goal is not None and "planner" in nodes:
+        check_goal(c.campus_map, cfg.goal)
     if "supervisor" in nodes:
         c.gate = _need("supervisor", lambda: __import__("supervisor.core", fromlist=["Supervisor"]).Supervisor(
             stack_supervisor_config()))
@@ -384,9 +398,12 @@ def _wait(cfg: RunConfig, stop: threading.Event, bus: Bus, groups=None) -> None:
         if t_end is not None and now >= t_end:
             break
         if goal is not None:
-            with contextlib.suppress(UserError):
+            try:
                 reply = bus.query(bus.keys.goal, {"place": goal}, timeout_s=1.0)
-                if not reply.get("ok"):
+            except BusError:  # no answer yet: the planner is still starting; ask again
+                reply = None
+            if reply is not None:
+                if not reply.get("ok"):  # answered, and refused: asking again would only repeat it
                     raise LaunchError(f"goal {goal!r} refused: {reply.get('error')}")
                 log.info("goal %s set: %s", goal, reply)
                 goal = None
@@ -432,5 +449,5 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                      console_port=getattr(args, "console", None))
 
 
-__all__ = ["GROUPS", "GROUP_ROLES", "Components", "LaunchError", "MapWorld", "RunConfig", "build", "close_nodes",
-           "config_from_args", "run", "shipped_checkpoint", "stack_supervisor_config", "start_nodes", "start_pose"]
+__all__ = ["GROUPS", "GROUP_ROLES", "Components", "LaunchError", "MapWorld", "RunConfig", "build", "check_goal",
+           "close_nodes", "config_from_args", "run", "shipped_checkpoint", "stack_supervisor_config", "start_nodes", "start_pose"]
