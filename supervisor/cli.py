@@ -8,7 +8,7 @@ import os
 import shlex
 import sys
 
-from stack.argtypes import non_negative_float
+from stack.argtypes import non_negative_float, port
 from supervisor.config import SupervisorConfigError
 from supervisor.errors import SupervisorError
 
@@ -36,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "backend status, odometry and camera frame size, then sits and powers off. No motion is commanded.",
     )
     c.add_argument("--hostname", required=True, help="robot address (the emulator: 127.0.0.1)")
-    c.add_argument("--port", type=int, help="secure-channel port (default 443; the emulator prints its port)")
+    c.add_argument("--port", type=port, help="secure-channel port (default 443; the emulator prints its port)")
     c.add_argument("--ca-cert", help="robot CA certificate (default: the SDK's Boston Dynamics CA)")
     c.add_argument("--camera", default="spot", choices=("spot", "realsense", "none"), help="camera source")
     c.add_argument("--camera-source", default="frontleft_fisheye_image", help="Spot image source name")
@@ -124,7 +124,7 @@ def register_sim(sim_sub: argparse._SubParsersAction) -> None:
     e.add_argument("--scenario", help="scenario name or YAML path (default: the task's)")
     e.add_argument("--seed", type=int, default=0, help="world seed (default 0)")
     e.add_argument("--host", default="127.0.0.1", help="listen address (default 127.0.0.1, loopback only)")
-    e.add_argument("--port", type=int, default=0, help="TCP port (default 0: a free port, printed)")
+    e.add_argument("--port", type=port, default=0, help="TCP port (default 0: a free port, printed)")
     e.add_argument("--cert-dir", help="write ca.pem / server.pem / server.key here (default: a temp dir)")
     e.add_argument("--username", default="user", help="accepted username (default user)")
     e.add_argument("--password", default=DEFAULT_PASSWORD, help=f"accepted password (default {DEFAULT_PASSWORD})")
