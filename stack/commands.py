@@ -236,8 +236,10 @@ def _teleop(args) -> int:
 
 def _replay(args) -> int:
     from stack.bus import Bus
+    from stack.record import check_bag
     from stack.replay import play, render
 
+    check_bag(args.bag)  # before the map, the policy or the bus: "no such bag", not a connection failure
     if args.png:
         campus_map = None
         if args.map != "none":

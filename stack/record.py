@@ -128,6 +128,24 @@ class Recorded:
     payload: bytes
 
 
+def check_bag(path: str | Path) -> Path:
+    """`path` as a bag, checked before anything connects or renders: RecordingError (one line, naming the
+    path) when there is nothing there or it is not a bag rosbags can open."""
+    path = Path(path)
+    if not path.exists():
+        raise RecordingError(f"no such bag: {path} (give a bag directory written by `decision-nav run`)")
+    from rosbags.rosbag2 import Reader
+
+    try:
+        reader = Reader(path)
+        reader.open()
+    except Exception as err:  # rosbags raises its own error types for foreign files
+        why = " ".join(str(err).split()) or type(err).__name__
+        raise RecordingError(f"{path} is not a bag written by `decision-nav run`: {why}") from None
+    reader.close()
+    return path
+
+
 def read_bag(path: str | Path, robot: str | None = None) -> Iterator[Recorded]:
     """The messages of a bag in time order; undecodable ones are skipped with a warning."""
     from rosbags.rosbag2 import Reader

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import time
 
+import pytest
+
 from stack import messages as m
 from stack.record import Recorder, read_bag
 from stack.replay import play, render
@@ -72,3 +74,20 @@ def test_recorder_refuses_an_existing_path(bus, tmp_path):
         Recorder(bus, tmp_path / "x")
     with pytest.raises(RecordingError, match="no recording"):
         list(read_bag(tmp_path / "missing"))
+
+
+def test_check_bag_accepts_a_recording_and_names_what_is_not_one(bus, tmp_path):
+    """`decision-nav replay` checks its bag first (issue 29: a missing one read as a bus failure)."""
+    from stack.record import RecordingError, check_bag
+
+    bag = tmp_path / "run"
+    with Recorder(bus, bag):
+        pass
+    assert check_bag(bag) == bag
+    (tmp_path / "a-file").write_text("not a bag")
+    (tmp_path / "a-dir").mkdir()
+    for path, why in ((tmp_path / "nope", "no such bag"), (tmp_path / "a-file", "not a bag"),
+                      (tmp_path / "a-dir", "not a bag")):
+        with pytest.raises(RecordingError, match=why) as err:
+            check_bag(path)
+        assert "\n" not in str(err.value) and str(path) in str(err.value)
