@@ -475,6 +475,8 @@ NUMBER_OPTIONS: list[tuple[str, tuple[str, ...], str, tuple[str, ...]]] = [
      ("-1", "1.5")),
     ("sim-expert", ("sim", "expert", "--task", "corridor"), "--trials", ("0", "1e9", "nan")),
     ("spot-emulator", ("sim", "spot-emulator"), "--duration", ("nan", "inf", "-1")),
+    ("spot-emulator", ("sim", "spot-emulator"), "--port", ("70000", "-1", "http")),
+    ("spot-check", ("supervisor", "spot-check", "--hostname", "127.0.0.1"), "--port", ("99999", "-443", "0x1bb")),
     ("eval", ("eval", "--models", "expert", "--tasks", "corridor", "--out", "{out}"), "--trials",
      ("0", "1e9", "1000000000", "nan")),
     ("eval", ("eval", "--models", "expert", "--tasks", "corridor", "--out", "{out}"), "--workers", ("0",)),
@@ -632,6 +634,17 @@ def cases() -> list[Case]:
                     "no such file"))
     out.append(Case("collect-unknown-task", ("sim", "collect", "--task", "moonwalk", "--episodes", "1", "--out",
                                              "{out}"), "moonwalk"))
+    # the stack: destinations and starts `run` refuses before the robot, the bus or a bag start
+    run = ("run", "--robot", "sim", "--duration", "30", "--record", "{out}")
+    out.append(Case("run-goal-unknown", (*run, "--goal", "Atlantis"), "Atlantis"))
+    out.append(Case("run-goal-misspelt", (*run, "--goal", "AdaComp Lav"), "did you mean"))
+    out.append(Case("run-start-unknown", (*run, "--start", "Atlantis"), "Atlantis"))
+    # recordings: checked before anything connects or renders
+    for name, bag, expect in (("no-such-bag", "{in}/no-such-bag", "no such bag"), ("a-file", "{in}/a-file", "not a bag"),
+                              ("a-dir", "{in}/a-dir", "not a bag")):
+        out.append(Case(f"replay-{name}", ("replay", bag), expect))
+    out.append(Case("replay-png-no-such-bag", ("replay", "{in}/no-such-bag", "--png", "{out}"), "no such bag"))
+    out.append(Case("replay-through-a-dir", ("replay", "{in}/a-dir", "--through"), "not a bag"))
     # output paths that are files, folders or not writable
     f, locked = "{in}/a-file", "{in}/locked/sub"
     outputs = {
