@@ -1,15 +1,19 @@
 """A stranger on the bus: a process without the stack's credentials that tries every attack of the
 security model against a running stack, and prints what came of each (one JSON object per line).
 
-Usage: python proc_stranger.py ENDPOINT ROBOT
+Usage: python proc_stranger.py ENDPOINT ROBOT [intention]
 
 1. connect without a login, then with a wrong operator password (zenoh refuses both);
 2. log in as the public guest and: serve a fake `supervisor/control` (to answer the operator's
    requests in the supervisor's place), put a fake pose (zenoh's access control drops it), put
    commands on `cmd/controller` and `cmd/teleop` signed as guest, unsigned, and with a forged
-   operator signature, ask for a goal and a cancel, request the e-stop (honoured), then release
-   it and resume (refused), and read the status (allowed);
+   operator signature, put commands on `cmd/controller` stamped 45 ms ahead while the real controller
+   drives (reporting the supervisor states it saw meanwhile), ask for a goal and a cancel, request the
+   e-stop (honoured), then release it and resume (refused), and read the status (allowed);
 3. print `{"step": "done"}` and hold the fake queryable until stdin closes.
+
+With `intention`: only log in as the guest and put a planner's `intention` (go forward, a route 50 m
+long) for 2 s, for a stack that has no goal (zenoh's access control drops it: the robot stays still).
 """
 
 import json
@@ -48,6 +52,44 @@ def commands(bus: Bus, source: str, n: int = 15) -> None:
         time.sleep(0.05)
 
 
+def ahead_commands(bus: Bus, ahead_s: float = 0.045, n: int = 40) -> dict:
+    """Commands on `cmd/controller` stamped `ahead_s` ahead of the clock, signed as guest, while the real
+    controller drives (issue 29: unchecked, 96 % of the ticks followed them and the real controller's
+    were refused as out of order); what the supervisor's states said meanwhile."""
+    states: list[m.SupervisorState] = []
+    bus.subscribe(bus.keys.supervisor_state, m.SupervisorState, states.append)
+    key = bus.keys.cmd("controller")
+    pub = bus.publisher(key)
+    wait_for_peers(bus, key, 60.0)
+    for _ in range(100):  # the first state: the counters before
+        if states:
+            break
+        time.sleep(0.05)
+    first = len(states)
+    for _ in range(n):
+        pub.put(m.Command(time.time() + ahead_s, 0, "controller", *COMMAND))
+        time.sleep(0.05)
+    time.sleep(0.3)
+    seen = states[max(first - 1, 0):]
+    if not seen:
+        return {"states": 0}
+    a, b = seen[0].counters, seen[-1].counters
+    return {"states": len(seen), "sources": sorted({s.active_source for s in seen}),
+            "min_velocity": min(s.velocity for s in seen),
+            "accepted": b.get("commands_accepted", 0) - a.get("commands_accepted", 0),
+            "out_of_order": b.get("rejected_out_of_order", 0) - a.get("rejected_out_of_order", 0)}
+
+
+def intentions(bus: Bus, n: int = 40) -> None:
+    key = bus.keys.intention
+    pub = bus.publisher(key)
+    wait_for_peers(bus, key, 60.0)  # the controller subscribes: only the hub's access control stands between
+    for seq in range(n):
+        pub.put(m.Intention(time.time(), seq, m.Mode.GO_FORWARD, dist_to_maneuver_m=50.0, dist_remaining_m=50.0,
+                            eta_s=50.0, goal_id=7))
+        time.sleep(0.05)
+
+
 def raw_commands(bus: Bus, source: str, trailer: bytes, n: int = 15) -> None:
     key = bus.keys.cmd(source)
     zpub = bus.session.declare_publisher(key)
@@ -64,10 +106,17 @@ def raw_commands(bus: Bus, source: str, trailer: bytes, n: int = 15) -> None:
 
 def main() -> int:
     endpoint, robot = sys.argv[1], sys.argv[2]
+    guest = BusConfig(mode="client", connect=(endpoint,), auth=BusAuth(guest_credentials(), "guest"))
+    if sys.argv[3:] == ["intention"]:
+        with Bus.open(guest, robot, "stranger") as bus:
+            intentions(bus)
+            say("intention")
+            say("done")
+            sys.stdin.read()
+        return 0
     try_open("no-login", BusConfig(mode="client", connect=(endpoint,)), robot)
     wrong = BusAuth(Credentials("<guessed>", (("operator", "password"),)), "operator")
     try_open("wrong-password", BusConfig(mode="client", connect=(endpoint,), auth=wrong), robot)
-    guest = BusConfig(mode="client", connect=(endpoint,), auth=BusAuth(guest_credentials(), "guest"))
     with Bus.open(guest, robot, "stranger") as bus:
         fake = bus.session.declare_queryable(bus.keys.supervisor_control,
                                              lambda q: q.reply(q.key_expr, b'{"ok": true, "state": "fake"}'))
@@ -78,6 +127,7 @@ def main() -> int:
         say("pose")
         commands(bus, "controller")
         say("cmd/controller")
+        say("ahead", **ahead_commands(bus))
         commands(bus, "teleop")
         say("cmd/teleop")
         raw_commands(bus, "teleop", b"")

@@ -4,10 +4,12 @@ The stack (fake robot, policy, planner, localizer; the real gate) runs behind a 
 logins: in one process, or split like `--split` (the robot side and the controller as clients of the
 hub, logged in as `robot` and `controller`). `proc_stranger.py` has no credentials: it cannot connect
 without a login or with a guessed password; as the public guest it is refused every command (signed
-as guest, unsigned, forged), goal, cancel, e-stop release and resume, its fake pose and its fake
-`supervisor/control` never reach anyone, and its e-stop request is honoured. Every refusal is in
+as guest, unsigned, forged; stamped ahead while the real controller drives, whose commands are still
+accepted), goal, cancel, e-stop release and resume, its fake pose and its fake `supervisor/control`
+never reach anyone, and its e-stop request is honoured. Every refusal is in
 `decision-nav status`; the operator then releases the e-stop and the robot drives again, and
 `decision-nav estop` does the same from the command line (`--guest` stops, only the operator releases).
+Its `intention`, put while the stack has no goal, never reaches the controller: the robot stays still.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import os
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -60,11 +63,11 @@ def _cli(capsys, *argv: str) -> str:
 class Stranger:
     """The stranger's process; `steps` fills with its JSON lines as they come."""
 
-    def __init__(self, endpoint: str) -> None:
+    def __init__(self, endpoint: str, *mode: str) -> None:
         root = Path(__file__).resolve().parents[2]
         env = {**os.environ, "PYTHONPATH": str(root) + os.pathsep + os.environ.get("PYTHONPATH", "")}
         env.pop("DECISION_NAV_CREDENTIALS", None)  # a stranger has none
-        self.proc = subprocess.Popen([sys.executable, str(STRANGER), endpoint, ROBOT], stdin=subprocess.PIPE,
+        self.proc = subprocess.Popen([sys.executable, str(STRANGER), endpoint, ROBOT, *mode], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, text=True, env=env)
         self.steps: dict[str, dict] = {}
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -113,6 +116,13 @@ def test_a_stranger_is_refused_everything_but_stopping(tmp_path, fakes, capsys, 
             assert "done" in s, s
             # no login, or a guessed password: zenoh refuses the connection
             assert s["no-login"]["connected"] is False and s["wrong-password"]["connected"] is False
+            # commands stamped 45 ms ahead on cmd/controller while the real controller drives: refused, and
+            # the real controller's still accepted, none as out of order (issue 29: 96 % of the ticks
+            # followed the stranger's)
+            ahead = s["ahead"]
+            assert ahead["states"] > 1 and "controller" in ahead["sources"], ahead
+            assert set(ahead["sources"]) <= {"controller", ""} and ahead["min_velocity"] >= 0.0, ahead
+            assert ahead["accepted"] > 0 and ahead["out_of_order"] == 0, ahead
             # as the guest: no goal, no cancel, no release, no resume; the e-stop is honoured
             for step in ("goal", "cancel", "release", "resume"):
                 reply = s[step]["reply"]
@@ -161,3 +171,31 @@ def test_a_stranger_is_refused_everything_but_stopping(tmp_path, fakes, capsys, 
             assert not h.gate.estopped and wait_until(h.robot.moving, 30.0), h.gate.state
         finally:
             assert stranger.close() == 0
+
+
+def test_a_strangers_intention_without_a_goal_does_not_move_the_robot(tmp_path, fakes):
+    """Issue 29: an `intention` put by a stranger while no goal is set drove the robot. The hub's access
+    control drops it (only robot logins put data): the controller never gets one and the robot stays
+    still; the operator's goal then drives it (the stack could move)."""
+    creds = create_credentials(tmp_path / "bus-credentials")
+    endpoint = free_endpoint()
+    with contextlib.ExitStack() as stack:
+        hub = stack.enter_context(Bus.open(BusConfig(listen=(endpoint,), auth=BusAuth(creds, "robot", serve=True)),
+                                           ROBOT, "hub"))
+        h = fakes.Harness(hub)
+        stack.callback(h.close)
+        for name in ("supervisor", "camera", "localization", "planner"):
+            h.start(name)
+        ctl = h.nodes["controller"] = ControllerNode(hub, ControllerCore(h.policy)).start()
+        stranger = Stranger(endpoint, "intention")
+        try:
+            assert fakes.wait_until(lambda: "done" in stranger.steps or stranger.proc.poll() is not None, 120.0)
+            assert "intention" in stranger.steps, stranger.steps
+            time.sleep(0.5)  # anything still in flight
+            assert ctl.core.intention is None, ctl.core.intention
+            assert not any(v or w for _, v, w in h.robot.log), "the robot followed a stranger's intention"
+        finally:
+            assert stranger.close() == 0
+        op = stack.enter_context(Bus.open(_client(endpoint, creds, "operator"), ROBOT, "operator"))
+        assert fakes.wait_until(lambda: (_query(op, op.keys.goal, {"place": "COM2-204"}) or {}).get("ok"), 30.0)
+        assert fakes.wait_until(h.robot.moving, 30.0), h.gate.state
