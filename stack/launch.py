@@ -293,6 +293,10 @@ def run(cfg: RunConfig) -> int:
     record_path = Path(cfg.record) if cfg.record else default_bag_path()
     nodes = tuple(n for g in GROUPS.values() for n in g)
     comps = None if cfg.split else build(cfg, nodes)
+    if comps is None and cfg.goal is not None:  # split: the planner's process would refuse it, after the bag began
+        from maps import load_map
+
+        check_goal(_need("map", lambda: load_map(cfg.map_path)), cfg.goal)
     try:
         with _sigint_event() as stop, Bus.open(cfg.bus, cfg.name, "launcher") as bus, \
                 Recorder(bus, record_path) as recorder:

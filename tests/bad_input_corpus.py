@@ -638,6 +638,7 @@ def cases() -> list[Case]:
     run = ("run", "--robot", "sim", "--duration", "30", "--record", "{out}")
     out.append(Case("run-goal-unknown", (*run, "--goal", "Atlantis"), "Atlantis"))
     out.append(Case("run-goal-misspelt", (*run, "--goal", "AdaComp Lav"), "did you mean"))
+    out.append(Case("run-split-goal-unknown", (*run, "--split", "--goal", "Atlantis"), "Atlantis"))
     out.append(Case("run-start-unknown", (*run, "--start", "Atlantis"), "Atlantis"))
     # recordings: checked before anything connects or renders
     for name, bag, expect in (("no-such-bag", "{in}/no-such-bag", "no such bag"), ("a-file", "{in}/a-file", "not a bag"),

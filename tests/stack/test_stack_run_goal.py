@@ -47,12 +47,15 @@ def test_an_accepted_goal_is_sent_once_after_the_planner_answers():
     assert [r for _, r in bus.asked] == [{"place": "AdaComp Lab"}] * 2
 
 
-def test_run_refuses_an_unknown_goal_before_starting_anything(tmp_path, capsys):
-    """In-process `decision-nav run`: the map's places are checked before the robot, bus and bag start."""
+@pytest.mark.parametrize("split", [False, True], ids=["one-process", "split"])
+def test_run_refuses_an_unknown_goal_before_starting_anything(tmp_path, capsys, split):
+    """In-process `decision-nav run` (and `--split`): the map's places are checked before the robot, the
+    bus, the group processes and the bag start."""
     from stack.cli import main
 
     bag = tmp_path / "bag"
-    code = main(["run", "--robot", "sim", "--goal", "Atlantis", "--duration", "30", "--record", str(bag)])
+    code = main(["run", "--robot", "sim", "--goal", "Atlantis", "--duration", "30", "--record", str(bag),
+                 *(["--split"] if split else [])])
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert code == 2, err
     assert len(err) == 1 and "Atlantis" in err[0] and "Traceback" not in err[0], err
