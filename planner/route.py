@@ -63,7 +63,8 @@ def merge_close_turns(maneuvers: Sequence[Maneuver], merge_m: float, min_turn_de
     announced ahead of its junction: two contradicting modes within a second. A run of turns whose
     consecutive junctions are less than `merge_m` apart (a take-elevator ends a run; it is never
     merged or moved) is judged by its net heading change, the sum of its signed turns (the headings
-    between the junctions telescope). Below `min_turn_deg` the run is dropped: a jog (left then
+    between the junctions telescope) wrapped to (-180, 180]: turns of 90, 100 and 88 deg left net
+    an 82 deg right, not a 278 deg left. Below `min_turn_deg` the run is dropped: a jog (left then
     right, or right then left) is driven in go-forward. Otherwise it becomes one turn in the net
     direction that starts (`at_m`, `node`) at the run's first turn of that direction (for a
     same-direction pair, the first: the robot starts turning there) and ends (`end_m`, `exit_node`)
@@ -88,15 +89,26 @@ def merge_close_turns(maneuvers: Sequence[Maneuver], merge_m: float, min_turn_de
     return out
 
 
+def wrap_deg(deg: float) -> float:
+    """`deg` wrapped to (-180, 180]: 278 -> -82 (left positive)."""
+    out = math.fmod(deg, 360.0)
+    if out > 180.0:
+        out -= 360.0
+    elif out <= -180.0:
+        out += 360.0
+    return out
+
+
 def _merge_run(run: list[Maneuver], min_turn_deg: float) -> list[Maneuver]:
     if len(run) == 1:
         return run
-    net = sum(m.turn_deg for m in run)
+    net = wrap_deg(sum(m.turn_deg for m in run))
     where = ", ".join(f"{m.mode.label} at {m.at_m:.1f} m" for m in run)
     if abs(net) < min_turn_deg:
         log.debug("turns %s merged into go-forward (net %.0f deg)", where, net)
         return []
-    first = next(m for m in run if (m.turn_deg > 0) == (net > 0))
+    # the run's first turn in the net direction (three 100 deg lefts net a 60 deg right: none; then the first)
+    first = next((m for m in run if (m.turn_deg > 0) == (net > 0)), run[0])
     last = run[-1]
     mode = Mode.TURN_LEFT if net > 0 else Mode.TURN_RIGHT
     log.debug("turns %s merged into one %s (net %.0f deg)", where, mode.label, net)

@@ -94,3 +94,13 @@ def test_apb_first_to_second_floor(apb_planner):
     _check_levels(r, 1.0, 2.0)
     with_stairs = apb_planner.plan("1001", "2001")
     assert with_stairs.eta_s <= r.eta_s and with_stairs.length_m > 0
+
+
+def test_apb_merged_turn_is_the_net_turn(apb_planner):
+    # the audit: the stairs route 1001 -> 2001 said `turn 278 deg left`; its corners net an 82 deg right
+    r = apb_planner.plan("1001", "2001")
+    turns = [m for m in r.maneuvers if m.mode.label in ("turn-left", "turn-right")]
+    assert turns and all(-180 < m.turn_deg <= 180 for m in turns)
+    merged = [m for m in turns if m.end_m > m.at_m]
+    assert [(m.mode.label, round(m.turn_deg)) for m in merged] == [("turn-right", -82)]
+    assert merged[0].describe().startswith("turn 82 deg right")

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from planner import Maneuver, Planner, PlannerConfig, RouteTracker, TrackerConfig, UnreachableError
-from planner.route import merge_close_turns
+from planner.route import merge_close_turns, wrap_deg
 from stack.modes import Mode
 
 F, L, R, E = Mode.GO_FORWARD, Mode.TURN_LEFT, Mode.TURN_RIGHT, Mode.TAKE_ELEVATOR
@@ -48,6 +48,20 @@ def test_far_turns_elevators_and_zero_distance_are_kept():
     # a run is chained junction to junction: L R L within 5 m each, net left
     (run,) = merge_close_turns([turn(0, 90, 1), turn(5, -90, 2), turn(10, 90, 3)], 8.0, 35.0)
     assert (run.mode, run.at_m, run.end_m, run.exit_node) == (L, 0, 10, 3)
+
+
+def test_a_run_is_judged_by_its_net_turn_wrapped():
+    # corners of 90, 100 and 88 deg left sum to 278: the net turn is an 82 deg right (the audit, TUD APB)
+    (net,) = merge_close_turns([turn(0.5, 90, 1), turn(5, 100, 2), turn(10, 88, 3)], 8.0, 35.0)
+    assert net.mode == R and net.turn_deg == pytest.approx(-82)
+    assert (net.at_m, net.node, net.end_m, net.exit_node) == (0.5, 1, 10, 3)  # no right turn in it: the first
+    assert net.describe() == "turn 82 deg right (to node 3 at 10.0 m)"
+    # two rights of 170 (-340) net a 20 deg left: below min_turn_deg, go-forward
+    assert merge_close_turns([turn(0, -170, 1), turn(4, -170, 2)], 8.0, 35.0) == []
+    # a net turn of exactly 180 either way is reported as 180 left
+    (back,) = merge_close_turns([turn(0, -90, 1), turn(4, -90, 2)], 8.0, 35.0)
+    assert back.mode == L and back.turn_deg == pytest.approx(180)
+    assert [wrap_deg(d) for d in (278, -278, 180, -180, 540, 0, -90)] == [-82, 82, 180, 180, 180, 0, -90]
 
 
 def test_merge_distance_is_validated():
