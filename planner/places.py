@@ -15,6 +15,7 @@ from planner.errors import AmbiguousPlaceError, OffMapError, PlaceError, Unknown
 _NUM = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
 _COORDS = re.compile(rf"^\s*({_NUM})\s*,\s*({_NUM})\s*(?:[,@]\s*({_NUM})\s*)?$")
 _NODE = re.compile(r"^\s*(?:node\s*[:#]?|#)\s*(-?\d+)\s*$", re.IGNORECASE)
+_LISTED = re.compile(r"^\s*(.+?)\s*\[node:(-?\d+)(?:,[^\]]*)?\]\s*$")  # `Label [node:ID, kind, ...]`
 EARTH_RADIUS_M = 6_371_008.8
 FAR_KM = 10.0  # a lat,lon this far beyond the map's extent is named in km, with the `xy:` hint
 PARTIAL_MIN_CHARS = 3  # a partial name needs at least this many characters
@@ -69,6 +70,17 @@ def describe_place(p: Place) -> str:
             f"at x {p.x:.0f} y {p.y:.0f} m{where}]")  # fmt: skip
 
 
+def _listing(places: list[Place], most: int = 8) -> str:
+    """Up to `most` candidates, each with what tells it apart (`describe_place`), `; `-separated."""
+    return "; ".join(describe_place(p) for p in places[:most]) + ("; ..." if len(places) > most else "")
+
+
+def _hint(places: list[Place]) -> str:
+    """How to pick one of `places`: its ref when every one has its own, else its node id."""
+    refs = [p.ref for p in places]
+    return "use its ref" if all(refs) and len(set(refs)) == len(refs) else "give its node id (node:ID)"
+
+
 def _great_circle_m(lat0: float, lon0: float, lat1: float, lon1: float) -> float:
     p0, p1 = math.radians(lat0), math.radians(lat1)
     dp, dl = p1 - p0, math.radians(lon1 - lon0)
@@ -83,17 +95,21 @@ class PlaceResolver:
         self.map = campus_map
         self.max_snap_m = max_snap_m
         self._index: dict[str, list[Place]] = {}
-        for p in campus_map.places:
-            for key in {p.name, p.ref} - {None}:
-                self._index.setdefault(_norm(key), []).append(p)
+        for p in campus_map.places:  # its name, its ref and the `Name (ref)` label the tool prints
+            for key in {_norm(k) for k in (p.name, p.ref, p.label) if k}:
+                self._index.setdefault(key, []).append(p)
 
     def find_place(self, query: str) -> Place:
-        """The one place whose name or ref is `query` (ignoring case, accents and spacing), else the
-        one place whose name or ref contains it (`vending` -> Vending Machine).
+        """The one place whose name, ref or `Name (ref)` label is `query` (ignoring case, accents and
+        spacing), else the one place whose name or ref contains it (`vending` -> Vending Machine). A
+        candidate as the tool lists it (`Label [node:ID, ...]`) is that place.
 
-        Raises AmbiguousPlaceError (listing what tells the matches apart) or UnknownPlaceError (with
-        suggestions: the partial matches when several, else close spellings).
+        Raises AmbiguousPlaceError or UnknownPlaceError (with suggestions: the partial matches when
+        several, else close spellings); each lists what tells its candidates apart (`describe_place`).
         """
+        listed_form = _LISTED.match(query)
+        if listed_form:
+            return self._listed_place(query, listed_form.group(1), int(listed_form.group(2)))
         q = _norm(query)
         matches = self._index.get(q, [])
         if not matches:
@@ -102,20 +118,27 @@ class PlaceResolver:
                 log.info("place %r: the only place that contains it is %s", query, matches[0].label)
                 return matches[0]
             if matches:
-                listed = ", ".join(p.label for p in matches[:8]) + (", ..." if len(matches) > 8 else "")
                 raise UnknownPlaceError(
                     f"unknown place {query!r} on {self.map.name}; {len(matches)} places contain it, did you "
-                    f"mean: {listed}?"
+                    f"mean: {_listing(matches)}? {_hint(matches)}"
                 )
             raise UnknownPlaceError(f"unknown place {query!r} on {self.map.name}{self._suggest(query)}")
         if len({p.node for p in matches}) == 1:
             return matches[0]  # same name, same spot: either is the same destination
         if len(matches) > 1:
-            listed = "; ".join(describe_place(p) for p in matches[:8]) + ("; ..." if len(matches) > 8 else "")
-            refs = [p.ref for p in matches]
-            hint = "use its ref" if all(refs) and len(set(refs)) == len(refs) else "give its node id (node:ID)"
-            raise AmbiguousPlaceError(f"ambiguous place {query!r}: {len(matches)} places match ({listed}); {hint}")
+            raise AmbiguousPlaceError(
+                f"ambiguous place {query!r}: {len(matches)} places match ({_listing(matches)}); {_hint(matches)}"
+            )
         return matches[0]
+
+    def _listed_place(self, query: str, label: str, node: int) -> Place:
+        """The place `label` at `node`, from a candidate as `describe_place` lists it."""
+        at_node = [p for p in self.map.places if p.node == node]
+        for p in at_node:
+            if _norm(label) in {_norm(k) for k in (p.name, p.ref, p.label) if k}:
+                return p
+        here = f"; at node:{node}: {', '.join(p.label for p in at_node)}" if at_node else ""
+        raise UnknownPlaceError(f"unknown place {query!r} on {self.map.name}: no place {label!r} at node:{node}{here}")
 
     def _partial_matches(self, q: str) -> list[Place]:
         if len(q.replace(" ", "")) < PARTIAL_MIN_CHARS:
@@ -130,14 +153,14 @@ class PlaceResolver:
         q = _norm(query)
         keys = list(self._index)
         close = difflib.get_close_matches(q, keys, n=5, cutoff=0.5)
-        labels = []
+        places: list[Place] = []
         for k in close:
-            for p in self._index[k]:
-                if p.label not in labels:
-                    labels.append(p.label)
-        if not labels:
+            places += [p for p in self._index[k] if p not in places]
+        if not places:
             return f"; run `decision-nav places` to list the {len(self.map.places)} places"
-        return "; did you mean: " + ", ".join(labels[:5]) + "?"
+        if len(places) == 1:
+            return f"; did you mean: {places[0].label}?"
+        return f"; did you mean: {_listing(places, 5)}? {_hint(places)}"
 
     def resolve(self, spec: object) -> Endpoint:
         """An `Endpoint` for a place name/ref, node id, `lat,lon[,level]`, `x,y[,level]`, or tuple.

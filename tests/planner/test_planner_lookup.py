@@ -19,7 +19,8 @@ def _ll(x: float, y: float) -> tuple[float, float]:
 
 @pytest.fixture(scope="module")
 def town(tmp_path_factory):
-    """A footway through two buildings A and B; three places named N (in A, in B, outside), accents."""
+    """A footway through two buildings A and B; three places named N (in A, in B, outside), accents, two
+    charging stations of one name (in A, outside)."""
     nodes = {
         1: (0, 10, {}), 2: (50, 10, {}), 3: (100, 10, {}), 4: (150, 10, {}),
         11: (10, 0, {}), 12: (40, 0, {}), 13: (40, 20, {}), 14: (10, 20, {}),
@@ -30,9 +31,11 @@ def town(tmp_path_factory):
         34: (30, 10, {"name": "Café Müller", "amenity": "cafe"}),
         35: (80, 10, {"name": "Hörsaal Ökonomie", "ref": "HS-1"}),
         36: (120, 10, {"name": "Zentrale Studienberatung und Immatrikulationsamt"}),
+        37: (25, 10, {"name": "Ladesäule für E-Bikes", "amenity": "charging_station"}),
+        38: (130, 10, {"name": "Ladesäule für E-Bikes", "amenity": "charging_station"}),
     }  # fmt: skip
     ways = [  # the named nodes are on the footway (named nodes survive simplification)
-        (100, [1, 31, 34, 2, 32, 35, 3, 36, 33, 4], {"highway": "footway"}),
+        (100, [1, 31, 37, 34, 2, 32, 35, 3, 36, 38, 33, 4], {"highway": "footway"}),
         (101, [11, 12, 13, 14, 11], {"building": "university", "name": "Building A"}),
         (102, [21, 22, 23, 24, 21], {"building": "university", "name": "Building B"}),
     ]
@@ -118,3 +121,59 @@ def test_same_name_on_the_same_node_is_not_ambiguous(tmp_path):
     m = load_map(f)
     assert sorted(p.label for p in m.places) == ["Gate", "Gate (G2)"] and {p.node for p in m.places} == {1}
     assert Planner(m).resolve("gate").node == 1
+
+
+# -- every list of candidates says what tells them apart; every label the tool prints is accepted ------------
+@pytest.mark.parametrize("query", ["ladesaule", "ladesaeule fuer e-bikes"])  # a part of the name, a close spelling
+def test_partial_and_close_matches_list_what_tells_places_apart(town, query):
+    with pytest.raises(UnknownPlaceError) as err:
+        Planner(town).resolve(query)  # not `did you mean: Ladesäule für E-Bikes, Ladesäule für E-Bikes?`
+    msg = str(err.value)
+    assert msg.startswith(f"unknown place {query!r} on town; ") and "did you mean: Ladesäule für E-Bikes [node:" in msg
+    assert msg.count("Ladesäule für E-Bikes [node:") == 2 and msg.count("charging_station, level 0, at x ") == 2
+    assert "in Building A]" in msg and msg.endswith("give its node id (node:ID)")
+    assert ("2 places contain it" in msg) == (query == "ladesaule")
+
+
+def test_a_listed_candidate_picks_its_place(town):
+    planner = Planner(town)
+    with pytest.raises(AmbiguousPlaceError) as err:
+        planner.resolve("N")
+    listed = str(err.value).split(" places match (", 1)[1].rsplit("); ", 1)[0].split("; ")
+    picked = [planner.resolve(text) for text in listed]  # each candidate, pasted as printed
+    assert len({e.node for e in picked}) == 3 and all(e.place.name == "N" for e in picked)
+    hs1 = next(p for p in town.places if p.ref == "HS-1")
+    assert planner.resolve(f"{hs1.label} [node:{hs1.node}]").place == hs1
+    with pytest.raises(UnknownPlaceError, match=rf"no place 'N' at node:{hs1.node}"):
+        planner.resolve(f"N [node:{hs1.node}, bench]")
+
+
+@pytest.mark.parametrize("query", ["Hörsaal Ökonomie (HS-1)", "horsaal okonomie (hs-1)", " Hörsaal  Ökonomie (HS-1) "])
+def test_the_name_ref_label_is_accepted(town, query):
+    assert Planner(town).resolve(query).place.ref == "HS-1"
+
+
+def test_the_labels_printed_on_a_campus_are_accepted(planner):
+    assert planner.resolve("Vision Lab (COM1-02-15)").place.ref == "COM1-02-15"
+    for p in planner.map.places:  # every label the tool prints picks a place at that label's spot
+        end = planner.resolve(p.label) if len([q for q in planner.map.places if q.label == p.label]) == 1 else None
+        assert end is None or end.node == p.node, p.label
+
+
+def test_real_map_candidates_are_told_apart_and_accepted(real_map):
+    jku = Planner(real_map("JKU_Linz_campus"))
+    with pytest.raises(UnknownPlaceError) as err:
+        jku.resolve("ladesaule")  # the audit: two identical bare `Linz AG Ladesäule für E-Bikes/-Scooter`
+    msg = str(err.value)
+    assert msg.count("Linz AG Ladesäule für E-Bikes/-Scooter [node:") == 2 and "charging_station" in msg
+    assert "in Keplergebäude]" in msg
+    node = int(msg.split("[node:", 2)[2].split(",")[0])
+    assert jku.resolve(f"node:{node}").node == node
+    rockville = Planner(real_map("MC_Rockville_campus"))
+    # the audit: refused as unknown with `did you mean: S Campus Dr & Campus Dr (15324)`; it is two bus stops
+    with pytest.raises(AmbiguousPlaceError) as err:
+        rockville.resolve("S Campus Dr & Campus Dr (15324)")
+    msg = str(err.value)
+    assert msg.count("S Campus Dr & Campus Dr (15324) [node:") == 2 and msg.endswith("give its node id (node:ID)")
+    listed = msg.split(" places match (", 1)[1].rsplit("); ", 1)[0].split("; ")
+    assert len({rockville.resolve(text).node for text in listed}) == 2  # each, pasted as printed, picks it
