@@ -10,8 +10,9 @@ from dataclasses import replace
 import networkx as nx
 import numpy as np
 from scipy.spatial import cKDTree
-from shapely.geometry import LineString, Point, Polygon
-from shapely.ops import substring
+from shapely.errors import GEOSException
+from shapely.geometry import LineString, MultiPolygon, Point, Polygon
+from shapely.ops import polygonize, substring, unary_union
 
 from maps.levels import format_level, parse_levels
 from maps.model import Place
@@ -28,14 +29,16 @@ def find_places(
     dropped: list[Dropped] | None = None,
     to_geo: Callable[[float, float], tuple[float, float]] | None = None,
 ) -> tuple[tuple[Place, ...], tuple]:
-    """(places, areas): every named node or closed way as a `Place` on a graph node of its level.
+    """(places, areas): every named node, closed way or multipolygon as a `Place` on a graph node of its level.
 
     Named graph nodes are places as they are (each level copy of a named elevator); named nodes off
     the graph and named areas are snapped to a node within `place_snap_m` (for an area, a door or
     entrance on its outline first). The level rule: a feature with a `level` tag snaps only to nodes
     of the levels it lists (never to another level); one without snaps to `default_level` when the
     graph has it, else to the nearest node of any level. What cannot be placed is appended to
-    `dropped` with its reason (too far, level with nothing walkable, multipolygon, broken outline).
+    `dropped` with its reason (too far, level with nothing walkable, building relation, broken
+    outline). A named multipolygon relation is a place at its centroid (its representative point when
+    the centroid is in a hole or outside), from the outer rings that close in the file less its inners.
     A named node with no graph node within `place_snap_m` but a walk edge of its level within it
     gets a new node on that edge (the edge is split; `to_geo(x, y)` -> (lat, lon) gives the node's
     position; without it such places are dropped).
@@ -96,7 +99,8 @@ def find_places(
                     dist = score = pt.distance(Point(x, y))
                 else:
                     dist = area.distance(pt)
-                    near_door = ("door" in nd or "entrance" in nd) and area.exterior.distance(pt) <= 3.0
+                    outline = area.exterior if isinstance(area, Polygon) else area.boundary
+                    near_door = ("door" in nd or "entrance" in nd) and outline.distance(pt) <= 3.0
                     score = (0.0 if near_door else dist + 5.0) + 1e-3 * pt.distance(Point(x, y))
                 if dist <= place_snap_m and score < best_score:
                     best, best_score = n, score
@@ -183,9 +187,38 @@ def find_places(
             drops.append(Dropped(label(tags), f"way/{way.id}", "too far", too_far(c.x, c.y, levels, poly)))
     for rel in osm.relations.values():
         tags = rel.tags
-        if tags.get("type") in ("multipolygon", "building") and (tags.get("name") or tags.get("ref")):
-            drops.append(Dropped(label(tags), f"relation/{rel.id}", "unsupported",
-                                 f"{tags['type']} relation: not supported (map it as a closed way)"))  # fmt: skip
+        named = bool(tags.get("name") or tags.get("ref"))
+        if tags.get("type") != "multipolygon":
+            if tags.get("type") == "building" and named:
+                drops.append(Dropped(label(tags), f"relation/{rel.id}", "unsupported",
+                                     "building relation: not supported (map it as a closed way or multipolygon)"))  # fmt: skip
+            continue
+        if not named and "building" not in tags and tags.get("indoor") not in ("room", "area", "corridor"):
+            continue
+        shape, why = multipolygon(rel, osm, local)
+        if shape is None:
+            if named:
+                drops.append(Dropped(label(tags), f"relation/{rel.id}", "broken", why))
+            continue
+        lvls = parse_levels(tags.get("level"))
+        if tags.get("indoor") in ("room", "area", "corridor") or "building" in tags:
+            areas.extend((lvls[0] if lvls else None, piece, tags.get("indoor") or "building") for piece in shape.geoms)
+        if "building" in tags and tags.get("name") and "indoor" not in tags:
+            buildings.append((tags["name"], shape))
+        if not named:
+            continue
+        c = shape.centroid if shape.covers(shape.centroid) else shape.representative_point()
+        levels, why = levels_for(tags)
+        if why:
+            drops.append(Dropped(label(tags), f"relation/{rel.id}", "no walkable level", why))
+            continue
+        target = snap(c.x, c.y, levels, shape)
+        if target is None and not lvls:
+            target = snap(c.x, c.y, list(by_level), shape)
+        if target is not None:
+            add(tags, target, f"relation/{rel.id}", (c.x, c.y))
+        else:
+            drops.append(Dropped(label(tags), f"relation/{rel.id}", "too far", too_far(c.x, c.y, levels, shape)))
     if buildings:
         places = [_with_building(p, at, buildings) for p, at in zip(places, origins)]
     places.sort(key=lambda p: (p.level, (p.name or p.ref or "").lower(), p.ref or ""))
@@ -253,9 +286,40 @@ def _edge_line(g: nx.MultiDiGraph, u: int, v: int, d: dict) -> LineString:
     return geom
 
 
-def _radius(poly: Polygon, x: float, y: float) -> float:
+def _radius(poly: Polygon | MultiPolygon, x: float, y: float) -> float:
     """The farthest outline vertex from (x, y)."""
-    return max(math.hypot(px - x, py - y) for px, py in poly.exterior.coords)
+    pieces = poly.geoms if isinstance(poly, MultiPolygon) else (poly,)
+    return max(math.hypot(px - x, py - y) for piece in pieces for px, py in piece.exterior.coords)
+
+
+def multipolygon(rel, osm: OsmData, local: Callable[[int], tuple[float, float]]) -> tuple[MultiPolygon | None, str]:
+    """(shape, why not) of a multipolygon relation: the rings its outer member ways close (a ring may be
+    split over several ways), less those of its inner members. Members missing from the file (a relation
+    cut by the extract) are left out; (None, why) when no outer ring closes."""
+    rings: dict[bool, list[LineString]] = {True: [], False: []}
+    missing = 0
+    for mtype, ref, role in rel.members:
+        if mtype != "way":
+            continue
+        way = osm.ways.get(ref)
+        if way is None or len(way.nodes) < 2 or any(n not in osm.nodes for n in way.nodes):
+            missing += 1
+            continue
+        rings[role != "inner"].append(LineString([local(n) for n in way.nodes]))
+    gone = f" ({missing} member way(s) missing from the file)" if missing else ""
+    try:
+        outer = unary_union(list(polygonize(unary_union(rings[True])))) if rings[True] else None
+        if outer is not None and not outer.is_empty and rings[False]:
+            outer = outer.difference(unary_union(list(polygonize(unary_union(rings[False])))))
+    except (ValueError, GEOSException):
+        return None, f"its outer ring(s) are not a valid polygon{gone}"
+    if outer is not None and not outer.is_valid:
+        outer = outer.buffer(0)
+    if isinstance(outer, Polygon):
+        outer = MultiPolygon([outer])
+    if not isinstance(outer, MultiPolygon) or outer.is_empty or outer.area <= 0:
+        return None, f"no outer ring of the multipolygon closes{gone}"
+    return outer, ""
 
 
 def _with_building(place: Place, at: tuple[float, float], buildings: list[tuple[str, Polygon]]) -> Place:

@@ -64,15 +64,48 @@ def test_place_too_far_is_dropped_with_its_distance(tmp_path):
     assert any("1 place(s) dropped, too far: Café (node/11): 30." in w for w in m.report.warnings())
 
 
-def test_multipolygon_room_is_reported_unsupported(tmp_path):
-    nodes = _base_nodes() | {20: (40.0, 2.0, {}), 21: (60.0, 2.0, {}), 22: (60.0, 10.0, {}), 23: (40.0, 10.0, {})}
+def test_multipolygon_room_is_a_place(tmp_path):
+    # the audit: a multipolygon room was dropped as "unsupported"
+    nodes = _base_nodes() | {20: (0.0, 2.0, {}), 21: (20.0, 2.0, {}), 22: (20.0, 10.0, {}), 23: (0.0, 10.0, {})}
     ways = [(100, [1, 2, 3], _footway()), (200, [20, 21, 22, 23, 20], {})]
     rel = [(300, [("way", 200, "outer")], {"type": "multipolygon", "indoor": "room", "name": "Room 7"})]
     m = load_map(osm_file(tmp_path, "mp.osm", nodes, ways, rel))
-    (drop,) = m.report.dropped
-    assert (drop.label, drop.osm_id, drop.kind) == ("Room 7", "relation/300", "unsupported")
-    assert "multipolygon relation: not supported" in drop.reason
-    assert m.report.osm_relations == 1 and m.report.to_json()["dropped_counts"] == {"unsupported": 1}
+    assert m.report.dropped == [] and m.report.osm_relations == 1
+    (room,) = m.places
+    assert (room.name, room.kind, room.level, room.osm_id, room.node) == ("Room 7", "room", 0.0, "relation/300", 1)
+    assert any(kind == "room" and poly.area == pytest.approx(160.0, rel=0.02) for _, poly, kind in m.areas)
+
+
+def test_multipolygon_with_a_hole_split_ring_and_level(tmp_path):
+    # a ring-shaped room on level 1 (outer 40 x 40 in two ways, a 20 x 20 hole round its centroid), a
+    # level-1 corridor along its south side and a level-0 footway below: the room snaps on level 1
+    nodes = {
+        1: (30.0, -5.0, {}), 2: (70.0, -5.0, {}), 3: (30.0, -4.0, {}), 4: (70.0, -4.0, {}),
+        20: (30.0, 0.0, {}), 21: (70.0, 0.0, {}), 22: (70.0, 40.0, {}), 23: (30.0, 40.0, {}),
+        30: (40.0, 10.0, {}), 31: (60.0, 10.0, {}), 32: (60.0, 30.0, {}), 33: (40.0, 30.0, {}),
+    }  # fmt: skip
+    ways = [
+        (100, [1, 2], _footway("0")), (101, [3, 4], _footway("1")),
+        (200, [20, 21, 22], {}), (201, [22, 23, 20], {}), (202, [30, 31, 32, 33, 30], {}),
+    ]  # fmt: skip
+    members = [("way", 200, "outer"), ("way", 201, "outer"), ("way", 202, "inner")]
+    rel = [
+        (300, members, {"type": "multipolygon", "indoor": "room", "level": "1", "name": "Ring", "ref": "R1"}),
+        (301, [("way", 999, "outer")], {"type": "multipolygon", "building": "yes", "name": "Cut Off"}),
+        (302, [("way", 100, "outer")], {"type": "building", "name": "Parts"}),
+    ]
+    m = load_map(osm_file(tmp_path, "ring.osm", nodes, ways, rel))
+    (ring,) = [p for p in m.places if p.osm_id == "relation/300"]
+    assert (ring.label, ring.level, m.graph.nodes[ring.node]["level"]) == ("Ring (R1)", 1.0, 1.0)
+    # the room as drawn: the outer ring closed over two ways, less the hole, on level 1
+    (room,) = [(lv, poly) for lv, poly, kind in m.areas if kind == "room"]
+    assert room[0] == 1.0 and room[1].area == pytest.approx(1600.0 - 400.0, rel=0.02)
+    drops = {d.osm_id: d for d in m.report.dropped}
+    assert (
+        drops["relation/301"].kind == "broken"
+        and "1 member way(s) missing from the file" in drops["relation/301"].reason
+    )
+    assert drops["relation/302"].kind == "unsupported" and "building relation" in drops["relation/302"].reason
 
 
 def test_level_of_elevator_stubs_is_left_out(tmp_path, caplog):
@@ -188,11 +221,31 @@ def test_real_maps_report(real_map):
     m = real_map("Berlin_Hbf_indoor.osm")
     r = m.report
     assert set(r.dropped_counts()) <= {"too far", "unsupported", "no walkable level", "broken"}
-    assert any(d.osm_id.startswith("relation/") for d in r.dropped)  # its multipolygon levels
+    # its multipolygons (the station building, the level-0 and level-1 concourses) are places
+    relations = {p.name: p for p in m.places if p.osm_id.startswith("relation/")}
+    assert {"Berlin Hauptbahnhof", "Eingangsebene", "Zwischenebene Oben"} <= set(relations)
+    assert relations["Zwischenebene Oben"].level == 1.0 and relations["Eingangsebene"].building == "Berlin Hauptbahnhof"
+    assert not any(d.osm_id.startswith("relation/") for d in r.dropped)
     # every level the map lists has walkable area (no level made of elevator stops only)
     for lv in m.levels:
         assert not m.corridors(lv).is_empty, lv
     assert all(lv.level not in m.levels for lv in r.left_out_levels)
+
+
+def test_real_map_multipolygon_places(real_map):
+    # the audit: TUD's Foyer and Rockville's school building (multipolygons) were dropped as "unsupported"
+    tud = real_map("TUD_APB_indoor.osm")
+    (foyer,) = [p for p in tud.places if p.ref == "E100"]
+    assert (foyer.label, foyer.osm_id, foyer.level, foyer.building) == (
+        "Foyer (E100)",
+        "relation/11878686",
+        0.0,
+        "Andreas-Pfitzmann-Bau",
+    )
+    (cut,) = [d for d in tud.report.dropped if d.osm_id == "relation/3614878"]  # none of its ways in the extract
+    assert cut.kind == "broken" and "missing from the file" in cut.reason
+    rockville = real_map("MC_Rockville_campus.osm")
+    assert any(p.osm_id == "relation/2097013" and p.kind == "building" for p in rockville.places)
 
 
 def test_place_near_a_long_way_gets_a_node_on_it(tmp_path):
