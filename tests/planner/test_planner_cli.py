@@ -47,6 +47,17 @@ def test_route_table_json_and_png(capsys, tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20_000
 
 
+def test_route_takes_the_labels_it_prints(capsys):
+    # the header's `Name (ref)` label and a candidate as the ambiguity error lists it are accepted as input
+    code, out, _ = run(capsys, "route", "--from", "COM1 Lobby", "--to", "Vision Lab (COM1-02-15)")
+    assert code == 0 and out.startswith("route COM1 Lobby (level 1) -> Vision Lab (COM1-02-15) (level 2): ")
+    code, _, err = run(capsys, "route", "--from", "pantry", "--to", "COM1 Lobby")
+    first = err.split(" places match (", 1)[1].split("; ")[0]
+    assert code == 2 and first.startswith("Pantry (COM1-02-P1) [node:") and first.endswith("in COM1]")
+    code, out, _ = run(capsys, "route", "--from", first, "--to", "COM1 Lobby")
+    assert code == 0 and out.startswith("route Pantry (COM1-02-P1) (level 2) -> COM1 Lobby (level 1): ")
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
