@@ -34,8 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "route",
         help="plan a route between two places and print its maneuvers",
         description="Plan the fastest route and list the intentions along it (turn-left/turn-right at "
-        "junctions, take-elevator at elevators, go-forward elsewhere). PLACE is a place name or ref, a "
-        "node id (`node:123`), `lat,lon[,level]` (two bare numbers are always a lat,lon; negative values "
+        "junctions, take-elevator at elevators, go-forward elsewhere). PLACE is a place name or ref (or "
+        "the `Name (ref)` label, or a candidate as an error lists it), a node id (`node:123`), `lat,lon[,level]` (two bare numbers are always a lat,lon; negative values "
         "work as written: --from -34.60,-58.38), or local metres `xy:X,Y[,level]`.",
     )
     r.add_argument("--map", metavar="FILE", help="OSM XML map (.osm or .osm.bz2); default: the bundled campus map")
