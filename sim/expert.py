@@ -45,11 +45,12 @@ class ExpertConfig:
     # the camera cannot show: 42 left and 38 right turns in 80 episodes, which a regressing learner
     # averages to no turn (it stood facing the back wall; lab notebook, section 16).
     turn_round_left_rad: float = 0.5
-    # ElevatorExpert: it turns round once its centre is within this of the cabin's centre, driving on
-    # into the cabin first. It turned as soon as the footprint was inside, where the corners of a
-    # turn in place (0.60 m from the centre) reach the doorway: it got in by coasting, a learner that
-    # stopped there turned out of the cabin (3 of the 7 failures of the rung; lab notebook, section 16).
-    cabin_turn_at_m: float = 0.15
+    # ElevatorExpert: None, it turns round as soon as the footprint is inside the cabin (where the
+    # corners of a turn in place, 0.60 m from the centre, reach the doorway: it gets in by coasting);
+    # a number, it drives on until its centre is within that of the cabin's centre, then turns. With
+    # 0.15 the rung fell from 65 to 15 % SR: 10 of 20 learners drove on into the back wall, the stop
+    # point having no cue they could see (lab notebook, section 16).
+    cabin_turn_at_m: float | None = None
     noise_rate_per_s: float = 0.0  # expected perturbation bursts per second (0: none)
     noise_duration_s: tuple[float, float] = (0.4, 1.2)
     noise_yaw_rate: float = 0.6  # rad/s, std of a burst's yaw-rate offset
@@ -68,7 +69,8 @@ class ExpertConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0 <= v <= 1.0):
                 raise SimError(f"expert.{name} = {v!r}: must be in [0, 1] (m beyond the collision distance)")
-        if not (isinstance(self.cabin_turn_at_m, (int, float)) and 0 <= self.cabin_turn_at_m <= 0.5):
+        if self.cabin_turn_at_m is not None and not (
+                isinstance(self.cabin_turn_at_m, (int, float)) and 0 <= self.cabin_turn_at_m <= 0.5):
             raise SimError(f"expert.cabin_turn_at_m = {self.cabin_turn_at_m!r}: must be in [0, 0.5] (m from the cabin's centre)")
         if not (isinstance(self.turn_round_left_rad, (int, float)) and 0 <= self.turn_round_left_rad <= math.pi / 2):
             raise SimError(f"expert.turn_round_left_rad = {self.turn_round_left_rad!r}: must be in [0, pi/2] "
@@ -357,7 +359,7 @@ class ElevatorExpert(Expert):
             target = (cx - 0.5, cy) if dist > 0.6 else (cx - 1.0, cy)
             act = self.pursue((x, y, yaw), target, float(np.clip(0.8 * dist, 0.08, 0.4)))
             return act
-        if phase == "turn":
+        if phase == "turn" and self.config.cabin_turn_at_m is not None:
             depth = (x - cx) * math.cos(cyaw) + (y - cy) * math.sin(cyaw)  # ahead of the centre, toward the door
             if depth > self.config.cabin_turn_at_m and abs(wrap_angle(cyaw - yaw)) > math.pi / 2:
                 back = (cx - math.cos(cyaw), cy - math.sin(cyaw))  # on in, toward the back wall

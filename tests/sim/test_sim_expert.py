@@ -158,16 +158,17 @@ def test_margin_config_is_validated(field):
             ExpertConfig(**{field: bad})
 
 
-def test_the_elevator_expert_turns_round_deep_in_the_cabin_always_to_the_left():
+@pytest.mark.parametrize("turn_at", [None, 0.15])
+def test_the_elevator_expert_turns_round_in_the_cabin_always_to_the_left(turn_at):
     """The turn's direction must not hang on a heading deviation the camera cannot show: with the
     sign of the error it was a coin flip (42 left, 38 right over 80 episodes), averaged by a
-    regressing learner into no turn at all. And it must start where the turning footprint stays
-    well inside: it started as soon as the footprint was in, its corners sweeping the doorway."""
+    regressing learner into no turn at all. With cabin_turn_at_m it drives on into the cabin first
+    and turns within that of the centre; by default, as soon as the footprint is in."""
     from sim.env import make_env
     from sim.expert import ExpertConfig, make_expert
 
     env = make_env("elevator", render=False)
-    expert = make_expert(env)
+    expert = make_expert(env, ExpertConfig(cabin_turn_at_m=turn_at))
     turns, depths = [], []
     try:
         for seed in range(1000, 1008):
@@ -187,8 +188,10 @@ def test_the_elevator_expert_turns_round_deep_in_the_cabin_always_to_the_left():
     finally:
         env.close()
     assert all(t is not None and t > 0 for t in turns), turns
-    at = ExpertConfig().cabin_turn_at_m
-    assert all(d <= at + 0.02 for d in depths), depths  # the door's side of the cabin centre: x > 0
+    if turn_at is None:  # just inside: the footprint's back (0.55 m behind its centre) at the doorway (x 1.0)
+        assert all(0.3 < d < 0.46 for d in depths), depths
+    else:
+        assert all(d <= turn_at + 0.02 for d in depths), depths
     with pytest.raises(Exception, match="turn_round_left_rad"):
         ExpertConfig(turn_round_left_rad=2.0)
     with pytest.raises(Exception, match="cabin_turn_at_m"):
