@@ -150,6 +150,28 @@ def find_places(
             drops.append(Dropped(label(tags), f"node/{nid}", "too far", too_far(x, y, levels)))
     areas = []
     buildings: list[tuple[str, Polygon]] = []
+
+    def area(tags, shape, pieces, named: bool, ref: str, c) -> None:
+        """A closed way's or a multipolygon's outline: an indoor area or building, a place at `c` if named."""
+        lvls = parse_levels(tags.get("level"))
+        if tags.get("indoor") in ("room", "area", "corridor") or "building" in tags:
+            areas.extend((lvls[0] if lvls else None, piece, tags.get("indoor") or "building") for piece in pieces)
+        if "building" in tags and tags.get("name") and "indoor" not in tags:
+            buildings.append((tags["name"], shape))
+        if not named:
+            return
+        levels, why = levels_for(tags)
+        if why:
+            drops.append(Dropped(label(tags), ref, "no walkable level", why))
+            return
+        target = snap(c.x, c.y, levels, shape)
+        if target is None and not lvls:
+            target = snap(c.x, c.y, list(by_level), shape)
+        if target is not None:
+            add(tags, target, ref, (c.x, c.y))
+        else:
+            drops.append(Dropped(label(tags), ref, "too far", too_far(c.x, c.y, levels, shape)))
+
     for way in osm.ways.values():
         tags = way.tags
         if not way.closed or "highway" in tags:
@@ -166,25 +188,7 @@ def find_places(
             if named:
                 drops.append(Dropped(label(tags), f"way/{way.id}", "broken", "its outline is not a valid polygon"))
             continue
-        lvls = parse_levels(tags.get("level"))
-        if tags.get("indoor") in ("room", "area", "corridor") or "building" in tags:
-            areas.append((lvls[0] if lvls else None, poly, tags.get("indoor") or "building"))
-        if "building" in tags and tags.get("name") and "indoor" not in tags:
-            buildings.append((tags["name"], poly))
-        if not named:
-            continue
-        c = poly.centroid
-        levels, why = levels_for(tags)
-        if why:
-            drops.append(Dropped(label(tags), f"way/{way.id}", "no walkable level", why))
-            continue
-        target = snap(c.x, c.y, levels, poly)
-        if target is None and not lvls:
-            target = snap(c.x, c.y, list(by_level), poly)
-        if target is not None:
-            add(tags, target, f"way/{way.id}", (c.x, c.y))
-        else:
-            drops.append(Dropped(label(tags), f"way/{way.id}", "too far", too_far(c.x, c.y, levels, poly)))
+        area(tags, poly, (poly,), named, f"way/{way.id}", poly.centroid)
     for rel in osm.relations.values():
         tags = rel.tags
         named = bool(tags.get("name") or tags.get("ref"))
@@ -200,25 +204,8 @@ def find_places(
             if named:
                 drops.append(Dropped(label(tags), f"relation/{rel.id}", "broken", why))
             continue
-        lvls = parse_levels(tags.get("level"))
-        if tags.get("indoor") in ("room", "area", "corridor") or "building" in tags:
-            areas.extend((lvls[0] if lvls else None, piece, tags.get("indoor") or "building") for piece in shape.geoms)
-        if "building" in tags and tags.get("name") and "indoor" not in tags:
-            buildings.append((tags["name"], shape))
-        if not named:
-            continue
         c = shape.centroid if shape.covers(shape.centroid) else shape.representative_point()
-        levels, why = levels_for(tags)
-        if why:
-            drops.append(Dropped(label(tags), f"relation/{rel.id}", "no walkable level", why))
-            continue
-        target = snap(c.x, c.y, levels, shape)
-        if target is None and not lvls:
-            target = snap(c.x, c.y, list(by_level), shape)
-        if target is not None:
-            add(tags, target, f"relation/{rel.id}", (c.x, c.y))
-        else:
-            drops.append(Dropped(label(tags), f"relation/{rel.id}", "too far", too_far(c.x, c.y, levels, shape)))
+        area(tags, shape, tuple(shape.geoms), named, f"relation/{rel.id}", c)
     if buildings:
         places = [_with_building(p, at, buildings) for p, at in zip(places, origins)]
     places.sort(key=lambda p: (p.level, (p.name or p.ref or "").lower(), p.ref or ""))
