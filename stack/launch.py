@@ -178,8 +178,9 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
     c = Components()
     from maps import load_map
 
-    c.campus_map = _need("map", lambda: load_map(cfg.map_path))
-    c.start_pose, c.start_node = start_pose(c.campus_map, cfg.start)
+    if set(nodes) - {"controller"}:  # the controller alone needs no map (a restarted controller starts sooner)
+        c.campus_map = _need("map", lambda: load_map(cfg.map_path))
+        c.start_pose, c.start_node = start_pose(c.campus_map, cfg.start)
     if cfg.goal is not None and "planner" in nodes:
         check_goal(c.campus_map, cfg.goal)
     if "supervisor" in nodes:

@@ -278,3 +278,18 @@ def test_with_an_altimeter_a_ride_nobody_began_moves_the_level(campus):
     lcore = LocalizationCore(loc, campus)
     _standing_heights(lcore, t + 1.0, ramp, far["x"], far["y"])
     assert loc.estimate().level == hi
+
+
+def test_the_controller_group_alone_builds_without_the_map(monkeypatch):
+    """A restarted controller process needs only its policy: loading the map cost it about a third
+    of its start under a CPU cap."""
+    import maps
+    from stack import launch
+
+    def no_map(*_a, **_k):
+        raise AssertionError("the controller group loaded the map")
+
+    monkeypatch.setattr(maps, "load_map", no_map)
+    monkeypatch.setattr(launch, "_policy", lambda cfg: "policy")
+    comps = launch.build(launch.RunConfig(robot="sim"), ("controller",))
+    assert comps.policy == "policy" and comps.campus_map is None
