@@ -135,11 +135,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     bus_cli.register(sub)
 
 
+def result_args(p: argparse.ArgumentParser, file_name: str | None = None) -> None:
+    """A benchmark's `--json` and `--out PATH` (a file, or a directory that gets `file_name`)."""
+    where = f"file, or directory: {file_name}" if file_name else "file or directory"
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--out", metavar="PATH", help=f"also write the JSON result here ({where})")
+
+
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     """`decision-nav bench stack`, `decision-nav bench cli` and `decision-nav bench maps`."""
     p = bench_sub.add_parser("stack", help="frame-to-command latency through the bus and the 15 Hz loop")
-    p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file or directory)")
+    result_args(p)
     p.add_argument("--frames", type=positive_int, default=300, help="frames to send (default 300, 20 s at 15 Hz)")
     p.add_argument("--model", default="decision", help="controller model (default decision)")
     p.add_argument("--config", default="default", help="model config (default default)")
@@ -148,8 +154,7 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
                              description=__import__("stack.bench_cli", fromlist=["x"]).__doc__,
                              formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--repeats", type=count(1, 10_000), default=5, help="timed runs per command (default 5, after one warm-up)")
-    p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file, or directory: cli.json)")
+    result_args(p, "cli.json")
     p.set_defaults(func=_bench_cli)
     p = bench_sub.add_parser("maps", help="start-up time and peak memory of the simulator, the Spot emulator and "
                                           "`run --robot sim` on every committed real map (fresh processes)",
@@ -161,8 +166,7 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--parts", default="sim,emulator,run", help="what to start: sim, emulator, run (default all)")
     p.add_argument("--steps", type=count(1, 100_000), default=150,
                    help="control periods driven with a frame each after the start (default 150)")
-    p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file, or directory: maps.json)")
+    result_args(p, "maps.json")
     p.set_defaults(func=_bench_maps)
 
 

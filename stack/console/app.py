@@ -176,19 +176,19 @@ def create_app(config: ConsoleConfig, link: Any, geojson: dict, places: Any = No
             return {}
         return data if isinstance(data, dict) else {}
 
-    async def goto(request: Request):
-        data = await body_json(request)
-        reply = await run_in_threadpool(link.goto, str(data.get("place", "")))
+    async def answer(fn, *args) -> JSONResponse:
+        """The stack's reply to a request: 200 when it was done, 409 when the stack refused it."""
+        reply = await run_in_threadpool(fn, *args)
         return JSONResponse(reply, status_code=200 if reply.get("ok") else 409)
+
+    async def goto(request: Request):
+        return await answer(link.goto, str((await body_json(request)).get("place", "")))
 
     async def cancel(_request: Request):
-        reply = await run_in_threadpool(link.cancel)
-        return JSONResponse(reply, status_code=200 if reply.get("ok") else 409)
+        return await answer(link.cancel)
 
     async def control(request: Request):
-        data = await body_json(request)
-        reply = await run_in_threadpool(link.control, str(data.get("action", "")))
-        return JSONResponse(reply, status_code=200 if reply.get("ok") else 409)
+        return await answer(link.control, str((await body_json(request)).get("action", "")))
 
     async def stop(request: Request):
         reply = await run_in_threadpool(link.stop)

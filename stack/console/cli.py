@@ -46,6 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     """`decision-nav bench console`."""
     from stack.argtypes import count
+    from stack.commands import result_args
 
     p = bench_sub.add_parser("console", help="STOP latency of the console in headless Chromium on a simulated stack",
                              description=__import__("stack.console.bench", fromlist=["x"]).__doc__,
@@ -53,8 +54,7 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     p.add_argument("--stops", type=count(1, 1000), default=5, help="STOP clicks to time (default 5)")
     p.add_argument("--goal", default="Vision Lab", help="the place clicked first (default Vision Lab)")
     p.add_argument("--screenshot", metavar="PNG", help="also write a screenshot of the console, driving, here")
-    p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--out", metavar="PATH", help="also write the JSON result here (file, or directory: console.json)")
+    result_args(p, "console.json")
     p.set_defaults(func=_bench)
 
 

@@ -207,11 +207,11 @@ class SupervisorNode(NodeAdapter):
                 self.pub_state.put(state)
         return {"ok": True, "state": state.state, "reason": state.reason}
 
-    def _tick(self, now: float) -> None:
+    def _tick(self, _scheduled: float) -> None:
         if self.closed:
             return
         with self.lock:  # the clock read under the lock: a control request may have ticked while this waited
-            out, state = self.core.tick(max(now, time.monotonic()), time.time())
+            out, state = self.core.tick(time.monotonic(), time.time())
         self.last_state = state
         self.pub_safe.put(out)
         self.pub_state.put(state)
