@@ -92,6 +92,22 @@ class CollectJob:
     compress: bool = True
     learner: str | None = None  # "package.module:factory" (HG-DAgger), factory() -> callable obs -> action
     noise_phases: tuple[str, ...] = ()
+    expert: tuple[tuple[str, object], ...] = ()  # ExpertConfig fields over its defaults
+
+
+def expert_config(overrides: dict | None = None, **fields) -> ExpertConfig:
+    """An ExpertConfig from user `overrides` (its field names) and `fields`; an unknown name is a SimError
+    that lists the valid ones."""
+    import dataclasses
+
+    from sim.errors import SimError
+
+    overrides = dict(overrides or {})
+    valid = {f.name for f in dataclasses.fields(ExpertConfig)} - {"noise_rate_per_s", "noise_phases", "seed"}
+    bad = sorted(set(overrides) - valid)
+    if bad:
+        raise SimError(f"expert overrides {bad}: unknown; valid: {', '.join(sorted(valid))}")
+    return ExpertConfig(**overrides, **fields)
 
 
 _worker_env = {}
@@ -123,7 +139,7 @@ def _work(job: CollectJob) -> dict:
         _worker_env.clear()
         _worker_env[key] = make_env(job.task, scenario=job.scenario, render=True)
     env = _worker_env[key]
-    cfg = ExpertConfig(noise_rate_per_s=job.noise_rate, noise_phases=job.noise_phases, seed=job.seed)
+    cfg = expert_config(dict(job.expert), noise_rate_per_s=job.noise_rate, noise_phases=job.noise_phases, seed=job.seed)
     expert = make_expert(env, cfg)
     learner = None
     if job.learner:
@@ -147,6 +163,7 @@ def _work(job: CollectJob) -> dict:
         "scenario": job.scenario or job.task,
         "expert_noise": job.noise_rate,
         "noise_phases": list(job.noise_phases),
+        **({"expert": dict(job.expert)} if job.expert else {}),
         "takeover": learner is not None,
         "learner": job.learner,
         "expert_frames": int(arrays["expert_driving"].sum()),
@@ -174,12 +191,14 @@ def collect(
     compress: bool = True,
     learner: str | None = None,
     noise_phases: tuple[str, ...] = (),
+    expert: dict | None = None,
 ) -> list[dict]:
     """Collect `episodes` episodes into dataset `out`; episode i uses seed + i and task i mod len(tasks).
 
     task: one task or a comma-separated list (mixed datasets). learner: "package.module:factory" for
     HG-DAgger collection (the learner drives, the expert takes over; labels are the expert's).
     noise_phases: the task phases in which noise bursts start (empty: all; see ExpertConfig).
+    expert: ExpertConfig fields over its defaults (recorded in each manifest entry).
     """
     from sim.env import load_scenario
     from sim.errors import SimError
@@ -194,7 +213,7 @@ def collect(
         if (c.camera.height, c.camera.width, c.dt_s) != (cam.height, cam.width, dt):
             raise SimError(f"task {t}: its camera/dt differ from {tasks[0]}'s; one dataset has one image size and rate")
     noise_phases = tuple(noise_phases)
-    ExpertConfig(noise_rate_per_s=noise_rate, noise_phases=noise_phases)  # fail early on a bad value
+    expert_config(expert, noise_rate_per_s=noise_rate, noise_phases=noise_phases)  # fail early on a bad value
     for t in tasks:
         have = get_task(t).PHASES
         if set(noise_phases) - set(have):
@@ -206,7 +225,7 @@ def collect(
     start = writer.next_index()
     jobs = [
         CollectJob(tasks[i % len(tasks)], scenario, i, seed + i, str(writer.root), noise_rate, compress, learner,
-                   noise_phases)
+                   noise_phases, tuple(sorted((expert or {}).items())))
         for i in range(start, start + episodes)
     ]
     entries = []

@@ -51,6 +51,12 @@ class ExpertConfig:
     # 0.15 the rung fell from 65 to 15 % SR: 10 of 20 learners drove on into the back wall, the stop
     # point having no cue they could see (lab notebook, section 16).
     cabin_turn_at_m: float | None = None
+    # ElevatorExpert: None, its turn round is a turn in place (v = 0 from the moment the footprint is in:
+    # a step from the entering speed at a switch the camera does not show, which a regressing learner
+    # smooths into braking early, then turns in the doorway); a number, through the first quarter of the
+    # turn it keeps the entering speed law (0.8 x its depth ahead of the cabin's centre) until its centre
+    # is within that of the centre, so the label runs on continuously from the entry into the turn.
+    cabin_creep_to_m: float | None = None
     noise_rate_per_s: float = 0.0  # expected perturbation bursts per second (0: none)
     noise_duration_s: tuple[float, float] = (0.4, 1.2)
     noise_yaw_rate: float = 0.6  # rad/s, std of a burst's yaw-rate offset
@@ -72,6 +78,9 @@ class ExpertConfig:
         if self.cabin_turn_at_m is not None and not (
                 isinstance(self.cabin_turn_at_m, (int, float)) and 0 <= self.cabin_turn_at_m <= 0.5):
             raise SimError(f"expert.cabin_turn_at_m = {self.cabin_turn_at_m!r}: must be in [0, 0.5] (m from the cabin's centre)")
+        if self.cabin_creep_to_m is not None and not (
+                isinstance(self.cabin_creep_to_m, (int, float)) and 0 <= self.cabin_creep_to_m <= 0.5):
+            raise SimError(f"expert.cabin_creep_to_m = {self.cabin_creep_to_m!r}: must be in [0, 0.5] (m from the cabin's centre)")
         if not (isinstance(self.turn_round_left_rad, (int, float)) and 0 <= self.turn_round_left_rad <= math.pi / 2):
             raise SimError(f"expert.turn_round_left_rad = {self.turn_round_left_rad!r}: must be in [0, pi/2] "
                            "(rad from a half turn within which the cabin turn goes left)")
@@ -368,7 +377,13 @@ class ElevatorExpert(Expert):
             err = wrap_angle(cyaw - yaw)
             if abs(err) > math.pi - self.config.turn_round_left_rad:  # about a half turn: always to the left
                 err = abs(err)
-            return np.array([0.0, float(np.clip(2.0 * err, -1.0, 1.0))])
+            v = 0.0
+            creep_to = self.config.cabin_creep_to_m
+            if phase == "turn" and creep_to is not None and abs(err) > math.pi / 2:
+                depth = (x - cx) * math.cos(cyaw) + (y - cy) * math.sin(cyaw)  # ahead of the centre, toward the door
+                if depth > creep_to:
+                    v = float(np.clip(0.8 * depth, 0.0, 0.4))  # the entering law, on into the cabin while it turns
+            return np.array([v, float(np.clip(2.0 * err, -1.0, 1.0))])
         return self.pursue((x, y, yaw), (dx + 3.0, cy), 0.5)
 
 

@@ -61,7 +61,8 @@ class Rung:
     """One task's rung: its data, DAgger rounds, budget and training overrides (TrainConfig fields,
     `dataset` a dict of DatasetConfig fields);
     `scenario` (a YAML file of the task) replaces the task's default world in every stage;
-    `mode_weights` (default: the recipe's, restricted to the modes the rung's data holds)."""
+    `mode_weights` (default: the recipe's, restricted to the modes the rung's data holds);
+    `expert` (sim.expert.ExpertConfig fields) the expert of its collections and DAgger labels."""
 
     task: str
     collect: tuple[DataItem, ...]
@@ -73,8 +74,16 @@ class Rung:
     scenario: str | None = None
     mode_weights: dict[str, float] | None = None
     train: dict[str, Any] = field(default_factory=dict)
+    expert: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        from sim.collect import expert_config
+        from sim.errors import SimError
+
+        try:
+            expert_config(self.expert)
+        except (SimError, TypeError) as err:
+            raise LadderError(f"rung {self.task}: {err}") from None
         if not self.collect:
             raise LadderError(f"rung {self.task}: collect is empty")
         if not self.budget_minutes > 0:
@@ -155,7 +164,7 @@ def _collect(rung: Rung, work: Path, workers: int) -> list[Path]:
         if have < item.episodes:
             collect(rung.task, item.episodes - have, out, workers=workers, seed=item.seed + have,
                     scenario=rung.scenario, noise_rate=item.noise, noise_phases=item.noise_phases,
-                    resume=have > 0, progress=False)
+                    resume=have > 0, progress=False, expert=rung.expert)
         _mark(work, step, {"wall_s": round(time.monotonic() - t0, 1), "episodes": item.episodes})
     return parts
 
@@ -224,7 +233,7 @@ def run_rung(rung: Rung, cfg: LadderConfig, work: Path, out: Path) -> dict[str, 
         if r + 1 < rounds and not _done(work, f"dagger-{r}"):
             t1 = time.monotonic()
             collect_dagger(run / "last", work / "data" / f"dagger-{r}", rung.task, rung.dagger_episodes,
-                           rung.dagger_seed + 1000 * r, scenario=rung.scenario, takeover=False)
+                           rung.dagger_seed + 1000 * r, scenario=rung.scenario, takeover=False, expert=rung.expert)
             collect_s += time.monotonic() - t1
             _mark(work, f"dagger-{r}", {"wall_s": round(time.monotonic() - t1, 1)})
     summary = json.loads((run / "summary.json").read_text())
@@ -262,6 +271,7 @@ def run_rung(rung: Rung, cfg: LadderConfig, work: Path, out: Path) -> dict[str, 
         "frames": summary["frames"],
         "stopped_by": summary["stopped_by"],
         "dagger_rounds": rung.dagger_rounds,
+        **({"expert": dict(rung.expert)} if rung.expert else {}),
         "processes": summary.get("world_size", 1),
         "cpu": summary.get("cpu"),
     }

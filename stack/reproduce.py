@@ -298,20 +298,20 @@ def stage_dagger(run: Run, recipe: Recipe) -> None:
 
 
 def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: int,
-                   scenario: str | None = None, takeover: bool = True) -> int:
+                   scenario: str | None = None, takeover: bool = True, expert: dict | None = None) -> int:
     """Learner-driven episodes labelled by the privileged expert (sim.collect.run_episode), appended to `out`.
 
     takeover True (HG-DAgger): the expert takes over when the learner deviates; False (DAgger,
     on-policy): the learner drives every step and the expert labels every frame it sees.
     `scenario` is a scenario name or YAML path of `task` (default: the task's own). Returns the
-    number of episodes in `out`.
+    number of episodes in `out`. `expert`: ExpertConfig fields over its defaults.
     """
     from tqdm import tqdm
 
     from controller import Policy
-    from sim.collect import run_episode
+    from sim.collect import expert_config, run_episode
     from sim.env import make_env
-    from sim.expert import ExpertConfig, make_expert
+    from sim.expert import make_expert
     from sim.recorder import DatasetWriter, write_episode_file
     from stack.evaluate import _PolicyAgent
 
@@ -322,17 +322,17 @@ def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: 
                            resume=out.exists())
     start = writer.next_index()
     for i in tqdm(range(start, episodes), desc=f"{'hg-dagger' if takeover else 'dagger'} {task}", unit="ep"):
-        expert = make_expert(env, ExpertConfig(seed=seed + i))
+        labeller = make_expert(env, expert_config(expert, seed=seed + i))
         agent.reset()
         gate = None if takeover else (lambda *_: False)
-        buf, res, _ = run_episode(env, expert, seed=seed + i, learner=lambda obs: agent.act(obs, env),
+        buf, res, _ = run_episode(env, labeller, seed=seed + i, learner=lambda obs: agent.act(obs, env),
                                   takeover=gate)
         arrays = buf.arrays()
         rel = write_episode_file(out, i, arrays)
         writer.append({"file": rel, "episode": i, "task": task, "seed": seed + i, "n_frames": len(buf),
                        "success": res.success, "sr_steps": res.steps_done, "n_steps": res.n_steps,
                        "steps_done": res.steps_done, "events": list(res.events), "scenario": scenario or task,
-                       "expert_noise": 0.0, "takeover": takeover, "on_policy": not takeover,
+                       "expert_noise": 0.0, **({"expert": dict(expert)} if expert else {}), "takeover": takeover, "on_policy": not takeover,
                        "expert_frames": int(arrays["expert_driving"].sum())})
     return episodes
 

@@ -1,5 +1,7 @@
 """The privileged expert solves every task: SR 100 % over 20 seeded trials (headless)."""
 
+import math
+
 import pytest
 
 from sim.collect import evaluate_expert
@@ -196,3 +198,48 @@ def test_the_elevator_expert_turns_round_in_the_cabin_always_to_the_left(turn_at
         ExpertConfig(turn_round_left_rad=2.0)
     with pytest.raises(Exception, match="cabin_turn_at_m"):
         ExpertConfig(cabin_turn_at_m=-0.1)
+
+
+@pytest.mark.parametrize("creep_to", [None, 0.2])
+def test_the_elevator_experts_turn_label_runs_on_from_the_entry_with_cabin_creep(creep_to):
+    """Turning in place, the label steps from the entering speed to 0 at the switch into the turn and
+    the footprint's far corner sweeps within 3 cm of the doorway (x = 1.0); with cabin_creep_to_m the
+    first turn label keeps the entering speed law, the robot turns on its way in and the sweep keeps
+    more than 4 cm from the doorway."""
+    from sim.env import make_env
+    from sim.expert import ExpertConfig, make_expert
+
+    env = make_env("elevator", render=False)
+    expert = make_expert(env, ExpertConfig(cabin_creep_to_m=creep_to))
+    steps, reaches = [], []
+    try:
+        for seed in range(1000, 1006):
+            env.reset(seed=seed)
+            expert.reset()
+            spot = env.session.config.spot
+            last_enter, first_turn, yaw0, reach = None, None, None, -1.0
+            while True:
+                act = expert.act(env)
+                phase = env.task.privileged()["phase"]
+                x, _, yaw, _ = env.session.pose()
+                if phase == "enter":
+                    last_enter = float(act[0])
+                elif phase == "turn":
+                    if first_turn is None:
+                        first_turn, yaw0 = float(act[0]), yaw
+                    elif abs(math.remainder(yaw - yaw0, 2 * math.pi)) > 0.05:  # turning: the corners sweep
+                        reach = max(reach, x + abs(math.cos(yaw)) * spot.length_m / 2 + abs(math.sin(yaw)) * spot.width_m / 2)
+                _, _, term, trunc, info = env.step(act)
+                if term or trunc:
+                    break
+            assert info["result"].success, (seed, info["result"].events)
+            steps.append(last_enter - first_turn)
+            reaches.append(reach)
+    finally:
+        env.close()
+    if creep_to is None:
+        assert all(s > 0.3 for s in steps) and all(0.97 < r < 1.0 for r in reaches), (steps, reaches)
+    else:
+        assert all(abs(s) < 0.05 for s in steps) and all(r < 0.96 for r in reaches), (steps, reaches)
+    with pytest.raises(Exception, match="cabin_creep_to_m"):
+        ExpertConfig(cabin_creep_to_m=0.9)

@@ -37,6 +37,12 @@ def test_ladder_config_errors_name_the_problem(tmp_path):
         "loop": {"collect": [{"episodes": 1, "seed": 1}], "budget_minutes": 1, "max_updates": 2, "rounds": 1}}}))
     with pytest.raises(LadderError, match="rounds"):
         LadderConfig.load(p)
+    for expert, match in (({"cabin_creep": 0.2}, "cabin_creep.*valid: .*cabin_creep_to_m"),
+                          ({"cabin_creep_to_m": 2.0}, "cabin_creep_to_m = 2.0")):
+        p.write_text(yaml.safe_dump({"start": "x", "train_config": "y", "rungs": {"elevator": {
+            "collect": [{"episodes": 1, "seed": 1}], "budget_minutes": 1, "max_updates": 2, "expert": expert}}}))
+        with pytest.raises(LadderError, match=match):
+            LadderConfig.load(p)
     assert main(["ladder", "--config", str(tmp_path / "none.yaml")]) == 2
 
 
