@@ -242,6 +242,9 @@ def run_bench(stops: int = 5, goal: str = DEFAULT_GOAL, start: str = DEFAULT_STA
                 _wait(watch.moving, 120, "the robot to drive")
                 time.sleep(1.0)
                 if i == 0 and screenshot is not None:
+                    if not page.evaluate("document.getElementById('follow').checked"):
+                        drive.click("#follow")  # the search left the destination's level on view: show the robot's
+                    time.sleep(1.0)
                     page.screenshot(screenshot)
                 t_click = drive.click_stop()
                 stop = _wait(lambda t=t_click: watch.stop_after(t), 60, "the e-stop's zero command")

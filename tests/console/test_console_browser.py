@@ -72,6 +72,18 @@ def test_console_in_chromium_goto_moves_the_robot_and_stop_stops_it(chromium, wa
         wait_until(moved, LIMIT_S, lambda: f"the robot's marker to move 0.5 m from {x0:.1f}, {y0:.1f} ({drive.robot_xy()})")
         wait_until(watch.moving, LIMIT_S, "a moving command at the robot")
 
+        # the place labels drawn overlap none other, the destination's among them; "follow robot" shows the
+        # robot's level again (picking the place on the map had shown the destination's, L2)
+        labels = page.evaluate("decisionConsole.labels")
+        assert any(b["text"].startswith("Vision Lab") for b in labels) and len(labels) > 3, labels
+        overlaps = [(a["text"], b["text"]) for i, a in enumerate(labels) for b in labels[i + 1:]
+                    if a["l"] < b["r"] and b["l"] < a["r"] and a["t"] < b["b"] and b["t"] < a["b"]]
+        assert not overlaps, overlaps
+        assert page.evaluate("decisionConsole.level") == 2 and not page.evaluate("document.getElementById('follow').checked")
+        drive.click("#follow")
+        wait_until(lambda: page.evaluate("decisionConsole.level") == page.evaluate("decisionConsole.state.pose.level"),
+                   LIMIT_S, "the robot's level on view once following it")
+
         # STOP: the supervisor's e-stop, asked by the operator's console, zero commands from then on
         t_click = drive.click_stop()
         stop = wait_until(lambda: watch.stop_after(t_click), LIMIT_S, "the e-stop after the click")

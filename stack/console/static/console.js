@@ -238,6 +238,7 @@ const dc = (window.decisionConsole = { ready: false, state: null, stopSent: [], 
     ctx.textAlign = "left";
     ctx.textBaseline = "middle";
     const dest = route.destination;
+    const labels = [];
     for (const f of places) {
       const p = f.properties;
       if (!sameLevel(p.level, lv)) continue;
@@ -251,8 +252,18 @@ const dc = (window.decisionConsole = { ready: false, state: null, stopSent: [], 
       ctx.strokeStyle = "#fff";
       ctx.lineWidth = 1.5;
       ctx.stroke();
-      if (view.scale > 2.5 || isDest || isSel) halo(p.label, x + 8, y, isDest ? COLORS.dest : COLORS.place);
+      if (view.scale > 2.5 || isDest || isSel) labels.push({ text: p.label, x: x + 8, y, first: !!(isDest || isSel), isDest });
     }
+    // the destination's and the selected place's labels first; any other only where it overlaps none drawn
+    labels.sort((a, b) => b.first - a.first);
+    const boxes = [];
+    for (const l of labels) {
+      const box = { l: l.x - 2, r: l.x + ctx.measureText(l.text).width + 2, t: l.y - 8, b: l.y + 8 };
+      if (!l.first && boxes.some((o) => box.l < o.r && o.l < box.r && box.t < o.b && o.t < box.b)) continue;
+      boxes.push({ ...box, text: l.text });
+      halo(l.text, l.x, l.y, l.isDest ? COLORS.dest : COLORS.place);
+    }
+    dc.labels = boxes;
   }
   function drawRobot(lv) {
     if (!state) return;
@@ -290,7 +301,7 @@ const dc = (window.decisionConsole = { ready: false, state: null, stopSent: [], 
   function setLevel(lv, byUser) {
     if (byUser) { view.follow = false; $("follow").checked = false; }
     if (sameLevel(view.level, lv)) return;
-    view.level = lv;
+    view.level = dc.level = lv;
     for (const b of $("levels").children) b.classList.toggle("current", sameLevel(Number(b.dataset.level), lv));
     redraw();
   }
