@@ -201,6 +201,7 @@ def map_session(
     node,
     *,
     heading: float | None = None,
+    pose: tuple[float, float, float, float] | None = None,
     config=None,
     render: bool = True,
     seed: int | None = None,
@@ -208,13 +209,16 @@ def map_session(
     **world_kw,
 ):
     """A `sim.mapwindow.MapSession` on the map's world with the robot at graph node `node` (facing along
-    an edge), plus its `AutoElevators` (returned as `session.auto_elevators`). `window`: a
+    an edge, or `heading`), or at `pose` (x, y, yaw, level) when given (a world restarted where its robot
+    was), plus its `AutoElevators` (returned as `session.auto_elevators`). `window`: a
     `sim.mapwindow.WindowConfig` (default: the whole map when it fits one window, else a window that
     follows the robot); `world_kw`: `world_from_map` options."""
     from sim.mapwindow import MapSession
 
-    x, y, yaw, level = node_pose(campus_map, node)
-    s = MapSession(campus_map, (x, y, yaw if heading is None else heading, level), window=window, config=config,
+    if pose is None:
+        x, y, yaw, level = node_pose(campus_map, node)
+        pose = (x, y, yaw if heading is None else heading, level)
+    s = MapSession(campus_map, tuple(float(v) for v in pose), window=window, config=config,
                    seed=seed, render=render, **world_kw)
     s.auto_elevators = AutoElevators(s)
     return s

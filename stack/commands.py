@@ -63,7 +63,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--start", metavar="PLACE", help="start place (default the map's first place)")
     p.add_argument("--split", action="store_true", help="each node group in its own process")
     p.add_argument("--no-respawn", action="store_true",
-                   help="with --split: do not restart a localization, planner or controller process that died")
+                   help="with --split: do not restart a node group's process that died")
     p.add_argument("--hostname", help="Spot's address (--robot spot; 127.0.0.1 for the emulator)")
     p.add_argument("--port", "--spot-port", dest="spot_port", type=port, help="Spot's secure-channel port (default 443; the emulator prints it)")
     p.add_argument("--ca-cert", "--spot-ca", dest="spot_ca", metavar="FILE", help="Spot's CA certificate (the emulator prints its ca.pem)")

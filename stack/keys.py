@@ -11,7 +11,7 @@
 | `decision/<robot>/cmd/safe`           | `SafeCommand` (geometry_msgs/TwistStamped)  |
 | `decision/<robot>/supervisor/state`   | `SupervisorState`                           |
 | `decision/<robot>/controller/state`   | `BehaviorState` (turn in place, recovery)   |
-| `decision/<robot>/sim/truth`          | `PoseEstimate` (frame `truth`): the simulator's true pose, for tools (the console); in simulation only, no node reads it |
+| `decision/<robot>/sim/truth`          | `PoseEstimate` (frame `truth`): the simulator's true pose, for tools (the console) and the launcher (where a restarted sim world starts); in simulation only, no node reads it |
 | `decision/<robot>/goal`               | queryable: set / cancel the destination     |
 | `decision/<robot>/status`             | queryable: route, supervisor state, intention |
 | `decision/<robot>/supervisor/control` | queryable: e-stop, pause, resume            |
@@ -114,7 +114,7 @@ class Keys:
 
     @property
     def sim_truth(self) -> str:
-        """The simulator's true pose (a `PoseEstimate` of frame `truth`), for tools only: no node subscribes."""
+        """The simulator's true pose (a `PoseEstimate` of frame `truth`), for tools and the launcher: no node subscribes."""
         return f"{self.prefix}/sim/truth"
 
     @property

@@ -9,12 +9,15 @@ stops the robot first. With `split=True` the calling process is the bus hub
 and the recorder, and each node group runs in its own process
 (`stack.split`: `python -m stack.split --node NAME ...`):
 
-| group        | nodes                     | why together                               |
-|--------------|---------------------------|--------------------------------------------|
-| robot        | supervisor + camera       | one owner of the robot connection          |
-| localization | localization              |                                            |
-| planner      | planner                   |                                            |
-| controller   | controller                |                                            |
+| group        | nodes               | why together                      | a restart (`restart_argv`) starts it with              |
+|--------------|---------------------|-----------------------------------|--------------------------------------------------------|
+| robot        | supervisor + camera | one owner of the robot connection | its e-stop or pause; sim: the robot where it was; spot: its lease taken back |
+| localization | localization        |                                   | the last pose estimate                                 |
+| planner      | planner             |                                   | the current destination                                |
+| controller   | controller          |                                   |                                                        |
+
+A group whose process dies is restarted with backoff (`RESPAWN`; `--no-respawn`: none); while the robot
+group is down nothing drives the robot (`_wait` says why).
 
 From the command line the bus is authenticated by default (`stack.bus_cli.auth_from_args`): the
 launcher's session is the hub (it logs in as `robot`, checks every other login against the
@@ -81,7 +84,14 @@ class RunConfig:
     respawn: bool = True
     take_lease: bool = False
     """`--robot spot`: take the body lease even when another client (a crashed run, the tablet) holds it."""
+    reclaim_lease: bool = False
+    """`--robot spot`: take the body lease from this program's crashed predecessor only (a restarted robot group)."""
     init_pose: tuple[float, float, float, float] | None = None
+    """Where a restarted group starts: the localizer's first estimate; the sim world's robot (x, y, yaw, level)."""
+    estop: str | None = None
+    """The supervisor starts with its e-stop latched for this reason (a restarted robot group that was e-stopped)."""
+    paused: bool = False
+    """The supervisor starts paused (a restarted robot group that was paused)."""
     behaviors: BehaviorConfig = field(default_factory=BehaviorConfig)
     console_port: int | None = None
     """Serve the operator console (`stack.console`) on this loopback port too (0: a free one); None: no console."""
@@ -109,6 +119,20 @@ def stack_supervisor_config(**overrides: Any):
     base = {"command_timeout_s": 0.3, "frame_timeout_s": 0.35, "pose_timeout_s": 0.35}
     base.update(overrides)
     return SupervisorConfig(**base)
+
+
+def _gate(cfg: RunConfig):
+    """The supervisor's gate, e-stopped (`cfg.estop`) or paused (`cfg.paused`) as its predecessor was."""
+    from supervisor.core import Supervisor
+
+    gate = Supervisor(stack_supervisor_config())
+    if cfg.estop is not None:
+        gate.estop(cfg.estop)
+        log.warning("the supervisor starts e-stopped (%s), as it was before the restart", cfg.estop)
+    if cfg.paused:
+        gate.pause()
+        log.warning("the supervisor starts paused, as it was before the restart")
+    return gate
 
 
 def _need(what: str, fn):
@@ -184,8 +208,7 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
     if cfg.goal is not None and "planner" in nodes:
         check_goal(c.campus_map, cfg.goal)
     if "supervisor" in nodes:
-        c.gate = _need("supervisor", lambda: __import__("supervisor.core", fromlist=["Supervisor"]).Supervisor(
-            stack_supervisor_config()))
+        c.gate = _need("supervisor", lambda: _gate(cfg))
     if "localization" in nodes:
         def make_loc():
             from localization import Localizer, LocalizerConfig
@@ -324,7 +347,8 @@ def run(cfg: RunConfig) -> int:
     return 0
 
 
-RESPAWN = ("localization", "planner", "controller")
+RESPAWN = ("robot", "localization", "planner", "controller")
+"""The groups the launcher restarts when their process dies (`--no-respawn`: none)."""
 
 
 @contextlib.contextmanager
@@ -378,25 +402,73 @@ def _child_argv(cfg: RunConfig, name: str, init_pose=None) -> list[str]:
     return child_argv(cfg, name, _hub(cfg), init_pose=init_pose)
 
 
+@dataclass
+class Heard:
+    """What the launcher heard last, for the groups it restarts: the pose estimate, the simulator's true pose
+    (`sim/truth`), and whether the supervisor was e-stopped (`estop`: the reason) or paused. A pause is
+    kept until the supervisor is seen driving (`active`, `teleop`): an e-stop or a fault hides it."""
+
+    pose: Any = None
+    truth: Any = None
+    estop: str | None = None
+    paused: bool = False
+
+    def listen(self, bus: Bus) -> Heard:
+        from stack import messages as m
+
+        bus.subscribe(bus.keys.pose, m.PoseEstimate, lambda msg: setattr(self, "pose", msg), max_age_s=None)
+        bus.subscribe(bus.keys.sim_truth, m.PoseEstimate, lambda msg: setattr(self, "truth", msg), max_age_s=None)
+        bus.subscribe(bus.keys.supervisor_state, m.SupervisorState, self.on_supervisor, max_age_s=None)
+        return self
+
+    def on_supervisor(self, msg) -> None:
+        from supervisor.core import Status
+
+        if msg.state == Status.ESTOP.value:
+            self.estop = msg.reason.removeprefix("e-stop: ") or "e-stop"
+            return
+        self.estop = None
+        if msg.state == Status.PAUSED.value:
+            self.paused = True
+        elif msg.state in (Status.ACTIVE.value, Status.TELEOP.value):
+            self.paused = False
+
+
+def _as_init_pose(pose) -> tuple[float, float, float, float] | None:
+    return None if pose is None else (pose.x, pose.y, pose.yaw, pose.level)
+
+
+def restart_argv(cfg: RunConfig, name: str, heard: Heard) -> list[str]:
+    """The command line of a restarted group: localization starts from the last pose estimate; the robot
+    group's supervisor starts e-stopped or paused as it was, and its robot (sim) starts where it was: the
+    simulator's last true pose, else the last estimate; on spot it takes back its crashed predecessor's
+    body lease (`reclaim_lease`; anyone else's lease, the tablet's, it leaves alone)."""
+    if name == "localization":
+        return _child_argv(cfg, name, init_pose=_as_init_pose(heard.pose))
+    if name != "robot":
+        return _child_argv(cfg, name)
+    cfg = _with(cfg, estop=heard.estop, paused=heard.paused, reclaim_lease=cfg.robot == "spot")
+    return _child_argv(cfg, name, init_pose=_as_init_pose(heard.truth or heard.pose) if cfg.robot == "sim" else None)
+
+
 def _wait(cfg: RunConfig, stop: threading.Event, bus: Bus, groups=None) -> None:
     """Until SIGINT or the duration: send the goal once the planner answers; with `--split` (`groups`, a
-    `stack.split.GroupProcesses`), restart a group of `RESPAWN` that died, with backoff (the planner gets
-    the current destination again: the goal not sent yet, else what its `status` said last; localization
-    starts from the last published pose); the robot group is not restarted (the robot stays stopped)."""
-    from stack import messages as m
+    `stack.split.GroupProcesses`), restart a group of `RESPAWN` that died, with backoff, as `restart_argv`
+    says (the planner gets the current destination again: the goal not sent yet, else what its `status`
+    said last).
 
+    While the robot group is down nothing drives the robot. On sim the world runs in that process and is
+    gone with it. On spot every velocity command the dead supervisor sent ends by itself: its end time is at
+    most `send_duration_s` (0.5 s) ahead and never past the followed command's stamp plus the gate's
+    `command_timeout_s` (`SupervisorCore.tick`, capped at 0.6 s again by `SpotBackend.send_velocity`), and
+    no other process talks to the robot; the stack's E-Stop endpoint, where it registered one, stops
+    checking in, so the robot's E-Stop trips after that endpoint's timeout."""
     t_end = None if cfg.duration_s is None else time.monotonic() + cfg.duration_s
     goal = cfg.goal
-    last_pose: list = [None]
     if groups is not None:
-        bus.subscribe(bus.keys.pose, m.PoseEstimate, lambda msg: last_pose.__setitem__(0, msg), max_age_s=None)
+        heard = Heard().listen(bus)
         state = {"cfg": cfg}
-
-        def argv(name: str) -> list[str]:
-            pose = last_pose[0]
-            init = (pose.x, pose.y, pose.yaw, pose.level) if name == "localization" and pose else None
-            return _child_argv(state["cfg"], name, init_pose=init)
-        groups.argv = argv
+        groups.argv = lambda name: restart_argv(state["cfg"], name, heard)
     next_status = time.monotonic()
     while not stop.is_set():
         now = time.monotonic()
@@ -454,5 +526,6 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
                      console_port=getattr(args, "console", None))
 
 
-__all__ = ["GROUPS", "GROUP_ROLES", "Components", "LaunchError", "MapWorld", "RunConfig", "build", "check_goal",
-           "close_nodes", "config_from_args", "run", "shipped_checkpoint", "stack_supervisor_config", "start_nodes", "start_pose"]
+__all__ = ["GROUPS", "GROUP_ROLES", "RESPAWN", "Components", "Heard", "LaunchError", "MapWorld", "RunConfig", "build",
+           "check_goal", "close_nodes", "config_from_args", "restart_argv", "run", "shipped_checkpoint",
+           "stack_supervisor_config", "start_nodes", "start_pose"]

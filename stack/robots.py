@@ -67,7 +67,8 @@ class MapWorld:
 
 
 def make_backend(cfg: Any, c: Any):
-    """The robot backend of `cfg.robot`, connected (the sim one advances in real time)."""
+    """The robot backend of `cfg.robot`, connected (the sim one advances in real time). The sim world puts
+    its robot at `cfg.init_pose` when set (a restarted robot group: where the robot was), else at the start."""
     def make():
         from supervisor.backends import create_backend
 
@@ -76,7 +77,8 @@ def make_backend(cfg: Any, c: Any):
             from supervisor.backends.sim import SimBackendConfig
 
             yaw = c.start_pose[2]
-            session = map_session(c.campus_map, c.start_node, heading=yaw, seed=cfg.seed)
+            session = map_session(c.campus_map, c.start_node, heading=yaw, pose=getattr(cfg, "init_pose", None),
+                                  seed=cfg.seed)
             backend = create_backend("sim", world=MapWorld(session), config=SimBackendConfig(realtime=True))
 
             def poll_fix():
@@ -93,7 +95,8 @@ def make_backend(cfg: Any, c: Any):
 
             backend = create_backend("spot", config=SpotConfig(hostname=cfg.hostname, port=cfg.spot_port,
                                                                ca_cert=cfg.spot_ca,
-                                                               take_lease=getattr(cfg, "take_lease", False)))
+                                                               take_lease=getattr(cfg, "take_lease", False),
+                                                               reclaim_lease=getattr(cfg, "reclaim_lease", False)))
         backend.connect()
         return backend
     return make()

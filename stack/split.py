@@ -50,7 +50,8 @@ log = logging.getLogger(__name__)
 
 
 def child_argv(cfg: RunConfig, group: str, hub: str, init_pose=None) -> list[str]:
-    """The command line of one group's process (`init_pose`: where a restarted localizer starts).
+    """The command line of one group's process (`init_pose`: where a restarted localizer, or a restarted sim
+    world's robot, starts; `cfg.reclaim_lease`, `cfg.estop`, `cfg.paused`: a restarted robot group's).
     Values are passed as `--opt=value`: a value that starts with '-' stays a value."""
     argv = [sys.executable, "-m", "stack.split", f"--node={group}", f"--robot={cfg.robot}", f"--name={cfg.name}",
             f"--connect={hub}", f"--seed={cfg.seed}"]
@@ -60,6 +61,12 @@ def child_argv(cfg: RunConfig, group: str, hub: str, init_pose=None) -> list[str
             argv.append(f"{opt}={value}")
     if cfg.take_lease:
         argv.append("--take-lease")
+    if cfg.reclaim_lease:
+        argv.append("--reclaim-lease")
+    if cfg.estop is not None:
+        argv.append(f"--estop={cfg.estop}")
+    if cfg.paused:
+        argv.append("--paused")
     auth = cfg.bus.auth
     argv.append(f"--credentials={auth.credentials.path}" if auth is not None else "--no-bus-auth")
     if init_pose is not None:
@@ -279,7 +286,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--checkpoint")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--take-lease", action="store_true")
-    p.add_argument("--init-pose", help="x,y,yaw,level the localizer starts from (a restarted localization)")
+    p.add_argument("--reclaim-lease", action="store_true",
+                   help="take the body lease from this program's crashed predecessor only (a restarted robot group)")
+    p.add_argument("--init-pose", help="x,y,yaw,level the localizer, or the sim world's robot, starts from (a restart)")
+    p.add_argument("--estop", help="start with the supervisor's e-stop latched, for this reason (a restart)")
+    p.add_argument("--paused", action="store_true", help="start with the supervisor paused (a restart)")
     p.add_argument("--behaviors", help="the controller's behaviours as JSON (BehaviorConfig.to_dict)")
     auth = p.add_mutually_exclusive_group()
     auth.add_argument("--credentials", help="bus credentials file: log in as the group's role (a client of --connect)")
@@ -313,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     cfg = RunConfig(robot=a.robot, name=a.name, map_path=a.map, start=a.start, bus=bus, hostname=a.hostname,
                     spot_port=a.spot_port, spot_ca=a.spot_ca, checkpoint=a.checkpoint, seed=a.seed,
-                    take_lease=a.take_lease,
+                    take_lease=a.take_lease, reclaim_lease=a.reclaim_lease, estop=a.estop, paused=a.paused,
                     init_pose=tuple(float(v) for v in a.init_pose.split(",")) if a.init_pose else None,
                     behaviors=BehaviorConfig.from_dict(json.loads(a.behaviors)) if a.behaviors else BehaviorConfig())
     from supervisor.errors import SupervisorError

@@ -1,7 +1,9 @@
 """The localization node: odometry and fixes in, `PoseEstimate` out (wraps `localization.Localizer`).
 
 Odometry arrives as poses in the robot's odom frame; the core turns two
-consecutive ones into the robot-frame delta the localizer expects. Fixes arrive
+consecutive ones into the robot-frame delta the localizer expects. A sequence
+number lower than the last is a new odometry source (a restarted robot group,
+whose sim world starts a new odom frame): no delta is taken across it. Fixes arrive
 in WGS84 and are projected with the map. Level changes follow the planner's
 intention: `take-elevator` begins one (target: the level of the intention's
 next node when it differs from the current level). How it ends depends on what
@@ -97,6 +99,9 @@ class LocalizationCore:
         prev, self._prev = self._prev, msg
         self._z = float(msg.z) if math.isfinite(msg.z) else None
         if prev is None:
+            return False
+        if msg.seq < prev.seq:
+            log.info("localization: odometry restarted (seq %d after %d): no step across it", msg.seq, prev.seq)
             return False
         dx, dy, dyaw = odom_delta(prev, msg)
         ok = bool(self.localizer.predict(dx, dy, dyaw, msg.stamp))

@@ -59,6 +59,9 @@ class SpotConfig:
     """The E-Stop slot the stack registers in, beside the operator's; it never replaces their configuration."""
     take_lease: bool = False
     """Take the lease even if another client holds it (otherwise fail with a clear error)."""
+    reclaim_lease: bool = False
+    """Take the lease when its holder is this same program on this machine under another process id (a
+    crashed predecessor, as a restarted `--split` robot group finds it); any other holder is the clear error."""
     camera: str = "spot"
     """"spot" (the image service), "realsense" (pyrealsense2) or "none"."""
     camera_source: str = "frontleft_fisheye_image"
@@ -106,6 +109,14 @@ def estop_plan(config, status, name: str, role: str):
     if not registered:
         return "configure", None, []
     return "share", None, others
+
+
+def _predecessor(holder: str, mine: str) -> bool:
+    """Whether the SDK client name `holder` is `mine` but for the process id (`PREFIX HOST:PROGRAM-PID`):
+    the same program on the same machine, another process."""
+    a, _, pid_a = holder.rpartition("-")
+    b, _, pid_b = mine.rpartition("-")
+    return bool(a) and a == b and pid_a.isdigit() and pid_b.isdigit() and pid_a != pid_b
 
 
 class SpotBackend(RobotBackend):
@@ -221,7 +232,8 @@ class SpotBackend(RobotBackend):
         self._estop_keepalive = EstopKeepAlive(endpoint)
 
     def _setup_lease(self) -> None:
-        """Acquire the body lease (take it with `take_lease`); a held lease is one clear error."""
+        """Acquire the body lease (take it with `take_lease`, or from this program's crashed predecessor with
+        `reclaim_lease`); a lease held by anyone else is one clear error."""
         from bosdyn.client.lease import LeaseClient, LeaseKeepAlive, ResourceAlreadyClaimedError
 
         client = self.robot.ensure_client(LeaseClient.default_service_name)
@@ -233,12 +245,24 @@ class SpotBackend(RobotBackend):
                 client.acquire()
             except ResourceAlreadyClaimedError as err:
                 owner = getattr(getattr(err, "response", None), "lease_owner", None)
-                who = f" ({owner.client_name})" if owner is not None and owner.client_name else ""
-                raise BackendError(f"Spot at {self.config.hostname}: the body lease is held by another client{who} "
-                                   f"(a crashed run or the tablet); pass --take-lease to take it") from None
+                holder = owner.client_name if owner is not None else ""
+                if not (self.config.reclaim_lease and _predecessor(holder, self._client_name())):
+                    who = f" ({holder})" if holder else ""
+                    raise BackendError(f"Spot at {self.config.hostname}: the body lease is held by another "
+                                       f"client{who} (a crashed run or the tablet); pass --take-lease to take it"
+                                       ) from None
+                client.take()
+                log.warning("Spot %s: took back the body lease from %s (this program's crashed predecessor)",
+                            self.config.hostname, holder)
         self._lease_keepalive = LeaseKeepAlive(
             client, must_acquire=True, return_at_exit=True, on_failure_callback=self._on_lease_failure
         )
+
+    def _client_name(self) -> str:
+        """The name this process's SDK sends to the robot (`bosdyn.client.sdk.generate_client_name`)."""
+        from bosdyn.client.sdk import generate_client_name
+
+        return generate_client_name(self.config.client_name)
 
     def _stand(self) -> None:
         from bosdyn.client.robot_command import RobotCommandClient, blocking_stand

@@ -71,6 +71,20 @@ def test_odom_delta_is_in_the_previous_body_frame():
     assert dx == pytest.approx(1.0) and dy == pytest.approx(0.0, abs=1e-12) and dyaw == pytest.approx(0.1)
 
 
+def test_no_odometry_step_is_taken_across_a_restarted_odometry_source(fakes):
+    """A restarted robot group's odometry (its sequence numbers start again; a restarted sim world starts a
+    new odom frame, here 5 m off) moves the estimate only by what it measures after the restart."""
+    loc = fakes.FakeLocalizer()
+    core = LocalizationCore(loc)
+    for seq, x in enumerate((0.0, 0.5, 1.0)):
+        core.on_odom(m.Odometry(float(seq), seq + 40, x, 0.0, 0.0))
+    assert loc.x == pytest.approx(1.0)
+    assert not core.on_odom(m.Odometry(4.0, 0, 6.0, 0.0, 0.0))  # the new source's first: no step from 1.0 to 6.0
+    assert loc.x == pytest.approx(1.0)
+    assert core.on_odom(m.Odometry(4.1, 1, 6.25, 0.0, 0.0))
+    assert loc.x == pytest.approx(1.25)
+
+
 def test_localization_core_with_the_particle_filter(campus):
     loc_mod = pytest.importorskip("localization")
     start = next(p for p in campus.places if p.name == "COM1 Lobby")

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import io
 import logging
+import math
 import sys
+from types import SimpleNamespace
 
 import pytest
 
@@ -188,7 +190,7 @@ def test_the_launcher_restarts_localization_from_the_last_pose(bus, endpoint):
     cfg = RunConfig(name="testbot", bus=BusConfig(listen=(endpoint,)), duration_s=120.0)  # a hang guard
     _wait(cfg, stop, bus, groups)
     assert stop.is_set(), "no pose reached the launcher"
-    assert groups.restartable == ("localization", "planner", "controller")
+    assert groups.restartable == ("robot", "localization", "planner", "controller")
     a = _parsed(groups.seen[-1])
     assert tuple(float(v) for v in a.init_pose.split(",")) == pytest.approx(POSE)
     assert _parsed(groups.argv("planner")).init_pose is None
@@ -233,6 +235,115 @@ def test_a_planner_restarted_just_after_its_goal_gets_the_goal_again(bus, endpoi
     cfg = RunConfig(name="testbot", goal="AdaComp Lab", bus=BusConfig(listen=(endpoint,)), duration_s=60.0)  # a hang guard
     _wait(cfg, stop, bus, groups)
     assert groups.restarts == 1 and goals == ["AdaComp Lab", "AdaComp Lab"], goals
+
+
+TRUTH = (-60.25, -21.0, 2.5, 1.0)
+
+
+def test_the_launcher_restarts_the_sim_robot_group_where_it_was_and_as_it_was(bus, endpoint):
+    """`_wait` with fake groups on a real bus, which carries a pose estimate, the simulator's true pose and
+    an e-stopped supervisor state: a restarted sim robot group starts its world at the true pose, not the
+    estimate, e-stopped for the same reason, and reclaims no lease (that is spot's)."""
+    import threading
+    import time
+
+    from stack import messages as m
+    from stack.launch import _wait
+
+    pubs = {k: bus.publisher(k) for k in (bus.keys.pose, bus.keys.sim_truth, bus.keys.supervisor_state)}
+    stop = threading.Event()
+
+    class FakeGroups:
+        argv = None
+
+        def __init__(self) -> None:
+            self.seen: list[str] = []
+
+        def check(self, _restartable):
+            t = time.time()
+            pubs[bus.keys.pose].put(m.PoseEstimate(t, 0, *POSE))
+            pubs[bus.keys.sim_truth].put(m.PoseEstimate(t, 0, *TRUTH, frame_id="truth"))
+            pubs[bus.keys.supervisor_state].put(m.SupervisorState(t, 0, "estop", "e-stop: requested by alice"))
+            self.seen = self.argv("robot")  # each of the three arrives in its own time: until all have
+            if "--init-pose=" + ",".join(f"{v:.6f}" for v in TRUTH) in self.seen and any(
+                    a.startswith("--estop=") for a in self.seen):
+                stop.set()
+            return []
+
+    groups = FakeGroups()
+    cfg = RunConfig(name="testbot", bus=BusConfig(listen=(endpoint,)), duration_s=120.0)  # a hang guard
+    _wait(cfg, stop, bus, groups)
+    assert stop.is_set(), f"no restart at the true pose, e-stopped: {groups.seen}"
+    a = _parsed(groups.seen)
+    assert tuple(float(v) for v in a.init_pose.split(",")) == pytest.approx(TRUTH)
+    assert (a.node, a.estop, a.paused, a.reclaim_lease, a.take_lease) == ("robot", "requested by alice", False,
+                                                                          False, False)
+
+
+def test_a_restarted_spot_robot_group_reclaims_its_lease_and_keeps_no_pose():
+    from stack.launch import Heard, restart_argv
+
+    cfg = RunConfig(robot="spot", hostname="127.0.0.1", spot_port=4443)
+    a = _parsed(restart_argv(cfg, "robot", Heard(pose=SimpleNamespace(x=1.0, y=2.0, yaw=0.0, level=1.0))))
+    assert (a.robot, a.reclaim_lease, a.take_lease, a.init_pose, a.estop, a.paused) == ("spot", True, False, None,
+                                                                                        None, False)
+    assert _parsed(restart_argv(_with_take(cfg), "robot", Heard())).take_lease  # --take-lease stays as asked
+    assert not _parsed(restart_argv(cfg, "planner", Heard())).reclaim_lease
+
+
+def _with_take(cfg: RunConfig) -> RunConfig:
+    from dataclasses import replace
+
+    return replace(cfg, take_lease=True)
+
+
+def test_a_pause_hidden_by_an_estop_or_a_fault_is_kept():
+    """The supervisor's published state shows one thing: an e-stop hides a pause, and so does a fault
+    (`stopped`); the launcher keeps the pause until it sees the supervisor drive again."""
+    from stack import messages as m
+    from stack.launch import Heard
+
+    heard = Heard()
+    said = []
+    for state, reason in [("active", ""), ("paused", "paused by operator"), ("estop", "e-stop: requested"),
+                          ("stopped", "fault: robot: lease lost"), ("paused", "paused by operator"),
+                          ("active", ""), ("estop", "e-stop: ")]:
+        heard.on_supervisor(m.SupervisorState(0.0, 0, state, reason))
+        said.append((heard.estop, heard.paused))
+    assert said == [(None, False), (None, True), ("requested", True), (None, True), (None, True), (None, False),
+                    ("e-stop", False)]
+
+
+def test_a_dead_robot_group_is_restarted_with_backoff_from_what_was_heard_last():
+    """`GroupProcesses` with the launcher's `RESPAWN` and `restart_argv` (fake processes, fake clock): the
+    robot group is restarted after 0.5 s, then 1 s and 2 s as each restart dies at once, each time from
+    the latest true pose heard."""
+    from stack.launch import RESPAWN, Heard, restart_argv
+
+    clock, argvs = Clock(), []
+    procs: list[FakeProc] = []
+
+    def popen(argv, **_kw):
+        argvs.append(argv)
+        procs.append(FakeProc())
+        return procs[-1]
+
+    heard, cfg = Heard(), RunConfig(name="testbot")
+    groups = GroupProcesses(lambda name: restart_argv(cfg, name, heard), RestartPolicy(initial_s=0.5, max_s=30.0),
+                            clock=clock, popen=popen, echo=io.StringIO())
+    groups.start(["robot"])
+    assert _parsed(argvs[0]).init_pose is None  # the first start: at --start
+    clock.t += 60.0
+    for k in range(3):
+        heard.truth = SimpleNamespace(x=-10.0 - k, y=2.0, yaw=0.5, level=1.0)
+        procs[-1].exit(-9)
+        assert groups.check(RESPAWN) == []
+        clock.t += groups.groups["robot"].delays[-1] - 0.01
+        assert groups.check(RESPAWN) == []
+        clock.t += 0.01
+        assert groups.check(RESPAWN) == ["robot"]
+        assert float(_parsed(argvs[-1]).init_pose.split(",")[0]) == -10.0 - k
+    assert groups.groups["robot"].delays == [0.5, 1.0, 2.0]
 
 
 @pytest.mark.slow
@@ -375,21 +486,85 @@ def test_a_killed_controller_comes_back_and_commands_again(bus, endpoint, fakes)
     assert groups.groups["controller"].restarts == 2
 
 
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(4 * START_LIMIT_S)  # three starts, each within START_LIMIT_S
+def test_a_killed_robot_group_comes_back_where_it_was_and_drives_again(bus, endpoint, fakes, campus):
+    """A real `--node=robot --robot=sim` child (the supervisor and the camera on the simulated world of the
+    bundled map, at Bicycle Rack), the test standing in for the other groups: a confident pose estimate and
+    the controller's commands (turn in place). The robot turns (its true pose on `sim/truth`); SIGKILLed
+    twice, the group is restarted by the launcher's loop, its world starts where the robot was (the last
+    true pose, not the start) and the robot turns again."""
+    import time
+    from itertools import pairwise
+
+    from stack import messages as m
+    from stack.launch import start_pose
+    from stack.nodes.common import Ticker
+
+    (x, y, yaw, level), _ = start_pose(campus, "Bicycle Rack")
+    pose_pub, cmd_pub = bus.publisher(bus.keys.pose), bus.publisher(bus.keys.cmd("controller"))
+
+    def feed(_now: float) -> None:
+        t = time.time()
+        pose_pub.put(m.PoseEstimate(t, 0, x, y, yaw, level))
+        cmd_pub.put(m.Command(t, 0, "controller", 0.0, 0.5))
+    feeder = Ticker("test-feed", 0.1, feed).start()
+    truths: list = []
+    bus.subscribe(bus.keys.sim_truth, m.PoseEstimate, truths.append, max_age_s=None)
+
+    def turned_since(t: float) -> bool:
+        after = []
+        for p in reversed(truths):
+            if p.stamp <= t:
+                break
+            after.append(p)
+        return len(after) >= 2 and abs(_wrap(after[0].yaw - after[-1].yaw)) > 0.3
+
+    cfg = RunConfig(name="testbot", start="Bicycle Rack", bus=BusConfig(listen=(endpoint,)))
+    try:
+        groups = _kill_twice(bus, endpoint, fakes, cfg, "robot", turned_since, "the robot to turn")
+    finally:
+        feeder.stop()
+    assert groups.groups["robot"].restarts == 2
+    runs = [[truths[0]]]  # the true poses of each process (a new publisher's seq starts again)
+    for p in truths[1:]:
+        (runs[-1].append(p) if p.seq > runs[-1][-1].seq else runs.append([p]))
+    assert len(runs) == 3, [len(r) for r in runs]
+    assert abs(_wrap(runs[0][0].yaw - yaw)) < 0.05  # the first world starts at the start
+    for before, after in pairwise(runs):
+        a, b = before[-1], after[0]
+        assert math.hypot(b.x - a.x, b.y - a.y) < 0.2 and abs(_wrap(b.yaw - a.yaw)) < 0.2, (a, b)
+    assert _parsed(groups.groups["robot"].proc.args).init_pose
+
+
 class _NodeProc:
-    """A `--split` child made of one in-process harness node: `kill()` is the SIGKILL (the node is gone
-    at once), `reap()` makes the exit visible to `poll()` (the launcher then restarts the group)."""
+    """A `--split` child made of its group's in-process harness nodes: `kill()` is the SIGKILL (the nodes
+    are gone at once), `reap()` makes the exit visible to `poll()` (the launcher then restarts the group).
+    A robot group gets a new gate (a new process), on the same fake robot (a Spot stays where it is)."""
 
     def __init__(self, harness, argv: list[str]) -> None:
+        from stack.launch import GROUPS
+
         self.args, self.stderr, self.returncode = argv, None, None
         self.group = _parsed(argv).node
+        self.nodes = GROUPS[self.group]
         self.harness = harness
-        harness.start(self.group)
+        if "supervisor" in self.nodes:
+            harness.gate = type(harness.gate)(harness.gate.config)
+            harness.sup_core = type(harness.sup_core)(harness.gate, harness.robot, send_duration_s=0.5)
+        for name in self.nodes:
+            harness.start(name)
 
     def poll(self):
         return self.returncode
 
     def kill(self) -> None:
-        self.harness.kill(self.group)
+        for name in self.nodes:
+            self.harness.kill(name)
 
     def reap(self) -> None:
         self.returncode = -9
@@ -409,23 +584,23 @@ def _drives_after(robot, t0: float) -> bool:
         return any(t > t0 and (v or w) for t, v, w in robot.log)
 
 
-@pytest.mark.parametrize("group", ["localization", "planner", "controller"])
+@pytest.mark.parametrize("group", ["robot", "localization", "planner", "controller"])
 def test_every_restartable_group_killed_twice_drives_again(bus, endpoint, fakes, group):
-    """The launcher's own loop (`_wait` with a `GroupProcesses`) on a real bus, each group's process an
-    in-process fake node (fake robot, localizer, planner, policy): the group under test is killed twice;
-    each time the robot stops (its input goes stale), the launcher restarts the group (the planner gets the
-    destination again) and commands reach the robot again."""
+    """The launcher's own loop (`_wait` with a `GroupProcesses`) on a real bus, each group's process
+    in-process fake nodes (fake robot, localizer, planner, policy): the group under test is killed twice;
+    each time the robot stops (its input goes stale, or its supervisor is gone), the launcher restarts the
+    group (the planner gets the destination again, the robot group the last pose) and commands reach the
+    robot again."""
     import threading
     import time
 
-    from stack.launch import _wait
+    from stack.launch import GROUPS, _wait
 
     h = fakes.Harness(bus)
-    for name in ("supervisor", "camera"):  # the robot group: not one of the launcher's children here
-        h.start(name)
-    others = [g for g in ("localization", "planner", "controller") if g != group]
-    for name in others:
-        h.start(name)
+    for other in GROUPS:  # the other groups: not the launcher's children here
+        if other != group:
+            for name in GROUPS[other]:
+                h.start(name)
     cfg = RunConfig(name="testbot", goal="COM2-204", bus=BusConfig(listen=(endpoint,)))
     procs: list[_NodeProc] = []
 
@@ -458,3 +633,5 @@ def test_every_restartable_group_killed_twice_drives_again(bus, endpoint, fakes,
         h.close()
     assert len(procs) == 3 and [p.group for p in procs] == [group] * 3
     assert len(groups.groups[group].delays) == 2 and all(0.2 <= d <= 1.0 for d in groups.groups[group].delays)
+    if group == "robot":  # no simulator here: the sim world would start at the last estimate
+        assert all(_parsed(p.args).init_pose for p in procs[1:]), [p.args for p in procs]

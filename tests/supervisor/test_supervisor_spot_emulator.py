@@ -316,3 +316,48 @@ def test_every_reply_copies_the_request_header(emulator):
         assert (
             reply.header.response_timestamp.ToNanoseconds() >= reply.header.request_received_timestamp.ToNanoseconds()
         )
+
+
+@pytest.mark.timeout(180)  # three connects on a loaded machine
+def test_a_restarted_backend_takes_back_its_crashed_predecessors_lease_only(emulator, fake_world, creds, spot_config,
+                                                                           wait_until, monkeypatch):
+    """A backend "crashes" (its keep-alives end, the lease is not returned, its E-Stop endpoint stops checking in
+    and trips the motors off). The same program in a new process (a restarted `--split` robot group: the SDK's
+    client name differs only in the process id) is refused the held lease unless `reclaim_lease`, with which it
+    takes it back, powers on and drives; a lease the tablet took it leaves alone (the one-line error)."""
+    from bosdyn.client import sdk
+
+    from supervisor.errors import BackendError
+
+    pid = {"now": 111}
+    monkeypatch.setattr(sdk, "generate_client_name", lambda prefix="": f"{prefix}host:split.py-{pid['now']}")
+    first = create_backend("spot", config=spot_config(emulator, estop_timeout_s=1.5))
+    first.connect()
+    assert all(_drive(first, 3))
+    first._stop_evt.set()  # the crash: nothing returned, nothing checks in any more
+    first._lease_keepalive._return_at_exit = False
+    first._shutdown_keepalives()
+    wait_until(lambda: not emulator.robot.motors_on, what="the dead endpoint's E-Stop timeout to cut the motors")
+    pid["now"] = 222
+    with pytest.raises(BackendError, match=r"held by another client \(decision-navhost:split.py-111\)"):
+        create_backend("spot", config=spot_config(emulator, estop_timeout_s=1.5)).connect()
+    backend = create_backend("spot", config=spot_config(emulator, estop_timeout_s=1.5, reclaim_lease=True))
+    with backend:
+        assert all(_drive(backend, 6)), backend.status()
+        wait_until(lambda: fake_world.cmd[0] == 1.0, what="the robot to drive for the restarted backend")
+    assert emulator.robot.acquire_lease("body", "tablet:app-7", take=True)[0] == "OK"
+    pid["now"] = 333
+    with pytest.raises(BackendError, match=r"held by another client \(tablet:app-7\)"):
+        create_backend("spot", config=spot_config(emulator, estop_timeout_s=1.5, reclaim_lease=True)).connect()
+    first.robot.stop_time_sync()
+    first.robot.shutdown()
+
+
+def test_a_predecessor_is_the_same_program_on_the_same_machine_in_another_process():
+    from supervisor.backends.spot import _predecessor
+
+    mine = "decision-navlab-pc:split.py-222"
+    assert _predecessor("decision-navlab-pc:split.py-111", mine)
+    for other in ("decision-navlab-pc:split.py-222", "decision-navother-pc:split.py-111",
+                  "decision-navlab-pc:decision-nav-111", "tablet:app-111", "", "decision-navlab-pc:split.py-"):
+        assert not _predecessor(other, mine), other
