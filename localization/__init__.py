@@ -7,6 +7,7 @@ its first use.
 """
 
 _LAZY = {
+    "LevelTracker": "localization.levels",
     "LocalizationError": "localization.config",
     "LocalizerConfig": "localization.config",
     "PoseEstimate": "localization.estimate",

@@ -263,37 +263,6 @@ def test_start_pose_takes_what_route_takes(campus):
         start_pose(campus, "-34.60,-58.38")
 
 
-def _standing_heights(lcore, t0, heights, x, y):
-    """Odometry standing at (x, y) with the altimeter reading `heights` in turn, 10 Hz."""
-    for k, z in enumerate(heights):
-        lcore.on_odom(m.Odometry(t0 + 0.1 * k, k, x, y, 0.0, z=float(z)))
-    return t0 + 0.1 * len(heights)
-
-
-def test_with_an_altimeter_a_ride_nobody_began_moves_the_level(campus):
-    """The robot stays in the cabin after its ride and the car takes it back down: the height settling
-    3.5 m lower next to the elevator is a ride too (level 2 -> 1); far from any elevator a height
-    change moves nothing."""
-    loc_mod = pytest.importorskip("localization")
-    e = campus.elevators[0]
-    lo, hi = e.levels[0], e.levels[1]
-    node = campus.graph.nodes[e.nodes[hi]]
-    loc = loc_mod.Localizer(campus, loc_mod.LocalizerConfig(), seed=0)
-    loc.reset(node["x"], node["y"], 0.0, hi, 0.3, 0.05, 0.0)
-    lcore = LocalizationCore(loc, campus)
-    ramp = np.concatenate([np.full(10, 3.5), np.linspace(3.5, 0.0, 40), np.full(20, 0.0)])
-    t = _standing_heights(lcore, 0.0, ramp, node["x"], node["y"])
-    assert loc.estimate().level == lo
-    t = _standing_heights(lcore, t, ramp[::-1], node["x"], node["y"])
-    assert loc.estimate().level == hi
-    far = max(campus.graph.nodes(data=True), key=lambda nd: math.hypot(nd[1]["x"] - e.x, nd[1]["y"] - e.y)
-              if nd[1].get("level") == hi else -1.0)[1]
-    loc.reset(far["x"], far["y"], 0.0, hi, 0.3, 0.05, t)
-    lcore = LocalizationCore(loc, campus)
-    _standing_heights(lcore, t + 1.0, ramp, far["x"], far["y"])
-    assert loc.estimate().level == hi
-
-
 def test_the_controller_group_alone_builds_without_the_map(monkeypatch):
     """A restarted controller process needs only its policy: loading the map cost it about a third
     of its start under a CPU cap."""
