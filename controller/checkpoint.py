@@ -3,7 +3,7 @@
 
 Training's `last/` adds `train_state.pt` (the run's progress, the optimizer's param groups, the
 model name and config) and `optimizer_<i>.pt` (the optimizer's per-parameter state in shards under
-20 MB each) to resume exactly (controller.train).
+20 MB each) to resume exactly (controller.train_state).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""A run's records: the learning curve (closed-loop SR / CR against updates) and its plot, the loss plot.
+"""A run's records: the learning curve (closed-loop SR / CR against updates), the losses per epoch, their plots.
 
 `curve.csv` has one row per (evaluation, task): updates, frames, train_minutes, task, trials, sr,
 cr; `curve.png` plots SR (solid) and CR (dashed) per task against updates. The evaluator that
@@ -12,6 +12,9 @@ from pathlib import Path
 from typing import Any
 
 CURVE_FIELDS = ("updates", "frames", "train_minutes", "task", "trials", "sr", "cr")
+LOSS_FIELDS = ("epoch", "train_loss", "val_loss", "lr", "frames", "frames_per_s", "seconds", "aux_loss",
+               "updates", "total_frames", "train_minutes", "cpu_minutes")
+"""The columns of losses.csv, one row per epoch."""
 
 
 def append_curve(path: Path, rows: list[dict[str, Any]]) -> None:
@@ -51,6 +54,25 @@ def truncate_curve(path: Path, max_updates: int) -> None:
     keep = [r for r in rows if r["updates"] <= max_updates]
     if keep:
         append_curve(path, keep)
+
+
+def append_losses(path: Path, row: list[Any], fresh: bool = False) -> None:
+    """Append one epoch's row (LOSS_FIELDS) to losses.csv; a new file with its header when `fresh` or absent."""
+    new = fresh or not path.is_file()
+    with path.open("w" if new else "a", newline="") as f:
+        w = csv.writer(f)
+        if new:
+            w.writerow(LOSS_FIELDS)
+        w.writerow(row)
+
+
+def truncate_losses(path: Path, epochs: int) -> None:
+    """Drop the rows after epoch `epochs` (a resumed run repeats what came after its resume point)."""
+    if not path.is_file():
+        return
+    rows = path.read_text().splitlines()
+    keep = [rows[0]] + [r for r in rows[1:] if int(r.split(",")[0]) <= epochs]
+    path.write_text("\n".join(keep) + "\n")
 
 
 def plot_curve(path: Path, png: Path, title: str = "") -> None:

@@ -44,6 +44,8 @@ class TrainConfig:
     aux_lr_factor: the auxiliary head's learning rate over the model's (a fine-tune of a few hundred
     steps leaves a fresh head near its random start at the model's rate, and its gradient into the
     features is then noise).
+    These experiment knobs (trainable_modes, yaw_emphasis, aux_*) reach the training loop through
+    controller.train_hooks.
 
     batch_size is the global batch (split over DDP processes). lr_rule `paper`: the learning rate
     is base_lr * batch_size * dataset.k2 and decays by lr_gamma at the lr_milestones fractions of

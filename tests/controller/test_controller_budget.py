@@ -12,7 +12,7 @@ import signal
 import pytest
 import torch
 
-import controller.train as train_mod
+import controller.train_state as train_state
 from controller.dataset import DatasetConfig
 from controller.errors import ConfigError
 from controller.schedule import cosine_lr, paper_lr
@@ -94,7 +94,7 @@ def test_a_run_stopped_by_updates_inside_an_epoch_resumes_to_the_same_weights(ma
                  progress=False)
     assert full.updates == 9 and full.stopped_by == "max_updates"
     assert full.epochs_done == 1  # 6 batches of one update an epoch: stopped inside the second
-    monkeypatch.setattr(train_mod, "SHARD_BYTES", 20_000)  # the optimizer state in several files
+    monkeypatch.setattr(train_state, "SHARD_BYTES", 20_000)  # the optimizer state in several files
     part = train("decision", data, tmp_path / "part", TrainConfig(**base, max_updates=4), model_overrides=TINY,
                  progress=False)
     assert part.updates == 4 and part.stopped_by == "max_updates"

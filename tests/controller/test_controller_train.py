@@ -411,3 +411,30 @@ def test_yaw_emphasis_weighs_steering_frames_up(make_dataset, tmp_path):
     a = torch.load(tmp_path / "a" / "last" / "model.pt", weights_only=True)
     b = torch.load(tmp_path / "b" / "last" / "model.pt", weights_only=True)
     assert any(not torch.equal(a[k], b[k]) for k in a)
+
+
+def test_hooks_follow_the_configs_knobs_and_leave_a_plain_run_as_it_is():
+    from controller.sampler import Batch
+    from controller.train_hooks import AuxHead, TrainModes, YawEmphasis, hooks_for
+
+    model = build_model("decision", **TINY)
+    modes = torch.tensor([[0, 0, 3], [3, 3, 3]])
+    targets = torch.zeros(2, 3, 2)
+    targets[..., 1] = 0.5
+    b = Batch(torch.zeros(2, 3, 1, 3, 32, 32), modes, targets, torch.ones(2, 3), 5, 10)
+    plain = hooks_for(TrainConfig())
+    assert plain.knobs == [] and plain.aux_targets == () and plain.aux(b) is None
+    assert plain.weights(b) is b.weights and plain.validates(3)
+    params = plain.params(model)
+    assert params == list(model.parameters()) and plain.param_groups(model, params) == [{"params": params, "lr_factor": 1.0}]
+    with pytest.raises(ConfigError, match=r"no train\.aux_targets"):
+        plain.model_config(model.config.replace(aux_outputs=1))
+    both = hooks_for(TrainConfig(trainable_modes=("take-elevator",), yaw_emphasis=2.0, aux_targets=("a",), aux_weight=0.5))
+    assert [type(k) for k in both.knobs] == [TrainModes, YawEmphasis, AuxHead]
+    torch.testing.assert_close(both.weights(b), torch.tensor([[0.0, 0.0, 2.0], [2.0, 2.0, 2.0]]))
+    assert not both.validates(int(Mode.GO_FORWARD)) and both.validates(int(Mode.TAKE_ELEVATOR))
+    assert both.model_config(model.config).aux_outputs == 1 and both.aux(b) == (None, 0.5)
+    head = build_model("decision", **TINY, aux_outputs=1)
+    groups = hooks_for(TrainConfig(aux_targets=("a",), aux_weight=0.5, aux_lr_factor=3.0)).param_groups(
+        head, list(head.parameters()))
+    assert [g["lr_factor"] for g in groups] == [1.0, 3.0] and groups[1]["params"] == list(head.aux_head.parameters())
