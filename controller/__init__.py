@@ -1,6 +1,6 @@
 """The DECISION controller layer: models, dataset, TBPTT training, runtime policy, ONNX export.
 
-Public API: `build_model`, `MODELS`, `Policy`, `Command` (imports stack.modes only). Importing the package
+Public API: `build_model`, `MODELS`, `Policy`, `Command` (imports core.modes only). Importing the package
 is light: torch comes with the first use of one of these names, so `decision-nav --help` does not load it.
 """
 

@@ -13,8 +13,8 @@ import sys
 from pathlib import Path
 
 from controller.errors import ControllerError
-from stack.argtypes import MAX_TRIALS, MAX_WORKERS, count, non_negative_int, positive_float, positive_int, seed
-from stack.outputs import check_output_dir, check_output_file
+from core.argtypes import MAX_TRIALS, MAX_WORKERS, count, non_negative_int, positive_float, positive_int, seed
+from core.outputs import check_output_dir, check_output_file
 
 USER_ERRORS = (ControllerError,)
 

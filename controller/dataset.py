@@ -35,8 +35,8 @@ from tqdm import tqdm
 from controller.config import ModelConfig, _check, check_field_types
 from controller.errors import DatasetError
 from controller.preprocess import resize_uint8
-from stack.errors import confined_path
-from stack.modes import Mode
+from core.errors import confined_path
+from core.modes import Mode
 
 log = logging.getLogger(__name__)
 

@@ -14,7 +14,7 @@ from torch import Tensor, nn
 from controller.base import Head
 from controller.cell import MemoryLayer
 from controller.errors import ConfigError
-from stack.modes import Mode
+from core.modes import Mode
 
 
 def mode_indices(labels) -> list[int]:

@@ -28,7 +28,7 @@ import torch
 from controller.config import CommandLimits, cpu_has_amx
 from controller.errors import CheckpointError, ConfigError, PolicyInputError
 from controller.preprocess import normalize, resize_uint8, to_unit
-from stack.modes import Mode
+from core.modes import Mode
 
 log = logging.getLogger(__name__)
 

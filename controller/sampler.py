@@ -18,7 +18,7 @@ from torch import Tensor
 
 from controller.dataset import DatasetConfig, FrameStore, Sequences, window_starts
 from controller.preprocess import color_matrix, prepare_batch
-from stack.modes import Mode
+from core.modes import Mode
 
 
 def sequence_weights(seqs: Sequences, cfg: DatasetConfig) -> np.ndarray:

@@ -7,8 +7,8 @@ import dataclasses
 import json
 from pathlib import Path
 
+from core.argtypes import float_range, non_negative_int, positive_int, seed
 from localization.config import LocalizationError, LocalizerConfig
-from stack.argtypes import float_range, non_negative_int, positive_int, seed
 
 USER_ERRORS = (LocalizationError,)
 

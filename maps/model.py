@@ -166,6 +166,20 @@ class CampusMap:
         g = self.graph
         return np.array([(g.nodes[n]["x"], g.nodes[n]["y"]) for n in g.nodes], dtype=np.float64).reshape(-1, 2)
 
+    def node_pose(self, node) -> tuple[float, float, float, float]:
+        """(x, y, yaw, level) at graph node `node`, facing along its first edge on the same level (yaw 0
+        when it has none). MapError for a node the map does not have."""
+        g = self.graph
+        if node not in g.nodes:
+            raise MapError(f"map {self.name}: no node {node!r}")
+        d = g.nodes[node]
+        heading = 0.0
+        nbrs = [v for v in g.successors(node) if g.nodes[v].get("level") == d["level"]]
+        if nbrs:
+            n = g.nodes[nbrs[0]]
+            heading = math.atan2(n["y"] - d["y"], n["x"] - d["x"])
+        return float(d["x"]), float(d["y"]), heading, float(d["level"])
+
     # -- geometry ----------------------------------------------------------------------------------
     def edge_geometry(self, u: int, v: int, key: int) -> LineString:
         """The edge's LineString from u to v (the stored geometry, or the straight segment)."""

@@ -2,7 +2,7 @@
 
 Public API: `Planner(campus_map, PlannerConfig).plan(origin, destination, avoid_stairs=False) -> Route`,
 `RouteTracker(campus_map, route, TrackerConfig).update(PoseInput) -> RouteStatus`, the error types.
-Imports maps and stack.modes only. Importing the package is light: each name loads its module
+Imports maps and core.modes only. Importing the package is light: each name loads its module
 (networkx, pyproj) at its first use.
 """
 

@@ -13,9 +13,9 @@ import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
+from core.modes import Mode
 from maps import CampusMap, format_level
 from planner.route import Route
-from stack.modes import Mode
 
 _STYLE = {
     Mode.TURN_LEFT: ("<", "tab:green", "L"),

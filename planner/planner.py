@@ -11,12 +11,12 @@ from dataclasses import dataclass
 from shapely.geometry import LineString
 from shapely.ops import substring
 
+from core.modes import Mode
 from maps import CampusMap, format_level
 from planner.errors import UnreachableError
 from planner.places import Endpoint, PlaceResolver
 from planner.route import Maneuver, Route, merge_close_turns
 from planner.search import SEARCHES, CompiledGraph, CostModel, SearchResult, get_search
-from stack.modes import Mode
 
 log = logging.getLogger(__name__)
 

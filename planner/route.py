@@ -9,9 +9,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from core.modes import Mode
 from maps import format_level
 from planner.places import Endpoint
-from stack.modes import Mode
 
 log = logging.getLogger(__name__)
 TURNS = (Mode.TURN_LEFT, Mode.TURN_RIGHT)

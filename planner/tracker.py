@@ -14,11 +14,11 @@ import logging
 import math
 from dataclasses import dataclass
 
+from core.modes import Mode
 from maps import CampusMap, MapError, format_level
 from planner.errors import PlanError
 from planner.planner import Planner, PlannerConfig
 from planner.route import Maneuver, Route
-from stack.modes import Mode
 
 log = logging.getLogger(__name__)
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 
+from core.argtypes import MAX_TRIALS, MAX_WORKERS, count, non_negative_float, positive_int, seed
+from core.outputs import check_output_dir, check_output_file, removed_on_failure
 from sim.errors import SimError
-from stack.argtypes import MAX_TRIALS, MAX_WORKERS, count, non_negative_float, positive_int, seed
-from stack.outputs import check_output_dir, check_output_file, removed_on_failure
 
 USER_ERRORS = (SimError,)
 

@@ -1,6 +1,6 @@
 """`NavEnv`: a Gymnasium-style environment over a task and a `SimSession`; `make_env` builds one.
 
-obs = {"rgb": (H, W, 3) uint8, "mode": int (stack.modes.Mode)}; action = [velocity m/s, yaw_rate rad/s].
+obs = {"rgb": (H, W, 3) uint8, "mode": int (core.modes.Mode)}; action = [velocity m/s, yaw_rate rad/s].
 info: pose (x, y, yaw, level) true, odom (x, y, yaw), fix None | (x, y), collision, n_steps,
 steps_done, time_s, events (this step's), success (at the end), privileged (task state for experts).
 """
@@ -54,10 +54,10 @@ class NavEnv:
 
     @property
     def observation_space(self):
-        """gymnasium Dict: rgb (H, W, 3) uint8 and mode (Discrete over stack.modes.Mode)."""
+        """gymnasium Dict: rgb (H, W, 3) uint8 and mode (Discrete over core.modes.Mode)."""
         from gymnasium import spaces
 
-        from stack.modes import NUM_MODES
+        from core.modes import NUM_MODES
 
         cam = self.config.camera
         return spaces.Dict(

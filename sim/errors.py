@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from stack.errors import UserError
+from core.errors import UserError
 
 
 class SimError(UserError):

@@ -181,21 +181,6 @@ class AutoElevators:
                     car.go_to(self.targets.get(name, e.levels[(i + 1) % len(e.levels)]))
 
 
-def node_pose(campus_map, node) -> tuple[float, float, float, float]:
-    """(x, y, yaw, level) at graph node `node`, facing along its first edge on the same level (yaw 0
-    when it has none). SimError for a node the map does not have."""
-    g = campus_map.graph
-    if node not in g.nodes:
-        raise SimError(f"map {campus_map.name}: no node {node!r}")
-    d = g.nodes[node]
-    heading = 0.0
-    nbrs = [v for v in g.successors(node) if g.nodes[v].get("level") == d["level"]]
-    if nbrs:
-        n = g.nodes[nbrs[0]]
-        heading = math.atan2(n["y"] - d["y"], n["x"] - d["x"])
-    return float(d["x"]), float(d["y"]), heading, float(d["level"])
-
-
 def map_session(
     campus_map,
     node,
@@ -213,7 +198,7 @@ def map_session(
     follows the robot); `world_kw`: `world_from_map` options."""
     from sim.mapwindow import MapSession
 
-    x, y, yaw, level = node_pose(campus_map, node)
+    x, y, yaw, level = campus_map.node_pose(node)
     s = MapSession(campus_map, (x, y, yaw if heading is None else heading, level), window=window, config=config,
                    seed=seed, render=render, **world_kw)
     s.auto_elevators = AutoElevators(s)

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from core.errors import confined_path
+from core.modes import Mode
 from sim.errors import DatasetError
-from stack.errors import confined_path
-from stack.modes import Mode
 
 FORMAT = "decision-nav-sim-dataset"
 FORMAT_VERSION = 1

@@ -57,6 +57,6 @@ def render_episode_picture(task: str, seed: int, out: str | Path, *, scenario=No
 
 
 def _mode_label(v: int) -> str:
-    from stack.modes import Mode
+    from core.modes import Mode
 
     return Mode(int(v)).label

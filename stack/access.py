@@ -16,9 +16,9 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 
+from core.errors import UserError
 from stack.busauth import Sender
 from stack.credentials import ROLES
-from stack.errors import UserError
 from stack.warncount import WarningCounter
 
 log = logging.getLogger(__name__)

@@ -10,8 +10,8 @@ import logging
 import math
 from dataclasses import dataclass
 
+from core.modes import Mode
 from stack.behaviors import BehaviorConfig, ProgressMonitor, Recovery, TurnInPlace, wrap
-from stack.modes import Mode
 
 log = logging.getLogger(__name__)
 

@@ -35,10 +35,10 @@ from pathlib import Path
 
 import numpy as np
 
+from core.modes import Mode
+from core.outputs import write_json
 from stack import messages as m
 from stack.bus import Bus, BusConfig, free_endpoint, wait_for_peers
-from stack.modes import Mode
-from stack.outputs import write_json
 
 log = logging.getLogger(__name__)
 ROBOT = "bench"

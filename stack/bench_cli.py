@@ -17,8 +17,8 @@ import sys
 import time
 from pathlib import Path
 
-from stack.errors import UserError
-from stack.outputs import write_json
+from core.errors import UserError
+from core.outputs import write_json
 
 HEAVY = ("torch", "mujoco")
 COMMANDS = {"--help": ["--help"], "places": ["places"]}

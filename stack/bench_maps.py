@@ -35,8 +35,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from stack.errors import UserError
-from stack.outputs import write_json
+from core.errors import UserError
+from core.outputs import write_json
 
 log = logging.getLogger(__name__)
 PARTS = ("sim", "emulator", "run")
@@ -86,7 +86,7 @@ def _wait_frame(get, what: str):
 
 def _child_sim(map_path: str | None, steps: int, t0: float) -> dict:
     from maps import load_map
-    from sim.mapworld import map_session, node_pose
+    from sim.mapworld import map_session
 
     m = load_map(map_path)
     t_load = time.perf_counter()
@@ -108,7 +108,7 @@ def _child_sim(map_path: str | None, steps: int, t0: float) -> dict:
     out["step_render_ms"] = (time.perf_counter() - t) / max(steps, 1) * 1e3
     x, y, _, lv = s.pose()
     far = max((p for p in m.places if p.level == lv), key=lambda p: math.hypot(p.x - x, p.y - y))
-    fx, fy, fyaw, flv = node_pose(m, far.node)
+    fx, fy, fyaw, flv = m.node_pose(far.node)
     t = time.perf_counter()
     s.teleport(fx, fy, fyaw, flv)
     frame = s.render()

@@ -39,9 +39,9 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
+from core.errors import UserError
 from stack import messages as m
 from stack.busauth import BusAuth, Sender, Signer, Verifier, split_attachment
-from stack.errors import UserError
 from stack.keys import Keys
 from stack.warncount import WarningCounter
 

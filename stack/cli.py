@@ -16,7 +16,7 @@ import re
 import sys
 from collections.abc import Sequence
 
-from stack.errors import UserError
+from core.errors import UserError
 
 log = logging.getLogger("decision-nav")
 

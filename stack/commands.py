@@ -9,8 +9,8 @@ import argparse
 import json
 import sys
 
+from core.argtypes import count, float_range, port, positive_float, positive_int, seed
 from stack import bus_cli
-from stack.argtypes import count, float_range, port, positive_float, positive_int, seed
 from stack.bus import DEFAULT_ENDPOINT
 from stack.console.config import DEFAULT_PORT as CONSOLE_PORT
 from stack.keys import DEFAULT_ROBOT
@@ -177,8 +177,8 @@ def _run(args) -> int:
 
 
 def _goto(args) -> int:
+    from core.errors import UserError
     from stack.bus import Bus
-    from stack.errors import UserError
 
     if bool(args.place) == bool(args.cancel):
         raise UserError("give a PLACE or --cancel (not both)")
@@ -212,8 +212,8 @@ def _status(args) -> int:
 
 
 def _estop(args) -> int:
+    from core.errors import UserError
     from stack.bus import Bus
-    from stack.errors import UserError
 
     action = "release" if args.release else "pause" if args.pause else "resume" if args.resume else "estop"
     with Bus.open(_client_bus(args), args.name, "estop") as bus:
@@ -228,8 +228,8 @@ def _estop(args) -> int:
 
 
 def _teleop(args) -> int:
+    from core.errors import UserError
     from stack.bus import Bus
-    from stack.errors import UserError
     from stack.teleop import run_teleop
 
     if not sys.stdin.isatty():

@@ -26,7 +26,7 @@ import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from stack.errors import UserError
+from core.errors import UserError
 
 ROLES = ("robot", "controller", "operator", "guest")
 GUEST = ("guest", "guest")

@@ -36,11 +36,11 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from stack.argtypes import MAX_TRIALS, count, positive_float, seed
+from core.argtypes import MAX_TRIALS, count, positive_float, seed
+from core.errors import UserError
+from core.outputs import check_output_dir, removed_on_failure
 from stack.behaviors import BehaviorConfig
 from stack.demo_scene import SceneConfig
-from stack.errors import UserError
-from stack.outputs import check_output_dir, removed_on_failure
 from stack.robots import StairFreePlanner
 
 log = logging.getLogger(__name__)

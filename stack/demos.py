@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
+from core.errors import UserError
+from core.modes import Mode
 from sim.recorder import FORMAT
-from stack.errors import UserError
-from stack.modes import Mode
 
 
 class DemoError(UserError):

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from stack.argtypes import MAX_TRIALS
-from stack.errors import UserError
+from core.argtypes import MAX_TRIALS
+from core.errors import UserError
 
 log = logging.getLogger(__name__)
 

@@ -8,9 +8,9 @@ import subprocess
 import time
 from pathlib import Path
 
-from stack.argtypes import MAX_TRIALS, MAX_WORKERS, count, positive_int, seed
-from stack.errors import UserError
-from stack.outputs import check_output_dir, removed_on_failure
+from core.argtypes import MAX_TRIALS, MAX_WORKERS, count, positive_int, seed
+from core.errors import UserError
+from core.outputs import check_output_dir, removed_on_failure
 
 log = logging.getLogger(__name__)
 

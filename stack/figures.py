@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stack.modes import Mode
+from core.modes import Mode
 
 log = logging.getLogger(__name__)
 MODE_COLOURS = {Mode.GO_FORWARD: "tab:blue", Mode.TURN_LEFT: "tab:green", Mode.TURN_RIGHT: "tab:orange",

@@ -26,7 +26,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from stack.errors import UserError
+from core.errors import UserError
 
 ROOT = "decision"
 DEFAULT_ROBOT = "spot"

@@ -25,7 +25,7 @@ from typing import Any
 
 import yaml
 
-from stack.errors import UserError
+from core.errors import UserError
 
 log = logging.getLogger(__name__)
 DEFAULT_CONFIG = Path(__file__).resolve().parent.parent / "configs" / "ladder.yaml"
@@ -172,7 +172,7 @@ def _train_round(rung: Rung, cfg: LadderConfig, data: Path, run: Path, share: fl
     from controller.dataset import scan_sequences
     from controller.launch import train_processes
     from controller.train import load_config_file
-    from stack.modes import Mode
+    from core.modes import Mode
 
     tcfg, model_overrides = load_config_file(cfg.train_config)
     weights = rung.mode_weights

@@ -37,9 +37,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from core.errors import UserError
 from stack.behaviors import BehaviorConfig
 from stack.bus import DEFAULT_ENDPOINT, Bus, BusConfig, BusError
-from stack.errors import UserError
 from stack.robots import MapWorld, fix_reader, make_backend, planner_for_robot
 
 log = logging.getLogger(__name__)
@@ -148,7 +148,7 @@ def start_pose(campus_map, start: str | None) -> tuple[tuple[float, float, float
     """Where a run starts: ((x, y, yaw, level), node) of `start` (anything `route --from` takes: a
     place's name or ref, a node id, `lat,lon[,level]`, `xy:X,Y[,level]`; None: the map's first place),
     at its graph node (the nearer end of the way for a coordinate), heading along its first edge on
-    that level (`sim.mapworld.node_pose`). LaunchError (with the planner's reason) for an unknown or
+    that level (`maps.CampusMap.node_pose`). LaunchError (with the planner's reason) for an unknown or
     off-map start, or a map without places and no start."""
     from planner import PlaceError, PlaceResolver
 
@@ -156,9 +156,7 @@ def start_pose(campus_map, start: str | None) -> tuple[tuple[float, float, float
         node = PlaceResolver(campus_map).start_node(start)
     except PlaceError as err:
         raise LaunchError(str(err)) from None
-    from sim.mapworld import node_pose
-
-    return node_pose(campus_map, node), node
+    return campus_map.node_pose(node), node
 
 
 def check_goal(campus_map, goal: str) -> None:

@@ -21,7 +21,7 @@ number `seq`; ROS 2 headers have no sequence field, so `seq` travels in the
 zenoh attachment, laid out like rmw_zenoh's: little-endian int64 sequence
 number, int64 source timestamp (ns), 16-byte publisher id.
 
-A leaf module: imports nothing of ours but `stack.modes`.
+A leaf module: imports nothing of ours but `core.modes`.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
-from stack.modes import Mode
+from core.modes import Mode
 
 _ATTACHMENT = struct.Struct("<qq16s")
 MAX_IMAGE_BYTES = 4096 * 4096 * 3

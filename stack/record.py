@@ -23,9 +23,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from core.errors import UserError
 from stack import messages as m
 from stack.bus import Bus, DropCounter
-from stack.errors import UserError
 from stack.keys import Keys
 
 log = logging.getLogger(__name__)

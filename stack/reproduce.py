@@ -21,9 +21,9 @@ from typing import Any
 
 import yaml
 
-from stack.argtypes import MAX_COUNT, MAX_TRIALS, MAX_WORKERS
-from stack.errors import UserError
-from stack.outputs import check_output_dir, removed_on_failure
+from core.argtypes import MAX_COUNT, MAX_TRIALS, MAX_WORKERS
+from core.errors import UserError
+from core.outputs import check_output_dir, removed_on_failure
 
 log = logging.getLogger(__name__)
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs" / "reproduce"

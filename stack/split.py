@@ -30,10 +30,10 @@ from collections.abc import Callable, Collection, Iterable
 from dataclasses import dataclass, field
 from typing import IO
 
+from core.errors import UserError
 from stack.behaviors import BehaviorConfig
 from stack.bus import Bus, BusConfig, free_endpoint
 from stack.cli import NavArgumentParser
-from stack.errors import UserError
 from stack.launch import (
     GROUP_ROLES,
     GROUPS,

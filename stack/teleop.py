@@ -19,10 +19,10 @@ import threading
 import time
 from dataclasses import dataclass
 
+from core.modes import Mode
 from stack import messages as m
 from stack.bus import Bus
 from stack.demos import DemoWriter, Episode
-from stack.modes import Mode
 
 log = logging.getLogger(__name__)
 SOURCE = "teleop"

@@ -8,7 +8,7 @@ import os
 import shlex
 import sys
 
-from stack.argtypes import non_negative_float, port
+from core.argtypes import non_negative_float, port
 from supervisor.config import SupervisorConfigError
 from supervisor.errors import SupervisorError
 

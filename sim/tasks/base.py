@@ -11,10 +11,10 @@ import numpy as np
 from shapely.geometry import Point
 from shapely.geometry.polygon import orient
 
+from core.modes import Mode
 from sim.metrics import StepTracker, TrialResult
 from sim.scenario import Param, Scenario
 from sim.world import LIGHTINGS, Appearance, DoorDesc, Lighting, MaterialDesc, Obstacle, World
-from stack.modes import Mode
 
 COMMON_PARAMS: dict[str, Param] = {
     "lighting": Param("choice", list(LIGHTINGS), choices=LIGHTINGS, help="one name, or a list drawn per episode"),

@@ -14,11 +14,11 @@ import copy
 import math
 from typing import ClassVar
 
+from core.modes import Mode
 from sim.scenario import Param
 from sim.spot import wrap_angle
 from sim.tasks.base import Task, TaskState
 from sim.world import ElevatorDesc, World, rect
-from stack.modes import Mode
 
 STEPS = ("enter", "turn", "wait_close", "exit")
 

@@ -17,10 +17,10 @@ import numpy as np
 from shapely.geometry import LineString
 from shapely.ops import unary_union
 
+from core.modes import Mode
 from sim.scenario import Param
 from sim.tasks.base import Task, TaskState
 from sim.world import Obstacle, World, corridor_polygon
-from stack.modes import Mode
 
 BASKET_RADIUS_M = 0.13
 BASKET_HEIGHT_M = 0.2

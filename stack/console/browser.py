@@ -25,7 +25,7 @@ import urllib.request
 from pathlib import Path
 from typing import Any
 
-from stack.errors import UserError
+from core.errors import UserError
 
 log = logging.getLogger(__name__)
 CANDIDATES = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")

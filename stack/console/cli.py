@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from stack.argtypes import float_range, port
+from core.argtypes import float_range, port
 
 DESCRIPTION = """\
 Serve the operator console of a running stack (`decision-nav run`) as a web page, fed live from its
@@ -45,7 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def register_bench(bench_sub: argparse._SubParsersAction) -> None:
     """`decision-nav bench console`."""
-    from stack.argtypes import count
+    from core.argtypes import count
     from stack.commands import result_args
 
     p = bench_sub.add_parser("console", help="STOP latency of the console in headless Chromium on a simulated stack",
@@ -61,8 +61,8 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
 def _bench(args: argparse.Namespace) -> int:
     import json
 
+    from core.outputs import write_json
     from stack.console.bench import format_result, run_bench
-    from stack.outputs import write_json
 
     result = run_bench(stops=args.stops, goal=args.goal, screenshot=args.screenshot)
     if args.out:

@@ -7,8 +7,8 @@ import math
 import secrets
 from dataclasses import dataclass, field
 
+from core.errors import UserError
 from stack.bus import DEFAULT_ENDPOINT, BusConfig
-from stack.errors import UserError
 from stack.keys import DEFAULT_ROBOT, check_name
 
 DEFAULT_PORT = 8765

@@ -23,13 +23,13 @@ import logging
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
 
+from core.modes import Mode
+from core.protocols import Policy
 from stack import messages as m
 from stack.arbiter import Arbiter
 from stack.behaviors import BehaviorConfig
 from stack.bus import Bus, DropCounter
-from stack.modes import Mode
 from stack.nodes.common import NodeAdapter
 
 log = logging.getLogger(__name__)
@@ -57,10 +57,10 @@ class ControllerNodeConfig:
 
 
 class ControllerCore:
-    """Policy wrapper: `policy.step(image (H, W, 3) uint8, mode) -> Command-like`, `policy.reset()`;
-    `behaviors` (an Arbiter) may drive instead (turn in place, recovery)."""
+    """Policy wrapper: `policy.step(image (H, W, 3) uint8, mode) -> Command-like`, `policy.reset()`
+    (`core.protocols.Policy`); `behaviors` (an Arbiter) may drive instead (turn in place, recovery)."""
 
-    def __init__(self, policy: Any, config: ControllerNodeConfig | None = None,
+    def __init__(self, policy: Policy, config: ControllerNodeConfig | None = None,
                  drops: DropCounter | None = None) -> None:
         self.policy, self.config = policy, config or ControllerNodeConfig()
         self.drops = drops or DropCounter("controller")

@@ -40,12 +40,16 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import Any
+from typing import TYPE_CHECKING
 
+from core.modes import Mode
+from core.protocols import Localizer
 from stack import messages as m
 from stack.bus import Bus, DropCounter
-from stack.modes import Mode
 from stack.nodes.common import NodeAdapter
+
+if TYPE_CHECKING:
+    from maps import CampusMap
 
 log = logging.getLogger(__name__)
 
@@ -74,9 +78,11 @@ def odom_delta(prev: m.Odometry, cur: m.Odometry) -> tuple[float, float, float]:
 
 
 class LocalizationCore:
-    """A pure core around a Localizer-like object (`predict`, `update_fix`, `estimate`, level changes)."""
+    """A pure core around a Localizer-like object (`core.protocols.Localizer`: `predict`, `update_fix`,
+    `estimate`, level changes)."""
 
-    def __init__(self, localizer: Any, campus_map: Any = None, drops: DropCounter | None = None) -> None:
+    def __init__(self, localizer: Localizer, campus_map: CampusMap | None = None,
+                 drops: DropCounter | None = None) -> None:
         self.localizer, self.map = localizer, campus_map
         self.drops = drops or DropCounter("localization")
         self._prev: m.Odometry | None = None

@@ -21,11 +21,12 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from core.modes import Mode
+from core.protocols import RoutePlanner, Tracker
 from stack import messages as m
 from stack.access import AccessPolicy, AccessRefusedError, Refusals, refused_counters
 from stack.bus import Bus, DropCounter
 from stack.busauth import Sender
-from stack.modes import Mode
 from stack.nodes.common import NodeAdapter
 
 log = logging.getLogger(__name__)
@@ -42,13 +43,13 @@ def _f(x: Any, default: float = 0.0) -> float:
 class PlannerCore:
     """Goal + route + tracker, without a bus.
 
-    `planner` has `plan(origin, destination, heading=yaw) -> Route`; `make_tracker(route)`
-    builds a RouteTracker; `make_pose(x, y, yaw, level, sigma_m, stamp)` builds
+    `planner` has `plan(origin, destination, heading=yaw) -> Route` (`core.protocols.RoutePlanner`);
+    `make_tracker(route)` builds a RouteTracker (`core.protocols.Tracker`); `make_pose(x, y, yaw, level, sigma_m, stamp)` builds
     its PoseInput. `heading_lookahead_m`: `Intention.route_yaw` is the route's heading from the
     robot's progress to this far ahead (`Route.heading_between`; NaN for a route without it).
     """
 
-    def __init__(self, planner: Any, make_tracker: Callable[[Any], Any], make_pose: Callable[..., Any],
+    def __init__(self, planner: RoutePlanner, make_tracker: Callable[[Any], Tracker], make_pose: Callable[..., Any],
                  drops: DropCounter | None = None, heading_lookahead_m: float = 2.0) -> None:
         if not (isinstance(heading_lookahead_m, int | float) and math.isfinite(heading_lookahead_m)
                 and heading_lookahead_m > 0):
@@ -58,7 +59,7 @@ class PlannerCore:
         self.drops = drops or DropCounter("planner")
         self.destination: str | None = None
         self.route: Any = None
-        self.tracker: Any = None
+        self.tracker: Tracker | None = None
         self.pose: m.PoseEstimate | None = None
         self.last: m.Intention | None = None
         self.last_status: Any = None

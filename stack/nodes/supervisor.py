@@ -24,21 +24,26 @@ from __future__ import annotations
 import contextlib
 import logging
 import time
-from typing import Any
+from typing import TYPE_CHECKING
 
+from core.protocols import VelocityBackend
 from stack import messages as m
 from stack.access import AccessPolicy, AccessRefusedError, Refusals
 from stack.bus import Bus, DropCounter
 from stack.busauth import Sender
 from stack.nodes.common import NodeAdapter, wall_to_monotonic
 
+if TYPE_CHECKING:
+    from supervisor.core import Supervisor
+
 log = logging.getLogger(__name__)
 
 
 class SupervisorCore:
-    """Gate + backend, without a bus. `backend` may be None (gate only: tests, replay)."""
+    """Gate + backend (`core.protocols.VelocityBackend`), without a bus. `backend` may be None (gate only:
+    tests, replay)."""
 
-    def __init__(self, supervisor: Any, backend: Any = None, send_duration_s: float = 0.5,
+    def __init__(self, supervisor: Supervisor, backend: VelocityBackend | None = None, send_duration_s: float = 0.5,
                  drops: DropCounter | None = None, monotonic: bool = True, policy: AccessPolicy | None = None) -> None:
         """`monotonic`: `tick`'s `now_mono` is `time.monotonic()` (the live node), so the backend is also
         given the command's expiry on that clock (`expires_at`); False for a simulated clock (lockstep).

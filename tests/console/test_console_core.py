@@ -10,11 +10,11 @@ import zlib
 import numpy as np
 import pytest
 
+from core.modes import Mode
 from stack import messages as m
 from stack.console.config import ConsoleConfig, ConsoleConfigError, is_loopback
 from stack.console.model import ConsoleModel, covariance_ellipse, json_safe
 from stack.console.png import encode_png
-from stack.modes import Mode
 
 NOW = 1_000_000.0
 

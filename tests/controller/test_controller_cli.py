@@ -177,7 +177,7 @@ def test_bench_quick_json(tmp_path, capsys, monkeypatch):
     with pytest.raises(SystemExit):
         main(["bench", "controller", "--train-setups", "5,10,1,1,2"])
     assert "BATCH >= PROCESSES" in capsys.readouterr().err
-    with pytest.raises(SystemExit):  # argparse: a length below 1 (stack.argtypes)
+    with pytest.raises(SystemExit):  # argparse: a length below 1 (core.argtypes)
         main(["bench", "controller", "--train-seq-len", "0"])
     assert "--train-seq-len" in capsys.readouterr().err
 

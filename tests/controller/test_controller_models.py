@@ -9,7 +9,7 @@ from controller import build_model
 from controller.checkpoint import load_checkpoint, save_checkpoint
 from controller.errors import ConfigError, UnknownModelError
 from controller.registry import MODELS
-from stack.modes import Mode
+from core.modes import Mode
 
 TINY = {"image_size": 32, "width": 0.125}
 

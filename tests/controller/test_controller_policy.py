@@ -13,7 +13,7 @@ from controller.checkpoint import save_checkpoint
 from controller.config import CommandLimits
 from controller.errors import ConfigError, PolicyInputError
 from controller.export import export_checkpoint
-from stack.modes import Mode
+from core.modes import Mode
 
 TINY = {"image_size": 32, "width": 0.125}
 ONNX_TOL = 1e-3  # m/s and rad/s: ONNX Runtime vs fp32 torch over 100 steps (seen: 4e-4)

@@ -16,7 +16,7 @@ from controller.errors import CheckpointError, ConfigError, DatasetError
 from controller.sampler import assemble, epoch_batches, global_batch_lengths, run_report, run_warnings, sequence_weights
 from controller.tbptt import tbptt_batch
 from controller.train import TrainConfig, train
-from stack.modes import Mode
+from core.modes import Mode
 
 TINY = {"image_size": 32, "width": 0.125}
 SMALL_DS = DatasetConfig(seq_len=10, k1=5, k2=10, min_seq_len=5, val_fraction=0.34)

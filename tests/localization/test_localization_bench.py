@@ -30,7 +30,7 @@ def test_bench_cli_json(campus_map, tmp_path, capsys):
 
 
 def test_bench_cli_rejects_bad_arguments(capsys):
-    with pytest.raises(SystemExit) as exc:  # argparse: a count below 1 (stack.argtypes)
+    with pytest.raises(SystemExit) as exc:  # argparse: a count below 1 (core.argtypes)
         main(["bench", "localization", "--routes", "0"])
     assert exc.value.code == 2
     assert "--routes" in capsys.readouterr().err

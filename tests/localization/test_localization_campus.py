@@ -9,10 +9,10 @@ import math
 import numpy as np
 import pytest
 
+from core.modes import Mode
 from localization import Localizer, LocalizerConfig
 from localization.evaluate import fixes_to_recover, kidnap_trace, oracle_fixes_to_recover, run_trace
 from localization.synth import TraceNoise, polyline_length, simulate
-from stack.modes import Mode
 
 planner = pytest.importorskip("planner")
 

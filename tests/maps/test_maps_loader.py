@@ -86,6 +86,17 @@ def test_corridors_and_nearest_walkable(campus):
     assert far.distance_m > 400
 
 
+
+def test_node_pose(campus):
+    lobby = next(p for p in campus.places if p.name == "COM1 Lobby")
+    x, y, yaw, level = campus.node_pose(lobby.node)
+    assert (x, y, level) == (lobby.x, lobby.y, lobby.level)
+    g = campus.graph
+    ahead = next(v for v in g.successors(lobby.node) if g.nodes[v]["level"] == level)
+    assert yaw == pytest.approx(math.atan2(g.nodes[ahead]["y"] - y, g.nodes[ahead]["x"] - x))
+    with pytest.raises(MapError, match=r"map campus: no node -1"):
+        campus.node_pose(-1)
+
 def test_parse_levels():
     assert parse_levels("1") == (1.0,)
     assert parse_levels("1;2") == (1.0, 2.0)

@@ -12,8 +12,8 @@ import math
 
 import pytest
 
+from core.modes import Mode
 from planner import PoseInput, RouteTracker, TrackerConfig
-from stack.modes import Mode
 
 F, L, R, E = Mode.GO_FORWARD, Mode.TURN_LEFT, Mode.TURN_RIGHT, Mode.TAKE_ELEVATOR
 BAND = 1.0

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
+from core.modes import Mode
 from planner import PlanError, Planner, PlannerConfig
-from stack.modes import Mode
 
 
 def test_stairs_are_faster_than_the_elevator_unless_avoided(planner):

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from core.modes import Mode
 from planner import Maneuver, Planner, PlannerConfig, RouteTracker, TrackerConfig, UnreachableError
 from planner.route import merge_close_turns, wrap_deg
-from stack.modes import Mode
 
 F, L, R, E = Mode.GO_FORWARD, Mode.TURN_LEFT, Mode.TURN_RIGHT, Mode.TAKE_ELEVATOR
 RAW = PlannerConfig(merge_turns_m=0.0)

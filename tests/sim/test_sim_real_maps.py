@@ -18,7 +18,7 @@ def _seen(frame) -> bool:
 
 
 def test_the_sim_world_builds_and_renders_on_every_committed_map(committed_map, load_committed):
-    from sim.mapworld import map_session, node_pose
+    from sim.mapworld import map_session
 
     m = load_committed(committed_map)
     s = map_session(m, m.places[0].node, render=True, seed=0)
@@ -30,7 +30,7 @@ def test_the_sim_world_builds_and_renders_on_every_committed_map(committed_map, 
         assert s.renderer._scene.ngeom <= SCENE_GEOMS
         # the place farthest away on the robot's level: the world comes along
         far = max((p for p in m.places if p.level == lv), key=lambda p: math.hypot(p.x - x, p.y - y))
-        fx, fy, fyaw, flv = node_pose(m, far.node)
+        fx, fy, fyaw, flv = m.node_pose(far.node)
         s.teleport(fx, fy, fyaw, flv)
         assert s.bounds is None or (s.bounds[0] < fx < s.bounds[2] and s.bounds[1] < fy < s.bounds[3])
         frame = s.render()

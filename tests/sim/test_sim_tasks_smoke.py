@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import sim
-from stack.modes import Mode
+from core.modes import Mode
 
 
 @pytest.mark.parametrize("task", sim.task_names())

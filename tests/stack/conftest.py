@@ -11,8 +11,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from core.modes import Mode
 from stack.bus import Bus, BusConfig, free_endpoint
-from stack.modes import Mode
 from stack.nodes.camera import CameraConfig, CameraCore, CameraNode
 from stack.nodes.controller import ControllerCore, ControllerNode
 from stack.nodes.localization import LocalizationCore, LocalizationNode

@@ -13,7 +13,7 @@ import itertools
 import math
 from types import SimpleNamespace
 
-from stack.modes import Mode
+from core.modes import Mode
 
 
 def _wrap(a: float) -> float:

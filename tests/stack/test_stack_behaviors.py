@@ -14,11 +14,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from core.modes import Mode
 from stack import messages as m
 from stack.arbiter import Arbiter
 from stack.behaviors import BehaviorConfig, ProgressMonitor, Recovery, RecoveryConfig, TurnConfig
 from stack.keys import Keys
-from stack.modes import Mode
 from stack.nodes.controller import ControllerCore, ControllerNodeConfig
 from stack.nodes.planner import PlannerCore, PlannerNode, format_status
 

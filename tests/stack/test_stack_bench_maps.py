@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from stack.errors import UserError
+from core.errors import UserError
 
 pytest.importorskip("mujoco")
 

@@ -7,8 +7,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from core.modes import Mode
 from stack import messages as m
-from stack.modes import Mode
 from stack.nodes.controller import ControllerCore, ControllerNodeConfig
 
 

@@ -32,8 +32,8 @@ def _oracle():
 
 
 def test_demo_route_reaches_the_goal_with_turns_elevator_and_pedestrian(tmp_path):
+    from core.modes import Mode
     from stack.demo import DemoConfig, run_demo
-    from stack.modes import Mode
     from stack.record import read_bag
 
     oracle = _oracle()

@@ -12,9 +12,9 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from core.modes import Mode
 from stack import messages as m
 from stack.bus import MAX_SMALL_PAYLOAD, DropCounter, Inbox
-from stack.modes import Mode
 from stack.nodes.controller import ControllerCore
 from stack.nodes.supervisor import SupervisorCore
 from supervisor.core import Supervisor

@@ -7,9 +7,9 @@ import time
 
 import pytest
 
+from core.errors import UserError
 from stack import commands
 from stack import messages as m
-from stack.errors import UserError
 from stack.nodes.planner import PlannerCore
 
 

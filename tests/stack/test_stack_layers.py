@@ -9,8 +9,8 @@ import time
 import numpy as np
 import pytest
 
+from core.modes import Mode
 from stack import messages as m
-from stack.modes import Mode
 from stack.nodes.localization import LocalizationCore, odom_delta
 from stack.nodes.planner import PlannerCore
 

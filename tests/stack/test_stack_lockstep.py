@@ -10,7 +10,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from stack.modes import Mode
+from core.modes import Mode
 
 maps = pytest.importorskip("maps")
 

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from core.modes import Mode
 from stack import messages as m
-from stack.modes import Mode
 
 
 def _examples():

@@ -27,12 +27,12 @@ from pathlib import Path
 import pytest
 import zenoh
 
+from core.errors import UserError
 from stack import commands
 from stack import messages as m
 from stack.bus import Bus, BusConfig, BusError, free_endpoint
 from stack.busauth import BusAuth
 from stack.credentials import create_credentials
-from stack.errors import UserError
 from stack.nodes.controller import ControllerCore, ControllerNode
 
 pytestmark = pytest.mark.timeout(300)

@@ -6,8 +6,8 @@ import json
 
 import numpy as np
 
+from core.modes import Mode
 from stack.demos import DemoWriter, Episode
-from stack.modes import Mode
 from stack.teleop import TeleopConfig, TeleopCore
 
 

@@ -17,7 +17,7 @@ import sys
 import numpy as np
 
 from controller import Policy
-from stack.modes import Mode
+from core.modes import Mode
 
 
 def main(ck: str, root: str, episodes: int = 8, mode: str = "take-elevator") -> None:

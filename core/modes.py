@@ -1,6 +1,6 @@
 """The four intentions (modes) shared by the planner, the controller and the simulator.
 
-A leaf module: it imports nothing of ours, so every layer may use it.
+On the ground floor (`core`): it imports nothing of ours, so every layer may use it.
 """
 
 from __future__ import annotations

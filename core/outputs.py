@@ -16,7 +16,7 @@ import shutil
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from stack.errors import UserError
+from core.errors import UserError
 
 
 class OutputPathError(UserError):
