@@ -62,10 +62,10 @@ def test_map_world_renders(campus):
 def test_a_map_session_starts_at_a_pose_where_given(campus):
     """A world restarted where its robot was: `pose` wins over the node (and its heading); the odometry
     starts there too."""
-    from sim.mapworld import map_session, node_pose
+    from sim.mapworld import map_session
 
     node = campus.places[0].node
-    x, y, _, level = node_pose(campus, node)
+    x, y, _, level = campus.node_pose(node)
     s = map_session(campus, node, heading=0.0, pose=(x + 0.5, y - 0.25, 1.25, level), render=False, seed=0)
     assert s.pose() == pytest.approx((x + 0.5, y - 0.25, 1.25, level))
     assert s.odometry() == pytest.approx((x + 0.5, y - 0.25, 1.25))
