@@ -118,6 +118,10 @@ def _located(err: Exception, cls: type, data: dict, path: str, where: str) -> Co
     message = " ".join(str(err).split())
     if message.startswith(f"{where}: "):
         return ConfigError(message)
+    m = re.match(r"^\w+\.(\w+) = .*?: (.*)$", message)  # check()'s own form: keep the expectation only
+    if m and m.group(1) in data:
+        dotted = f"{path}.{m.group(1)}" if path else m.group(1)
+        return ConfigError(f"{where}: {dotted} = {data[m.group(1)]!r}: {m.group(2)}")
     m = re.search(rf"\b{re.escape(cls.__name__)}\.(\w+)", message)
     if m and m.group(1) in data:
         dotted = f"{path}.{m.group(1)}" if path else m.group(1)

@@ -57,7 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "Start the navigation stack: camera, localization, planner, controller and supervisor nodes over "
         "zenoh, in one process (default) or one process per node group (--split). Every message is recorded "
         "to a rosbag2/MCAP bag. Ctrl-C stops the robot first, then the nodes."))
-    p.add_argument("--robot", choices=("sim", "spot"), default="sim", help="robot backend (default sim)")
+    p.add_argument("--robot", choices=("sim", "spot"), help="robot backend (default sim)")
     p.add_argument("--map", metavar="FILE", help="campus map (.osm / .osm.bz2; default the bundled map)")
     p.add_argument("--goal", metavar="PLACE", help="destination to drive to at once (else use `decision-nav goto`)")
     p.add_argument("--start", metavar="PLACE", help="start place (default the map's first place)")
@@ -81,8 +81,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--console", nargs="?", type=port, const=CONSOLE_PORT, metavar="PORT",
                    help=f"also serve the operator console in the browser on 127.0.0.1:PORT (default {CONSOLE_PORT}) "
                         "and print its URL (`decision-nav console --help`, docs/console.md)")
+    p.add_argument("--config", metavar="FILE",
+                   help="stack config YAML (every section and default: configs/stack/default.yaml); the options "
+                        "above win over it")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override one config value, e.g. planner.walk_speed_mps=1.2 (YAML value; repeatable)")
     _bus_args(p, server=True)
-    p.set_defaults(func=_run)
+    # None: not given, so --config's value (else the StackConfig default) stays (stack.config.StackConfig.with_args)
+    p.set_defaults(func=_run, robot=None, name=None, seed=None)
 
     p = sub.add_parser("goto", help="set (or --cancel) the destination of a running stack")
     p.add_argument("place", nargs="?", help="place name or ref (or a unique part of one), node id, `lat,lon[,level]` "

@@ -19,7 +19,7 @@ and the recorder, and each node group runs in its own process
 A group whose process dies is restarted with backoff (`RESPAWN`; `--no-respawn`: none); while the robot
 group is down nothing drives the robot (`_wait` says why).
 
-From the command line the bus is authenticated by default (`stack.bus_cli.auth_from_args`): the
+From the command line the bus is authenticated by default (`stack.config.StackConfig.run_config`): the
 launcher's session is the hub (it logs in as `robot`, checks every other login against the
 credentials file and enforces the access control), and with `--split` each group's process is a
 zenoh client of it, logged in as its role (`GROUP_ROLES`). `RunConfig()` itself defaults to an
@@ -95,6 +95,15 @@ class RunConfig:
     behaviors: BehaviorConfig = field(default_factory=BehaviorConfig)
     console_port: int | None = None
     """Serve the operator console (`stack.console`) on this loopback port too (0: a free one); None: no console."""
+    components: Any = None
+    """The components' configs (`stack.config.ComponentConfigs`: map, planner, tracker, localizer, supervisor,
+    controller, camera); None: their defaults."""
+
+    def parts(self):
+        """`components`, or the defaults (`stack.config.ComponentConfigs()`)."""
+        from stack.config import ComponentConfigs
+
+        return self.components if self.components is not None else ComponentConfigs()
 
     def __post_init__(self) -> None:
         if self.console_port is not None and not (isinstance(self.console_port, int) and 0 <= self.console_port <= 65535):
@@ -125,7 +134,7 @@ def _gate(cfg: RunConfig):
     """The supervisor's gate, e-stopped (`cfg.estop`) or paused (`cfg.paused`) as its predecessor was."""
     from supervisor.core import Supervisor
 
-    gate = Supervisor(stack_supervisor_config())
+    gate = Supervisor(cfg.parts().supervisor)
     if cfg.estop is not None:
         gate.estop(cfg.estop)
         log.warning("the supervisor starts e-stopped (%s), as it was before the restart", cfg.estop)
@@ -200,8 +209,9 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
     c = Components()
     from maps import load_map
 
+    parts = cfg.parts()
     if set(nodes) - {"controller"}:  # the controller alone needs no map (a restarted controller starts sooner)
-        c.campus_map = _need("map", lambda: load_map(cfg.map_path))
+        c.campus_map = _need("map", lambda: load_map(cfg.map_path, parts.map))
         c.start_pose, c.start_node = start_pose(c.campus_map, cfg.start)
     if cfg.goal is not None and "planner" in nodes:
         check_goal(c.campus_map, cfg.goal)
@@ -209,9 +219,9 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
         c.gate = _need("supervisor", lambda: _gate(cfg))
     if "localization" in nodes:
         def make_loc():
-            from localization import Localizer, LocalizerConfig
+            from localization import Localizer
 
-            loc = Localizer(c.campus_map, LocalizerConfig(), seed=cfg.seed)
+            loc = Localizer(c.campus_map, parts.localizer, seed=cfg.seed)
             x, y, yaw, level = cfg.init_pose or c.start_pose
             loc.reset(x, y, yaw, level, 1.0, 0.2, time.time())
             return loc
@@ -220,9 +230,9 @@ def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
         def make_planner():
             import planner as pl
 
-            c.make_tracker = lambda route: pl.RouteTracker(c.campus_map, route, pl.TrackerConfig())
+            c.make_tracker = lambda route: pl.RouteTracker(c.campus_map, route, parts.tracker)
             c.make_pose = pl.PoseInput
-            return planner_for_robot(cfg.robot, pl.Planner(c.campus_map, pl.PlannerConfig()))
+            return planner_for_robot(cfg.robot, pl.Planner(c.campus_map, parts.planner))
         c.planner = _need("planner", make_planner)
     if "controller" in nodes:
         c.policy = _need("controller policy", lambda: _policy(cfg))
@@ -262,15 +272,17 @@ def start_nodes(bus: Bus, comps: Components, nodes: tuple[str, ...], cfg: RunCon
 
     started: dict[str, Any] = {}
     b = comps.backend
+    parts = cfg.parts()
     makers = {
         "supervisor": lambda: SupervisorNode(bus, SupervisorCore(comps.gate, b)),
         "camera": lambda: CameraNode(bus, CameraCore(b.latest_frame, b.odometry, fix_reader(comps),
                                                 read_truth=comps.truth_source),
-                                     CameraConfig(frame_hz=cfg.rate_hz)),
+                                     CameraConfig(frame_hz=cfg.rate_hz, fix_hz=parts.camera.fix_hz)),
         "localization": lambda: LocalizationNode(bus, LocalizationCore(comps.localizer, comps.campus_map)),
         "planner": lambda: PlannerNode(bus, PlannerCore(comps.planner, comps.make_tracker, comps.make_pose)),
         "controller": lambda: ControllerNode(bus, ControllerCore(
-            comps.policy, ControllerNodeConfig(frame_hz=cfg.rate_hz, behaviors=cfg.behaviors))),
+            comps.policy, ControllerNodeConfig(
+            frame_hz=cfg.rate_hz, behaviors=cfg.behaviors, intention_timeout_s=parts.controller.intention_timeout_s))),
     }
     for name in ("supervisor", "camera", "localization", "planner", "controller"):
         if name in nodes:
@@ -318,7 +330,7 @@ def run(cfg: RunConfig) -> int:
     if comps is None and cfg.goal is not None:  # split: the planner's process would refuse it, after the bag began
         from maps import load_map
 
-        check_goal(_need("map", lambda: load_map(cfg.map_path)), cfg.goal)
+        check_goal(_need("map", lambda: load_map(cfg.map_path, cfg.parts().map)), cfg.goal)
     try:
         with _sigint_event() as stop, Bus.open(cfg.bus, cfg.name, "launcher") as bus, \
                 Recorder(bus, record_path) as recorder:
@@ -507,21 +519,13 @@ def _hub(cfg: RunConfig) -> str:
 
 
 def config_from_args(args: argparse.Namespace) -> RunConfig:
-    """A RunConfig from `decision-nav run` arguments (`--no-turn-in-place`, `--no-recovery` switch the
-    controller's behaviours off)."""
-    from stack.bus_cli import auth_from_args
+    """A RunConfig from `decision-nav run` arguments: the defaults, then `--config FILE` and `--set a.b=v`
+    (`stack.config.StackConfig.load`), then the other options, which win (`--no-turn-in-place`,
+    `--no-recovery` switch the controller's behaviours off)."""
+    from stack.config import StackConfig
 
-    listen = tuple(args.listen) if args.listen else (DEFAULT_ENDPOINT,)
-    bus = BusConfig(listen=listen, connect=tuple(args.connect or ()), config_file=args.zenoh_config,
-                    auth=auth_from_args(args, "robot", serve=True))
-    return RunConfig(robot=args.robot, name=args.name, map_path=args.map, goal=args.goal, start=args.start,
-                     split=args.split, bus=bus, hostname=args.hostname, spot_port=args.spot_port,
-                     spot_ca=args.spot_ca, checkpoint=args.checkpoint,
-                     record=args.record, duration_s=args.duration, seed=args.seed,
-                     respawn=not getattr(args, "no_respawn", False), take_lease=getattr(args, "take_lease", False),
-                     behaviors=BehaviorConfig().with_enabled(turn=not getattr(args, "no_turn_in_place", False),
-                                                             recovery=not getattr(args, "no_recovery", False)),
-                     console_port=getattr(args, "console", None))
+    stack = StackConfig.load(getattr(args, "config", None), getattr(args, "set", None) or ())
+    return stack.with_args(args).run_config()
 
 
 __all__ = ["GROUPS", "GROUP_ROLES", "RESPAWN", "Components", "Heard", "LaunchError", "MapWorld", "RunConfig", "build",

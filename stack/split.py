@@ -73,6 +73,8 @@ def child_argv(cfg: RunConfig, group: str, hub: str, init_pose=None) -> list[str
         argv.append("--init-pose=" + ",".join(f"{float(v):.6f}" for v in init_pose))
     if cfg.behaviors != BehaviorConfig():
         argv.append("--behaviors=" + json.dumps(cfg.behaviors.to_dict()))
+    if cfg.components is not None and cfg.components != type(cfg.components)():
+        argv.append("--components=" + json.dumps(cfg.components.to_dict()))
     return argv
 
 
@@ -292,6 +294,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--estop", help="start with the supervisor's e-stop latched, for this reason (a restart)")
     p.add_argument("--paused", action="store_true", help="start with the supervisor paused (a restart)")
     p.add_argument("--behaviors", help="the controller's behaviours as JSON (BehaviorConfig.to_dict)")
+    p.add_argument("--components", help="the components' configs as JSON (stack.config.ComponentConfigs.to_dict)")
     auth = p.add_mutually_exclusive_group()
     auth.add_argument("--credentials", help="bus credentials file: log in as the group's role (a client of --connect)")
     auth.add_argument("--no-bus-auth", action="store_true", help="unauthenticated bus (a listening peer)")
@@ -313,6 +316,20 @@ def child_bus(a: argparse.Namespace) -> BusConfig:
     return BusConfig(listen=(free_endpoint(),), connect=(a.connect,))
 
 
+def _components(text: str | None):
+    """The `--components` JSON as `stack.config.ComponentConfigs` (None: not given, the defaults)."""
+    if text is None:
+        return None
+    from core.config import ConfigError, from_dict
+    from stack.config import ComponentConfigs
+
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise ConfigError(f"--components is not JSON: {err}") from None
+    return from_dict(ComponentConfigs, data, "--components")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry of a `--split` child process."""
     a = parser().parse_args(argv)
@@ -322,7 +339,12 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as err:
         print(f"decision-nav ({a.node}): error: {err}", file=sys.stderr)
         return 2
-    cfg = RunConfig(robot=a.robot, name=a.name, map_path=a.map, start=a.start, bus=bus, hostname=a.hostname,
+    try:
+        components = _components(a.components)
+    except UserError as err:
+        print(f"decision-nav ({a.node}): error: {err}", file=sys.stderr)
+        return 2
+    cfg = RunConfig(robot=a.robot, components=components, name=a.name, map_path=a.map, start=a.start, bus=bus, hostname=a.hostname,
                     spot_port=a.spot_port, spot_ca=a.spot_ca, checkpoint=a.checkpoint, seed=a.seed,
                     take_lease=a.take_lease, reclaim_lease=a.reclaim_lease, estop=a.estop, paused=a.paused,
                     init_pose=tuple(float(v) for v in a.init_pose.split(",")) if a.init_pose else None,

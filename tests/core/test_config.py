@@ -47,7 +47,7 @@ def test_from_dict_nested_and_tuples():
     ({"count": True}, r"^f.yaml: count = True: expected int$"),
     ({"inner": {"names": "ab"}}, r"^f.yaml: inner.names = 'ab': expected tuple"),
     ({"inner": {"names": [1]}}, r"^f.yaml: inner.names\[0\] = 1: expected str$"),
-    ({"inner": {"speed": -2}}, r"^f.yaml: inner.speed = -2: Inner.speed = -2.0: expected a number > 0$"),
+    ({"inner": {"speed": -2}}, r"^f.yaml: inner.speed = -2: expected a number > 0$"),
     ({"inner": 3}, r"^f.yaml: inner = 3: expected a mapping of Inner fields$"),
 ])
 def test_from_dict_errors_are_one_line(data, pattern):
