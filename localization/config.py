@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+from core.config import ConfigError
+
 
 class LocalizationError(ValueError):
     """A caller error the localizer cannot accept (bad config, unknown level, reset with NaN).
@@ -14,9 +16,13 @@ class LocalizationError(ValueError):
     """
 
 
+class LocalizerConfigError(LocalizationError, ConfigError):
+    """A LocalizerConfig value is invalid: a user error (one line naming the field and the value)."""
+
+
 def _positive(name: str, value: float) -> None:
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise LocalizationError(f"LocalizerConfig.{name} must be a finite number > 0, got {value!r}")
+        raise LocalizerConfigError(f"LocalizerConfig.{name} must be a finite number > 0, got {value!r}")
 
 
 def _fraction(name: str, value: float, *, closed_low: bool = True) -> None:
@@ -24,7 +30,7 @@ def _fraction(name: str, value: float, *, closed_low: bool = True) -> None:
     ok = ok and (value >= 0 if closed_low else value > 0)
     if not ok:
         bound = "[0, 1]" if closed_low else "(0, 1]"
-        raise LocalizationError(f"LocalizerConfig.{name} must be in {bound}, got {value!r}")
+        raise LocalizerConfigError(f"LocalizerConfig.{name} must be in {bound}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -98,7 +104,7 @@ class LocalizerConfig:
 
     def __post_init__(self) -> None:
         if not (isinstance(self.num_particles, int) and 10 <= self.num_particles <= 1_000_000):
-            raise LocalizationError(
+            raise LocalizerConfigError(
                 f"LocalizerConfig.num_particles must be an int in [10, 1000000], got {self.num_particles!r}"
             )
         for name in (
@@ -119,7 +125,7 @@ class LocalizerConfig:
         ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise LocalizationError(f"LocalizerConfig.{name} must be a finite number >= 0, got {value!r}")
+                raise LocalizerConfigError(f"LocalizerConfig.{name} must be a finite number >= 0, got {value!r}")
         for name in (
             "max_odom_step_m",
             "max_odom_step_rad",
@@ -154,12 +160,12 @@ class LocalizerConfig:
         _fraction("offmap_weight", self.offmap_weight, closed_low=False)
         _fraction("reseed_uniform_yaw", self.reseed_uniform_yaw)
         if self.grid_margin_m < self.max_fix_off_map_m:
-            raise LocalizationError(
+            raise LocalizerConfigError(
                 f"LocalizerConfig.grid_margin_m ({self.grid_margin_m!r}) must be >= max_fix_off_map_m "
                 f"({self.max_fix_off_map_m!r}): the map prior's distances are exact only within grid_margin_m"
             )
         if self.grid_resolution_m > 2.0:
-            raise LocalizationError(
+            raise LocalizerConfigError(
                 f"LocalizerConfig.grid_resolution_m must be <= 2.0 m (corridors are ~2 m wide), "
                 f"got {self.grid_resolution_m!r}"
             )

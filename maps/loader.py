@@ -23,6 +23,7 @@ import networkx as nx
 import numpy as np
 from pyproj import Transformer
 
+from core.config import ConfigError
 from maps.errors import MapError
 from maps.indoor import IndoorSpaces, is_space_way
 from maps.levels import feature_levels, parse_levels
@@ -78,23 +79,23 @@ class MapConfig:
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.default_level):
-            raise ValueError(f"MapConfig.default_level must be finite, got {self.default_level!r}")
+            raise ConfigError(f"MapConfig.default_level must be finite, got {self.default_level!r}")
         hw = self.walkable_highways
         if hw is not None and not hw:
-            raise ValueError("MapConfig.walkable_highways must not be empty")
+            raise ConfigError("MapConfig.walkable_highways must not be empty")
         if hw is not None and (isinstance(hw, str) or not all(isinstance(v, str) and v for v in hw)):
-            raise ValueError(f"MapConfig.walkable_highways must be a tuple of highway values, got {hw!r}")
+            raise ConfigError(f"MapConfig.walkable_highways must be a tuple of highway values, got {hw!r}")
         if isinstance(self.walk, str):
             try:
                 object.__setattr__(self, "walk", get_walk_profile(self.walk))
             except ValueError as err:
-                raise ValueError(f"MapConfig.walk: {err}") from None
+                raise ConfigError(f"MapConfig.walk: {err}") from None
         elif not isinstance(self.walk, WalkProfile):
-            raise ValueError(f"MapConfig.walk must be a WalkProfile or a profile name, got {self.walk!r}")
+            raise ConfigError(f"MapConfig.walk must be a WalkProfile or a profile name, got {self.walk!r}")
         for name in ("elevator_link_m", "place_snap_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"MapConfig.{name} must be >= 0, got {value!r}")
+                raise ConfigError(f"MapConfig.{name} must be >= 0, got {value!r}")
 
     @property
     def profile(self) -> WalkProfile:

@@ -21,6 +21,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from core.config import ConfigError
+
 PATHS: tuple[str, ...] = (
     "footway", "pedestrian", "path", "steps", "corridor", "elevator", "platform", "living_street", "service",
     "track",
@@ -69,16 +71,16 @@ class WalkProfile:
         for name in ("paths", "foot_only", "roads"):
             value = getattr(self, name)
             if not isinstance(value, (tuple, list)) or not all(isinstance(v, str) and v for v in value):
-                raise ValueError(f"WalkProfile.{name} must be a tuple of highway values, got {value!r}")
+                raise ConfigError(f"WalkProfile.{name} must be a tuple of highway values, got {value!r}")
             object.__setattr__(self, name, tuple(value))
             for hw in value:
                 if hw in seen and seen[hw] != name:
-                    raise ValueError(f"WalkProfile: highway {hw!r} is in both {seen[hw]} and {name}")
+                    raise ConfigError(f"WalkProfile: highway {hw!r} is in both {seen[hw]} and {name}")
                 seen[hw] = name
         if not seen:
-            raise ValueError("WalkProfile must list at least one highway value in paths, foot_only or roads")
+            raise ConfigError("WalkProfile must list at least one highway value in paths, foot_only or roads")
         if not isinstance(self.allow_roads, bool):
-            raise ValueError(f"WalkProfile.allow_roads must be a bool, got {self.allow_roads!r}")
+            raise ConfigError(f"WalkProfile.allow_roads must be a bool, got {self.allow_roads!r}")
 
     @property
     def highways(self) -> tuple[str, ...]:
@@ -124,4 +126,4 @@ def get_walk_profile(name: str) -> WalkProfile:
     try:
         return WALK_PROFILES[name]
     except (KeyError, TypeError):
-        raise ValueError(f"unknown walk profile {name!r}; valid: {', '.join(sorted(WALK_PROFILES))}") from None
+        raise ConfigError(f"unknown walk profile {name!r}; valid: {', '.join(sorted(WALK_PROFILES))}") from None

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from shapely.geometry import LineString
 from shapely.ops import substring
 
+from core.config import ConfigError
 from core.modes import Mode
 from maps import CampusMap, format_level
 from planner.errors import UnreachableError
@@ -51,19 +52,19 @@ class PlannerConfig:
         for name in ("walk_speed_mps", "stairs_speed_mps", "heading_window_m", "max_snap_m"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"PlannerConfig.{name} must be a positive number, got {value!r}")
+                raise ConfigError(f"PlannerConfig.{name} must be a positive number, got {value!r}")
         for name in ("elevator_wait_s", "elevator_s_per_level", "uturn_penalty_s", "merge_turns_m"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"PlannerConfig.{name} must be >= 0, got {value!r}")
+                raise ConfigError(f"PlannerConfig.{name} must be >= 0, got {value!r}")
         if not 0 < self.turn_threshold_deg < 180:
-            raise ValueError(f"PlannerConfig.turn_threshold_deg must be in (0, 180), got {self.turn_threshold_deg!r}")
+            raise ConfigError(f"PlannerConfig.turn_threshold_deg must be in (0, 180), got {self.turn_threshold_deg!r}")
         if self.search != "auto" and self.search not in SEARCHES:
-            raise ValueError(
+            raise ConfigError(
                 f"PlannerConfig.search must be one of auto, {', '.join(sorted(SEARCHES))}; got {self.search!r}"
             )
         if self.astar_max_nodes < 0:
-            raise ValueError(f"PlannerConfig.astar_max_nodes must be >= 0, got {self.astar_max_nodes!r}")
+            raise ConfigError(f"PlannerConfig.astar_max_nodes must be >= 0, got {self.astar_max_nodes!r}")
 
     @property
     def costs(self) -> CostModel:

@@ -14,6 +14,7 @@ import logging
 import math
 from dataclasses import dataclass
 
+from core.config import ConfigError
 from core.modes import Mode
 from maps import CampusMap, MapError, format_level
 from planner.errors import PlanError
@@ -68,15 +69,15 @@ class TrackerConfig:
                      "ahead_window_m", "arrive_m", "arrive_sigma_max_m", "level_tol"):  # fmt: skip
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"TrackerConfig.{name} must be a number >= 0, got {value!r}")
+                raise ConfigError(f"TrackerConfig.{name} must be a number >= 0, got {value!r}")
         if self.turn_exit_max_m < self.turn_exit_m:
-            raise ValueError(
+            raise ConfigError(
                 f"TrackerConfig.turn_exit_max_m ({self.turn_exit_max_m}) must be >= turn_exit_m ({self.turn_exit_m})"
             )
         if not 0 < self.turn_done_deg <= 180:
-            raise ValueError(f"TrackerConfig.turn_done_deg must be in (0, 180], got {self.turn_done_deg!r}")
+            raise ConfigError(f"TrackerConfig.turn_done_deg must be in (0, 180], got {self.turn_done_deg!r}")
         if not (isinstance(self.replan_after, int) and self.replan_after >= 1):
-            raise ValueError(f"TrackerConfig.replan_after must be an int >= 1, got {self.replan_after!r}")
+            raise ConfigError(f"TrackerConfig.replan_after must be an int >= 1, got {self.replan_after!r}")
 
 
 @dataclass(frozen=True, slots=True)

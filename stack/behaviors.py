@@ -31,6 +31,8 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
+from core.config import ConfigError
+
 log = logging.getLogger(__name__)
 
 
@@ -41,28 +43,28 @@ def wrap(a: float) -> float:
 
 def _number(owner: str, name: str, value: Any, *, low: float = 0.0, open_low: bool = False,
             high: float = math.inf) -> None:
-    """ValueError naming `owner.name` and the value unless it is a finite number in range."""
+    """ConfigError naming `owner.name` and the value unless it is a finite number in range."""
     ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
     ok = ok and (value > low if open_low else value >= low) and value <= high
     if not ok:
         bound = f"> {low:g}" if open_low else f">= {low:g}"
         bound += "" if high == math.inf else f" and <= {high:g}"
-        raise ValueError(f"{owner}.{name} must be a finite number {bound}, got {value!r}")
+        raise ConfigError(f"{owner}.{name} must be a finite number {bound}, got {value!r}")
 
 
 def _flag(owner: str, name: str, value: Any) -> None:
     if not isinstance(value, bool):
-        raise ValueError(f"{owner}.{name} must be true or false, got {value!r}")
+        raise ConfigError(f"{owner}.{name} must be true or false, got {value!r}")
 
 
 def _build(kind: type, data: Any, where: str):
-    """`kind(**data)`; ValueError naming unknown keys."""
+    """`kind(**data)`; ConfigError naming unknown keys."""
     if not isinstance(data, dict):
-        raise ValueError(f"{where} must be a mapping, got {data!r}")
+        raise ConfigError(f"{where} must be a mapping, got {data!r}")
     known = {f.name for f in fields(kind)}
     unknown = sorted(set(data) - known)
     if unknown:
-        raise ValueError(f"unknown {where} keys {unknown}; valid keys: {', '.join(sorted(known))}")
+        raise ConfigError(f"unknown {where} keys {unknown}; valid keys: {', '.join(sorted(known))}")
     return kind(**data)
 
 
@@ -89,7 +91,7 @@ class TurnConfig:
         _number("TurnConfig", "trigger_deg", self.trigger_deg, open_low=True, high=180.0)
         _number("TurnConfig", "tolerance_deg", self.tolerance_deg, open_low=True, high=180.0)
         if self.tolerance_deg >= self.trigger_deg:
-            raise ValueError(f"TurnConfig.tolerance_deg must be < trigger_deg ({self.trigger_deg!r}), "
+            raise ConfigError(f"TurnConfig.tolerance_deg must be < trigger_deg ({self.trigger_deg!r}), "
                              f"got {self.tolerance_deg!r}")
         _number("TurnConfig", "yaw_rate", self.yaw_rate, open_low=True)
         _number("TurnConfig", "timeout_s", self.timeout_s, open_low=True)
@@ -142,9 +144,9 @@ class RecoveryConfig:
         _number("RecoveryConfig", "rotate_deg", self.rotate_deg, high=360.0)
         if not (isinstance(self.max_attempts, int) and not isinstance(self.max_attempts, bool)
                 and self.max_attempts >= 0):
-            raise ValueError(f"RecoveryConfig.max_attempts must be an int >= 0, got {self.max_attempts!r}")
+            raise ConfigError(f"RecoveryConfig.max_attempts must be an int >= 0, got {self.max_attempts!r}")
         if 0 < self.elevator_stall_m < 0.2:  # the robot's lag behind its commands alone comes near this
-            raise ValueError(f"RecoveryConfig.elevator_stall_m must be 0 (off) or >= 0.2, got {self.elevator_stall_m!r}")
+            raise ConfigError(f"RecoveryConfig.elevator_stall_m must be 0 (off) or >= 0.2, got {self.elevator_stall_m!r}")
 
 
 @dataclass(frozen=True)
@@ -164,7 +166,7 @@ class BehaviorConfig:
     def __post_init__(self) -> None:
         for name, kind in (("turn", TurnConfig), ("recovery", RecoveryConfig)):
             if not isinstance(getattr(self, name), kind):
-                raise ValueError(f"BehaviorConfig.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+                raise ConfigError(f"BehaviorConfig.{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
         for name in ("pose_timeout_s", "supervisor_timeout_s", "max_step_s"):
             _number("BehaviorConfig", name, getattr(self, name), open_low=True)
 
@@ -181,7 +183,7 @@ class BehaviorConfig:
     @classmethod
     def from_dict(cls, data: dict) -> BehaviorConfig:
         """From a plain mapping (`{"turn": {...}, "recovery": {...}, "pose_timeout_s": ...}`, e.g. YAML or
-        JSON); ValueError naming unknown keys or bad values."""
+        JSON); ConfigError naming unknown keys or bad values."""
         d = dict(data) if isinstance(data, dict) else data
         if isinstance(d, dict):
             d["turn"] = _build(TurnConfig, d.get("turn", {}), "BehaviorConfig.turn")

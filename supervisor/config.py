@@ -5,8 +5,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from core.config import ConfigError
 
-class SupervisorConfigError(ValueError):
+
+class SupervisorConfigError(ConfigError):
     """A supervisor configuration value is invalid (the message names the field and the value)."""
 
 

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from core.config import ConfigError
 from stack import messages as m
 from stack.bus import Bus, DropCounter
 from stack.nodes.common import NodeAdapter
@@ -35,9 +36,9 @@ class CameraConfig:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.frame_hz) and self.frame_hz > 0):
-            raise ValueError(f"CameraConfig.frame_hz must be > 0, got {self.frame_hz!r}")
+            raise ConfigError(f"CameraConfig.frame_hz must be > 0, got {self.frame_hz!r}")
         if not (math.isfinite(self.fix_hz) and self.fix_hz >= 0):
-            raise ValueError(f"CameraConfig.fix_hz must be >= 0, got {self.fix_hz!r}")
+            raise ConfigError(f"CameraConfig.fix_hz must be >= 0, got {self.fix_hz!r}")
 
 
 def as_image(frame: Any) -> np.ndarray | None:

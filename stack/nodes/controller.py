@@ -24,6 +24,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
+from core.config import ConfigError
 from core.modes import Mode
 from core.protocols import Policy
 from stack import messages as m
@@ -49,11 +50,11 @@ class ControllerNodeConfig:
 
     def __post_init__(self) -> None:
         if not isinstance(self.behaviors, BehaviorConfig):
-            raise ValueError(f"ControllerNodeConfig.behaviors must be a BehaviorConfig, got {self.behaviors!r}")
+            raise ConfigError(f"ControllerNodeConfig.behaviors must be a BehaviorConfig, got {self.behaviors!r}")
         if not (math.isfinite(self.frame_hz) and self.frame_hz > 0):
-            raise ValueError(f"ControllerNodeConfig.frame_hz must be > 0, got {self.frame_hz!r}")
+            raise ConfigError(f"ControllerNodeConfig.frame_hz must be > 0, got {self.frame_hz!r}")
         if not (math.isfinite(self.intention_timeout_s) and self.intention_timeout_s > 0):
-            raise ValueError(f"ControllerNodeConfig.intention_timeout_s must be > 0, got {self.intention_timeout_s!r}")
+            raise ConfigError(f"ControllerNodeConfig.intention_timeout_s must be > 0, got {self.intention_timeout_s!r}")
 
 
 class ControllerCore:

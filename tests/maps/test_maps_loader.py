@@ -9,6 +9,7 @@ from pathlib import Path
 import networkx as nx
 import pytest
 
+from core.config import ConfigError
 from maps import MapConfig, MapError, bundled_map_path, load_map, parse_levels
 from maps.draw_campus import draw
 from maps.loader import WALKABLE_HIGHWAYS
@@ -175,7 +176,7 @@ def test_level_that_does_not_exist(campus):
 
 
 def test_map_config_is_validated():
-    with pytest.raises(ValueError, match=r"MapConfig.place_snap_m must be >= 0, got -1"):
+    with pytest.raises(ConfigError, match=r"MapConfig.place_snap_m must be >= 0, got -1"):
         MapConfig(place_snap_m=-1)
-    with pytest.raises(ValueError, match=r"walkable_highways must not be empty"):
+    with pytest.raises(ConfigError, match=r"walkable_highways must not be empty"):
         MapConfig(walkable_highways=())

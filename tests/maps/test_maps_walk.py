@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from core.config import ConfigError
 from maps import WALK_PROFILES, MapConfig, MapError, WalkProfile, get_walk_profile, load_map
 from maps.loader import WALKABLE_HIGHWAYS
 from maps.walk import PATHS, ROADS
@@ -97,17 +98,17 @@ def test_walkable_tags():
 
 
 def test_profiles_are_validated():
-    with pytest.raises(ValueError, match=r"unknown walk profile 'bogus'; valid: roads, spot, streets"):
+    with pytest.raises(ConfigError, match=r"unknown walk profile 'bogus'; valid: roads, spot, streets"):
         get_walk_profile("bogus")
-    with pytest.raises(ValueError, match=r"MapConfig.walk: unknown walk profile 'car'; valid: roads, spot, streets"):
+    with pytest.raises(ConfigError, match=r"MapConfig.walk: unknown walk profile 'car'; valid: roads, spot, streets"):
         MapConfig(walk="car")
-    with pytest.raises(ValueError, match=r"highway 'footway' is in both paths and roads"):
+    with pytest.raises(ConfigError, match=r"highway 'footway' is in both paths and roads"):
         WalkProfile(paths=("footway",), roads=("footway",))
-    with pytest.raises(ValueError, match=r"WalkProfile.paths must be a tuple of highway values, got 'footway'"):
+    with pytest.raises(ConfigError, match=r"WalkProfile.paths must be a tuple of highway values, got 'footway'"):
         WalkProfile(paths="footway")
-    with pytest.raises(ValueError, match=r"WalkProfile.allow_roads must be a bool, got 'yes'"):
+    with pytest.raises(ConfigError, match=r"WalkProfile.allow_roads must be a bool, got 'yes'"):
         WalkProfile(allow_roads="yes")
-    with pytest.raises(ValueError, match=r"MapConfig.walkable_highways must be a tuple of highway values"):
+    with pytest.raises(ConfigError, match=r"MapConfig.walkable_highways must be a tuple of highway values"):
         MapConfig(walkable_highways="footway")
     assert MapConfig(walk="roads").walk is WALK_PROFILES["roads"] and MapConfig().walk == WALK_PROFILES["spot"]
 

@@ -12,6 +12,7 @@ import math
 
 import pytest
 
+from core.config import ConfigError
 from core.modes import Mode
 from planner import PoseInput, RouteTracker, TrackerConfig
 
@@ -224,9 +225,9 @@ def test_no_replan_when_uncertain_and_failed_replan_is_reported(campus, planner,
 
 
 def test_tracker_config_is_validated():
-    with pytest.raises(ValueError, match=r"TrackerConfig.turn_lead_m must be a number >= 0, got -1"):
+    with pytest.raises(ConfigError, match=r"TrackerConfig.turn_lead_m must be a number >= 0, got -1"):
         TrackerConfig(turn_lead_m=-1)
-    with pytest.raises(ValueError, match=r"replan_after must be an int >= 1"):
+    with pytest.raises(ConfigError, match=r"replan_after must be an int >= 1"):
         TrackerConfig(replan_after=0)
 
 

@@ -6,6 +6,7 @@ from types import SimpleNamespace
 
 import pytest
 
+from core.config import ConfigError
 from maps import MapError
 from planner import (
     AmbiguousPlaceError,
@@ -109,9 +110,9 @@ def test_unreachable_component(tmp_path):
 
 
 def test_planner_config_is_validated():
-    with pytest.raises(ValueError, match=r"PlannerConfig.walk_speed_mps must be a positive number, got 0"):
+    with pytest.raises(ConfigError, match=r"PlannerConfig.walk_speed_mps must be a positive number, got 0"):
         PlannerConfig(walk_speed_mps=0)
-    with pytest.raises(ValueError, match=r"PlannerConfig.search must be one of auto, astar, csgraph; got 'bfs'"):
+    with pytest.raises(ConfigError, match=r"PlannerConfig.search must be one of auto, astar, csgraph; got 'bfs'"):
         PlannerConfig(search="bfs")
 
 

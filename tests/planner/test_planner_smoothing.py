@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from core.config import ConfigError
 from core.modes import Mode
 from planner import Maneuver, Planner, PlannerConfig, RouteTracker, TrackerConfig, UnreachableError
 from planner.route import merge_close_turns, wrap_deg
@@ -66,7 +67,7 @@ def test_a_run_is_judged_by_its_net_turn_wrapped():
 
 def test_merge_distance_is_validated():
     for bad in (-1.0, float("nan"), float("inf")):
-        with pytest.raises(ValueError, match=r"PlannerConfig.merge_turns_m must be >= 0, got"):
+        with pytest.raises(ConfigError, match=r"PlannerConfig.merge_turns_m must be >= 0, got"):
             PlannerConfig(merge_turns_m=bad)
     assert PlannerConfig().merge_turns_m == 8.0
 

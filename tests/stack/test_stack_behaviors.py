@@ -14,6 +14,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from core.config import ConfigError
 from core.modes import Mode
 from stack import messages as m
 from stack.arbiter import Arbiter
@@ -297,24 +298,24 @@ def test_the_arbiter_alone_with_a_fake_clock():
 
 
 def test_configs_are_validated_naming_the_field_and_the_value():
-    with pytest.raises(ValueError, match=r"RecoveryConfig\.window_s .* got 0"):
+    with pytest.raises(ConfigError, match=r"RecoveryConfig\.window_s .* got 0"):
         RecoveryConfig(window_s=0)
-    with pytest.raises(ValueError, match=r"RecoveryConfig\.max_attempts .* got 1\.5"):
+    with pytest.raises(ConfigError, match=r"RecoveryConfig\.max_attempts .* got 1\.5"):
         RecoveryConfig(max_attempts=1.5)
-    with pytest.raises(ValueError, match=r"RecoveryConfig\.elevator_stall_m must be 0 \(off\) or >= 0\.2, got 0\.1"):
+    with pytest.raises(ConfigError, match=r"RecoveryConfig\.elevator_stall_m must be 0 \(off\) or >= 0\.2, got 0\.1"):
         RecoveryConfig(elevator_stall_m=0.1)
-    with pytest.raises(ValueError, match=r"RecoveryConfig\.elevator_timeout_s .* got -1"):
+    with pytest.raises(ConfigError, match=r"RecoveryConfig\.elevator_timeout_s .* got -1"):
         RecoveryConfig(elevator_timeout_s=-1)
-    with pytest.raises(ValueError, match=r"RecoveryConfig\.elevator_min_speed .* got inf"):
+    with pytest.raises(ConfigError, match=r"RecoveryConfig\.elevator_min_speed .* got inf"):
         RecoveryConfig(elevator_min_speed=math.inf)
     assert RecoveryConfig(elevator_stall_m=0.0, elevator_timeout_s=0.0).elevator_stall_m == 0.0  # 0: off
-    with pytest.raises(ValueError, match=r"TurnConfig\.tolerance_deg .* got 120"):
+    with pytest.raises(ConfigError, match=r"TurnConfig\.tolerance_deg .* got 120"):
         TurnConfig(tolerance_deg=120)
-    with pytest.raises(ValueError, match=r"TurnConfig\.enabled .* got 'yes'"):
+    with pytest.raises(ConfigError, match=r"TurnConfig\.enabled .* got 'yes'"):
         TurnConfig(enabled="yes")
-    with pytest.raises(ValueError, match=r"BehaviorConfig\.pose_timeout_s .* got nan"):
+    with pytest.raises(ConfigError, match=r"BehaviorConfig\.pose_timeout_s .* got nan"):
         BehaviorConfig(pose_timeout_s=math.nan)
-    with pytest.raises(ValueError, match=r"unknown BehaviorConfig\.recovery keys"):
+    with pytest.raises(ConfigError, match=r"unknown BehaviorConfig\.recovery keys"):
         BehaviorConfig.from_dict({"recovery": {"window": 3}})
     cfg = BehaviorConfig(recovery=RecoveryConfig(window_s=4.0), turn=TurnConfig(enabled=False))
     assert BehaviorConfig.from_dict(cfg.to_dict()) == cfg
