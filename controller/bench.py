@@ -69,7 +69,7 @@ def bench_streaming(
     x = torch.randn(1, cfg.views, 3, cfg.image_size, cfg.image_size)
     extra = {"threads": threads, "steps": steps, "params_m": params, "image_size": cfg.image_size, "width": cfg.width}
     if runtime == "onnx":
-        from controller.export import OnnxRunner
+        from controller.onnx_runner import OnnxRunner
 
         with tempfile.TemporaryDirectory() as d:
             _export_one(model, Path(d))

@@ -11,8 +11,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import pickle
-import warnings
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +19,8 @@ import torch
 from controller.base import ControllerNet
 from controller.config import CommandLimits, ModelConfig
 from controller.errors import CheckpointError, ConfigError, UnknownModelError
+from controller.registry import MODELS, get_spec
+from controller.weights import load_weights
 
 FORMAT = "decision-nav-controller"
 VERSION = 1
@@ -58,33 +58,6 @@ def save_checkpoint(
     return d
 
 
-def load_weights(path: Path, map_location: str = "cpu", *, tensors: bool = True) -> dict[Any, Any]:
-    """`torch.load(path, weights_only=True)`, any failure (a corrupt, truncated or foreign file, a
-    pickle payload that is not plain tensors) a one-line `CheckpointError` naming the file; the
-    result must be a dict (of name -> tensor when `tensors`)."""
-    if not path.is_file():
-        raise CheckpointError(f"{path}: missing")
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # torch warns about pickle protocols of foreign files
-            state = torch.load(path, map_location=map_location, weights_only=True)
-    except pickle.UnpicklingError:
-        raise CheckpointError(
-            f"{path}: not a weights file (it holds objects other than tensors, or is not a torch file); "
-            "use a checkpoint written by `decision-nav train`"
-        ) from None
-    except (EOFError, RuntimeError, ValueError, OSError, TypeError, AttributeError, KeyError, IndexError) as err:
-        why = " ".join(str(err).split())[:160] or type(err).__name__
-        raise CheckpointError(f"{path}: corrupt or truncated ({why}); use a complete checkpoint") from None
-    if not isinstance(state, dict):
-        raise CheckpointError(f"{path}: expected a dict of weights, got {type(state).__name__}")
-    if tensors:
-        bad = [k for k, v in state.items() if not isinstance(k, str) or not isinstance(v, torch.Tensor)]
-        if bad:
-            raise CheckpointError(f"{path}: entries {bad[:3]} are not named tensors; not a model state_dict")
-    return state
-
-
 def read_meta(directory: str | Path) -> dict[str, Any]:
     """The parsed `config.json` of a checkpoint directory, checked for format, version and structure
     (model name, a valid model config and limits, a data section)."""
@@ -104,8 +77,6 @@ def read_meta(directory: str | Path) -> dict[str, Any]:
         raise CheckpointError(
             f"{cfg}: format {meta.get('format')!r} v{meta.get('version')!r}, expected {FORMAT!r} v{VERSION}"
         )
-    from controller.registry import MODELS
-
     if not isinstance(meta.get("model"), str) or meta["model"] not in MODELS:
         raise CheckpointError(f"{cfg}: model={meta.get('model')!r}: expected a registered model name "
                               f"({', '.join(MODELS)})")
@@ -128,8 +99,6 @@ def read_meta(directory: str | Path) -> dict[str, Any]:
 
 def load_checkpoint(directory: str | Path, map_location: str = "cpu") -> tuple[ControllerNet, dict[str, Any]]:
     """Rebuild the model of a checkpoint directory and load its weights -> (model in eval mode, meta)."""
-    from controller.registry import get_spec
-
     d = Path(directory)
     if d.is_file():
         d = d.parent

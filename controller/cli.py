@@ -343,7 +343,7 @@ def _info(args: argparse.Namespace) -> int:
     _, meta = load_checkpoint(args.checkpoint)  # a garbage model.pt or an impossible config fails here
     d = args.checkpoint.parent if args.checkpoint.is_file() else args.checkpoint
     if (d / "onnx" / "graphs.json").is_file():
-        from controller.export import OnnxRunner
+        from controller.onnx_runner import OnnxRunner
 
         OnnxRunner(d / "onnx")
     print(json.dumps(meta, indent=2))

@@ -27,6 +27,7 @@ import torch
 
 from controller.config import CommandLimits, cpu_has_amx
 from controller.errors import CheckpointError, ConfigError, PolicyInputError
+from controller.onnx_runner import OnnxRunner
 from controller.preprocess import normalize, resize_uint8, to_unit
 from core.modes import Mode
 
@@ -155,8 +156,6 @@ class Policy:
             raise ConfigError("MC dropout (mc_samples > 1) needs runtime='torch'")
         lim = limits or CommandLimits.from_dict(meta.get("limits", {}))
         if runtime == "onnx":
-            from controller.export import OnnxRunner
-
             runner: Any = OnnxRunner(onnx_dir, threads or 1)
         else:
             if threads is not None:

@@ -17,6 +17,7 @@ from torch import Tensor, nn
 from controller.base import ControllerNet, Head, State, channels
 from controller.config import ModelConfig
 from controller.errors import CheckpointError
+from controller.weights import load_weights
 
 
 class Bottleneck(nn.Module):
@@ -78,8 +79,6 @@ class ResNet50(nn.Module):
 
 def load_torchvision_weights(backbone: ResNet50, path: str | Path) -> None:
     """Load a torchvision `resnet50` state_dict file (its `fc.*` entries are ignored)."""
-    from controller.checkpoint import load_weights
-
     state = load_weights(Path(path))
     state = {k: v for k, v in state.items() if not k.startswith("fc.")}
     missing, unexpected = backbone.load_state_dict(state, strict=False)

@@ -11,13 +11,13 @@ from bosdyn.api import image_pb2, image_service_pb2_grpc, robot_state_pb2, robot
 from bosdyn.client.math_helpers import Quat, SE3Pose
 
 from supervisor.emulator.robot import EmulatedRobot
-from supervisor.emulator.services import _Base, _ns, rpc
+from supervisor.emulator.rpc import ServiceBase, ns, rpc
 from supervisor.world import as_rgb_frame
 
 log = logging.getLogger(__name__)
 
 
-class RobotState(_Base, robot_state_service_pb2_grpc.RobotStateServiceServicer):
+class RobotState(ServiceBase, robot_state_service_pb2_grpc.RobotStateServiceServicer):
     response_types = {"GetRobotState": robot_state_pb2.RobotStateResponse}
 
     @rpc()
@@ -25,7 +25,7 @@ class RobotState(_Base, robot_state_service_pb2_grpc.RobotStateServiceServicer):
         robot = self.robot
         with robot.lock:
             pose, (vx, vy, vyaw), motors, reason = robot.pose, robot.velocity, robot.motors_on, robot.estopped
-        now = _ns(robot.robot_time())
+        now = ns(robot.robot_time())
         st = resp.robot_state
         P = robot_state_pb2.PowerState
         st.power_state.timestamp.FromNanoseconds(now)
@@ -48,7 +48,7 @@ class RobotState(_Base, robot_state_service_pb2_grpc.RobotStateServiceServicer):
             vel.linear.x, vel.linear.y, vel.angular.z = vx, vy, vyaw
 
 
-class Image(_Base, image_service_pb2_grpc.ImageServiceServicer):
+class Image(ServiceBase, image_service_pb2_grpc.ImageServiceServicer):
     response_types = {
         "GetImage": image_pb2.GetImageResponse,
         "ListImageSources": image_pb2.ListImageSourcesResponse,
@@ -85,7 +85,7 @@ class Image(_Base, image_service_pb2_grpc.ImageServiceServicer):
                 data = _jpeg(frame, ir.quality_percent or 75)
                 if data is not None:
                     img.format, img.data = image_pb2.Image.FORMAT_JPEG, data
-            out.shot.acquisition_time.FromNanoseconds(_ns(self.robot.robot_time()))
+            out.shot.acquisition_time.FromNanoseconds(ns(self.robot.robot_time()))
             out.shot.frame_name_image_sensor = ir.image_source_name
             out.status = out.STATUS_OK
 

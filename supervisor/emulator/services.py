@@ -8,7 +8,6 @@ than auth and robot-id require the token handed out by auth (metadata `authoriza
 
 from __future__ import annotations
 
-import functools
 import logging
 import math
 
@@ -21,7 +20,6 @@ from bosdyn.api import (
     directory_service_pb2_grpc,
     estop_pb2,
     estop_service_pb2_grpc,
-    header_pb2,
     lease_pb2,
     lease_service_pb2_grpc,
     power_pb2,
@@ -35,6 +33,8 @@ from bosdyn.api import (
 )
 
 from supervisor.emulator.robot import EmulatedRobot
+from supervisor.emulator.rpc import ServiceBase, ns, rpc
+from supervisor.emulator.sensors import add_sensor_services
 
 log = logging.getLogger(__name__)
 
@@ -53,47 +53,7 @@ SERVICES = (
 )
 
 
-def _ns(seconds: float) -> int:
-    return round(seconds * 1e9)
-
-
-def rpc(public: bool = False):
-    """Wrap a servicer method `(self, request, context, response)`: link, token and header handling."""
-
-    def wrap(method):
-        @functools.wraps(method)
-        def handler(self, request, context):
-            robot: EmulatedRobot = self.robot
-            if robot.link_dropped:
-                context.abort(grpc.StatusCode.UNAVAILABLE, "link dropped (fault injection)")
-            if not public:
-                md = dict(context.invocation_metadata())
-                token = md.get("authorization", "").removeprefix("Bearer ").strip()
-                if not robot.token_valid(token):
-                    context.abort(grpc.StatusCode.UNAUTHENTICATED, "invalid or missing user token")
-            rx = robot.robot_time()
-            response = self.response_types[method.__name__]()
-            method(self, request, context, response)
-            h = response.header
-            h.request_header.CopyFrom(request.header)
-            h.request_received_timestamp.FromNanoseconds(_ns(rx))
-            h.response_timestamp.FromNanoseconds(_ns(robot.robot_time()))
-            h.error.code = header_pb2.CommonError.CODE_OK
-            return response
-
-        return handler
-
-    return wrap
-
-
-class _Base:
-    response_types: dict = {}
-
-    def __init__(self, robot: EmulatedRobot) -> None:
-        self.robot = robot
-
-
-class Auth(_Base, auth_service_pb2_grpc.AuthServiceServicer):
+class Auth(ServiceBase, auth_service_pb2_grpc.AuthServiceServicer):
     response_types = {"GetAuthToken": auth_pb2.GetAuthTokenResponse}
 
     @rpc(public=True)
@@ -107,7 +67,7 @@ class Auth(_Base, auth_service_pb2_grpc.AuthServiceServicer):
             resp.status, resp.token = resp.STATUS_OK, token
 
 
-class Directory(_Base, directory_service_pb2_grpc.DirectoryServiceServicer):
+class Directory(ServiceBase, directory_service_pb2_grpc.DirectoryServiceServicer):
     response_types = {
         "ListServiceEntries": directory_pb2.ListServiceEntriesResponse,
         "GetServiceEntry": directory_pb2.GetServiceEntryResponse,
@@ -133,7 +93,7 @@ class Directory(_Base, directory_service_pb2_grpc.DirectoryServiceServicer):
         resp.status = resp.STATUS_NONEXISTENT_SERVICE
 
 
-class RobotId(_Base, robot_id_service_pb2_grpc.RobotIdServiceServicer):
+class RobotId(ServiceBase, robot_id_service_pb2_grpc.RobotIdServiceServicer):
     response_types = {"GetRobotId": robot_id_pb2.RobotIdResponse}
 
     @rpc(public=True)
@@ -146,7 +106,7 @@ class RobotId(_Base, robot_id_service_pb2_grpc.RobotIdServiceServicer):
         rid.software_release.name = "decision-nav emulator"
 
 
-class TimeSync(_Base, time_sync_service_pb2_grpc.TimeSyncServiceServicer):
+class TimeSync(ServiceBase, time_sync_service_pb2_grpc.TimeSyncServiceServicer):
     response_types = {"TimeSyncUpdate": time_sync_pb2.TimeSyncUpdateResponse}
 
     @rpc()
@@ -163,11 +123,11 @@ class TimeSync(_Base, time_sync_service_pb2_grpc.TimeSyncServiceServicer):
         resp.state.status = time_sync_pb2.TimeSyncState.STATUS_OK
         resp.state.best_estimate.clock_skew.FromNanoseconds(skew)
         resp.state.best_estimate.round_trip_time.FromNanoseconds(rtt)
-        resp.state.measurement_time.FromNanoseconds(_ns(robot.robot_time()))
+        resp.state.measurement_time.FromNanoseconds(ns(robot.robot_time()))
         resp.previous_estimate.CopyFrom(resp.state.best_estimate)
 
 
-class Estop(_Base, estop_service_pb2_grpc.EstopServiceServicer):
+class Estop(ServiceBase, estop_service_pb2_grpc.EstopServiceServicer):
     response_types = {
         "GetEstopConfig": estop_pb2.GetEstopConfigResponse,
         "SetEstopConfig": estop_pb2.SetEstopConfigResponse,
@@ -211,7 +171,7 @@ class Estop(_Base, estop_service_pb2_grpc.EstopServiceServicer):
         resp.status.CopyFrom(self.robot.estop_status())
 
 
-class LeaseService(_Base, lease_service_pb2_grpc.LeaseServiceServicer):
+class LeaseService(ServiceBase, lease_service_pb2_grpc.LeaseServiceServicer):
     response_types = {
         "AcquireLease": lease_pb2.AcquireLeaseResponse,
         "TakeLease": lease_pb2.TakeLeaseResponse,
@@ -251,7 +211,7 @@ class LeaseService(_Base, lease_service_pb2_grpc.LeaseServiceServicer):
         pass
 
 
-class Power(_Base, power_service_pb2_grpc.PowerServiceServicer):
+class Power(ServiceBase, power_service_pb2_grpc.PowerServiceServicer):
     response_types = {
         "PowerCommand": power_pb2.PowerCommandResponse,
         "PowerCommandFeedback": power_pb2.PowerCommandFeedbackResponse,
@@ -281,7 +241,7 @@ _CMD_STATUS = robot_command_pb2.RobotCommandResponse
 _FB = basic_command_pb2.RobotCommandFeedbackStatus
 
 
-class RobotCommand(_Base, robot_command_service_pb2_grpc.RobotCommandServiceServicer):
+class RobotCommand(ServiceBase, robot_command_service_pb2_grpc.RobotCommandServiceServicer):
     response_types = {
         "RobotCommand": robot_command_pb2.RobotCommandResponse,
         "RobotCommandFeedback": robot_command_pb2.RobotCommandFeedbackResponse,
@@ -382,6 +342,4 @@ def add_all(server: grpc.Server, robot: EmulatedRobot) -> None:
     )
     for cls, add in pairs:
         add(cls(robot), server)
-    from supervisor.emulator.sensors import add_sensor_services
-
     add_sensor_services(server, robot)
