@@ -56,12 +56,12 @@ def _layers():
     import sim.cli
     import stack.commands
     import stack.console.cli
-    import stack.demo
+    import stack.demo_cli
     import stack.experiments
     import supervisor.cli
 
     return (planner.cli, sim.cli, controller.cli, localization.cli, supervisor.cli, stack.commands, stack.console.cli,
-            stack.demo, stack.experiments)
+            stack.demo_cli, stack.experiments)
 
 
 def build_parser() -> argparse.ArgumentParser:

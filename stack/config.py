@@ -27,7 +27,14 @@ from planner.tracker import TrackerConfig
 from stack.behaviors import BehaviorConfig
 from stack.bus import DEFAULT_ENDPOINT, BusConfig
 from stack.keys import DEFAULT_ROBOT
-from stack.launch import ROBOTS, RunConfig, stack_supervisor_config
+from stack.runconfig import (
+    ROBOTS,
+    CameraSection,
+    ComponentConfigs,
+    ControllerSection,
+    RunConfig,
+    stack_supervisor_config,
+)
 from supervisor.config import SupervisorConfig
 
 DEFAULT_FILE = Path(__file__).resolve().parent.parent / "configs" / "stack" / "default.yaml"
@@ -76,44 +83,6 @@ class BusSection:
     auth: bool = True
     credentials: str | None = None
     user: str | None = None
-
-
-@dataclass(frozen=True)
-class ControllerSection:
-    """The controller node (ControllerNodeConfig): an intention older than `intention_timeout_s` no longer drives."""
-
-    intention_timeout_s: float = 1.0
-
-    def __post_init__(self) -> None:
-        v = self.intention_timeout_s
-        check(math.isfinite(v) and v > 0, "controller", "intention_timeout_s", v, "expected a number > 0")
-
-
-@dataclass(frozen=True)
-class CameraSection:
-    """The camera node (CameraConfig): `fix_hz` GNSS fixes a second (0: none); frames come at `run.rate_hz`."""
-
-    fix_hz: float = 1.0
-
-    def __post_init__(self) -> None:
-        check(math.isfinite(self.fix_hz) and self.fix_hz >= 0, "camera", "fix_hz", self.fix_hz, "expected a number >= 0")
-
-
-@dataclass(frozen=True)
-class ComponentConfigs:
-    """The components' configs `stack.launch.build` and `start_nodes` pass on (RunConfig.components)."""
-
-    map: MapConfig = field(default_factory=MapConfig)
-    planner: PlannerConfig = field(default_factory=PlannerConfig)
-    tracker: TrackerConfig = field(default_factory=TrackerConfig)
-    localizer: LocalizerConfig = field(default_factory=LocalizerConfig)
-    supervisor: SupervisorConfig = field(default_factory=stack_supervisor_config)
-    controller: ControllerSection = field(default_factory=ControllerSection)
-    camera: CameraSection = field(default_factory=CameraSection)
-
-    def to_dict(self) -> dict:
-        """The plain mapping `from_dict(ComponentConfigs, ...)` reads (a split child's `--components`)."""
-        return asdict(self)
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,8 @@ import time
 from dataclasses import replace
 from types import SimpleNamespace
 
+from stack.demo_errors import DemoError
+
 log = logging.getLogger(__name__)
 NODES = ("supervisor", "camera", "localization", "planner", "controller")
 
@@ -114,7 +116,6 @@ def drive_realtime(cfg, su, bus, trace, stop: threading.Event) -> dict:
     from localization import Localizer, LocalizerConfig
     from planner import PoseInput, RouteTracker, TrackerConfig
     from stack.bus import BusConfig
-    from stack.demo import DemoError
     from stack.launch import Components, RunConfig, close_nodes, stack_supervisor_config, start_nodes
     from supervisor.core import Supervisor
 

@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import logging
-import math
 import signal
 import threading
 import time
@@ -41,95 +40,13 @@ from pathlib import Path
 from typing import Any
 
 from core.errors import UserError
-from stack.behaviors import BehaviorConfig
 from stack.bus import DEFAULT_ENDPOINT, Bus, BusConfig, BusError
+from stack.config import StackConfig
+from stack.groups import GroupProcesses, child_argv, stop_groups
 from stack.robots import MapWorld, fix_reader, make_backend, planner_for_robot
+from stack.runconfig import GROUP_ROLES, GROUPS, LaunchError, RunConfig, stack_supervisor_config
 
 log = logging.getLogger(__name__)
-GROUPS: dict[str, tuple[str, ...]] = {
-    "robot": ("supervisor", "camera"),
-    "localization": ("localization",),
-    "planner": ("planner",),
-    "controller": ("controller",),
-}
-ROBOTS = ("sim", "spot")
-GROUP_ROLES = {"robot": "robot", "localization": "robot", "planner": "robot", "controller": "controller"}
-"""The login role of each group's process on an authenticated bus."""
-
-
-class LaunchError(UserError):
-    """The stack cannot be started as asked (a missing layer, a bad option)."""
-
-
-@dataclass(frozen=True)
-class RunConfig:
-    """Everything `decision-nav run` needs. `robot` is the backend (`sim`, `spot`); `name` the namespace;
-    `behaviors`: the controller node's turn in place and recovery (`BehaviorConfig.off()`: none)."""
-
-    robot: str = "sim"
-    name: str = "spot"
-    map_path: str | None = None
-    goal: str | None = None
-    start: str | None = None
-    split: bool = False
-    bus: BusConfig = field(default_factory=lambda: BusConfig(listen=(DEFAULT_ENDPOINT,)))
-    hostname: str | None = None
-    spot_port: int | None = None
-    spot_ca: str | None = None
-    checkpoint: str | None = None
-    record: str | None = None
-    duration_s: float | None = None
-    seed: int = 0
-    rate_hz: float = 15.0
-    respawn: bool = True
-    take_lease: bool = False
-    """`--robot spot`: take the body lease even when another client (a crashed run, the tablet) holds it."""
-    reclaim_lease: bool = False
-    """`--robot spot`: take the body lease from this program's crashed predecessor only (a restarted robot group)."""
-    init_pose: tuple[float, float, float, float] | None = None
-    """Where a restarted group starts: the localizer's first estimate; the sim world's robot (x, y, yaw, level)."""
-    estop: str | None = None
-    """The supervisor starts with its e-stop latched for this reason (a restarted robot group that was e-stopped)."""
-    paused: bool = False
-    """The supervisor starts paused (a restarted robot group that was paused)."""
-    behaviors: BehaviorConfig = field(default_factory=BehaviorConfig)
-    console_port: int | None = None
-    """Serve the operator console (`stack.console`) on this loopback port too (0: a free one); None: no console."""
-    components: Any = None
-    """The components' configs (`stack.config.ComponentConfigs`: map, planner, tracker, localizer, supervisor,
-    controller, camera); None: their defaults."""
-
-    def parts(self):
-        """`components`, or the defaults (`stack.config.ComponentConfigs()`)."""
-        from stack.config import ComponentConfigs
-
-        return self.components if self.components is not None else ComponentConfigs()
-
-    def __post_init__(self) -> None:
-        if self.console_port is not None and not (isinstance(self.console_port, int) and 0 <= self.console_port <= 65535):
-            raise LaunchError(f"RunConfig.console_port must be in 0-65535, got {self.console_port!r}")
-        if not isinstance(self.behaviors, BehaviorConfig):
-            raise LaunchError(f"RunConfig.behaviors must be a BehaviorConfig, got {self.behaviors!r}")
-        if self.robot not in ROBOTS:
-            raise LaunchError(f"RunConfig.robot must be one of {', '.join(ROBOTS)}, got {self.robot!r}")
-        if self.robot == "spot" and not self.hostname:
-            raise LaunchError("--robot spot needs --hostname (the robot's address, or 127.0.0.1 for the emulator)")
-        if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
-            raise LaunchError(f"RunConfig.duration_s must be > 0, got {self.duration_s!r}")
-        if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 50.0):
-            raise LaunchError(f"RunConfig.rate_hz must be in [1, 50], got {self.rate_hz!r}")
-
-
-def stack_supervisor_config(**overrides: Any):
-    """The gate's configuration in the running stack: watchdogs tight enough that a dead node
-    (controller, camera, localization) stops the robot within 0.5 s at a 20 Hz tick."""
-    from supervisor.config import SupervisorConfig
-
-    base = {"command_timeout_s": 0.3, "frame_timeout_s": 0.35, "pose_timeout_s": 0.35}
-    base.update(overrides)
-    return SupervisorConfig(**base)
-
-
 def _gate(cfg: RunConfig):
     """The supervisor's gate, e-stopped (`cfg.estop`) or paused (`cfg.paused`) as its predecessor was."""
     from supervisor.core import Supervisor
@@ -300,7 +217,7 @@ def close_nodes(started: dict[str, Any]) -> None:
 
 
 @contextlib.contextmanager
-def _sigint_event() -> Iterator[threading.Event]:
+def sigint_event() -> Iterator[threading.Event]:
     stop = threading.Event()
     old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
 
@@ -332,11 +249,9 @@ def run(cfg: RunConfig) -> int:
 
         check_goal(_need("map", lambda: load_map(cfg.map_path, cfg.parts().map)), cfg.goal)
     try:
-        with _sigint_event() as stop, Bus.open(cfg.bus, cfg.name, "launcher") as bus, \
+        with sigint_event() as stop, Bus.open(cfg.bus, cfg.name, "launcher") as bus, \
                 Recorder(bus, record_path) as recorder:
             if comps is None:
-                from stack.split import GroupProcesses, stop_groups
-
                 groups = GroupProcesses(lambda name: _child_argv(cfg, name)).start(GROUPS)
                 try:
                     with _console(cfg, None):
@@ -407,8 +322,6 @@ def check_logins(cfg: RunConfig) -> None:
 
 
 def _child_argv(cfg: RunConfig, name: str, init_pose=None) -> list[str]:
-    from stack.split import child_argv
-
     return child_argv(cfg, name, _hub(cfg), init_pose=init_pose)
 
 
@@ -463,7 +376,7 @@ def restart_argv(cfg: RunConfig, name: str, heard: Heard) -> list[str]:
 
 def _wait(cfg: RunConfig, stop: threading.Event, bus: Bus, groups=None) -> None:
     """Until SIGINT or the duration: send the goal once the planner answers; with `--split` (`groups`, a
-    `stack.split.GroupProcesses`), restart a group of `RESPAWN` that died, with backoff, as `restart_argv`
+    `stack.groups.GroupProcesses`), restart a group of `RESPAWN` that died, with backoff, as `restart_argv`
     says (the planner gets the current destination again: the goal not sent yet, else what its `status`
     said last).
 
@@ -522,8 +435,6 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     """A RunConfig from `decision-nav run` arguments: the defaults, then `--config FILE` and `--set a.b=v`
     (`stack.config.StackConfig.load`), then the other options, which win (`--no-turn-in-place`,
     `--no-recovery` switch the controller's behaviours off)."""
-    from stack.config import StackConfig
-
     stack = StackConfig.load(getattr(args, "config", None), getattr(args, "set", None) or ())
     return stack.with_args(args).run_config()
 

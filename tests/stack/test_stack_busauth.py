@@ -182,8 +182,9 @@ def test_the_cli_creates_credentials_and_refuses_a_second_time(tmp_path, capsys)
 
 
 def test_run_needs_the_robot_and_controller_logins(tmp_path):
+    from stack.groups import child_argv
     from stack.launch import LaunchError, RunConfig, check_logins
-    from stack.split import child_argv, child_bus, parser
+    from stack.split import child_bus, parser
 
     path = tmp_path / "c"
     create_credentials(path, users=("robot", "operator"))

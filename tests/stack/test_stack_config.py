@@ -85,7 +85,8 @@ def test_run_options_win_over_the_file(tmp_path):
 
 
 def test_the_split_children_get_the_component_configs(tmp_path):
-    from stack.split import _components, child_argv
+    from stack.groups import child_argv
+    from stack.split import _components
 
     cfg = StackConfig.load(None, ["bus.auth=false", "planner.walk_speed_mps=1.1"]).run_config()
     argv = child_argv(cfg, "planner", "tcp/127.0.0.1:1")

@@ -66,7 +66,7 @@ def test_demo_cli_with_an_untrained_checkpoint_writes_summary_and_pictures(tmp_p
 
     from controller import build_model
     from controller.checkpoint import save_checkpoint
-    from stack import demo
+    from stack import demo_cli
 
     torch.manual_seed(0)
     torch.set_num_threads(1)
@@ -74,7 +74,7 @@ def test_demo_cli_with_an_untrained_checkpoint_writes_summary_and_pictures(tmp_p
     net.eval()
     ckpt = save_checkpoint(tmp_path / "ckpt", net, "decision")
     parser = argparse.ArgumentParser()
-    demo.register(parser.add_subparsers())
+    demo_cli.register(parser.add_subparsers())
     out = tmp_path / "out"
     args = parser.parse_args(["demo", "--checkpoint", str(ckpt), "--timeout", "4", "--out", str(out), "--json"])
     rc = args.func(args)
@@ -163,7 +163,7 @@ def test_demo_stops_on_sigint_with_the_robot_stopped(tmp_path, capsys):
     import threading
     import time
 
-    from stack import demo
+    from stack import demo, demo_cli
 
     oracle = _oracle()
     original = signal.getsignal(signal.SIGINT)
@@ -184,7 +184,7 @@ def test_demo_stops_on_sigint_with_the_robot_stopped(tmp_path, capsys):
         stopped["cmd"] = s.backend._cmd
         return result
     parser = argparse.ArgumentParser()
-    demo.register(parser.add_subparsers())
+    demo_cli.register(parser.add_subparsers())
     args = parser.parse_args(["demo", "--timeout", "120", "--out", str(tmp_path), "--json", "--no-record"])
     demo.run_demo = run_with_oracle
     try:

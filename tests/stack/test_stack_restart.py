@@ -14,8 +14,9 @@ from types import SimpleNamespace
 import pytest
 
 from stack.bus import BusConfig
+from stack.groups import GroupProcesses, RestartPolicy, child_argv
 from stack.launch import LaunchError, RunConfig
-from stack.split import GroupProcesses, RestartPolicy, child_argv, parser
+from stack.split import parser
 
 POSE = (-63.48, -12.5, -1.25, 0.0)
 
@@ -99,7 +100,7 @@ def test_quick_failures_back_off_and_a_healthy_run_resets(caplog):
     clock, policy = Clock(), RestartPolicy(initial_s=0.5, max_s=4.0, healthy_s=10.0)
     groups, procs = _fakes(clock, policy)
     groups.start(["localization"])
-    caplog.set_level(logging.INFO, logger="stack.split")
+    caplog.set_level(logging.INFO, logger="stack.groups")
     clock.t += 60.0  # it ran healthy, then it is killed: back after initial_s
     procs[-1].exit(-9)
     assert groups.check(["localization"]) == []
@@ -126,7 +127,7 @@ def test_a_group_that_is_not_restartable_is_reported_once(caplog):
     groups, procs = _fakes(clock, RestartPolicy())
     groups.start(["robot"])
     procs[0].exit(1)
-    caplog.set_level(logging.WARNING, logger="stack.split")
+    caplog.set_level(logging.WARNING, logger="stack.groups")
     for _ in range(5):
         clock.t += 1.0
         assert groups.check(["localization"]) == []
@@ -141,7 +142,7 @@ def test_a_child_that_cannot_start_says_why_once(caplog):
     clock, echo = Clock(), io.StringIO()
     groups = GroupProcesses(lambda name: [sys.executable, "-I", "-S", "-c", code],
                             RestartPolicy(initial_s=0.5, max_s=8.0), clock=clock, echo=echo)
-    caplog.set_level(logging.DEBUG, logger="stack.split")
+    caplog.set_level(logging.DEBUG, logger="stack.groups")
     groups.start(["localization"])
     for _ in range(6):
         g = groups.groups["localization"]
@@ -355,8 +356,8 @@ def test_a_killed_localization_comes_back_again_and_again(bus, endpoint, fakes):
     import threading
 
     from stack import messages as m
+    from stack.groups import stop_groups
     from stack.launch import _wait
-    from stack.split import stop_groups
 
     cfg = RunConfig(name="testbot", start="Bicycle Rack", bus=BusConfig(listen=(endpoint,)))
     poses: list = []
@@ -398,8 +399,8 @@ def _kill_twice(bus, endpoint, fakes, cfg: RunConfig, group: str, works_since, w
     import threading
     import time
 
+    from stack.groups import stop_groups
     from stack.launch import _wait
-    from stack.split import stop_groups
 
     groups = GroupProcesses(lambda name: child_argv(cfg, name, endpoint), RestartPolicy(initial_s=0.2, max_s=1.0))
     groups.start([group])
