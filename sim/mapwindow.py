@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 
 from sim.builder import static_geom_estimate
 from sim.errors import SimError
-from sim.mapworld import world_from_map
+from sim.mapbuild import world_from_map
 from sim.session import SimSession
 from sim.world import World
 

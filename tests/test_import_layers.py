@@ -4,9 +4,11 @@ each other in a cycle.
 Every .py file of every package is parsed with `ast` (nothing is imported). Each `import x` and
 `from x import ...` counts, function-local ones too, as do `importlib.import_module("x")` and
 `__import__("x")` with a literal name and the module names of a package's lazy `_LAZY` table. Only
-packages are layered: modules inside one package may import each other, in cycles too (for example
-`controller/export.py` and `controller/policy.py`, through function-local imports). The order, and
-what each package imports: docs/architecture.md, "Import direction".
+packages are layered; inside one package the modules may import each other, but not in a cycle: every
+import counts there too (function-local ones, `import_module`, `_LAZY` tables), except those under
+`if TYPE_CHECKING:`, which never run. A cycle hidden behind a function-local import is broken by moving
+what both modules share to one they can both import. The order, and what each package imports:
+docs/architecture.md, "Import direction".
 """
 
 from __future__ import annotations
@@ -57,9 +59,22 @@ def _literal(node: ast.AST) -> str | None:
     return node.value if isinstance(node, ast.Constant) and isinstance(node.value, str) else None
 
 
-def imported_names(tree: ast.AST) -> Iterator[tuple[int, str]]:
-    """(line, module name) of every absolute import in `tree`, at any depth."""
+def type_checking_only(tree: ast.AST) -> frozenset[int]:
+    """The ids of the nodes under `if TYPE_CHECKING:` (or `typing.TYPE_CHECKING`) in `tree`."""
+    out: set[int] = set()
     for node in ast.walk(tree):
+        if isinstance(node, ast.If) and (
+                (isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING")
+                or (isinstance(node.test, ast.Attribute) and node.test.attr == "TYPE_CHECKING")):
+            out.update(id(inner) for stmt in node.body for inner in ast.walk(stmt))
+    return frozenset(out)
+
+
+def imported_names(tree: ast.AST, skip: frozenset[int] = frozenset()) -> Iterator[tuple[int, str]]:
+    """(line, module name) of every absolute import in `tree`, at any depth (but the nodes in `skip`)."""
+    for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
         if isinstance(node, ast.Import):
             for alias in node.names:
                 yield node.lineno, alias.name
@@ -119,6 +134,67 @@ def package_cycles(imports: Iterable[Import]) -> list[str]:
     return sorted(out)
 
 
+KNOWN_MODULE_CYCLES: frozenset[frozenset[str]] = frozenset()
+"""Module cycles inside a package still to be broken (each as the set of its modules): none."""
+
+
+def module_name(path: Path) -> str:
+    """`stack/nodes/camera.py` -> `stack.nodes.camera`; a package's `__init__.py` -> the package."""
+    parts = path.with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+@cache
+def our_modules() -> frozenset[str]:
+    return frozenset(module_name(p.relative_to(ROOT)) for pkg in LAYER for p in (ROOT / pkg).rglob("*.py"))
+
+
+def module_imports(path: Path, source: str, modules: frozenset[str]) -> list[Import]:
+    """The imports of modules of its own package by the module at `path` with text `source`, each named by
+    the module it loads (`from pkg import mod` loads `pkg.mod`; `from pkg.mod import name` loads `pkg.mod`),
+    those under `if TYPE_CHECKING:` left out."""
+    tree = ast.parse(source, filename=str(path))
+    skip = type_checking_only(tree)
+    froms = [node for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and id(node) not in skip
+             and node.level == 0 and node.module]
+    names = list(imported_names(tree, skip | {id(node) for node in froms}))
+    names += [(node.lineno, f"{node.module}.{alias.name}" if f"{node.module}.{alias.name}" in modules else node.module)
+              for node in froms for alias in node.names]
+    me, out = module_name(path), []
+    for line, name in names:
+        while name and name not in modules:
+            name = name.rpartition(".")[0]
+        if name and name != me and name.split(".")[0] == path.parts[0]:
+            out.append(Import(path, line, name))
+    return sorted(set(out), key=lambda i: (i.line, i.module))
+
+
+@cache
+def our_module_imports() -> tuple[Import, ...]:
+    modules, out = our_modules(), []
+    for pkg in LAYER:
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            out += module_imports(path.relative_to(ROOT), path.read_text(encoding="utf-8"), modules)
+    return tuple(out)
+
+
+def module_cycles(imports: Iterable[Import], known: frozenset[frozenset[str]] = frozenset()) -> list[str]:
+    """One line for each group of modules that import each other in a cycle (a strongly connected
+    component of the import graph), with the imports between them; groups in `known` left out."""
+    graph = nx.DiGraph()
+    lines: dict[tuple[str, str], list[Import]] = {}
+    for imp in imports:
+        src = module_name(imp.path)
+        graph.add_edge(src, imp.module)
+        lines.setdefault((src, imp.module), []).append(imp)
+    out = []
+    for group in nx.strongly_connected_components(graph):
+        if len(group) > 1 and frozenset(group) not in known:
+            steps = [str(i) for (a, b), imps in sorted(lines.items()) if a in group and b in group for i in imps]
+            out.append(" <-> ".join(sorted(group)) + " (" + "; ".join(steps) + ")")
+    return sorted(out)
+
+
 def test_every_package_has_a_layer():
     packages = {p.parent.name for p in ROOT.glob("*/__init__.py")}
     assert packages == set(LAYER), f"packages without a layer: {sorted(packages - set(LAYER))}; " \
@@ -134,6 +210,33 @@ def test_no_package_imports_its_own_or_a_higher_layer():
 def test_no_import_cycles_between_packages():
     cycles = package_cycles(our_imports())
     assert not cycles, "import cycles between packages:\n" + "\n".join(cycles)
+
+
+def test_no_import_cycles_between_modules_of_a_package():
+    cycles = module_cycles(our_module_imports(), KNOWN_MODULE_CYCLES)
+    assert not cycles, "import cycles between modules (function-local imports count):\n" + "\n".join(cycles)
+
+
+def test_the_known_module_cycles_are_still_there():
+    """A known cycle that has been broken leaves the list."""
+    found = {frozenset(c.split(" (")[0].split(" <-> ")) for c in module_cycles(our_module_imports())}
+    assert not KNOWN_MODULE_CYCLES - found, f"broken, drop from KNOWN_MODULE_CYCLES: {KNOWN_MODULE_CYCLES - found}"
+
+
+def test_the_module_check_catches_a_hidden_cycle_and_skips_type_checking():
+    modules = our_modules() | {"controller.planted"}
+    hidden = module_imports(Path("controller/planted.py"),
+                            "def f():\n    from controller import policy\n    return policy\n", modules)
+    back = module_imports(Path("controller/policy.py"), "from controller.planted import f\n", modules)
+    assert [str(i) for i in hidden] == ["controller/planted.py:2 imports controller.policy"]
+    assert module_cycles([*our_module_imports(), *hidden, *back]) == [
+        "controller.planted <-> controller.policy (controller/planted.py:2 imports controller.policy; "
+        "controller/policy.py:1 imports controller.planted)"]
+    typing_only = module_imports(Path("controller/policy.py"), "from typing import TYPE_CHECKING\n\n"
+                                 "if TYPE_CHECKING:\n    from controller.planted import f\n", modules)
+    assert typing_only == []
+    lazy = module_imports(Path("maps/__init__.py"), "_LAZY = {'CampusMap': 'maps.model'}\n", our_modules())
+    assert [i.module for i in lazy] == ["maps.model"]
 
 
 def test_the_checks_catch_a_local_upward_import_and_a_cycle():
