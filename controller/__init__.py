@@ -4,16 +4,15 @@ Public API: `build_model`, `MODELS`, `Policy`, `Command` (imports core.modes onl
 is light: torch comes with the first use of one of these names, so `decision-nav --help` does not load it.
 """
 
-__all__ = ["MODELS", "Command", "Policy", "build_model"]
+from core.lazy import lazy_exports
 
+_LAZY = {
+    "MODELS": "controller.registry",
+    "build_model": "controller.registry",
+    "Command": "controller.policy",
+    "Policy": "controller.policy",
+}
 
-def __getattr__(name: str):
-    if name in ("MODELS", "build_model"):
-        from controller import registry
+__all__ = sorted(_LAZY)
 
-        return getattr(registry, name)
-    if name in ("Policy", "Command"):
-        from controller import policy
-
-        return getattr(policy, name)
-    raise AttributeError(f"module 'controller' has no attribute {name!r}")
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

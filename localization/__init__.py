@@ -6,6 +6,8 @@ docs/localization.md. Importing the package is light: each name loads its module
 its first use.
 """
 
+from core.lazy import lazy_exports
+
 _LAZY = {
     "LevelTracker": "localization.levels",
     "LocalizationError": "localization.config",
@@ -19,10 +21,4 @@ _LAZY = {
 
 __all__ = sorted(_LAZY)
 
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'localization' has no attribute {name!r}")
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

@@ -6,6 +6,8 @@ use; named profiles in `WALK_PROFILES`), `LoadReport` (what a load used and coul
 Importing it is light: each name loads its module (networkx, shapely) at its first use.
 """
 
+from core.lazy import lazy_exports
+
 _LAZY = {
     "MapError": "maps.errors",
     "format_level": "maps.levels",
@@ -25,10 +27,4 @@ _LAZY = {
 
 __all__ = sorted(_LAZY)
 
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'maps' has no attribute {name!r}")
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

@@ -6,6 +6,8 @@ Imports maps and core.modes only. Importing the package is light: each name load
 (networkx, pyproj) at its first use.
 """
 
+from core.lazy import lazy_exports
+
 _LAZY = {
     "AmbiguousPlaceError": "planner.errors",
     "OffMapError": "planner.errors",
@@ -27,10 +29,4 @@ _LAZY = {
 
 __all__ = sorted(_LAZY)
 
-
-def __getattr__(name: str):
-    if name in _LAZY:
-        import importlib
-
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'planner' has no attribute {name!r}")
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)

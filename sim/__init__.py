@@ -6,6 +6,8 @@ Public API (heavy imports happen lazily inside the functions):
 
 from __future__ import annotations
 
+from core.lazy import lazy_exports
+
 
 def make_env(task, *, scenario=None, seed=None, render=True, **overrides):
     """A NavEnv for a task (see `sim.env.make_env`)."""
@@ -21,20 +23,15 @@ def make_expert(task_or_env, config=None):
     return _make_expert(task_or_env, config)
 
 
-def __getattr__(name):
-    if name in ("TASKS", "get_task", "task_names"):
-        from sim import tasks
+_LAZY = {
+    "TASKS": "sim.tasks",
+    "get_task": "sim.tasks",
+    "task_names": "sim.tasks",
+    "SimSession": "sim.session",
+    "world_from_map": "sim.mapworld",
+}
 
-        return getattr(tasks, name)
-    if name == "SimSession":
-        from sim.session import SimSession
-
-        return SimSession
-    if name == "world_from_map":
-        from sim.mapworld import world_from_map
-
-        return world_from_map
-    raise AttributeError(f"module 'sim' has no attribute {name!r}")
+__getattr__, __dir__ = lazy_exports(__name__, _LAZY)
 
 
 __all__ = ["TASKS", "SimSession", "get_task", "make_env", "make_expert", "task_names", "world_from_map"]
