@@ -26,15 +26,9 @@ from planner.planner import PlannerConfig
 from planner.tracker import TrackerConfig
 from stack.behaviors import BehaviorConfig
 from stack.bus import DEFAULT_ENDPOINT, BusConfig
+from stack.components import CameraSection, ComponentConfigs, ControllerSection, stack_supervisor_config
 from stack.keys import DEFAULT_ROBOT
-from stack.runconfig import (
-    ROBOTS,
-    CameraSection,
-    ComponentConfigs,
-    ControllerSection,
-    RunConfig,
-    stack_supervisor_config,
-)
+from stack.runconfig import ROBOTS, RunConfig
 from supervisor.config import SupervisorConfig
 
 DEFAULT_FILE = Path(__file__).resolve().parent.parent / "configs" / "stack" / "default.yaml"

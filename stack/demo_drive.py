@@ -55,7 +55,7 @@ def drive_lockstep(cfg, su, bus, trace, stop: threading.Event) -> dict:
     time) or `stop`."""
     from localization import Localizer, LocalizerConfig
     from planner import PoseInput, RouteTracker, TrackerConfig
-    from stack.launch import stack_supervisor_config
+    from stack.components import stack_supervisor_config
     from stack.lockstep import LockstepStack
     from stack.nodes.controller import ControllerCore, ControllerNodeConfig
     from supervisor.core import Supervisor
@@ -116,7 +116,8 @@ def drive_realtime(cfg, su, bus, trace, stop: threading.Event) -> dict:
     from localization import Localizer, LocalizerConfig
     from planner import PoseInput, RouteTracker, TrackerConfig
     from stack.bus import BusConfig
-    from stack.launch import Components, RunConfig, close_nodes, stack_supervisor_config, start_nodes
+    from stack.components import stack_supervisor_config
+    from stack.launch import Components, RunConfig, close_nodes, start_nodes
     from supervisor.core import Supervisor
 
     m, backend, session = su.campus_map, su.backend, su.session

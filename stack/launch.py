@@ -41,10 +41,9 @@ from typing import Any
 
 from core.errors import UserError
 from stack.bus import DEFAULT_ENDPOINT, Bus, BusConfig, BusError
-from stack.config import StackConfig
 from stack.groups import GroupProcesses, child_argv, stop_groups
 from stack.robots import MapWorld, fix_reader, make_backend, planner_for_robot
-from stack.runconfig import GROUP_ROLES, GROUPS, LaunchError, RunConfig, stack_supervisor_config
+from stack.runconfig import GROUP_ROLES, GROUPS, LaunchError, RunConfig
 
 log = logging.getLogger(__name__)
 def _gate(cfg: RunConfig):
@@ -435,10 +434,12 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     """A RunConfig from `decision-nav run` arguments: the defaults, then `--config FILE` and `--set a.b=v`
     (`stack.config.StackConfig.load`), then the other options, which win (`--no-turn-in-place`,
     `--no-recovery` switch the controller's behaviours off)."""
+    from stack.config import StackConfig  # here: the config tree loads the map and planner layers
+
     stack = StackConfig.load(getattr(args, "config", None), getattr(args, "set", None) or ())
     return stack.with_args(args).run_config()
 
 
 __all__ = ["GROUPS", "GROUP_ROLES", "RESPAWN", "Components", "Heard", "LaunchError", "MapWorld", "RunConfig", "build",
            "check_goal", "close_nodes", "config_from_args", "restart_argv", "run", "shipped_checkpoint",
-           "stack_supervisor_config", "start_nodes", "start_pose"]
+           "sigint_event", "start_nodes", "start_pose"]

@@ -211,7 +211,8 @@ def from_map(campus_map, start: str, policy: Any, *, seed: int = 0, rate_hz: flo
     from localization import Localizer, LocalizerConfig
     from planner import Planner, PlannerConfig, PoseInput, RouteTracker, TrackerConfig
     from sim.mapworld import map_session
-    from stack.launch import MapWorld, stack_supervisor_config, start_pose
+    from stack.components import stack_supervisor_config
+    from stack.launch import MapWorld, start_pose
     from stack.robots import planner_for_robot
     from supervisor.backends import create_backend
     from supervisor.backends.sim import SimBackendConfig

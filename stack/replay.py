@@ -158,7 +158,7 @@ def through_nodes(path: str | Path, policy=None, robot: str | None = None) -> di
       recorded `cmd/controller`.
     Returns counts and the largest differences.
     """
-    from stack.launch import stack_supervisor_config
+    from stack.components import stack_supervisor_config
     from stack.nodes.controller import ControllerCore
     from stack.nodes.supervisor import SupervisorCore
     from supervisor.core import Supervisor

@@ -1,27 +1,21 @@
 """What one run of the stack is: `RunConfig` (what `decision-nav run` needs), its node groups (`GROUPS`,
-`GROUP_ROLES`), the robots (`ROBOTS`), `LaunchError`, and the components' configs (`ComponentConfigs`,
-`stack_supervisor_config`).
+`GROUP_ROLES`), the robots (`ROBOTS`) and `LaunchError`.
 
-The module both the launcher (`stack.launch`, `stack.split`) and the config tree (`stack.config`) import,
-so neither imports the other back: `stack.config` builds a `RunConfig`, `stack.launch` reads
-`stack.config.StackConfig`.
+The module both the launcher (`stack.launch`, `stack.groups`, `stack.split`) and the config tree
+(`stack.config`) import, so neither imports the other back: `stack.config` builds a `RunConfig`,
+`stack.launch` reads `stack.config.StackConfig`. Light: the components' configs (`stack.components`,
+which load the map and planner layers) come with `RunConfig.parts()`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
-from core.config import check
 from core.errors import UserError
-from localization.config import LocalizerConfig
-from maps.loader import MapConfig
-from planner.planner import PlannerConfig
-from planner.tracker import TrackerConfig
 from stack.behaviors import BehaviorConfig
 from stack.bus import DEFAULT_ENDPOINT, BusConfig
-from supervisor.config import SupervisorConfig
 
 GROUPS: dict[str, tuple[str, ...]] = {
     "robot": ("supervisor", "camera"),
@@ -73,11 +67,13 @@ class RunConfig:
     console_port: int | None = None
     """Serve the operator console (`stack.console`) on this loopback port too (0: a free one); None: no console."""
     components: Any = None
-    """The components' configs (`ComponentConfigs`: map, planner, tracker, localizer, supervisor,
+    """The components' configs (`stack.components.ComponentConfigs`: map, planner, tracker, localizer, supervisor,
     controller, camera); None: their defaults."""
 
     def parts(self):
-        """`components`, or the defaults (`ComponentConfigs()`)."""
+        """`components`, or the defaults (`stack.components.ComponentConfigs()`)."""
+        from stack.components import ComponentConfigs  # here: the components' configs load the map and planner layers
+
         return self.components if self.components is not None else ComponentConfigs()
 
     def __post_init__(self) -> None:
@@ -93,49 +89,3 @@ class RunConfig:
             raise LaunchError(f"RunConfig.duration_s must be > 0, got {self.duration_s!r}")
         if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 50.0):
             raise LaunchError(f"RunConfig.rate_hz must be in [1, 50], got {self.rate_hz!r}")
-
-
-def stack_supervisor_config(**overrides: Any):
-    """The gate's configuration in the running stack: watchdogs tight enough that a dead node
-    (controller, camera, localization) stops the robot within 0.5 s at a 20 Hz tick."""
-    base = {"command_timeout_s": 0.3, "frame_timeout_s": 0.35, "pose_timeout_s": 0.35}
-    base.update(overrides)
-    return SupervisorConfig(**base)
-
-
-@dataclass(frozen=True)
-class ControllerSection:
-    """The controller node (ControllerNodeConfig): an intention older than `intention_timeout_s` no longer drives."""
-
-    intention_timeout_s: float = 1.0
-
-    def __post_init__(self) -> None:
-        v = self.intention_timeout_s
-        check(math.isfinite(v) and v > 0, "controller", "intention_timeout_s", v, "expected a number > 0")
-
-
-@dataclass(frozen=True)
-class CameraSection:
-    """The camera node (CameraConfig): `fix_hz` GNSS fixes a second (0: none); frames come at `run.rate_hz`."""
-
-    fix_hz: float = 1.0
-
-    def __post_init__(self) -> None:
-        check(math.isfinite(self.fix_hz) and self.fix_hz >= 0, "camera", "fix_hz", self.fix_hz, "expected a number >= 0")
-
-
-@dataclass(frozen=True)
-class ComponentConfigs:
-    """The components' configs `stack.launch.build` and `start_nodes` pass on (RunConfig.components)."""
-
-    map: MapConfig = field(default_factory=MapConfig)
-    planner: PlannerConfig = field(default_factory=PlannerConfig)
-    tracker: TrackerConfig = field(default_factory=TrackerConfig)
-    localizer: LocalizerConfig = field(default_factory=LocalizerConfig)
-    supervisor: SupervisorConfig = field(default_factory=stack_supervisor_config)
-    controller: ControllerSection = field(default_factory=ControllerSection)
-    camera: CameraSection = field(default_factory=CameraSection)
-
-    def to_dict(self) -> dict:
-        """The plain mapping `from_dict(ComponentConfigs, ...)` reads (a split child's `--components`)."""
-        return asdict(self)

@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("bosdyn.client")
 
 from stack import messages as m
-from stack.launch import stack_supervisor_config
+from stack.components import stack_supervisor_config
 from stack.nodes.supervisor import SupervisorCore
 from supervisor.backends import spot
 from supervisor.backends.spot import SpotBackend, SpotConfig
