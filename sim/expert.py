@@ -56,6 +56,9 @@ class ExpertConfig:
     # smooths into braking early, then turns in the doorway); a number, through the first quarter of the
     # turn it keeps the entering speed law (0.8 x its depth ahead of the cabin's centre) until its centre
     # is within that of the centre, so the label runs on continuously from the entry into the turn.
+    # With 0.2 the rung fell from 65 to 35 % SR: nobody swept out, but 8 of 20 learners drove on to the
+    # back wall without turning, the turn no longer starting at a stop they could see (lab notebook,
+    # section 18).
     cabin_creep_to_m: float | None = None
     noise_rate_per_s: float = 0.0  # expected perturbation bursts per second (0: none)
     noise_duration_s: tuple[float, float] = (0.4, 1.2)
