@@ -162,7 +162,7 @@ def _collect(rung: Rung, work: Path, workers: int) -> list[Path]:
         have = len(read_manifest(out)) if (out / "manifest.jsonl").is_file() else 0
         t0 = time.monotonic()
         if have < item.episodes:
-            collect(rung.task, item.episodes - have, out, workers=workers, seed=item.seed + have,
+            collect(rung.task, item.episodes - have, out, workers=workers, seed=item.seed,  # episode i: seed + i
                     scenario=rung.scenario, noise_rate=item.noise, noise_phases=item.noise_phases,
                     resume=have > 0, progress=False, expert=rung.expert)
         _mark(work, step, {"wall_s": round(time.monotonic() - t0, 1), "episodes": item.episodes})

@@ -104,3 +104,17 @@ def test_the_curve_evaluator_loads_the_weights_anew_at_every_point(monkeypatch, 
         rows = curve(last, updates)
         assert rows[0]["task"] == "blindspot" and rows[0]["trials"] == 1
     assert len(loads) == 2  # a stale agent from the first point would have judged the old weights again
+
+
+def test_a_resumed_collection_continues_the_seeds(tmp_path):
+    """A rung's collection stopped after some episodes goes on with the next seeds (episode i has seed
+    + i), neither repeating nor skipping any."""
+    from sim.collect import collect
+    from sim.recorder import read_manifest
+    from stack.ladder import DataItem, Rung, _collect
+
+    rung = Rung(task="corridor", collect=(DataItem(episodes=3, seed=50),), budget_minutes=1, max_updates=1)
+    out = tmp_path / "data" / rung.collect[0].name
+    collect("corridor", 1, out, seed=50, progress=False)
+    _collect(rung, tmp_path, workers=1)
+    assert [e.seed for e in read_manifest(out)] == [50, 51, 52]
