@@ -21,6 +21,7 @@ import logging
 import os
 import sys
 
+from core.argtypes import port
 from core.errors import UserError
 from stack.behaviors import BehaviorConfig
 from stack.bus import Bus, BusConfig, free_endpoint
@@ -61,7 +62,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--map")
     p.add_argument("--start")
     p.add_argument("--hostname")
-    p.add_argument("--spot-port", type=int)
+    p.add_argument("--spot-port", type=port)
     p.add_argument("--spot-ca")
     p.add_argument("--checkpoint")
     p.add_argument("--seed", type=int, default=0)
