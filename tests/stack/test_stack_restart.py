@@ -347,7 +347,6 @@ def test_a_dead_robot_group_is_restarted_with_backoff_from_what_was_heard_last()
     assert groups.groups["robot"].delays == [0.5, 1.0, 2.0]
 
 
-@pytest.mark.slow
 def test_a_killed_localization_comes_back_again_and_again(bus, endpoint, fakes):
     """The issue's case, end to end: a real `python -m stack.split --node=localization` child on the
     bundled map, started west and south of the origin, SIGKILLed three times; the launcher's loop
@@ -426,7 +425,6 @@ def _kill_twice(bus, endpoint, fakes, cfg: RunConfig, group: str, works_since, w
     return groups
 
 
-@pytest.mark.slow
 @pytest.mark.timeout(4 * START_LIMIT_S)  # three starts, each within START_LIMIT_S
 def test_a_killed_planner_comes_back_and_plans_again(bus, endpoint, fakes, campus):
     """A real `--node=planner` child on the bundled map, the test publishing the poses (at COM1 Lobby):
@@ -457,7 +455,6 @@ def test_a_killed_planner_comes_back_and_plans_again(bus, endpoint, fakes, campu
     assert groups.groups["planner"].restarts == 2
 
 
-@pytest.mark.slow
 @pytest.mark.timeout(4 * START_LIMIT_S)  # three starts, each within START_LIMIT_S
 def test_a_killed_controller_comes_back_and_commands_again(bus, endpoint, fakes):
     """A real `--node=controller` child with the shipped checkpoint, fed by in-process fake nodes (camera,
@@ -491,7 +488,6 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2 * math.pi) - math.pi
 
 
-@pytest.mark.slow
 @pytest.mark.timeout(4 * START_LIMIT_S)  # three starts, each within START_LIMIT_S
 def test_a_killed_robot_group_comes_back_where_it_was_and_drives_again(bus, endpoint, fakes, campus):
     """A real `--node=robot --robot=sim` child (the supervisor and the camera on the simulated world of the
