@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.expert import ExpertConfig, make_expert
+from sim.expert import expert_config, make_expert
 from sim.metrics import TrialResult
 from sim.recorder import DatasetWriter, EpisodeBuffer, write_episode_file
 
@@ -93,21 +93,6 @@ class CollectJob:
     learner: str | None = None  # "package.module:factory" (HG-DAgger), factory() -> callable obs -> action
     noise_phases: tuple[str, ...] = ()
     expert: tuple[tuple[str, object], ...] = ()  # ExpertConfig fields over its defaults
-
-
-def expert_config(overrides: dict | None = None, **fields) -> ExpertConfig:
-    """An ExpertConfig from user `overrides` (its field names) and `fields`; an unknown name is a SimError
-    that lists the valid ones."""
-    import dataclasses
-
-    from sim.errors import SimError
-
-    overrides = dict(overrides or {})
-    valid = {f.name for f in dataclasses.fields(ExpertConfig)} - {"noise_rate_per_s", "noise_phases", "seed"}
-    bad = sorted(set(overrides) - valid)
-    if bad:
-        raise SimError(f"expert overrides {bad}: unknown; valid: {', '.join(sorted(valid))}")
-    return ExpertConfig(**overrides, **fields)
 
 
 _worker_env = {}

@@ -7,6 +7,7 @@ stays the clean action). HG-DAgger-style takeover lives in `sim.collect.run_epis
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -104,6 +105,17 @@ class ExpertConfig:
         if bad:
             raise SimError(f"expert.noise_phases = {self.noise_phases!r}: unknown {bad}; the tasks' phases are "
                            + ", ".join(f"{p} ({t})" for p, t in known.items()))
+
+
+def expert_config(overrides: dict | None = None, **fields) -> ExpertConfig:
+    """An ExpertConfig from user `overrides` (its field names) and `fields`; an unknown name is a SimError
+    that lists the valid ones."""
+    overrides = dict(overrides or {})
+    valid = {f.name for f in dataclasses.fields(ExpertConfig)} - {"noise_rate_per_s", "noise_phases", "seed"}
+    bad = sorted(set(overrides) - valid)
+    if bad:
+        raise SimError(f"expert overrides {bad}: unknown; valid: {', '.join(sorted(valid))}")
+    return ExpertConfig(**overrides, **fields)
 
 
 class Expert:

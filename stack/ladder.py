@@ -77,8 +77,8 @@ class Rung:
     expert: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        from sim.collect import expert_config
         from sim.errors import SimError
+        from sim.expert import expert_config
 
         try:
             expert_config(self.expert)

@@ -309,9 +309,9 @@ def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: 
     from tqdm import tqdm
 
     from controller import Policy
-    from sim.collect import expert_config, run_episode
+    from sim.collect import run_episode
     from sim.env import make_env
-    from sim.expert import make_expert
+    from sim.expert import expert_config, make_expert
     from sim.recorder import DatasetWriter, write_episode_file
     from stack.evaluate import _PolicyAgent
 
