@@ -17,14 +17,9 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import hashlib
-import json
 import logging
 import math
 import os
-import pickle
-import zipfile
-import zlib
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,9 +28,9 @@ import numpy as np
 from tqdm import tqdm
 
 from controller.config import ModelConfig, _check, check_field_types
-from controller.errors import DatasetError
 from controller.preprocess import resize_uint8
-from core.errors import confined_path
+from core import dataset_format as fmt
+from core.errors import DatasetError
 from core.modes import Mode
 
 log = logging.getLogger(__name__)
@@ -259,61 +254,12 @@ def attach_aux_labels(store: FrameStore, root: Path, names: tuple[str, ...], sca
 
 
 def read_meta(root: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """dataset.json and the complete manifest entries (a trailing partial line is ignored)."""
-    if not root.is_dir():
-        raise DatasetError(f"dataset directory {root} does not exist")
-    meta_path = root / "dataset.json"
-    if not meta_path.is_file():
-        raise DatasetError(f"{root}: no dataset.json (not a recorded dataset; see docs/sim.md)")
-    try:
-        meta = json.loads(meta_path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise DatasetError(f"{meta_path}: invalid JSON ({err})") from None
-    _check_dataset_json(meta_path, meta)
-    entries = []
-    man = root / "manifest.jsonl"
-    lines = man.read_text().splitlines() if man.is_file() else []
-    for i, line in enumerate(lines):
-        if not line.strip():
-            continue
-        try:
-            entries.append(json.loads(line))
-        except json.JSONDecodeError:
-            if i == len(lines) - 1:
-                continue  # a partial line being written
-            raise DatasetError(f"{man}: line {i + 1} is not JSON") from None
-        e = entries[-1]
-        if not isinstance(e, dict) or not isinstance(e.get("file"), str) or not e["file"]:
-            raise DatasetError(f"{man}: line {i + 1}: expected an object with a `file` (the episode's path)")
-        confined_path(_episode_folders(root, meta), e["file"], f"{man}: line {i + 1}", "file", DatasetError)
+    """dataset.json and the manifest's entries (torn lines skipped; core.dataset_format)."""
+    meta = fmt.read_meta(root)
+    entries = fmt.manifest_entries(root, meta)
     if not entries:
-        raise DatasetError(f"{root}: the dataset is empty (no complete episode in manifest.jsonl)")
+        raise DatasetError(f"{root}: the dataset is empty (no complete episode in {fmt.MANIFEST})")
     return meta, entries
-
-
-def _episode_folders(root: Path, meta: dict[str, Any]) -> list[Path]:
-    """Where a dataset's episode files may be: its folder, and for a merged dataset (`sim merge`) the
-    folders of the datasets it lists as its `parts` (relative to it)."""
-    parts = meta.get("parts", [])
-    if not (isinstance(parts, list) and all(isinstance(p, str) and p for p in parts)):
-        raise DatasetError(f"{root / 'dataset.json'}: parts={parts!r}: expected a list of dataset folders")
-    return [root, *(root / p for p in parts)]
-
-
-def _check_dataset_json(path: Path, meta: Any) -> None:
-    """dataset.json's structure: an object whose `fps` (when given) is a finite rate > 0 and whose
-    `image_size` (when given) is [height, width] in pixels >= 1."""
-    if not isinstance(meta, dict):
-        raise DatasetError(f"{path}: expected a JSON object, got {type(meta).__name__}")
-    fps = meta.get("fps", 15.0)
-    if not (isinstance(fps, (int, float)) and not isinstance(fps, bool) and math.isfinite(fps) and fps > 0):
-        raise DatasetError(f"{path}: fps={fps!r}: expected a finite frame rate > 0 (the recorder's, e.g. 15)")
-    size = meta.get("image_size")
-    if size is not None and not (
-        isinstance(size, list) and len(size) == 2 and all(isinstance(v, int) and not isinstance(v, bool) and v >= 1
-                                                         for v in size)
-    ):
-        raise DatasetError(f"{path}: image_size={size!r}: expected [height, width] in pixels")
 
 
 def window_starts(n: int, length: int) -> list[int]:
@@ -446,48 +392,17 @@ def load_split(
     return train, stores["val"], meta
 
 
-NPZ_ERRORS = (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error, pickle.UnpicklingError)
-"""What numpy raises for a file that is not a readable .npz (garbage, truncated, a pickle)."""
-
-
-@contextlib.contextmanager
-def episode_npz(path: Path) -> Iterator[Any]:
-    """An episode's open .npz (no pickles); a garbage, truncated or foreign file, when opened or read
-    inside the block, is a one-line DatasetError naming it."""
-    try:
-        z = np.load(path, allow_pickle=False)
-    except NPZ_ERRORS as err:
-        raise DatasetError(f"{path}: not a readable episode file ({' '.join(str(err).split())[:120]})") from None
-    if not isinstance(z, np.lib.npyio.NpzFile):
-        raise DatasetError(f"{path}: not an episode file (.npz of frames, modes, actions)")
-    try:
-        with z:
-            yield z
-    except NPZ_ERRORS as err:
-        raise DatasetError(f"{path}: corrupt episode file ({' '.join(str(err).split())[:120]})") from None
-
-
-def _npz_header(z: Any, name: str) -> tuple[tuple[int, ...], np.dtype]:
-    """(shape, dtype) of array `name` of an open .npz, read from its .npy header (nothing decompressed
-    beyond it)."""
-    with z.zip.open(f"{name}.npy") as f:
-        version = np.lib.format.read_magic(f)
-        read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
-        shape, _, dtype = read(f)
-    return tuple(shape), np.dtype(dtype)
-
-
 def _read_episode(
     root: Path, entry: dict[str, Any], size: list[int] | None, model_cfg: ModelConfig
 ) -> tuple[str, np.ndarray, np.ndarray, np.ndarray, str]:
     path = root / entry.get("file", "")
     if not path.is_file():
         raise DatasetError(f"{root}: manifest lists {entry.get('file')!r}, which does not exist")
-    with episode_npz(path) as z:
+    with fmt.open_episode(path) as z:
         missing = [k for k in ("frames", "modes", "actions") if k not in z]
         if missing:
             raise DatasetError(f"{path}: missing arrays {missing}")
-        shape, dtype = _npz_header(z, "frames")  # the frames are decoded only if the cache needs them
+        shape, dtype = fmt.array_header(z, "frames")  # the frames are decoded only if the cache needs them
         modes, actions = z["modes"], z["actions"]
     if len(shape) != 4 or shape[-1] != 3 or dtype != np.uint8:
         raise DatasetError(f"{path}: frames must be (T, H, W, 3) uint8, got {shape} {dtype}")
@@ -545,7 +460,7 @@ def _resized(path: Path, n: int, size: int) -> np.ndarray:
                 return cached
         except (OSError, ValueError, EOFError):
             pass
-    with episode_npz(path) as z:
+    with fmt.open_episode(path) as z:
         out = resize_uint8(z["frames"], size)
     # one temporary file per process: DDP ranks reading a new dataset write the same caches
     tmp = cache.with_name(f"{cache.name}.{os.getpid()}.tmp")
@@ -588,7 +503,7 @@ def scan_sequences(root: str | Path, cfg: DatasetConfig) -> Sequences:
         path = root / e.get("file", "")
         if not path.is_file():
             raise DatasetError(f"{root}: manifest lists {e.get('file')!r}, which does not exist")
-        with episode_npz(path) as z:
+        with fmt.open_episode(path) as z:
             if "modes" not in z or "actions" not in z:
                 raise DatasetError(f"{path}: missing arrays modes/actions")
             m, a = z["modes"].astype(np.int64), z["actions"].astype(np.float32)

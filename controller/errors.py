@@ -20,10 +20,6 @@ class UnknownModelError(ControllerError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
-class DatasetError(ControllerError):
-    """A dataset that cannot be used for training: missing, empty, lacking a mode, mismatched."""
-
-
 class CheckpointError(ControllerError):
     """A checkpoint that is missing, incomplete or inconsistent."""
 

@@ -9,6 +9,10 @@ class UserError(Exception):
     """
 
 
+class DatasetError(UserError):
+    """A recorded dataset (core.dataset_format) that cannot be read, appended to or trained on."""
+
+
 def confined_path(folders, value, where, field: str, error: type[UserError] = UserError):
     """`value`, a path read from the file `where`, as a path inside the first of `folders` (a Path or a
     list of them): a relative path that stays inside one of them once `..` and links are resolved.

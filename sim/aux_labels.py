@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from sim.errors import DatasetError
+from core.errors import DatasetError
 from sim.recorder import read_dataset
 from sim.tasks.elevator import task_cabin
 

@@ -15,7 +15,3 @@ class ScenarioError(SimError):
 
 class RenderBackendError(SimError):
     """No offscreen OpenGL backend (EGL or OSMesa) could be started."""
-
-
-class DatasetError(SimError):
-    """A dataset directory that cannot be read or appended to."""

@@ -9,20 +9,18 @@ from __future__ import annotations
 
 import json
 import os
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from core.errors import confined_path
-from core.modes import Mode
-from sim.errors import DatasetError
+from core import dataset_format as fmt
+from core.dataset_format import ARRAYS, FORMAT, write_episode_file
+from core.errors import DatasetError
 
-FORMAT = "decision-nav-sim-dataset"
-FORMAT_VERSION = 1
-ARRAYS = ("frames", "modes", "actions", "executed", "poses", "time", "expert_driving")
+__all__ = ["ARRAYS", "FORMAT", "Dataset", "DatasetWriter", "Episode", "EpisodeBuffer", "EpisodeInfo",
+           "iter_episodes", "load_episode", "merge_datasets", "read_dataset", "read_manifest", "write_episode_file"]
 
 
 @dataclass
@@ -67,23 +65,6 @@ class Dataset:
         return load_episode(self.root, self.episodes[i])
 
 
-def _meta(fps: float, height: int, width: int) -> dict:
-    return {
-        "format": FORMAT,
-        "format_version": FORMAT_VERSION,
-        "fps": fps,
-        "dt_s": 1.0 / fps,
-        "image_size": [height, width],
-        "action_units": "velocity m/s, yaw_rate rad/s",
-        "action_names": ["velocity", "yaw_rate"],
-        "mode_labels": {str(m.value): m.label for m in Mode},
-        "pose_fields": ["x", "y", "yaw", "level"],
-        "arrays": list(ARRAYS),
-        "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "producer": "decision-nav sim collect",
-    }
-
-
 class EpisodeBuffer:
     """Collects one episode's steps in memory."""
 
@@ -115,24 +96,6 @@ class EpisodeBuffer:
         }
 
 
-def episode_name(index: int) -> str:
-    return f"episodes/episode_{index:06d}.npz"
-
-
-def write_episode_file(root: Path, index: int, arrays: dict[str, np.ndarray], compress: bool = True) -> str:
-    """Write an episode atomically (tmp name, fsync, rename). Returns its relative file name."""
-    rel = episode_name(index)
-    final = root / rel
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = final.with_name(final.name + ".tmp")
-    with open(tmp, "wb") as f:
-        (np.savez_compressed if compress else np.savez)(f, **arrays)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, final)
-    return rel
-
-
 class DatasetWriter:
     """Creates or opens a dataset directory and appends complete episodes to it."""
 
@@ -144,7 +107,7 @@ class DatasetWriter:
         if meta_path.exists():
             if not resume:
                 raise DatasetError(f"{self.root} already holds a dataset; use --resume to append or pick a new --out")
-            self.meta = json.loads(meta_path.read_text())
+            self.meta = fmt.read_meta(self.root)
             if self.meta.get("format") != FORMAT:
                 raise DatasetError(f"{meta_path}: not a {FORMAT} (format={self.meta.get('format')!r})")
             if list(self.meta["image_size"]) != list(image_size) or abs(self.meta["fps"] - fps) > 1e-9:
@@ -154,10 +117,8 @@ class DatasetWriter:
                 )
         else:
             (self.root / "episodes").mkdir(parents=True, exist_ok=True)
-            self.meta = _meta(fps, *image_size)
-            tmp = meta_path.with_name("dataset.json.tmp")
-            tmp.write_text(json.dumps(self.meta, indent=2))
-            os.replace(tmp, meta_path)
+            self.meta = fmt.new_meta(fps, *image_size)
+            fmt.write_text_atomic(meta_path, json.dumps(self.meta, indent=2))
         self.manifest = self.root / "manifest.jsonl"
         self.done = {e.episode for e in read_manifest(self.root)}
 
@@ -166,19 +127,7 @@ class DatasetWriter:
 
     def append(self, entry: dict) -> None:
         """Append one manifest line (the episode file must already be in place)."""
-        line = json.dumps(entry, separators=(",", ":")) + "\n"
-        fd = os.open(self.manifest, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-        try:
-            # a torn previous line (a crash mid-write) must not glue onto this one
-            if os.fstat(fd).st_size > 0:
-                with open(self.manifest, "rb") as f:
-                    f.seek(-1, os.SEEK_END)
-                    if f.read(1) != b"\n":
-                        line = "\n" + line
-            os.write(fd, line.encode())
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        fmt.append_manifest(self.root, entry)
         self.done.add(int(entry["episode"]))
 
     def write(self, index: int, buf: EpisodeBuffer, entry: dict, compress: bool = True) -> dict:
@@ -188,33 +137,16 @@ class DatasetWriter:
         return entry
 
 
-def _episode_folders(root: Path) -> list[Path]:
-    """The dataset's folder and, for a merged one, the folders of its `parts` (dataset.json, relative)."""
-    try:
-        parts = json.loads((root / "dataset.json").read_text()).get("parts", [])
-    except (OSError, ValueError, AttributeError):
-        parts = []
-    return [root, *(root / p for p in parts if isinstance(p, str) and p)]
-
-
 def read_manifest(root: str | Path) -> list[EpisodeInfo]:
     """The complete episodes of a dataset (torn lines and missing files skipped), by episode index."""
     root = Path(root)
-    path = root / "manifest.jsonl"
-    out: dict[int, EpisodeInfo] = {}
+    path = root / fmt.MANIFEST
     if not path.exists():
         return []
-    for line in path.read_text().splitlines():
-        if not line.strip():
-            continue
-        try:
-            d = json.loads(line)
-        except json.JSONDecodeError:
-            continue  # a torn line from a crash
-        if not isinstance(d, dict):
-            raise DatasetError(f"{path}: an entry that is not an object: {line[:80]!r}")
-        file = confined_path(_episode_folders(root), d.get("file"), path, "file", DatasetError)
-        if not file.exists():
+    meta = fmt.read_meta(root) if (root / fmt.META).is_file() else {}
+    out: dict[int, EpisodeInfo] = {}
+    for d in fmt.manifest_entries(root, meta):
+        if not (root / d["file"]).exists():
             continue
         known = {"file", "episode", "task", "seed", "n_frames", "success", "sr_steps", "n_steps", "events"}
         try:
@@ -242,18 +174,16 @@ def read_manifest(root: str | Path) -> list[EpisodeInfo]:
 def read_dataset(root: str | Path) -> Dataset:
     """Open a dataset directory: its dataset.json and the manifest's complete episodes."""
     root = Path(root)
-    meta_path = root / "dataset.json"
-    if not meta_path.exists():
-        raise DatasetError(f"{root}: no dataset.json (not a dataset directory)")
-    meta = json.loads(meta_path.read_text())
-    if meta.get("format") != FORMAT or int(meta.get("format_version", 0)) > FORMAT_VERSION:
-        raise DatasetError(f"{meta_path}: unsupported format {meta.get('format')!r} v{meta.get('format_version')}")
+    meta = fmt.read_meta(root)
     return Dataset(root, meta, read_manifest(root))
 
 
 def load_episode(root: str | Path, info: EpisodeInfo) -> Episode:
     """Load one episode's arrays."""
-    with np.load(Path(root) / info.file) as z:
+    with fmt.open_episode(Path(root) / info.file) as z:
+        missing = [k for k in ARRAYS if k not in z]
+        if missing:
+            raise DatasetError(f"{Path(root) / info.file}: missing arrays {missing}")
         arrays = {k: z[k] for k in ARRAYS}
     return Episode(info, **arrays)
 
@@ -277,43 +207,32 @@ def merge_datasets(root: str | Path, parts: list[str | Path], skip_missing: bool
     root = Path(root)
     meta = None
     lines = []
+    folders: set[str] = set()
     for part in map(Path, parts):
-        if not (part / "dataset.json").is_file():
+        if not (part / fmt.META).is_file():
             if skip_missing:
                 continue
-            raise DatasetError(f"{part}: no dataset.json (not a recorded dataset; see docs/sim.md)")
-        try:
-            m = json.loads((part / "dataset.json").read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError) as err:
-            raise DatasetError(f"{part / 'dataset.json'}: invalid JSON ({err})") from None
-        if not isinstance(m, dict) or "fps" not in m or "image_size" not in m:
-            raise DatasetError(f"{part / 'dataset.json'}: not a recorded dataset's description (needs fps, image_size)")
+            raise DatasetError(f"{part}: no {fmt.META} (not a recorded dataset; see docs/sim.md)")
+        m = fmt.read_meta(part)
+        if "fps" not in m or "image_size" not in m:
+            raise DatasetError(f"{part / fmt.META}: not a recorded dataset's description (needs fps, image_size)")
         if meta is None:
             meta = m
         elif (m["fps"], m["image_size"]) != (meta["fps"], meta["image_size"]):
             raise DatasetError(f"{part}: fps {m['fps']} / image size {m['image_size']} differ from the other "
                                f"datasets' ({meta['fps']} / {meta['image_size']}); cannot merge")
-        man = part / "manifest.jsonl"
-        for line in (man.read_text().splitlines() if man.is_file() else []):
-            try:
-                entry = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a partial last line of an interrupted collection
-            if not isinstance(entry, dict) or not isinstance(entry.get("file"), str):
-                raise DatasetError(f"{man}: an entry without a `file`: {line[:80]!r}")
-            confined_path(_episode_folders(part), entry["file"], man, "file", DatasetError)
+        for entry in fmt.manifest_entries(part, m):
             entry["file"] = os.path.relpath(part / entry["file"], root)
             entry["part"], entry["part_episode"] = part.name, entry.get("episode")
             entry["episode"] = len(lines)  # unique in the merged dataset (read_manifest keys on it)
             lines.append(json.dumps(entry))
+        folders.update(os.path.relpath(f, root) for f in fmt.episode_folders(part, m))
     if meta is None:
         raise DatasetError(f"nothing to merge into {root}: none of {[str(p) for p in parts]} is a dataset")
     # where the entries' files are (read_manifest and the training reader refuse paths outside these)
-    meta = {**meta, "parts": sorted({os.path.relpath(f, root) for p in map(Path, parts)
-                                     if (p / "dataset.json").is_file() for f in _episode_folders(p)})}
+    meta = {**meta, "parts": sorted(folders)}
     root.mkdir(parents=True, exist_ok=True)
-    for name, text in (("dataset.json", json.dumps(meta, indent=2)), ("manifest.jsonl", "\n".join(lines) + "\n")):
-        tmp = root / f".{name}.{os.getpid()}.tmp"  # atomic: parallel trainings may merge at once
-        tmp.write_text(text)
-        os.replace(tmp, root / name)
+    # atomic, with a temporary name per process: parallel trainings may merge at once
+    fmt.write_text_atomic(root / fmt.META, json.dumps(meta, indent=2))
+    fmt.write_text_atomic(root / fmt.MANIFEST, "\n".join(lines) + "\n")
     return root

@@ -54,7 +54,7 @@ class DemoWriter:
 
     def __init__(self, root: str | Path, image_size: tuple[int, int] = (112, 112), fps: float = 15.0,
                  task: str = "teleop") -> None:
-        from sim.errors import DatasetError
+        from core.errors import DatasetError
         from sim.recorder import DatasetWriter
 
         self.root, self.task = Path(root), task

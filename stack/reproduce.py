@@ -231,7 +231,7 @@ class Run:
 
 def _merge(root: Path, parts: list[Path]) -> Path:
     """A dataset `root` whose manifest lists the episodes of every dataset in `parts` (missing ones skipped)."""
-    from sim.errors import DatasetError
+    from core.errors import DatasetError
     from sim.recorder import merge_datasets
 
     if not any((part / "dataset.json").is_file() for part in parts):

@@ -12,10 +12,11 @@ import torch
 from controller import build_model
 from controller.checkpoint import load_checkpoint
 from controller.dataset import DatasetConfig, aux_label_path, load_split
-from controller.errors import ConfigError, DatasetError
+from controller.errors import ConfigError
 from controller.sampler import assemble
 from controller.tbptt import aux_sse
 from controller.train import TrainConfig, train
+from core.errors import DatasetError
 
 TINY = {"image_size": 32, "width": 0.125}
 SMALL_DS = DatasetConfig(seq_len=10, k1=5, k2=10, min_seq_len=5, val_fraction=0.34)

@@ -12,10 +12,11 @@ import torch
 from controller import build_model
 from controller.checkpoint import load_checkpoint
 from controller.dataset import DatasetConfig, EpisodeFrames, FrameStore, build_sequences, load_split
-from controller.errors import CheckpointError, ConfigError, DatasetError
+from controller.errors import CheckpointError, ConfigError
 from controller.sampler import assemble, epoch_batches, global_batch_lengths, run_report, run_warnings, sequence_weights
 from controller.tbptt import tbptt_batch
 from controller.train import TrainConfig, train
+from core.errors import DatasetError
 from core.modes import Mode
 
 TINY = {"image_size": 32, "width": 0.125}

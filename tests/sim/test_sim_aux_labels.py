@@ -9,6 +9,7 @@ import os
 import numpy as np
 import pytest
 
+from core.errors import DatasetError
 from sim.aux_labels import (
     LABELS,
     aux_path,
@@ -19,7 +20,6 @@ from sim.aux_labels import (
     task_baskets,
 )
 from sim.env import load_scenario
-from sim.errors import DatasetError
 from sim.tasks.elevator import ElevatorTask, task_cabin
 from stack.cli import main
 
@@ -113,7 +113,7 @@ def test_label_dataset_writes_skips_and_forces(tmp_path, capsys):
 
 
 def test_label_errors_say_what_to_do(tmp_path):
-    with pytest.raises(DatasetError, match=r"dataset\.json"):
+    with pytest.raises(DatasetError, match="nothing does not exist"):
         label_dataset(tmp_path / "nothing", progress=False)
     root = write_dataset(tmp_path / "d", ["elevator"], poses_ok=False)
     with pytest.raises(DatasetError, match="no poses"):
