@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core.config import check
 from supervisor.backends.base import Odometry, RobotBackend
 from supervisor.errors import BackendError
 from supervisor.world import SimWorld, as_rgb_frame, read_pose
@@ -48,8 +49,8 @@ class SimBackendConfig:
     def __post_init__(self) -> None:
         for name in ("max_duration_s", "camera_rate_hz", "physics_rate_hz"):
             v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ValueError(f"SimBackendConfig.{name} must be a positive number, got {v!r}")
+            check(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v > 0,
+                  "SimBackendConfig", name, v, "expected a finite number > 0")
 
 
 def _is_world(obj) -> bool:

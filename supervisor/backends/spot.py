@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core.config import check
 from supervisor.backends.base import Odometry, RobotBackend
 from supervisor.backends.camera import RealSenseCamera, decode_spot_image
 from supervisor.backends.redact import RedactCredentials
@@ -70,18 +71,22 @@ class SpotConfig:
     power_off_on_close: bool = True
 
     def __post_init__(self) -> None:
-        if not self.hostname:
-            raise ValueError("SpotConfig.hostname must be set")
-        if self.port is not None and not 0 < int(self.port) < 65536:
-            raise ValueError(f"SpotConfig.port must be in 1..65535, got {self.port}")
-        if not (math.isfinite(self.max_duration_s) and 0 < self.max_duration_s <= MAX_END_TIME_S):
-            raise ValueError(f"SpotConfig.max_duration_s must be in (0, {MAX_END_TIME_S}], got {self.max_duration_s}")
+        c = "SpotConfig"
+        check(isinstance(self.hostname, str) and bool(self.hostname), c, "hostname", self.hostname,
+              "expected the robot's address, e.g. 192.168.80.3")
+        check(self.port is None or (_number(self.port) and self.port == int(self.port) and 0 < self.port < 65536),
+              c, "port", self.port, "expected a TCP port in 1..65535, or null for the SDK's 443")
+        check(_number(self.max_duration_s) and 0 < self.max_duration_s <= MAX_END_TIME_S, c, "max_duration_s",
+              self.max_duration_s, f"expected seconds in (0, {MAX_END_TIME_S}]")
         for name in ("rpc_timeout_s", "estop_timeout_s", "camera_rate_hz", "state_rate_hz"):
             v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"SpotConfig.{name} must be > 0, got {v}")
-        if self.camera not in ("spot", "realsense", "none"):
-            raise ValueError(f"SpotConfig.camera must be spot, realsense or none, got {self.camera!r}")
+            check(_number(v) and v > 0, c, name, v, "expected a finite number > 0")
+        check(self.camera in ("spot", "realsense", "none"), c, "camera", self.camera,
+              "expected spot, realsense or none")
+
+
+def _number(v) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def estop_plan(config, status, name: str, role: str):

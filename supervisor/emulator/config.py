@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from core.config import check
+
 
 @dataclass(frozen=True)
 class EmulatorConfig:
@@ -26,15 +28,19 @@ class EmulatorConfig:
     """Frames are rendered (in the physics thread) at most this often, and only while requested."""
 
     def __post_init__(self) -> None:
-        if not self.username or not self.password:
-            raise ValueError("EmulatorConfig.username and password must be non-empty")
-        if not 0 <= int(self.port) <= 65535:
-            raise ValueError(f"EmulatorConfig.port must be in [0, 65535], got {self.port}")
-        if not (math.isfinite(self.physics_rate_hz) and 1.0 <= self.physics_rate_hz <= 1000.0):
-            raise ValueError(f"EmulatorConfig.physics_rate_hz must be in [1, 1000], got {self.physics_rate_hz}")
-        if not (math.isfinite(self.max_command_horizon_s) and self.max_command_horizon_s > 0):
-            raise ValueError(f"EmulatorConfig.max_command_horizon_s must be > 0, got {self.max_command_horizon_s}")
-        if not (math.isfinite(self.camera_rate_hz) and self.camera_rate_hz > 0):
-            raise ValueError(f"EmulatorConfig.camera_rate_hz must be > 0, got {self.camera_rate_hz}")
-        if not self.image_sources or not all(isinstance(s, str) and s for s in self.image_sources):
-            raise ValueError(f"EmulatorConfig.image_sources must be non-empty names, got {self.image_sources!r}")
+        c = "EmulatorConfig"
+        check(bool(self.username), c, "username", self.username, "must be non-empty")
+        check(bool(self.password), c, "password", self.password, "must be non-empty")  # only an empty one is shown
+        check(_number(self.port) and self.port == int(self.port) and 0 <= self.port <= 65535, c, "port", self.port,
+              "expected a TCP port in 0..65535 (0 picks a free one)")
+        check(_number(self.physics_rate_hz) and 1.0 <= self.physics_rate_hz <= 1000.0, c, "physics_rate_hz",
+              self.physics_rate_hz, "expected a rate in [1, 1000] Hz")
+        for name in ("max_command_horizon_s", "camera_rate_hz"):
+            v = getattr(self, name)
+            check(_number(v) and v > 0, c, name, v, "expected a finite number > 0")
+        check(bool(self.image_sources) and all(isinstance(s, str) and s for s in self.image_sources), c,
+              "image_sources", self.image_sources, "expected a non-empty list of source names")
+
+
+def _number(v) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
