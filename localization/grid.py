@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core.config import ConfigError, check
 from localization.raster import Frame, LevelRaster, Segments
 from localization.tiles import LAZY_BLOCK, TileStore
 
@@ -89,12 +90,12 @@ class TileConfig:
     lazy_tiles: int = 4096
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.near_m, (int, float)) and math.isfinite(self.near_m) and 0 <= self.near_m <= 50):
-            raise ValueError(f"TileConfig.near_m must be a number in [0, 50] m, got {self.near_m!r}")
-        if not (isinstance(self.lazy_tiles, int) and LAZY_BLOCK**2 <= self.lazy_tiles <= 10**7):
-            raise ValueError(
-                f"TileConfig.lazy_tiles must be an int in [{LAZY_BLOCK**2}, 10000000], got {self.lazy_tiles!r}"
-            )
+        check(isinstance(self.near_m, int | float) and not isinstance(self.near_m, bool)
+              and math.isfinite(self.near_m) and 0 <= self.near_m <= 50, "TileConfig", "near_m", self.near_m,
+              "expected a number in [0, 50] m")
+        check(isinstance(self.lazy_tiles, int) and not isinstance(self.lazy_tiles, bool)
+              and LAZY_BLOCK**2 <= self.lazy_tiles <= 10**7, "TileConfig", "lazy_tiles", self.lazy_tiles,
+              f"expected an int in [{LAZY_BLOCK**2}, 10000000]")
 
 
 class MapGrid:
@@ -117,9 +118,9 @@ class MapGrid:
                  tiles: TileConfig | None = None) -> None:  # fmt: skip
         t0 = time.monotonic()
         if not (math.isfinite(resolution_m) and 0 < resolution_m <= 2.0):
-            raise ValueError(f"MapGrid resolution_m must be in (0, 2] m, got {resolution_m!r}")
+            raise ConfigError(f"MapGrid.resolution_m = {resolution_m!r}: expected metres in (0, 2]")
         if not (math.isfinite(margin_m) and margin_m > 0):
-            raise ValueError(f"MapGrid margin_m must be a finite number > 0, got {margin_m!r}")
+            raise ConfigError(f"MapGrid.margin_m = {margin_m!r}: expected a finite number > 0 (metres)")
         self.tile_config = tiles or TileConfig()
         self.levels: tuple[float, ...] = tuple(float(lv) for lv in campus_map.levels)
         self.level_index = {lv: i for i, lv in enumerate(self.levels)}

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core.config import ConfigError
 from maps import CampusMap
 
 INF = math.inf
@@ -314,11 +315,11 @@ def register_search(name: str, fn: SearchFn) -> None:
 
 
 def get_search(name: str) -> SearchFn:
-    """The registered search `name`; ValueError listing the valid names."""
+    """The registered search `name`; a ConfigError listing the valid names."""
     try:
         return SEARCHES[name]
     except KeyError:
-        raise ValueError(f"unknown search {name!r}; valid searches: auto, {', '.join(sorted(SEARCHES))}") from None
+        raise ConfigError(f"unknown search {name!r}; valid searches: auto, {', '.join(sorted(SEARCHES))}") from None
 
 
 register_search("astar", astar)

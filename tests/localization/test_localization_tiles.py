@@ -10,6 +10,7 @@ import pytest
 import shapely
 from scipy import ndimage
 
+from core.config import ConfigError
 from localization.grid import ELEVATOR_CAB_RADIUS_M, MapGrid, TileConfig
 
 
@@ -153,13 +154,13 @@ def test_grid_memory_follows_the_walkable_area_on_a_2km_campus(tmp_path):
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [
-    ({"near_m": -1.0}, "TileConfig.near_m must be a number in"),
+    ({"near_m": -1.0}, r"TileConfig.near_m = -1.0: expected a number in \[0, 50\] m"),
     ({"near_m": float("nan")}, "TileConfig.near_m"),
-    ({"lazy_tiles": 3}, "TileConfig.lazy_tiles must be an int in"),
+    ({"lazy_tiles": 3}, "TileConfig.lazy_tiles = 3: expected an int in"),
     ({"lazy_tiles": 100.0}, "TileConfig.lazy_tiles"),
 ])  # fmt: skip
 def test_bad_tile_config_is_one_line(kwargs, match):
-    with pytest.raises(ValueError, match=match) as err:
+    with pytest.raises(ConfigError, match=match) as err:
         TileConfig(**kwargs)
     assert "\n" not in str(err.value)
 
