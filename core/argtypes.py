@@ -1,4 +1,6 @@
-"""Argparse types for numbers at the CLI boundary, shared by every layer's CLI (stdlib only).
+"""Argparse types for numbers at the CLI boundary, shared by every layer's CLI (stdlib only), and
+`NavArgumentParser`, the parser of `decision-nav` (and of a split stack's node groups) that reads a
+list of numbers such as `-34.60,-58.38` as a value, never as an option.
 
 Each is a callable for `add_argument(type=...)` that rejects NaN, infinities and values outside
 its range with an `argparse.ArgumentTypeError`, so argparse prints one usage line and exits 2
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from collections.abc import Callable
 
 MAX_COUNT = 1_000_000
@@ -94,3 +97,31 @@ def seed(text: str) -> int:
 def port(text: str) -> int:
     """A TCP port 0..65535 (0: a free one)."""
     return int(_bounded(int, 0, 65535, False, "port")(text))
+
+
+_NUM = re.compile(r"\s*[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?\s*")
+
+
+def is_number_list(word: str) -> bool:
+    """True for `-34.60,-58.38`, `-63.48,2.1,0.5,1`, `-3,4@2`: two or more numbers split by `,` or `@`."""
+    parts = re.split(r"[,@]", word)
+    return len(parts) >= 2 and all(_NUM.fullmatch(part) for part in parts)
+
+
+class NavArgumentParser(argparse.ArgumentParser):
+    """An ArgumentParser that reads `-34.60,-58.38` after an option (or as a positional) as a value.
+
+    Plain argparse takes any word starting with `-` that is not a single negative number for an
+    option, so `--from -34.60,-58.38` failed with `expected one argument`. Here a word that is a list
+    of numbers (`is_number_list`) is always a value; `--from=-34.60,-58.38` works as before.
+    Subparsers made by `add_subparsers` are of this class too.
+    """
+
+    def _parse_optional(self, arg_string):  # the argparse hook that tells options from values
+        if arg_string.startswith("-") and is_number_list(arg_string):
+            return None
+        return super()._parse_optional(arg_string)
+
+    def error(self, message: str):
+        """Errors are one line (what was wrong, where to look), exit code 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")

@@ -12,40 +12,13 @@ from __future__ import annotations
 
 import argparse
 import logging
-import re
 import sys
 from collections.abc import Sequence
 
+from core.argtypes import NavArgumentParser
 from core.errors import UserError
 
 log = logging.getLogger("decision-nav")
-
-_NUM = re.compile(r"\s*[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?\s*")
-
-
-def is_number_list(word: str) -> bool:
-    """True for `-34.60,-58.38`, `-63.48,2.1,0.5,1`, `-3,4@2`: two or more numbers split by `,` or `@`."""
-    parts = re.split(r"[,@]", word)
-    return len(parts) >= 2 and all(_NUM.fullmatch(part) for part in parts)
-
-
-class NavArgumentParser(argparse.ArgumentParser):
-    """An ArgumentParser that reads `-34.60,-58.38` after an option (or as a positional) as a value.
-
-    Plain argparse takes any word starting with `-` that is not a single negative number for an
-    option, so `--from -34.60,-58.38` failed with `expected one argument`. Here a word that is a list
-    of numbers (`is_number_list`) is always a value; `--from=-34.60,-58.38` works as before.
-    Subparsers made by `add_subparsers` are of this class too.
-    """
-
-    def _parse_optional(self, arg_string):  # the argparse hook that tells options from values
-        if arg_string.startswith("-") and is_number_list(arg_string):
-            return None
-        return super()._parse_optional(arg_string)
-
-    def error(self, message: str):
-        """Errors are one line (what was wrong, where to look), exit code 2."""
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _layers():

@@ -21,11 +21,10 @@ import logging
 import os
 import sys
 
-from core.argtypes import port
+from core.argtypes import NavArgumentParser, port
 from core.errors import UserError
 from stack.behaviors import BehaviorConfig
 from stack.bus import Bus, BusConfig, free_endpoint
-from stack.cli import NavArgumentParser
 from stack.launch import build, close_nodes, sigint_event, start_nodes
 from stack.runconfig import GROUP_ROLES, GROUPS, ROBOTS, RunConfig
 

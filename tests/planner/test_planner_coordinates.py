@@ -7,9 +7,10 @@ import math
 
 import pytest
 
+from core.argtypes import NavArgumentParser, is_number_list
 from maps import load_map
 from planner import OffMapError, PlaceError, Planner
-from stack.cli import NavArgumentParser, build_parser, is_number_list, main
+from stack.cli import build_parser, main
 
 # a small square of footways in Buenos Aires (south and west of zero)
 LAT0, LON0 = -34.6037, -58.3816
