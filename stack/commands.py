@@ -179,7 +179,11 @@ def register_bench(bench_sub: argparse._SubParsersAction) -> None:
 def _run(args) -> int:
     from stack.launch import config_from_args, run
 
-    return run(config_from_args(args))
+    cfg = config_from_args(args)
+    console = None
+    if cfg.console_port is not None:  # `--console`, or `run.console_port` of --config: served from the launcher
+        from stack.console.server import launcher_console as console
+    return run(cfg, console)
 
 
 def _goto(args) -> int:

@@ -34,7 +34,8 @@ import logging
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -231,14 +232,26 @@ def sigint_event() -> Iterator[threading.Event]:
             signal.signal(s, h)
 
 
-def run(cfg: RunConfig) -> int:
+ConsoleStarter = Callable[[RunConfig, BusConfig, Bus, Any], AbstractContextManager[Any]]
+"""How `run --console` serves the operator console from the launcher: called with the run's config, the
+`BusConfig` of the console's own session, that session (a `Bus`) and the campus map (None for a split run,
+whose map is in the groups' processes), it returns a context manager whose value has the console's `url`. The console is an app
+above the running stack, so the launcher never imports it: `decision-nav run` (`stack.commands`) passes
+`stack.console.server.launcher_console`."""
+
+
+def run(cfg: RunConfig, console: ConsoleStarter | None = None) -> int:
     """`decision-nav run`: the whole stack until SIGINT or the duration; 0 on a clean shutdown.
 
     The components are built first (a missing checkpoint or an unreachable robot fails before any
-    bag is created), then the bus, the recorder and the nodes start.
+    bag is created), then the bus, the recorder and the nodes start. With `cfg.console_port` set,
+    `console` serves the operator console beside them (`ConsoleStarter`); LaunchError without one.
     """
     from stack.record import Recorder, default_bag_path
 
+    if cfg.console_port is not None and console is None:
+        raise LaunchError("RunConfig.console_port is set but run() was given no console to serve "
+                          "(decision-nav run --console passes stack.console.server.launcher_console)")
     check_logins(cfg)
     record_path = Path(cfg.record) if cfg.record else default_bag_path()
     nodes = tuple(n for g in GROUPS.values() for n in g)
@@ -253,14 +266,14 @@ def run(cfg: RunConfig) -> int:
             if comps is None:
                 groups = GroupProcesses(lambda name: _child_argv(cfg, name)).start(GROUPS)
                 try:
-                    with _console(cfg, None):
+                    with _console(cfg, None, console):
                         _wait(cfg, stop, bus, groups)
                 finally:
                     stop_groups(groups.procs)
             else:
                 started = start_nodes(bus, comps, nodes, cfg)
                 try:
-                    with _console(cfg, comps.campus_map):
+                    with _console(cfg, comps.campus_map, console):
                         _wait(cfg, stop, bus, None)
                 finally:
                     close_nodes(started)
@@ -276,15 +289,13 @@ RESPAWN = ("robot", "localization", "planner", "controller")
 
 
 @contextlib.contextmanager
-def _console(cfg: RunConfig, campus_map) -> Iterator[None]:
-    """`run --console`: the operator console served from a thread of the launcher, on its own zenoh session
-    (a client of the hub, logged in as the file's operator on an authenticated bus); its URL is printed."""
-    if cfg.console_port is None:
+def _console(cfg: RunConfig, campus_map, console: ConsoleStarter | None) -> Iterator[None]:
+    """`run --console`: the operator console (`console`) served from a thread of the launcher, on its own zenoh
+    session (a client of the hub, logged in as the file's operator on an authenticated bus); its URL is printed."""
+    if cfg.console_port is None or console is None:
         yield
         return
     from stack.bus import free_endpoint
-    from stack.console.config import ConsoleConfig
-    from stack.console.server import ConsoleServer
 
     auth = cfg.bus.auth
     if auth is not None:
@@ -297,9 +308,7 @@ def _console(cfg: RunConfig, campus_map) -> Iterator[None]:
         bus = BusConfig(mode="client", connect=(_hub(cfg),), auth=BusAuth(auth.credentials, user))
     else:
         bus = BusConfig(listen=(free_endpoint(),), connect=(_hub(cfg),))
-    console_cfg = ConsoleConfig(port=cfg.console_port, robot=cfg.name, map_path=cfg.map_path, bus=bus)
-    with Bus.open(bus, cfg.name, "console") as console_bus, \
-            ConsoleServer(console_cfg, console_bus, campus_map) as server:
+    with Bus.open(bus, cfg.name, "console") as console_bus, console(cfg, bus, console_bus, campus_map) as server:
         print(f"console: {server.url}", flush=True)
         yield
 
@@ -440,6 +449,6 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     return stack.with_args(args).run_config()
 
 
-__all__ = ["GROUPS", "GROUP_ROLES", "RESPAWN", "Components", "Heard", "LaunchError", "MapWorld", "RunConfig", "build",
-           "check_goal", "close_nodes", "config_from_args", "restart_argv", "run", "shipped_checkpoint",
-           "sigint_event", "start_nodes", "start_pose"]
+__all__ = ["GROUPS", "GROUP_ROLES", "RESPAWN", "Components", "ConsoleStarter", "Heard", "LaunchError", "MapWorld",
+           "RunConfig", "build", "check_goal", "close_nodes", "config_from_args", "restart_argv", "run",
+           "shipped_checkpoint", "sigint_event", "start_nodes", "start_pose"]

@@ -1,4 +1,5 @@
-"""Serving the console: `serve(cfg)` for `decision-nav console` (until SIGINT), `ConsoleServer` in a thread.
+"""Serving the console: `serve(cfg)` for `decision-nav console` (until SIGINT), `ConsoleServer` in a thread
+(`launcher_console`: the one `decision-nav run --console` serves from the launcher).
 
 The server is uvicorn on a socket bound here first (so a port in use is one clear line, and port 0 gets a
 free one whose URL is printed). The console's zenoh session is opened in a `with` block and closed after
@@ -14,10 +15,13 @@ import signal
 import socket
 import threading
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from stack.bus import Bus
+from stack.bus import Bus, BusConfig
 from stack.console.config import ConsoleConfig, ConsoleConfigError
+
+if TYPE_CHECKING:
+    from stack.runconfig import RunConfig
 
 log = logging.getLogger(__name__)
 
@@ -105,6 +109,13 @@ class ConsoleServer:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def launcher_console(run: RunConfig, bus_config: BusConfig, bus: Bus, campus_map) -> ConsoleServer:
+    """`run --console`: the console the launcher serves beside the nodes (`stack.launch.ConsoleStarter`), on
+    the launcher's session for it (`bus`, made from `bus_config`) at `run.console_port`, for robot `run.name`."""
+    cfg = ConsoleConfig(port=run.console_port, robot=run.name, map_path=run.map_path, bus=bus_config)
+    return ConsoleServer(cfg, bus, campus_map)
 
 
 @contextlib.contextmanager
