@@ -27,14 +27,14 @@ def _layers():
     import localization.cli
     import planner.cli
     import sim.cli
-    import stack.commands
-    import stack.console.cli
-    import stack.demo_cli
-    import stack.experiments
+    import stack.apps.commands
+    import stack.apps.console.cli
+    import stack.apps.demo_cli
+    import stack.experiments.cli
     import supervisor.cli
 
-    return (planner.cli, sim.cli, controller.cli, localization.cli, supervisor.cli, stack.commands, stack.console.cli,
-            stack.demo_cli, stack.experiments)
+    return (planner.cli, sim.cli, controller.cli, localization.cli, supervisor.cli, stack.apps.commands,
+            stack.apps.console.cli, stack.apps.demo_cli, stack.experiments.cli)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -62,7 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
         if layer.__name__ == "controller.cli":
             # `decision-nav train --eval-every` drives closed-loop trials in the simulator, which the
             # controller layer may not import: the evaluator is wired in from here.
-            from stack.train_eval import make_evaluator
+            from stack.experiments.train_eval import make_evaluator
 
             sub.choices["train"].set_defaults(evaluator_factory=make_evaluator)
         register_bench = getattr(layer, "register_bench", None)

@@ -124,7 +124,7 @@ def _bus_credentials(tmp_path_factory):
     if os.environ.get("DECISION_NAV_CREDENTIALS"):
         yield
         return
-    from stack.credentials import create_credentials
+    from stack.runtime.credentials import create_credentials
 
     path = tmp_path_factory.mktemp("bus") / "bus-credentials"
     create_credentials(path)

@@ -139,7 +139,7 @@ KNOWN_MODULE_CYCLES: frozenset[frozenset[str]] = frozenset()
 
 
 def module_name(path: Path) -> str:
-    """`stack/nodes/camera.py` -> `stack.nodes.camera`; a package's `__init__.py` -> the package."""
+    """`stack/runtime/nodes/camera.py` -> `stack.runtime.nodes.camera`; a package's `__init__.py` -> the package."""
     parts = path.with_suffix("").parts
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
@@ -240,14 +240,14 @@ def test_the_module_check_catches_a_hidden_cycle_and_skips_type_checking():
 
 
 def test_the_checks_catch_a_local_upward_import_and_a_cycle():
-    source = "import math\n\n\ndef f():\n    from stack.bus import Bus\n    return Bus\n"
+    source = "import math\n\n\ndef f():\n    from stack.runtime.bus import Bus\n    return Bus\n"
     planted = imports_in(Path("controller/policy.py"), source)
-    assert [str(i) for i in planted] == ["controller/policy.py:5 imports stack.bus"]
+    assert [str(i) for i in planted] == ["controller/policy.py:5 imports stack.runtime.bus"]
     [line] = upward(planted)
-    assert line.startswith("controller/policy.py:5 imports stack.bus: controller (layer 2) may import only core, maps")
+    assert line.startswith("controller/policy.py:5 imports stack.runtime.bus: controller (layer 2) may import only core, maps")
     peer = imports_in(Path("sim/env.py"), "import importlib\nimportlib.import_module('controller.policy')\n")
     assert len(upward(peer)) == 1
-    back = imports_in(Path("stack/launch.py"), "from controller import Policy\n")
+    back = imports_in(Path("stack/runtime/launch.py"), "from controller import Policy\n")
     assert package_cycles([*planted, *back]) == [
-        "controller -> stack -> controller (controller/policy.py:5 imports stack.bus; "
-        "stack/launch.py:1 imports controller)"]
+        "controller -> stack -> controller (controller/policy.py:5 imports stack.runtime.bus; "
+        "stack/runtime/launch.py:1 imports controller)"]

@@ -1,4 +1,4 @@
-# decision-nav run --config FILE: every section and field with its default (stack/config.py, StackConfig).
+# decision-nav run --config FILE: every section and field with its default (stack/runtime/config.py, StackConfig).
 # A file may give any subset; `--set section.field=value` overrides one value; command-line options win.
 # tests/stack/test_stack_config.py checks that this file loads and equals StackConfig().
 
@@ -31,7 +31,7 @@ bus:
   credentials: null
   user: null
 
-# behaviors: the controller node's turn in place and recovery (stack.behaviors.BehaviorConfig)
+# behaviors: the controller node's turn in place and recovery (stack.runtime.behaviors.BehaviorConfig)
 behaviors:
   turn:
     enabled: true

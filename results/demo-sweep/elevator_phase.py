@@ -14,8 +14,8 @@ from __future__ import annotations
 import argparse
 import math
 
-import stack.demo_drive as drive
-from stack.demo import DemoConfig, run_demo
+import stack.apps.demo_drive as drive
+from stack.apps.demo import DemoConfig, run_demo
 
 
 def _local(desc, x: float, y: float, yaw: float) -> tuple[float, float, float]:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import planner
 from localization import Localizer
-from stack.demo import DemoConfig, run_demo
+from stack.apps.demo import DemoConfig, run_demo
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -1,7 +1,7 @@
 """Replace a rung's learning curve by its valid points: the first, and the final weights judged again.
 
 The curve points of the 2026-12-20 rungs after the first were judged by the agent loaded at the first
-point and cached (fixed in stack/evaluate.py the same day: the in-process agent cache now keys on the
+point and cached (fixed in stack/experiments/evaluate.py the same day: the in-process agent cache now keys on the
 checkpoint path and is cleared at every evaluation). The first point is valid; of the others only the
 weights saved at the end can be judged again (5 trials at seeds 20000-20004). The original rows are
 kept as curve.stale.csv.
@@ -16,7 +16,7 @@ import shutil
 from pathlib import Path
 
 from controller.curve import append_curve, plot_curve, read_curve
-from stack.train_eval import CurveEvaluator
+from stack.experiments.train_eval import CurveEvaluator
 
 p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 p.add_argument("tasks", nargs="+")

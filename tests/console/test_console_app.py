@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from starlette.websockets import WebSocketDisconnect
 
-from stack import messages as m
-from stack.console.config import ConsoleConfig
-from stack.console.model import ConsoleModel
-from stack.console.png import encode_png
+from stack.apps.console.config import ConsoleConfig
+from stack.apps.console.model import ConsoleModel
+from stack.apps.console.png import encode_png
+from stack.runtime import messages as m
 
 GEO = {"type": "FeatureCollection", "levels": [1.0, 2.0], "bbox": [0, 0, 10, 10], "features": [
     {"type": "Feature", "geometry": {"type": "Point", "coordinates": [1.0, 2.0]},
@@ -67,7 +67,7 @@ class FakeLink:
 def _client(cfg: ConsoleConfig | None = None, base: str = f"http://{HOST}"):
     from starlette.testclient import TestClient
 
-    from stack.console.app import create_app
+    from stack.apps.console.app import create_app
 
     link = FakeLink()
     app = create_app(cfg or ConsoleConfig(), link, GEO, lambda q: [{"goto": "Vision Lab"}] if "vis" in q.lower() else [])

@@ -19,8 +19,8 @@ import time
 
 import pytest
 
-from stack.bus import Bus
-from stack.console.browser import Chromium, find_chromium
+from stack.apps.console.browser import Chromium, find_chromium
+from stack.runtime.bus import Bus
 
 log = logging.getLogger(__name__)
 LIMIT_S = 180.0
@@ -39,9 +39,9 @@ def chromium():
 
 
 def test_console_in_chromium_goto_moves_the_robot_and_stop_stops_it(chromium, wait_until, record_property):
-    from stack.console.bench import BusWatch, ConsoleDrive, sim_stack
-    from stack.console.config import ConsoleConfig
-    from stack.console.server import ConsoleServer
+    from stack.apps.console.bench import BusWatch, ConsoleDrive, sim_stack
+    from stack.apps.console.config import ConsoleConfig
+    from stack.apps.console.server import ConsoleServer
 
     with sim_stack(robot="browserbot", start="COM1 Lobby") as st, \
             Bus.open(st.client_config("operator"), "browserbot", "watch") as watch_bus, \

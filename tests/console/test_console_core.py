@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from core.modes import Mode
-from stack import messages as m
-from stack.console.config import ConsoleConfig, ConsoleConfigError, is_loopback
-from stack.console.model import ConsoleModel, covariance_ellipse, json_safe
-from stack.console.png import encode_png
+from stack.apps.console.config import ConsoleConfig, ConsoleConfigError, is_loopback
+from stack.apps.console.model import ConsoleModel, covariance_ellipse, json_safe
+from stack.apps.console.png import encode_png
+from stack.runtime import messages as m
 
 NOW = 1_000_000.0
 
@@ -131,7 +131,7 @@ def test_frames_count_versions_and_encode_as_png():
 
 
 def test_map_geojson_has_levels_corridors_places_and_elevators(campus):
-    from stack.console.geo import map_geojson, node_locator, search_places
+    from stack.apps.console.geo import map_geojson, node_locator, search_places
 
     geo = map_geojson(campus)
     json.dumps(geo, allow_nan=False)

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 from core.modes import Mode
-from stack.bus import Bus, BusConfig, free_endpoint
-from stack.nodes.camera import CameraConfig, CameraCore, CameraNode
-from stack.nodes.controller import ControllerCore, ControllerNode
-from stack.nodes.localization import LocalizationCore, LocalizationNode
-from stack.nodes.planner import PlannerCore, PlannerNode
-from stack.nodes.supervisor import SupervisorCore, SupervisorNode
+from stack.runtime.bus import Bus, BusConfig, free_endpoint
+from stack.runtime.nodes.camera import CameraConfig, CameraCore, CameraNode
+from stack.runtime.nodes.controller import ControllerCore, ControllerNode
+from stack.runtime.nodes.localization import LocalizationCore, LocalizationNode
+from stack.runtime.nodes.planner import PlannerCore, PlannerNode
+from stack.runtime.nodes.supervisor import SupervisorCore, SupervisorNode
 from supervisor.config import SupervisorConfig
 from supervisor.core import Supervisor
 

@@ -8,8 +8,8 @@ import sys
 import threading
 from types import SimpleNamespace
 
-from stack.bus import Bus, BusConfig, free_endpoint
-from stack.nodes.controller import ControllerCore, ControllerNode
+from stack.runtime.bus import Bus, BusConfig, free_endpoint
+from stack.runtime.nodes.controller import ControllerCore, ControllerNode
 
 
 class Policy:

@@ -23,10 +23,10 @@ import time
 
 import zenoh
 
-from stack import messages as m
-from stack.bus import Bus, BusConfig, BusError, wait_for_peers
-from stack.busauth import BusAuth
-from stack.credentials import Credentials, guest_credentials
+from stack.runtime import messages as m
+from stack.runtime.bus import Bus, BusConfig, BusError, wait_for_peers
+from stack.runtime.busauth import BusAuth
+from stack.runtime.credentials import Credentials, guest_credentials
 
 COMMAND = (-0.4, -0.9)  # what no honest source sends in the tests: the robot must never follow it
 

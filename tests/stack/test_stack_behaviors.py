@@ -1,4 +1,4 @@
-"""The controller's behaviours (`stack.behaviors`, `stack.arbiter`) with fakes and a fake clock: a goal
+"""The controller's behaviours (`stack.runtime.behaviors`, `stack.runtime.arbiter`) with fakes and a fake clock: a goal
 behind the robot starts with a turn in place; a robot that makes no progress backs up, rotates and
 retries, then gives up stopped (`stuck`); one that frees itself does not give up; pauses and elevator
 waits are no lack of progress, but in `take-elevator` commands that move nothing (pressing into a wall)
@@ -16,12 +16,12 @@ import pytest
 
 from core.config import ConfigError
 from core.modes import Mode
-from stack import messages as m
-from stack.arbiter import Arbiter
-from stack.behaviors import BehaviorConfig, ProgressMonitor, Recovery, RecoveryConfig, TurnConfig
-from stack.keys import Keys
-from stack.nodes.controller import ControllerCore, ControllerNodeConfig
-from stack.nodes.planner import PlannerCore, PlannerNode, format_status
+from stack.runtime import messages as m
+from stack.runtime.arbiter import Arbiter
+from stack.runtime.behaviors import BehaviorConfig, ProgressMonitor, Recovery, RecoveryConfig, TurnConfig
+from stack.runtime.keys import Keys
+from stack.runtime.nodes.controller import ControllerCore, ControllerNodeConfig
+from stack.runtime.nodes.planner import PlannerCore, PlannerNode, format_status
 
 HZ = 15.0
 IMG = np.zeros((8, 8, 3), np.uint8)
@@ -406,7 +406,7 @@ class _ElevatorTracker:
 
 
 def _lockstep(fakes, velocity: float, recovery: RecoveryConfig):
-    from stack.lockstep import LockstepStack
+    from stack.runtime.lockstep import LockstepStack
     from supervisor.core import Supervisor
 
     robot, policy = _WallRobot(wall_x=1.0), fakes.FakePolicy(velocity=velocity, yaw_rate=0.0)

@@ -10,7 +10,7 @@ pytest.importorskip("mujoco")
 
 
 def test_bench_maps_records_start_time_and_peak_memory_per_map(tmp_path):
-    from stack.bench_maps import run_bench, write_result
+    from stack.experiments.bench_maps import run_bench, write_result
 
     r = run_bench(maps=["bundled"], parts=("sim",), steps=3)
     (row,) = r["maps"]
@@ -29,14 +29,14 @@ def test_bench_maps_records_start_time_and_peak_memory_per_map(tmp_path):
                                            ({"maps": ["nowhere.osm"]}, "--map nowhere.osm: no such file"),
                                            ({"steps": 0}, "--steps must be at least 1")])
 def test_bench_maps_user_errors(kw, words):
-    from stack.bench_maps import run_bench
+    from stack.experiments.bench_maps import run_bench
 
     with pytest.raises(UserError, match=words):
         run_bench(**kw)
 
 
 def test_default_maps_are_the_committed_ones_and_a_2km_campus():
-    from stack.bench_maps import SYNTHETIC, default_maps
+    from stack.experiments.bench_maps import SYNTHETIC, default_maps
 
     found = default_maps()
     assert found[0] == "bundled" and found[-1] == SYNTHETIC

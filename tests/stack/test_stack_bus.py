@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from stack.bus import BusConfig, BusError, Freshness
-from stack.keys import KeyNameError, Keys
+from stack.runtime.bus import BusConfig, BusError, Freshness
+from stack.runtime.keys import KeyNameError, Keys
 
 
 def test_keys_live_under_the_robot_namespace():

@@ -10,12 +10,12 @@ import time
 
 import pytest
 
-from stack import messages as m
-from stack.access import AccessPolicy, AccessRefusedError, refused_counters
-from stack.bus import BusConfig, BusError
-from stack.busauth import UNSIGNED, BusAuth, Sender, Signer, Verifier, bus_acl, split_attachment
 from stack.cli import main
-from stack.credentials import (
+from stack.runtime import messages as m
+from stack.runtime.access import AccessPolicy, AccessRefusedError, refused_counters
+from stack.runtime.bus import BusConfig, BusError
+from stack.runtime.busauth import UNSIGNED, BusAuth, Sender, Signer, Verifier, bus_acl, split_attachment
+from stack.runtime.credentials import (
     CredentialsError,
     add_user,
     create_credentials,
@@ -24,7 +24,7 @@ from stack.credentials import (
     load_credentials,
     parse,
 )
-from stack.nodes.supervisor import SupervisorCore
+from stack.runtime.nodes.supervisor import SupervisorCore
 from supervisor.config import SupervisorConfig
 from supervisor.core import Supervisor
 
@@ -182,9 +182,9 @@ def test_the_cli_creates_credentials_and_refuses_a_second_time(tmp_path, capsys)
 
 
 def test_run_needs_the_robot_and_controller_logins(tmp_path):
-    from stack.groups import child_argv
-    from stack.launch import LaunchError, RunConfig, check_logins
-    from stack.split import child_bus, parser
+    from stack.runtime.groups import child_argv
+    from stack.runtime.launch import LaunchError, RunConfig, check_logins
+    from stack.runtime.split import child_bus, parser
 
     path = tmp_path / "c"
     create_credentials(path, users=("robot", "operator"))

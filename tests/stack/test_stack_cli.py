@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from stack.bench_cli import heavy_imports
+from stack.experiments.bench_cli import heavy_imports
 
 
 @pytest.mark.parametrize("argv", [

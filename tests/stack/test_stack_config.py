@@ -1,4 +1,4 @@
-"""stack.config.StackConfig: the shipped default file, YAML values reaching the components, one-line errors,
+"""stack.runtime.config.StackConfig: the shipped default file, YAML values reaching the components, one-line errors,
 and `decision-nav run --config/--set` (options win over the file)."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from core.config import ConfigError
-from stack.config import DEFAULT_FILE, ComponentConfigs, StackConfig
+from stack.runtime.config import DEFAULT_FILE, ComponentConfigs, StackConfig
 
 
 def _file(tmp_path: Path, text: str) -> Path:
@@ -24,7 +24,7 @@ def test_the_shipped_default_file_is_the_defaults():
 
 
 def test_a_yaml_value_reaches_the_planner_and_the_supervisor(tmp_path):
-    from stack.launch import _gate, build
+    from stack.runtime.launch import _gate, build
 
     path = _file(tmp_path, "planner: {walk_speed_mps: 1.3}\nsupervisor:\n  max_velocity: 0.8\nbus: {auth: false}\n")
     cfg = StackConfig.load(path, ["tracker.arrive_m=2.5", "camera.fix_hz=0"]).run_config()
@@ -71,7 +71,7 @@ def _args(*argv):
 
 
 def test_run_options_win_over_the_file(tmp_path):
-    from stack.launch import config_from_args
+    from stack.runtime.launch import config_from_args
 
     path = _file(tmp_path, "run: {seed: 5, start: COM1 Lobby, rate_hz: 10}\nbus: {auth: false}\n"
                            "behaviors: {turn: {trigger_deg: 120}}\n")
@@ -85,8 +85,8 @@ def test_run_options_win_over_the_file(tmp_path):
 
 
 def test_the_split_children_get_the_component_configs(tmp_path):
-    from stack.groups import child_argv
-    from stack.split import _components
+    from stack.runtime.groups import child_argv
+    from stack.runtime.split import _components
 
     cfg = StackConfig.load(None, ["bus.auth=false", "planner.walk_speed_mps=1.1"]).run_config()
     argv = child_argv(cfg, "planner", "tcp/127.0.0.1:1")

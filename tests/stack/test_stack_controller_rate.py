@@ -8,8 +8,8 @@ from types import SimpleNamespace
 import numpy as np
 
 from core.modes import Mode
-from stack import messages as m
-from stack.nodes.controller import ControllerCore, ControllerNodeConfig
+from stack.runtime import messages as m
+from stack.runtime.nodes.controller import ControllerCore, ControllerNodeConfig
 
 
 class CountingPolicy:

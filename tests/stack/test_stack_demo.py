@@ -33,8 +33,8 @@ def _oracle():
 
 def test_demo_route_reaches_the_goal_with_turns_elevator_and_pedestrian(tmp_path):
     from core.modes import Mode
-    from stack.demo import DemoConfig, run_demo
-    from stack.record import read_bag
+    from stack.apps.demo import DemoConfig, run_demo
+    from stack.runtime.record import read_bag
 
     oracle = _oracle()
     result = run_demo(DemoConfig(out=str(tmp_path / "demo"), timeout_s=150.0), policy=oracle)
@@ -66,7 +66,7 @@ def test_demo_cli_with_an_untrained_checkpoint_writes_summary_and_pictures(tmp_p
 
     from controller import build_model
     from controller.checkpoint import save_checkpoint
-    from stack import demo_cli
+    from stack.apps import demo_cli
 
     torch.manual_seed(0)
     torch.set_num_threads(1)
@@ -97,7 +97,7 @@ def test_demo_cli_with_an_untrained_checkpoint_writes_summary_and_pictures(tmp_p
 
 
 def test_demo_refuses_unknown_places_and_missing_checkpoints(tmp_path):
-    from stack.demo import DemoConfig, DemoError, run_demo
+    from stack.apps.demo import DemoConfig, DemoError, run_demo
 
     with pytest.raises(DemoError, match="Nowhere"):
         run_demo(DemoConfig(goal="Nowhere Hall", out=str(tmp_path / "a"), checkpoint=str(tmp_path)))
@@ -109,7 +109,7 @@ def test_demo_refuses_unknown_places_and_missing_checkpoints(tmp_path):
 
 def test_demo_textures_fixed_by_default_or_one_seeded_draw_of_the_training_families():
     from sim.world import Appearance
-    from stack.demo import DemoConfig, DemoError, _appearance
+    from stack.apps.demo import DemoConfig, DemoError, _appearance
 
     assert _appearance(DemoConfig()) is None  # the simulator's default materials
     a, b = (_appearance(DemoConfig(textures="random", seed=s)) for s in (1, 2))
@@ -122,7 +122,7 @@ def test_demo_textures_fixed_by_default_or_one_seeded_draw_of_the_training_famil
 @pytest.mark.slow
 def test_demo_realtime_over_the_bus_reaches_the_goal(tmp_path):
     """The same route with the node adapters on the zenoh bus and the simulator in real time (~80 s)."""
-    from stack.demo import DemoConfig, run_demo
+    from stack.apps.demo import DemoConfig, run_demo
 
     oracle = _oracle()
     result = run_demo(DemoConfig(out=str(tmp_path / "rt"), timeout_s=150.0, realtime=True), policy=oracle)
@@ -136,8 +136,8 @@ def test_scene_places_clutter_and_a_pedestrian_clear_of_the_route_inside_the_cor
 
     import maps
     import planner as pl
-    from stack.demo import StairFreePlanner
-    from stack.demo_scene import SceneConfig, Walker, place_scene
+    from stack.apps.demo import StairFreePlanner
+    from stack.apps.demo_scene import SceneConfig, Walker, place_scene
 
     campus = maps.load_map()
     route = StairFreePlanner(pl.Planner(campus, pl.PlannerConfig())).plan("COM1", "Vision Lab")
@@ -163,7 +163,7 @@ def test_demo_stops_on_sigint_with_the_robot_stopped(tmp_path, capsys):
     import threading
     import time
 
-    from stack import demo, demo_cli
+    from stack.apps import demo, demo_cli
 
     oracle = _oracle()
     original = signal.getsignal(signal.SIGINT)
@@ -202,7 +202,7 @@ def test_an_arrival_on_the_wrong_floor_is_not_reached():
     # the ride while the estimate took it "arrives" under the goal, one floor down.
     from types import SimpleNamespace
 
-    from stack.demo import DemoResult, Trace, _goal_check, format_summary
+    from stack.apps.demo import DemoResult, Trace, _goal_check, format_summary
 
     route = SimpleNamespace(polyline=[(-47.5, -31.0, 1.0), (-37.5, -16.0, 1.0), (-19.5, -21.3, 2.0)])
     trace = Trace(truth=[(0.0, -47.5, -31.0, 1.57, 1.0), (113.0, -20.0, -21.3, 0.0, 1.0)])
@@ -222,9 +222,9 @@ def test_an_arrival_on_the_wrong_floor_is_not_reached():
 def test_demo_runs_sweeps_seeds_and_tabulates_them(tmp_path, monkeypatch):
     """`decision-nav demo --runs 2`: two seeds, a folder each, one sweep.jsonl line per finished run and
     a sweep.md with the count; the oracle reaches the goal on both."""
-    import stack.demo_sweep as sweep
-    from stack.demo import DemoConfig
-    from stack.demo_sweep import run_sweep
+    import stack.apps.demo_sweep as sweep
+    from stack.apps.demo import DemoConfig
+    from stack.apps.demo_sweep import run_sweep
 
     oracle = _oracle()
     cfg = DemoConfig(out=str(tmp_path / "sweep"), timeout_s=150.0, seed=3, record=False)
@@ -239,7 +239,7 @@ def test_demo_runs_sweeps_seeds_and_tabulates_them(tmp_path, monkeypatch):
 
 
 def test_the_summary_names_what_each_collision_hit():
-    from stack.demo import DemoResult, format_summary
+    from stack.apps.demo import DemoResult, format_summary
 
     r = DemoResult(reached=False, time_s=10.0, distance_m=5.0, collisions=2, interventions=0, intentions=[],
                    route_length_m=50.0, start="A", goal="B", mode="fast", controller="c", stopped_by="timeout",
@@ -251,7 +251,7 @@ def test_a_goal_behind_the_start_is_reached_after_a_turn_in_place(tmp_path):
     """COM1 Lobby -> Bicycle Rack: the route leaves the start 180 degrees behind the robot's heading,
     so the stack turns in place first (a `turn` behaviour at t = 0 with its reason), then drives
     there. The oracle policy stands in for the learned controller, as in the first test."""
-    from stack.demo import DemoConfig, run_demo
+    from stack.apps.demo import DemoConfig, run_demo
 
     result = run_demo(DemoConfig(start="COM1 Lobby", goal="Bicycle Rack", out=str(tmp_path / "demo"),
                                  timeout_s=150.0, record=False), policy=_oracle())
@@ -263,8 +263,8 @@ def test_a_goal_behind_the_start_is_reached_after_a_turn_in_place(tmp_path):
 
 
 def test_the_sweep_table_counts_turns_and_recoveries_per_run():
-    from stack.demo import DemoConfig
-    from stack.demo_sweep import format_sweep_rows
+    from stack.apps.demo import DemoConfig
+    from stack.apps.demo_sweep import format_sweep_rows
 
     base = {"reached": True, "time_s": 100.0, "elevator_rides": 1, "stack_arrived": True, "goal_level_ok": True,
             "goal_error_m": 1.0, "collisions": 0, "stopped_by": "arrived", "behaviors": []}

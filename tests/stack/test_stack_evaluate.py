@@ -5,9 +5,9 @@ from pathlib import Path
 
 import pytest
 
-from stack.evaluate import EvalConfig, EvalError, Trial, aggregate, make_agent, run_trial, write_results
-from stack.report import table1, table2, write_tables
-from stack.reproduce import Recipe, ReproduceError, _merge, recipe_path
+from stack.experiments.evaluate import EvalConfig, EvalError, Trial, aggregate, make_agent, run_trial, write_results
+from stack.experiments.report import table1, table2, write_tables
+from stack.experiments.reproduce import Recipe, ReproduceError, _merge, recipe_path
 
 
 def _trial(model, task, done, n=5, cond="default", seed=0):
@@ -92,7 +92,7 @@ def test_hg_dagger_collection_records_learner_states_with_expert_labels(tmp_path
     import numpy as np
 
     from controller.checkpoint import read_meta
-    from stack.reproduce import collect_dagger
+    from stack.experiments.reproduce import collect_dagger
 
     shipped = Path(__file__).resolve().parents[2] / "controller" / "checkpoints" / "decision"
     read_meta(shipped)  # a controller checkpoint

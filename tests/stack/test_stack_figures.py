@@ -9,7 +9,7 @@ import json
 import pytest
 
 from stack.cli import main
-from stack.figures import compare_trajectories, load_trials, training_curves
+from stack.experiments.figures import compare_trajectories, load_trials, training_curves
 
 
 def _trial(model, task, ok, cond="default"):
@@ -73,7 +73,7 @@ def test_trajectories_zoom_and_draw_re_placements_apart(tmp_path, capsys):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from stack.figures import _paths
+    from stack.experiments.figures import _paths
 
     jumped = dict(_trial("decision", "campus", False), path=[[0, 0], [0.1, 0], [0.2, 0], [5, 5], [5.1, 5]])
     fig, ax = plt.subplots()

@@ -13,10 +13,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from core.modes import Mode
-from stack import messages as m
-from stack.bus import MAX_SMALL_PAYLOAD, DropCounter, Inbox
-from stack.nodes.controller import ControllerCore
-from stack.nodes.supervisor import SupervisorCore
+from stack.runtime import messages as m
+from stack.runtime.bus import MAX_SMALL_PAYLOAD, DropCounter, Inbox
+from stack.runtime.nodes.controller import ControllerCore
+from stack.runtime.nodes.supervisor import SupervisorCore
 from supervisor.core import Supervisor
 
 NAN, INF = math.nan, math.inf

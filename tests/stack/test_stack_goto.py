@@ -8,9 +8,9 @@ import time
 import pytest
 
 from core.errors import UserError
-from stack import commands
-from stack import messages as m
-from stack.nodes.planner import PlannerCore
+from stack.apps import commands
+from stack.runtime import messages as m
+from stack.runtime.nodes.planner import PlannerCore
 
 
 def test_a_bad_destination_leaves_the_current_goal_and_route(fakes):

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from stack.cli import main
-from stack.ladder import DEFAULT_CONFIG, LadderConfig, LadderError
+from stack.experiments.ladder import DEFAULT_CONFIG, LadderConfig, LadderError
 
 SHORT = Path(__file__).resolve().parent.parent / "sim" / "short_blindspot.yaml"
 ROOT = Path(__file__).resolve().parent.parent.parent
@@ -86,8 +86,8 @@ def test_a_tiny_rung_trains_in_two_processes_end_to_end_and_resumes(tmp_path, ca
 def test_the_curve_evaluator_loads_the_weights_anew_at_every_point(monkeypatch, tmp_path):
     import shutil
 
-    import stack.evaluate as ev
-    from stack.train_eval import CurveEvaluator
+    import stack.experiments.evaluate as ev
+    from stack.experiments.train_eval import CurveEvaluator
 
     loads = []
     real = ev.make_agent
@@ -111,7 +111,7 @@ def test_a_resumed_collection_continues_the_seeds(tmp_path):
     + i), neither repeating nor skipping any."""
     from sim.collect import collect
     from sim.recorder import read_manifest
-    from stack.ladder import DataItem, Rung, _collect
+    from stack.experiments.ladder import DataItem, Rung, _collect
 
     rung = Rung(task="corridor", collect=(DataItem(episodes=3, seed=50),), budget_minutes=1, max_updates=1)
     out = tmp_path / "data" / rung.collect[0].name

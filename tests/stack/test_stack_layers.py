@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from core.modes import Mode
-from stack import messages as m
-from stack.nodes.localization import LocalizationCore, odom_delta
-from stack.nodes.planner import PlannerCore
+from stack.runtime import messages as m
+from stack.runtime.nodes.localization import LocalizationCore, odom_delta
+from stack.runtime.nodes.planner import PlannerCore
 
 planner = pytest.importorskip("planner")
 maps = pytest.importorskip("maps")
@@ -225,7 +225,7 @@ def test_with_an_altimeter_a_cabin_that_never_moved_is_no_ride(campus):
 def test_run_plans_stair_free_routes_for_the_sim_robot_only(campus):
     """`decision-nav run --robot sim` builds a stair-free planner (the simulated Spot cannot climb);
     a real Spot keeps the planner that takes stairs."""
-    from stack.launch import RunConfig, build
+    from stack.runtime.launch import RunConfig, build
 
     sim = build(RunConfig(robot="sim"), ("planner",))
     spot = build(RunConfig(robot="spot", hostname="127.0.0.1"), ("planner",))
@@ -238,7 +238,7 @@ def test_run_plans_stair_free_routes_for_the_sim_robot_only(campus):
 
 
 def test_start_pose_of_a_place_and_a_clear_error_for_an_unknown_one(campus):
-    from stack.launch import LaunchError, start_pose
+    from stack.runtime.launch import LaunchError, start_pose
 
     lobby = next(p for p in campus.places if p.name == "COM1 Lobby")
     (x, y, yaw, level), node = start_pose(campus, "COM1 Lobby")
@@ -251,7 +251,7 @@ def test_start_pose_of_a_place_and_a_clear_error_for_an_unknown_one(campus):
 
 def test_start_pose_takes_what_route_takes(campus):
     """`run --start` reads places like `route --from`: partial names, node ids, coordinates."""
-    from stack.launch import LaunchError, start_pose
+    from stack.runtime.launch import LaunchError, start_pose
 
     vending = next(p for p in campus.places if p.name == "Vending Machine")
     assert start_pose(campus, "vending")[1] == vending.node
@@ -267,7 +267,7 @@ def test_the_controller_group_alone_builds_without_the_map(monkeypatch):
     """A restarted controller process needs only its policy: loading the map cost it about a third
     of its start under a CPU cap."""
     import maps
-    from stack import launch
+    from stack.runtime import launch
 
     def no_map(*_a, **_k):
         raise AssertionError("the controller group loaded the map")

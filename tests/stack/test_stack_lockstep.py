@@ -43,7 +43,7 @@ class PursuitPolicy:
 
 
 def test_lockstep_drives_a_route_with_two_turns():
-    from stack.lockstep import from_map
+    from stack.runtime.lockstep import from_map
 
     campus = maps.load_map()
     policy = PursuitPolicy()

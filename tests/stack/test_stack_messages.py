@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from core.modes import Mode
-from stack import messages as m
+from stack.runtime import messages as m
 
 
 def _examples():

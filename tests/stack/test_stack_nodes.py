@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from stack import messages as m
+from stack.runtime import messages as m
 
 
 def _go(h, fakes):
@@ -36,7 +36,7 @@ def test_goal_drives_and_status_reports(harness, fakes):
 
 
 def test_status_reports_the_controllers_behaviours(harness, fakes):
-    from stack.nodes.planner import format_status
+    from stack.runtime.nodes.planner import format_status
 
     h = harness
     _go(h, fakes)
@@ -169,7 +169,7 @@ def test_the_camera_core_publishes_every_new_frame_even_when_its_id_is_reused():
     get the same id(), so the core holds the last one instead of remembering its id."""
     import numpy as np
 
-    from stack.nodes.camera import CameraCore
+    from stack.runtime.nodes.camera import CameraCore
 
     fresh = CameraCore(lambda: np.zeros((4, 4, 3), np.uint8))  # a new array every read, the last one freed
     assert [fresh.frame(float(i)) is not None for i in range(6)] == [True] * 6

@@ -14,7 +14,7 @@ pytest.importorskip("maps")
 
 def test_run_robot_sim_starts_on_every_committed_map(committed_map, load_committed, monkeypatch):
     import maps
-    from stack.launch import RunConfig, build
+    from stack.runtime.launch import RunConfig, build
 
     monkeypatch.setattr(maps, "load_map", lambda path=None, config=None: load_committed(
         None if path is None else Path(path)))  # each map is loaded once per test session

@@ -6,9 +6,9 @@ import time
 
 import pytest
 
-from stack import messages as m
-from stack.record import Recorder, read_bag
-from stack.replay import play, render
+from stack.apps.replay import play, render
+from stack.runtime import messages as m
+from stack.runtime.record import Recorder, read_bag
 
 
 def test_record_render_and_play_back(harness, fakes, tmp_path):
@@ -42,7 +42,7 @@ def test_record_render_and_play_back(harness, fakes, tmp_path):
 
     truth = [r for r in msgs if r.key == k.sim_truth]
     assert truth and all(isinstance(r.msg, m.PoseEstimate) and r.msg.x == 5000.0 for r in truth)
-    from stack.replay import tracks
+    from stack.apps.replay import tracks
 
     poses = tracks(bag)[0]
     assert poses and all(x != 5000.0 for x, *_ in poses)  # the true pose is no estimate on the path
@@ -51,7 +51,7 @@ def test_record_render_and_play_back(harness, fakes, tmp_path):
     assert {p.name for p in pngs} == {"path.png", "frames.png"}
     assert all(p.stat().st_size > 1000 for p in pngs)
 
-    from stack.replay import through_nodes
+    from stack.apps.replay import through_nodes
 
     report = through_nodes(bag, fakes.FakePolicy())
     assert report["controller_compared"] > 5 and report["controller_max_diff"] < 1e-9
@@ -67,7 +67,7 @@ def test_record_render_and_play_back(harness, fakes, tmp_path):
 def test_recorder_refuses_an_existing_path(bus, tmp_path):
     import pytest
 
-    from stack.record import RecordingError
+    from stack.runtime.record import RecordingError
 
     (tmp_path / "x").mkdir()
     with pytest.raises(RecordingError, match="already exists"):
@@ -78,7 +78,7 @@ def test_recorder_refuses_an_existing_path(bus, tmp_path):
 
 def test_check_bag_accepts_a_recording_and_names_what_is_not_one(bus, tmp_path):
     """`decision-nav replay` checks its bag first (issue 29: a missing one read as a bus failure)."""
-    from stack.record import RecordingError, check_bag
+    from stack.runtime.record import RecordingError, check_bag
 
     bag = tmp_path / "run"
     with Recorder(bus, bag):

@@ -13,16 +13,16 @@ from types import SimpleNamespace
 
 import pytest
 
-from stack.bus import BusConfig
-from stack.groups import GroupProcesses, RestartPolicy, child_argv
-from stack.launch import LaunchError, RunConfig
-from stack.split import parser
+from stack.runtime.bus import BusConfig
+from stack.runtime.groups import GroupProcesses, RestartPolicy, child_argv
+from stack.runtime.launch import LaunchError, RunConfig
+from stack.runtime.split import parser
 
 POSE = (-63.48, -12.5, -1.25, 0.0)
 
 
 def _parsed(argv: list[str]):
-    assert argv[:3] == [sys.executable, "-m", "stack.split"]
+    assert argv[:3] == [sys.executable, "-m", "stack.runtime.split"]
     return parser().parse_args(argv[3:])
 
 
@@ -100,7 +100,7 @@ def test_quick_failures_back_off_and_a_healthy_run_resets(caplog):
     clock, policy = Clock(), RestartPolicy(initial_s=0.5, max_s=4.0, healthy_s=10.0)
     groups, procs = _fakes(clock, policy)
     groups.start(["localization"])
-    caplog.set_level(logging.INFO, logger="stack.groups")
+    caplog.set_level(logging.INFO, logger="stack.runtime.groups")
     clock.t += 60.0  # it ran healthy, then it is killed: back after initial_s
     procs[-1].exit(-9)
     assert groups.check(["localization"]) == []
@@ -127,7 +127,7 @@ def test_a_group_that_is_not_restartable_is_reported_once(caplog):
     groups, procs = _fakes(clock, RestartPolicy())
     groups.start(["robot"])
     procs[0].exit(1)
-    caplog.set_level(logging.WARNING, logger="stack.groups")
+    caplog.set_level(logging.WARNING, logger="stack.runtime.groups")
     for _ in range(5):
         clock.t += 1.0
         assert groups.check(["localization"]) == []
@@ -137,12 +137,12 @@ def test_a_group_that_is_not_restartable_is_reported_once(caplog):
 
 def test_a_child_that_cannot_start_says_why_once(caplog):
     """Real child processes that write a usage error and exit 2 (as the old `--init-pose -63.48` did)."""
-    code = ("import sys; sys.stderr.write('usage: python -m stack.split ...\\n"
-            "python -m stack.split: error: argument --init-pose: expected one argument\\n'); sys.exit(2)")
+    code = ("import sys; sys.stderr.write('usage: python -m stack.runtime.split ...\\n"
+            "python -m stack.runtime.split: error: argument --init-pose: expected one argument\\n'); sys.exit(2)")
     clock, echo = Clock(), io.StringIO()
     groups = GroupProcesses(lambda name: [sys.executable, "-I", "-S", "-c", code],
                             RestartPolicy(initial_s=0.5, max_s=8.0), clock=clock, echo=echo)
-    caplog.set_level(logging.DEBUG, logger="stack.groups")
+    caplog.set_level(logging.DEBUG, logger="stack.runtime.groups")
     groups.start(["localization"])
     for _ in range(6):
         g = groups.groups["localization"]
@@ -154,7 +154,7 @@ def test_a_child_that_cannot_start_says_why_once(caplog):
     assert groups.groups["localization"].delays == [0.5, 1.0, 2.0, 4.0, 8.0, 8.0]
     warnings = [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING]
     assert len(warnings) == 1, warnings
-    assert "exited with code 2: python -m stack.split: error: argument --init-pose" in warnings[0]
+    assert "exited with code 2: python -m stack.runtime.split: error: argument --init-pose" in warnings[0]
     assert echo.getvalue().count("expected one argument") == 1  # only the first start's stderr is echoed
 
 
@@ -164,8 +164,8 @@ def test_the_launcher_restarts_localization_from_the_last_pose(bus, endpoint):
     import threading
     import time
 
-    from stack import messages as m
-    from stack.launch import _wait
+    from stack.runtime import messages as m
+    from stack.runtime.launch import _wait
 
     pub = bus.publisher(bus.keys.pose)
     stop = threading.Event()
@@ -203,7 +203,7 @@ def test_a_planner_restarted_just_after_its_goal_gets_the_goal_again(bus, endpoi
     for the goal it has yet to deliver, so a planner that dies right after the goal reached it gets it again."""
     import threading
 
-    from stack.launch import _wait
+    from stack.runtime.launch import _wait
 
     planner, stop = bus.child("fake-planner"), threading.Event()
     goals: list[str] = []
@@ -248,8 +248,8 @@ def test_the_launcher_restarts_the_sim_robot_group_where_it_was_and_as_it_was(bu
     import threading
     import time
 
-    from stack import messages as m
-    from stack.launch import _wait
+    from stack.runtime import messages as m
+    from stack.runtime.launch import _wait
 
     pubs = {k: bus.publisher(k) for k in (bus.keys.pose, bus.keys.sim_truth, bus.keys.supervisor_state)}
     stop = threading.Event()
@@ -282,7 +282,7 @@ def test_the_launcher_restarts_the_sim_robot_group_where_it_was_and_as_it_was(bu
 
 
 def test_a_restarted_spot_robot_group_reclaims_its_lease_and_keeps_no_pose():
-    from stack.launch import Heard, restart_argv
+    from stack.runtime.launch import Heard, restart_argv
 
     cfg = RunConfig(robot="spot", hostname="127.0.0.1", spot_port=4443)
     a = _parsed(restart_argv(cfg, "robot", Heard(pose=SimpleNamespace(x=1.0, y=2.0, yaw=0.0, level=1.0))))
@@ -301,8 +301,8 @@ def _with_take(cfg: RunConfig) -> RunConfig:
 def test_a_pause_hidden_by_an_estop_or_a_fault_is_kept():
     """The supervisor's published state shows one thing: an e-stop hides a pause, and so does a fault
     (`stopped`); the launcher keeps the pause until it sees the supervisor drive again."""
-    from stack import messages as m
-    from stack.launch import Heard
+    from stack.runtime import messages as m
+    from stack.runtime.launch import Heard
 
     heard = Heard()
     said = []
@@ -319,7 +319,7 @@ def test_a_dead_robot_group_is_restarted_with_backoff_from_what_was_heard_last()
     """`GroupProcesses` with the launcher's `RESPAWN` and `restart_argv` (fake processes, fake clock): the
     robot group is restarted after 0.5 s, then 1 s and 2 s as each restart dies at once, each time from
     the latest true pose heard."""
-    from stack.launch import RESPAWN, Heard, restart_argv
+    from stack.runtime.launch import RESPAWN, Heard, restart_argv
 
     clock, argvs = Clock(), []
     procs: list[FakeProc] = []
@@ -348,15 +348,15 @@ def test_a_dead_robot_group_is_restarted_with_backoff_from_what_was_heard_last()
 
 
 def test_a_killed_localization_comes_back_again_and_again(bus, endpoint, fakes):
-    """The issue's case, end to end: a real `python -m stack.split --node=localization` child on the
+    """The issue's case, end to end: a real `python -m stack.runtime.split --node=localization` child on the
     bundled map, started west and south of the origin, SIGKILLed three times; the launcher's loop
     restarts it each time from the last published pose (`--init-pose=-92.5,...`) and it publishes
     poses again (before the fix each restart exited 2 at once)."""
     import threading
 
-    from stack import messages as m
-    from stack.groups import stop_groups
-    from stack.launch import _wait
+    from stack.runtime import messages as m
+    from stack.runtime.groups import stop_groups
+    from stack.runtime.launch import _wait
 
     cfg = RunConfig(name="testbot", start="Bicycle Rack", bus=BusConfig(listen=(endpoint,)))
     poses: list = []
@@ -392,14 +392,14 @@ torch and loads the map and the policy: about 100 s measured under a 30 % CPU ca
 
 
 def _kill_twice(bus, endpoint, fakes, cfg: RunConfig, group: str, works_since, what: str) -> GroupProcesses:
-    """`group` as a real `python -m stack.split` child under the launcher's loop (`_wait`), SIGKILLed twice.
+    """`group` as a real `python -m stack.runtime.split` child under the launcher's loop (`_wait`), SIGKILLed twice.
     Before the first kill and after each restart `works_since(t)` must come true, `t` the wall-clock time
     once the current process runs: output stamped with inputs from after `t` is not the killed one's."""
     import threading
     import time
 
-    from stack.groups import stop_groups
-    from stack.launch import _wait
+    from stack.runtime.groups import stop_groups
+    from stack.runtime.launch import _wait
 
     groups = GroupProcesses(lambda name: child_argv(cfg, name, endpoint), RestartPolicy(initial_s=0.2, max_s=1.0))
     groups.start([group])
@@ -433,9 +433,9 @@ def test_a_killed_planner_comes_back_and_plans_again(bus, endpoint, fakes, campu
     import math
     import time
 
-    from stack import messages as m
-    from stack.launch import start_pose
-    from stack.nodes.common import Ticker
+    from stack.runtime import messages as m
+    from stack.runtime.launch import start_pose
+    from stack.runtime.nodes.common import Ticker
 
     (x, y, yaw, level), _ = start_pose(campus, "COM1 Lobby")
     pub = bus.publisher(bus.keys.pose)
@@ -462,8 +462,8 @@ def test_a_killed_controller_comes_back_and_commands_again(bus, endpoint, fakes)
     restarted and commands flow again, for frames taken after the restart."""
     import math
 
-    from stack import messages as m
-    from stack.launch import shipped_checkpoint
+    from stack.runtime import messages as m
+    from stack.runtime.launch import shipped_checkpoint
 
     if shipped_checkpoint() is None:
         pytest.skip("no controller checkpoint is shipped")
@@ -498,9 +498,9 @@ def test_a_killed_robot_group_comes_back_where_it_was_and_drives_again(bus, endp
     import time
     from itertools import pairwise
 
-    from stack import messages as m
-    from stack.launch import start_pose
-    from stack.nodes.common import Ticker
+    from stack.runtime import messages as m
+    from stack.runtime.launch import start_pose
+    from stack.runtime.nodes.common import Ticker
 
     (x, y, yaw, level), _ = start_pose(campus, "Bicycle Rack")
     pose_pub, cmd_pub = bus.publisher(bus.keys.pose), bus.publisher(bus.keys.cmd("controller"))
@@ -544,7 +544,7 @@ class _NodeProc:
     A robot group gets a new gate (a new process), on the same fake robot (a Spot stays where it is)."""
 
     def __init__(self, harness, argv: list[str]) -> None:
-        from stack.launch import GROUPS
+        from stack.runtime.launch import GROUPS
 
         self.args, self.stderr, self.returncode = argv, None, None
         self.group = _parsed(argv).node
@@ -591,7 +591,7 @@ def test_every_restartable_group_killed_twice_drives_again(bus, endpoint, fakes,
     import threading
     import time
 
-    from stack.launch import GROUPS, _wait
+    from stack.runtime.launch import GROUPS, _wait
 
     h = fakes.Harness(bus)
     for other in GROUPS:  # the other groups: not the launcher's children here

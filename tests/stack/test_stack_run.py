@@ -14,9 +14,9 @@ import urllib.request
 
 import pytest
 
-from stack import messages as m
-from stack.bus import free_endpoint
-from stack.record import read_bag
+from stack.runtime import messages as m
+from stack.runtime.bus import free_endpoint
+from stack.runtime.record import read_bag
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +37,7 @@ CLI_LIMIT_S = 120
 
 def _open_when_up(es: contextlib.ExitStack, config, robot: str, limit_s: float = 150.0):
     """A client session of a stack that is still starting (a client cannot connect before the hub listens)."""
-    from stack.bus import Bus, BusError
+    from stack.runtime.bus import Bus, BusError
 
     deadline = time.monotonic() + limit_s
     while True:
@@ -127,9 +127,9 @@ def _child_of(parent: int, *words: str) -> int:
 def test_run_split_kill_the_controller_process_and_the_launcher_restarts_it(checkpoint, tmp_path):
     """`run --split`: SIGKILL the controller group: the robot stops within 0.5 s, the launcher restarts
     the group and driving resumes."""
-    from stack.bus import BusConfig
-    from stack.busauth import BusAuth
-    from stack.credentials import load_credentials
+    from stack.runtime.bus import BusConfig
+    from stack.runtime.busauth import BusAuth
+    from stack.runtime.credentials import load_credentials
 
     ep = free_endpoint()
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}

@@ -8,8 +8,8 @@ from types import SimpleNamespace
 
 import pytest
 
-from stack.bus import BusError
-from stack.launch import LaunchError, RunConfig, _wait
+from stack.runtime.bus import BusError
+from stack.runtime.launch import LaunchError, RunConfig, _wait
 
 
 class FakeBus:

@@ -17,9 +17,9 @@ from pathlib import Path
 import pytest
 
 from controller import Policy
-from stack.evaluate import _PolicyAgent, run_trial
-from stack.figures import load_trials
-from stack.launch import shipped_checkpoint
+from stack.experiments.evaluate import _PolicyAgent, run_trial
+from stack.experiments.figures import load_trials
+from stack.runtime.launch import shipped_checkpoint
 
 ROOT = Path(__file__).resolve().parents[2]
 # task -> trial seeds the shipped checkpoint completed in the committed evaluation (tried in order; the
@@ -71,7 +71,7 @@ def test_the_demo_seeds_reached_the_goal_in_the_committed_sweep():
 @pytest.mark.slow
 def test_shipped_checkpoint_reaches_the_demo_goal(tmp_path):
     """The main job with the shipped checkpoint: the goal one floor up, reached (the truth on its level)."""
-    from stack.demo import DemoConfig, run_demo
+    from stack.apps.demo import DemoConfig, run_demo
 
     tried = []
     for seed in DEMO_SEEDS:

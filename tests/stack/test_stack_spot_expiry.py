@@ -7,9 +7,9 @@ import pytest
 
 pytest.importorskip("bosdyn.client")
 
-from stack import messages as m
-from stack.components import stack_supervisor_config
-from stack.nodes.supervisor import SupervisorCore
+from stack.runtime import messages as m
+from stack.runtime.components import stack_supervisor_config
+from stack.runtime.nodes.supervisor import SupervisorCore
 from supervisor.backends import spot
 from supervisor.backends.spot import SpotBackend, SpotConfig
 from supervisor.core import Supervisor

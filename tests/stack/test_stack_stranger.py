@@ -28,12 +28,12 @@ import pytest
 import zenoh
 
 from core.errors import UserError
-from stack import commands
-from stack import messages as m
-from stack.bus import Bus, BusConfig, BusError, free_endpoint
-from stack.busauth import BusAuth
-from stack.credentials import create_credentials
-from stack.nodes.controller import ControllerCore, ControllerNode
+from stack.apps import commands
+from stack.runtime import messages as m
+from stack.runtime.bus import Bus, BusConfig, BusError, free_endpoint
+from stack.runtime.busauth import BusAuth
+from stack.runtime.credentials import create_credentials
+from stack.runtime.nodes.controller import ControllerCore, ControllerNode
 
 pytestmark = pytest.mark.timeout(300)
 ROBOT = "testbot"

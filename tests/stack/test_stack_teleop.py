@@ -7,8 +7,8 @@ import json
 import numpy as np
 
 from core.modes import Mode
-from stack.demos import DemoWriter, Episode
-from stack.teleop import TeleopConfig, TeleopCore
+from stack.apps.demos import DemoWriter, Episode
+from stack.apps.teleop import TeleopConfig, TeleopCore
 
 
 def test_keys_drive_and_decay():
@@ -74,7 +74,7 @@ def test_demo_writer_follows_the_dataset_format(tmp_path):
 
 
 def test_teleop_session_drives_over_the_controller_and_records(harness, fakes, tmp_path):
-    from stack.teleop import TeleopSession
+    from stack.apps.teleop import TeleopSession
 
     h = harness
     h.bus.query(h.bus.keys.goal, {"place": "COM2-204"})

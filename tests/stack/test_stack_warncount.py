@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import logging
 
-from stack.bus import DropCounter
-from stack.warncount import WarningCounter
+from stack.runtime.bus import DropCounter
+from stack.runtime.warncount import WarningCounter
 
 
 class FakeClock:
@@ -52,7 +52,7 @@ def test_first_at_once_then_one_summary_per_period(caplog):
 def test_drop_counter_summarizes_instead_of_logging_every_drop(caplog):
     clock = FakeClock()
     drops = DropCounter("localization", clock=clock)
-    caplog.set_level(logging.WARNING, logger="stack.bus")
+    caplog.set_level(logging.WARNING, logger="stack.runtime.bus")
     for i in range(100):
         clock.t = i * 0.5  # 50 s of drops, two a second
         drops.drop("fix", "localizer rejected fix seq 0")
@@ -75,16 +75,16 @@ class FakeSession:
 
 
 def test_bus_close_flushes_the_drops_of_its_subscriptions(caplog):
-    from stack import messages as m
-    from stack.bus import Bus
-    from stack.keys import Keys
+    from stack.runtime import messages as m
+    from stack.runtime.bus import Bus
+    from stack.runtime.keys import Keys
 
     clock = FakeClock()
     drops = DropCounter("planner", clock=clock)
     bus = Bus(FakeSession(), Keys("testbot"), "planner")
     bus.subscribe(bus.keys.pose, m.PoseEstimate, lambda msg: None, drops=drops)
     bus.subscribe(bus.keys.supervisor_state, m.SupervisorState, lambda msg: None, drops=drops)
-    caplog.set_level(logging.WARNING, logger="stack.bus")
+    caplog.set_level(logging.WARNING, logger="stack.runtime.bus")
     for _ in range(3):
         drops.drop("stale", "age 2.0 s")
     clock.t = 1.0

@@ -15,7 +15,7 @@ from controller import Policy
 from sim import make_env
 from sim.collect import run_episode
 from sim.expert import make_expert
-from stack.evaluate import _PolicyAgent
+from stack.experiments.evaluate import _PolicyAgent
 
 
 def main(ck: str, seed0: int = 41000, trials: int = 10) -> None:
