@@ -5,7 +5,7 @@ Each layer owns the parsers of its own subcommands in its `cli` module
 optional) and the exception types a user can fix (`USER_ERRORS`, optional);
 this module only collects them, so lower layers never import this one. Heavy imports (torch, MuJoCo)
 happen inside the handlers that need them, so that `--help`, `places`, `route`, `goto` and `status`
-start fast (tests/stack/test_stack_cli.py checks it; `decision-nav bench cli` times it).
+start fast (tests/stack/apps/test_stack_cli.py checks it; `decision-nav bench cli` times it).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 # decision-nav run --config FILE: every section and field with its default (stack/runtime/config.py, StackConfig).
 # A file may give any subset; `--set section.field=value` overrides one value; command-line options win.
-# tests/stack/test_stack_config.py checks that this file loads and equals StackConfig().
+# tests/stack/runtime/test_stack_config.py checks that this file loads and equals StackConfig().
 
 # run: the run itself (RunSection; the `decision-nav run` options of the same names win over these)
 run:

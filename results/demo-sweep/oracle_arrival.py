@@ -2,8 +2,8 @@
 
     python results/demo-sweep/oracle_arrival.py [SEED ...] [--cap M]
 
-Drives the demo route with the privileged oracle of the tests (tests/stack/demo_oracle.py, as
-tests/stack/test_stack_demo.py does) and prints, per seed: whether the truth reached the goal, the
+Drives the demo route with the privileged oracle of the tests (tests/stack/apps/demo_oracle.py, as
+tests/stack/apps/test_stack_demo.py does) and prints, per seed: whether the truth reached the goal, the
 truth's distance to the goal when the stack declared arrival, and the localizer's position sigma
 (sqrt of the x and y variances) at that moment and its largest value over the 5 s before, and
 the fixes it accepted, gated and re-seeded an off-corridor cloud on in those 5 s.
@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _oracle():
-    spec = importlib.util.spec_from_file_location("demo_oracle", ROOT / "tests" / "stack" / "demo_oracle.py")
+    spec = importlib.util.spec_from_file_location("demo_oracle", ROOT / "tests" / "stack" / "apps" / "demo_oracle.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod.RouteOracle()

@@ -7,7 +7,7 @@ controller). `ConsoleDrive` serves the console on it (an operator's login) and o
 Chromium (`stack.apps.console.browser`): it clicks a place and "Go here", waits for the robot's marker to
 move, and clicks STOP the way a person does. `BusWatch` records the supervisor's state and `cmd/safe`
 with their stamps, which gives the STOP latency: from the click (wall clock, this process) to the stamp
-of the first zero `cmd/safe` of the e-stop. The browser test (tests/console/test_console_browser.py)
+of the first zero `cmd/safe` of the e-stop. The browser test (tests/stack/apps/console/test_console_browser.py)
 asserts the causal chain with these pieces; the benchmark repeats STOP, release, drive and reports the
 latencies against the 0.5 s target, and can write the screenshot of the README.
 """

@@ -12,8 +12,8 @@ import yaml
 from stack.cli import main
 from stack.experiments.ladder import DEFAULT_CONFIG, LadderConfig, LadderError
 
-SHORT = Path(__file__).resolve().parent.parent / "sim" / "short_blindspot.yaml"
-ROOT = Path(__file__).resolve().parent.parent.parent
+SHORT = Path(__file__).resolve().parents[2] / "sim" / "short_blindspot.yaml"
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def test_the_shipped_ladder_config_loads_and_names_every_task():

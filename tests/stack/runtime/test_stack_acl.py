@@ -11,7 +11,7 @@ import zenoh
 
 from stack.runtime.bus import BusConfig, free_endpoint, open_session
 
-ACL = Path(__file__).resolve().parents[2] / "docs" / "stack-acl.json5"
+ACL = Path(__file__).resolve().parents[3] / "docs" / "stack-acl.json5"
 CONTROLLER, OPERATOR, STRANGER = ("c0ffee00000000000000000000000001", "ab7a7000000000000000000000000003",
                                   "badbad00000000000000000000000002")
 

@@ -21,7 +21,7 @@ from stack.experiments.evaluate import _PolicyAgent, run_trial
 from stack.experiments.figures import load_trials
 from stack.runtime.launch import shipped_checkpoint
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 # task -> trial seeds the shipped checkpoint completed in the committed evaluation (tried in order; the
 # first success passes: a closed-loop trial can drift apart on another CPU's float rounding).
 SOLVED = {"loop": (10000, 10001, 10002), "campus": (20000, 20003, 20004)}

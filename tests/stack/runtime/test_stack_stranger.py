@@ -64,7 +64,7 @@ class Stranger:
     """The stranger's process; `steps` fills with its JSON lines as they come."""
 
     def __init__(self, endpoint: str, *mode: str) -> None:
-        root = Path(__file__).resolve().parents[2]
+        root = Path(__file__).resolve().parents[3]
         env = {**os.environ, "PYTHONPATH": str(root) + os.pathsep + os.environ.get("PYTHONPATH", "")}
         env.pop("DECISION_NAV_CREDENTIALS", None)  # a stranger has none
         self.proc = subprocess.Popen([sys.executable, str(STRANGER), endpoint, ROBOT, *mode], stdin=subprocess.PIPE,

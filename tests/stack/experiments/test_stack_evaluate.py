@@ -94,7 +94,7 @@ def test_hg_dagger_collection_records_learner_states_with_expert_labels(tmp_path
     from controller.checkpoint import read_meta
     from stack.experiments.reproduce import collect_dagger
 
-    shipped = Path(__file__).resolve().parents[2] / "controller" / "checkpoints" / "decision"
+    shipped = Path(__file__).resolve().parents[3] / "controller" / "checkpoints" / "decision"
     read_meta(shipped)  # a controller checkpoint
     out = tmp_path / "dagger"
     assert collect_dagger(shipped, out, "blindspot", 1, 7000) == 1
@@ -115,7 +115,7 @@ def test_dagger_cli_collects_and_names_bad_input(tmp_path, capsys):
     """`decision-nav dagger`: a thin wrapper over collect_dagger; bad input is a message, not a traceback."""
     from stack.cli import main
 
-    shipped = Path(__file__).resolve().parents[2] / "controller" / "checkpoints" / "decision"
+    shipped = Path(__file__).resolve().parents[3] / "controller" / "checkpoints" / "decision"
     out = tmp_path / "d"
     assert main(["dagger", "--checkpoint", str(tmp_path), "--episodes", "1", "--out", str(out)]) == 2
     assert "not a checkpoint directory" in capsys.readouterr().err

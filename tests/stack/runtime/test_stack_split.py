@@ -13,7 +13,7 @@ SCRIPT = Path(__file__).with_name("proc_controller.py")
 
 
 def _spawn(endpoint: str) -> subprocess.Popen:
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[3]
     env = {**os.environ, "PYTHONPATH": str(root) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     p = subprocess.Popen([sys.executable, str(SCRIPT), endpoint, "testbot"], stdout=subprocess.PIPE, text=True, env=env)
     assert p.stdout.readline().strip() == "ready"
