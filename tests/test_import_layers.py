@@ -7,8 +7,10 @@ Every .py file of every package is parsed with `ast` (nothing is imported). Each
 packages are layered; inside one package the modules may import each other, but not in a cycle: every
 import counts there too (function-local ones, `import_module`, `_LAZY` tables), except those under
 `if TYPE_CHECKING:`, which never run. A cycle hidden behind a function-local import is broken by moving
-what both modules share to one they can both import. The order, and what each package imports:
-docs/architecture.md, "Import direction".
+what both modules share to one they can both import. A package split into parts (`SUBLAYERS`: `stack`'s
+sub-packages) is layered inside too: each of its modules is in one part, and imports modules of its own
+part or of lower parts only (every import counts, `if TYPE_CHECKING:` ones too, as between packages).
+The order, and what each package and part imports: docs/architecture.md, "Import direction".
 """
 
 from __future__ import annotations
@@ -149,12 +151,12 @@ def our_modules() -> frozenset[str]:
     return frozenset(module_name(p.relative_to(ROOT)) for pkg in LAYER for p in (ROOT / pkg).rglob("*.py"))
 
 
-def module_imports(path: Path, source: str, modules: frozenset[str]) -> list[Import]:
+def module_imports(path: Path, source: str, modules: frozenset[str], *, type_checking: bool = False) -> list[Import]:
     """The imports of modules of its own package by the module at `path` with text `source`, each named by
     the module it loads (`from pkg import mod` loads `pkg.mod`; `from pkg.mod import name` loads `pkg.mod`),
-    those under `if TYPE_CHECKING:` left out."""
+    those under `if TYPE_CHECKING:` left out (`type_checking=True`: counted too)."""
     tree = ast.parse(source, filename=str(path))
-    skip = type_checking_only(tree)
+    skip = frozenset() if type_checking else type_checking_only(tree)
     froms = [node for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and id(node) not in skip
              and node.level == 0 and node.module]
     names = list(imported_names(tree, skip | {id(node) for node in froms}))
@@ -170,11 +172,12 @@ def module_imports(path: Path, source: str, modules: frozenset[str]) -> list[Imp
 
 
 @cache
-def our_module_imports() -> tuple[Import, ...]:
+def our_module_imports(type_checking: bool = False) -> tuple[Import, ...]:
     modules, out = our_modules(), []
     for pkg in LAYER:
         for path in sorted((ROOT / pkg).rglob("*.py")):
-            out += module_imports(path.relative_to(ROOT), path.read_text(encoding="utf-8"), modules)
+            out += module_imports(path.relative_to(ROOT), path.read_text(encoding="utf-8"), modules,
+                                  type_checking=type_checking)
     return tuple(out)
 
 
@@ -193,6 +196,48 @@ def module_cycles(imports: Iterable[Import], known: frozenset[frozenset[str]] = 
             steps = [str(i) for (a, b), imps in sorted(lines.items()) if a in group and b in group for i in imps]
             out.append(" <-> ".join(sorted(group)) + " (" + "; ".join(steps) + ")")
     return sorted(out)
+
+
+SUBLAYERS: dict[str, tuple[tuple[str, ...], ...]] = {
+    "stack": (
+        ("stack.runtime",),  # the running stack: messages, keys, the bus and its security, nodes, launcher
+        ("stack.experiments",),  # evaluation, reproduction, ladder, figures, benchmarks: they drive the runtime
+        ("stack.apps",),  # what users start (run, goto, teleop, replay, demo, console); registers `bench`
+        ("stack.cli", "stack"),  # `decision-nav`, which collects every subcommand; `stack`: the package itself
+    ),
+}
+"""Inside a package split into parts, bottom to top: a module may import only modules of its own part or of
+a lower layer of parts (peers in one layer: neither imports the other). A part is a sub-package (every
+module under it) or one module (`stack.cli`; the package's own `__init__`, `stack`)."""
+
+
+def part_of(module: str) -> str | None:
+    """The part of its package's `SUBLAYERS` that `module` is in; None: in none (or its package has none)."""
+    pkg = module.split(".")[0]
+    for layer in SUBLAYERS.get(pkg, ()):
+        for part in layer:
+            if module == part or (part != pkg and module.startswith(part + ".")):
+                return part
+    return None
+
+
+def sublayer(part: str) -> int:
+    return next(i for i, layer in enumerate(SUBLAYERS[part.split(".")[0]]) if part in layer)
+
+
+def sub_upward(imports: Iterable[Import]) -> list[str]:
+    """One line for each import, inside a package with `SUBLAYERS`, of a module of another part of the
+    importer's own or a higher layer of parts."""
+    out = []
+    for imp in imports:
+        source, target = part_of(module_name(imp.path)), part_of(imp.module)
+        if source is None or target is None or source == target or sublayer(target) < sublayer(source):
+            continue
+        layers = SUBLAYERS[imp.source]
+        lower = ", ".join(p for layer in layers[:sublayer(source)] for p in layer) or f"no other part of {imp.source}"
+        out.append(f"{imp}: {source} (layer {sublayer(source)} of {imp.source}) may import only {lower}; "
+                   f"{target} is layer {sublayer(target)}")
+    return out
 
 
 def test_every_package_has_a_layer():
@@ -221,6 +266,45 @@ def test_the_known_module_cycles_are_still_there():
     """A known cycle that has been broken leaves the list."""
     found = {frozenset(c.split(" (")[0].split(" <-> ")) for c in module_cycles(our_module_imports())}
     assert not KNOWN_MODULE_CYCLES - found, f"broken, drop from KNOWN_MODULE_CYCLES: {KNOWN_MODULE_CYCLES - found}"
+
+
+def test_every_module_of_a_split_package_is_in_one_of_its_parts():
+    for pkg, layers in SUBLAYERS.items():
+        modules = {m for m in our_modules() if m.split(".")[0] == pkg}
+        outside = sorted(m for m in modules if part_of(m) is None)
+        assert not outside, f"modules of {pkg} in none of its parts (SUBLAYERS): {outside}"
+        parts = [p for layer in layers for p in layer]
+        assert len(parts) == len(set(parts)), f"a part of {pkg} is in two layers: {parts}"
+        missing = sorted(p for p in parts if p not in modules)
+        assert not missing, f"parts of {pkg} in SUBLAYERS that are no module or package: {missing}"
+
+
+def test_no_module_imports_a_part_of_its_own_or_a_higher_sublayer():
+    bad = sub_upward(our_module_imports(type_checking=True))
+    assert not bad, "imports against the order of the parts of a package (bottom to top: " + "; ".join(
+        f"{pkg}: " + " < ".join("/".join(layer) for layer in layers) for pkg, layers in SUBLAYERS.items()
+    ) + "):\n" + "\n".join(bad)
+
+
+def test_the_sublayer_check_catches_a_local_or_type_checking_import_up_and_a_flat_module():
+    modules = our_modules()
+    local = module_imports(Path("stack/runtime/launch.py"),
+                           "def f():\n    from stack.apps.console.server import launcher_console\n", modules)
+    [line] = sub_upward(local)
+    assert line == ("stack/runtime/launch.py:2 imports stack.apps.console.server: stack.runtime (layer 0 of stack) "
+                    "may import only no other part of stack; stack.apps is layer 2")
+    top = module_imports(Path("stack/runtime/split.py"), "from stack import cli\n", modules)
+    assert [i.module for i in top] == ["stack.cli"] and len(sub_upward(top)) == 1
+    typing_only = "from typing import TYPE_CHECKING\n\nif TYPE_CHECKING:\n    from stack.apps.demo import Trace\n"
+    path = Path("stack/experiments/evaluate.py")
+    assert module_imports(path, typing_only, modules) == []
+    assert len(sub_upward(module_imports(path, typing_only, modules, type_checking=True))) == 1
+    down = module_imports(Path("stack/apps/commands.py"), "from stack.experiments import bench\n"
+                          "from stack.runtime.bus import Bus\n", modules)
+    assert [i.module for i in down] == ["stack.experiments.bench", "stack.runtime.bus"] and sub_upward(down) == []
+    assert part_of("stack.runtime.nodes.camera") == "stack.runtime" and part_of("stack") == "stack"
+    assert part_of("stack.launch") is None  # a flat module again: in no part
+    assert part_of("controller.policy") is None
 
 
 def test_the_module_check_catches_a_hidden_cycle_and_skips_type_checking():
