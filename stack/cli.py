@@ -5,47 +5,20 @@ Each layer owns the parsers of its own subcommands in its `cli` module
 optional) and the exception types a user can fix (`USER_ERRORS`, optional);
 this module only collects them, so lower layers never import this one. Heavy imports (torch, MuJoCo)
 happen inside the handlers that need them, so that `--help`, `places`, `route`, `goto` and `status`
-start fast (tests/stack/test_stack_cli.py checks it; `decision-nav bench cli` times it).
+start fast (tests/stack/apps/test_stack_cli.py checks it; `decision-nav bench cli` times it).
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
-import re
 import sys
 from collections.abc import Sequence
 
+from core.argtypes import NavArgumentParser
 from core.errors import UserError
 
 log = logging.getLogger("decision-nav")
-
-_NUM = re.compile(r"\s*[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?\s*")
-
-
-def is_number_list(word: str) -> bool:
-    """True for `-34.60,-58.38`, `-63.48,2.1,0.5,1`, `-3,4@2`: two or more numbers split by `,` or `@`."""
-    parts = re.split(r"[,@]", word)
-    return len(parts) >= 2 and all(_NUM.fullmatch(part) for part in parts)
-
-
-class NavArgumentParser(argparse.ArgumentParser):
-    """An ArgumentParser that reads `-34.60,-58.38` after an option (or as a positional) as a value.
-
-    Plain argparse takes any word starting with `-` that is not a single negative number for an
-    option, so `--from -34.60,-58.38` failed with `expected one argument`. Here a word that is a list
-    of numbers (`is_number_list`) is always a value; `--from=-34.60,-58.38` works as before.
-    Subparsers made by `add_subparsers` are of this class too.
-    """
-
-    def _parse_optional(self, arg_string):  # the argparse hook that tells options from values
-        if arg_string.startswith("-") and is_number_list(arg_string):
-            return None
-        return super()._parse_optional(arg_string)
-
-    def error(self, message: str):
-        """Errors are one line (what was wrong, where to look), exit code 2."""
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def _layers():
@@ -54,14 +27,14 @@ def _layers():
     import localization.cli
     import planner.cli
     import sim.cli
-    import stack.commands
-    import stack.console.cli
-    import stack.demo_cli
-    import stack.experiments
+    import stack.apps.commands
+    import stack.apps.console.cli
+    import stack.apps.demo_cli
+    import stack.experiments.cli
     import supervisor.cli
 
-    return (planner.cli, sim.cli, controller.cli, localization.cli, supervisor.cli, stack.commands, stack.console.cli,
-            stack.demo_cli, stack.experiments)
+    return (planner.cli, sim.cli, controller.cli, localization.cli, supervisor.cli, stack.apps.commands,
+            stack.apps.console.cli, stack.apps.demo_cli, stack.experiments.cli)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -89,7 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
         if layer.__name__ == "controller.cli":
             # `decision-nav train --eval-every` drives closed-loop trials in the simulator, which the
             # controller layer may not import: the evaluator is wired in from here.
-            from stack.train_eval import make_evaluator
+            from stack.experiments.train_eval import make_evaluator
 
             sub.choices["train"].set_defaults(evaluator_factory=make_evaluator)
         register_bench = getattr(layer, "register_bench", None)

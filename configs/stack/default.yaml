@@ -1,6 +1,6 @@
-# decision-nav run --config FILE: every section and field with its default (stack/config.py, StackConfig).
+# decision-nav run --config FILE: every section and field with its default (stack/runtime/config.py, StackConfig).
 # A file may give any subset; `--set section.field=value` overrides one value; command-line options win.
-# tests/stack/test_stack_config.py checks that this file loads and equals StackConfig().
+# tests/stack/runtime/test_stack_config.py checks that this file loads and equals StackConfig().
 
 # run: the run itself (RunSection; the `decision-nav run` options of the same names win over these)
 run:
@@ -31,7 +31,7 @@ bus:
   credentials: null
   user: null
 
-# behaviors: the controller node's turn in place and recovery (stack.behaviors.BehaviorConfig)
+# behaviors: the controller node's turn in place and recovery (stack.runtime.behaviors.BehaviorConfig)
 behaviors:
   turn:
     enabled: true

@@ -1,0 +1,120 @@
+"""The learnability ladder: its config's errors, and one tiny rung end to end (collect, train in two
+DAgger rounds with a learning curve, evaluate, results), resumed without redoing a stage."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from stack.cli import main
+from stack.experiments.ladder import DEFAULT_CONFIG, LadderConfig, LadderError
+
+SHORT = Path(__file__).resolve().parents[2] / "sim" / "short_blindspot.yaml"
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def test_the_shipped_ladder_config_loads_and_names_every_task():
+    cfg = LadderConfig.load(DEFAULT_CONFIG)
+    assert set(cfg.rungs) == {"pedestrian", "blindspot", "elevator", "loop"}
+    assert cfg.trials == 20 and cfg.seed == 10000
+    seeds = [range(it.seed, it.seed + it.episodes) for r in cfg.rungs.values() for it in r.collect]
+    assert not any(set(s) & set(range(cfg.seed, cfg.seed + cfg.trials)) for s in seeds)
+
+
+def test_ladder_config_errors_name_the_problem(tmp_path):
+    p = tmp_path / "l.yaml"
+    p.write_text(yaml.safe_dump({"start": "x", "train_config": "y", "rungs": {}, "trails": 3}))
+    with pytest.raises(LadderError, match="trails"):
+        LadderConfig.load(p)
+    p.write_text(yaml.safe_dump({"start": "x", "train_config": "y", "rungs": {
+        "loop": {"collect": [{"episodes": 0, "seed": 1}], "budget_minutes": 1, "max_updates": 2}}}))
+    with pytest.raises(LadderError, match="episodes=0"):
+        LadderConfig.load(p)
+    p.write_text(yaml.safe_dump({"start": "x", "train_config": "y", "rungs": {
+        "loop": {"collect": [{"episodes": 1, "seed": 1}], "budget_minutes": 1, "max_updates": 2, "rounds": 1}}}))
+    with pytest.raises(LadderError, match="rounds"):
+        LadderConfig.load(p)
+    for expert, match in (({"cabin_creep": 0.2}, "cabin_creep.*valid: .*cabin_creep_to_m"),
+                          ({"cabin_creep_to_m": 2.0}, "cabin_creep_to_m = 2.0")):
+        p.write_text(yaml.safe_dump({"start": "x", "train_config": "y", "rungs": {"elevator": {
+            "collect": [{"episodes": 1, "seed": 1}], "budget_minutes": 1, "max_updates": 2, "expert": expert}}}))
+        with pytest.raises(LadderError, match=match):
+            LadderConfig.load(p)
+    assert main(["ladder", "--config", str(tmp_path / "none.yaml")]) == 2
+
+
+@pytest.mark.timeout(600)
+def test_a_tiny_rung_trains_in_two_processes_end_to_end_and_resumes(tmp_path, capsys):
+    recipe = tmp_path / "recipe.yaml"
+    recipe.write_text(yaml.safe_dump({"train": {
+        "epochs": 1000, "batch_size": 2, "lr_rule": "cosine", "peak_lr": 1e-4, "max_updates": 4, "threads": 1,
+        "dataset": {"seq_len": 10, "k1": 10, "k2": 10, "min_seq_len": 5, "sequences_per_epoch": 4,
+                    "val_fraction": 0.34}}}))
+    cfg = tmp_path / "ladder.yaml"
+    cfg.write_text(yaml.safe_dump({
+        "start": str(ROOT / "controller" / "checkpoints" / "decision"), "train_config": str(recipe),
+        "trials": 1, "seed": 10000, "curve_every": 2, "curve_trials": 1, "curve_seed": 20000, "workers": 1, "processes": 2,
+        # a wall-clock budget no machine reaches (however loaded): max_updates ends the training
+        "rungs": {"blindspot": {"collect": [{"episodes": 2, "seed": 1}], "budget_minutes": 600, "max_updates": 4,
+                                "dagger_rounds": 1, "dagger_episodes": 1, "dagger_seed": 50,
+                                "scenario": str(SHORT)}}}))
+    out, work = tmp_path / "out", tmp_path / "work"
+    args = ["ladder", "--config", str(cfg), "--out", str(out), "--work", str(work)]
+    assert main(args) == 0
+    assert "blindspot: SR" in capsys.readouterr().out
+    cell = json.loads((out / "results.json").read_text())["cells"][0]
+    assert cell["task"] == "blindspot" and cell["trials"] == 1 and cell["updates"] == 4
+    assert {"sr", "cr", "train_minutes", "updates", "frames", "collect_minutes"} <= set(cell)
+    curve = (out / "blindspot" / "curve.csv").read_text().splitlines()
+    assert [int(r.split(",")[0]) for r in curve[1:]] == [2, 4]  # both DAgger rounds on one curve
+    assert (work / "blindspot" / "data" / "dagger-0" / "manifest.jsonl").is_file()
+    manifest = [json.loads(x) for x in (work / "blindspot" / "data" / "dagger-0" / "manifest.jsonl").read_text().splitlines()]
+    assert manifest[0]["on_policy"] and manifest[0]["expert_frames"] == 0  # the learner drove every step
+    assert json.loads((out / "blindspot" / "train_config.json").read_text())["world_size"] == 2
+    assert (out / "blindspot" / "checkpoint" / "model.pt").is_file()
+    assert (out / "blindspot" / "trajectories.png").stat().st_size > 0
+    assert not list((out / "blindspot" / "checkpoint").glob("optimizer_*"))
+    assert "| blindspot |" in (out / "table.md").read_text()
+    stamp = (out / "blindspot" / "eval" / "results.json").stat().st_mtime
+    assert main(args) == 0  # every stage done: nothing is redone
+    assert (out / "blindspot" / "eval" / "results.json").stat().st_mtime == stamp
+
+
+def test_the_curve_evaluator_loads_the_weights_anew_at_every_point(monkeypatch, tmp_path):
+    import shutil
+
+    import stack.experiments.evaluate as ev
+    from stack.experiments.train_eval import CurveEvaluator
+
+    loads = []
+    real = ev.make_agent
+
+    def counting(model, task, checkpoints, runtime):
+        loads.append(str(checkpoints))
+        return real(model, task, checkpoints, runtime)
+
+    monkeypatch.setattr(ev, "make_agent", counting)
+    last = tmp_path / "run" / "last"  # a training run's last/: rewritten in place between the points
+    shutil.copytree(ROOT / "controller" / "checkpoints" / "decision", last, ignore=shutil.ignore_patterns("onnx"))
+    curve = CurveEvaluator("decision", ("blindspot",), trials=1, workers=1, scenario=SHORT)
+    for updates in (2, 4):
+        rows = curve(last, updates)
+        assert rows[0]["task"] == "blindspot" and rows[0]["trials"] == 1
+    assert len(loads) == 2  # a stale agent from the first point would have judged the old weights again
+
+
+def test_a_resumed_collection_continues_the_seeds(tmp_path):
+    """A rung's collection stopped after some episodes goes on with the next seeds (episode i has seed
+    + i), neither repeating nor skipping any."""
+    from sim.collect import collect
+    from sim.recorder import read_manifest
+    from stack.experiments.ladder import DataItem, Rung, _collect
+
+    rung = Rung(task="corridor", collect=(DataItem(episodes=3, seed=50),), budget_minutes=1, max_updates=1)
+    out = tmp_path / "data" / rung.collect[0].name
+    collect("corridor", 1, out, seed=50, progress=False)
+    _collect(rung, tmp_path, workers=1)
+    assert [e.seed for e in read_manifest(out)] == [50, 51, 52]
