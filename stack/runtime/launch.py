@@ -1,7 +1,8 @@
 """Building the stack from its layers and running it: one process, or one process per node group.
 
 `build(cfg)` makes the real components (map, robot backend, localizer,
-planner, policy, gate) and `start_nodes` starts the node adapters on a bus.
+planner, policy, gate) through the composition root (`stack.runtime.compose.compose`, which the lockstep
+runner and the demo use too) and `start_nodes` starts the node adapters on a bus.
 `run(cfg)` is `decision-nav run`: it opens the bus (listening on the stack
 endpoint so that `goto`, `status` and `teleop` can reach it), records every
 message, starts the nodes and waits for SIGINT or `--duration`; shutdown
@@ -36,170 +37,54 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import AbstractContextManager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from core.errors import UserError
 from stack.runtime.bus import DEFAULT_ENDPOINT, Bus, BusConfig, BusError
+from stack.runtime.compose import (
+    Components,
+    camera_config,
+    check_goal,
+    compose,
+    controller_config,
+    load_campus_map,
+    shipped_checkpoint,
+    start_pose,
+)
 from stack.runtime.groups import GroupProcesses, child_argv, stop_groups
-from stack.runtime.robots import MapWorld, fix_reader, make_backend, planner_for_robot
+from stack.runtime.robots import MapWorld, fix_reader
 from stack.runtime.runconfig import GROUP_ROLES, GROUPS, LaunchError, RunConfig
 
 log = logging.getLogger(__name__)
-def _gate(cfg: RunConfig):
-    """The supervisor's gate, e-stopped (`cfg.estop`) or paused (`cfg.paused`) as its predecessor was."""
-    from supervisor.core import Supervisor
-
-    gate = Supervisor(cfg.parts().supervisor)
-    if cfg.estop is not None:
-        gate.estop(cfg.estop)
-        log.warning("the supervisor starts e-stopped (%s), as it was before the restart", cfg.estop)
-    if cfg.paused:
-        gate.pause()
-        log.warning("the supervisor starts paused, as it was before the restart")
-    return gate
-
-
-def _need(what: str, fn):
-    """Call a layer's factory; a layer that does not provide it yet becomes one clear error."""
-    try:
-        return fn()
-    except (ImportError, AttributeError, TypeError) as err:
-        raise LaunchError(f"cannot build the {what}: {type(err).__name__}: {err}") from None
-
-
-@dataclass
-class Components:
-    """The real parts of one stack (each None when its node does not run in this process)."""
-
-    campus_map: Any = None
-    backend: Any = None
-    localizer: Any = None
-    planner: Any = None
-    make_tracker: Any = None
-    make_pose: Any = None
-    policy: Any = None
-    gate: Any = None
-    start_pose: tuple[float, float, float, float] | None = None
-    start_node: int | None = None
-    fix_source: Any = None
-    truth_source: Any = None
-    """The simulator's true pose `() -> (x, y, yaw, level)`, published on `sim/truth` (None on a robot)."""
-    closers: list = field(default_factory=list)
-
-    def close(self) -> None:
-        for fn in reversed(self.closers):
-            with contextlib.suppress(Exception):
-                fn()
-
-
-def start_pose(campus_map, start: str | None) -> tuple[tuple[float, float, float, float], int]:
-    """Where a run starts: ((x, y, yaw, level), node) of `start` (anything `route --from` takes: a
-    place's name or ref, a node id, `lat,lon[,level]`, `xy:X,Y[,level]`; None: the map's first place),
-    at its graph node (the nearer end of the way for a coordinate), heading along its first edge on
-    that level (`maps.CampusMap.node_pose`). LaunchError (with the planner's reason) for an unknown or
-    off-map start, or a map without places and no start."""
-    from planner import PlaceError, PlaceResolver
-
-    try:
-        node = PlaceResolver(campus_map).start_node(start)
-    except PlaceError as err:
-        raise LaunchError(str(err)) from None
-    return campus_map.node_pose(node), node
-
-
-def check_goal(campus_map, goal: str) -> None:
-    """LaunchError, with the planner's reason (its "did you mean" suggestions), for a goal that names no
-    place of the map: refused before the robot, the bus or a bag is started (whether a route to it exists
-    is the planner's to say once the pose is known)."""
-    from planner import PlaceError, PlaceResolver
-
-    try:
-        PlaceResolver(campus_map).resolve(goal)
-    except PlaceError as err:
-        raise LaunchError(f"goal {goal!r} refused: {err}") from None
 
 
 def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
-    """The components the given nodes need."""
-    c = Components()
-    from maps import load_map
-
-    parts = cfg.parts()
-    if set(nodes) - {"controller"}:  # the controller alone needs no map (a restarted controller starts sooner)
-        c.campus_map = _need("map", lambda: load_map(cfg.map_path, parts.map))
-        c.start_pose, c.start_node = start_pose(c.campus_map, cfg.start)
-    if cfg.goal is not None and "planner" in nodes:
-        check_goal(c.campus_map, cfg.goal)
-    if "supervisor" in nodes:
-        c.gate = _need("supervisor", lambda: _gate(cfg))
-    if "localization" in nodes:
-        def make_loc():
-            from localization import Localizer
-
-            loc = Localizer(c.campus_map, parts.localizer, seed=cfg.seed)
-            x, y, yaw, level = cfg.init_pose or c.start_pose
-            loc.reset(x, y, yaw, level, 1.0, 0.2, time.time())
-            return loc
-        c.localizer = _need("localizer", make_loc)
-    if "planner" in nodes:
-        def make_planner():
-            import planner as pl
-
-            c.make_tracker = lambda route: pl.RouteTracker(c.campus_map, route, parts.tracker)
-            c.make_pose = pl.PoseInput
-            return planner_for_robot(cfg.robot, pl.Planner(c.campus_map, parts.planner))
-        c.planner = _need("planner", make_planner)
-    if "controller" in nodes:
-        c.policy = _need("controller policy", lambda: _policy(cfg))
-    if "supervisor" in nodes or "camera" in nodes:  # last: the robot connects (or the world runs) once all else is ready
-        c.backend = _need(f"{cfg.robot} robot backend", lambda: make_backend(cfg, c))
-        c.closers.append(c.backend.close)
-    return c
-
-
-def shipped_checkpoint() -> Path | None:
-    """The checkpoint shipped with the controller package (`controller/checkpoints/*/config.json`), if any."""
-    import controller
-
-    root = Path(controller.__file__).parent / "checkpoints"
-    found = sorted(p.parent for p in root.glob("*/config.json"))
-    preferred = [p for p in found if p.name in ("default", "decision")]
-    return (preferred or found or [None])[0]
-
-
-def _policy(cfg: RunConfig):
-    from controller import Policy
-
-    path = cfg.checkpoint or shipped_checkpoint()
-    if path is None:
-        raise LaunchError("no controller checkpoint is shipped yet; pass --checkpoint DIR "
-                          "(a directory with model.pt and config.json, as `decision-nav train` writes)")
-    return Policy.load(path, runtime="auto", threads=1)
+    """The components the given nodes need: `stack.runtime.compose.compose` with the robot of `cfg.robot`
+    (`stack.runtime.robots.make_backend`: the real-time sim world, or a Spot)."""
+    return compose(cfg, nodes)
 
 
 def start_nodes(bus: Bus, comps: Components, nodes: tuple[str, ...], cfg: RunConfig) -> dict[str, Any]:
-    """Start the node adapters named in `nodes` (supervisor first, so the robot is gated from the start)."""
-    from stack.runtime.nodes.camera import CameraConfig, CameraCore, CameraNode
-    from stack.runtime.nodes.controller import ControllerCore, ControllerNode, ControllerNodeConfig
+    """Start the node adapters named in `nodes` (supervisor first, so the robot is gated from the start), on
+    the parts `comps` (`build`, `stack.runtime.compose.compose`) with the node settings of `cfg`
+    (`stack.runtime.compose.camera_config`, `controller_config`)."""
+    from stack.runtime.nodes.camera import CameraCore, CameraNode
+    from stack.runtime.nodes.controller import ControllerCore, ControllerNode
     from stack.runtime.nodes.localization import LocalizationCore, LocalizationNode
     from stack.runtime.nodes.planner import PlannerCore, PlannerNode
     from stack.runtime.nodes.supervisor import SupervisorCore, SupervisorNode
 
     started: dict[str, Any] = {}
     b = comps.backend
-    parts = cfg.parts()
     makers = {
         "supervisor": lambda: SupervisorNode(bus, SupervisorCore(comps.gate, b)),
         "camera": lambda: CameraNode(bus, CameraCore(b.latest_frame, b.odometry, fix_reader(comps),
-                                                read_truth=comps.truth_source),
-                                     CameraConfig(frame_hz=cfg.rate_hz, fix_hz=parts.camera.fix_hz)),
+                                                read_truth=comps.truth_source), camera_config(cfg)),
         "localization": lambda: LocalizationNode(bus, LocalizationCore(comps.localizer, comps.campus_map)),
         "planner": lambda: PlannerNode(bus, PlannerCore(comps.planner, comps.make_tracker, comps.make_pose)),
-        "controller": lambda: ControllerNode(bus, ControllerCore(
-            comps.policy, ControllerNodeConfig(
-            frame_hz=cfg.rate_hz, behaviors=cfg.behaviors, intention_timeout_s=parts.controller.intention_timeout_s))),
+        "controller": lambda: ControllerNode(bus, ControllerCore(comps.policy, controller_config(cfg))),
     }
     for name in ("supervisor", "camera", "localization", "planner", "controller"):
         if name in nodes:
@@ -257,9 +142,7 @@ def run(cfg: RunConfig, console: ConsoleStarter | None = None) -> int:
     nodes = tuple(n for g in GROUPS.values() for n in g)
     comps = None if cfg.split else build(cfg, nodes)
     if comps is None and cfg.goal is not None:  # split: the planner's process would refuse it, after the bag began
-        from maps import load_map
-
-        check_goal(_need("map", lambda: load_map(cfg.map_path, cfg.parts().map)), cfg.goal)
+        check_goal(load_campus_map(cfg), cfg.goal)
     try:
         with sigint_event() as stop, Bus.open(cfg.bus, cfg.name, "launcher") as bus, \
                 Recorder(bus, record_path) as recorder:

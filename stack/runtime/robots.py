@@ -67,8 +67,9 @@ class MapWorld:
 
 
 def make_backend(cfg: Any, c: Any):
-    """The robot backend of `cfg.robot`, connected (the sim one advances in real time). The sim world puts
-    its robot at `cfg.init_pose` when set (a restarted robot group: where the robot was), else at the start."""
+    """The robot backend of `cfg.robot`, connected (the sim one advances in real time): `decision-nav run`'s robot
+    (`stack.runtime.compose.compose`'s default `backend`). The sim world puts its robot at `cfg.init_pose` when
+    set (a restarted robot group: where the robot was), else at the start."""
     def make():
         from supervisor.backends import create_backend
 
@@ -80,6 +81,7 @@ def make_backend(cfg: Any, c: Any):
             session = map_session(c.campus_map, c.start_node, heading=yaw, pose=getattr(cfg, "init_pose", None),
                                   seed=cfg.seed)
             backend = create_backend("sim", world=MapWorld(session), config=SimBackendConfig(realtime=True))
+            c.session = session
 
             def poll_fix():
                 with backend.lock:

@@ -24,11 +24,12 @@ def test_the_shipped_default_file_is_the_defaults():
 
 
 def test_a_yaml_value_reaches_the_planner_and_the_supervisor(tmp_path):
-    from stack.runtime.launch import _gate, build
+    from stack.runtime.compose import make_gate
+    from stack.runtime.launch import build
 
     path = _file(tmp_path, "planner: {walk_speed_mps: 1.3}\nsupervisor:\n  max_velocity: 0.8\nbus: {auth: false}\n")
     cfg = StackConfig.load(path, ["tracker.arrive_m=2.5", "camera.fix_hz=0"]).run_config()
-    assert _gate(cfg).config.max_velocity == 0.8 and _gate(cfg).config.command_timeout_s == 0.3
+    assert make_gate(cfg).config.max_velocity == 0.8 and make_gate(cfg).config.command_timeout_s == 0.3
     assert cfg.components.tracker.arrive_m == 2.5 and cfg.components.camera.fix_hz == 0
     comps = build(cfg, ("planner",))
     try:

@@ -267,12 +267,12 @@ def test_the_controller_group_alone_builds_without_the_map(monkeypatch):
     """A restarted controller process needs only its policy: loading the map cost it about a third
     of its start under a CPU cap."""
     import maps
-    from stack.runtime import launch
+    from stack.runtime import compose, launch
 
     def no_map(*_a, **_k):
         raise AssertionError("the controller group loaded the map")
 
     monkeypatch.setattr(maps, "load_map", no_map)
-    monkeypatch.setattr(launch, "_policy", lambda cfg: "policy")
+    monkeypatch.setattr(compose, "load_policy", lambda checkpoint: "policy")
     comps = launch.build(launch.RunConfig(robot="sim"), ("controller",))
     assert comps.policy == "policy" and comps.campus_map is None
