@@ -9,8 +9,11 @@ as both their wall and monotonic clock (stamps and `now` are the same seconds).
 The controller core gets the pose estimates, the odometry and the supervisor's state too (its
 behaviours: turn in place, recovery; `stack.runtime.arbiter`); `run` ends at arrival, a give-up (`stuck`) or the timeout.
 
-This is what `decision-nav demo` and tests use for whole routes; `decision-nav
-run` is the real-time, threaded form of the same cores over zenoh.
+Its parts come from the composition root (`stack.runtime.compose.compose`), as `decision-nav run`'s do:
+`from_map(campus_map, start, policy, components=...)` builds them on the map's simulated world,
+`LockstepStack.of(parts, cfg)` on parts composed elsewhere (the demo's world). This is what `decision-nav
+demo` and tests use for whole routes; `decision-nav run` is the real-time, threaded form of the same
+cores over zenoh.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from stack.runtime import messages as m
 from stack.runtime.behaviors import BehaviorConfig
@@ -27,6 +30,10 @@ from stack.runtime.nodes.controller import ControllerCore, ControllerNodeConfig
 from stack.runtime.nodes.localization import LocalizationCore
 from stack.runtime.nodes.planner import PlannerCore
 from stack.runtime.nodes.supervisor import SupervisorCore
+
+if TYPE_CHECKING:
+    from stack.runtime.compose import Components
+    from stack.runtime.runconfig import RunConfig
 
 log = logging.getLogger(__name__)
 
@@ -61,20 +68,38 @@ class LockstepStack:
 
     `truth()` (optional) returns the true (x, y, yaw, level) for the summary; `collision()` (optional)
     whether the robot is colliding now; `fix()` (optional) a local (x, y[, sigma]) fix or None.
+    `controller`: the controller core's settings (default: `rate_hz` and `behaviors`, the rest its defaults).
+    `LockstepStack.of(parts, cfg)` builds one on the parts of the composition root (`stack.runtime.compose`).
     """
+
+    @classmethod
+    def of(cls, parts: Components, cfg: RunConfig, *, bus: Any = None, fixes: bool = True) -> LockstepStack:
+        """The lockstep stack of `parts` (`stack.runtime.compose.compose`, with a lockstep simulator session
+        as `parts.session` behind `parts.backend`) with the node settings of `cfg` (a `RunConfig`: the control
+        rate, the controller's settings, the fix rate `components.camera.fix_hz`, 0: no fixes; `fixes=False`:
+        none either)."""
+        from stack.runtime.compose import camera_config, controller_config
+
+        session, fix_hz = parts.session, camera_config(cfg).fix_hz
+        stack = cls(parts.backend, parts.gate, parts.localizer, parts.campus_map, parts.planner, parts.make_tracker,
+                    parts.make_pose, parts.policy, rate_hz=cfg.rate_hz, fix_every_s=1.0 / fix_hz if fix_hz > 0 else 1.0,
+                    truth=session.pose, collision=session.collision,
+                    fix=session.poll_fix if fixes and fix_hz > 0 else None, bus=bus, controller=controller_config(cfg))
+        stack.session = session
+        return stack
 
     def __init__(self, backend: Any, gate: Any, localizer: Any, campus_map: Any, planner: Any, make_tracker: Any,
                  make_pose: Any, policy: Any, *, rate_hz: float = 15.0, pose_every: int = 1, fix_every_s: float = 1.0,
                  truth=None, collision=None, fix=None, bus: Any = None,
-                 behaviors: BehaviorConfig | None = None) -> None:
+                 behaviors: BehaviorConfig | None = None, controller: ControllerNodeConfig | None = None) -> None:
         if not (math.isfinite(rate_hz) and rate_hz > 0):
             raise ValueError(f"rate_hz must be > 0, got {rate_hz!r}")
         self.backend, self.dt = backend, 1.0 / rate_hz
         self.camera = CameraCore(backend.latest_frame, backend.odometry)
         self.localization = LocalizationCore(localizer, campus_map)
         self.planner = PlannerCore(planner, make_tracker, make_pose)
-        self.controller = ControllerCore(policy, ControllerNodeConfig(frame_hz=rate_hz,
-                                                                      behaviors=behaviors or BehaviorConfig()))
+        self.controller = ControllerCore(policy, controller or ControllerNodeConfig(
+            frame_hz=rate_hz, behaviors=behaviors or BehaviorConfig()))
         self.supervisor = SupervisorCore(gate, backend, monotonic=False)  # simulated time
         self.map = campus_map
         self.pose_every, self.fix_every_s = max(1, int(pose_every)), fix_every_s
@@ -205,31 +230,40 @@ class LockstepStack:
 
 def from_map(campus_map, start: str, policy: Any, *, seed: int = 0, rate_hz: float = 15.0, bus: Any = None,
              fixes: bool = True, gate_overrides: dict | None = None, behaviors: BehaviorConfig | None = None,
-             **session_kw) -> LockstepStack:
-    """A LockstepStack on the map's simulated world, the robot at place `start` (see `stack.runtime.launch`);
-    `behaviors`: the controller's turn in place and recovery (default on)."""
-    from localization import Localizer, LocalizerConfig
-    from planner import Planner, PlannerConfig, PoseInput, RouteTracker, TrackerConfig
-    from sim.mapworld import map_session
-    from stack.runtime.components import stack_supervisor_config
-    from stack.runtime.launch import MapWorld, start_pose
-    from stack.runtime.robots import planner_for_robot
-    from supervisor.backends import create_backend
-    from supervisor.backends.sim import SimBackendConfig
-    from supervisor.core import Supervisor
+             components: Any = None, **session_kw) -> LockstepStack:
+    """A LockstepStack on the map's simulated world, the robot at place `start`, its parts from the composition
+    root (`stack.runtime.compose.compose`): `components` (`stack.runtime.components.ComponentConfigs`, e.g.
+    `StackConfig.components()`; None: the defaults), `gate_overrides` (fields of its `supervisor` section),
+    `behaviors` (the controller's turn in place and recovery; default on); `session_kw`: `map_session` options."""
+    from dataclasses import replace
 
-    pose, node = start_pose(campus_map, start)
-    session = map_session(campus_map, node, heading=pose[2], seed=seed, **session_kw)
-    backend = create_backend("sim", world=MapWorld(session, release_gl=False),
-                             config=SimBackendConfig(realtime=False, camera_rate_hz=rate_hz))
-    backend.connect()
-    loc = Localizer(campus_map, LocalizerConfig(), seed=seed)
-    loc.reset(pose[0], pose[1], pose[2], pose[3], 0.5, 0.1, 0.0)
-    gate = Supervisor(stack_supervisor_config(**(gate_overrides or {})))
-    stack = LockstepStack(
-        backend, gate, loc, campus_map, planner_for_robot("sim", Planner(campus_map, PlannerConfig())),
-        lambda route: RouteTracker(campus_map, route, TrackerConfig()), PoseInput, policy, rate_hz=rate_hz,
-        truth=session.pose, collision=session.collision, fix=session.poll_fix if fixes else None, bus=bus,
-        behaviors=behaviors)
-    stack.session = session
-    return stack
+    from stack.runtime.compose import NODES, SIMULATED_START, compose
+    from stack.runtime.runconfig import RunConfig
+
+    cfg = RunConfig(robot="sim", start=start, seed=seed, rate_hz=rate_hz, behaviors=behaviors or BehaviorConfig(),
+                    components=components)
+    if gate_overrides:
+        parts = cfg.parts()
+        cfg = replace(cfg, components=replace(parts, supervisor=replace(parts.supervisor, **gate_overrides)))
+    parts = compose(cfg, NODES, backend=lockstep_world(**session_kw), campus_map=campus_map, policy=policy,
+                    localizer_start=SIMULATED_START, t0=0.0)
+    return LockstepStack.of(parts, cfg, bus=bus, fixes=fixes)
+
+
+def lockstep_world(**session_kw):
+    """The robot of a lockstep run (a `stack.runtime.compose.Backend`): the campus map's simulated world
+    (`sim.mapworld.map_session`, seeded by `cfg.seed`, `session_kw` its options) with the robot at the start
+    pose, behind a sim backend the caller steps (not in real time; frames at `cfg.rate_hz`)."""
+    def make(cfg, c):
+        from sim.mapworld import map_session
+        from stack.runtime.robots import MapWorld
+        from supervisor.backends import create_backend
+        from supervisor.backends.sim import SimBackendConfig
+
+        session = map_session(c.campus_map, c.start_node, heading=c.start_pose[2], seed=cfg.seed, **session_kw)
+        backend = create_backend("sim", world=MapWorld(session, release_gl=False),
+                                 config=SimBackendConfig(realtime=False, camera_rate_hz=cfg.rate_hz))
+        backend.connect()
+        c.session, c.truth_source, c.fix_source = session, session.pose, session.poll_fix
+        return backend
+    return make
