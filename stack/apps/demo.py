@@ -34,7 +34,7 @@ import threading
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from core.errors import UserError
 from stack.apps.demo_drive import drive_lockstep, drive_realtime
@@ -42,6 +42,10 @@ from stack.apps.demo_errors import DemoError
 from stack.apps.demo_scene import SceneConfig
 from stack.runtime.behaviors import BehaviorConfig
 from stack.runtime.robots import StairFreePlanner
+
+if TYPE_CHECKING:
+    from stack.runtime.compose import Components
+    from stack.runtime.runconfig import RunConfig
 
 log = logging.getLogger(__name__)
 DEFAULT_START = "COM1"
@@ -57,7 +61,10 @@ class DemoConfig:
     `keep_frame_s`: how often a camera frame is kept for the strip; `textures`: the world's materials,
     "fixed" (the simulator's default ones, which no training task draws) or "random" (one draw, from
     `seed`, of the families the training tasks draw from); `behaviors`: the controller's turn in place
-    and recovery (`stack.runtime.behaviors`; `BehaviorConfig.off()`: the policy alone)."""
+    and recovery (`stack.runtime.behaviors`; `BehaviorConfig.off()`: the policy alone); `components`: the
+    components' configs (`stack.runtime.components.ComponentConfigs`, e.g. `StackConfig.components()` of
+    `--config FILE` / `--set`; None: their defaults), which the composition root builds the parts from
+    (`run_config`)."""
 
     start: str = DEFAULT_START
     goal: str = DEFAULT_GOAL
@@ -74,10 +81,16 @@ class DemoConfig:
     record: bool = True
     textures: str = "fixed"
     behaviors: BehaviorConfig = field(default_factory=BehaviorConfig)
+    components: Any = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.behaviors, BehaviorConfig):
             raise DemoError(f"DemoConfig.behaviors must be a BehaviorConfig, got {self.behaviors!r}")
+        if self.components is not None:
+            from stack.runtime.components import ComponentConfigs  # here: it loads the map and planner layers
+
+            if not isinstance(self.components, ComponentConfigs):
+                raise DemoError(f"DemoConfig.components must be a ComponentConfigs, got {self.components!r}")
         if self.textures not in TEXTURES:
             raise DemoError(f"DemoConfig.textures must be one of {', '.join(TEXTURES)}, got {self.textures!r}")
         if not (isinstance(self.timeout_s, int | float) and math.isfinite(self.timeout_s) and self.timeout_s > 0):
@@ -91,6 +104,17 @@ class DemoConfig:
         for name in ("start", "goal"):
             if not (isinstance(getattr(self, name), str) and getattr(self, name).strip()):
                 raise DemoError(f"DemoConfig.{name} must be a place name, got {getattr(self, name)!r}")
+
+    def run_config(self) -> RunConfig:
+        """The run the composition root (`stack.runtime.compose.compose`) builds the demo's parts from: the
+        simulated Spot on `map_path` at `start`, `seed`, `rate_hz`, `checkpoint`, `behaviors`, `components`
+        (its bus, unauthenticated and local, is the one `run_demo` opens)."""
+        from stack.runtime.bus import BusConfig
+        from stack.runtime.runconfig import RunConfig
+
+        return RunConfig(robot="sim", map_path=self.map_path, start=self.start, seed=self.seed, rate_hz=self.rate_hz,
+                         checkpoint=self.checkpoint, behaviors=self.behaviors, components=self.components,
+                         bus=BusConfig())
 
 
 @dataclass
@@ -154,22 +178,45 @@ class DemoResult:
 
 @dataclass
 class Setup:
-    """The built parts of one demo: map, planned route (preview), scene, session, backend, policy."""
+    """The built parts of one demo: the stack's parts (`parts`, from the composition root, with the demo's
+    world as their backend and `session`), the run they were built from (`run`), the planned route
+    (preview), the scene and the controller's name."""
 
-    campus_map: Any
+    parts: Components
+    run: RunConfig
     route: Any
     scene: Any
-    session: Any
-    backend: Any
-    planner: Any
-    policy: Any
-    start_pose: tuple[float, float, float, float]
     controller_name: str
+
+    @property
+    def campus_map(self):
+        return self.parts.campus_map
+
+    @property
+    def session(self):
+        return self.parts.session
+
+    @property
+    def backend(self):
+        return self.parts.backend
+
+    @property
+    def planner(self):
+        return self.parts.planner
+
+    @property
+    def policy(self):
+        return self.parts.policy
+
+    @property
+    def start_pose(self) -> tuple[float, float, float, float]:
+        return self.parts.start_pose
 
 
 def load_policy(checkpoint: str | None):
     """The controller policy of `checkpoint` (default: the shipped one); (policy, description)."""
-    from stack.runtime.launch import shipped_checkpoint
+    from stack.runtime.compose import load_policy as open_policy
+    from stack.runtime.compose import shipped_checkpoint
 
     path = checkpoint or shipped_checkpoint()
     if path is None:
@@ -178,44 +225,47 @@ def load_policy(checkpoint: str | None):
                         "writes)")
     if not (Path(path) / "config.json").is_file():
         raise DemoError(f"--checkpoint {path}: no config.json there (expected a `decision-nav train` output)")
-    from controller import Policy
-
     shown = Path(path).resolve()
     with contextlib.suppress(ValueError):  # reports name the checkpoint relative to the working directory
         shown = shown.relative_to(Path.cwd())
-    return Policy.load(path, runtime="auto", threads=1), f"checkpoint {shown}"
+    return open_policy(path), f"checkpoint {shown}"
 
 
 def setup(cfg: DemoConfig, policy: Any = None) -> Setup:
-    """Map, route preview, scene, simulator session and backend (not connected), policy."""
+    """The stack's parts from the composition root (map, start, gate, localizer, planner), the route preview,
+    the policy, the scene, and the simulator session and backend (not connected) as the parts' robot."""
     import planner as pl
-    from maps import MapError, load_map
+    from maps import MapError
     from sim.mapworld import map_session
     from stack.apps.demo_scene import DemoWorld, place_scene
-    from stack.runtime.launch import start_pose
+    from stack.runtime.compose import SIMULATED_START, compose
     from supervisor.backends import create_backend
     from supervisor.backends.sim import SimBackendConfig
 
-    campus_map = load_map(cfg.map_path)
-    try:
-        pose, node = start_pose(campus_map, cfg.start)
+    run = cfg.run_config()
+    try:  # the demo's world needs the planned route (its scene), so the demo brings it (backend=None)
+        parts = compose(run, ("supervisor", "localization", "planner"), backend=None,
+                        localizer_start=SIMULATED_START, t0=None if cfg.realtime else 0.0)
     except UserError as err:
         raise DemoError(str(err)) from None
-    planner = StairFreePlanner(pl.Planner(campus_map, pl.PlannerConfig()))
+    pose = parts.start_pose
     try:
-        route = planner.plan((pose[0], pose[1], pose[3]), cfg.goal, heading=pose[2])
+        route = parts.planner.plan((pose[0], pose[1], pose[3]), cfg.goal, heading=pose[2])
     except (pl.PlanError, MapError) as err:
         raise DemoError(f"cannot plan {cfg.start!r} -> {cfg.goal!r}: {err}") from None
     name = "given policy"
     if policy is None:
         policy, name = load_policy(cfg.checkpoint)
+    parts.policy = policy
+    campus_map = parts.campus_map
     scene = place_scene(campus_map, route.polyline, cfg.scene, seed=cfg.seed)
-    session = map_session(campus_map, node, heading=pose[2], seed=cfg.seed, obstacles=scene.obstacles,
+    session = map_session(campus_map, parts.start_node, heading=pose[2], seed=cfg.seed, obstacles=scene.obstacles,
                           appearance=_appearance(cfg))
     world = DemoWorld(session, scene, release_gl=cfg.realtime)
-    backend = create_backend("sim", world=world, config=SimBackendConfig(realtime=cfg.realtime,
-                                                                          camera_rate_hz=cfg.rate_hz))
-    return Setup(campus_map, route, scene, session, backend, planner, policy, pose, name)
+    parts.session = session
+    parts.backend = create_backend("sim", world=world, config=SimBackendConfig(realtime=cfg.realtime,
+                                                                                camera_rate_hz=cfg.rate_hz))
+    return Setup(parts, run, route, scene, name)
 
 
 def _clear_out(out: Path) -> None:

@@ -4,8 +4,10 @@ drive_lockstep: `stack.runtime.lockstep.LockstepStack`, the node cores in lockst
 control period per step, simulated time; frames, intentions and commands strictly in order).
 drive_realtime: the node adapters of `decision-nav run --robot sim` (`stack.runtime.launch.start_nodes`) on
 the local zenoh bus in this process, the simulator advancing in wall-clock time, the goal set through
-the planner's `goal` queryable; the loop here only watches at 15 Hz. Both fill a `stack.apps.demo.Trace`
-(true pose, estimates, frames, collisions, interventions, intentions) through an `Observer`.
+the planner's `goal` queryable; the loop here only watches at 15 Hz. Both drive the parts the composition
+root built (`stack.apps.demo.setup`: `stack.runtime.compose.compose`, with the demo's world as the robot) and
+fill a `stack.apps.demo.Trace` (true pose, estimates, frames, collisions, interventions, intentions) through
+an `Observer`.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from stack.apps.demo_errors import DemoError
 
 log = logging.getLogger(__name__)
 NODES = ("supervisor", "camera", "localization", "planner", "controller")
+"""The nodes the demo runs (`stack.runtime.compose.NODES`: all five)."""
 
 
 class Observer:
@@ -53,25 +56,11 @@ class Observer:
 def drive_lockstep(cfg, su, bus, trace, stop: threading.Event) -> dict:
     """The cores in lockstep with the simulator until arrival, a give-up (`stuck`), timeout (simulated
     time) or `stop`."""
-    from localization import Localizer, LocalizerConfig
-    from planner import PoseInput, RouteTracker, TrackerConfig
-    from stack.runtime.components import stack_supervisor_config
     from stack.runtime.lockstep import LockstepStack
-    from stack.runtime.nodes.controller import ControllerCore, ControllerNodeConfig
-    from supervisor.core import Supervisor
 
-    m = su.campus_map
     su.backend.connect()
-    x, y, yaw, level = su.start_pose
-    loc = Localizer(m, LocalizerConfig(), seed=cfg.seed)
-    loc.reset(x, y, yaw, level, 0.5, 0.1, 0.0)
+    stack = LockstepStack.of(su.parts, su.run, bus=bus)  # the composed parts, on the demo's world
     session = su.session
-    stack = LockstepStack(su.backend, Supervisor(stack_supervisor_config()), loc, m, su.planner,
-                          lambda route: RouteTracker(m, route, TrackerConfig()), PoseInput, su.policy,
-                          rate_hz=cfg.rate_hz, truth=session.pose, collision=session.collision,
-                          fix=session.poll_fix, bus=bus)
-    stack.controller = ControllerCore(su.policy, ControllerNodeConfig(frame_hz=cfg.rate_hz, behaviors=cfg.behaviors))
-    stack.session = session
     estimate = stack.localization.estimate
 
     def recording_estimate(stamp):
@@ -113,29 +102,17 @@ def drive_lockstep(cfg, su, bus, trace, stop: threading.Event) -> dict:
 def drive_realtime(cfg, su, bus, trace, stop: threading.Event) -> dict:
     """Run the nodes until arrival, a give-up (`stuck`), `cfg.timeout_s` (wall-clock) or `stop`; supervisor
     closed first."""
-    from localization import Localizer, LocalizerConfig
-    from planner import PoseInput, RouteTracker, TrackerConfig
-    from stack.runtime.bus import BusConfig
-    from stack.runtime.components import stack_supervisor_config
-    from stack.runtime.launch import Components, RunConfig, close_nodes, start_nodes
-    from supervisor.core import Supervisor
+    from stack.runtime.launch import close_nodes, start_nodes
 
-    m, backend, session = su.campus_map, su.backend, su.session
+    backend, session = su.backend, su.session
     backend.connect()
     wall0, mono0 = time.time(), time.monotonic()  # the simulated clock starts now (it advances in wall-clock time)
-    x, y, yaw, level = su.start_pose
-    loc = Localizer(m, LocalizerConfig(), seed=cfg.seed)
-    loc.reset(x, y, yaw, level, 0.5, 0.1, time.time())
 
     def poll_fix():
         with backend.lock:
             return session.poll_fix()
-    comps = Components(campus_map=m, backend=backend, localizer=loc, planner=su.planner,
-                       make_tracker=lambda route: RouteTracker(m, route, TrackerConfig()), make_pose=PoseInput,
-                       policy=su.policy, gate=Supervisor(stack_supervisor_config()), start_pose=su.start_pose,
-                       fix_source=poll_fix)
-    run_cfg = RunConfig(robot="sim", bus=BusConfig(), seed=cfg.seed, rate_hz=cfg.rate_hz, behaviors=cfg.behaviors)
-    started = start_nodes(bus, comps, NODES, run_cfg)
+    su.parts.fix_source = poll_fix
+    started = start_nodes(bus, su.parts, NODES, su.run)  # the composed parts, on the demo's world
     planner_core, arbiter = started["planner"].core, started["controller"].core.behaviors
     try:
         attach = getattr(su.policy, "attach", None)
