@@ -15,55 +15,16 @@ override is one `core.config.ConfigError` line naming the file, the dotted field
 from __future__ import annotations
 
 import argparse
-import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
-from core.config import ConfigError, apply_overrides, check, from_dict, load_yaml, merge
-from localization.config import LocalizerConfig
-from maps.loader import MapConfig
-from planner.planner import PlannerConfig
-from planner.tracker import TrackerConfig
+from core.config import ConfigError, apply_overrides, from_dict, load_yaml, merge
 from stack.runtime.behaviors import BehaviorConfig
 from stack.runtime.bus import DEFAULT_ENDPOINT, BusConfig
-from stack.runtime.components import CameraSection, ComponentConfigs, ControllerSection, stack_supervisor_config
-from stack.runtime.keys import DEFAULT_ROBOT
-from stack.runtime.runconfig import ROBOTS, RunConfig
-from supervisor.config import SupervisorConfig
+from stack.runtime.components import CameraSection, ComponentConfigs, ControllerSection
+from stack.runtime.runconfig import RunConfig, RunSection
 
 DEFAULT_FILE = Path(__file__).resolve().parents[2] / "configs" / "stack" / "default.yaml"
-
-
-@dataclass(frozen=True)
-class RunSection:
-    """The run's own settings (`decision-nav run` options of the same names; see RunConfig)."""
-
-    robot: str = "sim"
-    name: str = DEFAULT_ROBOT
-    map_path: str | None = None
-    goal: str | None = None
-    start: str | None = None
-    split: bool = False
-    hostname: str | None = None
-    spot_port: int | None = None
-    spot_ca: str | None = None
-    checkpoint: str | None = None
-    record: str | None = None
-    duration_s: float | None = None
-    seed: int = 0
-    rate_hz: float = 15.0
-    respawn: bool = True
-    take_lease: bool = False
-    console_port: int | None = None
-
-    def __post_init__(self) -> None:
-        check(self.robot in ROBOTS, "run", "robot", self.robot, f"expected one of {', '.join(ROBOTS)}")
-        d = self.duration_s
-        check(d is None or (math.isfinite(d) and d > 0), "run", "duration_s", d, "expected null or a number > 0")
-        check(math.isfinite(self.rate_hz) and 1 <= self.rate_hz <= 50, "run", "rate_hz", self.rate_hz,
-              "expected a number in [1, 50]")
-        p = self.console_port
-        check(p is None or 0 <= p <= 65535, "run", "console_port", p, "expected null or a port in 0-65535")
 
 
 @dataclass(frozen=True)
@@ -80,19 +41,21 @@ class BusSection:
 
 
 @dataclass(frozen=True)
-class StackConfig:
-    """Every setting of `decision-nav run`, one section per part (module docstring)."""
+class StackSections:
+    """The sections of the tree that are the run's own, not a component's: `run`, `bus`, `behaviors`."""
 
     run: RunSection = field(default_factory=RunSection)
     bus: BusSection = field(default_factory=BusSection)
     behaviors: BehaviorConfig = field(default_factory=BehaviorConfig)
-    map: MapConfig = field(default_factory=MapConfig)
-    planner: PlannerConfig = field(default_factory=PlannerConfig)
-    tracker: TrackerConfig = field(default_factory=TrackerConfig)
-    localizer: LocalizerConfig = field(default_factory=LocalizerConfig)
-    supervisor: SupervisorConfig = field(default_factory=stack_supervisor_config)
-    controller: ControllerSection = field(default_factory=ControllerSection)
-    camera: CameraSection = field(default_factory=CameraSection)
+
+
+@dataclass(frozen=True)
+class StackConfig(ComponentConfigs, StackSections):
+    """Every setting of `decision-nav run`, one section per part (module docstring): `StackSections`' then
+    `ComponentConfigs`' (map, planner, tracker, localizer, supervisor, controller, camera), each declared once.
+
+    A dataclass takes its bases' fields in reverse method resolution order, so the fields (the YAML layout
+    and the order in which a "valid keys" error lists them) are run, bus, behaviors, map, ..., camera."""
 
     @classmethod
     def load(cls, path: str | Path | None = None, overrides=()) -> StackConfig:
@@ -105,9 +68,19 @@ class StackConfig:
         data = apply_overrides(data, overrides)
         return from_dict(cls, data, where if not overrides else f"{where} (with --set)")
 
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> StackConfig:
+        """`load` of a command's `--config FILE` and `--set a.b=v` options (`decision-nav run`, `demo`, `replay`;
+        `stack.apps.commands.add_config_args`), absent ones read as not given."""
+        return cls.load(getattr(args, "config", None), getattr(args, "set", None) or ())
+
     def components(self) -> ComponentConfigs:
-        """The component sections, as RunConfig carries them."""
+        """The component sections, as RunConfig carries them (a plain ComponentConfigs)."""
         return ComponentConfigs(**{f.name: getattr(self, f.name) for f in fields(ComponentConfigs)})
+
+    def to_dict(self) -> dict:
+        """Every section as a plain mapping (what `load` reads)."""
+        return asdict(self)
 
     def with_args(self, args: argparse.Namespace) -> StackConfig:
         """This config with what the `decision-nav run` options say (options win over the file)."""
@@ -128,11 +101,13 @@ class StackConfig:
                                                 recovery=not getattr(args, "no_recovery", False))
         return replace(self, run=run, bus=bus, behaviors=behaviors)
 
-    def run_config(self) -> RunConfig:
-        """The RunConfig of this tree (the bus logs in from the credentials file unless `bus.auth` is false)."""
-        b = self.bus
-        bus = BusConfig(listen=b.listen or (DEFAULT_ENDPOINT,), connect=b.connect, config_file=b.config_file,
-                        auth=_auth(b) if b.auth else None)
+    def run_config(self, bus: BusConfig | None = None) -> RunConfig:
+        """The RunConfig of this tree (the bus logs in from the credentials file unless `bus.auth` is false);
+        `bus`: this session instead of the `bus` section's (a command that opens no launcher's session)."""
+        if bus is None:
+            b = self.bus
+            bus = BusConfig(listen=b.listen or (DEFAULT_ENDPOINT,), connect=b.connect, config_file=b.config_file,
+                            auth=_auth(b) if b.auth else None)
         return RunConfig(**asdict(self.run), bus=bus, behaviors=self.behaviors, components=self.components())
 
 
@@ -152,4 +127,4 @@ def _auth(b: BusSection):
 
 
 __all__ = ["DEFAULT_FILE", "BusSection", "CameraSection", "ComponentConfigs", "ConfigError", "ControllerSection",
-           "RunSection", "StackConfig"]
+           "RunSection", "StackConfig", "StackSections"]

@@ -1,5 +1,6 @@
-"""What one run of the stack is: `RunConfig` (what `decision-nav run` needs), its node groups (`GROUPS`,
-`GROUP_ROLES`), the robots (`ROBOTS`) and `LaunchError`.
+"""What one run of the stack is: `RunConfig` (what `decision-nav run` needs: the run's own settings,
+`RunSection`, which is also the `run` section of the config tree, and what the launcher adds), its node
+groups (`GROUPS`, `GROUP_ROLES`), the robots (`ROBOTS`) and `LaunchError`.
 
 The module both the launcher (`stack.runtime.launch`, `stack.runtime.groups`, `stack.runtime.split`) and the
 config tree (`stack.runtime.config`) import, so neither imports the other back: `stack.runtime.config` builds a
@@ -13,9 +14,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from core.config import check
 from core.errors import UserError
 from stack.runtime.behaviors import BehaviorConfig
 from stack.runtime.bus import DEFAULT_ENDPOINT, BusConfig
+from stack.runtime.keys import DEFAULT_ROBOT
 
 GROUPS: dict[str, tuple[str, ...]] = {
     "robot": ("supervisor", "camera"),
@@ -33,17 +36,16 @@ class LaunchError(UserError):
 
 
 @dataclass(frozen=True)
-class RunConfig:
-    """Everything `decision-nav run` needs. `robot` is the backend (`sim`, `spot`); `name` the namespace;
-    `behaviors`: the controller node's turn in place and recovery (`BehaviorConfig.off()`: none)."""
+class RunSection:
+    """The run's own settings: the `run` section of the config tree (`stack.runtime.config.StackConfig`), the
+    `decision-nav run` options of the same names. `robot` is the backend (`sim`, `spot`); `name` the namespace."""
 
     robot: str = "sim"
-    name: str = "spot"
+    name: str = DEFAULT_ROBOT
     map_path: str | None = None
     goal: str | None = None
     start: str | None = None
     split: bool = False
-    bus: BusConfig = field(default_factory=lambda: BusConfig(listen=(DEFAULT_ENDPOINT,)))
     hostname: str | None = None
     spot_port: int | None = None
     spot_ca: str | None = None
@@ -55,6 +57,27 @@ class RunConfig:
     respawn: bool = True
     take_lease: bool = False
     """`--robot spot`: take the body lease even when another client (a crashed run, the tablet) holds it."""
+    console_port: int | None = None
+    """Serve the operator console (`stack.apps.console`) on this loopback port too (0: a free one); None: no console."""
+
+    def __post_init__(self) -> None:
+        check(self.robot in ROBOTS, "run", "robot", self.robot, f"expected one of {', '.join(ROBOTS)}")
+        d = self.duration_s
+        check(d is None or (math.isfinite(d) and d > 0), "run", "duration_s", d, "expected null or a number > 0")
+        check(math.isfinite(self.rate_hz) and 1 <= self.rate_hz <= 50, "run", "rate_hz", self.rate_hz,
+              "expected a number in [1, 50]")
+        p = self.console_port
+        check(p is None or (isinstance(p, int) and 0 <= p <= 65535), "run", "console_port", p,
+              "expected null or a port in 0-65535")
+
+
+@dataclass(frozen=True)
+class RunConfig(RunSection):
+    """Everything `decision-nav run` needs: the run's own settings (`RunSection`, the fields above, checked
+    there) and what the launcher adds: the bus session, the controller's `behaviors` (turn in place and
+    recovery; `BehaviorConfig.off()`: none), the components' configs, and a restarted group's state."""
+
+    bus: BusConfig = field(default_factory=lambda: BusConfig(listen=(DEFAULT_ENDPOINT,)))
     reclaim_lease: bool = False
     """`--robot spot`: take the body lease from this program's crashed predecessor only (a restarted robot group)."""
     init_pose: tuple[float, float, float, float] | None = None
@@ -64,8 +87,6 @@ class RunConfig:
     paused: bool = False
     """The supervisor starts paused (a restarted robot group that was paused)."""
     behaviors: BehaviorConfig = field(default_factory=BehaviorConfig)
-    console_port: int | None = None
-    """Serve the operator console (`stack.apps.console`) on this loopback port too (0: a free one); None: no console."""
     components: Any = None
     """The components' configs (`stack.runtime.components.ComponentConfigs`: map, planner, tracker, localizer,
     supervisor, controller, camera); None: their defaults."""
@@ -79,15 +100,8 @@ class RunConfig:
         return self.components if self.components is not None else ComponentConfigs()
 
     def __post_init__(self) -> None:
-        if self.console_port is not None and not (isinstance(self.console_port, int) and 0 <= self.console_port <= 65535):
-            raise LaunchError(f"RunConfig.console_port must be in 0-65535, got {self.console_port!r}")
+        super().__post_init__()
         if not isinstance(self.behaviors, BehaviorConfig):
             raise LaunchError(f"RunConfig.behaviors must be a BehaviorConfig, got {self.behaviors!r}")
-        if self.robot not in ROBOTS:
-            raise LaunchError(f"RunConfig.robot must be one of {', '.join(ROBOTS)}, got {self.robot!r}")
         if self.robot == "spot" and not self.hostname:
             raise LaunchError("--robot spot needs --hostname (the robot's address, or 127.0.0.1 for the emulator)")
-        if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
-            raise LaunchError(f"RunConfig.duration_s must be > 0, got {self.duration_s!r}")
-        if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 50.0):
-            raise LaunchError(f"RunConfig.rate_hz must be in [1, 50], got {self.rate_hz!r}")
