@@ -71,9 +71,10 @@ def sim_stack(robot: str = "console", start: str = DEFAULT_START, policy: Any = 
     """The stack of `decision-nav run --robot sim` in this process, authenticated (the credentials of
     `$DECISION_NAV_CREDENTIALS` or the default file), with `policy` (default `ForwardPolicy`) as its controller."""
     from stack.runtime.busauth import BusAuth
+    from stack.runtime.compose import controller_config
     from stack.runtime.credentials import load_credentials
     from stack.runtime.launch import RunConfig, build, check_logins, close_nodes, start_nodes
-    from stack.runtime.nodes.controller import ControllerCore, ControllerNode, ControllerNodeConfig
+    from stack.runtime.nodes.controller import ControllerCore, ControllerNode
 
     creds = load_credentials()
     ep = free_endpoint()
@@ -86,8 +87,7 @@ def sim_stack(robot: str = "console", start: str = DEFAULT_START, policy: Any = 
         with Bus.open(cfg.bus, robot, "launcher") as bus:
             started = start_nodes(bus, comps, nodes, cfg)
             try:
-                core = ControllerCore(policy or ForwardPolicy(),
-                                      ControllerNodeConfig(frame_hz=rate_hz, behaviors=cfg.behaviors))
+                core = ControllerCore(policy or ForwardPolicy(), controller_config(cfg))
                 started["controller"] = ControllerNode(bus, core).start()
                 yield SimStack(bus, ep, comps, started, creds)
             finally:
