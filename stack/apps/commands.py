@@ -32,6 +32,16 @@ def _bus_args(p: argparse.ArgumentParser, *, server: bool = False) -> None:
     bus_cli.add_auth_args(p, server=server)
 
 
+def add_config_args(p: argparse.ArgumentParser, reads: str = "") -> None:
+    """`--config FILE` and `--set KEY=VALUE`: the stack's config tree (`stack.runtime.config.StackConfig.from_args`
+    reads them) for `run`, `demo` and `replay`; `reads`: what of it the command uses, for its help."""
+    p.add_argument("--config", metavar="FILE",
+                   help="stack config YAML (every section and default: configs/stack/default.yaml)"
+                        + (f"; {reads}" if reads else "") + "; the options above win over it")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override one config value, e.g. planner.walk_speed_mps=1.2 (YAML value; repeatable)")
+
+
 def _reply_timeout_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--timeout", type=positive_float, default=2.0, metavar="SECONDS",
                    help="how long to wait for the stack's answer (default 2; more for a busy or distant robot)")
@@ -82,11 +92,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--console", nargs="?", type=port, const=CONSOLE_PORT, metavar="PORT",
                    help=f"also serve the operator console in the browser on 127.0.0.1:PORT (default {CONSOLE_PORT}) "
                         "and print its URL (`decision-nav console --help`, docs/console.md)")
-    p.add_argument("--config", metavar="FILE",
-                   help="stack config YAML (every section and default: configs/stack/default.yaml); the options "
-                        "above win over it")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override one config value, e.g. planner.walk_speed_mps=1.2 (YAML value; repeatable)")
+    add_config_args(p)
     _bus_args(p, server=True)
     # None: not given, so --config's value (else the StackConfig default) stays
     # (stack.runtime.config.StackConfig.with_args)
@@ -138,6 +144,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="offline: run the recording through fresh supervisor (and, with --checkpoint, controller) "
                         "cores and compare their outputs with the recorded ones")
     p.add_argument("--checkpoint", metavar="DIR", help="with --through: the controller checkpoint to replay")
+    add_config_args(p, "with --through the supervisor, controller and behaviors sections and run.rate_hz, with "
+                       "--png the map section and run.map_path (the run's own file replays as it ran)")
     _bus_args(p)
     p.set_defaults(func=_replay)
     bus_cli.register(sub)
@@ -256,12 +264,14 @@ def _replay(args) -> int:
     from stack.runtime.record import check_bag
 
     check_bag(args.bag)  # before the map, the policy or the bus: "no such bag", not a connection failure
+    if args.png or args.through:
+        cfg = _replay_config(args)
     if args.png:
         campus_map = None
         if args.map != "none":
-            from maps import load_map
+            from stack.runtime.compose import load_campus_map
 
-            campus_map = load_map(args.map)
+            campus_map = load_campus_map(cfg)
         for path in render(args.bag, args.png, None, campus_map=campus_map):
             print(path)
         return 0
@@ -270,14 +280,26 @@ def _replay(args) -> int:
 
         policy = None
         if args.checkpoint:
-            from controller import Policy
+            from stack.runtime.compose import load_policy
 
-            policy = Policy.load(args.checkpoint, runtime="auto", threads=1)
-        print(json.dumps(through_nodes(args.bag, policy), indent=2))
+            policy = load_policy(args.checkpoint)
+        print(json.dumps(through_nodes(args.bag, policy, cfg=cfg), indent=2))
         return 0
     with Bus.open(_client_bus(args, "robot"), args.name, "replay") as bus:
         print(f"sent {play(bus, args.bag, args.speed, args.all)} messages")
     return 0
+
+
+def _replay_config(args):
+    """The run `replay --through` / `--png` rebuilds its parts from: `--config` / `--set` (the defaults without
+    them), `--map` over the file's `run.map_path`; it opens no launcher's session (no login from the file)."""
+    from dataclasses import replace
+
+    from stack.runtime.bus import BusConfig
+    from stack.runtime.config import StackConfig
+
+    cfg = StackConfig.from_args(args).run_config(bus=BusConfig())
+    return replace(cfg, map_path=args.map) if args.map not in (None, "none") else cfg
 
 
 def _bench_cli(args) -> int:

@@ -148,23 +148,26 @@ def _draw_corridors(ax, campus_map, levels, poses, margin_m: float = 15.0) -> No
     ax.set_ylim(box[1], box[3])
 
 
-def through_nodes(path: str | Path, policy=None, robot: str | None = None) -> dict:
+def through_nodes(path: str | Path, policy=None, robot: str | None = None, cfg=None) -> dict:
     """Play a bag through fresh node cores offline, on the recorded receive times, and compare.
 
-    - the supervisor gate (the stack's configuration) sees the recorded commands, frames and poses
-      and its output is compared with the recorded `cmd/safe`;
-    - with `policy` (a `controller.Policy`), the controller core sees the recorded intentions, frames,
-      poses, odometry and supervisor states (its behaviours too) and its commands are compared with the
-      recorded `cmd/controller`.
+    The cores are built as the run built them, by the composition root (`stack.runtime.compose`) from `cfg`
+    (a `RunConfig`, e.g. of the run's `--config FILE`; None: the defaults):
+    - the supervisor gate (`make_gate`: the `supervisor` section) sees the recorded commands, frames and
+      poses and its output is compared with the recorded `cmd/safe`;
+    - with `policy` (a `controller.Policy`), the controller core (`controller_config`: `run.rate_hz`, the
+      `controller` section, the behaviours) sees the recorded intentions, frames, poses, odometry and
+      supervisor states (its behaviours too) and its commands are compared with the recorded `cmd/controller`.
     Returns counts and the largest differences.
     """
-    from stack.runtime.components import stack_supervisor_config
+    from stack.runtime.compose import controller_config, make_gate
     from stack.runtime.nodes.controller import ControllerCore
     from stack.runtime.nodes.supervisor import SupervisorCore
-    from supervisor.core import Supervisor
+    from stack.runtime.runconfig import RunConfig
 
-    sup = SupervisorCore(Supervisor(stack_supervisor_config()))
-    ctl = ControllerCore(policy) if policy is not None else None
+    cfg = cfg if cfg is not None else RunConfig()
+    sup = SupervisorCore(make_gate(cfg))
+    ctl = ControllerCore(policy, controller_config(cfg)) if policy is not None else None
     recorded_cmds = {}
     replayed_cmds = {}
     safe_rec, safe_new = [], []

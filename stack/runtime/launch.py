@@ -328,8 +328,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     `--no-recovery` switch the controller's behaviours off)."""
     from stack.runtime.config import StackConfig  # here: the config tree loads the map and planner layers
 
-    stack = StackConfig.load(getattr(args, "config", None), getattr(args, "set", None) or ())
-    return stack.with_args(args).run_config()
+    return StackConfig.from_args(args).with_args(args).run_config()
 
 
 __all__ = ["GROUPS", "GROUP_ROLES", "RESPAWN", "Components", "ConsoleStarter", "Heard", "LaunchError", "MapWorld",
