@@ -243,9 +243,9 @@ def setup(cfg: DemoConfig, policy: Any = None) -> Setup:
     from supervisor.backends.sim import SimBackendConfig
 
     run = cfg.run_config()
-    try:  # the demo's world needs the planned route (its scene), so the demo brings it (backend=None)
-        parts = compose(run, ("supervisor", "localization", "planner"), backend=None,
-                        localizer_start=SIMULATED_START, t0=None if cfg.realtime else 0.0)
+    try:  # no backend: the demo's world needs the planned route (its scene), so the demo brings it
+        parts = compose(run, ("supervisor", "localization", "planner"), localizer_start=SIMULATED_START,
+                        t0=None if cfg.realtime else 0.0)
     except UserError as err:
         raise DemoError(str(err)) from None
     pose = parts.start_pose

@@ -15,14 +15,15 @@ and the few run settings the parts need (`robot`, `map_path`, `start`, `goal`, `
 | controller policy | `load_policy` | `checkpoint` (default the shipped one) |
 | camera and controller node settings | `camera_config`, `controller_config` | `rate_hz`, `components.camera`, `components.controller`, `behaviors` |
 
-`compose(cfg, nodes)` puts the parts of the given nodes together into `Components`; the robot backend is
-the one thing each runner brings (`backend=`: a factory called last, once all else is ready):
+`compose(cfg, nodes)` puts the parts of the given nodes together into `Components` and starts nothing; the
+robot backend is the one thing each runner brings (`backend=`: a factory called last, once all else is
+ready; none by default):
 
 | runner | calls |
 |---|---|
-| `decision-nav run` (and each `--split` group's process) | `stack.runtime.launch.build`: `compose(cfg, nodes)` with `stack.runtime.robots.make_backend` (the real-time sim world or a Spot) |
-| lockstep runs (`stack.runtime.lockstep.from_map`) | `compose(..., backend=` the lockstep sim world`, localizer_start=SIMULATED_START, t0=0.0)` |
-| `decision-nav demo` (both drivers) | `compose(..., backend=None, localizer_start=SIMULATED_START)`; the demo builds its world (scene, pedestrians) on the planned route |
+| `decision-nav run` (and each `--split` group's process) | `stack.runtime.launch.build`: `compose(cfg, nodes, backend=make_backend)` (`stack.runtime.robots`: the real-time sim world or a Spot) |
+| lockstep runs (`stack.runtime.lockstep.from_map`) | `compose(cfg, backend=lockstep_world(), localizer_start=SIMULATED_START, t0=0.0)` (the simulated world, stepped by the caller; the simulated clock) |
+| `decision-nav demo` (both drivers, `stack.apps.demo.setup`) | `compose(cfg, nodes, localizer_start=SIMULATED_START)` with no backend: the demo builds its world (scene, pedestrians) on the route the composed planner plans |
 | `decision-nav replay --through`, `--png` | `make_gate`, `controller_config`, `load_policy`, `load_campus_map` |
 
 The node cores and their adapters stay pure and thin: the adapters get the parts (`launch.start_nodes`),
@@ -41,7 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from stack.runtime.robots import make_backend, planner_for_robot
+from stack.runtime.robots import planner_for_robot
 from stack.runtime.runconfig import LaunchError, RunConfig
 
 log = logging.getLogger(__name__)
@@ -211,13 +212,13 @@ Backend = Callable[[RunConfig, Components], Any]
 returns the backend, connected, and may set the parts' `fix_source`, `truth_source` and `session`."""
 
 
-def compose(cfg: RunConfig, nodes: Iterable[str] = NODES, *, backend: Backend | None = make_backend,
+def compose(cfg: RunConfig, nodes: Iterable[str] = NODES, *, backend: Backend | None = None,
             campus_map: Any = None, policy: Any = None, localizer_start: LocalizerStart = LAUNCHER_START,
             t0: float | None = None) -> Components:
     """The parts the given nodes need (module docstring), built from `cfg`.
 
-    `backend`: the robot's factory (default: `decision-nav run`'s, `stack.runtime.robots.make_backend`), called
-    last, for the supervisor or the camera; None: none is built (the caller brings its own). `campus_map`,
+    `backend`: the robot's factory (`decision-nav run`'s: `stack.runtime.robots.make_backend`), called last,
+    for the supervisor or the camera; None: none is built (the caller brings its own). `campus_map`,
     `policy`: use these instead of loading them. `localizer_start`, `t0`: the localizer's start cloud and
     the clock it starts on (None: the wall clock now; a lockstep run's simulated clock starts at 0).
     A goal (`cfg.goal`) that names no place of the map is refused here, before the policy or the robot.

@@ -54,7 +54,7 @@ from stack.runtime.compose import (
     start_pose,
 )
 from stack.runtime.groups import GroupProcesses, child_argv, stop_groups
-from stack.runtime.robots import MapWorld, fix_reader
+from stack.runtime.robots import MapWorld, fix_reader, make_backend
 from stack.runtime.runconfig import GROUP_ROLES, GROUPS, LaunchError, RunConfig
 
 log = logging.getLogger(__name__)
@@ -63,7 +63,7 @@ log = logging.getLogger(__name__)
 def build(cfg: RunConfig, nodes: tuple[str, ...]) -> Components:
     """The components the given nodes need: `stack.runtime.compose.compose` with the robot of `cfg.robot`
     (`stack.runtime.robots.make_backend`: the real-time sim world, or a Spot)."""
-    return compose(cfg, nodes)
+    return compose(cfg, nodes, backend=make_backend)
 
 
 def start_nodes(bus: Bus, comps: Components, nodes: tuple[str, ...], cfg: RunConfig) -> dict[str, Any]:
