@@ -39,6 +39,25 @@ def test_a_yaml_value_reaches_the_planner_and_the_supervisor(tmp_path):
         comps.close()
 
 
+def test_each_section_and_run_setting_is_declared_once_in_the_file_order():
+    """StackConfig is StackSections' sections then ComponentConfigs' (reverse MRO), the order of the shipped
+    file; RunConfig is RunSection's settings then the launcher's own."""
+    from dataclasses import fields
+
+    import yaml
+
+    from stack.runtime.config import StackSections
+    from stack.runtime.runconfig import RunConfig, RunSection
+
+    names = [f.name for f in fields(StackConfig)]
+    assert names == [f.name for f in fields(StackSections)] + [f.name for f in fields(ComponentConfigs)]
+    assert names == list(yaml.safe_load(DEFAULT_FILE.read_text()))
+    run = [f.name for f in fields(RunSection)]
+    assert issubclass(RunConfig, RunSection) and [f.name for f in fields(RunConfig)][:len(run)] == run
+    assert list(yaml.safe_load(DEFAULT_FILE.read_text())["run"]) == run
+    assert StackConfig().components() == ComponentConfigs() and type(StackConfig().components()) is ComponentConfigs
+
+
 def test_an_unknown_key_names_the_valid_ones(tmp_path):
     path = _file(tmp_path, "planner:\n  walk_sped_mps: 1.3\n")
     with pytest.raises(ConfigError, match=r"stack.yaml: unknown key planner.walk_sped_mps; valid keys of planner: "
