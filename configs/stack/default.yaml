@@ -1,5 +1,7 @@
 # decision-nav run --config FILE: every section and field with its default (stack/runtime/config.py, StackConfig).
 # A file may give any subset; `--set section.field=value` overrides one value; command-line options win.
+# `decision-nav demo` and `replay` read it too (docs/stack.md, CLI): every way of starting the stack builds its
+# parts from these sections (stack/runtime/compose.py, the composition root).
 # tests/stack/runtime/test_stack_config.py checks that this file loads and equals StackConfig().
 
 # run: the run itself (RunSection; the `decision-nav run` options of the same names win over these)
