@@ -35,6 +35,8 @@ def child_argv(cfg: RunConfig, group: str, hub: str, init_pose=None) -> list[str
                        ("--checkpoint", cfg.checkpoint), ("--spot-port", cfg.spot_port), ("--spot-ca", cfg.spot_ca)):
         if value:
             argv.append(f"{opt}={value}")
+    if cfg.rate_hz != RunConfig.rate_hz:
+        argv.append(f"--rate-hz={cfg.rate_hz!r}")
     if cfg.take_lease:
         argv.append("--take-lease")
     if cfg.reclaim_lease:

@@ -66,6 +66,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--spot-ca")
     p.add_argument("--checkpoint")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--rate-hz", type=float, default=15.0, help="the control rate: camera frames, controller steps")
     p.add_argument("--take-lease", action="store_true")
     p.add_argument("--reclaim-lease", action="store_true",
                    help="take the body lease from this program's crashed predecessor only (a restarted robot group)")
@@ -125,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"decision-nav ({a.node}): error: {err}", file=sys.stderr)
         return 2
     cfg = RunConfig(robot=a.robot, components=components, name=a.name, map_path=a.map, start=a.start, bus=bus, hostname=a.hostname,
-                    spot_port=a.spot_port, spot_ca=a.spot_ca, checkpoint=a.checkpoint, seed=a.seed,
+                    spot_port=a.spot_port, spot_ca=a.spot_ca, checkpoint=a.checkpoint, seed=a.seed, rate_hz=a.rate_hz,
                     take_lease=a.take_lease, reclaim_lease=a.reclaim_lease, estop=a.estop, paused=a.paused,
                     init_pose=tuple(float(v) for v in a.init_pose.split(",")) if a.init_pose else None,
                     behaviors=BehaviorConfig.from_dict(json.loads(a.behaviors)) if a.behaviors else BehaviorConfig())

@@ -118,6 +118,18 @@ def test_the_split_children_get_the_component_configs(tmp_path):
         _components(json.dumps({"x": 1}))
 
 
+def test_the_split_children_get_the_control_rate():
+    """`run.rate_hz` reaches each group's process (its camera frames and controller steps), as in one process."""
+    from stack.runtime.groups import child_argv
+    from stack.runtime.runconfig import RunConfig
+    from stack.runtime.split import parser
+
+    cfg = StackConfig.load(None, ["bus.auth=false", "run.rate_hz=10"]).run_config()
+    assert parser().parse_args(child_argv(cfg, "controller", "tcp/127.0.0.1:1")[3:]).rate_hz == 10.0
+    plain = child_argv(RunConfig(), "controller", "tcp/127.0.0.1:1")
+    assert not any(a.startswith("--rate-hz") for a in plain) and parser().parse_args(plain[3:]).rate_hz == 15.0
+
+
 @pytest.mark.parametrize("argv, pattern", [
     (["--set", "planner.walk_speed_mps=-2"], r"planner.walk_speed_mps = -2"),
     (["--set", "planer.x=1"], r"unknown key planer; valid keys: run, bus"),
