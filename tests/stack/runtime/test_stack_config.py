@@ -24,11 +24,12 @@ def test_the_shipped_default_file_is_the_defaults():
 
 
 def test_a_yaml_value_reaches_the_planner_and_the_supervisor(tmp_path):
-    from stack.runtime.launch import _gate, build
+    from stack.runtime.compose import make_gate
+    from stack.runtime.launch import build
 
     path = _file(tmp_path, "planner: {walk_speed_mps: 1.3}\nsupervisor:\n  max_velocity: 0.8\nbus: {auth: false}\n")
     cfg = StackConfig.load(path, ["tracker.arrive_m=2.5", "camera.fix_hz=0"]).run_config()
-    assert _gate(cfg).config.max_velocity == 0.8 and _gate(cfg).config.command_timeout_s == 0.3
+    assert make_gate(cfg).config.max_velocity == 0.8 and make_gate(cfg).config.command_timeout_s == 0.3
     assert cfg.components.tracker.arrive_m == 2.5 and cfg.components.camera.fix_hz == 0
     comps = build(cfg, ("planner",))
     try:
@@ -36,6 +37,25 @@ def test_a_yaml_value_reaches_the_planner_and_the_supervisor(tmp_path):
         assert comps.make_tracker.__code__ is not None
     finally:
         comps.close()
+
+
+def test_each_section_and_run_setting_is_declared_once_in_the_file_order():
+    """StackConfig is StackSections' sections then ComponentConfigs' (reverse MRO), the order of the shipped
+    file; RunConfig is RunSection's settings then the launcher's own."""
+    from dataclasses import fields
+
+    import yaml
+
+    from stack.runtime.config import StackSections
+    from stack.runtime.runconfig import RunConfig, RunSection
+
+    names = [f.name for f in fields(StackConfig)]
+    assert names == [f.name for f in fields(StackSections)] + [f.name for f in fields(ComponentConfigs)]
+    assert names == list(yaml.safe_load(DEFAULT_FILE.read_text()))
+    run = [f.name for f in fields(RunSection)]
+    assert issubclass(RunConfig, RunSection) and [f.name for f in fields(RunConfig)][:len(run)] == run
+    assert list(yaml.safe_load(DEFAULT_FILE.read_text())["run"]) == run
+    assert StackConfig().components() == ComponentConfigs() and type(StackConfig().components()) is ComponentConfigs
 
 
 def test_an_unknown_key_names_the_valid_ones(tmp_path):
@@ -96,6 +116,18 @@ def test_the_split_children_get_the_component_configs(tmp_path):
                                                                    .run_config(), "planner", "tcp/127.0.0.1:1"))
     with pytest.raises(ConfigError, match=r"--components: unknown key x"):
         _components(json.dumps({"x": 1}))
+
+
+def test_the_split_children_get_the_control_rate():
+    """`run.rate_hz` reaches each group's process (its camera frames and controller steps), as in one process."""
+    from stack.runtime.groups import child_argv
+    from stack.runtime.runconfig import RunConfig
+    from stack.runtime.split import parser
+
+    cfg = StackConfig.load(None, ["bus.auth=false", "run.rate_hz=10"]).run_config()
+    assert parser().parse_args(child_argv(cfg, "controller", "tcp/127.0.0.1:1")[3:]).rate_hz == 10.0
+    plain = child_argv(RunConfig(), "controller", "tcp/127.0.0.1:1")
+    assert not any(a.startswith("--rate-hz") for a in plain) and parser().parse_args(plain[3:]).rate_hz == 15.0
 
 
 @pytest.mark.parametrize("argv, pattern", [
