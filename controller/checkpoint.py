@@ -2,8 +2,9 @@
 `config.json` (model name, model config, command limits, data facts). No pickled configs.
 
 Training's `last/` adds `train_state.pt` (the run's progress, the optimizer's param groups, the
-model name and config) and `optimizer_<i>.pt` (the optimizer's per-parameter state in shards under
-20 MB each) to resume exactly (controller.train_state).
+model name and config), `optimizer_<i>.pt` (the optimizer's per-parameter state in shards under
+20 MB each) and, for a run with `ema_decay` (whose model.pt is the moving average), `train_model.pt`
+(the trained weights), to resume exactly (controller.train_state).
 """
 
 from __future__ import annotations

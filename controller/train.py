@@ -47,6 +47,7 @@ from controller.curve import (
 )
 from controller.dataset import FrameStore, load_split
 from controller.dist import Dist
+from controller.ema import Ema
 from controller.errors import CheckpointError, ConfigError
 from controller.registry import get_spec, model_config
 from controller.sampler import (
@@ -190,10 +191,15 @@ class _Run:
         self.prog = Progress()
         if cfg.init_from and not self.resume:
             warm_start(model, self.model_name, self.mcfg, Path(cfg.init_from))
+        self.ema = Ema(model, cfg.ema_decay) if cfg.ema_decay else None
         if self.resume:
-            self.prog = load_last(self.last, model, self.opt, self.model_name, self.mcfg)
+            self.prog = load_last(self.last, model, self.opt, self.model_name, self.mcfg,
+                                  self.ema.model if self.ema else None)
+            if self.ema is not None:
+                self.ema.updates = self.prog.updates
             if dist.rank != 0:  # the epoch's loss sums so far are global: rank 0 carries them
                 self.prog.clear_sums()
+        self.policy: nn.Module = self.ema.model if self.ema else model  # what is validated, evaluated, saved
         self.net: nn.Module = model
         if dist.world > 1:
             self.net = nn.parallel.DistributedDataParallel(model, find_unused_parameters=True)
@@ -287,6 +293,8 @@ class _Run:
         nn.utils.clip_grad_norm_(self.params, cfg.grad_clip)
         self.opt.step()
         self.opt.zero_grad(set_to_none=True)
+        if self.ema is not None:
+            self.ema.update(self.model)
         prog.updates += 1
         if cfg.max_updates is not None:
             self.bar.update(1)
@@ -332,7 +340,7 @@ class _Run:
         dist.check_in_sync(self.model)
         self.train_loss = g[0] / max(g[1], 1.0)
         self.fps = g[1] / max(prog.epoch_s, 1e-9)
-        self.val_loss = _validate(self.model, self.val_store, cfg, dist, self.bf16, self.hooks)
+        self.val_loss = _validate(self.policy, self.val_store, cfg, dist, self.bf16, self.hooks)
         prog.train_s += time.monotonic() - t0
         score = self.val_loss if self.val_loss is not None else self.train_loss
         if self.main:
@@ -355,7 +363,7 @@ class _Run:
         append_losses(self.csv_path, row, fresh=epoch == 0)
         plot_losses(self.csv_path, self.out / "losses.png")
         if score < prog.best:
-            save_checkpoint(self.out / "best", self.model, self.model_name, cfg.limits,
+            save_checkpoint(self.out / "best", self.policy, self.model_name, cfg.limits,
                             {**self.data_info, "epoch": epoch + 1, "updates": prog.updates})
         log.info("epoch %d: train %.5f val %s, %.0f frames/s, %d updates", epoch + 1, self.train_loss, val,
                  self.fps, prog.updates)
@@ -367,8 +375,8 @@ class _Run:
         g = self.dist.all_sum(prog.sums())
         if self.main:
             saved = Progress(**{**prog.to_dict(), "s": g[0], "n": g[1], "aux_s": g[2], "aux_n": g[3]})
-            save_last(self.out, self.model, self.model_name, self.cfg.limits, self.data_info, self.opt, saved,
-                      self.mcfg)
+            save_last(self.out, self.policy, self.model_name, self.cfg.limits, self.data_info, self.opt, saved,
+                      self.mcfg, self.model if self.ema else None)
             self.save_summary(None)
         self.dist.barrier()
 

@@ -47,6 +47,11 @@ class TrainConfig:
     These experiment knobs (trainable_modes, yaw_emphasis, aux_*) reach the training loop through
     controller.train_hooks.
 
+    ema_decay (0 = off): the run keeps an exponential moving average of the weights (controller.ema;
+    the decay ramps up as (1 + n) / (10 + n) to ema_decay over the first updates), and the average is
+    the policy it validates, evaluates and saves (`model.pt` of last/ and best/); the trained weights
+    travel in last/train_model.pt for the exact resume.
+
     batch_size is the global batch (split over DDP processes). lr_rule `paper`: the learning rate
     is base_lr * batch_size * dataset.k2 and decays by lr_gamma at the lr_milestones fractions of
     `epochs` (the paper's 70 and 140 of 200). lr_rule `cosine` (the rule for a budget in updates):
@@ -73,6 +78,7 @@ class TrainConfig:
     lr_milestones: tuple[float, ...] = (0.35, 0.7)
     lr_gamma: float = 0.1
     grad_clip: float = 10.0
+    ema_decay: float = 0.0
     bf16: str = "auto"
     seed: int = 0
     threads: int | None = 1
@@ -124,6 +130,8 @@ class TrainConfig:
         )
         _check(0 < self.lr_gamma <= 1, "lr_gamma", self.lr_gamma, "expected 0 < gamma <= 1")
         _check(self.grad_clip > 0, "grad_clip", self.grad_clip, "expected > 0")
+        _check(0 <= self.ema_decay < 1, "ema_decay", self.ema_decay,
+               "expected 0 (off) or a decay in (0, 1), e.g. 0.999")
         _check(self.yaw_emphasis >= 0, "yaw_emphasis", self.yaw_emphasis, "expected >= 0 (0 = off)")
         object.__setattr__(self, "aux_targets", tuple(self.aux_targets or ()))
         _check(

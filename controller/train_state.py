@@ -32,6 +32,8 @@ from controller.train_config import TrainConfig
 log = logging.getLogger(__name__)
 
 SHARD_BYTES = 16 * 2**20  # each file of the resume point stays under 20 MB (committable)
+TRAIN_MODEL = "train_model.pt"
+"""The trained weights in a resume point whose model.pt is their moving average (ema_decay)."""
 
 
 @dataclass
@@ -116,11 +118,17 @@ class Stop:
 
 
 def save_last(out: Path, model: nn.Module, model_name: str, limits: CommandLimits, data_info: dict[str, Any],
-              opt: torch.optim.Optimizer, prog: Progress, mcfg: ModelConfig) -> None:
-    """Write the resume point into last.tmp/, then swap it for last/ (a crash leaves one whole copy)."""
+              opt: torch.optim.Optimizer, prog: Progress, mcfg: ModelConfig,
+              train_model: nn.Module | None = None) -> None:
+    """Write the resume point into last.tmp/, then swap it for last/ (a crash leaves one whole copy).
+
+    `model` is the policy (model.pt); `train_model`, when the run keeps a moving average of the
+    weights (controller.ema), the trained weights (train_model.pt) that the run resumes from."""
     tmp, last, old = out / "last.tmp", out / "last", out / "last.old"
     shutil.rmtree(tmp, ignore_errors=True)
     save_checkpoint(tmp, model, model_name, limits, {**data_info, "epoch": prog.epoch, "updates": prog.updates})
+    if train_model is not None:
+        torch.save(train_model.state_dict(), tmp / TRAIN_MODEL)
     state = opt.state_dict()
     shards: list[dict[int, Any]] = [{}]
     size = 0
@@ -157,9 +165,10 @@ def recover_last(out: Path) -> None:
 
 
 def load_last(last: Path, model: nn.Module, opt: torch.optim.Optimizer, model_name: str,
-              mcfg: ModelConfig) -> Progress:
-    """Load the resume point `last` into `model` and `opt`; its Progress. CheckpointError when it
-    is no resume point or one of another model, config or format."""
+              mcfg: ModelConfig, average: nn.Module | None = None) -> Progress:
+    """Load the resume point `last` into `model` and `opt` (and the moving average of a run with
+    `ema_decay` into `average`); its Progress. CheckpointError when it is no resume point or one of
+    another model, config, format or `ema_decay` on or off."""
     st = load_weights(last / "train_state.pt", tensors=False)
     if not all(k in st for k in ("model_name", "model_config", "optimizer_shards", "param_groups")):
         raise CheckpointError(f"{last / 'train_state.pt'}: not a resume point of `decision-nav train`; start a new run")
@@ -169,8 +178,16 @@ def load_last(last: Path, model: nn.Module, opt: torch.optim.Optimizer, model_na
         )
     if "progress" not in st:
         raise CheckpointError(f"{last}: a resume point of an older format; start a new run (--init {last})")
+    if (average is not None) != (last / TRAIN_MODEL).is_file():
+        was = "with" if average is None else "without"
+        raise CheckpointError(f"{last}: was trained {was} a moving average of the weights (ema_decay); resume "
+                              "with the same config")
     try:
-        model.load_state_dict(load_weights(last / "model.pt"))
+        if average is not None:
+            model.load_state_dict(load_weights(last / TRAIN_MODEL))
+            average.load_state_dict(load_weights(last / "model.pt"))
+        else:
+            model.load_state_dict(load_weights(last / "model.pt"))
         state: dict[int, Any] = {}
         for i in range(int(st["optimizer_shards"])):
             state.update(load_weights(last / f"optimizer_{i}.pt", tensors=False))

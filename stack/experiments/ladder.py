@@ -255,7 +255,7 @@ def run_rung(rung: Rung, cfg: LadderConfig, work: Path, out: Path) -> dict[str, 
         trajectories(trials, ("decision",), rung.task, out / "trajectories.png")
     weights = out / "checkpoint"
     shutil.rmtree(weights, ignore_errors=True)
-    shutil.copytree(run / "last", weights, ignore=shutil.ignore_patterns("optimizer_*.pt", "train_state.pt"))
+    shutil.copytree(run / "last", weights, ignore=shutil.ignore_patterns("optimizer_*.pt", "train_state.pt", "train_model.pt"))
     return {
         "task": rung.task,
         "sr": cell["sr"],
