@@ -160,36 +160,48 @@ def test_margin_config_is_validated(field):
             ExpertConfig(**{field: bad})
 
 
+def _expert_rides(expert_config, seeds, watch):
+    """Drive the elevator expert with `expert_config` over `seeds` (each must succeed), calling
+    `watch(seed, act, env)` before every step."""
+    from sim.env import make_env
+    from sim.expert import make_expert
+
+    env = make_env("elevator", render=False)
+    expert = make_expert(env, expert_config)
+    try:
+        for seed in seeds:
+            env.reset(seed=seed)
+            expert.reset()
+            while True:
+                act = expert.act(env)
+                watch(seed, act, env)
+                _, _, term, trunc, info = env.step(act)
+                if term or trunc:
+                    break
+            assert info["result"].success, (seed, info["result"].events)
+    finally:
+        env.close()
+
+
 @pytest.mark.parametrize("turn_at", [None, 0.15])
 def test_the_elevator_expert_turns_round_in_the_cabin_always_to_the_left(turn_at):
     """The turn's direction must not hang on a heading deviation the camera cannot show: with the
     sign of the error it was a coin flip (42 left, 38 right over 80 episodes), averaged by a
     regressing learner into no turn at all. With cabin_turn_at_m it drives on into the cabin first
     and turns within that of the centre; by default, as soon as the footprint is in."""
-    from sim.env import make_env
-    from sim.expert import ExpertConfig, make_expert
+    from sim.expert import ExpertConfig
 
-    env = make_env("elevator", render=False)
-    expert = make_expert(env, ExpertConfig(cabin_turn_at_m=turn_at))
-    turns, depths = [], []
-    try:
-        for seed in range(1000, 1008):
-            env.reset(seed=seed)
-            expert.reset()
-            first = None
-            while True:
-                act = expert.act(env)
-                if first is None and env.task.privileged()["phase"] == "turn" and abs(act[1]) > 0.5:
-                    first = float(act[1])
-                    depths.append(env.session.pose()[0] - env.task.privileged()["cabin"][0])
-                _, _, term, trunc, info = env.step(act)
-                if term or trunc:
-                    break
-            assert info["result"].success, (seed, info["result"].events)
-            turns.append(first)
-    finally:
-        env.close()
-    assert all(t is not None and t > 0 for t in turns), turns
+    first: dict[int, float] = {}
+    depths = []
+
+    def watch(seed, act, env):
+        if seed not in first and env.task.privileged()["phase"] == "turn" and abs(act[1]) > 0.5:
+            first[seed] = float(act[1])
+            depths.append(env.session.pose()[0] - env.task.privileged()["cabin"][0])
+
+    seeds = range(1000, 1008)
+    _expert_rides(ExpertConfig(cabin_turn_at_m=turn_at), seeds, watch)
+    assert sorted(first) == list(seeds) and all(t > 0 for t in first.values()), first
     if turn_at is None:  # just inside: the footprint's back (0.55 m behind its centre) at the doorway (x 1.0)
         assert all(0.3 < d < 0.46 for d in depths), depths
     else:
@@ -206,37 +218,27 @@ def test_the_elevator_experts_turn_label_runs_on_from_the_entry_with_cabin_creep
     the footprint's far corner sweeps within 3 cm of the doorway (x = 1.0); with cabin_creep_to_m the
     first turn label keeps the entering speed law, the robot turns on its way in and the sweep keeps
     more than 4 cm from the doorway."""
-    from sim.env import make_env
-    from sim.expert import ExpertConfig, make_expert
+    from sim.expert import ExpertConfig
 
-    env = make_env("elevator", render=False)
-    expert = make_expert(env, ExpertConfig(cabin_creep_to_m=creep_to))
-    steps, reaches = [], []
-    try:
-        for seed in range(1000, 1006):
-            env.reset(seed=seed)
-            expert.reset()
-            spot = env.session.config.spot
-            last_enter, first_turn, yaw0, reach = None, None, None, -1.0
-            while True:
-                act = expert.act(env)
-                phase = env.task.privileged()["phase"]
-                x, _, yaw, _ = env.session.pose()
-                if phase == "enter":
-                    last_enter = float(act[0])
-                elif phase == "turn":
-                    if first_turn is None:
-                        first_turn, yaw0 = float(act[0]), yaw
-                    elif abs(math.remainder(yaw - yaw0, 2 * math.pi)) > 0.05:  # turning: the corners sweep
-                        reach = max(reach, x + abs(math.cos(yaw)) * spot.length_m / 2 + abs(math.sin(yaw)) * spot.width_m / 2)
-                _, _, term, trunc, info = env.step(act)
-                if term or trunc:
-                    break
-            assert info["result"].success, (seed, info["result"].events)
-            steps.append(last_enter - first_turn)
-            reaches.append(reach)
-    finally:
-        env.close()
+    rides: dict[int, dict] = {}
+
+    def watch(seed, act, env):
+        r = rides.setdefault(seed, {"last_enter": None, "first_turn": None, "yaw0": None, "reach": -1.0})
+        phase = env.task.privileged()["phase"]
+        x, _, yaw, _ = env.session.pose()
+        if phase == "enter":
+            r["last_enter"] = float(act[0])
+        elif phase == "turn":
+            if r["first_turn"] is None:
+                r["first_turn"], r["yaw0"] = float(act[0]), yaw
+            elif abs(math.remainder(yaw - r["yaw0"], 2 * math.pi)) > 0.05:  # turning: the corners sweep
+                spot = env.session.config.spot
+                r["reach"] = max(r["reach"], x + abs(math.cos(yaw)) * spot.length_m / 2
+                                 + abs(math.sin(yaw)) * spot.width_m / 2)
+
+    _expert_rides(ExpertConfig(cabin_creep_to_m=creep_to), range(1000, 1006), watch)
+    steps = [r["last_enter"] - r["first_turn"] for r in rides.values()]
+    reaches = [r["reach"] for r in rides.values()]
     if creep_to is None:
         assert all(s > 0.3 for s in steps) and all(0.97 < r < 1.0 for r in reaches), (steps, reaches)
     else:
