@@ -22,7 +22,7 @@ def test_the_average_ramps_its_decay_up_and_copies_buffers():
         net.weight.fill_(2.0)  # the average starts at 1.0
         net.running_mean.fill_(5.0)
     rates = []
-    for _ in range(30):
+    for _ in range(100):
         rates.append(ema.rate())
         ema.update(net)
     assert rates[0] == pytest.approx(2 / 11) and rates[-1] == 0.9 and rates == sorted(rates)
