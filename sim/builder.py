@@ -26,7 +26,7 @@ from sim.builder_objects import (
     ObjectsMixin,
     level_group,
 )
-from sim.config import CameraConfig, SpotConfig
+from sim.config import CameraConfig, SpotBodyConfig
 from sim.world import MaterialDesc, World
 
 OBJECT_GEOMS = 3
@@ -226,7 +226,7 @@ class _Builder(ObjectsMixin):
                         )
                     run_start = None
 
-    def spot(self, spot: SpotConfig, cam: CameraConfig) -> int:
+    def spot(self, spot: SpotBodyConfig, cam: CameraConfig) -> int:
         body = self.wb.add_body(name="spot", mocap=True, pos=[0, 0, 0])
         self.geom(
             body,
@@ -258,11 +258,11 @@ class _Builder(ObjectsMixin):
             )
 
 
-def build_world(world: World, spot: SpotConfig | None = None, camera: CameraConfig | None = None) -> BuiltWorld:
+def build_world(world: World, spot: SpotBodyConfig | None = None, camera: CameraConfig | None = None) -> BuiltWorld:
     """Compile a `World` (plus Spot and its front camera) into a MuJoCo model and data."""
     import mujoco
 
-    spot = spot or SpotConfig()
+    spot = spot or SpotBodyConfig()
     camera = camera or CameraConfig()
     b = _Builder(world)
     b.spec.visual.quality.offsamples = 0  # no multisampling

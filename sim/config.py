@@ -18,7 +18,7 @@ def _finite(name: str, value: float) -> None:
 
 
 @dataclass
-class SpotConfig:
+class SpotBodyConfig:
     """Kinematic Spot: command limits, acceleration limits, first-order lag, footprint."""
 
     v_min: float = -0.5  # m/s (backwards)
@@ -118,7 +118,7 @@ class SessionConfig:
     dt_s: float = 1.0 / 15.0  # control period (15 Hz)
     collision_distance_m: float = 0.2  # obstacles (baskets, people) closer than this = collision
     wall_collision_distance_m: float = 0.05  # walls closer than this = collision
-    spot: SpotConfig = field(default_factory=SpotConfig)
+    spot: SpotBodyConfig = field(default_factory=SpotBodyConfig)
     camera: CameraConfig = field(default_factory=CameraConfig)
     odometry: OdometryConfig = field(default_factory=OdometryConfig)
     fix: FixConfig = field(default_factory=FixConfig)

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from sim.config import CameraConfig, FixConfig, OdometryConfig, SessionConfig, SpotConfig
+from sim.config import CameraConfig, FixConfig, OdometryConfig, SessionConfig, SpotBodyConfig
 from sim.errors import ScenarioError, SimError
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
@@ -103,7 +103,7 @@ class Scenario:
 
 
 _TOP_KEYS = ("task", "name", "description", "params", "session")
-_SESSION_SUB = {"spot": SpotConfig, "camera": CameraConfig, "odometry": OdometryConfig, "fix": FixConfig}
+_SESSION_SUB = {"spot": SpotBodyConfig, "camera": CameraConfig, "odometry": OdometryConfig, "fix": FixConfig}
 
 
 def session_from_dict(d: dict | None, base: SessionConfig | None = None) -> SessionConfig:

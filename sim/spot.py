@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from sim.config import FixConfig, OdometryConfig, SpotConfig
+from sim.config import FixConfig, OdometryConfig, SpotBodyConfig
 
 
 def wrap_angle(a: float) -> float:
@@ -21,7 +21,7 @@ class KinematicSpot:
     (`lag_s`) whose rate of change is bounded by the acceleration limits.
     """
 
-    def __init__(self, config: SpotConfig, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> None:
+    def __init__(self, config: SpotBodyConfig, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> None:
         self.config = config
         self.x, self.y, self.yaw = float(x), float(y), float(yaw)
         self.v = 0.0

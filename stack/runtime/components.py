@@ -39,7 +39,7 @@ class ControllerSection:
 
 @dataclass(frozen=True)
 class CameraSection:
-    """The camera node (CameraConfig): `fix_hz` GNSS fixes a second (0: none); frames come at `run.rate_hz`."""
+    """The camera node (CameraNodeConfig): `fix_hz` GNSS fixes a second (0: none); frames come at `run.rate_hz`."""
 
     fix_hz: float = 1.0
 

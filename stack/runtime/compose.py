@@ -194,9 +194,9 @@ def load_policy(checkpoint: str | Path | None):
 
 def camera_config(cfg: RunConfig):
     """The camera node's settings: frames at `cfg.rate_hz`, fixes at `components.camera.fix_hz` (0: none)."""
-    from stack.runtime.nodes.camera import CameraConfig
+    from stack.runtime.nodes.camera import CameraNodeConfig
 
-    return CameraConfig(frame_hz=cfg.rate_hz, fix_hz=cfg.parts().camera.fix_hz)
+    return CameraNodeConfig(frame_hz=cfg.rate_hz, fix_hz=cfg.parts().camera.fix_hz)
 
 
 def controller_config(cfg: RunConfig):

@@ -128,10 +128,10 @@ def _stand(s, steps):
 def test_a_robot_just_inside_the_cabin_does_not_hold_the_doors_open(campus):
     """Wholly on the cabin floor, facing the door 10 cm behind the doorway: the light curtain is clear,
     so the doors close (hold_s after opening, clear_s after the robot cleared it) and the car rides."""
-    from sim.config import SpotConfig
+    from sim.config import SpotBodyConfig
 
     s, car, d, lv = _cabin_session(campus)
-    half = SpotConfig().length_m / 2
+    half = SpotBodyConfig().length_m / 2
     u = d.inner_m / 2 - half - 0.1  # the robot's nose 10 cm inside the cabin's front edge
     x, y = d.to_world(u, 0.0)
     s.teleport(x, y, d.yaw, lv)
@@ -150,15 +150,15 @@ def test_a_robot_just_inside_the_cabin_does_not_hold_the_doors_open(campus):
 def test_a_robot_wholly_inside_within_the_curtain_margin_does_not_hold_the_doors(campus):
     """Nose 1 cm behind the cabin's front edge (inside `curtain_m` of the doorway, as the shipped
     controller stops in the demo): wholly on the floor, so out of the panels' path; the car rides."""
-    from sim.config import SpotConfig
+    from sim.config import SpotBodyConfig
 
     s, _car, d, lv = _cabin_session(campus)
-    u = d.inner_m / 2 - SpotConfig().length_m / 2 - 0.01
+    u = d.inner_m / 2 - SpotBodyConfig().length_m / 2 - 0.01
     x, y = d.to_world(u, 0.0)
     s.teleport(x, y, d.yaw, lv)
     assert s.inside_cabin(d.name)
     assert s.auto_elevators._curtains[d.name].intersects(
-        footprint(x, y, d.yaw, SpotConfig().length_m, SpotConfig().width_m)
+        footprint(x, y, d.yaw, SpotBodyConfig().length_m, SpotBodyConfig().width_m)
     ), "the pose must lie within the curtain's margin, or this test shows nothing"
     for _ in range(15 * 40):
         _stand(s, 1)

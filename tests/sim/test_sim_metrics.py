@@ -70,12 +70,12 @@ def test_kinematics_limits_lag_and_walls_block():
 
 
 def test_optional_deadband_like_the_real_spot():
-    from sim.config import SessionConfig, SpotConfig
+    from sim.config import SessionConfig, SpotBodyConfig
 
     world = World({1.0: rect(0, -1.25, 20, 1.25)})
     s = SimSession(
         world,
-        SessionConfig(spot=SpotConfig(deadband_v=0.3, deadband_yaw_rate=0.3)),
+        SessionConfig(spot=SpotBodyConfig(deadband_v=0.3, deadband_yaw_rate=0.3)),
         start=(2.0, 0.0, 0.0, 1.0),
         render=False,
     )

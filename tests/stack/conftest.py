@@ -13,7 +13,7 @@ import pytest
 
 from core.modes import Mode
 from stack.runtime.bus import Bus, BusConfig, free_endpoint
-from stack.runtime.nodes.camera import CameraConfig, CameraCore, CameraNode
+from stack.runtime.nodes.camera import CameraCore, CameraNode, CameraNodeConfig
 from stack.runtime.nodes.controller import ControllerCore, ControllerNode
 from stack.runtime.nodes.localization import LocalizationCore, LocalizationNode
 from stack.runtime.nodes.planner import PlannerCore, PlannerNode
@@ -219,7 +219,7 @@ class Harness:
             "camera": lambda: CameraNode(
                 self.bus,
                 CameraCore(self.robot.latest_frame, self.robot.odometry),
-                CameraConfig(frame_hz=15.0, fix_hz=0.0),
+                CameraNodeConfig(frame_hz=15.0, fix_hz=0.0),
             ),
             "localization": lambda: LocalizationNode(self.bus, LocalizationCore(self.loc)),
             "planner": lambda: PlannerNode(

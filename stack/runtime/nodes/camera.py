@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from core.config import ConfigError
+from core.config import check
 from stack.runtime import messages as m
 from stack.runtime.bus import Bus, DropCounter
 from stack.runtime.nodes.common import NodeAdapter
@@ -28,17 +28,17 @@ log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
-class CameraConfig:
+class CameraNodeConfig:
     """Rates of the camera node (Hz); the fix rate may be 0 (no fixes)."""
 
     frame_hz: float = 15.0
     fix_hz: float = 1.0
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.frame_hz) and self.frame_hz > 0):
-            raise ConfigError(f"CameraConfig.frame_hz must be > 0, got {self.frame_hz!r}")
-        if not (math.isfinite(self.fix_hz) and self.fix_hz >= 0):
-            raise ConfigError(f"CameraConfig.fix_hz must be >= 0, got {self.fix_hz!r}")
+        check(math.isfinite(self.frame_hz) and self.frame_hz > 0, "CameraNodeConfig", "frame_hz", self.frame_hz,
+              "expected a rate > 0 Hz")
+        check(math.isfinite(self.fix_hz) and self.fix_hz >= 0, "CameraNodeConfig", "fix_hz", self.fix_hz,
+              "expected a rate >= 0 Hz (0: no fixes)")
 
 
 def as_image(frame: Any) -> np.ndarray | None:
@@ -145,9 +145,9 @@ class CameraNode(NodeAdapter):
 
     name = "camera"
 
-    def __init__(self, bus: Bus, core: CameraCore, config: CameraConfig | None = None) -> None:
+    def __init__(self, bus: Bus, core: CameraCore, config: CameraNodeConfig | None = None) -> None:
         super().__init__(bus)
-        self.core, self.config = core, config or CameraConfig()
+        self.core, self.config = core, config or CameraNodeConfig()
         self.core.drops = self.drops
 
     def start(self) -> CameraNode:
