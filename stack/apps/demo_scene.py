@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from shapely.geometry import Point
 
+from core.config import check
 from stack.runtime.launch import MapWorld
 
 PED_RADIUS_M = 0.25
@@ -38,12 +39,12 @@ class SceneConfig:
     def __post_init__(self) -> None:
         for name in ("clutter_per_segment", "pedestrians"):
             v = getattr(self, name)
-            if not (isinstance(v, int) and 0 <= v <= 10):
-                raise ValueError(f"SceneConfig.{name} must be an int in [0, 10], got {v!r}")
+            check(isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 10, "SceneConfig", name, v,
+                  "expected an int in [0, 10]")
         for name in ("min_segment_m", "pedestrian_speed_mps", "wall_gap_m", "end_margin_m"):
             v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-                raise ValueError(f"SceneConfig.{name} must be > 0, got {v!r}")
+            check(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v > 0,
+                  "SceneConfig", name, v, "expected a finite number > 0")
 
 
 @dataclass

@@ -19,6 +19,7 @@ import threading
 import time
 from dataclasses import dataclass
 
+from core.config import check
 from core.modes import Mode
 from stack.apps.demos import DemoWriter, Episode
 from stack.runtime import messages as m
@@ -41,8 +42,8 @@ class TeleopConfig:
     def __post_init__(self) -> None:
         for name in ("velocity_step", "yaw_rate_step", "max_velocity", "max_yaw_rate", "hold_s"):
             v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"TeleopConfig.{name} must be > 0, got {v!r}")
+            check(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and v > 0,
+                  "TeleopConfig", name, v, "expected a finite number > 0")
 
 
 class TeleopCore:
