@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 
+from core.config import ConfigError
 from core.errors import UserError
 from stack.runtime.busauth import Sender
 from stack.runtime.credentials import ROLES
@@ -33,7 +34,7 @@ class AccessRefusedError(UserError):
 
 def _roles(name: str, value) -> tuple[str, ...]:
     if isinstance(value, str) or not all(r in ROLES for r in value):
-        raise ValueError(f"AccessPolicy.{name} must be a tuple of roles among {', '.join(ROLES)}, got {value!r}")
+        raise ConfigError(f"AccessPolicy.{name} = {value!r}: expected a tuple of roles among {', '.join(ROLES)}")
     return tuple(value)
 
 
