@@ -152,3 +152,45 @@ def real_map():
         return _load_cached(path)
 
     return get
+
+
+class FakeSpotTime:
+    """`time.monotonic()` and `time.time()` of the Spot backend's module, moved by hand (`mono`);
+    the wall clock is `offset` ahead of the monotonic one."""
+
+    offset = 1.7e9
+
+    def __init__(self, mono: float = 100.0) -> None:
+        self.mono = mono
+
+    def monotonic(self) -> float:
+        return self.mono
+
+    def time(self) -> float:
+        return self.mono + self.offset
+
+
+class FakeCommandClient:
+    """Records what `RobotCommandClient.robot_command` is asked to do: ("stop" | "velocity", end time)."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, float | None]] = []
+
+    def robot_command(self, command, end_time_secs=None, timeout=None, **kw):
+        kind = "stop" if command.full_body_command.HasField("stop_request") else "velocity"
+        self.calls.append((kind, end_time_secs))
+        return "cmd-id"
+
+
+@pytest.fixture
+def fake_spot(monkeypatch):
+    """(clock, backend): a connected `SpotBackend` whose command client is a `FakeCommandClient` and whose
+    module's clock is a `FakeSpotTime` (no robot, no emulator); skips without bosdyn-client."""
+    pytest.importorskip("bosdyn.client")
+    from supervisor.backends import spot
+
+    clock = FakeSpotTime()
+    monkeypatch.setattr(spot, "time", clock)
+    backend = spot.SpotBackend(spot.SpotConfig("127.0.0.1"))
+    backend._cmd, backend._connected = FakeCommandClient(), True
+    return clock, backend

@@ -10,53 +10,21 @@ import pytest
 pytest.importorskip("bosdyn.client")
 
 from supervisor.backends import spot
-from supervisor.backends.spot import SpotBackend, SpotConfig
-
-OFFSET = 1.7e9  # wall - monotonic of the fake clock
-
-
-class FakeTime:
-    """`time.monotonic()` and `time.time()` of the backend's module, moved by hand."""
-
-    def __init__(self, mono: float = 100.0) -> None:
-        self.mono = mono
-
-    def monotonic(self) -> float:
-        return self.mono
-
-    def time(self) -> float:
-        return self.mono + OFFSET
-
-
-class FakeCommandClient:
-    """Records what `RobotCommandClient.robot_command` is asked to do."""
-
-    def __init__(self) -> None:
-        self.calls: list[tuple[str, float | None]] = []
-
-    def robot_command(self, command, end_time_secs=None, timeout=None, **kw):
-        kind = "stop" if command.full_body_command.HasField("stop_request") else "velocity"
-        self.calls.append((kind, end_time_secs))
-        return "cmd-id"
 
 
 @pytest.fixture
-def clock(monkeypatch) -> FakeTime:
-    fake = FakeTime()
-    monkeypatch.setattr(spot, "time", fake)
-    return fake
+def clock(fake_spot):
+    return fake_spot[0]
 
 
 @pytest.fixture
-def backend(clock) -> SpotBackend:
-    b = SpotBackend(SpotConfig("127.0.0.1"))
-    b._cmd, b._connected = FakeCommandClient(), True
-    return b
+def backend(fake_spot):
+    return fake_spot[1]
 
 
 def test_end_time_is_bounded_by_the_commands_expiry(backend, clock):
     assert backend.send_velocity(1.0, 0.0, 0.5, expires_at=clock.mono + 0.05)
-    assert backend._cmd.calls == [("velocity", pytest.approx(clock.mono + 0.05 + OFFSET, abs=1e-6))]
+    assert backend._cmd.calls == [("velocity", pytest.approx(clock.mono + 0.05 + clock.offset, abs=1e-6))]
 
 
 def test_a_late_call_cannot_extend_the_command(backend, clock):
@@ -64,13 +32,13 @@ def test_a_late_call_cannot_extend_the_command(backend, clock):
     clock.mono += 0.25  # the call reaches the backend 0.25 s late (a stalled supervisor)
     assert backend.send_velocity(1.0, 0.0, 0.5, expires_at=expires)
     (_, end), = backend._cmd.calls
-    assert end == pytest.approx(expires + OFFSET, abs=1e-6)
+    assert end == pytest.approx(expires + clock.offset, abs=1e-6)
 
 
 def test_without_an_expiry_the_duration_and_the_cap_bound_it(backend, clock):
     backend.send_velocity(1.0, 0.0, 5.0)
     backend.send_velocity(1.0, 0.0, 0.2, expires_at=clock.mono + 1.0)
-    ends = [end - OFFSET - clock.mono for _, end in backend._cmd.calls]
+    ends = [end - clock.offset - clock.mono for _, end in backend._cmd.calls]
     assert ends == pytest.approx([spot.MAX_END_TIME_S, 0.2], abs=1e-6)
 
 

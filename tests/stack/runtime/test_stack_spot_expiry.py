@@ -10,44 +10,12 @@ pytest.importorskip("bosdyn.client")
 from stack.runtime import messages as m
 from stack.runtime.components import stack_supervisor_config
 from stack.runtime.nodes.supervisor import SupervisorCore
-from supervisor.backends import spot
-from supervisor.backends.spot import SpotBackend, SpotConfig
 from supervisor.core import Supervisor
-
-OFFSET = 1.7e9  # wall - monotonic of the fake clock
-
-
-class FakeTime:
-    """`time.monotonic()` and `time.time()` of the backend's module, moved by hand."""
-
-    def __init__(self, mono: float = 100.0) -> None:
-        self.mono = mono
-
-    def monotonic(self) -> float:
-        return self.mono
-
-    def time(self) -> float:
-        return self.mono + OFFSET
-
-
-class FakeCommandClient:
-    """Records what `RobotCommandClient.robot_command` is asked to do: ("stop" | "velocity", end time)."""
-
-    def __init__(self) -> None:
-        self.calls: list[tuple[str, float | None]] = []
-
-    def robot_command(self, command, end_time_secs=None, timeout=None, **kw):
-        kind = "stop" if command.full_body_command.HasField("stop_request") else "velocity"
-        self.calls.append((kind, end_time_secs))
-        return "cmd-id"
 
 
 @pytest.fixture
-def rig(monkeypatch):
-    clock = FakeTime()
-    monkeypatch.setattr(spot, "time", clock)
-    backend = SpotBackend(SpotConfig("127.0.0.1"))
-    backend._cmd, backend._connected = FakeCommandClient(), True
+def rig(fake_spot):
+    clock, backend = fake_spot
     gate = Supervisor(stack_supervisor_config(require_frames=False, require_pose=False))
     return clock, backend, SupervisorCore(gate, backend, send_duration_s=0.5), gate.config.command_timeout_s
 
@@ -90,4 +58,4 @@ def test_a_fresh_command_ends_within_the_limit_of_its_stamp(rig):
         assert kind == "velocity" and end == pytest.approx(stamp + min(limit, 0.5), abs=1e-6)
         clock.mono += 0.05
     # the supervisor dies here: the robot's last end time is the last stamp + the limit
-    assert backend._cmd.calls[-1][1] - OFFSET <= clock.mono - 0.05 + limit + 1e-6
+    assert backend._cmd.calls[-1][1] - clock.offset <= clock.mono - 0.05 + limit + 1e-6
