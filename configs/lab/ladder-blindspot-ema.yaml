@@ -6,7 +6,7 @@
 # average of the trained weights over about the last 1000 updates. The rung ends at 28-40 % of its peak
 # learning rate, its curve still rising; the average smooths the last updates' noise without a
 # schedule that must guess the machine's speed. Same episodes (copy runs/ladder/blindspot/data/s3000-n0
-# and s3500-n0.3 into the work folder's data/ to skip their collection), start, budget and cosine.
+# and s3500-n0.3 into the work folder's <task>/data/ (e.g. runs/ladder-X/blindspot/data/; symlinks keep the frame caches) to skip their collection), start, budget and cosine.
 start: controller/checkpoints/decision
 train_config: configs/train/recipe.yaml
 trials: 20

@@ -4,7 +4,7 @@
 # The ladder's blindspot rung (85 / 93 % after 3800 updates in 55 minutes) saw each of its 3218
 # sequences about 9 times, its training loss falling below the validation loss over the last
 # 1000 updates. Here 240 clean and 120 noise-injected episodes (the rung's 180 are the first of
-# them: copy runs/ladder/blindspot/data/s3000-n0 and s3500-n0.3 into the work folder's data/ to
+# them: copy runs/ladder/blindspot/data/s3000-n0 and s3500-n0.3 into the work folder's <task>/data/ (e.g. runs/ladder-X/blindspot/data/; symlinks keep the frame caches) to
 # collect only the rest), 60 minutes, the rung's 5000-update cosine.
 start: controller/checkpoints/decision
 train_config: configs/train/recipe.yaml

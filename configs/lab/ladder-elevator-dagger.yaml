@@ -8,7 +8,7 @@
 # rung's failures are states the expert never visits (stopped just inside the cabin and turning in
 # place there; 0.3 m off the door's axis at the entrance): on-policy labels are what reaches them.
 # The rung's own episodes are the same seeds: copy runs/ladder/elevator/data/s4000-n0 and
-# s4500-n0.3 into the work folder's data/ to skip their collection.
+# s4500-n0.3 into the work folder's elevator/data/ (symlinks keep the frame caches) to skip their collection.
 start: controller/checkpoints/decision
 train_config: configs/train/recipe.yaml
 trials: 20
