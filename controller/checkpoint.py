@@ -22,15 +22,10 @@ from controller.config import CommandLimits, ModelConfig
 from controller.errors import CheckpointError, ConfigError, UnknownModelError
 from controller.registry import MODELS, get_spec
 from controller.weights import load_weights
+from core.outputs import write_text_atomic
 
 FORMAT = "decision-nav-controller"
 VERSION = 1
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def save_checkpoint(
@@ -55,7 +50,7 @@ def save_checkpoint(
         "limits": (limits or CommandLimits()).to_dict(),
         "data": data or {},
     }
-    _atomic_write_text(d / "config.json", json.dumps(meta, indent=2))
+    write_text_atomic(d / "config.json", json.dumps(meta, indent=2))
     return d
 
 

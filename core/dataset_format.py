@@ -157,13 +157,6 @@ def append_manifest(root: Path, entry: dict[str, Any]) -> None:
         os.close(fd)
 
 
-def write_text_atomic(path: Path, text: str) -> None:
-    """Replace `path` by `text` atomically (a temporary name per process: parallel writers may race)."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 @contextlib.contextmanager
 def open_episode(path: Path) -> Iterator[Any]:
     """An episode's open .npz (no pickles); a garbage, truncated or foreign file, when opened or read

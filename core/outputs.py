@@ -3,8 +3,8 @@
 `check_output_dir` / `check_output_file` say in one line, before any work starts, that an output
 path is a file where a folder is wanted (or the reverse) or cannot be written; `removed_on_failure`
 takes back a folder a command created when the command then fails, so that a failed run leaves
-nothing behind (a folder that existed before is left alone); `write_json` writes a result file
-whole or not at all.
+nothing behind (a folder that existed before is left alone); `write_text_atomic` and `write_json` write
+a file whole or not at all.
 """
 
 from __future__ import annotations
@@ -79,6 +79,15 @@ def removed_on_failure(path: str | Path, keep: Callable[[], bool] | None = None)
         raise
 
 
+def write_text_atomic(path: str | Path, text: str) -> None:
+    """Replace `path` by `text` whole or not at all: a temporary sibling (one per process, so parallel
+    writers do not share it) renamed when complete."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
 def write_json(obj, out: str | Path, default_name: str) -> Path:
     """Write `obj` as indented JSON to `out` (a file, or a folder: `default_name` in it), through a
     temporary sibling renamed when complete; returns the path written."""
@@ -86,7 +95,5 @@ def write_json(obj, out: str | Path, default_name: str) -> Path:
     if p.is_dir() or not p.suffix:
         p = p / default_name
     p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(f".{p.name}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2) + "\n")
-    os.replace(tmp, p)
+    write_text_atomic(p, json.dumps(obj, indent=2) + "\n")
     return p

@@ -18,6 +18,7 @@ import numpy as np
 from core import dataset_format as fmt
 from core.dataset_format import ARRAYS, FORMAT, write_episode_file
 from core.errors import DatasetError
+from core.outputs import write_text_atomic
 
 __all__ = ["ARRAYS", "FORMAT", "Dataset", "DatasetWriter", "Episode", "EpisodeBuffer", "EpisodeInfo",
            "iter_episodes", "load_episode", "merge_datasets", "read_dataset", "read_manifest", "write_episode_file"]
@@ -118,7 +119,7 @@ class DatasetWriter:
         else:
             (self.root / "episodes").mkdir(parents=True, exist_ok=True)
             self.meta = fmt.new_meta(fps, *image_size)
-            fmt.write_text_atomic(meta_path, json.dumps(self.meta, indent=2))
+            write_text_atomic(meta_path, json.dumps(self.meta, indent=2))
         self.manifest = self.root / "manifest.jsonl"
         self.done = {e.episode for e in read_manifest(self.root)}
 
@@ -233,6 +234,6 @@ def merge_datasets(root: str | Path, parts: list[str | Path], skip_missing: bool
     meta = {**meta, "parts": sorted(folders)}
     root.mkdir(parents=True, exist_ok=True)
     # atomic, with a temporary name per process: parallel trainings may merge at once
-    fmt.write_text_atomic(root / fmt.META, json.dumps(meta, indent=2))
-    fmt.write_text_atomic(root / fmt.MANIFEST, "\n".join(lines) + "\n")
+    write_text_atomic(root / fmt.META, json.dumps(meta, indent=2))
+    write_text_atomic(root / fmt.MANIFEST, "\n".join(lines) + "\n")
     return root

@@ -188,30 +188,6 @@ class Setup:
     scene: Any
     controller_name: str
 
-    @property
-    def campus_map(self):
-        return self.parts.campus_map
-
-    @property
-    def session(self):
-        return self.parts.session
-
-    @property
-    def backend(self):
-        return self.parts.backend
-
-    @property
-    def planner(self):
-        return self.parts.planner
-
-    @property
-    def policy(self):
-        return self.parts.policy
-
-    @property
-    def start_pose(self) -> tuple[float, float, float, float]:
-        return self.parts.start_pose
-
 
 def load_policy(checkpoint: str | None):
     """The controller policy of `checkpoint` (default: the shipped one); (policy, description)."""
@@ -299,10 +275,10 @@ def run_demo(cfg: DemoConfig, policy: Any = None, stop: threading.Event | None =
             summary = (drive_realtime if cfg.realtime else drive_lockstep)(cfg, su, bus, trace, stop)
         finally:
             with contextlib.suppress(Exception):
-                su.backend.stop()
-            su.backend.close()
+                su.parts.backend.stop()
+            su.parts.backend.close()
             with contextlib.suppress(Exception):
-                su.session.close()
+                su.parts.session.close()
             if recorder is not None:
                 time.sleep(0.2)  # let the last samples reach the recorder
                 recorder.close()

@@ -58,9 +58,9 @@ def drive_lockstep(cfg, su, bus, trace, stop: threading.Event) -> dict:
     time) or `stop`."""
     from stack.runtime.lockstep import LockstepStack
 
-    su.backend.connect()
+    su.parts.backend.connect()
     stack = LockstepStack.of(su.parts, su.run, bus=bus)  # the composed parts, on the demo's world
-    session = su.session
+    session = su.parts.session
     estimate = stack.localization.estimate
 
     def recording_estimate(stamp):
@@ -68,7 +68,7 @@ def drive_lockstep(cfg, su, bus, trace, stop: threading.Event) -> dict:
         trace.estimates.append((stamp, pose.x, pose.y, pose.level))
         return pose
     stack.localization.estimate = recording_estimate
-    attach = getattr(su.policy, "attach", None)
+    attach = getattr(su.parts.policy, "attach", None)
     if callable(attach):
         attach(stack)
     obs = Observer(cfg, su, trace)
@@ -79,7 +79,7 @@ def drive_lockstep(cfg, su, bus, trace, stop: threading.Event) -> dict:
         if stop.is_set():
             stopped_by = "interrupted"
             break
-        frame = su.backend.latest_frame()
+        frame = su.parts.backend.latest_frame()
         _, state = stack.step()
         mode = stack.last_intention.mode.label if stack.last_intention is not None else None
         cl = session.clearance()
@@ -91,7 +91,7 @@ def drive_lockstep(cfg, su, bus, trace, stop: threading.Event) -> dict:
         if stack.controller.behaviors.state == "stuck":
             stopped_by = "stuck"
             break
-    su.backend.stop()
+    su.parts.backend.stop()
     stack.flush_warnings()
     trace.intentions = [(t, label) for t, label in stack.planner.mode_changes]
     events, end = stack.behavior_summary()
@@ -104,7 +104,7 @@ def drive_realtime(cfg, su, bus, trace, stop: threading.Event) -> dict:
     closed first."""
     from stack.runtime.launch import close_nodes, start_nodes
 
-    backend, session = su.backend, su.session
+    backend, session = su.parts.backend, su.parts.session
     backend.connect()
     wall0, mono0 = time.time(), time.monotonic()  # the simulated clock starts now (it advances in wall-clock time)
 
@@ -115,7 +115,7 @@ def drive_realtime(cfg, su, bus, trace, stop: threading.Event) -> dict:
     started = start_nodes(bus, su.parts, NODES, su.run)  # the composed parts, on the demo's world
     planner_core, arbiter = started["planner"].core, started["controller"].core.behaviors
     try:
-        attach = getattr(su.policy, "attach", None)
+        attach = getattr(su.parts.policy, "attach", None)
         if callable(attach):
             attach(SimpleNamespace(session=session, planner=planner_core, backend=backend))
         reply = bus.query(bus.keys.goal, {"place": cfg.goal}, timeout_s=5.0)

@@ -54,7 +54,7 @@ def draw_map(path: Path, su, trace, result) -> Path:
     clip = box(lo[0], lo[1], hi[0], hi[1])
     fig, axes = plt.subplots(1, len(levels), figsize=(6.5 * len(levels), 6.0), squeeze=False, layout="constrained")
     for ax, lv in zip(axes[0], levels, strict=False):
-        area = su.campus_map.corridors(lv).intersection(clip)
+        area = su.parts.campus_map.corridors(lv).intersection(clip)
         for poly in getattr(area, "geoms", [area]):
             if poly.is_empty or not hasattr(poly, "exterior"):
                 continue

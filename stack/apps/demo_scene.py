@@ -4,7 +4,7 @@
 wall of the route's long straight segments and one walking pedestrian per chosen segment, in the
 lane on the other side, walking back and forth along it (so it comes towards the robot and passes
 it). The objects are `sim.world.Obstacle`s for `sim.mapworld.map_session(..., obstacles=...)`;
-`DemoWorld` (a `stack.runtime.launch.MapWorld`) moves the pedestrians after every `advance`.
+`DemoWorld` (a `stack.runtime.robots.MapWorld`) moves the pedestrians after every `advance`.
 Nothing is placed within `end_margin_m` of a segment's ends (junctions, elevator halls).
 """
 
@@ -18,7 +18,7 @@ import numpy as np
 from shapely.geometry import Point
 
 from core.config import check
-from stack.runtime.launch import MapWorld
+from stack.runtime.robots import MapWorld
 
 PED_RADIUS_M = 0.25
 

@@ -78,10 +78,6 @@ class StackConfig(ComponentConfigs, StackSections):
         """The component sections, as RunConfig carries them (a plain ComponentConfigs)."""
         return ComponentConfigs(**{f.name: getattr(self, f.name) for f in fields(ComponentConfigs)})
 
-    def to_dict(self) -> dict:
-        """Every section as a plain mapping (what `load` reads)."""
-        return asdict(self)
-
     def with_args(self, args: argparse.Namespace) -> StackConfig:
         """This config with what the `decision-nav run` options say (options win over the file)."""
         given = {name: getattr(args, dest, None) for name, dest in _RUN_OPTIONS.items()}

@@ -50,11 +50,9 @@ from stack.runtime.compose import (
     compose,
     controller_config,
     load_campus_map,
-    shipped_checkpoint,
-    start_pose,
 )
 from stack.runtime.groups import GroupProcesses, child_argv, stop_groups
-from stack.runtime.robots import MapWorld, fix_reader, make_backend
+from stack.runtime.robots import fix_reader, make_backend
 from stack.runtime.runconfig import GROUP_ROLES, GROUPS, LaunchError, RunConfig
 
 log = logging.getLogger(__name__)
@@ -331,6 +329,5 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     return StackConfig.from_args(args).with_args(args).run_config()
 
 
-__all__ = ["GROUPS", "GROUP_ROLES", "RESPAWN", "Components", "ConsoleStarter", "Heard", "LaunchError", "MapWorld",
-           "RunConfig", "build", "check_goal", "close_nodes", "config_from_args", "restart_argv", "run",
-           "shipped_checkpoint", "sigint_event", "start_nodes", "start_pose"]
+__all__ = ["GROUPS", "GROUP_ROLES", "RESPAWN", "ConsoleStarter", "Heard", "LaunchError", "RunConfig", "build",
+           "close_nodes", "config_from_args", "restart_argv", "run", "sigint_event", "start_nodes"]

@@ -44,7 +44,7 @@ def test_start_is_read_as_run_reads_it(campus, monkeypatch):
     listing the candidates."""
     import maps
     import sim.mapworld
-    from stack.runtime.launch import start_pose
+    from stack.runtime.compose import start_pose
     from supervisor.cli import campus_session
     from supervisor.errors import SupervisorError
 

@@ -60,12 +60,12 @@ def test_demo_set_reaches_the_parts_both_drivers_run(fake_world, tmp_path):
 
     cfg = demo_config(_demo_args("--out", str(tmp_path), *_sets(), "--no-recovery"))
     su = setup(cfg, policy=object())
-    assert su.planner.config.walk_speed_mps == 1.37 and su.route.avoid_stairs  # stair-free, as before
+    assert su.parts.planner.config.walk_speed_mps == 1.37 and su.route.avoid_stairs  # stair-free, as before
     assert su.parts.make_tracker(su.route).config.arrive_m == 2.5
     assert su.parts.localizer.cfg.num_particles == 123
     assert su.parts.gate.config.max_velocity == 0.8 and su.parts.gate.config.command_timeout_s == 0.3
     stack = LockstepStack.of(su.parts, su.run)  # --fast (drive_lockstep)
-    assert stack.planner.planner is su.planner and stack.supervisor.gate is su.parts.gate
+    assert stack.planner.planner is su.parts.planner and stack.supervisor.gate is su.parts.gate
     assert stack.controller.config.intention_timeout_s == 0.7 and not stack.controller.config.behaviors.recovery.enabled
     assert stack.fix_every_s == 2.0
     # --realtime (drive_realtime): start_nodes(bus, su.parts, NODES, su.run) reads the node settings of su.run
@@ -80,7 +80,7 @@ def test_demo_defaults_stay_without_a_config_and_its_options_win_over_one(fake_w
     plain = demo_config(_demo_args())
     assert plain == DemoConfig(components=ComponentConfigs())
     su = setup(plain, policy=object())
-    assert su.planner.config.walk_speed_mps == 1.0 and su.parts.localizer.cfg.num_particles == 400
+    assert su.parts.planner.config.walk_speed_mps == 1.0 and su.parts.localizer.cfg.num_particles == 400
     assert su.parts.gate.config.command_timeout_s == 0.3 and su.parts.gate.config.max_velocity == 1.2
     path = tmp_path / "stack.yaml"  # a file written for `decision-nav run --robot spot`: its robot is run's
     path.write_text("run: {robot: spot, hostname: 10.0.0.3, seed: 3, start: COM1 Lobby, goal: Bicycle Rack, "

@@ -19,7 +19,7 @@ import pytest
 from controller import Policy
 from stack.experiments.evaluate import _PolicyAgent, run_trial
 from stack.experiments.figures import load_trials
-from stack.runtime.launch import shipped_checkpoint
+from stack.runtime.compose import shipped_checkpoint
 
 ROOT = Path(__file__).resolve().parents[3]
 # task -> trial seeds the shipped checkpoint completed in the committed evaluation (tried in order; the

@@ -238,7 +238,8 @@ def test_run_plans_stair_free_routes_for_the_sim_robot_only(campus):
 
 
 def test_start_pose_of_a_place_and_a_clear_error_for_an_unknown_one(campus):
-    from stack.runtime.launch import LaunchError, start_pose
+    from stack.runtime.compose import start_pose
+    from stack.runtime.launch import LaunchError
 
     lobby = next(p for p in campus.places if p.name == "COM1 Lobby")
     (x, y, yaw, level), node = start_pose(campus, "COM1 Lobby")
@@ -251,7 +252,8 @@ def test_start_pose_of_a_place_and_a_clear_error_for_an_unknown_one(campus):
 
 def test_start_pose_takes_what_route_takes(campus):
     """`run --start` reads places like `route --from`: partial names, node ids, coordinates."""
-    from stack.runtime.launch import LaunchError, start_pose
+    from stack.runtime.compose import start_pose
+    from stack.runtime.launch import LaunchError
 
     vending = next(p for p in campus.places if p.name == "Vending Machine")
     assert start_pose(campus, "vending")[1] == vending.node

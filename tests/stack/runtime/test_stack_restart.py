@@ -434,7 +434,7 @@ def test_a_killed_planner_comes_back_and_plans_again(bus, endpoint, fakes, campu
     import time
 
     from stack.runtime import messages as m
-    from stack.runtime.launch import start_pose
+    from stack.runtime.compose import start_pose
     from stack.runtime.nodes.common import Ticker
 
     (x, y, yaw, level), _ = start_pose(campus, "COM1 Lobby")
@@ -463,7 +463,7 @@ def test_a_killed_controller_comes_back_and_commands_again(bus, endpoint, fakes)
     import math
 
     from stack.runtime import messages as m
-    from stack.runtime.launch import shipped_checkpoint
+    from stack.runtime.compose import shipped_checkpoint
 
     if shipped_checkpoint() is None:
         pytest.skip("no controller checkpoint is shipped")
@@ -499,7 +499,7 @@ def test_a_killed_robot_group_comes_back_where_it_was_and_drives_again(bus, endp
     from itertools import pairwise
 
     from stack.runtime import messages as m
-    from stack.runtime.launch import start_pose
+    from stack.runtime.compose import start_pose
     from stack.runtime.nodes.common import Ticker
 
     (x, y, yaw, level), _ = start_pose(campus, "Bicycle Rack")
