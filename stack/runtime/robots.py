@@ -66,6 +66,13 @@ class MapWorld:
         return self.session.velocity()
 
 
+def sim_backend_config(cfg: Any):
+    """The real-time sim backend's settings: its camera renders at the run's control rate `cfg.rate_hz`."""
+    from supervisor.backends.sim import SimBackendConfig
+
+    return SimBackendConfig(realtime=True, camera_rate_hz=cfg.rate_hz)
+
+
 def make_backend(cfg: Any, c: Any):
     """The robot backend of `cfg.robot`, connected (the sim one advances in real time): `decision-nav run`'s robot
     (`stack.runtime.compose.compose`'s default `backend`). The sim world puts its robot at `cfg.init_pose` when
@@ -75,12 +82,11 @@ def make_backend(cfg: Any, c: Any):
 
         if cfg.robot == "sim":
             from sim.mapworld import map_session
-            from supervisor.backends.sim import SimBackendConfig
 
             yaw = c.start_pose[2]
             session = map_session(c.campus_map, c.start_node, heading=yaw, pose=getattr(cfg, "init_pose", None),
                                   seed=cfg.seed)
-            backend = create_backend("sim", world=MapWorld(session), config=SimBackendConfig(realtime=True))
+            backend = create_backend("sim", world=MapWorld(session), config=sim_backend_config(cfg))
             c.session = session
 
             def poll_fix():

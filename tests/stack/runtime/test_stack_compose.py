@@ -169,3 +169,12 @@ def test_a_lockstep_run_keeps_its_defaults(campus, fake_world, resets):
     assert stack.controller.config.intention_timeout_s == 1.0 and stack.fix_every_s == 1.0
     assert planner.plan("Robotics Lab", "Vision Lab").avoid_stairs
     assert resets == [(0.5, 0.1, 0.0)]  # SIMULATED_START, on the simulated clock
+
+
+@pytest.mark.parametrize("rate_hz", [7.5, 30.0])
+def test_the_sim_robot_renders_at_the_runs_control_rate(rate_hz):
+    from stack.runtime.robots import sim_backend_config
+    from stack.runtime.runconfig import RunConfig
+
+    sim = sim_backend_config(RunConfig(rate_hz=rate_hz))
+    assert sim.realtime and sim.camera_rate_hz == rate_hz
