@@ -61,6 +61,14 @@ class ExpertConfig:
     # back wall without turning, the turn no longer starting at a stop they could see (lab notebook,
     # section 18).
     cabin_creep_to_m: float | None = None
+    # ElevatorExpert waiting for the door at the wait line 1.35 m before it: "point", it pursues the
+    # point on the axis there to within 8 cm, so a robot 0.1-0.3 m off the axis (a learner's drift, a
+    # noise burst) sees the point swing to its side as it closes in and gets labels that spin it in
+    # place at 1 rad/s until the door opens; learners trained on them (one DAgger round) repeat that
+    # 2 m before the door and turn away from it (lab notebook, section 21). "doorway": it heads for
+    # the doorway's centre (yaw rate at most 0.5 rad/s) and slows to a stop at the line (0.8 x its
+    # distance to it, at most 0.3 m/s, backing up at up to 0.1 m/s when past it).
+    door_wait: str = "point"
     noise_rate_per_s: float = 0.0  # expected perturbation bursts per second (0: none)
     noise_duration_s: tuple[float, float] = (0.4, 1.2)
     noise_yaw_rate: float = 0.6  # rad/s, std of a burst's yaw-rate offset
@@ -85,6 +93,8 @@ class ExpertConfig:
         if self.cabin_creep_to_m is not None and not (
                 isinstance(self.cabin_creep_to_m, (int, float)) and 0 <= self.cabin_creep_to_m <= 0.5):
             raise SimError(f"expert.cabin_creep_to_m = {self.cabin_creep_to_m!r}: must be in [0, 0.5] (m from the cabin's centre)")
+        if self.door_wait not in ("point", "doorway"):
+            raise SimError(f"expert.door_wait = {self.door_wait!r}: expected point or doorway")
         if not (isinstance(self.turn_round_left_rad, (int, float)) and 0 <= self.turn_round_left_rad <= math.pi / 2):
             raise SimError(f"expert.turn_round_left_rad = {self.turn_round_left_rad!r}: must be in [0, pi/2] "
                            "(rad from a half turn within which the cabin turn goes left)")
@@ -373,6 +383,10 @@ class ElevatorExpert(Expert):
         if phase == "enter":
             if priv["door"] < 1.0:
                 wait = (dx + 1.35, cy)
+                if self.config.door_wait == "doorway":
+                    alpha = wrap_angle(math.atan2(cy - y, dx - x) - yaw)
+                    v = float(np.clip(0.8 * (x - wait[0]), -0.1, 0.3)) * max(0.0, math.cos(alpha)) ** 2
+                    return np.array([v, float(np.clip(self.config.heading_gain * alpha, -0.5, 0.5))])
                 if math.hypot(x - wait[0], y - wait[1]) > 0.08:
                     act = self.pursue((x, y, yaw), (wait[0] - 0.0, wait[1]), 0.3)
                     if abs(x - wait[0]) < 0.3:

@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from sim.collect import evaluate_expert
@@ -245,3 +246,39 @@ def test_the_elevator_experts_turn_label_runs_on_from_the_entry_with_cabin_creep
         assert all(abs(s) < 0.05 for s in steps) and all(r < 0.96 for r in reaches), (steps, reaches)
     with pytest.raises(Exception, match="cabin_creep_to_m"):
         ExpertConfig(cabin_creep_to_m=0.9)
+
+
+@pytest.mark.parametrize("wait", ["point", "doorway"])
+def test_the_elevator_expert_waits_for_the_door_without_spinning_a_robot_off_the_axis(wait):
+    """A learner that drives the expert's speed but not its small corrections (as the DAgger learners
+    did) reaches the wait point 0.1-0.3 m off the axis. Pursuing the point, the expert then labels a
+    spin in place (|yaw rate| 1, speed 0) until the door opens; heading for the doorway (door_wait
+    "doorway") it labels a stop facing it (|yaw rate| <= 0.5). Either way it still rides when it drives itself."""
+    from sim.env import make_env
+    from sim.expert import ExpertConfig, make_expert
+
+    cfg = ExpertConfig(door_wait=wait)
+    env = make_env("elevator", render=False)
+    expert = make_expert(env, cfg)
+    spins, turns = 0, []
+    try:
+        for seed in range(1000, 1004):
+            env.reset(seed=seed)
+            expert.reset()
+            for _ in range(3):  # a heading 3 degrees off, then held: the learner's drift
+                env.step(np.array([0.0, 0.3]))
+            while env.task.privileged()["door"] < 1.0:
+                act = expert.act(env)
+                spins += abs(act[1]) > 0.9 and act[0] < 0.11
+                turns.append(abs(float(act[1])))
+                _, _, term, trunc, _ = env.step(np.array([act[0], 0.0]))
+                assert not (term or trunc)
+    finally:
+        env.close()
+    if wait == "point":
+        assert spins > 20, spins
+    else:
+        assert spins == 0 and max(turns) <= 0.5, (spins, max(turns))
+    _expert_rides(cfg, range(1000, 1004), lambda seed, act, env: None)
+    with pytest.raises(Exception, match="door_wait"):
+        ExpertConfig(door_wait="pursue")
