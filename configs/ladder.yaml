@@ -41,7 +41,8 @@ rungs:
     train: {lr_horizon_minutes: 60}  # the cosine reaches its floor when the minutes run out
     dagger_rounds: 0       # expert data only since the expert turns round in the cabin always to the
                            # left (sim.expert.ExpertConfig.turn_round_left_rad; lab notebook section 16);
-                           # a DAgger round adds dagger_episodes: 30, dagger_seed: 4700
+                           # a DAgger round (dagger_episodes: 30, dagger_seed: 4700) reached 50 and, with
+                           # expert: {door_wait: doorway}, 60 % (lab notebook, sections 21-22)
   loop:
     collect:
       - {episodes: 40, seed: 5000}
