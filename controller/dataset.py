@@ -40,6 +40,12 @@ def _default_weights() -> dict[str, float]:
     return {"go-forward": 0.4, "turn-left": 0.2, "turn-right": 0.2, "take-elevator": 0.2}
 
 
+# The modes whose sequences the flip augmentation may mirror. Not take-elevator: the elevator expert
+# turns round in the cabin always to the left (sim.expert.ExpertConfig.turn_round_left_rad), a
+# convention a mirror turns into a right turn on frames that look alike, i.e. a coin flip again.
+MIRROR_MODES = ("go-forward", "turn-left", "turn-right")
+
+
 @dataclass(frozen=True)
 class DatasetConfig:
     """How sequences are cut, resampled and augmented (every value from the paper unless noted).
@@ -67,6 +73,7 @@ class DatasetConfig:
     hue: float = 0.1
     grayscale_p: float = 0.1
     flip_p: float = 0.5
+    flip_modes: tuple[str, ...] = MIRROR_MODES  # ours: the modes flip_p applies to
     group_by_mode: bool = True
     sequences_per_epoch: int | None = None
 
@@ -86,6 +93,10 @@ class DatasetConfig:
             _check(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0,
                    f"mode_weights[{k}]", v, "expected a finite number >= 0")
         _check(sum(self.mode_weights.values()) > 0, "mode_weights", self.mode_weights, "all weights are 0")
+        _check(isinstance(self.flip_modes, (list, tuple)), "flip_modes", self.flip_modes, "expected a list of modes")
+        object.__setattr__(self, "flip_modes", tuple(self.flip_modes))
+        for k in self.flip_modes:
+            _check(k in labels, "flip_modes", k, f"unknown mode; valid: {sorted(labels)}")
         _check(isinstance(self.task_weights, dict), "task_weights", self.task_weights, "expected {task: weight}")
         for k, v in self.task_weights.items():
             _check(isinstance(k, str) and k != "", "task_weights", k, "expected task names")

@@ -3,7 +3,8 @@
 Batches never mix take-elevator with other modes (its TBPTT window is `elevator_factor`
 times longer); with `group_by_mode` (default, up to 30 % faster on small models) every
 batch holds one mode. Horizontal flips negate the yaw rate and swap turn-left/turn-right
-(the whole batch at once with `group_by_mode`, so it stays one mode).
+(the whole batch at once with `group_by_mode`, so it stays one mode); they mirror only the modes of
+`DatasetConfig.flip_modes`, by default not take-elevator, whose expert always turns left in the cabin.
 """
 
 from __future__ import annotations
@@ -203,7 +204,8 @@ def assemble(
         # With group_by_mode one coin flips the whole batch, so a turn batch stays one mode after the
         # left/right swap (mixed-mode batches are slower); otherwise one coin per sequence.
         coins = torch.rand(1 if cfg.group_by_mode else len(ids), generator=gen)
-        flip = (coins < cfg.flip_p).expand(len(ids))
+        mirror = torch.tensor([Mode(int(m)).label in cfg.flip_modes for m in seqs.mode[ids]])
+        flip = (coins < cfg.flip_p).expand(len(ids)) & mirror
         if flip.any():
             frames[flip] = frames[flip].flip(-2)  # (B, T, H, W, 3): W is dim -2
             act[flip, :, 1] = -act[flip, :, 1]

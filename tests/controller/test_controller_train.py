@@ -257,6 +257,29 @@ def test_resampling_reaches_the_target_mix_and_flip_swaps_turns(synthetic_datase
     assert seen == {int(Mode.TURN_LEFT), int(Mode.TURN_RIGHT)}
 
 
+def test_flip_leaves_the_elevator_unmirrored_unless_asked(synthetic_dataset):
+    """The elevator expert always turns left in the cabin: a mirrored take-elevator sequence would teach
+    the opposite turn on frames that look alike, so flip_p skips the modes outside flip_modes."""
+    cfg = DatasetConfig(seq_len=6, min_seq_len=3, k1=2, k2=4, val_fraction=0, group_by_mode=False)
+    store, _, _ = load_split(synthetic_dataset, build_model("decision", **TINY).config, cfg)
+    el = np.flatnonzero(store.sequences.mode == Mode.TAKE_ELEVATOR)[:2]
+    left = np.flatnonzero(store.sequences.mode == Mode.TURN_LEFT)[:2]
+    assert len(el) == 2 and len(left) == 2
+    plain = assemble(store, np.r_[el, left], cfg, (1.0, 1.0), None, augment=False)
+    always = DatasetConfig(**{**cfg.to_dict(), "flip_p": 1.0, "brightness": 0.0, "contrast": 0.0,
+                              "saturation": 0.0, "hue": 0.0, "grayscale_p": 0.0})
+    b = assemble(store, np.r_[el, left], always, (1.0, 1.0), torch.Generator().manual_seed(0), augment=True)
+    torch.testing.assert_close(b.targets[:2], plain.targets[:2])  # the elevator's turns keep their sign
+    torch.testing.assert_close(b.frames[:2], plain.frames[:2])
+    torch.testing.assert_close(b.targets[2:, :, 1], -plain.targets[2:, :, 1])  # the turns are mirrored
+    assert torch.all(b.modes[2:][plain.weights[2:] > 0] == Mode.TURN_RIGHT)
+    every = DatasetConfig(**{**always.to_dict(), "flip_modes": [m.label for m in Mode]})
+    b = assemble(store, el, every, (1.0, 1.0), torch.Generator().manual_seed(0), augment=True)
+    torch.testing.assert_close(b.targets[..., 1], -plain.targets[:2, :, 1])
+    with pytest.raises(ConfigError, match="flip_modes"):
+        DatasetConfig(flip_modes=["take-the-stairs"])
+
+
 def test_train_writes_outputs_and_resumes_exactly(make_dataset, tmp_path):
     data = make_dataset(tmp_path / "data", episodes=3, frames=40, size=32)
     cfg = TrainConfig(epochs=2, batch_size=8, threads=1, dataset=SMALL_DS)
