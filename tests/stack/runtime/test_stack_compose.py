@@ -178,3 +178,31 @@ def test_the_sim_robot_renders_at_the_runs_control_rate(rate_hz):
 
     sim = sim_backend_config(RunConfig(rate_hz=rate_hz))
     assert sim.realtime and sim.camera_rate_hz == rate_hz
+
+
+def test_make_backend_hands_the_sim_backend_the_runs_control_rate(monkeypatch):
+    """`make_backend`, the launcher's robot, passes `sim_backend_config(cfg)` on (the session and the backend
+    replaced by recorders: no world is built, no thread started)."""
+    import sim.mapworld
+    import supervisor.backends
+    from stack.runtime import robots
+    from stack.runtime.runconfig import RunConfig
+
+    made = {}
+
+    class Recorder:
+        lock = None
+
+        def __init__(self, **kwargs):
+            made.update(kwargs)
+
+        def connect(self):
+            made["connected"] = True
+
+    monkeypatch.setattr(sim.mapworld, "map_session", lambda *a, **k: SimpleNamespace(args=a, kwargs=k))
+    monkeypatch.setattr(supervisor.backends, "create_backend", lambda name, **kw: Recorder(name=name, **kw))
+    comps = SimpleNamespace(start_pose=(0.0, 0.0, 0.3), campus_map="map", start_node="n0")
+    backend = robots.make_backend(RunConfig(rate_hz=7.5), comps)
+    assert isinstance(backend, Recorder) and made["connected"] and made["name"] == "sim"
+    assert made["config"].camera_rate_hz == 7.5 and made["config"].realtime
+    assert made["world"].session is comps.session and comps.session.kwargs["heading"] == 0.3
