@@ -170,11 +170,16 @@ class Expert:
 
     def pursue(self, pose, target, v_des: float, w_max: float = 1.0) -> np.ndarray:
         """Drive toward a point: turn toward it, slow down (to a stop) when badly misaligned."""
-        x, y, yaw = pose[:3]
-        alpha = wrap_angle(math.atan2(target[1] - y, target[0] - x) - yaw)
+        alpha = bearing(pose, target)
         w = float(np.clip(self.config.heading_gain * alpha, -w_max, w_max))
         v = v_des * max(0.0, math.cos(alpha)) ** 2 if abs(alpha) < 1.0 else 0.0
         return np.array([v, w])
+
+
+def bearing(pose, target) -> float:
+    """The angle (rad, left +, wrapped to [-pi, pi)) from the heading of pose (x, y, yaw) to the point target."""
+    x, y, yaw = pose[:3]
+    return wrap_angle(math.atan2(target[1] - y, target[0] - x) - yaw)
 
 
 def predicted_clearance(env, action, horizon_s: float = 0.4) -> tuple[float, float]:
@@ -384,7 +389,9 @@ class ElevatorExpert(Expert):
             if priv["door"] < 1.0:
                 wait = (dx + 1.35, cy)
                 if self.config.door_wait == "doorway":
-                    alpha = wrap_angle(math.atan2(cy - y, dx - x) - yaw)
+                    # not `pursue`: the speed is signed (back to the line when past it) and keeps the cos^2
+                    # slow-down when the doorway is more than 1 rad off, where pursue stops
+                    alpha = bearing((x, y, yaw), (dx, cy))
                     v = float(np.clip(0.8 * (x - wait[0]), -0.1, 0.3)) * max(0.0, math.cos(alpha)) ** 2
                     return np.array([v, float(np.clip(self.config.heading_gain * alpha, -0.5, 0.5))])
                 if math.hypot(x - wait[0], y - wait[1]) > 0.08:
