@@ -4,8 +4,9 @@
         lab/results/ladder-elevator-noflip/elevator/eval/trials.jsonl [--out PNG]
 
 Per trial that reached the cabin (centre closer than 0.6 m to the cabin's centre, x < 0.6): the
-direction of the turn round (the sign of the heading change over the 4 s after that point: left
-is +), how far it turned in those 4 s (a trial that does not turn stays near 0), the stopping depth
+direction of the turn round (the sign of the heading change over the 4 s after that point, left
++, beyond 0.5 rad; for a trial that ended inside the 4 s, beyond 10 degrees), how far it turned
+in those seconds (a trial that does not turn stays near 0), the stopping depth
 (x where the robot's speed first falls below 0.05 m/s), and the outcome. The elevator expert
 always turns left (sim.expert.ExpertConfig.turn_round_left_rad). With --out, a picture of the
 heading change against time for every trial of every file, one panel per file.
@@ -34,9 +35,13 @@ def turns(path: str) -> list[dict]:
         stop = next((p[i][0] for i in range(i0 + 1, n + 1)
                      if math.hypot(p[i][0] - p[i - 1][0], p[i][1] - p[i - 1][1]) / dt < 0.05), None)
         total = heading[-1]
+        window = (n - i0) * dt
+        # a trial that ended inside the 4 s (a failure) is judged by the sign of what it turned, from 10 degrees
+        least = 0.5 if window > 3.9 else math.radians(10)
         out.append({
-            "seed": t["seed"], "turn": "left" if total > 0.5 else "right" if total < -0.5 else "none",
+            "seed": t["seed"], "turn": "left" if total > least else "right" if total < -least else "none",
             "turned_deg_in_4s": round(math.degrees(total)), "stop_x_m": None if stop is None else round(stop, 2),
+            "window_s": round(window, 2),
             "outcome": "success" if t["steps_done"] == t["n_steps"] else t["events"][-1].split(":", 1)[1],
             "heading": [round(h, 3) for h in heading], "dt": dt, "yaw0": yaw0,
         })
@@ -53,7 +58,7 @@ def main() -> None:
         count = {k: sum(r["turn"] == k for r in rs) for k in ("left", "right", "none")}
         print(f"{f}: {len(rs)} reached the cabin; turned {count}")
         for r in rs:
-            print(f"  seed {r['seed']}: {r['turn']:5s} {r['turned_deg_in_4s']:5d} deg in 4 s, "
+            print(f"  seed {r['seed']}: {r['turn']:5s} {r['turned_deg_in_4s']:5d} deg in {r['window_s']} s, "
                   f"stopped at x = {r['stop_x_m']}, {r['outcome']}")
     if a.out:
         import matplotlib
