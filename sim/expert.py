@@ -46,12 +46,12 @@ class ExpertConfig:
     # the camera cannot show: 42 left and 38 right turns in 80 episodes, which a regressing learner
     # averages to no turn (it stood facing the back wall; lab notebook, section 16).
     turn_round_left_rad: float = 0.5
-    # ElevatorExpert: None, it turns round as soon as the footprint is inside the cabin (where the
-    # corners of a turn in place, 0.60 m from the centre, reach the doorway: it gets in by coasting);
-    # a number, it drives on until its centre is within that of the cabin's centre, then turns. With
-    # 0.15 the rung fell from 65 to 15 % SR: 10 of 20 learners drove on into the back wall, the stop
-    # point having no cue they could see (lab notebook, section 16).
-    cabin_turn_at_m: float | None = None
+    # ElevatorExpert: a number, it drives on until its centre is within that of the cabin's centre,
+    # then turns round (0.15: the turning footprint's corners, 0.60 m from its centre, keep 0.25 m from
+    # the doorway); None, it turns as soon as the footprint is inside, where they reach the doorway
+    # (it gets away by coasting; 6 of 20 learners swept out). Unmirrored (controller flip_modes), 11 of
+    # the 12 learners that entered finished with 0.15 (lab notebook, sections 23 and 25).
+    cabin_turn_at_m: float | None = 0.15
     # ElevatorExpert: None, its turn round is a turn in place (v = 0 from the moment the footprint is in:
     # a step from the entering speed at a switch the camera does not show, which a regressing learner
     # smooths into braking early, then turns in the doorway); a number, through the first quarter of the

@@ -17,6 +17,7 @@ from controller.sampler import assemble
 from controller.tbptt import aux_sse
 from controller.train import TrainConfig, train
 from core.errors import DatasetError
+from core.modes import Mode
 
 TINY = {"image_size": 32, "width": 0.125}
 SMALL_DS = DatasetConfig(seq_len=10, k1=5, k2=10, min_seq_len=5, val_fraction=0.34)
@@ -60,7 +61,7 @@ def test_labels_load_beside_the_episodes_and_flip_with_the_frames(make_dataset, 
     np.testing.assert_allclose(store.aux[5:40, 0] * store.aux_scale[0], np.arange(5, 40), rtol=1e-5)
     ids = np.arange(4)
     plain = assemble(store, ids, cfg, (1.0, 1.0), torch.Generator().manual_seed(0), augment=False)
-    flip = DatasetConfig(**{**cfg.to_dict(), "flip_p": 1.0})
+    flip = DatasetConfig(**{**cfg.to_dict(), "flip_p": 1.0, "flip_modes": [m.label for m in Mode]})  # every mode
     flipped = assemble(store, ids, flip, (1.0, 1.0), torch.Generator().manual_seed(0), augment=True)
     torch.testing.assert_close(flipped.aux[..., 0], plain.aux[..., 0], equal_nan=True)  # distance: unchanged
     torch.testing.assert_close(flipped.aux[..., 1], -plain.aux[..., 1], equal_nan=True)  # lateral: mirrored

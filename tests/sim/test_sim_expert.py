@@ -188,8 +188,8 @@ def _expert_rides(expert_config, seeds, watch):
 def test_the_elevator_expert_turns_round_in_the_cabin_always_to_the_left(turn_at):
     """The turn's direction must not hang on a heading deviation the camera cannot show: with the
     sign of the error it was a coin flip (42 left, 38 right over 80 episodes), averaged by a
-    regressing learner into no turn at all. With cabin_turn_at_m it drives on into the cabin first
-    and turns within that of the centre; by default, as soon as the footprint is in."""
+    regressing learner into no turn at all. With cabin_turn_at_m (default 0.15) it drives on into the
+    cabin first and turns within that of the centre; with None, as soon as the footprint is in."""
     from sim.expert import ExpertConfig
 
     first: dict[int, float] = {}
@@ -215,7 +215,8 @@ def test_the_elevator_expert_turns_round_in_the_cabin_always_to_the_left(turn_at
 
 @pytest.mark.parametrize("creep_to", [None, 0.2])
 def test_the_elevator_experts_turn_label_runs_on_from_the_entry_with_cabin_creep(creep_to):
-    """Turning in place, the label steps from the entering speed to 0 at the switch into the turn and
+    """With the turn as soon as the footprint is in (cabin_turn_at_m None): turning in place, the label
+    steps from the entering speed to 0 at the switch into the turn and
     the footprint's far corner sweeps within 3 cm of the doorway (x = 1.0); with cabin_creep_to_m the
     first turn label keeps the entering speed law, the robot turns on its way in and the sweep keeps
     more than 4 cm from the doorway."""
@@ -237,7 +238,7 @@ def test_the_elevator_experts_turn_label_runs_on_from_the_entry_with_cabin_creep
                 r["reach"] = max(r["reach"], x + abs(math.cos(yaw)) * spot.length_m / 2
                                  + abs(math.sin(yaw)) * spot.width_m / 2)
 
-    _expert_rides(ExpertConfig(cabin_creep_to_m=creep_to), range(1000, 1006), watch)
+    _expert_rides(ExpertConfig(cabin_turn_at_m=None, cabin_creep_to_m=creep_to), range(1000, 1006), watch)
     steps = [r["last_enter"] - r["first_turn"] for r in rides.values()]
     reaches = [r["reach"] for r in rides.values()]
     if creep_to is None:
