@@ -8,7 +8,8 @@
 # a minute, three times the updates; a gradient reaches back 35 steps instead of 105, but the second
 # and third chunks start from the state the window built, not from zero (35-step windows from the
 # zero state, lab notebook section 15, were tried with the coin-flip expert only). Same episodes,
-# start, budget, cosine decayed by the minutes; flips leave take-elevator alone (section 23).
+# start, budget, cosine decayed by the minutes; flips leave take-elevator alone (section 23); the
+# expert's default turn deep in the cabin (cabin_turn_at_m 0.15, section 25).
 start: controller/checkpoints/decision
 train_config: configs/train/recipe.yaml
 trials: 20
