@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -23,7 +24,7 @@ BINS = ((0.0, 0.05), (0.05, 0.1), (0.1, 0.2), (0.2, 0.31))
 
 def passes(path: str, env) -> list[dict]:
     out = []
-    for line in open(path):
+    for line in Path(path).read_text().splitlines():
         t = json.loads(line)
         env.reset(seed=int(t["seed"]))
         p = np.array(t["path"])
@@ -53,7 +54,10 @@ def main() -> None:
                       f"{r['sep_m']:+.2f} m ({r['robot_side']}; the expert: {r['expert_side']})")
     lat = np.array([abs(r["lateral_m"]) for r in pooled])
     hit = np.array([r["hit"] for r in pooled])
-    print(f"pooled over {len(sys.argv) - 1} files:")
+    hits = [r for r in pooled if r["hit"]]
+    other = sum(r["robot_side"] != r["expert_side"] for r in hits)
+    print(f"pooled over {len(sys.argv) - 1} files: {len(pooled)} passes, {len(hits)} hits, "
+          f"{other} of them on the side the expert did not take")
     for lo, hi in BINS:
         m = (lat >= lo) & (lat < hi)
         print(f"  |offset| {lo:.2f}-{hi:.2f} m: {int(m.sum())} passes, {int(hit[m].sum())} hits "

@@ -29,7 +29,7 @@ def turns(path: str) -> list[dict]:
         if i0 is None:
             continue
         n = min(len(p) - 1, i0 + round(4.0 / dt))
-        yaw0, heading = p[i0][2], [0.0]
+        heading = [0.0]
         for a, b in zip(p[i0:n], p[i0 + 1 : n + 1]):
             heading.append(heading[-1] + math.remainder(b[2] - a[2], 2 * math.pi))
         stop = next((p[i][0] for i in range(i0 + 1, n + 1)
@@ -43,7 +43,7 @@ def turns(path: str) -> list[dict]:
             "turned_deg_in_4s": round(math.degrees(total)), "stop_x_m": None if stop is None else round(stop, 2),
             "window_s": round(window, 2),
             "outcome": "success" if t["steps_done"] == t["n_steps"] else t["events"][-1].split(":", 1)[1],
-            "heading": [round(h, 3) for h in heading], "dt": dt, "yaw0": yaw0,
+            "heading": [round(h, 3) for h in heading], "dt": dt,
         })
     return out
 
@@ -54,12 +54,17 @@ def main() -> None:
     ap.add_argument("--out", help="write the heading-change picture here (PNG)")
     a = ap.parse_args()
     rows = {f: turns(f) for f in a.trials}
+    pooled = {"left": 0, "right": 0, "none": 0}
     for f, rs in rows.items():
         count = {k: sum(r["turn"] == k for r in rs) for k in ("left", "right", "none")}
         print(f"{f}: {len(rs)} reached the cabin; turned {count}")
+        for k in count:
+            pooled[k] += count[k]
         for r in rs:
             print(f"  seed {r['seed']}: {r['turn']:5s} {r['turned_deg_in_4s']:5d} deg in {r['window_s']} s, "
                   f"stopped at x = {r['stop_x_m']}, {r['outcome']}")
+    if len(rows) > 1:
+        print(f"all {len(rows)} files: {sum(pooled.values())} reached the cabin; turned {pooled}")
     if a.out:
         import matplotlib
 
