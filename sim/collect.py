@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.expert import expert_config, make_expert
+from sim.expert import driving_style, expert_config, make_expert
 from sim.metrics import TrialResult
 from sim.recorder import DatasetWriter, EpisodeBuffer, write_episode_file
 
@@ -149,6 +149,7 @@ def _work(job: CollectJob) -> dict:
         "expert_noise": job.noise_rate,
         "noise_phases": list(job.noise_phases),
         **({"expert": dict(job.expert)} if job.expert else {}),
+        "expert_style": driving_style(cfg),
         "takeover": learner is not None,
         "learner": job.learner,
         "expert_frames": int(arrays["expert_driving"].sum()),

@@ -8,6 +8,7 @@ stays the clean action). HG-DAgger-style takeover lives in `sim.collect.run_epis
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from dataclasses import dataclass
 
@@ -121,11 +122,21 @@ def expert_config(overrides: dict | None = None, **fields) -> ExpertConfig:
     """An ExpertConfig from user `overrides` (its field names) and `fields`; an unknown name is a SimError
     that lists the valid ones."""
     overrides = dict(overrides or {})
-    valid = {f.name for f in dataclasses.fields(ExpertConfig)} - {"noise_rate_per_s", "noise_phases", "seed"}
+    valid = {f.name for f in dataclasses.fields(ExpertConfig)} - set(PER_EPISODE)
     bad = sorted(set(overrides) - valid)
     if bad:
         raise SimError(f"expert overrides {bad}: unknown; valid: {', '.join(sorted(valid))}")
     return ExpertConfig(**overrides, **fields)
+
+
+PER_EPISODE = ("noise_rate_per_s", "noise_phases", "seed")  # set per collection item or episode
+
+
+def driving_style(cfg: ExpertConfig) -> dict:
+    """The fields of `cfg` that shape an expert's labels (all but the noise rate, its phases and the seed),
+    JSON-ready: what a dataset records so that data from another expert is not taken for its own."""
+    style = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cfg) if f.name not in PER_EPISODE}
+    return json.loads(json.dumps(style))
 
 
 class Expert:

@@ -307,17 +307,20 @@ def write_results(out: Path, cells: list[Cell], trials: list[Trial], meta: dict 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     doc = {"cells": [c.to_dict() for c in cells], **(meta or {})}
-    path = out / "results.json"
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(doc, indent=2))
-    os.replace(tmp, path)
     lines = ["model,task,condition,trials,sr,cr"]
     lines += [f"{c.model},{c.task},{c.condition},{c.trials},{c.sr:.3f},{c.cr:.3f}" for c in cells]
-    (out / "results.csv").write_text("\n".join(lines) + "\n")
-    with open(out / "trials.jsonl", "w") as f:
-        for t in trials:
-            f.write(json.dumps(asdict(t)) + "\n")
+    # results.json last, each file replaced whole: a results.json is never beside another run's trials
+    _write_atomic(out / "trials.jsonl", "".join(json.dumps(asdict(t)) + "\n" for t in trials))
+    _write_atomic(out / "results.csv", "\n".join(lines) + "\n")
+    path = out / "results.json"
+    _write_atomic(path, json.dumps(doc, indent=2))
     return path
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 def fmt_pct(x: float) -> str:

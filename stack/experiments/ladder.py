@@ -15,6 +15,7 @@ trials and their driven paths (trajectories.png), the final weights), and `--out
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import logging
 import shutil
@@ -157,9 +158,11 @@ def _collect(rung: Rung, work: Path, workers: int) -> list[Path]:
         out = work / "data" / item.name
         parts.append(out)
         step = f"collect-{item.name}"
+        episodes = read_manifest(out) if (out / "manifest.jsonl").is_file() else []
+        check_expert_style(out, episodes, rung)
         if _done(work, step):
             continue
-        have = len(read_manifest(out)) if (out / "manifest.jsonl").is_file() else 0
+        have = len(episodes)
         t0 = time.monotonic()
         if have < item.episodes:
             collect(rung.task, item.episodes - have, out, workers=workers, seed=item.seed,  # episode i: seed + i
@@ -167,6 +170,23 @@ def _collect(rung: Rung, work: Path, workers: int) -> list[Path]:
                     resume=have > 0, progress=False, expert=rung.expert)
         _mark(work, step, {"wall_s": round(time.monotonic() - t0, 1), "episodes": item.episodes})
     return parts
+
+
+def check_expert_style(folder: Path, episodes: list, rung: Rung) -> None:
+    """A LadderError when `folder`'s episodes were recorded by an expert that drives otherwise than the
+    rung's (a work folder of another config, or of a commit whose expert defaults differ). Episodes
+    recorded before the manifest carried the full style are judged by their overrides on today's
+    defaults."""
+    from sim.expert import driving_style, expert_config
+
+    want = driving_style(expert_config(rung.expert))
+    for e in episodes:
+        have = e.extra.get("expert_style") or driving_style(expert_config(e.extra.get("expert")))
+        diff = sorted(k for k in want.keys() | have.keys() if want.get(k) != have.get(k))
+        if diff:
+            shown = ", ".join(f"{k} {have.get(k)!r} (the rung: {want.get(k)!r})" for k in diff)
+            raise LadderError(f"{folder}: episode {e.episode} was recorded by another expert: {shown}; "
+                              "remove the folder or give another --work")
 
 
 def _merge(root: Path, parts: list[Path]) -> Path:
@@ -204,6 +224,29 @@ def _train_round(rung: Rung, cfg: LadderConfig, data: Path, run: Path, share: fl
                            evaluator=evaluator)
 
 
+def weights_digest(checkpoint: Path) -> str:
+    """sha256 of a checkpoint directory's model.pt: which weights an evaluation drove."""
+    h = hashlib.sha256()
+    with open(checkpoint / "model.pt", "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def evaluation_is_of(ev: Path, digest: str) -> bool:
+    """Whether `ev` holds a finished evaluation of the weights with that digest (a rerun after new training,
+    or into an --out that holds another run's evaluation, must evaluate again)."""
+    try:
+        doc = json.loads((ev / "results.json").read_text())
+    except (OSError, ValueError):
+        return False
+    if doc.get("weights_sha256") != digest:
+        if (ev / "results.json").is_file():
+            log.warning("%s: evaluated other weights than %s's; evaluating again", ev, digest[:12])
+        return False
+    return (ev / "trials.jsonl").is_file()
+
+
 def run_rung(rung: Rung, cfg: LadderConfig, work: Path, out: Path) -> dict[str, Any]:
     """Every stage of one rung (resuming); returns its results.json cell."""
     from stack.experiments.evaluate import evaluate_checkpoint, write_results
@@ -238,10 +281,12 @@ def run_rung(rung: Rung, cfg: LadderConfig, work: Path, out: Path) -> dict[str, 
             _mark(work, f"dagger-{r}", {"wall_s": round(time.monotonic() - t1, 1)})
     summary = json.loads((run / "summary.json").read_text())
     ev = out / "eval"
-    if not (ev / "results.json").is_file():
+    weights = weights_digest(run / "last")
+    evaluated = not evaluation_is_of(ev, weights)
+    if evaluated:
         cells, trials = evaluate_checkpoint(run / "last", "decision", (rung.task,), cfg.trials, cfg.seed,
                                             scenario=scenario, workers=cfg.workers)
-        write_results(ev, cells, trials, {"seeds": [cfg.seed, cfg.seed + cfg.trials - 1]})
+        write_results(ev, cells, trials, {"seeds": [cfg.seed, cfg.seed + cfg.trials - 1], "weights_sha256": weights})
     cell = json.loads((ev / "results.json").read_text())["cells"][0]
     trials = [json.loads(x) for x in (ev / "trials.jsonl").read_text().splitlines() if x]
     out.mkdir(parents=True, exist_ok=True)
@@ -249,7 +294,7 @@ def run_rung(rung: Rung, cfg: LadderConfig, work: Path, out: Path) -> dict[str, 
                  "train_config.json"):
         if (run / name).is_file():
             shutil.copy2(run / name, out / name)
-    if not (out / "trajectories.png").is_file():
+    if evaluated or not (out / "trajectories.png").is_file():
         from stack.experiments.figures import trajectories
 
         trajectories(trials, ("decision",), rung.task, out / "trajectories.png")

@@ -311,7 +311,7 @@ def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: 
     from controller import Policy
     from sim.collect import run_episode
     from sim.env import make_env
-    from sim.expert import expert_config, make_expert
+    from sim.expert import driving_style, expert_config, make_expert
     from sim.recorder import DatasetWriter, write_episode_file
     from stack.experiments.evaluate import _PolicyAgent
 
@@ -332,7 +332,8 @@ def collect_dagger(checkpoint: Path, out: Path, task: str, episodes: int, seed: 
         writer.append({"file": rel, "episode": i, "task": task, "seed": seed + i, "n_frames": len(buf),
                        "success": res.success, "sr_steps": res.steps_done, "n_steps": res.n_steps,
                        "steps_done": res.steps_done, "events": list(res.events), "scenario": scenario or task,
-                       "expert_noise": 0.0, **({"expert": dict(expert)} if expert else {}), "takeover": takeover, "on_policy": not takeover,
+                       "expert_noise": 0.0, **({"expert": dict(expert)} if expert else {}),
+                       "expert_style": driving_style(labeller.config), "takeover": takeover, "on_policy": not takeover,
                        "expert_frames": int(arrays["expert_driving"].sum())})
     return episodes
 

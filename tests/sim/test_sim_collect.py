@@ -110,8 +110,8 @@ def test_noise_phases_limit_the_bursts_to_the_elevator_approach(tmp_path):
 
 
 def test_expert_overrides_reach_every_episode_and_its_manifest(tmp_path):
-    """collect(expert=...) drives with those ExpertConfig fields (recorded per episode); an unknown
-    field fails before anything is written, naming the valid ones."""
+    """collect(expert=...) drives with those ExpertConfig fields (recorded per episode: the overrides and
+    the full driving style); an unknown field fails before anything is written, naming the valid ones."""
     from sim.recorder import iter_episodes
 
     with pytest.raises(SimError, match=r"cabin_creep.*valid:.*cabin_creep_to_m"):
@@ -119,5 +119,7 @@ def test_expert_overrides_reach_every_episode_and_its_manifest(tmp_path):
     assert not (tmp_path / "bad").exists()
     entries = collect("elevator", 1, tmp_path / "ds", seed=4000, expert={"cabin_creep_to_m": 0.2}, progress=False)
     assert entries[0]["expert"] == {"cabin_creep_to_m": 0.2} and entries[0]["success"]
+    style = entries[0]["expert_style"]  # every label-shaping field, the defaults included
+    assert style["cabin_creep_to_m"] == 0.2 and style["door_wait"] == "point" and "seed" not in style
     ep = next(iter_episodes(tmp_path / "ds"))
     assert ep.actions[:, 0].max() > 0.3

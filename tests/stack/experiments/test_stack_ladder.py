@@ -10,7 +10,14 @@ import pytest
 import yaml
 
 from stack.cli import main
-from stack.experiments.ladder import DEFAULT_CONFIG, LadderConfig, LadderError
+from stack.experiments.ladder import (
+    DEFAULT_CONFIG,
+    LadderConfig,
+    LadderError,
+    check_expert_style,
+    evaluation_is_of,
+    weights_digest,
+)
 
 SHORT = Path(__file__).resolve().parents[2] / "sim" / "short_blindspot.yaml"
 ROOT = Path(__file__).resolve().parents[3]
@@ -81,6 +88,31 @@ def test_a_tiny_rung_trains_in_two_processes_end_to_end_and_resumes(tmp_path, ca
     stamp = (out / "blindspot" / "eval" / "results.json").stat().st_mtime
     assert main(args) == 0  # every stage done: nothing is redone
     assert (out / "blindspot" / "eval" / "results.json").stat().st_mtime == stamp
+    # an evaluation of other weights in --out (another run's, or of weights trained since) is redone
+    doc = json.loads((out / "blindspot" / "eval" / "results.json").read_text())
+    assert doc["weights_sha256"] == weights_digest(work / "blindspot" / "train" / "last")
+    doc["weights_sha256"] = "0" * 64
+    (out / "blindspot" / "eval" / "results.json").write_text(json.dumps(doc))
+    (out / "blindspot" / "trajectories.png").write_bytes(b"stale")
+    assert main(args) == 0
+    doc = json.loads((out / "blindspot" / "eval" / "results.json").read_text())
+    assert doc["weights_sha256"] == weights_digest(work / "blindspot" / "train" / "last")
+    assert (out / "blindspot" / "trajectories.png").read_bytes() != b"stale"
+
+
+def test_an_evaluation_counts_only_for_the_weights_it_drove(tmp_path):
+    from stack.experiments.evaluate import write_results
+
+    ev = tmp_path / "eval"
+    assert not evaluation_is_of(ev, "a" * 64)  # none yet
+    write_results(ev, [], [], {"weights_sha256": "a" * 64})
+    assert evaluation_is_of(ev, "a" * 64)
+    assert not evaluation_is_of(ev, "b" * 64)
+    (ev / "trials.jsonl").unlink()
+    assert not evaluation_is_of(ev, "a" * 64)
+    (ev / "results.json").write_text("{not json")
+    assert not evaluation_is_of(ev, "a" * 64)
+    assert not list(ev.glob("*.tmp"))
 
 
 def test_the_curve_evaluator_loads_the_weights_anew_at_every_point(monkeypatch, tmp_path):
@@ -118,3 +150,22 @@ def test_a_resumed_collection_continues_the_seeds(tmp_path):
     collect("corridor", 1, out, seed=50, progress=False)
     _collect(rung, tmp_path, workers=1)
     assert [e.seed for e in read_manifest(out)] == [50, 51, 52]
+
+
+def test_episodes_of_another_expert_are_not_taken_for_the_rungs(tmp_path):
+    from sim.expert import driving_style, expert_config
+    from sim.recorder import EpisodeInfo
+
+    rung = LadderConfig.load(DEFAULT_CONFIG).rungs["elevator"]
+    style = driving_style(expert_config(rung.expert))
+
+    def episode(**extra):
+        return EpisodeInfo("episodes/e.npz", 3, "elevator", 4003, 10, True, 4, 4, [], extra)
+
+    check_expert_style(tmp_path, [episode(expert_style=style)], rung)
+    check_expert_style(tmp_path, [episode()], rung)  # recorded before the style: today's defaults
+    other = {**style, "door_wait": "doorway" if style["door_wait"] == "point" else "point"}
+    with pytest.raises(LadderError, match=r"episode 3 was recorded by another expert: door_wait"):
+        check_expert_style(tmp_path, [episode(expert_style=style), episode(expert_style=other)], rung)
+    with pytest.raises(LadderError, match="cabin_turn_at_m None"):
+        check_expert_style(tmp_path, [episode(expert={"cabin_turn_at_m": None})], rung)
