@@ -39,9 +39,10 @@ rungs:
     budget_minutes: 60
     max_updates: 1400      # elevator windows are 3 x 35 steps (elevator_factor): 17-22 updates/min here
     train: {lr_horizon_minutes: 60}  # the cosine reaches its floor when the minutes run out
-    # results/ladder/elevator (65 %) was trained before 2026-12-21's two changes: take-elevator no longer
-    # mirrored by the flip augmentation, and the expert turning deep in the cabin by default (lab notebook,
-    # sections 23 and 25: 55 %, 11 of the 12 that entered finishing, on a slower machine)
+    expert: {door_wait: doorway}  # waiting for the door it heads for the doorway, not a point on the axis:
+                                  # with the point, 8 of 20 learners hit the frame on the way in (lab
+                                  # notebook, sections 25 and 28); take-elevator unmirrored and the deep
+                                  # cabin turn are the defaults (sections 23, 25)
     dagger_rounds: 0       # expert data only since the expert turns round in the cabin always to the
                            # left (sim.expert.ExpertConfig.turn_round_left_rad; lab notebook section 16);
                            # a DAgger round (dagger_episodes: 30, dagger_seed: 4700) reached 50 and, with

@@ -3,6 +3,7 @@ DAgger rounds with a learning curve, evaluate, results), resumed without redoing
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -156,7 +157,7 @@ def test_episodes_of_another_expert_are_not_taken_for_the_rungs(tmp_path):
     from sim.expert import driving_style, expert_config
     from sim.recorder import EpisodeInfo
 
-    rung = LadderConfig.load(DEFAULT_CONFIG).rungs["elevator"]
+    rung = dataclasses.replace(LadderConfig.load(DEFAULT_CONFIG).rungs["elevator"], expert={})  # the defaults
     style = driving_style(expert_config(rung.expert))
 
     def episode(**extra):
@@ -169,3 +170,7 @@ def test_episodes_of_another_expert_are_not_taken_for_the_rungs(tmp_path):
         check_expert_style(tmp_path, [episode(expert_style=style), episode(expert_style=other)], rung)
     with pytest.raises(LadderError, match="cabin_turn_at_m None"):
         check_expert_style(tmp_path, [episode(expert={"cabin_turn_at_m": None})], rung)
+    doorway = dataclasses.replace(rung, expert={"door_wait": "doorway"})
+    check_expert_style(tmp_path, [episode(expert={"door_wait": "doorway"})], doorway)
+    with pytest.raises(LadderError, match="door_wait 'point' \\(the rung: 'doorway'\\)"):
+        check_expert_style(tmp_path, [episode(expert_style=style)], doorway)

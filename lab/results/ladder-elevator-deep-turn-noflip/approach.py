@@ -1,6 +1,6 @@
 """How the elevator learners line up with the door: offset and heading on the way in, per trial.
 
-    python lab/results/ladder-elevator-doorway/approach.py <trials.jsonl> [<trials.jsonl> ...]
+    python lab/results/ladder-elevator-deep-turn-noflip/approach.py <trials.jsonl> [<trials.jsonl> ...]
 
 The cabin's doorway is at x = 1.15 m, 1.1 m wide, on the axis y = 0; the wait line at x = 2.5 m.
 For every trial: the lateral offset y and the heading off the door's (degrees; + turns toward -y)
