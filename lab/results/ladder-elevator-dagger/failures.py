@@ -1,6 +1,6 @@
 """The failure columns of the elevator DAgger READMEs' tables, from a rung's trials.
 
-    python lab/results/ladder-elevator-dagger/failures.py results/ladder/elevator/eval/trials.jsonl \
+    python lab/results/ladder-elevator-dagger/failures.py lab/results/ladder-elevator-turn-left/eval/trials.jsonl \
         lab/results/ladder-elevator-dagger/elevator/eval/trials.jsonl \
         lab/results/ladder-elevator-dagger-doorway/elevator/eval/trials.jsonl
 

@@ -1,6 +1,6 @@
 """How the learners of elevator rungs turn round in the cabin, from a rung's trials.
 
-    python lab/results/ladder-elevator-noflip/cabin_turns.py results/ladder/elevator/eval/trials.jsonl \
+    python lab/results/ladder-elevator-noflip/cabin_turns.py lab/results/ladder-elevator-turn-left/eval/trials.jsonl \
         lab/results/ladder-elevator-noflip/elevator/eval/trials.jsonl [--out PNG]
 
 Per trial that reached the cabin (centre closer than 0.6 m to the cabin's centre, x < 0.6): the
