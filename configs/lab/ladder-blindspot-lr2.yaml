@@ -10,7 +10,7 @@ start: controller/checkpoints/decision
 train_config: configs/train/recipe.yaml
 trials: 20
 seed: 10000
-curve_every: 400
+curve_every: 800            # 400 in the rung: fewer curve trials, to end within the session
 curve_trials: 5
 curve_seed: 20000
 workers: 2
