@@ -90,7 +90,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "from the config's start checkpoint, collect the task's expert and noise-injected data, train "
         "with the budget recipe for the rung's minutes (optionally in on-policy DAgger rounds), with a "
         "learning curve, then drive N trials at seeds 10000-10019. Writes OUT/<task>/ (curve, losses, "
-        "summary, eval, weights) and OUT/results.json + table.md. Re-running resumes every stage.",
+        "summary, eval, weights) and OUT/results.json + table.md. Re-running resumes every stage; an "
+        "evaluation in OUT of other weights than the trained ones is redone, and a --work folder whose "
+        "episodes another expert recorded is refused.",
     )
     la.add_argument("--out", type=Path, default=Path("results/ladder"), help="results (default results/ladder)")
     la.add_argument("--work", type=Path, default=Path("runs/ladder"),
