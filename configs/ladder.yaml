@@ -37,7 +37,7 @@ rungs:
       - {episodes: 80, seed: 4000}
       - {episodes: 40, seed: 4500, noise: 0.3}
     budget_minutes: 60
-    max_updates: 1400      # elevator windows are 3 x 35 steps (elevator_factor): 17-22 updates/min here
+    max_updates: 1400      # elevator windows are 3 x 35 steps (elevator_factor): 11-22 updates/min on the machines so far
     train: {lr_horizon_minutes: 60}  # the cosine reaches its floor when the minutes run out
     expert: {door_wait: doorway}  # waiting for the door it heads for the doorway, not a point on the axis:
                                   # with the point, 8 of 20 learners hit the frame on the way in (lab
