@@ -160,6 +160,9 @@ def _collect(rung: Rung, work: Path, workers: int) -> list[Path]:
         step = f"collect-{item.name}"
         episodes = read_manifest(out) if (out / "manifest.jsonl").is_file() else []
         check_expert_style(out, episodes, rung)
+        if len(episodes) > item.episodes:  # all of a folder is trained on: more would change the rung
+            raise LadderError(f"{out}: holds {len(episodes)} episodes, the rung asks {item.episodes}; "
+                              "remove the folder or give another --work")
         if _done(work, step):
             continue
         have = len(episodes)

@@ -174,3 +174,18 @@ def test_episodes_of_another_expert_are_not_taken_for_the_rungs(tmp_path):
     check_expert_style(tmp_path, [episode(expert={"door_wait": "doorway"})], doorway)
     with pytest.raises(LadderError, match="door_wait 'point' \\(the rung: 'doorway'\\)"):
         check_expert_style(tmp_path, [episode(expert_style=style)], doorway)
+
+
+def test_a_data_folder_with_more_episodes_than_the_rung_asks_is_refused(tmp_path):
+    from stack.experiments.ladder import _collect
+
+    rung = dataclasses.replace(LadderConfig.load(DEFAULT_CONFIG).rungs["elevator"], expert={})
+    folder = tmp_path / "data" / rung.collect[0].name
+    (folder / "episodes").mkdir(parents=True)
+    lines = []
+    for i in range(rung.collect[0].episodes + 1):
+        (folder / "episodes" / f"episode_{i:06d}.npz").write_bytes(b"")
+        lines.append(json.dumps({"file": f"episodes/episode_{i:06d}.npz", "episode": i, "n_frames": 1}))
+    (folder / "manifest.jsonl").write_text("\n".join(lines) + "\n")
+    with pytest.raises(LadderError, match=rf"holds {len(lines)} episodes, the rung asks {len(lines) - 1}"):
+        _collect(rung, tmp_path, workers=1)
