@@ -89,6 +89,15 @@ class TrainResult:
     stopped_by: str = "epochs"
 
 
+def _shown_path(path: Path | str) -> str:
+    """`path` as a checkpoint records it: relative to the working directory when inside it, so a
+    committed checkpoint names no machine's folders."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
 def _batch_seed(cfg: TrainConfig, epoch: int, batch: int, rank: int) -> int:
     return int(np.random.SeedSequence([cfg.seed, epoch, batch, rank]).generate_state(1)[0])
 
@@ -177,7 +186,7 @@ class _Run:
                 log.warning(w)
         fps = float(meta.get("fps", 15.0))
         self.data_info = {"fps": fps, "stride": cfg.dataset.stride, "step_hz": fps / cfg.dataset.stride,
-                          "dataset": str(data)}
+                          "dataset": _shown_path(data)}
 
     def build(self) -> None:
         """The model (seeded), its trained parameters and AdamW; the weights of a warm start or the
