@@ -41,6 +41,13 @@ class ExpertConfig:
     # pedestrian_margin_m beside the adversary (0.14 until 2026-12-20).
     basket_margin_m: float = 0.30
     basket_wall_margin_m: float = 0.12
+    # RouteExpert's side of a basket: "away", the side away from it (the side with more room; for a basket
+    # near the centreline a sub-pixel offset the camera hardly shows decides it, and a robot already on
+    # the other side is labelled across the basket's front); "robot", the side the robot is on relative
+    # to the basket wherever that side's line passes at least 0.58 + basket_margin_m / 2 m centre to
+    # centre (baskets within 0.10 m of the centreline of a 2.5 m corridor), else away; a choice is kept
+    # until the robot is 5 cm on the other side of the basket.
+    basket_side: str = "away"
     pedestrian_margin_m: float = 0.20
     # ElevatorExpert turning round in the cabin: with the heading error within this of +-pi it turns
     # left. Its direction was the sign of the error, set by a heading deviation of a few degrees that
@@ -94,6 +101,8 @@ class ExpertConfig:
         if self.cabin_creep_to_m is not None and not (
                 isinstance(self.cabin_creep_to_m, (int, float)) and 0 <= self.cabin_creep_to_m <= 0.5):
             raise SimError(f"expert.cabin_creep_to_m = {self.cabin_creep_to_m!r}: must be in [0, 0.5] (m from the cabin's centre)")
+        if self.basket_side not in ("away", "robot"):
+            raise SimError(f"expert.basket_side = {self.basket_side!r}: expected away or robot")
         if self.door_wait not in ("point", "doorway"):
             raise SimError(f"expert.door_wait = {self.door_wait!r}: expected point or doorway")
         if not (isinstance(self.turn_round_left_rad, (int, float)) and 0 <= self.turn_round_left_rad <= math.pi / 2):
@@ -235,6 +244,14 @@ def turn_in_place(env, w: float) -> np.ndarray:
 class RouteExpert(Expert):
     """For blindspot, loop, corridor and campus: follow the route, swerve around baskets it knows are there."""
 
+    def __init__(self, config: ExpertConfig | None = None) -> None:
+        super().__init__(config)
+        self._sides: dict[int, float] = {}  # basket index -> the side chosen under basket_side "robot"
+
+    def reset(self) -> None:
+        super().reset()
+        self._sides = {}
+
     def act(self, env) -> np.ndarray:
         task, s = env.task, env.session
         pose = s.pose()
@@ -255,12 +272,12 @@ class RouteExpert(Expert):
         if seg < len(task.dirs) - 1 and target_s > task.lens[seg]:
             extra = target_s - task.lens[seg]
             d = task.dirs[seg + 1]
-            p = task.pts[seg + 1] + d * extra + _normal(d) * self._lateral(task, seg + 1, extra, w)
+            p = task.pts[seg + 1] + d * extra + _normal(d) * self._lateral(task, seg + 1, extra, w, None)
         else:
             p = (
                 task.pts[seg]
                 + task.dirs[seg] * target_s
-                + _normal(task.dirs[seg]) * self._lateral(task, seg, target_s, w)
+                + _normal(task.dirs[seg]) * self._lateral(task, seg, target_s, w, task.local(x, y, seg)[1])
             )
         near_turn = k < len(task.dirs) - 1 and task.lens[k] - along < 2.5
         just_turned = k > 0 and along < w / 2 + 0.8
@@ -269,22 +286,20 @@ class RouteExpert(Expert):
             v = min(v, 0.55)
         return self.pursue(pose, p, v)
 
-    def _lateral(self, task, k: int, s: float, width: float) -> float:
+    def _lateral(self, task, k: int, s: float, width: float, robot_lat: float | None = None) -> float:
         """The lateral offset of the expert's line at along-position s of segment k (swerves around baskets).
 
-        The line passes a basket at the `basket_line` distance, centre to centre, on the side away from it
-        (the side with more room in a corridor symmetric about its centreline); where the walls' limit
-        (`basket_wall_margin_m`) clamps it, clamped on that side. (Until 2026-12-20 a clamped line
-        switched to the basket's other side, the one nearer the wall, which leaves less room; with the
-        0.70 m pass distance of then it never did in a 2.5 m corridor.)"""
+        The line passes a basket at the `basket_line` distance, centre to centre, on the side `_side`
+        picks (`basket_side`; robot_lat: the robot's lateral offset in segment k, None when it is not in
+        it); where the walls' limit (`basket_wall_margin_m`) clamps it, clamped on that side."""
         cfg = self.config
         best, weight = 0.0, 0.0
         clear, limit = self.basket_line(task.session.config, width)
-        for b in task.baskets:
+        for i, b in enumerate(task.baskets):
             if b.seg != k:
                 continue
-            away = -1.0 if b.lateral >= 0 else 1.0
-            o = float(np.clip(b.lateral + away * clear, -limit, limit))
+            side = self._side(i, b.lateral, robot_lat, clear, limit, task.session.config)
+            o = float(np.clip(b.lateral + side * clear, -limit, limit))
             d = s - b.along
             if -cfg.swerve_full_m <= d <= 1.2:
                 wgt = 1.0
@@ -297,6 +312,29 @@ class RouteExpert(Expert):
             if wgt > weight:
                 best, weight = o, wgt
         return best * weight
+
+    def _side(self, i: int, lateral: float, robot_lat: float | None, clear: float, limit: float,
+              session_config) -> float:
+        """+1 (left) or -1: the side of basket i (offset `lateral`) that the line passes on."""
+        away = -1.0 if lateral >= 0 else 1.0
+        if self.config.basket_side == "away":
+            return away
+        from sim.tasks.route import BASKET_RADIUS_M
+
+        need = (BASKET_RADIUS_M + session_config.spot.width_m / 2 + session_config.collision_distance_m
+                + self.config.basket_margin_m / 2)
+        roomy = [sd for sd in (1.0, -1.0) if abs(float(np.clip(lateral + sd * clear, -limit, limit)) - lateral) >= need]
+        if len(roomy) < 2:
+            return roomy[0] if roomy else away
+        side = self._sides.get(i)
+        if robot_lat is not None:
+            rel = robot_lat - lateral
+            if side is None:
+                side = 1.0 if rel > 0 else -1.0 if rel < 0 else away
+            elif rel * side < -0.05:  # 5 cm on the other side: it follows the robot there
+                side = -side
+            self._sides[i] = side
+        return away if side is None else side
 
     def basket_line(self, session_config, width: float) -> tuple[float, float]:
         """(clear, limit): the centre-to-centre lateral distance of the line past a basket (basket radius

@@ -130,6 +130,54 @@ def test_the_basket_line_is_clamped_on_the_side_with_more_room():
         assert abs(o) == pytest.approx(min(limit, clear - abs(lateral)))
 
 
+def test_the_robot_side_rule_follows_the_robot_where_both_sides_have_room():
+    """basket_side "robot": in a 2.5 m corridor a basket within 0.10 m of the centreline is passed on the
+    robot's side of it (both sides then keep 0.58 + 0.15 m), kept until the robot is 5 cm on the other
+    side; a basket farther out is passed away from it wherever the robot is."""
+    from types import SimpleNamespace
+
+    from sim.config import SessionConfig
+    from sim.errors import SimError
+    from sim.expert import ExpertConfig, RouteExpert
+    from sim.tasks.route import Basket
+
+    sc, width = SessionConfig(), 2.5
+
+    def line(e, lateral, robot_lat, index=0):
+        baskets = [Basket("x", 0, 0.0, 0.0, 0.0, 0.0)] * index + [Basket("b", 0, 5.0, lateral, 5.0, lateral)]
+        task = SimpleNamespace(session=SimpleNamespace(config=sc), baskets=baskets)
+        return e._lateral(task, 0, 5.0, width, robot_lat)
+
+    away = RouteExpert(ExpertConfig())
+    assert line(away, 0.05, 0.2) < 0  # the default: away from the basket, across it from the robot
+    e = RouteExpert(ExpertConfig(basket_side="robot"))
+    assert line(e, 0.05, 0.2) > 0.7 and line(e, -0.05, -0.2, index=1) < -0.7
+    assert line(e, 0.2, 0.3, index=2) < 0  # on the left only 0.63 m: away
+    assert line(e, -0.2, -0.3, index=3) > 0
+    h = RouteExpert(ExpertConfig(basket_side="robot"))
+    assert line(h, 0.02, 0.03) > 0  # 1 cm left of it: left
+    assert line(h, 0.02, -0.01) > 0  # 3 cm right of it: kept
+    assert line(h, 0.02, -0.04) < 0  # 6 cm right: it follows the robot
+    h.reset()
+    assert line(h, 0.02, 0.03) > 0
+    assert line(h, 0.02, None) > 0  # outside the segment: the kept side
+    with pytest.raises(SimError, match="basket_side"):
+        ExpertConfig(basket_side="left")
+
+
+def test_the_robot_side_expert_still_solves_blindspot():
+    from sim.collect import run_episode
+    from sim.env import make_env
+    from sim.expert import ExpertConfig, make_expert
+
+    env = make_env("blindspot", render=False)
+    for seed, noise in ((1000, 0.0), (1001, 0.0), (1002, 0.3), (1003, 0.3)):
+        expert = make_expert(env, ExpertConfig(basket_side="robot", noise_rate_per_s=noise, seed=seed))
+        _, res, _ = run_episode(env, expert, seed=seed, record=False)
+        assert res.n_steps == 5 and (res.success or noise), (seed, res.events)
+    env.close()
+
+
 def test_the_pedestrian_expert_passes_the_standing_adversary_with_a_margin():
     """Beside the standing adversary (radius 0.25) a collision is below 0.70 m centre to centre. Until
     2026-12-20 (margin 0.14 and the drift back to the centre at once) the last block of about half the
