@@ -179,12 +179,14 @@ def check_expert_style(folder: Path, episodes: list, rung: Rung) -> None:
     """A LadderError when `folder`'s episodes were recorded by an expert that drives otherwise than the
     rung's (a work folder of another config, or of a commit whose expert defaults differ). Episodes
     recorded before the manifest carried the full style are judged by their overrides on today's
-    defaults."""
-    from sim.expert import driving_style, expert_config
+    defaults; a field a recorded style lacks (added since, its default the behaviour of before) by its
+    default."""
+    from sim.expert import ExpertConfig, driving_style, expert_config
 
-    want = driving_style(expert_config(rung.expert))
+    want, defaults = driving_style(expert_config(rung.expert)), driving_style(ExpertConfig())
     for e in episodes:
         have = e.extra.get("expert_style") or driving_style(expert_config(e.extra.get("expert")))
+        have = {**defaults, **have}
         diff = sorted(k for k in want.keys() | have.keys() if want.get(k) != have.get(k))
         if diff:
             shown = ", ".join(f"{k} {have.get(k)!r} (the rung: {want.get(k)!r})" for k in diff)

@@ -174,6 +174,12 @@ def test_episodes_of_another_expert_are_not_taken_for_the_rungs(tmp_path):
     check_expert_style(tmp_path, [episode(expert={"door_wait": "doorway"})], doorway)
     with pytest.raises(LadderError, match="door_wait 'point' \\(the rung: 'doorway'\\)"):
         check_expert_style(tmp_path, [episode(expert_style=style)], doorway)
+    # a style recorded before a field existed (basket_side, 2026-12-21): that field at its default
+    older = {k: v for k, v in style.items() if k != "basket_side"}
+    check_expert_style(tmp_path, [episode(expert_style=older)], rung)
+    robot = dataclasses.replace(rung, expert={"basket_side": "robot"})
+    with pytest.raises(LadderError, match="basket_side 'away' \\(the rung: 'robot'\\)"):
+        check_expert_style(tmp_path, [episode(expert_style=older)], robot)
 
 
 def test_a_data_folder_with_more_episodes_than_the_rung_asks_is_refused(tmp_path):
