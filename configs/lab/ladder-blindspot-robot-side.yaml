@@ -1,0 +1,33 @@
+# Lab: the blindspot rung with an expert that passes a near-centre basket on the robot's side of it
+# (issue 23).
+#   decision-nav ladder --config configs/lab/ladder-blindspot-robot-side.yaml \
+#       --out lab/results/ladder-blindspot-robot-side --work runs/ladder-blindspot-robot-side
+# The rung's failures are baskets near the centreline (lab notebook, section 24): 14 of 24 hits
+# were passes on the side the expert did not take, where the expert's side (away from the basket)
+# is a sub-pixel offset the camera hardly shows, and a learner already on the other side is
+# labelled across the basket's front. With `basket_side: robot` a basket within 0.10 m of the
+# centreline is passed on the side the robot is on relative to it (both sides keep 0.15 m beyond a
+# collision there), so the label follows whatever side a learner has drifted to; the expert's clean
+# episodes then drive across no basket's front (0 of 100 passes against 6; lab/results/
+# blindspot-robot-side/expert_sides.txt). Same episodes' seeds, start, recipe and budget as the rung.
+# The rung's 3800 updates came from the AVX-512 machine (69 updates/min); on an AVX2 machine (about
+# 36) compare with the rung's curve at equal updates, not with its 85 %.
+start: controller/checkpoints/decision
+train_config: configs/train/recipe.yaml
+trials: 20
+seed: 10000
+curve_every: 400
+curve_trials: 5
+curve_seed: 20000
+workers: 2
+processes: 2
+
+rungs:
+  blindspot:
+    collect:
+      - {episodes: 120, seed: 3000}
+      - {episodes: 60, seed: 3500, noise: 0.3}
+    expert: {basket_side: robot}
+    budget_minutes: 55      # the rung's
+    max_updates: 5000
+    dagger_rounds: 0
