@@ -28,6 +28,8 @@ class ControllerNet(nn.Module):
     config: ModelConfig
     # whether the class has the auxiliary head of `ModelConfig.aux_outputs`
     SUPPORTS_AUX = False
+    # whether the class has the mixture steering head of `ModelConfig.steer_components`
+    SUPPORTS_MIXTURE = False
 
     def __init__(self, config: ModelConfig) -> None:
         super().__init__()
@@ -41,6 +43,11 @@ class ControllerNet(nn.Module):
             raise ConfigError(
                 f"aux_outputs={config.aux_outputs}: {cls.__name__} has no auxiliary head; "
                 "use a decision model (decision, its ablations) or aux_outputs=0"
+            )
+        if config.steer_components > 1 and not cls.SUPPORTS_MIXTURE:
+            raise ConfigError(
+                f"steer_components={config.steer_components}: {cls.__name__} has no mixture steering head; "
+                "use a decision model (decision, its ablations) or steer_components=1"
             )
 
     # --- state -------------------------------------------------------------------------------
@@ -74,8 +81,10 @@ class ControllerNet(nn.Module):
     def forward(
         self, frames: Tensor, modes: Tensor, state: State, capture: int | None = None
     ) -> tuple[Tensor, State, State | None]:
-        """frames (B, T, V, 3, H, W), modes (B, T) -> (out (B, T, 2 + aux_outputs), state after T, state
-        after `capture`). Columns 2.. are the auxiliary head's outputs (models that have one).
+        """frames (B, T, V, 3, H, W), modes (B, T) -> (out (B, T, 2 + M + aux_outputs), state after T,
+        state after `capture`). Columns 0-1 are the command; with a mixture head (steer_components
+        K > 1) the next M = 2K its yaw rates and logits; then the auxiliary head's outputs (models
+        that have one).
 
         `capture` (0..T) asks for the state after that many steps as well (None: not wanted);
         TBPTT uses it to start the next window without another pass.
@@ -94,20 +103,24 @@ class Head(nn.Module):
     """MLP to (velocity, steering): Dropout -> Linear(F, hidden) -> LeakyReLU(0.2) -> Linear(hidden, 2).
 
     Branched: one such MLP per mode; every branch runs (they are tiny) and the mode picks
-    the output, so mixed-mode batches and export need no control flow.
+    the output, so mixed-mode batches and export need no control flow. With `components` K > 1
+    the last layer gives (velocity, K yaw rates, K logits) (`raw`), and the command's yaw rate is
+    the most probable component's (`command`).
     """
 
-    def __init__(self, features: int, hidden: int, dropout: float, branches: int = 1) -> None:
+    def __init__(self, features: int, hidden: int, dropout: float, branches: int = 1, components: int = 1) -> None:
         super().__init__()
         self.branches = branches
+        self.components = components
+        self.width = 2 if components == 1 else 1 + 2 * components
         self.dropout = dropout
         self.mc_dropout = False
         self.fc1 = nn.Linear(features, hidden * branches)
-        self.fc2 = nn.ModuleList(nn.Linear(hidden, 2) for _ in range(branches))
+        self.fc2 = nn.ModuleList(nn.Linear(hidden, self.width) for _ in range(branches))
         self.hidden = hidden
 
-    def forward(self, x: Tensor, modes: Tensor | int) -> Tensor:
-        """x (N, F); modes (N,) or int -> (N, 2)."""
+    def raw(self, x: Tensor, modes: Tensor | int) -> Tensor:
+        """x (N, F); modes (N,) or int -> (N, 2), or (N, 1 + 2K) with a mixture."""
         x = F.dropout(x, self.dropout, training=self.training or self.mc_dropout)
         z = F.leaky_relu(self.fc1(x), 0.2)
         if self.branches == 1:
@@ -115,6 +128,18 @@ class Head(nn.Module):
         if isinstance(modes, int):
             return self.fc2[modes](z[:, modes * self.hidden : (modes + 1) * self.hidden])
         z = z.view(z.shape[0], self.branches, self.hidden)
-        outs = torch.stack([fc(z[:, b]) for b, fc in enumerate(self.fc2)], dim=1)  # (N, M, 2)
-        idx = modes.long().view(-1, 1, 1).expand(-1, 1, 2)
+        outs = torch.stack([fc(z[:, b]) for b, fc in enumerate(self.fc2)], dim=1)  # (N, M, width)
+        idx = modes.long().view(-1, 1, 1).expand(-1, 1, self.width)
         return outs.gather(1, idx).squeeze(1)
+
+    def command(self, raw: Tensor) -> Tensor:
+        """raw (N, width) -> (N, 2): (velocity, the yaw rate of the component with the largest logit)."""
+        if self.components == 1:
+            return raw
+        k = self.components
+        pick = raw[:, 1 + k :].argmax(dim=1, keepdim=True)
+        return torch.cat([raw[:, :1], raw[:, 1 : 1 + k].gather(1, pick)], dim=1)
+
+    def forward(self, x: Tensor, modes: Tensor | int) -> Tensor:
+        """x (N, F); modes (N,) or int -> the command (N, 2)."""
+        return self.command(self.raw(x, modes))

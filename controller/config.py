@@ -64,6 +64,10 @@ class ModelConfig:
     frames: frames stacked by `mf-cnn`; lstm_layers/lstm_hidden: the LSTM of `cnn-lstm`.
     aux_outputs: outputs of a linear auxiliary head on the pooled features, trained on privileged
     labels (`TrainConfig.aux_targets`) and unused at run time (0: none; `decision` models only).
+    steer_components: 1, the head regresses the yaw rate; K > 1, it predicts K yaw rates and their
+    logits, trained as a mixture of Gaussians of std `steer_sigma` (in yaw-rate units), and the
+    command takes the most probable one, so that two demonstrated swerves are not averaged into
+    none (`decision` models only).
     """
 
     backbone: str = "decision"
@@ -84,6 +88,8 @@ class ModelConfig:
     lstm_layers: int = 0
     lstm_hidden: int = 256
     aux_outputs: int = 0
+    steer_components: int = 1
+    steer_sigma: float = 0.15
 
     def __post_init__(self) -> None:
         check_field_types(self)
@@ -124,6 +130,8 @@ class ModelConfig:
             self.aux_outputs,
             "expected an int 0..16",
         )
+        _check(1 <= self.steer_components <= 8, "steer_components", self.steer_components, "expected 1..8")
+        _check(0 < self.steer_sigma <= 1, "steer_sigma", self.steer_sigma, "expected 0 < sigma <= 1")
         if self.backbone == "resnet50":
             _check(
                 not self.memory_layers,

@@ -88,17 +88,21 @@ class DecisionNet(ControllerNet):
     """DECISION and its memory ablations. State: (h, c) of every present memory layer, views folded in B.
 
     With `aux_outputs` > 0 a linear head on the pooled features (the MLP head's input) predicts
-    privileged labels in training (`forward` appends them after the 2 command columns); `step`, the
-    run-time path, and the ONNX export do not compute it.
+    privileged labels in training (`forward` appends them after the command's columns); `step`, the
+    run-time path, and the ONNX export do not compute it. With `steer_components` K > 1, `forward`
+    gives the mixture's K yaw rates and K logits after the 2 command columns (training's loss), `step`
+    the command alone.
     """
 
     SUPPORTS_AUX = True
+    SUPPORTS_MIXTURE = True
 
     def __init__(self, cfg: ModelConfig) -> None:
         super().__init__(cfg)
         self.backbone = DecisionBackbone(cfg)
         branches = cfg.num_modes if cfg.head_branched else 1
-        self.head = Head(self.backbone.features * cfg.views, cfg.head_hidden, cfg.head_dropout, branches)
+        self.head = Head(self.backbone.features * cfg.views, cfg.head_hidden, cfg.head_dropout, branches,
+                         cfg.steer_components)
         self.aux_head = nn.Linear(self.backbone.features * cfg.views, cfg.aux_outputs) if cfg.aux_outputs else None
 
     def state_shapes(self, batch: int) -> list[tuple[int, ...]]:
@@ -132,7 +136,9 @@ class DecisionNet(ControllerNet):
             x = pre[:, k].flatten(0, 1)
             feat, state = self.backbone.suffix(x, start, self._view_modes(modes[:, k]), state)
             feat = feat.reshape(b, -1)
-            y = self.head(feat, modes[:, k])
+            raw = self.head.raw(feat, modes[:, k])
+            y = self.head.command(raw) if self.head.components == 1 else torch.cat(
+                [self.head.command(raw), raw[:, 1:]], dim=1)
             if self.aux_head is not None:
                 y = torch.cat([y, self.aux_head(feat).to(y.dtype)], dim=1)
             outs.append(y)

@@ -29,10 +29,39 @@ def masked_mse(pred: Tensor, target: Tensor, weights: Tensor) -> tuple[Tensor, T
     return (err * weights).sum(), weights.sum()
 
 
-def aux_sse(pred: Tensor, labels: Tensor, weights: Tensor) -> tuple[Tensor, Tensor]:
-    """pred (B, T, 2 + A), labels (B, T, A) with NaN where unlabelled, weights (B, T) (0 on padding)
+def mixture_sse(pred: Tensor, target: Tensor, weights: Tensor, k: int, sigma: float) -> tuple[Tensor, Tensor]:
+    """The loss of a mixture head with k components: pred (B, T, 2 + 2k + A) (command, k yaw rates,
+    k logits, auxiliary columns), target (B, T, 2), weights (B, T) -> (weighted sum over frames of
+    (velocity error^2 + steering loss) / 2, sum of weights). The steering loss is sigma^2 times the
+    negative log-likelihood of the yaw-rate label under the mixture of Gaussians of std `sigma`
+    (its normalising constant dropped), times 2: for k = 1 the squared error, as in `masked_mse`.
+    """
+    pred = pred.float()
+    v = (pred[..., 0] - target[..., 0]).pow(2)
+    mu, logits = pred[..., 2 : 2 + k], pred[..., 2 + k : 2 + 2 * k]
+    logp = torch.log_softmax(logits, dim=-1) - (target[..., 1:2] - mu).pow(2) / (2 * sigma**2)
+    steer = -2 * sigma**2 * torch.logsumexp(logp, dim=-1)
+    return ((v + steer) / 2 * weights).sum(), weights.sum()
+
+
+def command_sse(model: ControllerNet, pred: Tensor, target: Tensor, weights: Tensor) -> tuple[Tensor, Tensor]:
+    """The command loss of `model`'s outputs: `masked_mse`, or `mixture_sse` for a mixture head."""
+    cfg = model.config
+    if cfg.steer_components == 1:
+        return masked_mse(pred, target, weights)
+    return mixture_sse(pred, target, weights, cfg.steer_components, cfg.steer_sigma)
+
+
+def aux_start(model: ControllerNet) -> int:
+    """The first auxiliary column of `model`'s training outputs (after the command and any mixture)."""
+    k = model.config.steer_components
+    return 2 if k == 1 else 2 + 2 * k
+
+
+def aux_sse(pred: Tensor, labels: Tensor, weights: Tensor, start: int = 2) -> tuple[Tensor, Tensor]:
+    """pred (B, T, start + A), labels (B, T, A) with NaN where unlabelled, weights (B, T) (0 on padding)
     -> (sum over labelled frames of the squared error averaged over that frame's labels, labelled frames)."""
-    aux = pred[..., 2:].float()
+    aux = pred[..., start:].float()
     ok = torch.isfinite(labels) & (weights > 0).unsqueeze(-1)
     sq = torch.where(ok, aux - torch.nan_to_num(labels), torch.zeros_like(aux)).pow(2)
     k = ok.sum(-1)
@@ -60,8 +89,8 @@ def tbptt_batch(
     step + zero_grad). aux: (labels (B, T, A) with NaN where unlabelled, weight) for a model with an
     auxiliary head: each labelled frame adds weight x its squared error (averaged over its labels)
     to the command loss's sum, both divided by the window's weight sum; `aux_sums` (a 2-list) then
-    accumulates the auxiliary squared errors and labelled frames. Returns (sum of weighted squared
-    errors of the commands, sum of weights) for logging.
+    accumulates the auxiliary squared errors and labelled frames. Returns (sum of the commands'
+    weighted loss, `command_sse`: squared errors or, for a mixture head, its loss; sum of weights).
     """
     model: ControllerNet = net.module if hasattr(net, "module") else net
     b, t = modes.shape
@@ -75,10 +104,10 @@ def tbptt_batch(
         next_ws = max(0, min(e + k1, t) - k2)
         with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
             out, _, captured = net(frames[:, ws:e], modes[:, ws:e], state, capture=next_ws - ws)
-        s, n = masked_mse(out[:, prev_e - ws :], targets[:, prev_e:e], weights[:, prev_e:e])
+        s, n = command_sse(model, out[:, prev_e - ws :], targets[:, prev_e:e], weights[:, prev_e:e])
         loss = s / n.clamp(min=1.0)
         if aux is not None:
-            a_s, a_n = aux_sse(out[:, prev_e - ws :], aux[0][:, prev_e:e], weights[:, prev_e:e])
+            a_s, a_n = aux_sse(out[:, prev_e - ws :], aux[0][:, prev_e:e], weights[:, prev_e:e], aux_start(model))
             loss = loss + aux[1] * a_s / n.clamp(min=1.0)
             if aux_sums is not None:
                 aux_sums[0] += float(a_s.detach())
@@ -99,9 +128,9 @@ def tbptt_batch(
 def sequence_loss(
     model: ControllerNet, frames: Tensor, modes: Tensor, targets: Tensor, weights: Tensor, bf16: bool = False
 ) -> tuple[float, float]:
-    """Validation: the whole sequence from the zero state, no gradient -> (weighted SSE, weight sum)."""
+    """Validation: the whole sequence from the zero state, no gradient -> (weighted `command_sse`, weight sum)."""
     model.begin_sequence()
     with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
         out, _, _ = model(frames, modes, model.init_state(modes.shape[0], device=frames.device))
-    s, n = masked_mse(out, targets, weights)
+    s, n = command_sse(model, out, targets, weights)
     return float(s), float(n)

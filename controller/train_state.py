@@ -198,25 +198,46 @@ def load_last(last: Path, model: nn.Module, opt: torch.optim.Optimizer, model_na
         raise CheckpointError(f"{last}: the resume point does not fit this run ({why}); start a new run") from None
 
 
+def mixture_from_regression(state: dict, k: int, sigma: float) -> dict:
+    """A state dict's regressing head (fc2 rows: velocity, yaw rate) as a mixture head of k components:
+    rows velocity, k yaw rates (the regressed one, biases spread evenly over +-sigma / 2), k logits
+    (zero weights and biases: equal)."""
+    out = dict(state)
+    for name in [n for n in state if n.startswith("head.fc2.")]:
+        w = state[name]
+        rows = [w[:1], *([w[1:2]] * k), torch.zeros((k, *w.shape[1:]), dtype=w.dtype)]
+        new = torch.cat(rows, dim=0).clone()
+        if name.endswith(".bias") and k > 1:
+            new[1 : 1 + k] += torch.linspace(-sigma / 2, sigma / 2, k, dtype=w.dtype)
+        out[name] = new
+    return out
+
+
 def warm_start(model: nn.Module, model_name: str, mcfg: ModelConfig, src: Path) -> None:
     """Copy the weights of checkpoint `src` into `model` after checking it is the same model and config.
 
     The configs may differ in `image_size`: every layer is convolutional up to the adaptive
     pooling, so the weights fit any input size (objects then appear at another scale in pixels,
-    which the run has to learn); and in `aux_outputs`: the auxiliary head starts fresh when the
-    sizes differ (it is not used at run time)."""
+    which the run has to learn); in `aux_outputs`: the auxiliary head starts fresh when the
+    sizes differ (it is not used at run time); and from a regressing head (steer_components 1) to
+    a mixture: every component's yaw rate starts as the checkpoint's, spread by +-steer_sigma / 2
+    so that they can part, with equal logits (`mixture_from_regression`)."""
     init, meta = load_checkpoint(src)
     theirs, ours = init.config.to_dict(), mcfg.to_dict()
-    for k in ("image_size", "aux_outputs"):
+    for k in ("image_size", "aux_outputs", "steer_components", "steer_sigma"):
         theirs.pop(k)
         ours.pop(k)
-    if meta.get("model") != model_name or theirs != ours:
+    k0, k1 = init.config.steer_components, mcfg.steer_components
+    if meta.get("model") != model_name or theirs != ours or k0 not in (1, k1):
         raise CheckpointError(
             f"init_from={src}: holds {meta.get('model')!r} with another config than {model_name!r} "
             "with the one asked for; warm start needs the same model and model config (image_size and "
-            "aux_outputs may differ)"
+            "aux_outputs may differ, and steer_components from 1 to more)"
         )
     state = init.state_dict()
+    if k0 != k1:
+        state = mixture_from_regression(state, k1, mcfg.steer_sigma)
+        log.info("warm start: a mixture steering head of %d components from the regressing head", k1)
     if init.config.aux_outputs != mcfg.aux_outputs:
         state = {k: v for k, v in state.items() if not k.startswith("aux_head.")}
         missing, unexpected = model.load_state_dict(state, strict=False)
