@@ -128,3 +128,32 @@ def test_a_mixture_policy_exports_to_onnx_and_matches_torch(tmp_path):
         a, b = pt.step(f, t % 4), ox.step(f, t % 4)
         worst = max(worst, abs(a.velocity - b.velocity), abs(a.yaw_rate - b.yaw_rate))
     assert worst < 1e-3, worst
+
+
+def test_a_training_run_warm_starts_a_mixture_from_a_regressing_checkpoint(make_dataset, tmp_path):
+    import csv
+
+    from controller.checkpoint import load_checkpoint
+    from controller.dataset import DatasetConfig
+    from controller.train import TrainConfig, train
+
+    data = make_dataset(tmp_path / "data", episodes=3, frames=40, size=32)
+    ds = DatasetConfig(seq_len=10, k1=5, k2=10, min_seq_len=5, val_fraction=0.34)
+    plain = TrainConfig(epochs=1, batch_size=8, threads=1, dataset=ds)
+    train("decision", data, tmp_path / "plain", plain, model_overrides=TINY, progress=False)
+    cfg = TrainConfig(epochs=2, batch_size=8, threads=1, dataset=ds, init_from=str(tmp_path / "plain" / "best"))
+    res = train("decision", data, tmp_path / "mix", cfg, model_overrides={**TINY, "steer_components": 2},
+                progress=False)
+    assert np.isfinite(res.train_loss) and res.val_loss is not None and np.isfinite(res.val_loss)
+    rows = list(csv.DictReader((tmp_path / "mix" / "losses.csv").open()))
+    assert len(rows) == 2
+    model, _ = load_checkpoint(tmp_path / "mix" / "best")
+    assert model.config.steer_components == 2 and model.head.fc2[0].out_features == 5
+    out, _ = model.eval().step(torch.zeros(2, 1, 3, 32, 32), 0, model.init_state(2))
+    assert out.shape == (2, 2)
+    # back from a mixture to one yaw rate is refused, naming what may differ
+    from controller.errors import CheckpointError
+
+    back = TrainConfig(epochs=1, batch_size=8, threads=1, dataset=ds, init_from=str(tmp_path / "mix" / "best"))
+    with pytest.raises(CheckpointError, match="steer_components from 1 to more"):
+        train("decision", data, tmp_path / "back", back, model_overrides=TINY, progress=False)
