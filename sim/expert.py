@@ -77,6 +77,12 @@ class ExpertConfig:
     # the doorway's centre (yaw rate at most 0.5 rad/s) and slows to a stop at the line (0.8 x its
     # distance to it, at most 0.3 m/s, backing up at up to 0.1 m/s when past it).
     door_wait: str = "point"
+    # ElevatorExpert: None, entering it pursues a point 0.5 m beyond the cabin's centre, so that a robot
+    # waiting beside the axis goes through the doorway beside it and at an angle; a number L, it
+    # pursues the point on the door's axis L ahead of its own projection there (until that point is the
+    # cabin's), converging on the axis before the doorway, and waiting under door_wait "doorway" heads
+    # for that point rather than the doorway's centre.
+    door_axis_lookahead_m: float | None = None
     noise_rate_per_s: float = 0.0  # expected perturbation bursts per second (0: none)
     noise_duration_s: tuple[float, float] = (0.4, 1.2)
     noise_yaw_rate: float = 0.6  # rad/s, std of a burst's yaw-rate offset
@@ -101,6 +107,10 @@ class ExpertConfig:
         if self.cabin_creep_to_m is not None and not (
                 isinstance(self.cabin_creep_to_m, (int, float)) and 0 <= self.cabin_creep_to_m <= 0.5):
             raise SimError(f"expert.cabin_creep_to_m = {self.cabin_creep_to_m!r}: must be in [0, 0.5] (m from the cabin's centre)")
+        if self.door_axis_lookahead_m is not None and not (
+                isinstance(self.door_axis_lookahead_m, (int, float)) and 0.3 <= self.door_axis_lookahead_m <= 3.0):
+            raise SimError(f"expert.door_axis_lookahead_m = {self.door_axis_lookahead_m!r}: must be in [0.3, 3] "
+                           "(m ahead on the door's axis) or null")
         if self.basket_side not in ("away", "robot"):
             raise SimError(f"expert.basket_side = {self.basket_side!r}: expected away or robot")
         if self.door_wait not in ("point", "doorway"):
@@ -434,13 +444,14 @@ class ElevatorExpert(Expert):
         cx, cy, cyaw = priv["cabin"]
         dx = priv["door_x"]
         phase = priv["phase"]
+        look = self.config.door_axis_lookahead_m
         if phase == "enter":
             if priv["door"] < 1.0:
                 wait = (dx + 1.35, cy)
                 if self.config.door_wait == "doorway":
                     # not `pursue`: the speed is signed (back to the line when past it) and keeps the cos^2
                     # slow-down when the doorway is more than 1 rad off, where pursue stops
-                    alpha = bearing((x, y, yaw), (dx, cy))
+                    alpha = bearing((x, y, yaw), (dx, cy) if look is None else (x - look, cy))
                     v = float(np.clip(0.8 * (x - wait[0]), -0.1, 0.3)) * max(0.0, math.cos(alpha)) ** 2
                     return np.array([v, float(np.clip(self.config.heading_gain * alpha, -0.5, 0.5))])
                 if math.hypot(x - wait[0], y - wait[1]) > 0.08:
@@ -451,6 +462,8 @@ class ElevatorExpert(Expert):
                 return np.array([0.0, float(np.clip(2.0 * wrap_angle(math.pi - yaw), -0.5, 0.5))])
             dist = x - cx
             target = (cx - 0.5, cy) if dist > 0.6 else (cx - 1.0, cy)
+            if look is not None and x - look > cx - 0.5:
+                target = (x - look, cy)
             act = self.pursue((x, y, yaw), target, float(np.clip(0.8 * dist, 0.08, 0.4)))
             return act
         if phase == "turn" and self.config.cabin_turn_at_m is not None:

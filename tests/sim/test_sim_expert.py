@@ -331,3 +331,58 @@ def test_the_elevator_expert_waits_for_the_door_without_spinning_a_robot_off_the
     _expert_rides(cfg, range(1000, 1004), lambda seed, act, env: None)
     with pytest.raises(Exception, match="door_wait"):
         ExpertConfig(door_wait="pursue")
+
+
+def _through_the_doorway(cfg, seeds, drift: float = 0.3):
+    """Per seed: the robot's offset from the door's axis (m) and heading off it (deg) where its centre
+    crosses the doorway, after a learner's drift on the way to the wait line (a heading `drift` rad/s
+    for 3 steps, then the expert's speed without its steering), the expert driving from there."""
+    import math
+
+    from sim.env import make_env
+    from sim.expert import make_expert
+
+    env = make_env("elevator", render=False)
+    expert = make_expert(env, cfg)
+    out = []
+    try:
+        for seed in seeds:
+            env.reset(seed=seed)
+            expert.reset()
+            for _ in range(3):
+                env.step(np.array([0.0, drift]))
+            while env.task.privileged()["door"] < 0.3:
+                env.step(np.array([expert.act(env)[0], 0.0]))
+            dx, cy = env.task.privileged()["door_x"], env.task.privileged()["cabin"][1]
+            while True:
+                _, _, term, trunc, info = env.step(expert.act(env))
+                x, y, yaw, _ = env.session.pose()
+                if x <= dx:
+                    out.append((abs(y - cy), abs(math.degrees(wrap(math.pi - yaw)))))
+                    break
+                assert not (term or trunc), (seed, info["result"].events)
+    finally:
+        env.close()
+    return out
+
+
+def wrap(a):
+    import math
+
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def test_with_the_axis_lookahead_the_elevator_expert_enters_on_the_axis():
+    """door_axis_lookahead_m: a robot that drifted off the door's axis on its way to the wait line goes
+    through the doorway nearer the axis than when it pursues the cabin's point, and the expert still rides."""
+    from sim.expert import ExpertConfig
+
+    seeds = range(1000, 1004)
+    near = _through_the_doorway(ExpertConfig(door_wait="doorway", door_axis_lookahead_m=1.0), seeds)
+    far = _through_the_doorway(ExpertConfig(door_wait="doorway"), seeds)
+    # seen: 1.5-4.4 cm against 4.5-12.4 cm (0.7 m ahead: under 1.3 cm)
+    assert all(a < 0.5 * b for (a, _), (b, _) in zip(near, far)) and max(o for o, _ in near) < 0.06, (near, far)
+    _expert_rides(ExpertConfig(door_wait="doorway", door_axis_lookahead_m=1.0), range(1000, 1004),
+                  lambda seed, act, env: None)
+    with pytest.raises(Exception, match="door_axis_lookahead_m"):
+        ExpertConfig(door_axis_lookahead_m=0.1)
