@@ -81,7 +81,8 @@ class ExpertConfig:
     # waiting beside the axis goes through the doorway beside it and at an angle; a number L, it
     # pursues the point on the door's axis L ahead of its own projection there (until that point is the
     # cabin's), converging on the axis before the doorway, and waiting under door_wait "doorway" heads
-    # for that point rather than the doorway's centre.
+    # for that point rather than the doorway's centre. With 1.0 the elevator rung fell from 75 to 65 %, the
+    # same 5 learners of 20 touching the frame (lab notebook, section 33).
     door_axis_lookahead_m: float | None = None
     noise_rate_per_s: float = 0.0  # expected perturbation bursts per second (0: none)
     noise_duration_s: tuple[float, float] = (0.4, 1.2)

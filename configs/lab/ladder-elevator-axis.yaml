@@ -9,6 +9,7 @@
 # and its labels never show a return onto the axis before the door. Here it pursues the point on the
 # axis 1 m ahead of its own projection (`door_axis_lookahead_m: 1.0`; 1.5-4.4 cm off at the doorway
 # in the same test), waiting and entering. Same episodes' seeds, start, recipe and budget as the rung.
+# Result (2026-12-22): SR / CR 65 / 70 % after 781 updates (the rung 75): lab/results/ladder-elevator-axis/.
 start: controller/checkpoints/decision
 train_config: configs/train/recipe.yaml
 trials: 20

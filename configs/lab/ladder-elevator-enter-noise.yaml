@@ -7,6 +7,8 @@
 # in every phase, show recoveries from there. Here 40 of its 80 clean episodes give way to 40
 # perturbed in the approach only (`noise_phases: [enter]`: waiting for the door and entering), so
 # 80 of 120 episodes show the way back to the axis. Same start, recipe, budget and expert as the rung.
+# Result (2026-12-21): SR / CR 80 / 81 % after 757 updates (the rung 75), inside N = 20's noise:
+# lab/results/ladder-elevator-enter-noise/.
 start: controller/checkpoints/decision
 train_config: configs/train/recipe.yaml
 trials: 20
