@@ -140,6 +140,13 @@ class Head(nn.Module):
         pick = raw[:, 1 + k :].argmax(dim=1, keepdim=True)
         return torch.cat([raw[:, :1], raw[:, 1 : 1 + k].gather(1, pick)], dim=1)
 
+    def outputs(self, raw: Tensor) -> Tensor:
+        """raw (N, width) -> training's columns: the command (N, 2), then with a mixture its K yaw
+        rates and K logits (N, 2 + 2K)."""
+        if self.components == 1:
+            return raw
+        return torch.cat([self.command(raw), raw[:, 1:]], dim=1)
+
     def forward(self, x: Tensor, modes: Tensor | int) -> Tensor:
         """x (N, F); modes (N,) or int -> the command (N, 2)."""
         return self.command(self.raw(x, modes))

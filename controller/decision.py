@@ -136,9 +136,7 @@ class DecisionNet(ControllerNet):
             x = pre[:, k].flatten(0, 1)
             feat, state = self.backbone.suffix(x, start, self._view_modes(modes[:, k]), state)
             feat = feat.reshape(b, -1)
-            raw = self.head.raw(feat, modes[:, k])
-            y = self.head.command(raw) if self.head.components == 1 else torch.cat(
-                [self.head.command(raw), raw[:, 1:]], dim=1)
+            y = self.head.outputs(self.head.raw(feat, modes[:, k]))
             if self.aux_head is not None:
                 y = torch.cat([y, self.aux_head(feat).to(y.dtype)], dim=1)
             outs.append(y)

@@ -64,6 +64,7 @@ from controller.tbptt import sequence_loss, tbptt_batch
 from controller.train_config import TrainConfig, load_config_file
 from controller.train_hooks import TrainHooks, hooks_for
 from controller.train_state import Progress, Stop, load_last, recover_last, save_last, warm_start
+from core.outputs import shown_path
 
 __all__ = ["Dist", "TrainConfig", "TrainResult", "load_config_file", "train"]
 
@@ -87,15 +88,6 @@ class TrainResult:
     frames: int = 0
     train_s: float = 0.0
     stopped_by: str = "epochs"
-
-
-def _shown_path(path: Path | str) -> str:
-    """`path` as a checkpoint records it: relative to the working directory when inside it, so a
-    committed checkpoint names no machine's folders."""
-    try:
-        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
-    except ValueError:
-        return str(path)
 
 
 def _batch_seed(cfg: TrainConfig, epoch: int, batch: int, rank: int) -> int:
@@ -186,7 +178,7 @@ class _Run:
                 log.warning(w)
         fps = float(meta.get("fps", 15.0))
         self.data_info = {"fps": fps, "stride": cfg.dataset.stride, "step_hz": fps / cfg.dataset.stride,
-                          "dataset": _shown_path(data)}
+                          "dataset": shown_path(data)}
 
     def build(self) -> None:
         """The model (seeded), its trained parameters and AdamW; the weights of a warm start or the

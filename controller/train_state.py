@@ -206,8 +206,8 @@ def mixture_from_regression(state: dict, k: int, sigma: float) -> dict:
     for name in [n for n in state if n.startswith("head.fc2.")]:
         w = state[name]
         rows = [w[:1], *([w[1:2]] * k), torch.zeros((k, *w.shape[1:]), dtype=w.dtype)]
-        new = torch.cat(rows, dim=0).clone()
-        if name.endswith(".bias") and k > 1:
+        new = torch.cat(rows, dim=0)
+        if name.endswith(".bias"):
             new[1 : 1 + k] += torch.linspace(-sigma / 2, sigma / 2, k, dtype=w.dtype)
         out[name] = new
     return out

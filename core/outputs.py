@@ -4,7 +4,7 @@
 path is a file where a folder is wanted (or the reverse) or cannot be written; `removed_on_failure`
 takes back a folder a command created when the command then fails, so that a failed run leaves
 nothing behind (a folder that existed before is left alone); `write_text_atomic` and `write_json` write
-a file whole or not at all.
+a file whole or not at all; `shown_path` names a path as outputs and reports record it.
 """
 
 from __future__ import annotations
@@ -77,6 +77,15 @@ def removed_on_failure(path: str | Path, keep: Callable[[], bool] | None = None)
                 with contextlib.suppress(OSError):
                     top.unlink()
         raise
+
+
+def shown_path(path: str | Path) -> str:
+    """`path` relative to the working directory when inside it (so that committed outputs name no
+    machine's folders), else as given."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:

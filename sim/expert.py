@@ -309,7 +309,7 @@ class RouteExpert(Expert):
         for i, b in enumerate(task.baskets):
             if b.seg != k:
                 continue
-            side = self._side(i, b.lateral, robot_lat, clear, limit, task.session.config)
+            side = self._side(i, b.lateral, robot_lat, clear, limit)
             o = float(np.clip(b.lateral + side * clear, -limit, limit))
             d = s - b.along
             if -cfg.swerve_full_m <= d <= 1.2:
@@ -324,16 +324,13 @@ class RouteExpert(Expert):
                 best, weight = o, wgt
         return best * weight
 
-    def _side(self, i: int, lateral: float, robot_lat: float | None, clear: float, limit: float,
-              session_config) -> float:
-        """+1 (left) or -1: the side of basket i (offset `lateral`) that the line passes on."""
+    def _side(self, i: int, lateral: float, robot_lat: float | None, clear: float, limit: float) -> float:
+        """+1 (left) or -1: the side of basket i (offset `lateral`) that the line passes on (`clear`,
+        `limit`: `basket_line`'s)."""
         away = -1.0 if lateral >= 0 else 1.0
         if self.config.basket_side == "away":
             return away
-        from sim.tasks.route import BASKET_RADIUS_M
-
-        need = (BASKET_RADIUS_M + session_config.spot.width_m / 2 + session_config.collision_distance_m
-                + self.config.basket_margin_m / 2)
+        need = clear - self.config.basket_margin_m / 2  # a collision centre to centre + half the margin
         roomy = [sd for sd in (1.0, -1.0) if abs(float(np.clip(lateral + sd * clear, -limit, limit)) - lateral) >= need]
         if len(roomy) < 2:
             return roomy[0] if roomy else away

@@ -4,11 +4,11 @@
 # The rung's failures (results/ladder/elevator, 75 %; lab/results/ladder-elevator-enter-noise, 80 %)
 # are learners that reach the door 0.2-0.3 m beside its axis and touch the frame. Their expert,
 # entering, pursues a point 0.5 m beyond the cabin's centre, so from beside the axis it too goes
-# through the doorway beside it and at an angle (4.5-12 cm off after a learner's drift; test
-# tests/sim/test_sim_expert.py::test_with_the_axis_lookahead_the_elevator_expert_enters_on_the_axis),
+# through the doorway beside it and at an angle (4.5-12.4 cm off after a learner's drift;
+# `python lab/results/ladder-elevator-axis/through_doorway.py`),
 # and its labels never show a return onto the axis before the door. Here it pursues the point on the
 # axis 1 m ahead of its own projection (`door_axis_lookahead_m: 1.0`; 1.5-4.4 cm off at the doorway
-# in the same test), waiting and entering. Same episodes' seeds, start, recipe and budget as the rung.
+# there), waiting and entering. Same episodes' seeds, start, recipe and budget as the rung.
 # Result (2026-12-22): SR / CR 65 / 70 % after 781 updates (the rung 75): lab/results/ladder-elevator-axis/.
 start: controller/checkpoints/decision
 train_config: configs/train/recipe.yaml

@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from core.errors import UserError
+from core.outputs import shown_path
 from stack.apps.demo_drive import drive_lockstep, drive_realtime
 from stack.apps.demo_errors import DemoError
 from stack.apps.demo_scene import SceneConfig
@@ -201,10 +202,7 @@ def load_policy(checkpoint: str | None):
                         "writes)")
     if not (Path(path) / "config.json").is_file():
         raise DemoError(f"--checkpoint {path}: no config.json there (expected a `decision-nav train` output)")
-    shown = Path(path).resolve()
-    with contextlib.suppress(ValueError):  # reports name the checkpoint relative to the working directory
-        shown = shown.relative_to(Path.cwd())
-    return open_policy(path), f"checkpoint {shown}"
+    return open_policy(path), f"checkpoint {shown_path(Path(path).resolve())}"
 
 
 def setup(cfg: DemoConfig, policy: Any = None) -> Setup:

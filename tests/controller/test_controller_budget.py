@@ -177,12 +177,3 @@ def test_lr_range_test_grows_the_rate_and_suggests_one_below_the_minimum(make_da
     assert main([*args[:-3], "--updates", "5"]) == 2
     assert "--updates 5" in capsys.readouterr().err
 
-
-def test_a_checkpoint_records_its_dataset_relative_to_the_working_directory(tmp_path, monkeypatch):
-    from controller.train import _shown_path
-
-    monkeypatch.chdir(tmp_path)
-    assert _shown_path(tmp_path / "runs" / "data") == "runs/data"  # an absolute path inside: relative
-    assert _shown_path("runs/data") == "runs/data"
-    outside = tmp_path.parent / "elsewhere"
-    assert _shown_path(outside) == str(outside)  # outside the working directory: as given

@@ -49,3 +49,14 @@ def test_the_real_collaborators_fit_the_protocols(proto, real):
         params = inspect.signature(getattr(cls, method)).parameters
         missing = [p for p in sig.parameters if p not in params]
         assert not missing, f"{real}.{method} takes no {missing} ({proto}.{method}{sig})"
+
+
+def test_shown_paths_are_relative_to_the_working_directory_when_inside_it(tmp_path, monkeypatch):
+    """What checkpoints record as their dataset and the demo as its checkpoint."""
+    from core.outputs import shown_path
+
+    monkeypatch.chdir(tmp_path)
+    assert shown_path(tmp_path / "runs" / "data") == "runs/data"  # an absolute path inside: relative
+    assert shown_path("runs/data") == "runs/data"
+    outside = tmp_path.parent / "elsewhere"
+    assert shown_path(outside) == str(outside)  # outside the working directory: as given

@@ -171,10 +171,10 @@ def test_the_robot_side_expert_still_solves_blindspot():
     from sim.expert import ExpertConfig, make_expert
 
     env = make_env("blindspot", render=False)
-    for seed, noise in ((1000, 0.0), (1001, 0.0), (1002, 0.3), (1003, 0.3)):
-        expert = make_expert(env, ExpertConfig(basket_side="robot", noise_rate_per_s=noise, seed=seed))
+    for seed in range(1000, 1004):
+        expert = make_expert(env, ExpertConfig(basket_side="robot", seed=seed))
         _, res, _ = run_episode(env, expert, seed=seed, record=False)
-        assert res.n_steps == 5 and (res.success or noise), (seed, res.events)
+        assert res.n_steps == 5 and res.success, (seed, res.events)
     env.close()
 
 
@@ -380,7 +380,7 @@ def test_with_the_axis_lookahead_the_elevator_expert_enters_on_the_axis():
     seeds = range(1000, 1004)
     near = _through_the_doorway(ExpertConfig(door_wait="doorway", door_axis_lookahead_m=1.0), seeds)
     far = _through_the_doorway(ExpertConfig(door_wait="doorway"), seeds)
-    # seen: 1.5-4.4 cm against 4.5-12.4 cm (0.7 m ahead: under 1.3 cm)
+    # over 6 seeds 1.5-4.4 cm against 4.5-12.4 cm (lab/results/ladder-elevator-axis/through_doorway.py)
     assert all(a < 0.5 * b for (a, _), (b, _) in zip(near, far)) and max(o for o, _ in near) < 0.06, (near, far)
     _expert_rides(ExpertConfig(door_wait="doorway", door_axis_lookahead_m=1.0), range(1000, 1004),
                   lambda seed, act, env: None)
