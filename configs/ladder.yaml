@@ -3,6 +3,8 @@
 # documented start, controller/checkpoints/decision/README.md), with configs/train/recipe.yaml, for
 # at most budget_minutes of training (evaluations for the curve excluded, recorded apart), then
 # drives `trials` trials at seeds seed .. seed + trials - 1 (disjoint from every collection seed).
+# A rung's optional stop_updates ends its training at that many updates while the learning rate still
+# follows max_updates: a rung repeated at the updates it reached on a faster machine (configs/lab/).
 start: controller/checkpoints/decision
 train_config: configs/train/recipe.yaml
 trials: 20

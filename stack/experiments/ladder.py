@@ -63,7 +63,9 @@ class Rung:
     `dataset` a dict of DatasetConfig fields);
     `scenario` (a YAML file of the task) replaces the task's default world in every stage;
     `mode_weights` (default: the recipe's, restricted to the modes the rung's data holds);
-    `expert` (sim.expert.ExpertConfig fields) the expert of its collections and DAgger labels."""
+    `expert` (sim.expert.ExpertConfig fields) the expert of its collections and DAgger labels;
+    `stop_updates` ends the training at that many updates while the learning rate still follows
+    `max_updates` (a rung's run on a faster machine, repeated at equal updates and schedule)."""
 
     task: str
     collect: tuple[DataItem, ...]
@@ -76,6 +78,7 @@ class Rung:
     mode_weights: dict[str, float] | None = None
     train: dict[str, Any] = field(default_factory=dict)
     expert: dict[str, Any] = field(default_factory=dict)
+    stop_updates: int | None = None
 
     def __post_init__(self) -> None:
         from sim.errors import SimError
@@ -91,6 +94,10 @@ class Rung:
             raise LadderError(f"rung {self.task}: budget_minutes={self.budget_minutes!r}: expected > 0")
         if not isinstance(self.max_updates, int) or self.max_updates < 1:
             raise LadderError(f"rung {self.task}: max_updates={self.max_updates!r}: expected an int >= 1")
+        if self.stop_updates is not None and not (
+                isinstance(self.stop_updates, int) and 1 <= self.stop_updates <= self.max_updates):
+            raise LadderError(f"rung {self.task}: stop_updates={self.stop_updates!r}: expected an int in "
+                              f"1..max_updates ({self.max_updates}) or null")
         if not isinstance(self.dagger_rounds, int) or self.dagger_rounds < 0:
             raise LadderError(f"rung {self.task}: dagger_rounds={self.dagger_rounds!r}: expected an int >= 0")
 
@@ -219,7 +226,7 @@ def _train_round(rung: Rung, cfg: LadderConfig, data: Path, run: Path, share: fl
     try:
         tcfg = dataclasses.replace(
             tcfg, init_from=cfg.start, max_updates=rung.max_updates, budget_minutes=rung.budget_minutes * share,
-            stop_at_updates=max(1, round(rung.max_updates * share)),
+            stop_at_updates=max(1, round((rung.stop_updates or rung.max_updates) * share)),
             eval_every=cfg.curve_every, dataset=dataclasses.replace(tcfg.dataset, **dataset), **overrides,
         )
     except TypeError as err:

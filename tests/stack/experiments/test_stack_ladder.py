@@ -45,6 +45,10 @@ def test_ladder_config_errors_name_the_problem(tmp_path):
         "loop": {"collect": [{"episodes": 1, "seed": 1}], "budget_minutes": 1, "max_updates": 2, "rounds": 1}}}))
     with pytest.raises(LadderError, match="rounds"):
         LadderConfig.load(p)
+    p.write_text(yaml.safe_dump({"start": "x", "train_config": "y", "rungs": {
+        "loop": {"collect": [{"episodes": 1, "seed": 1}], "budget_minutes": 1, "max_updates": 2, "stop_updates": 3}}}))
+    with pytest.raises(LadderError, match=r"stop_updates=3: .*max_updates \(2\)"):
+        LadderConfig.load(p)
     for expert, match in (({"cabin_creep": 0.2}, "cabin_creep.*valid: .*cabin_creep_to_m"),
                           ({"cabin_creep_to_m": 2.0}, "cabin_creep_to_m = 2.0")):
         p.write_text(yaml.safe_dump({"start": "x", "train_config": "y", "rungs": {"elevator": {
@@ -65,8 +69,9 @@ def test_a_tiny_rung_trains_in_two_processes_end_to_end_and_resumes(tmp_path, ca
     cfg.write_text(yaml.safe_dump({
         "start": str(ROOT / "controller" / "checkpoints" / "decision"), "train_config": str(recipe),
         "trials": 1, "seed": 10000, "curve_every": 2, "curve_trials": 1, "curve_seed": 20000, "workers": 1, "processes": 2,
-        # a wall-clock budget no machine reaches (however loaded): max_updates ends the training
-        "rungs": {"blindspot": {"collect": [{"episodes": 2, "seed": 1}], "budget_minutes": 600, "max_updates": 4,
+        # a wall-clock budget no machine reaches (however loaded): stop_updates ends the training
+        "rungs": {"blindspot": {"collect": [{"episodes": 2, "seed": 1}], "budget_minutes": 600, "max_updates": 6,
+                                "stop_updates": 4,
                                 "dagger_rounds": 1, "dagger_episodes": 1, "dagger_seed": 50,
                                 "scenario": str(SHORT)}}}))
     out, work = tmp_path / "out", tmp_path / "work"
@@ -81,7 +86,9 @@ def test_a_tiny_rung_trains_in_two_processes_end_to_end_and_resumes(tmp_path, ca
     assert (work / "blindspot" / "data" / "dagger-0" / "manifest.jsonl").is_file()
     manifest = [json.loads(x) for x in (work / "blindspot" / "data" / "dagger-0" / "manifest.jsonl").read_text().splitlines()]
     assert manifest[0]["on_policy"] and manifest[0]["expert_frames"] == 0  # the learner drove every step
-    assert json.loads((out / "blindspot" / "train_config.json").read_text())["world_size"] == 2
+    recorded = json.loads((out / "blindspot" / "train_config.json").read_text())
+    assert recorded["world_size"] == 2
+    assert (recorded["train"]["max_updates"], recorded["train"]["stop_at_updates"]) == (6, 4)  # the schedule's horizon
     assert (out / "blindspot" / "checkpoint" / "model.pt").is_file()
     assert (out / "blindspot" / "trajectories.png").stat().st_size > 0
     assert not list((out / "blindspot" / "checkpoint").glob("optimizer_*"))
