@@ -13,7 +13,7 @@ import numpy as np
 
 from sim.expert import driving_style, expert_config, make_expert
 from sim.metrics import TrialResult
-from sim.recorder import DatasetWriter, EpisodeBuffer, write_episode_file
+from sim.recorder import DatasetWriter, EpisodeBuffer, read_manifest, write_episode_file
 
 log = logging.getLogger(__name__)
 
@@ -146,6 +146,7 @@ def _work(job: CollectJob) -> dict:
         "steps_done": res.steps_done,
         "events": list(res.events),
         "scenario": job.scenario or job.task,
+        "world_version": type(env.task).WORLD_VERSION,
         "expert_noise": job.noise_rate,
         "noise_phases": list(job.noise_phases),
         **({"expert": dict(job.expert)} if job.expert else {}),
@@ -161,6 +162,22 @@ def _init_worker() -> None:
 
     os.environ.setdefault("LP_NUM_THREADS", "0")
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def check_world_version(root: str | Path, episodes: list) -> None:
+    """A SimError when an episode of dataset `root` was recorded on an older generation of its task's
+    worlds (`Task.WORLD_VERSION`; 1 where the manifest predates it): the same seed now builds another
+    world, so such episodes must not be resumed or trained on beside today's."""
+    from sim.errors import SimError
+    from sim.tasks import TASKS
+
+    for e in episodes:
+        task = TASKS.get(e.task)
+        have = e.extra.get("world_version", 1)
+        if task is not None and have != task.WORLD_VERSION:
+            raise SimError(f"{root}: episode {e.episode} was recorded on {e.task} worlds of generation {have}, "
+                           f"today's are generation {task.WORLD_VERSION} (sim/tasks/{e.task}.py, WORLD_VERSION); "
+                           "remove the folder or give another output folder")
 
 
 def collect(
@@ -208,6 +225,8 @@ def collect(
     if learner is not None:
         load_learner(learner)  # fail early, in the parent, with a clear message
     writer = DatasetWriter(out, fps=1.0 / dt, image_size=(cam.height, cam.width), resume=resume)
+    if resume and (writer.root / "manifest.jsonl").is_file():
+        check_world_version(writer.root, read_manifest(writer.root))
     start = writer.next_index()
     jobs = [
         CollectJob(tasks[i % len(tasks)], scenario, i, seed + i, str(writer.root), noise_rate, compress, learner,

@@ -53,6 +53,9 @@ class Task:
     PARAMS: ClassVar[dict[str, Param]] = {}
     DEFAULTS: ClassVar[dict[str, object]] = {}  # overrides of COMMON_PARAMS defaults for this task
     PHASES: ClassVar[tuple[str, ...]] = ()  # the values of privileged()["phase"] (ExpertConfig.noise_phases)
+    # the generation of the task's worlds: raised when a seed's world changes, so that episodes recorded
+    # on older worlds (their manifest's world_version; 1 where absent) are not mixed with today's
+    WORLD_VERSION: ClassVar[int] = 1
 
     def __init__(self, scenario: Scenario, rng: np.random.Generator) -> None:
         self.scenario = scenario
@@ -172,8 +175,17 @@ def wall_segments(world: World, level: float, min_len: float = 1.5):
     return out
 
 
+# how far a door's or poster's centre stays from `avoid` and from the doorways of the level's elevators
+# (a 0.9 m door then ends 0.75 m beside a doorway: the camera never sees one across an opening)
+DECORATION_CLEARANCE_M = 1.2
+
+
 def decorate(world: World, rng, level, n_doors, n_posters, n_clutter, avoid=None, clutter_zone=None) -> None:
-    """Random doors/posters on long walls (not within `avoid`, a polygon) and clutter in `clutter_zone`."""
+    """Random doors/posters on long walls, none within DECORATION_CLEARANCE_M of `avoid` (a polygon) or
+    of an elevator's doorway on this level (the hall's wall runs across the doorway: a door or poster
+    drawn there would hang in the opening), and clutter in `clutter_zone`."""
+    keep_out = [avoid] if avoid is not None else []
+    keep_out += [e.doorway() for e in world.elevators if level in e.levels]
     segs = wall_segments(world, level)
     if segs:
         lengths = np.array([float(np.hypot(*(q - p))) for p, q, _ in segs])
@@ -182,7 +194,7 @@ def decorate(world: World, rng, level, n_doors, n_posters, n_clutter, avoid=None
             p, q, n = segs[k]
             t = rng.uniform(0.15, 0.85)
             c = p + (q - p) * t
-            if avoid is not None and avoid.distance(Point(*c)) < 1.2:
+            if any(k.distance(Point(*c)) < DECORATION_CLEARANCE_M for k in keep_out):
                 continue
             yaw = math.atan2(n[1], n[0])
             if i < n_doors:

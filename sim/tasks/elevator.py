@@ -32,6 +32,7 @@ class ElevatorTask(Task):
     name = "elevator"
     DEFAULTS: ClassVar[dict[str, object]] = {"time_limit_s": 90.0, "corridor_width_m": 6.0}
     PHASES: ClassVar[tuple[str, ...]] = STEPS
+    WORLD_VERSION: ClassVar[int] = 2  # 2: no door or poster on the front wall within 1.2 m of the doorway
     PARAMS: ClassVar[dict[str, Param]] = {
         "door_open_delay_s": Param("range", [5.0, 10.0], 0.5, 60.0, help="a) time until the door opens"),
         "door_close_delay_s": Param("range", [5.0, 10.0], 1.0, 60.0, help="c) time from entering to closing"),

@@ -157,7 +157,7 @@ def _mark(d: Path, step: str, info: dict[str, Any]) -> None:
 
 
 def _collect(rung: Rung, work: Path, workers: int) -> list[Path]:
-    from sim.collect import collect
+    from sim.collect import check_world_version, collect
     from sim.recorder import read_manifest
 
     parts = []
@@ -167,6 +167,7 @@ def _collect(rung: Rung, work: Path, workers: int) -> list[Path]:
         step = f"collect-{item.name}"
         episodes = read_manifest(out) if (out / "manifest.jsonl").is_file() else []
         check_expert_style(out, episodes, rung)
+        check_world_version(out, episodes)
         if len(episodes) > item.episodes:  # all of a folder is trained on: more would change the rung
             raise LadderError(f"{out}: holds {len(episodes)} episodes, the rung asks {item.episodes}; "
                               "remove the folder or give another --work")

@@ -244,15 +244,17 @@ def _merge(root: Path, parts: list[Path]) -> Path:
 
 def stage_collect(run: Run, recipe: Recipe) -> None:
     """Every collection item into data/<item>/, resuming a partly collected item."""
-    from sim.collect import collect
+    from sim.collect import check_world_version, collect
     from sim.recorder import read_manifest
 
     for item in recipe.collect:
         step = f"collect-{item.name}"
+        out = run.root / "data" / item.name
+        episodes = read_manifest(out) if (out / "manifest.jsonl").is_file() else []
+        check_world_version(out, episodes)  # a run folder of older worlds must not be trained on
         if run.done(step):
             continue
-        out = run.root / "data" / item.name
-        have = len(read_manifest(out)) if (out / "manifest.jsonl").is_file() else 0
+        have = len(episodes)
         t0 = time.monotonic()
         if have < item.episodes:
             collect(item.task, item.episodes - have, out, workers=recipe.collect_workers, seed=item.seed,
