@@ -43,12 +43,13 @@ rungs:
     train: {lr_horizon_minutes: 60}  # the cosine reaches its floor when the minutes run out
     expert: {door_wait: doorway}  # waiting for the door it heads for the doorway, not a point on the axis:
                                   # with the point, 8 of 20 learners hit the frame on the way in (lab
-                                  # notebook, sections 25 and 28); take-elevator unmirrored and the deep
-                                  # cabin turn are the defaults (sections 23, 25)
+                                  # notebook, sections 25 and 28, on the phantom-door worlds of before
+                                  # section 34); take-elevator unmirrored and the deep cabin turn are
+                                  # the defaults (sections 23, 25). 100 % on generation-2 worlds (34)
     dagger_rounds: 0       # expert data only since the expert turns round in the cabin always to the
                            # left (sim.expert.ExpertConfig.turn_round_left_rad; lab notebook section 16);
                            # a DAgger round (dagger_episodes: 30, dagger_seed: 4700) reached 50 and, with
-                           # expert: {door_wait: doorway}, 60 % (lab notebook, sections 21-22)
+                           # expert: {door_wait: doorway}, 60 % (lab notebook, sections 21-22; phantom doors)
   loop:
     collect:
       - {episodes: 40, seed: 5000}
