@@ -9,9 +9,10 @@
 # centreline is passed on the side the robot is on relative to it (both sides keep 0.15 m beyond a
 # collision there), so the label follows whatever side a learner has drifted to; the expert's clean
 # episodes then drive across no basket's front (0 of 100 passes against 6; lab/results/
-# blindspot-robot-side/expert_sides.txt). Same episodes' seeds, start, recipe and budget as the rung.
-# The rung's 3800 updates came from the AVX-512 machine (69 updates/min); on an AVX2 machine (about
-# 36) compare with the rung's curve at equal updates, not with its 85 %.
+# blindspot-robot-side/expert_sides.txt). Same episodes' seeds, start, recipe, updates and schedule
+# as the rung: the rung's 55 minutes ended at 3800 of max_updates 5000 on the AVX-512 machine (69
+# updates/min); this run stops at those 3800 (stop_updates) on any machine, about 105 minutes on an
+# AVX2 one.
 start: controller/checkpoints/decision
 train_config: configs/train/recipe.yaml
 trials: 20
@@ -28,6 +29,7 @@ rungs:
       - {episodes: 120, seed: 3000}
       - {episodes: 60, seed: 3500, noise: 0.3}
     expert: {basket_side: robot}
-    budget_minutes: 55      # the rung's
-    max_updates: 5000
+    budget_minutes: 150     # a clock no run reaches: stop_updates ends it
+    max_updates: 5000       # the rung's: its learning rate
+    stop_updates: 3800      # the updates the rung reached in its 55 minutes
     dagger_rounds: 0
