@@ -13,7 +13,7 @@ import numpy as np
 
 from sim.expert import driving_style, expert_config, make_expert
 from sim.metrics import TrialResult
-from sim.recorder import DatasetWriter, EpisodeBuffer, read_manifest, write_episode_file
+from sim.recorder import DatasetWriter, EpisodeBuffer, write_episode_file
 
 log = logging.getLogger(__name__)
 
@@ -225,8 +225,7 @@ def collect(
     if learner is not None:
         load_learner(learner)  # fail early, in the parent, with a clear message
     writer = DatasetWriter(out, fps=1.0 / dt, image_size=(cam.height, cam.width), resume=resume)
-    if resume and (writer.root / "manifest.jsonl").is_file():
-        check_world_version(writer.root, read_manifest(writer.root))
+    check_world_version(writer.root, writer.existing)
     start = writer.next_index()
     jobs = [
         CollectJob(tasks[i % len(tasks)], scenario, i, seed + i, str(writer.root), noise_rate, compress, learner,

@@ -121,7 +121,8 @@ class DatasetWriter:
             self.meta = fmt.new_meta(fps, *image_size)
             write_text_atomic(meta_path, json.dumps(self.meta, indent=2))
         self.manifest = self.root / "manifest.jsonl"
-        self.done = {e.episode for e in read_manifest(self.root)}
+        self.existing = read_manifest(self.root)  # the entries it opened with (a resumed dataset's)
+        self.done = {e.episode for e in self.existing}
 
     def next_index(self) -> int:
         return max(self.done) + 1 if self.done else 0

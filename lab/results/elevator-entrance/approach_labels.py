@@ -14,9 +14,13 @@ where the learner drives.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from frames import slope  # noqa: E402
 
 WINDOW = (1.75, 2.6)
 
@@ -72,9 +76,8 @@ def main() -> None:
               f"|y| 95th percentile {np.percentile(y, 95):.2f} m")
         if policy is not None:
             pr = fitted(policy, p, args.episodes, args.stride)
-            slope = float(pr[:, 0] @ pr[:, 1] / max(1e-9, pr[:, 1] @ pr[:, 1]))
             print(f"  {args.checkpoint} on its first {args.episodes} episodes' frames: {len(pr)} policy steps in the "
-                  f"window, learner yaw rate = {slope:.2f} x the label's (learner |yaw| mean {np.abs(pr[:, 0]).mean():.2f})")
+                  f"window, learner yaw rate = {slope(pr[:, 0], pr[:, 1]):.2f} x the label's (learner |yaw| mean {np.abs(pr[:, 0]).mean():.2f})")
 
 
 if __name__ == "__main__":

@@ -77,12 +77,16 @@ def drive(policy, expert_cfg, seed: int, learner_drives: bool) -> dict:
         env.close()
 
 
+def slope(learner: np.ndarray, label: np.ndarray) -> float:
+    """The least-squares gain of the learner's yaw rate on the label's (through the origin)."""
+    return float(learner @ label / max(1e-9, label @ label))
+
+
 def summary(pairs: np.ndarray) -> str:
     if not len(pairs):
         return "no policy steps in the window"
     d = pairs[:, 1] - pairs[:, 2]
-    other_side = np.mean((np.sign(pairs[:, 1] - pairs[:, 2]) != 0) & (np.abs(d) > 0.1)
-                         & (np.sign(pairs[:, 1]) != np.sign(pairs[:, 2])))
+    other_side = np.mean((np.abs(d) > 0.1) & (np.sign(pairs[:, 1]) != np.sign(pairs[:, 2])))
     return f"{len(pairs)} steps, other side of the label {100 * other_side:.0f} %, mean learner - label {d.mean():+.2f} rad/s"
 
 
@@ -118,8 +122,7 @@ def main() -> None:
             rows.append((seed, name.strip(), r))
     for name in ("closed loop", "open loop"):
         p = np.concatenate([r["pairs"] for _, n, r in rows if n == name])
-        slope = float(p[:, 1] @ p[:, 2] / max(1e-9, p[:, 2] @ p[:, 2]))
-        print(f"{name}, {len(p)} policy steps in x in [1.75, 2.6]: learner yaw rate = {slope:.2f} x the label's, "
+        print(f"{name}, {len(p)} policy steps in x in [1.75, 2.6]: learner yaw rate = {slope(p[:, 1], p[:, 2]):.2f} x the label's, "
               f"label |yaw| mean {np.abs(p[:, 2]).mean():.2f}, learner {np.abs(p[:, 1]).mean():.2f} rad/s")
     draw(rows[:12], args.out / "frames.png")
 

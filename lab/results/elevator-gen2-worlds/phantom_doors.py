@@ -2,13 +2,15 @@
 beside where trials failed.
 
     python lab/results/elevator-gen2-worlds/phantom_doors.py [<trials.jsonl> ...]
+    python lab/results/elevator-gen2-worlds/phantom_doors.py --count FIRST:N [FIRST:N ...]
 
 Generation 1 (before sim/tasks/base.py kept decorations DECORATION_CLEARANCE_M clear of elevator
 doorways) is rebuilt here by decorating as if the world had no elevator: the random draws are the same,
 so each seed's generation-1 world is reproduced. Per seed 10000-10019: the decoration doors (0.9 m wide)
 overlapping the 1.1 m doorway and the posters within 0.5 m of it, on the hall's side of the cabin's front
 wall; per trials file, the seeds that failed. Then, per file, failures on seeds with a door across the
-doorway against the others.
+doorway against the others. With --count: only how many of the seeds FIRST .. FIRST + N - 1 had a door
+across the doorway (a collection's episode i has seed FIRST + i).
 """
 
 from __future__ import annotations
@@ -56,13 +58,27 @@ def failed_seeds(path: str) -> set[int]:
     return {t["seed"] for t in trials if t["steps_done"] < t["n_steps"]}
 
 
+def has_door(items: list[str]) -> bool:
+    return any(i.startswith("door") for i in items)
+
+
+def count(ranges: list[str]) -> None:
+    total = hit = 0
+    for r in ranges:
+        first, n = (int(v) for v in r.split(":"))
+        k = sum(has_door(generation_1_items(s)) for s in range(first, first + n))
+        print(f"seeds {first}..{first + n - 1}: {k} of {n} had a decoration door across the doorway")
+        total, hit = total + n, hit + k
+    print(f"all: {hit} of {total} ({100 * hit / total:.0f} %)")
+
+
 def main(paths: list[str]) -> None:
     items = {s: generation_1_items(s) for s in SEEDS}
     failed = {p: failed_seeds(p) for p in paths}
     for s in SEEDS:
         marks = " ".join("F" if s in failed[p] else "." for p in paths)
         print(f"{s}  {marks}  {', '.join(items[s]) or '-'}")
-    door = {s for s in SEEDS if any(i.startswith("door") for i in items[s])}
+    door = {s for s in SEEDS if has_door(items[s])}
     print(f"{len(door)} of {len(SEEDS)} seeds had a decoration door across the doorway")
     for p in paths:
         f = failed[p]
@@ -71,4 +87,7 @@ def main(paths: list[str]) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    if sys.argv[1:2] == ["--count"]:
+        count(sys.argv[2:])
+    else:
+        main(sys.argv[1:])
